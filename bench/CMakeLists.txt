@@ -1,0 +1,6 @@
+file(GLOB QSFV_BENCH_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cpp)
+foreach(f ${QSFV_BENCH_FILES})
+  get_filename_component(name ${f} NAME_WE)
+  add_executable(${name} ${f})
+  target_link_libraries(${name} PRIVATE qsfv benchmark::benchmark qsfv_warnings)
+endforeach()

@@ -1,0 +1,12 @@
+// gain_opt: not implemented yet (see the open issue). Prints --help, and otherwise says so and exits 2.
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+int main(int argc, char** argv) {
+  CLI::App app{"qsfv gain_opt — not available yet in this version"};
+  app.allow_extras();
+  CLI11_PARSE(app, argc, argv);
+  std::cerr << "gain_opt: not available yet in this version of qsfv\n";
+  return 2;
+}

@@ -1,0 +1,41 @@
+// models/model_base.hpp — what every plant model offers (DESIGN.md, decision 1).
+//
+// A model is an immutable struct with its parameters and templated members over the scalar
+// type T (double, qsf::Jet<double,N>, nested jets):
+//   static constexpr int n, m;             state and input (= output) dimensions
+//   f(x) -> Vec<T,n>,  G(x) -> Mat<T,n,m>,  h(x) -> Vec<T,m>      ẋ = f(x) + G(x)u, y = h(x)
+//   chart_violation(x) -> optional message when x is outside the model's coordinate chart
+//   params() / with_param(name, value)     named parameters, validated on construction
+// Nothing here knows about a particular model; the QSF engine is written against this.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace models {
+
+template <typename T, int R>
+using Vec = Eigen::Matrix<T, R, 1>;
+template <typename T, int R, int C>
+using Mat = Eigen::Matrix<T, R, C>;
+
+/// A named parameter value, in the order a model documents them.
+using ParamList = std::vector<std::pair<std::string, double>>;
+
+/// Thrown for an invalid or unknown parameter; the message names the parameter.
+struct ParamError : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+/// ẋ = f(x) + G(x) u for any model.
+template <typename Model, typename T>
+Vec<T, Model::n> rhs(const Model& model, const Vec<T, Model::n>& x, const Vec<T, Model::m>& u) {
+  return model.f(x) + model.G(x) * u;
+}
+
+}  // namespace models

@@ -1,0 +1,265 @@
+// models/sls.hpp — multirotor slung-load system (thesis ch. 3), derived from first principles.
+//
+// Setting (MODEL-NOTES): NED frame, n3 points down, gravity +g n3. A drone (point mass m_Q at
+// p_Q, attitude R = R3(ψ)R2(θ)R1(φ), body rates ω, inertia J = diag(J1,J2,J3)) carries a thin
+// rigid rod (mass m_C, length L, inertia m_C L²/12 about its centre) pivoting at its centre of
+// mass; a point load m_L sits at the rod's tip:
+//     q = [sβ, −sα cβ, cα cβ],   p_L = p_Q + L q,   thrust force −ū R n3 acting at p_Q.
+// State (3.16): x = [p_L, α, β, φ, θ, ψ, v_L, γ_α, γ_β, ω] ∈ R¹⁶, input u = [ū, τ] ∈ R⁴.
+//
+// Derivation (Lagrange with the constraint |q| = 1). With the mass moments about the pivot
+//     M = m_Q + m_L + m_C,   S1 = L (m_L + m_C/2),   S2 = L² (m_L + m_C/3),
+// the kinetic and potential energies are
+//     T = ½ M |ṗ_Q|² + S1 ṗ_Q·q̇ + ½ S2 |q̇|² + ½ ωᵀJω,   V = −g n3·(M p_Q + S1 q),
+// and the Euler–Lagrange equations with the external force F = −ū R n3 read
+//     M p̈_Q + S1 q̈ = M g n3 + F,      (I − qqᵀ)(S1 p̈_Q + S2 q̈ − S1 g n3) = 0.
+// Eliminating p̈_Q: (I − qqᵀ) q̈ = −k_q (I − qqᵀ) F with k_q = S1 / (M S2 − S1²), and
+// q·q̈ = −|q̇|² from |q| = 1. Hence, with c_L = L − S1/M = L M0,
+//     q̈   = −|q̇|² q − k_q F⊥,                       F⊥ = F − (q·F) q
+//     p̈_L = p̈_Q + L q̈ = g n3 + F/M + c_L q̈
+//         = g n3 − |q̇|² L M0 q + F/M − c_L k_q F⊥,    M0 = (2m_Q + m_C) / (2M)   (3.16, corrected)
+// and the pendulum angles follow from q̈ through the orthogonal tangent basis q_α, q_β
+// (|q_α| = cβ, |q_β| = 1): γ̇_α = (q_α·q̈ − q_α·c)/cβ², γ̇_β = q_β·q̈ − q_β·c, where c is the
+// velocity-squared part of q̈; the drift part reduces to the printed γ̇_α = 2γ_αγ_β tβ,
+// γ̇_β = −γ_α² cβ sβ. The rotation is decoupled: η̇ = W(η)⁻¹ω, J ω̇ = −ω × Jω + τ.
+//
+// Outputs: the centre of oscillation P = p_Q + ℓ* q, ℓ* = S2/S1 = L (m_L + m_C/3)/(m_L + m_C/2),
+// with ψ (default; (P̈ − g n3) ∥ q exactly, so the QSF fully linearizes), or the load point
+// p_L with ψ (flat only when m_C = 0; MODEL-NOTES).
+#pragma once
+
+#include "models/model_base.hpp"
+#include "qsf/jet.hpp"
+
+#include <cmath>
+#include <string>
+#include <string_view>
+
+namespace models {
+
+enum class SlsOutput { centre, load };
+
+inline const char* to_string(SlsOutput o) { return o == SlsOutput::centre ? "centre" : "load"; }
+inline SlsOutput sls_output_from_string(std::string_view s) {
+  if (s == "centre" || s == "center") return SlsOutput::centre;
+  if (s == "load") return SlsOutput::load;
+  throw ParamError("unknown SLS output '" + std::string(s) + "' (known: centre, load)");
+}
+
+struct SlungLoad {
+  static constexpr int n = 16;
+  static constexpr int m = 4;
+  static constexpr const char* name = "sls";
+
+  // Table 7.1 defaults.
+  double m_Q = 1.6;   ///< drone mass [kg]
+  double m_L = 0.16;  ///< load mass [kg]
+  double m_C = 0.05;  ///< rod mass [kg] (0 allowed: massless rod)
+  double L = 1.0;     ///< rod length [m]
+  double J1 = 0.03, J2 = 0.03, J3 = 0.05;  ///< drone principal inertia [kg m²]
+  double g = 9.81;    ///< gravity [m/s²]
+  SlsOutput output = SlsOutput::centre;
+
+  SlungLoad() = default;
+
+  void validate() const {
+    auto positive = [](const char* pname, double v, const char* what) {
+      if (!(v > 0.0) || !std::isfinite(v))
+        throw ParamError(std::string("sls parameter ") + pname + " (" + what + ") must be positive and finite, got " +
+                         std::to_string(v));
+    };
+    positive("m_Q", m_Q, "drone mass");
+    positive("m_L", m_L, "load mass");
+    if (!(m_C >= 0.0) || !std::isfinite(m_C))
+      throw ParamError("sls parameter m_C (rod mass) must be non-negative and finite, got " + std::to_string(m_C));
+    positive("L", L, "rod length");
+    positive("J1", J1, "inertia");
+    positive("J2", J2, "inertia");
+    positive("J3", J3, "inertia");
+    if (!std::isfinite(g)) throw ParamError("sls parameter g (gravity) must be finite");
+  }
+
+  ParamList params() const {
+    return {{"m_Q", m_Q}, {"m_L", m_L}, {"m_C", m_C}, {"L", L}, {"J1", J1}, {"J2", J2}, {"J3", J3}, {"g", g}};
+  }
+  SlungLoad with_param(std::string_view pname, double value) const {
+    SlungLoad s = *this;
+    double* slot = pname == "m_Q"   ? &s.m_Q
+                   : pname == "m_L" ? &s.m_L
+                   : pname == "m_C" ? &s.m_C
+                   : pname == "L"   ? &s.L
+                   : pname == "J1"  ? &s.J1
+                   : pname == "J2"  ? &s.J2
+                   : pname == "J3"  ? &s.J3
+                   : pname == "g"   ? &s.g
+                                    : nullptr;
+    if (!slot)
+      throw ParamError("unknown sls parameter '" + std::string(pname) + "' (known: m_Q, m_L, m_C, L, J1, J2, J3, g)");
+    *slot = value;
+    s.validate();
+    return s;
+  }
+  SlungLoad with_output(SlsOutput o) const {
+    SlungLoad s = *this;
+    s.output = o;
+    return s;
+  }
+
+  // ---- derived constants -----------------------------------------------------------
+  double total_mass() const { return m_Q + m_L + m_C; }
+  double S1() const { return L * (m_L + 0.5 * m_C); }
+  double S2() const { return L * L * (m_L + m_C / 3.0); }
+  /// ℓ* = S2/S1: distance of the centre of oscillation from the pivot (MODEL-NOTES).
+  double centre_distance() const { return S2() / S1(); }
+  /// M0 = (2 m_Q + m_C) / (2 M), the drift factor of v̇_L (MODEL-NOTES, corrected (3.16)).
+  double M0() const { return (2.0 * m_Q + m_C) / (2.0 * total_mass()); }
+  double k_q() const {
+    const double M = total_mass();
+    return S1() / (M * S2() - S1() * S1());
+  }
+
+  // ---- kinematics ------------------------------------------------------------------
+  /// Unit rod direction q(α, β) and its partial derivatives.
+  template <typename T>
+  struct Pendulum {
+    Vec<T, 3> q, q_a, q_b;  ///< q, ∂q/∂α, ∂q/∂β
+    T sa, ca, sb, cb;
+  };
+  template <typename T>
+  static Pendulum<T> pendulum(const T& alpha, const T& beta) {
+    using qsf::sincos;
+    Pendulum<T> P;
+    sincos(alpha, &P.sa, &P.ca);
+    sincos(beta, &P.sb, &P.cb);
+    P.q << P.sb, -P.sa * P.cb, P.ca * P.cb;
+    P.q_a << T(0.0), -P.ca * P.cb, -P.sa * P.cb;
+    P.q_b << P.cb, P.sa * P.sb, -P.ca * P.sb;
+    return P;
+  }
+
+  /// Thrust direction R n3 for R = R3(ψ) R2(θ) R1(φ).
+  template <typename T>
+  static Vec<T, 3> thrust_axis(const T& phi, const T& theta, const T& psi) {
+    using qsf::sincos;
+    T sf, cf, st, ct, sp, cp;
+    sincos(phi, &sf, &cf);
+    sincos(theta, &st, &ct);
+    sincos(psi, &sp, &cp);
+    Vec<T, 3> r;
+    r << cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf;
+    return r;
+  }
+
+  /// q̇ = q_α γ_α + q_β γ_β.
+  template <typename T>
+  static Vec<T, 3> rod_rate(const Pendulum<T>& P, const T& ga, const T& gb) {
+    return P.q_a * ga + P.q_b * gb;
+  }
+
+  // ---- control-affine form ẋ = f(x) + G(x) u -----------------------------------------
+  template <typename T>
+  Vec<T, n> f(const Vec<T, n>& x) const {
+    using qsf::sincos;
+    const Pendulum<T> P = pendulum(x(3), x(4));
+    T sf, cf, st, ct;
+    sincos(x(5), &sf, &cf);
+    sincos(x(6), &st, &ct);
+    const T& ga = x(11);
+    const T& gb = x(12);
+    const Vec<T, 3> w = x.template segment<3>(13);
+
+    Vec<T, n> dx;
+    dx.template segment<3>(0) = x.template segment<3>(8);  // ṗ_L = v_L
+    dx(3) = ga;                                            // α̇ = γ_α
+    dx(4) = gb;                                            // β̇ = γ_β
+    // η̇ = W(η)⁻¹ ω for ZYX Euler angles
+    const T tt = st / ct;
+    dx(5) = w(0) + sf * tt * w(1) + cf * tt * w(2);
+    dx(6) = cf * w(1) - sf * w(2);
+    dx(7) = (sf * w(1) + cf * w(2)) / ct;
+    // v̇_L = g n3 − |q̇|² L M0 q          (3.16), M0 corrected (MODEL-NOTES)
+    const T qdot2 = ga * ga * P.cb * P.cb + gb * gb;
+    const double cL = L * M0();
+    dx.template segment<3>(8) = -(qdot2 * cL) * P.q;
+    dx(10) += T(g);
+    // γ̇_α = 2 γ_α γ_β tβ,  γ̇_β = −γ_α² cβ sβ   (3.16)
+    dx(11) = 2.0 * ga * gb * P.sb / P.cb;
+    dx(12) = -ga * ga * P.cb * P.sb;
+    // J ω̇ = −ω × Jω  (Euler's equations, torque-free part)
+    dx(13) = (J2 - J3) * w(1) * w(2) / J1;
+    dx(14) = (J3 - J1) * w(2) * w(0) / J2;
+    dx(15) = (J1 - J2) * w(0) * w(1) / J3;
+    return dx;
+  }
+
+  template <typename T>
+  Mat<T, n, m> G(const Vec<T, n>& x) const {
+    const Pendulum<T> P = pendulum(x(3), x(4));
+    const double M = total_mass();
+    const double cL = L * M0();
+    const double kq = k_q();
+    // Thrust column: F = −R n3 per newton of ū.
+    const Vec<T, 3> F = -thrust_axis(x(5), x(6), x(7));
+    const T qF = P.q.dot(F);
+    const Vec<T, 3> Fperp = F - qF * P.q;
+    const Vec<T, 3> qdd = -kq * Fperp;  // tangential rod acceleration per newton
+
+    Mat<T, n, m> Gm = Mat<T, n, m>::Constant(T(0.0));
+    Gm.template block<3, 1>(8, 0) = F / M + cL * qdd;          // p̈_L = F/M + c_L q̈
+    Gm(11, 0) = P.q_a.dot(qdd) / (P.cb * P.cb);                // γ̇_α = q_α·q̈ / cβ²
+    Gm(12, 0) = P.q_b.dot(qdd);                                // γ̇_β = q_β·q̈
+    Gm(13, 1) = T(1.0 / J1);                                   // ω̇ = J⁻¹ τ
+    Gm(14, 2) = T(1.0 / J2);
+    Gm(15, 3) = T(1.0 / J3);
+    return Gm;
+  }
+
+  /// y = [P, ψ] (centre of oscillation) or [p_L, ψ] (load point).
+  template <typename T>
+  Vec<T, m> h(const Vec<T, n>& x) const {
+    Vec<T, m> y;
+    if (output == SlsOutput::centre) {
+      const Pendulum<T> P = pendulum(x(3), x(4));
+      y.template head<3>() = x.template head<3>() - (L - centre_distance()) * P.q;
+    } else {
+      y.template head<3>() = x.template head<3>();
+    }
+    y(3) = x(7);
+    return y;
+  }
+
+  // ---- derived quantities used by checks and tests ---------------------------------
+  template <typename T>
+  Vec<T, 3> drone_position(const Vec<T, n>& x) const {
+    return x.template head<3>() - L * pendulum(x(3), x(4)).q;
+  }
+  template <typename T>
+  Vec<T, 3> drone_velocity(const Vec<T, n>& x) const {
+    const Pendulum<T> P = pendulum(x(3), x(4));
+    return x.template segment<3>(8) - L * rod_rate(P, x(11), x(12));
+  }
+
+  /// Total mechanical energy (kinetic of drone, rod, load and drone rotation; gravity).
+  template <typename T>
+  T energy(const Vec<T, n>& x) const {
+    const Pendulum<T> P = pendulum(x(3), x(4));
+    const Vec<T, 3> qd = rod_rate(P, x(11), x(12));
+    const Vec<T, 3> pQ = x.template head<3>() - L * P.q;
+    const Vec<T, 3> vQ = x.template segment<3>(8) - L * qd;
+    const Vec<T, 3> w = x.template segment<3>(13);
+    const double M = total_mass();
+    T kin = 0.5 * M * vQ.squaredNorm() + S1() * vQ.dot(qd) + 0.5 * S2() * qd.squaredNorm() +
+            0.5 * (J1 * w(0) * w(0) + J2 * w(1) * w(1) + J3 * w(2) * w(2));
+    T pot = -g * (M * pQ(2) + S1() * P.q(2));
+    return kin + pot;
+  }
+
+  /// Euler-angle and pendulum-angle charts: cos θ = 0 and cos β = 0 are coordinate singularities.
+  std::optional<std::string> chart_violation(const Vec<double, n>& x) const {
+    if (std::abs(std::cos(x(6))) < 1e-9) return "cos θ = 0 (pitch ±90°): Euler-angle chart singular";
+    if (std::abs(std::cos(x(4))) < 1e-9) return "cos β = 0 (rod angle β ±90°): pendulum chart singular";
+    return std::nullopt;
+  }
+};
+
+}  // namespace models

@@ -1,0 +1,15 @@
+include(GoogleTest)
+
+# One test file per feature; each becomes its own executable registered with CTest.
+function(qsfv_add_test name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE qsfv GTest::gtest_main qsfv_warnings)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "QSFV_BUILD_DIR=${CMAKE_BINARY_DIR}")
+endfunction()
+
+file(GLOB QSFV_TEST_FILES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+foreach(f ${QSFV_TEST_FILES})
+  get_filename_component(name ${f} NAME_WE)
+  qsfv_add_test(${name})
+endforeach()
