@@ -64,6 +64,9 @@ struct KinematicCar {
     return Vec<T, m>(x(0), x(1));
   }
 
+  /// Where the QSFA picks its elimination: at rest, heading along y1.
+  Vec<double, n> nominal_state() const { return Vec<double, n>::Zero(); }
+
   /// tan φ has poles at cos φ = 0; the chart itself is global otherwise.
   std::optional<std::string> chart_violation(const Vec<double, n>& x) const {
     if (std::abs(std::cos(x(3))) < 1e-12) return "cos φ = 0 (steering angle ±90°): tan φ undefined";

@@ -32,10 +32,14 @@ struct ParamError : std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-/// ẋ = f(x) + G(x) u for any model.
+/// ẋ = f(x) + G(x) u for any model. A model may provide a fused `rhs(x, u)` member that shares
+/// intermediate terms between f and G (same formulas, assembled once); it is used when present.
 template <typename Model, typename T>
 Vec<T, Model::n> rhs(const Model& model, const Vec<T, Model::n>& x, const Vec<T, Model::m>& u) {
-  return model.f(x) + model.G(x) * u;
+  if constexpr (requires { model.rhs(x, u); })
+    return model.rhs(x, u);
+  else
+    return model.f(x) + model.G(x) * u;
 }
 
 }  // namespace models

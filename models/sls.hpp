@@ -157,30 +157,40 @@ struct SlungLoad {
   }
 
   // ---- control-affine form ẋ = f(x) + G(x) u -----------------------------------------
+  // f, G and the fused rhs share the terms below, so every formula is written once.
   template <typename T>
-  Vec<T, n> f(const Vec<T, n>& x) const {
-    using qsf::sincos;
-    const Pendulum<T> P = pendulum(x(3), x(4));
+  struct Terms {
+    Pendulum<T> P;
     T sf, cf, st, ct;
-    sincos(x(5), &sf, &cf);
-    sincos(x(6), &st, &ct);
+  };
+  template <typename T>
+  static Terms<T> terms(const Vec<T, n>& x) {
+    using qsf::sincos;
+    Terms<T> k{pendulum(x(3), x(4)), T(), T(), T(), T()};
+    sincos(x(5), &k.sf, &k.cf);
+    sincos(x(6), &k.st, &k.ct);
+    return k;
+  }
+
+  /// Drift f(x).
+  template <typename T>
+  Vec<T, n> drift(const Vec<T, n>& x, const Terms<T>& k) const {
+    const Pendulum<T>& P = k.P;
     const T& ga = x(11);
     const T& gb = x(12);
     const Vec<T, 3> w = x.template segment<3>(13);
-
     Vec<T, n> dx;
     dx.template segment<3>(0) = x.template segment<3>(8);  // ṗ_L = v_L
     dx(3) = ga;                                            // α̇ = γ_α
     dx(4) = gb;                                            // β̇ = γ_β
     // η̇ = W(η)⁻¹ ω for ZYX Euler angles
-    const T tt = st / ct;
-    dx(5) = w(0) + sf * tt * w(1) + cf * tt * w(2);
-    dx(6) = cf * w(1) - sf * w(2);
-    dx(7) = (sf * w(1) + cf * w(2)) / ct;
+    const T tt = k.st / k.ct;
+    dx(5) = w(0) + k.sf * tt * w(1) + k.cf * tt * w(2);
+    dx(6) = k.cf * w(1) - k.sf * w(2);
+    dx(7) = (k.sf * w(1) + k.cf * w(2)) / k.ct;
     // v̇_L = g n3 − |q̇|² L M0 q          (3.16), M0 corrected (MODEL-NOTES)
     const T qdot2 = ga * ga * P.cb * P.cb + gb * gb;
-    const double cL = L * M0();
-    dx.template segment<3>(8) = -(qdot2 * cL) * P.q;
+    dx.template segment<3>(8) = -(qdot2 * (L * M0())) * P.q;
     dx(10) += T(g);
     // γ̇_α = 2 γ_α γ_β tβ,  γ̇_β = −γ_α² cβ sβ   (3.16)
     dx(11) = 2.0 * ga * gb * P.sb / P.cb;
@@ -192,26 +202,59 @@ struct SlungLoad {
     return dx;
   }
 
+  /// Response of [v̇_L, γ̇_α, γ̇_β] to one newton of thrust ū (the ū column of G).
+  template <typename T>
+  struct ThrustColumn {
+    Vec<T, 3> vdot;
+    T ga_dot, gb_dot;
+  };
+  template <typename T>
+  ThrustColumn<T> thrust_column(const Vec<T, n>& x, const Terms<T>& k) const {
+    using qsf::sincos;
+    const Pendulum<T>& P = k.P;
+    T sp, cp;
+    sincos(x(7), &sp, &cp);
+    // F = −R n3 per newton, R = R3(ψ) R2(θ) R1(φ)
+    Vec<T, 3> F;
+    F << -(cp * k.st * k.cf + sp * k.sf), -(sp * k.st * k.cf - cp * k.sf), -(k.ct * k.cf);
+    const Vec<T, 3> Fperp = F - P.q.dot(F) * P.q;
+    const Vec<T, 3> qdd = -k_q() * Fperp;  // tangential rod acceleration: (I − qqᵀ) q̈ = −k_q F⊥
+    return {F / total_mass() + (L * M0()) * qdd,  // p̈_L = F/M + c_L q̈
+            P.q_a.dot(qdd) / (P.cb * P.cb),       // γ̇_α = q_α·q̈ / cβ²
+            P.q_b.dot(qdd)};                      // γ̇_β = q_β·q̈
+  }
+
+  template <typename T>
+  Vec<T, n> f(const Vec<T, n>& x) const {
+    return drift(x, terms(x));
+  }
+
   template <typename T>
   Mat<T, n, m> G(const Vec<T, n>& x) const {
-    const Pendulum<T> P = pendulum(x(3), x(4));
-    const double M = total_mass();
-    const double cL = L * M0();
-    const double kq = k_q();
-    // Thrust column: F = −R n3 per newton of ū.
-    const Vec<T, 3> F = -thrust_axis(x(5), x(6), x(7));
-    const T qF = P.q.dot(F);
-    const Vec<T, 3> Fperp = F - qF * P.q;
-    const Vec<T, 3> qdd = -kq * Fperp;  // tangential rod acceleration per newton
-
+    const ThrustColumn<T> c = thrust_column(x, terms(x));
     Mat<T, n, m> Gm = Mat<T, n, m>::Constant(T(0.0));
-    Gm.template block<3, 1>(8, 0) = F / M + cL * qdd;          // p̈_L = F/M + c_L q̈
-    Gm(11, 0) = P.q_a.dot(qdd) / (P.cb * P.cb);                // γ̇_α = q_α·q̈ / cβ²
-    Gm(12, 0) = P.q_b.dot(qdd);                                // γ̇_β = q_β·q̈
-    Gm(13, 1) = T(1.0 / J1);                                   // ω̇ = J⁻¹ τ
+    Gm.template block<3, 1>(8, 0) = c.vdot;
+    Gm(11, 0) = c.ga_dot;
+    Gm(12, 0) = c.gb_dot;
+    Gm(13, 1) = T(1.0 / J1);  // ω̇ = J⁻¹ τ
     Gm(14, 2) = T(1.0 / J2);
     Gm(15, 3) = T(1.0 / J3);
     return Gm;
+  }
+
+  /// f(x) + G(x) u assembled once (the hot path of the QSF evaluator and the simulation).
+  template <typename T>
+  Vec<T, n> rhs(const Vec<T, n>& x, const Vec<T, m>& u) const {
+    const Terms<T> k = terms(x);
+    Vec<T, n> dx = drift(x, k);
+    const ThrustColumn<T> c = thrust_column(x, k);
+    dx.template segment<3>(8) += c.vdot * u(0);
+    dx(11) += c.ga_dot * u(0);
+    dx(12) += c.gb_dot * u(0);
+    dx(13) += u(1) / J1;
+    dx(14) += u(2) / J2;
+    dx(15) += u(3) / J3;
+    return dx;
   }
 
   /// y = [P, ψ] (centre of oscillation) or [p_L, ψ] (load point).
@@ -253,6 +296,9 @@ struct SlungLoad {
     T pot = -g * (M * pQ(2) + S1() * P.q(2));
     return kin + pot;
   }
+
+  /// Hover at rest with the load hanging straight down: where the QSFA picks its elimination.
+  Vec<double, n> nominal_state() const { return Vec<double, n>::Zero(); }
 
   /// Euler-angle and pendulum-angle charts: cos θ = 0 and cos β = 0 are coordinate singularities.
   std::optional<std::string> chart_violation(const Vec<double, n>& x) const {

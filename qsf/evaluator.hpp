@@ -1,0 +1,232 @@
+// qsf/evaluator.hpp — exact evaluation of the quasi-static feedback (QSF) for any model whose
+// QSFA structure has one elimination step (thesis ch. 4; car (5.17)–(5.26), SLS (6.14)–(6.17)).
+//
+// Given the state x, the reference derivatives y_d^(k)(t) and the chain gains, evaluate():
+//   1. z̃ of the independent outputs from the drift flow (their derivatives below r⟨0⟩ do not see u);
+//   2. v₁ = y_d^(r) + K z̃ and its derivatives by the error recursion ż̃ = A z̃ (5.24)–(5.26), (6.17):
+//      v₁^(k) = y_d^(r+k) + K A^k z̃;
+//   3. the Taylor series of the constrained flow (qsf/flow.hpp) with the free inputs held at w,
+//      for w = 0 and w = e_f: the dependent outputs' top derivatives are exactly affine in w,
+//      ŷ^(ρ) = a + B w, B = D⟨1⟩(x, v₁, …);
+//   4. v₂ = y_d^(ρ) + K z̃ for the dependent chains (5.22), (6.16) and B w = v₂ − a;
+//   5. u(0), affine in w as well, from the same propagations.
+// It also returns z̃ (all chains), v₁ and its derivatives, v₂, and σ_min and the condition number of
+// D° = [[D̃_p, D̃_f], [0, B]] (pivot, free input columns).
+//
+// evaluate() allocates nothing (fixed-size Eigen objects only) and is const, so one evaluator can be
+// shared by threads. Outside the model's chart or at a singular D° it throws QsfError naming the
+// condition — it never returns NaN or Inf.
+#pragma once
+
+#include "qsf/flow.hpp"
+#include "qsf/qsfa.hpp"
+#include "qsf/structure.hpp"
+
+#include <Eigen/LU>
+#include <Eigen/SVD>
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace qsf {
+
+/// Why the QSF cannot be evaluated at a state.
+struct QsfError : std::runtime_error {
+  enum class Kind { chart, singular_pivot_block, singular_decoupling, non_finite };
+  Kind kind;
+  QsfError(Kind k, const std::string& what) : std::runtime_error(what), kind(k) {}
+};
+
+template <typename Model, int N>
+class QsfEvaluator {
+ public:
+  static constexpr int n = Model::n;
+  static constexpr int m = Model::m;
+  static constexpr int kRefCols = 2 * N + 1;  ///< reference derivatives 0 … 2N are accepted
+  using Types = FlowTypes<Model, N>;
+  using VecN = models::Vec<double, n>;
+  using VecM = models::Vec<double, m>;
+  /// yd(i, k) = y_d,i^(k)(t), k = 0 … 2N (entries beyond what the structure needs are ignored).
+  using RefDerivs = Eigen::Matrix<double, m, kRefCols>;
+
+  struct Result {
+    VecM u;                               ///< the QSF input
+    VecN z;                               ///< z̃ stacked per output: [e_i, ė_i, …, e_i^(ρ_i−1)]; first nz valid
+    int nz = 0;
+    Eigen::Matrix<double, m, N + 1> v1;   ///< v1(a, k) = v₁,a^(k) for the independent rows a
+    VecM v2;                              ///< v₂ per dependent row (first m − s0 valid)
+    models::Mat<double, m, m> D;          ///< D° in (pivot, free) input columns
+    double sigma_min = 0, condition = 0;  ///< of D°
+  };
+
+  /// Thresholds for "singular to working precision" (relative to the largest singular value).
+  static constexpr double kSingularTol = 1e-13;
+
+  /// gains[i] has size ρ_i (the chain of output i); see qsf/gains.hpp.
+  QsfEvaluator(const Model& model, const Structure& S, const std::vector<Eigen::VectorXd>& gains)
+      : model_(model), S_(S) {
+    if (!S.supported || S.steps > 2)
+      throw std::invalid_argument("QSF evaluator: structure not supported: " +
+                                  (S.diagnostic.empty() ? std::string("more than one elimination step") : S.diagnostic));
+    if (S.m != m || S.n != n) throw std::invalid_argument("QSF evaluator: structure belongs to another model");
+    if (S.required_jet_order() > N)
+      throw std::invalid_argument("QSF evaluator: structure needs jets of order " + std::to_string(S.required_jet_order()) +
+                                  ", compiled with " + std::to_string(N));
+    if (static_cast<int>(gains.size()) != m) throw std::invalid_argument("QSF evaluator: need one gain vector per output");
+    E_ = StructureAnalyzer<Model>::template make_elimination<m>(S);
+    ndep_ = static_cast<int>(S.dependent.size());
+    for (int a = 0; a < ndep_; ++a) dep_[a] = S.dependent[a];
+    for (int i = 0; i < m; ++i) {
+      rho_[i] = S.orders[i];
+      if (static_cast<int>(gains[i].size()) != rho_[i])
+        throw std::invalid_argument("QSF evaluator: output " + std::to_string(i) + " needs " + std::to_string(rho_[i]) +
+                                    " gains, got " + std::to_string(gains[i].size()));
+      K_.row(i).setZero();
+      K_.row(i).head(rho_[i]) = gains[i].transpose();
+    }
+    ku_ = S.input_coefficients_needed();
+    rho_max_ = 0;
+    for (int i = 0; i < m; ++i) rho_max_ = std::max(rho_max_, rho_[i]);
+  }
+
+  const Structure& structure() const { return S_; }
+  const Model& model() const { return model_; }
+  /// Gains of output i's chain (size ρ_i).
+  Eigen::VectorXd gains(int i) const { return K_.row(i).head(rho_[i]).transpose(); }
+
+  void evaluate(const VecN& x, const RefDerivs& yd, Result& out) const {
+    if (auto why = model_.chart_violation(x)) throw QsfError(QsfError::Kind::chart, "state outside the chart: " + *why);
+    typename Types::XJ X;
+    typename Types::UJ U;
+    const int rmax = E_.rmax;
+
+    // 1. Drift flow (u = 0) and probes u = e_j: derivatives below r, ã, D̃ = [D̃_p D̃_f].
+    constant_input_flow<Model, N>(model_, x, VecM::Zero(), rmax, X);
+    const typename Types::YJ Y0 = model_.h(X);
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, m, m> Dt(E_.s0, m);
+    for (int j = 0; j < m; ++j) {
+      constant_input_flow<Model, N>(model_, x, VecM::Unit(j), rmax, X);
+      const typename Types::YJ Yj = model_.h(X);
+      for (int a = 0; a < E_.s0; ++a) {
+        const int i = E_.rows[a], r = E_.r[a];
+        Dt(a, j) = (Yj(i).a[r] - Y0(i).a[r]) * factorial(r);
+      }
+    }
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, m, m> Dp(E_.s0, E_.s0);
+    for (int a = 0; a < E_.s0; ++a)
+      for (int b = 0; b < E_.s0; ++b) Dp(a, b) = Dt(a, E_.pivots[b]);
+    const Eigen::PartialPivLU<decltype(Dp)> lu(Dp);
+    check_pivot_block(lu);
+
+    // 2. z̃ of the independent rows and v₁^(k) by the error recursion; stored normalized in v1n.
+    int zoff[m];
+    {
+      int off = 0;
+      for (int i = 0; i < m; ++i) {
+        zoff[i] = off;
+        off += rho_[i];
+      }
+      out.nz = off;
+    }
+    Eigen::Matrix<double, m, N + 1> v1n;
+    for (int a = 0; a < E_.s0; ++a) {
+      const int i = E_.rows[a], r = E_.r[a];
+      Eigen::Matrix<double, N, 1> z = Eigen::Matrix<double, N, 1>::Zero();
+      for (int k = 0; k < r; ++k) z(k) = Y0(i).a[k] * factorial(k) - yd(i, k);
+      out.z.segment(zoff[i], r) = z.head(r);
+      for (int k = 0; k <= N; ++k) {
+        const double ez = K_.row(i).head(r).dot(z.head(r));  // e^(r) = K z̃ along the closed loop
+        out.v1(a, k) = yd(i, r + k) + ez;
+        v1n(a, k) = out.v1(a, k) / factorial(k);
+        // ż̃ = A z̃ (companion): shift, last entry e^(r)
+        for (int c = 0; c + 1 < r; ++c) z(c) = z(c + 1);
+        z(r - 1) = ez;
+      }
+    }
+
+    // 3. Constrained flow for w = 0 and w = e_f.
+    const auto G0 = model_.G(x);
+    VecM w = VecM::Zero();
+    constrained_flow<Model, N>(model_, E_, x, G0, lu, v1n, w, ku_, rho_max_, X, U);
+    const typename Types::YJ Yc = model_.h(X);
+    VecM u0;
+    for (int j = 0; j < m; ++j) u0(j) = U(j).a[0];
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, m, m> B(ndep_, E_.nfree);
+    models::Mat<double, m, m> du;  // du.col(f) = ∂u(0)/∂w_f (exact: u(0) is affine in w)
+    for (int f = 0; f < E_.nfree; ++f) {
+      w.setZero();
+      w(E_.free[f]) = 1.0;
+      constrained_flow<Model, N>(model_, E_, x, G0, lu, v1n, w, ku_, rho_max_, X, U);
+      const typename Types::YJ Yf = model_.h(X);
+      for (int a = 0; a < ndep_; ++a) {
+        const int i = dep_[a], r = rho_[i];
+        B(a, f) = (Yf(i).a[r] - Yc(i).a[r]) * factorial(r);
+      }
+      for (int j = 0; j < m; ++j) du(j, f) = U(j).a[0] - u0(j);
+    }
+
+    // 4. Dependent chains: z̃, v₂ = y_d^(ρ) + K z̃, and B w = v₂ − a.
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, m, 1> rhs(ndep_);
+    for (int a = 0; a < ndep_; ++a) {
+      const int i = dep_[a], r = rho_[i];
+      for (int k = 0; k < r; ++k) out.z(zoff[i] + k) = Yc(i).a[k] * factorial(k) - yd(i, k);
+      out.v2(a) = yd(i, r) + K_.row(i).head(r).dot(out.z.segment(zoff[i], r));
+      rhs(a) = out.v2(a) - Yc(i).a[r] * factorial(r);
+    }
+
+    // D° in (pivot, free) columns and its conditioning.
+    out.D.setZero();
+    for (int a = 0; a < E_.s0; ++a) {
+      for (int b = 0; b < E_.s0; ++b) out.D(a, b) = Dt(a, E_.pivots[b]);
+      for (int f = 0; f < E_.nfree; ++f) out.D(a, E_.s0 + f) = Dt(a, E_.free[f]);
+    }
+    for (int a = 0; a < ndep_; ++a)
+      for (int f = 0; f < E_.nfree; ++f) out.D(E_.s0 + a, E_.s0 + f) = B(a, f);
+    const Eigen::JacobiSVD<models::Mat<double, m, m>> svd(out.D);
+    const auto& sv = svd.singularValues();
+    out.sigma_min = sv(m - 1);
+    out.condition = sv(m - 1) > 0 ? sv(0) / sv(m - 1) : std::numeric_limits<double>::infinity();
+    if (!(sv(m - 1) > kSingularTol * sv(0)))
+      throw QsfError(QsfError::Kind::singular_decoupling,
+                     "decoupling matrix D° singular to working precision (sigma_min/sigma_max = " +
+                         std::to_string(sv(0) > 0 ? sv(m - 1) / sv(0) : 0.0) + ")");
+
+    // 5. Free inputs and u(0).
+    out.u = u0;
+    if (ndep_ > 0) {
+      const Eigen::PartialPivLU<decltype(B)> blu(B);
+      const auto wf = blu.solve(rhs).eval();
+      for (int f = 0; f < E_.nfree; ++f) out.u += du.col(f) * wf(f);
+    }
+    for (int j = 0; j < m; ++j)
+      if (!std::isfinite(out.u(j))) throw QsfError(QsfError::Kind::non_finite, "QSF input is not finite");
+  }
+
+ private:
+  template <typename LU>
+  void check_pivot_block(const LU& lu) const {
+    const auto& A = lu.matrixLU();
+    double dmin = std::numeric_limits<double>::infinity(), dmax = 0;
+    for (int a = 0; a < A.rows(); ++a) {
+      dmin = std::min(dmin, std::abs(A(a, a)));
+      dmax = std::max(dmax, std::abs(A(a, a)));
+    }
+    if (A.rows() > 0 && !(dmin > kSingularTol * dmax))
+      throw QsfError(QsfError::Kind::singular_pivot_block,
+                     "decoupling block of the independent outputs (D~ on the pivot inputs) singular to working precision");
+  }
+
+  Model model_;
+  Structure S_;
+  Elimination<m> E_;
+  int ndep_ = 0;
+  int dep_[m] = {};
+  int rho_[m] = {};
+  int rho_max_ = 0;
+  int ku_ = 0;
+  Eigen::Matrix<double, m, N> K_;
+};
+
+}  // namespace qsf

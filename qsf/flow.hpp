@@ -1,0 +1,158 @@
+// qsf/flow.hpp — Taylor series of a control-affine flow, free or constrained by the QSF.
+//
+// With X(t) = Σ X_k t^k and U(t) = Σ U_k t^k, ẋ = f(x) + G(x)u gives the recurrence
+//     X_{j+1} = [f(X) + G(X) U]_j / (j + 1),
+// and coefficient j of the right-hand side only needs X_0 … X_j, U_0 … U_j (so higher,
+// still-unknown coefficients may hold anything).
+//
+// Constrained flow (the heart of the QSF, thesis ch. 4, (5.20)–(5.26), (6.14)–(6.17)):
+// the input is chosen, coefficient by coefficient, so that every independent output satisfies
+//     y_i^(r_i)(t) = v₁,i(t)                      (ỹ⟨0⟩^(r) = v₁ along t)
+// while the free input directions are held at w. Because y_i first sees u at derivative r_i,
+// its coefficient [r_i + k] is affine in U_k with slope D̃_i(x₀)·k!/(r_i + k)!, and U_k enters no
+// lower coefficient. So each U_k is found from a provisional propagation with the pivot part
+// of U_k at zero, one small linear solve with D̃_p(x₀), and an exact linear correction of
+// X_{k+1} by G(x₀)δU_k/(k+1) — no iteration, no finite differences.
+#pragma once
+
+#include "models/model_base.hpp"
+#include "qsf/jet.hpp"
+
+#include <Eigen/LU>
+
+#include <array>
+
+namespace qsf {
+
+/// Runtime description of the elimination used by the constrained flow (from a Structure),
+/// stored in fixed arrays so that hot paths never allocate.
+template <int M>
+struct Elimination {
+  int s0 = 0;                      ///< number of independent rows = pivot inputs
+  std::array<int, M> rows{};       ///< independent outputs
+  std::array<int, M> r{};          ///< r⟨0⟩ of each independent row
+  std::array<int, M> pivots{};     ///< pivot inputs
+  int nfree = 0;
+  std::array<int, M> free{};       ///< free inputs
+  int rmax = 0;                    ///< max r over the independent rows
+};
+
+/// Factorials 0! … 40! as doubles.
+inline double factorial(int k) {
+  double f = 1.0;
+  for (int i = 2; i <= k; ++i) f *= i;
+  return f;
+}
+
+template <typename Model, int N>
+struct FlowTypes {
+  static constexpr int n = Model::n;
+  static constexpr int m = Model::m;
+  using J = Jet<double, N>;
+  using XJ = models::Vec<J, n>;
+  using UJ = models::Vec<J, m>;
+  using YJ = models::Vec<J, m>;
+};
+
+/// X_{j+1} = [f(X) + G(X)U]_j / (j+1), evaluated on jets truncated to order j: coefficient j
+/// needs nothing higher, and a Jet<double, j> product costs (j+1)(j+2)/2 instead of (N+1)(N+2)/2.
+template <typename Model, int N, int J>
+void taylor_step_truncated(const Model& model, typename FlowTypes<Model, N>::XJ& X,
+                           const typename FlowTypes<Model, N>::UJ& U) {
+  using T = FlowTypes<Model, N>;
+  using JJ = Jet<double, J>;
+  models::Vec<JJ, T::n> Xt;
+  models::Vec<JJ, T::m> Ut;
+  for (int i = 0; i < T::n; ++i)
+    for (int k = 0; k <= J; ++k) Xt(i).a[k] = X(i).a[k];
+  for (int i = 0; i < T::m; ++i)
+    for (int k = 0; k <= J; ++k) Ut(i).a[k] = U(i).a[k];
+  const models::Vec<JJ, T::n> dx = models::rhs(model, Xt, Ut);
+  constexpr double inv = 1.0 / static_cast<double>(J + 1);
+  for (int i = 0; i < T::n; ++i) X(i).a[J + 1] = dx(i).a[J] * inv;
+}
+
+template <typename Model, int N, int J = 0>
+void taylor_step_dispatch(const Model& model, typename FlowTypes<Model, N>::XJ& X,
+                          const typename FlowTypes<Model, N>::UJ& U, int j) {
+  if constexpr (J < N) {
+    if (j == J) return taylor_step_truncated<Model, N, J>(model, X, U);
+    return taylor_step_dispatch<Model, N, J + 1>(model, X, U, j);
+  }
+}
+
+/// X_{j+1} = [f(X) + G(X)U]_j / (j+1), 0 ≤ j < N.
+template <typename Model, int N>
+void taylor_step(const Model& model, typename FlowTypes<Model, N>::XJ& X, const typename FlowTypes<Model, N>::UJ& U,
+                 int j) {
+  if constexpr (N <= 8) {
+    taylor_step_dispatch<Model, N>(model, X, U, j);
+  } else {  // high orders (structure analysis only): one instantiation, full-order jets
+    using T = FlowTypes<Model, N>;
+    const typename T::XJ dx = models::rhs(model, X, U);
+    const double inv = 1.0 / static_cast<double>(j + 1);
+    for (int i = 0; i < T::n; ++i) X(i).a[j + 1] = dx(i).a[j] * inv;
+  }
+}
+
+/// Set X to the constant x0 (all higher coefficients zero).
+template <typename Model, int N>
+void seed_state(const models::Vec<double, Model::n>& x0, typename FlowTypes<Model, N>::XJ& X) {
+  for (int i = 0; i < Model::n; ++i) X(i) = Jet<double, N>(x0(i));
+}
+
+/// Free flow with a constant input u: fills X_0 … X_{order}.
+template <typename Model, int N>
+void constant_input_flow(const Model& model, const models::Vec<double, Model::n>& x0,
+                         const models::Vec<double, Model::m>& u, int order, typename FlowTypes<Model, N>::XJ& X) {
+  using T = FlowTypes<Model, N>;
+  seed_state<Model, N>(x0, X);
+  typename T::UJ U;
+  for (int i = 0; i < T::m; ++i) U(i) = Jet<double, N>(u(i));
+  for (int j = 0; j < order; ++j) taylor_step<Model, N>(model, X, U, j);
+}
+
+/// Constrained flow. Inputs: x0, G0 = G(x0), the LU factors of D̃_p(x0) (s0 × s0, rows in
+/// elimination order, columns the pivot inputs), v1(i, k) = k-th normalized coefficient of v₁,i(t)
+/// (i over independent rows), the free input values w (held constant), ku = highest U coefficient
+/// to determine, and `order` = highest X coefficient to fill. Outputs X and U (U_k = 0 for k > ku
+/// apart from the constant free part).
+template <typename Model, int N, typename LU, typename V1>
+void constrained_flow(const Model& model, const Elimination<Model::m>& E, const models::Vec<double, Model::n>& x0,
+                      const models::Mat<double, Model::n, Model::m>& G0, const LU& Dp_lu, const V1& v1,
+                      const models::Vec<double, Model::m>& w, int ku, int order,
+                      typename FlowTypes<Model, N>::XJ& X, typename FlowTypes<Model, N>::UJ& U) {
+  using T = FlowTypes<Model, N>;
+  constexpr int m = T::m;
+  seed_state<Model, N>(x0, X);
+  for (int i = 0; i < m; ++i) U(i) = Jet<double, N>(0.0);
+  for (int f = 0; f < E.nfree; ++f) U(E.free[f]).a[0] = w(E.free[f]);
+
+  using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, m, 1>;
+  SmallVec rhs(E.s0), du(E.s0);
+  int filled = 0;  // X_0 … X_filled are final
+  for (int k = 0; k <= ku; ++k) {
+    // Provisional propagation with the pivot part of U_k at zero, far enough to see it.
+    const int reach = std::min(k + E.rmax, N);
+    for (int j = k; j < reach; ++j) taylor_step<Model, N>(model, X, U, j);
+    const typename T::YJ Y = model.h(X);
+    for (int a = 0; a < E.s0; ++a) {
+      const int i = E.rows[a], r = E.r[a];
+      // (r+k)!/k! · y_[r+k] must equal v₁_[k]; slope in U_k is D̃ (exactly).
+      const double scale = factorial(r + k) / factorial(k);
+      rhs(a) = v1(a, k) - scale * Y(i).a[r + k];
+    }
+    du = Dp_lu.solve(rhs);
+    const double inv = 1.0 / static_cast<double>(k + 1);
+    for (int a = 0; a < E.s0; ++a) {
+      const int p = E.pivots[a];
+      U(p).a[k] = du(a);
+      for (int i = 0; i < T::n; ++i) X(i).a[k + 1] += G0(i, p) * du(a) * inv;  // exact correction
+    }
+    filled = k + 1;
+  }
+  // Remaining coefficients with the inputs now fixed.
+  for (int j = filled; j < order; ++j) taylor_step<Model, N>(model, X, U, j);
+}
+
+}  // namespace qsf
