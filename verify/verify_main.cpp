@@ -1,12 +1,178 @@
-// verify: not implemented yet (see the open issue). Prints --help, and otherwise says so and exits 2.
+// verify — CVODE closed-loop verification of a QSF controller (README "verify").
+#include "models/car.hpp"
+#include "models/sls.hpp"
+#include "qsf/qsfa.hpp"
+#include "verify/run.hpp"
+#include "verify/structure_report.hpp"
+
 #include <CLI/CLI.hpp>
 
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 
+namespace {
+
+using verify::InputError;
+
+std::pair<std::string, double> parse_param(const std::string& s) {
+  const auto eq = s.find('=');
+  if (eq == std::string::npos || eq == 0) throw InputError("--param '" + s + "': expected NAME=VALUE");
+  const std::string name = s.substr(0, eq), val = s.substr(eq + 1);
+  try {
+    std::size_t used = 0;
+    const double v = std::stod(val, &used);
+    if (used != val.size()) throw std::invalid_argument("trailing");
+    return {name, v};
+  } catch (const std::exception&) {
+    throw InputError("--param '" + s + "': value '" + val + "' is not a number");
+  }
+}
+
+verify::Scenario resolve_scenario(const std::string& model, const std::string& spec) {
+  if (spec.size() > 5 && spec.substr(spec.size() - 5) == ".json") {
+    verify::Scenario s = verify::load_scenario_file(spec);
+    if (s.model != model)
+      throw InputError(spec + ": field 'model': scenario is for model '" + s.model + "', but --model is '" + model + "'");
+    return s;
+  }
+  return verify::builtin_scenario(model, spec);
+}
+
+void print_table(const verify::RunData& r, std::ostream& os) {
+  char line[512];
+  os << "\n" << r.model << "/" << r.scenario << " (output " << r.output << ", orders";
+  for (int o : r.orders) os << " " << o;
+  os << ")  " << (r.pass ? "PASS" : "FAIL") << "\n";
+  std::snprintf(line, sizeof line, "  %-10s %14s %4s %12s  %-4s  %s\n", "check", "value", "", "limit", "", "detail");
+  os << line;
+  for (const auto& c : r.checks) {
+    std::snprintf(line, sizeof line, "  %-10s %14.6g %4s %12.6g  %-4s  %s\n", c.name.c_str(), c.value, c.relation.c_str(),
+                  c.limit, c.pass ? "ok" : "FAIL", c.detail.c_str());
+    os << line;
+  }
+  std::snprintf(line, sizeof line, "  solver %s rtol %.1e atol %.1e: %ld steps, %ld RHS evaluations, %.3f s wall (%.2f us/RHS)\n",
+                r.solver.method.c_str(), r.solver.rtol, r.solver.atol, r.solver.steps, r.solver.rhs_evals, r.solver.wall_s,
+                r.solver.rhs_evals > 0 ? 1e6 * r.solver.wall_s / static_cast<double>(r.solver.rhs_evals) : 0.0);
+  os << line;
+}
+
+template <typename Model>
+int analyze_and_print(const Model& model, bool json) {
+  const qsf::Structure S = qsf::analyze(model);
+  if (json)
+    std::cout << verify::structure_json(S).dump(2) << "\n";
+  else
+    verify::print_structure(S, std::cout);
+  return S.supported ? 0 : 1;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
-  CLI::App app{"qsfv verify — not available yet in this version"};
-  app.allow_extras();
-  CLI11_PARSE(app, argc, argv);
-  std::cerr << "verify: not available yet in this version of qsfv\n";
-  return 2;
+  CLI::App app{
+      "qsfv verify: integrate a QSF closed loop with CVODE and check exact linearization, decay, tracking,\n"
+      "input realizability, domain margins and (SLS) the energy balance. Writes DIR/<model>-<scenario>.h5\n"
+      "(qsfv-run/1) and .json per scenario. Exit 0: all checks pass; 1: a check failed; 2: bad input."};
+  std::string model;
+  std::vector<std::string> scenarios, params;
+  std::string gains_file, out_dir = "qsfv-out", method, output;
+  double rtol = 0, atol = 0;
+  bool quiet = false, analyze = false, json = false, list = false;
+  app.add_option("--model", model, "car | sls")->required()->check(CLI::IsMember({"car", "sls"}));
+  app.add_option("--scenario", scenarios,
+                 "built-in scenario name or FILE.json (repeatable; default: car thesis-circle; sls stabilize figure8)");
+  app.add_option("--gains", gains_file, "poles file (qsfv-gains/1, as written by gain_opt) overriding the scenario's");
+  app.add_option("--rtol", rtol, "CVODE relative tolerance (default: scenario's, 1e-10)")->check(CLI::PositiveNumber);
+  app.add_option("--atol", atol, "CVODE absolute tolerance (default: scenario's, 1e-12)")->check(CLI::PositiveNumber);
+  app.add_option("--method", method, "adams | bdf (default: scenario's, adams)")->check(CLI::IsMember({"adams", "bdf"}));
+  app.add_option("--out", out_dir, "output directory")->capture_default_str();
+  app.add_option("--output", output, "SLS output: centre (centre of oscillation, default) | load")
+      ->check(CLI::IsMember({"centre", "center", "load"}));
+  app.add_option("--param", params, "model parameter NAME=VALUE (repeatable), e.g. --param m_C=0");
+  app.add_flag("--quiet", quiet, "no table on stdout (the JSON summary is still written)");
+  app.add_flag("--analyze", analyze, "print the QSFA structure analysis and exit");
+  app.add_flag("--json", json, "with --analyze: print it as JSON");
+  app.add_flag("--list", list, "list the built-in scenarios of the model and exit");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+
+  try {
+    if (list) {
+      for (const auto& n : verify::builtin_scenario_names(model)) {
+        const auto s = verify::builtin_scenario(model, n);
+        std::cout << n << "  " << s.description << "\n";
+      }
+      return 0;
+    }
+    std::map<std::string, double> pmap;
+    for (const auto& p : params) pmap.insert(parse_param(p));
+    if (analyze) {
+      if (model == "car") {
+        models::KinematicCar c;
+        for (const auto& [k, v] : pmap) c = c.with_param(k, v);
+        return analyze_and_print(c, json);
+      }
+      models::SlungLoad s;
+      for (const auto& [k, v] : pmap) s = s.with_param(k, v);
+      if (!output.empty()) s = s.with_output(models::sls_output_from_string(output));
+      return analyze_and_print(s, json);
+    }
+
+    if (scenarios.empty()) scenarios = verify::default_scenario_names(model);
+    std::vector<verify::Scenario> list_sc;
+    for (const auto& s : scenarios) list_sc.push_back(resolve_scenario(model, s));
+    verify::RunOptions opt;
+    if (rtol > 0) opt.rtol = rtol;
+    if (atol > 0) opt.atol = atol;
+    if (!method.empty()) opt.method = method;
+    if (!output.empty()) opt.output = output == "center" ? "centre" : output;
+    opt.params = pmap;
+    opt.progress = !quiet;
+    if (!gains_file.empty()) {
+      const auto g = verify::load_gains_file(gains_file);
+      if (g.model != model) throw InputError(gains_file + ": field 'model': gains are for '" + g.model + "', not '" + model + "'");
+      opt.poles = g.poles;
+    }
+
+    // Run everything first, so that bad input leaves no files behind.
+    std::vector<verify::RunData> runs;
+    for (const auto& sc : list_sc) runs.push_back(verify::run_scenario(sc, opt));
+
+    std::filesystem::create_directories(out_dir);
+    bool all = true;
+    nlohmann::json all_json = nlohmann::json::array();
+    for (const auto& r : runs) {
+      const std::string base = out_dir + "/" + r.model + "-" + r.scenario;
+      verify::write_run_h5(r, base + ".h5");
+      const nlohmann::json j = verify::run_summary_json(r);
+      {
+        const std::string tmp = base + ".json.tmp";
+        std::ofstream f(tmp);
+        f << j.dump(2) << "\n";
+        f.close();
+        std::filesystem::rename(tmp, base + ".json");
+      }
+      all_json.push_back(j);
+      if (!quiet) print_table(r, std::cout);
+      all = all && r.pass;
+    }
+    if (!quiet) std::cout << "\nwrote " << runs.size() << " run(s) to " << out_dir << "/  — " << (all ? "all checks pass" : "SOME CHECKS FAILED") << "\n";
+    if (quiet) std::cout << all_json.dump(2) << "\n";
+    return all ? 0 : 1;
+  } catch (const InputError& e) {
+    std::cerr << "verify: error: " << e.what() << "\n";
+    return 2;
+  } catch (const models::ParamError& e) {
+    std::cerr << "verify: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "verify: internal error: " << e.what() << "\n";
+    return 3;
+  }
 }

@@ -1,0 +1,853 @@
+// tests/qsf_evaluator_test.cpp — the exact QSF evaluator (qsf/evaluator.hpp) against truths it
+// does not compute itself.
+//
+//  * Car: u equals the thesis's closed form (5.17), (5.18) (checked in MODEL-NOTES), with every
+//    δ computed here by hand from the error recursion and the car's kinematics in closed form.
+//  * SLS (centre / load output, m_C > 0 / m_C = 0): the defining property of the QSF at t = 0,
+//    checked with a closed-loop Taylor series built in this file (see "Why this check is
+//    independent and complete" below), and along whole closed-loop trajectories: integrated
+//    numerically, the tracking errors must follow z̃(t) = exp(A_cl t) z̃(0) exactly.
+//  * Singular and out-of-chart states give the documented QsfError kinds, never NaN.
+//
+// Why this check is independent and complete (SLS, t = 0):
+//   Along the true closed loop the input u(t) is a function of time, and the evaluator is
+//   double-only, so its Taylor coefficients cannot be obtained by evaluating it on jets. What the
+//   defining property needs at t = 0 is less than that:
+//   (a) the independent outputs' ỹ_i^(r_i)(0) only see u(0): a Taylor step with the *constant*
+//       input u(0) from the evaluator must give v₁,i(0) = y_d,i^(r_i) + K_i z̃_i, with z̃_i taken
+//       from the drift (derivatives below r_i do not see u) — nothing of the evaluator is reused;
+//   (b) the dependent outputs' derivatives ŷ^(k), k < ρ, and ŷ^(ρ)(0) depend on the pivot inputs'
+//       Taylor coefficients (which the closed loop fixes through ỹ^(r)(t) ≡ v₁(t), i.e.
+//       ỹ^(r+k)(0) = v₁^(k)(0) with v₁^(k) = y_d^(r+k) + K A^k z̃ by the error recursion) and on
+//       the free inputs. By the definition of r⟨1⟩, ŷ^(k) for k < ρ does not depend on the free
+//       inputs or any of their derivatives, so ŷ^(ρ) sees only their value at t = 0 (each further
+//       derivative of w would need one more differentiation). So: hold the free inputs at the
+//       evaluator's u(0), solve the pivot coefficients U_0 … U_Ku here (own code: full-order
+//       jets, Jacobian by unit perturbation, no truncated stepping, no correction trick), and
+//       then z̃ (all chains) and ŷ^(ρ)(0) follow from this closed-loop series. They must equal
+//       the evaluator's z̃ and v₂ = y_d^(ρ) + K z̃, and the solved U_0 must equal the evaluator's u.
+//       That ŷ^(ρ)(0) indeed ignores the free inputs' derivatives is checked too (random U_1, U_2
+//       of the free inputs leave it unchanged), and a perturbed free input must break the check.
+//   The trajectory test covers what the t = 0 argument cannot: along a numerically integrated
+//   closed loop (RK4, step checked by halving) the whole error vector — measured outputs and
+//   the evaluator's z̃(t) at the integrated states — must follow the linear design exactly. A
+//   1e-5 error in one input raises that residual by orders of magnitude (checked).
+#include "models/car.hpp"
+#include "models/sls.hpp"
+#include "qsf/evaluator.hpp"
+#include "qsf/gains.hpp"
+#include "qsf/qsfa.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <complex>
+#include <limits>
+#include <numbers>
+#include <optional>
+#include <cstdio>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace {
+
+using models::KinematicCar;
+using models::SlsOutput;
+using models::SlungLoad;
+using CarEval = qsf::QsfEvaluator<KinematicCar, 3>;
+using SlsEval = qsf::QsfEvaluator<SlungLoad, 6>;
+
+constexpr double kPi = std::numbers::pi;
+
+double fact(int k) {
+  double f = 1;
+  for (int i = 2; i <= k; ++i) f *= i;
+  return f;
+}
+
+/// Chain gains for the given orders from distinct poles −1, −1.35, −1.7, … (a complex pair
+/// −1.1 ± 0.6i first for chains of order ≥ 3).
+std::vector<Eigen::VectorXd> design_gains(const std::vector<int>& orders, double speed = 1.0) {
+  std::vector<Eigen::VectorXd> g;
+  for (int r : orders) {
+    qsf::ChainPoles p;
+    if (r >= 3) {
+      p.push_back(speed * std::complex<double>(-1.1, 0.6));
+      p.push_back(speed * std::complex<double>(-1.1, -0.6));
+    }
+    for (int j = 0; static_cast<int>(p.size()) < r; ++j) p.push_back(speed * (-1.0 - 0.35 * j));
+    g.push_back(qsf::chain_gains(p));
+  }
+  return g;
+}
+
+std::string rel_str(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3e", x);
+  return buf;
+}
+
+// ============================================================================================
+// Car: closed form (5.17), (5.18)
+// ============================================================================================
+
+struct CarTruth {
+  double d1, d1dot, d1ddot, d2;  // δ₁, δ̇₁, δ̈₁, δ₂
+  double e1, e2, e2dot, e2ddot;
+  double v, gphi;
+  double gphi_scale;  // Σ |terms| / |denominator| of (5.18)
+  double B;           // ∂ y2''' / ∂γ_φ = δ₁² / (l c_θ³ c_φ²)
+};
+
+/// Everything by hand: the error recursion of y1 (ė1 = k e1 along the closed loop, ẏ1 = δ₁) and
+/// the kinematics ẏ2 = δ₁ tan θ, ÿ2 = δ̇₁ tan θ + δ₁ θ̇ / cos²θ, θ̇ = v tan φ / l.
+CarTruth car_truth(double l, const Eigen::Vector4d& x, const CarEval::RefDerivs& yd, double k1, const Eigen::Vector3d& K2) {
+  CarTruth c;
+  const double th = x(2), ph = x(3);
+  const double ct = std::cos(th), st = std::sin(th), cp = std::cos(ph), sp = std::sin(ph);
+  c.e1 = x(0) - yd(0, 0);
+  c.d1 = yd(0, 1) + k1 * c.e1;
+  const double e1dot = c.d1 - yd(0, 1);  // ẏ1 = δ₁
+  c.d1dot = yd(0, 2) + k1 * e1dot;
+  const double e1ddot = c.d1dot - yd(0, 2);  // ÿ1 = δ̇₁
+  c.d1ddot = yd(0, 3) + k1 * e1ddot;
+  c.v = c.d1 / ct;
+  const double thdot = c.v * std::tan(ph) / l;
+  c.e2 = x(1) - yd(1, 0);
+  c.e2dot = c.d1 * std::tan(th) - yd(1, 1);
+  c.e2ddot = c.d1dot * std::tan(th) + c.d1 * thdot / (ct * ct) - yd(1, 2);
+  c.d2 = yd(1, 3) + K2(0) * c.e2 + K2(1) * c.e2dot + K2(2) * c.e2ddot;
+  const double d1 = c.d1, d1d = c.d1dot, d1dd = c.d1ddot, d2 = c.d2;
+  const double t[5] = {d2 * l * l * cp * cp * std::pow(ct, 5), -d1dd * st * l * l * cp * cp * std::pow(ct, 4),
+                       -3 * ct * ct * sp * cp * l * d1 * d1d, 3 * cp * cp * st * d1 * d1 * d1, -3 * d1 * d1 * d1 * st};
+  const double den = l * d1 * d1 * ct * ct;
+  c.gphi = (t[0] + t[1] + t[2] + t[3] + t[4]) / den;
+  c.gphi_scale = (std::abs(t[0]) + std::abs(t[1]) + std::abs(t[2]) + std::abs(t[3]) + std::abs(t[4])) / std::abs(den);
+  c.B = d1 * d1 / (l * ct * ct * ct * cp * cp);
+  return c;
+}
+
+TEST(QsfEvaluatorCar, MatchesThesisClosedForm) {
+  std::mt19937_64 rng(2026);
+  std::uniform_real_distribution<double> pos(-5, 5), ang(-1.35, 1.35), steer(-1.3, 1.3), ref(-2, 2), gain(-3, -0.2);
+  double worst_v = 0, worst_g = 0, worst_g_terms = 0, worst_z = 0, worst_D = 0;
+  int checked = 0;
+  for (double l : {1.0, 2.5}) {
+    const KinematicCar car(l);
+    const qsf::Structure S = qsf::analyze(car);
+    ASSERT_TRUE(S.supported) << S.diagnostic;
+    for (int gset = 0; gset < 4; ++gset) {
+      const double k1 = gain(rng);
+      const Eigen::Vector3d K2(gain(rng), gain(rng), gain(rng));  // any gains: (5.18) is algebraic in δ₂
+      const CarEval ev(car, S, {Eigen::VectorXd::Constant(1, k1), Eigen::VectorXd(K2)});
+      for (int trial = 0; trial < 150; ++trial) {
+        Eigen::Vector4d x(pos(rng), pos(rng), ang(rng), steer(rng));
+        CarEval::RefDerivs yd;
+        for (int i = 0; i < 2; ++i)
+          for (int k = 0; k < CarEval::kRefCols; ++k) yd(i, k) = ref(rng);
+        const CarTruth c = car_truth(l, x, yd, k1, K2);
+        if (std::abs(c.d1) < 0.05) continue;  // near the singular set δ₁ = 0: tested separately
+        CarEval::Result out;
+        ASSERT_NO_THROW(ev.evaluate(x, yd, out)) << "x = " << x.transpose();
+        // u against (5.17), (5.18)
+        const double ev_ = std::abs(out.u(0) - c.v) / std::abs(c.v);
+        const double eg = std::abs(out.u(1) - c.gphi) / std::abs(c.gphi);
+        const double eg_terms = std::abs(out.u(1) - c.gphi) / c.gphi_scale;
+        worst_v = std::max(worst_v, ev_);
+        worst_g = std::max(worst_g, eg);
+        worst_g_terms = std::max(worst_g_terms, eg_terms);
+        EXPECT_LT(ev_, 1e-10) << "l=" << l << " x=" << x.transpose();
+        EXPECT_LT(eg, 1e-10) << "l=" << l << " x=" << x.transpose() << " gphi=" << c.gphi << " got " << out.u(1);
+        // z̃ = [e1, e2, ė2, ë2], v₁^(k) = [δ₁, δ̇₁, δ̈₁], v₂ = δ₂
+        ASSERT_EQ(out.nz, 4);
+        const double zt[4] = {c.e1, c.e2, c.e2dot, c.e2ddot};
+        for (int i = 0; i < 4; ++i) {
+          const double e = std::abs(out.z(i) - zt[i]) / std::max(1.0, std::abs(zt[i]));
+          worst_z = std::max(worst_z, e);
+          EXPECT_LT(e, 1e-11) << "z(" << i << ")";
+        }
+        const double v1t[3] = {c.d1, c.d1dot, c.d1ddot};
+        for (int k = 0; k < 3; ++k) EXPECT_NEAR(out.v1(0, k), v1t[k], 1e-12 * std::max(1.0, std::abs(v1t[k])));
+        EXPECT_NEAR(out.v2(0), c.d2, 1e-11 * std::max(1.0, std::abs(c.d2)));
+        // D° = [[cos θ, 0], [0, δ₁² / (l c_θ³ c_φ²)]] in (pivot v, free γ_φ) columns
+        const double eD = std::max({std::abs(out.D(0, 0) - std::cos(x(2))), std::abs(out.D(0, 1)), std::abs(out.D(1, 0)),
+                                    std::abs(out.D(1, 1) - c.B) / std::abs(c.B)});
+        worst_D = std::max(worst_D, eD);
+        EXPECT_LT(eD, 1e-10);
+        EXPECT_NEAR(out.sigma_min, std::min(std::abs(std::cos(x(2))), std::abs(c.B)), 1e-10 * std::abs(c.B) + 1e-14);
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GE(checked, 1000);
+  RecordProperty("states_checked", checked);
+  RecordProperty("worst_rel_v", rel_str(worst_v));
+  RecordProperty("worst_rel_gamma_phi", rel_str(worst_g));
+  RecordProperty("worst_gamma_phi_vs_term_size", rel_str(worst_g_terms));
+  RecordProperty("worst_rel_z", rel_str(worst_z));
+  RecordProperty("worst_D", rel_str(worst_D));
+  std::printf("[car closed form] states=%d worst rel: v %.2e, gamma_phi %.2e (vs term size %.2e), z %.2e, D %.2e\n", checked,
+              worst_v, worst_g, worst_g_terms, worst_z, worst_D);
+}
+
+// ============================================================================================
+// The closed-loop Taylor series at t = 0, built independently (see the file comment)
+// ============================================================================================
+
+template <typename Model, int NJ>
+struct IndependentSeries {
+  static constexpr int n = Model::n, m = Model::m;
+  using J = qsf::Jet<double, NJ>;
+  using XJ = models::Vec<J, n>;
+  using UJ = models::Vec<J, m>;
+  using YJ = models::Vec<J, m>;
+  using VecN = models::Vec<double, n>;
+  using VecM = models::Vec<double, m>;
+
+  const Model& model;
+  const qsf::Structure& S;
+  const std::vector<Eigen::VectorXd>& gains;
+
+  /// X_0 = x, X_{j+1} = [f(X) + G(X) U]_j / (j + 1), full-order jets, j < order.
+  XJ propagate(const VecN& x, const UJ& U, int order) const {
+    XJ X;
+    for (int i = 0; i < n; ++i) X(i) = J(x(i));
+    for (int j = 0; j < order; ++j) {
+      const XJ dx = model.f(X) + model.G(X) * U;
+      for (int i = 0; i < n; ++i) X(i)[j + 1] = dx(i)[j] / static_cast<double>(j + 1);
+    }
+    return X;
+  }
+
+  /// Error derivatives e^(j), j = 0 … jmax, of a chain with gains K from e^(0..r−1) = z:
+  /// e^(j) = Σ_c K_c e^(j − r + c) for j ≥ r (e^(r) = K z̃ differentiated along the closed loop).
+  static std::vector<double> error_sequence(const Eigen::VectorXd& K, const std::vector<double>& z, int jmax) {
+    const int r = static_cast<int>(K.size());
+    std::vector<double> e(std::max(jmax + 1, r), 0.0);
+    for (int j = 0; j < r; ++j) e[j] = z[j];
+    for (int j = r; j <= jmax; ++j) {
+      double s = 0;
+      for (int c = 0; c < r; ++c) s += K(c) * e[j - r + c];
+      e[j] = s;
+    }
+    return e;
+  }
+
+  struct Series {
+    XJ X;
+    UJ U;
+    YJ Y;
+    std::vector<std::vector<double>> z;   ///< z̃_i = [e_i … e_i^(ρ_i−1)] from the series
+    std::vector<std::vector<double>> v1;  ///< v₁^(k) per independent row, k = 0 … NJ
+    double max_resid = 0;                 ///< of ỹ^(r+k) = v₁^(k), relative
+  };
+
+  /// Free inputs: U_f(t) = w_f + Σ_k extra(f, k) t^k (extra for the "derivatives are irrelevant" check).
+  Series closed_loop(const VecN& x, const Eigen::MatrixXd& yd, const VecM& w, const Eigen::MatrixXd* free_extra = nullptr) const {
+    Series s;
+    const int s0 = S.s0;
+    int rmax = 0;
+    for (int i : S.independent) rmax = std::max(rmax, S.r0[i]);
+    const int ku = S.input_coefficients_needed();
+    // z̃ of the independent rows from the drift (derivatives below r⟨0⟩ do not see u).
+    UJ U0;
+    for (int j = 0; j < m; ++j) U0(j) = J(0.0);
+    const YJ Yd = model.h(propagate(x, U0, rmax));
+    s.v1.assign(s0, {});
+    for (int a = 0; a < s0; ++a) {
+      const int i = S.independent[a], r = S.r0[i];
+      std::vector<double> z(r);
+      for (int k = 0; k < r; ++k) z[k] = fact(k) * Yd(i)[k] - yd(i, k);
+      const std::vector<double> e = error_sequence(gains[i], z, r + NJ);
+      s.v1[a].resize(NJ + 1);
+      for (int k = 0; k <= NJ; ++k) s.v1[a][k] = yd(i, r + k) + e[r + k];
+    }
+    // Input series: free inputs fixed, pivot coefficients solved one order at a time.
+    UJ U;
+    for (int j = 0; j < m; ++j) U(j) = J(0.0);
+    for (int f : S.free_inputs) {
+      U(f)[0] = w(f);
+      if (free_extra)
+        for (int k = 1; k <= NJ; ++k) U(f)[k] = (*free_extra)(f, k);
+    }
+    auto residual = [&](const UJ& Ut, int k) {
+      const YJ Y = model.h(propagate(x, Ut, std::min(NJ, rmax + k)));
+      Eigen::VectorXd R(s0);
+      for (int a = 0; a < s0; ++a) {
+        const int i = S.independent[a], r = S.r0[i];
+        R(a) = fact(r + k) * Y(i)[r + k] - s.v1[a][k];
+      }
+      return R;
+    };
+    for (int k = 0; k <= ku; ++k) {
+      const Eigen::VectorXd R0 = residual(U, k);
+      Eigen::MatrixXd Jac(s0, s0);
+      for (int b = 0; b < s0; ++b) {
+        UJ Ub = U;
+        Ub(S.pivot_inputs[b])[k] += 1.0;
+        Jac.col(b) = residual(Ub, k) - R0;  // exact: ỹ^(r+k) is affine in U_k
+      }
+      const Eigen::VectorXd du = Jac.fullPivLu().solve(-R0);
+      for (int b = 0; b < s0; ++b) U(S.pivot_inputs[b])[k] += du(b);
+      const Eigen::VectorXd R1 = residual(U, k);
+      for (int a = 0; a < s0; ++a)
+        s.max_resid = std::max(s.max_resid, std::abs(R1(a)) / std::max(1.0, std::abs(s.v1[a][k])));
+    }
+    s.U = U;
+    s.X = propagate(x, U, NJ);
+    s.Y = model.h(s.X);
+    s.z.assign(m, {});
+    for (int i = 0; i < m; ++i)
+      for (int k = 0; k < S.orders[i]; ++k) s.z[i].push_back(fact(k) * s.Y(i)[k] - yd(i, k));
+    return s;
+  }
+};
+
+using SlsX = models::Vec<double, 16>;
+using SlsU = models::Vec<double, 4>;
+
+SlsX random_sls_state(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> pos(-3, 3), ang(-0.9, 0.9), yaw(-3.1, 3.1), vel(-2, 2), rate(-1.5, 1.5);
+  SlsX x;
+  for (int i = 0; i < 3; ++i) x(i) = pos(rng);
+  for (int i = 3; i < 7; ++i) x(i) = ang(rng);
+  x(7) = yaw(rng);
+  for (int i = 8; i < 11; ++i) x(i) = vel(rng);
+  for (int i = 11; i < 16; ++i) x(i) = rate(rng);
+  return x;
+}
+
+struct SlsConfig {
+  std::string label;
+  SlungLoad model;
+  std::vector<int> orders;
+};
+std::vector<SlsConfig> sls_configs() {
+  const SlungLoad base{};
+  const SlungLoad massless = base.with_param("m_C", 0.0);
+  return {{"centre, m_C>0", base.with_output(SlsOutput::centre), {6, 6, 2, 2}},
+          {"load, m_C>0", base.with_output(SlsOutput::load), {4, 4, 2, 2}},
+          {"centre, m_C=0", massless.with_output(SlsOutput::centre), {6, 6, 2, 2}},
+          {"load, m_C=0", massless.with_output(SlsOutput::load), {6, 6, 2, 2}}};
+}
+
+TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
+  std::mt19937_64 rng(77);
+  std::uniform_real_distribution<double> ref(-1, 1), extra(-3, 3);
+  for (const SlsConfig& cfg : sls_configs()) {
+    SCOPED_TRACE(cfg.label);
+    const qsf::Structure S = qsf::analyze(cfg.model);
+    ASSERT_TRUE(S.supported) << S.diagnostic;
+    ASSERT_EQ(S.orders, cfg.orders);
+    const std::vector<Eigen::VectorXd> gains = design_gains(S.orders);
+    const SlsEval ev(cfg.model, S, gains);
+    const IndependentSeries<SlungLoad, 6> ind{cfg.model, S, gains};
+    double w_a = 0, w_u = 0, w_z = 0, w_v1 = 0, w_top = 0, w_top_v2 = 0, w_deriv = 0, w_solve = 0, min_detect = 1e300;
+    int ok = 0, singular = 0, tries = 0;
+    while (ok < 220 && tries < 2000) {
+      ++tries;
+      const SlsX x = random_sls_state(rng);
+      SlsEval::RefDerivs yd;
+      for (int i = 0; i < 4; ++i)
+        for (int k = 0; k < SlsEval::kRefCols; ++k) yd(i, k) = ref(rng) * (k == 0 ? 3.0 : 1.0);
+      SlsEval::Result out;
+      try {
+        ev.evaluate(x, yd, out);
+      } catch (const qsf::QsfError& e) {
+        ++singular;  // random states may come close to the singular set; counted, not hidden
+        continue;
+      }
+      if (out.condition > 1e8) {  // too close to singular for a 1e-9 comparison
+        ++singular;
+        continue;
+      }
+      ++ok;
+      const Eigen::MatrixXd ydm = yd;
+      // (a) constant input u(0): ỹ^(r)(0) = v₁(0), z̃ of the independent rows from the drift.
+      {
+        typename IndependentSeries<SlungLoad, 6>::UJ Uc;
+        for (int j = 0; j < 4; ++j) Uc(j) = qsf::Jet<double, 6>(out.u(j));
+        const auto Yc = cfg.model.h(ind.propagate(x, Uc, 2));
+        const auto Yd = cfg.model.h(ind.propagate(x, SlsU::Zero().cast<qsf::Jet<double, 6>>(), 2));
+        for (int i : S.independent) {
+          const double z0 = Yd(i)[0] - yd(i, 0), z1 = Yd(i)[1] - yd(i, 1);
+          const double v1 = yd(i, 2) + gains[i](0) * z0 + gains[i](1) * z1;
+          const double got = 2.0 * Yc(i)[2];
+          const double e = std::abs(got - v1) / std::max({1.0, std::abs(v1)});
+          w_a = std::max(w_a, e);
+          EXPECT_LT(e, 1e-9) << "output " << i;
+        }
+      }
+      // (b) the closed-loop series with the free inputs held at the evaluator's values.
+      const auto s = ind.closed_loop(x, ydm, out.u);
+      w_solve = std::max(w_solve, s.max_resid);
+      for (int j = 0; j < 4; ++j) {
+        const double e = std::abs(s.U(j)[0] - out.u(j)) / std::max(1.0, std::abs(out.u(j)));
+        w_u = std::max(w_u, e);
+        EXPECT_LT(e, 1e-9) << "u(" << j << "): independent " << s.U(j)[0] << " evaluator " << out.u(j);
+      }
+      int off = 0;
+      for (int i = 0; i < 4; ++i) {
+        for (int k = 0; k < S.orders[i]; ++k) {
+          const double e = std::abs(out.z(off + k) - s.z[i][k]) / std::max(1.0, std::abs(s.z[i][k]));
+          w_z = std::max(w_z, e);
+          EXPECT_LT(e, 1e-9) << "z of output " << i << " derivative " << k;
+        }
+        off += S.orders[i];
+      }
+      for (int a = 0; a < S.s0; ++a)
+        for (int k = 0; k <= 6; ++k) {
+          const double e = std::abs(out.v1(a, k) - s.v1[a][k]) / std::max(1.0, std::abs(s.v1[a][k]));
+          w_v1 = std::max(w_v1, e);
+          EXPECT_LT(e, 1e-9) << "v1 row " << a << " k " << k;
+        }
+      // The defining property of the dependent rows: ŷ^(ρ)(0) = v₂ = y_d^(ρ) + K z̃ (z̃ from the series).
+      for (std::size_t a = 0; a < S.dependent.size(); ++a) {
+        const int i = S.dependent[a], r = S.orders[i];
+        double v2 = yd(i, r), v2_scale = std::abs(yd(i, r));
+        for (int k = 0; k < r; ++k) {
+          v2 += gains[i](k) * s.z[i][k];
+          v2_scale += std::abs(gains[i](k) * s.z[i][k]);
+        }
+        const double top = fact(r) * s.Y(i)[r];
+        const double e = std::abs(top - v2) / std::max(1.0, v2_scale);
+        w_top = std::max(w_top, e);
+        EXPECT_LT(e, 1e-9) << "dependent output " << i << ": y^(rho) = " << top << ", v2 = " << v2;
+        const double e2 = std::abs(out.v2(a) - v2) / std::max(1.0, v2_scale);
+        w_top_v2 = std::max(w_top_v2, e2);
+        EXPECT_LT(e2, 1e-9);
+      }
+      // ŷ^(ρ)(0) and z̃ ignore the free inputs' derivatives (the argument in the file comment).
+      if (ok <= 40) {
+        Eigen::MatrixXd ex = Eigen::MatrixXd::Zero(4, 7);
+        for (int f : S.free_inputs)
+          for (int k = 1; k <= 6; ++k) ex(f, k) = extra(rng);
+        const auto s2 = ind.closed_loop(x, ydm, out.u, &ex);
+        for (int i = 0; i < 4; ++i) {
+          const int r = S.orders[i];
+          for (int k = 0; k <= r; ++k) {
+            const double a1 = fact(k) * s.Y(i)[k], a2 = fact(k) * s2.Y(i)[k];
+            const double e = std::abs(a1 - a2) / std::max(1.0, std::abs(a1));
+            w_deriv = std::max(w_deriv, e);
+            EXPECT_LT(e, 1e-9) << "output " << i << " derivative " << k << " sees the free inputs' derivatives";
+          }
+        }
+        // Sensitivity: a free input off by 1e-6 (relative) must break the dependent property.
+        SlsU wrong = out.u;
+        wrong(S.free_inputs[0]) += 1e-6 * std::max(1.0, std::abs(out.u(S.free_inputs[0])));
+        const auto s3 = ind.closed_loop(x, ydm, wrong);
+        double worst_wrong = 0;
+        for (int i : S.dependent) {
+          const int r = S.orders[i];
+          double v2 = yd(i, r), v2_scale = std::abs(yd(i, r));
+          for (int k = 0; k < r; ++k) {
+            v2 += gains[i](k) * s3.z[i][k];
+            v2_scale += std::abs(gains[i](k) * s3.z[i][k]);
+          }
+          worst_wrong = std::max(worst_wrong, std::abs(fact(r) * s3.Y(i)[r] - v2) / std::max(1.0, v2_scale));
+        }
+        min_detect = std::min(min_detect, worst_wrong);
+      }
+    }
+    EXPECT_GE(ok, 200) << "singular or ill-conditioned: " << singular << " of " << tries;
+    EXPECT_LT(w_solve, 1e-10);
+    EXPECT_GT(min_detect, 100 * std::max(w_top, 1e-13)) << "the check would not see a 1e-6 error in a free input";
+    std::printf(
+        "[sls %s] states=%d (skipped %d) worst rel: (a) %.2e, u %.2e, z %.2e, v1 %.2e, y^(rho)=v2 %.2e, "
+        "v2 %.2e, free-derivative independence %.2e; 1e-6 free-input error shows as >= %.2e\n",
+        cfg.label.c_str(), ok, singular, w_a, w_u, w_z, w_v1, w_top, w_top_v2, w_deriv, min_detect);
+    RecordProperty(cfg.label + ": worst y^(rho) - v2", rel_str(w_top));
+    RecordProperty(cfg.label + ": worst u", rel_str(w_u));
+    RecordProperty(cfg.label + ": worst z", rel_str(w_z));
+  }
+}
+
+// The car through the same generic series (a cross-check of the machinery on a second model).
+TEST(QsfEvaluatorCar, DefiningPropertyViaIndependentSeries) {
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> pos(-5, 5), ang(-1.2, 1.2), ref(-2, 2);
+  const KinematicCar car(2.5);
+  const qsf::Structure S = qsf::analyze(car);
+  const auto gains = design_gains(S.orders);
+  const CarEval ev(car, S, gains);
+  const IndependentSeries<KinematicCar, 3> ind{car, S, gains};
+  double worst = 0;
+  int ok = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const Eigen::Vector4d x(pos(rng), pos(rng), ang(rng), ang(rng));
+    CarEval::RefDerivs yd;
+    for (int i = 0; i < 2; ++i)
+      for (int k = 0; k < CarEval::kRefCols; ++k) yd(i, k) = ref(rng);
+    CarEval::Result out;
+    try {
+      ev.evaluate(x, yd, out);
+    } catch (const qsf::QsfError&) {
+      continue;
+    }
+    if (out.condition > 1e8) continue;
+    ++ok;
+    const auto s = ind.closed_loop(x, Eigen::MatrixXd(yd), out.u);
+    for (int j = 0; j < 2; ++j) worst = std::max(worst, std::abs(s.U(j)[0] - out.u(j)) / std::max(1.0, std::abs(out.u(j))));
+    double v2 = yd(1, 3), sc = std::abs(yd(1, 3));
+    for (int k = 0; k < 3; ++k) {
+      v2 += gains[1](k) * s.z[1][k];
+      sc += std::abs(gains[1](k) * s.z[1][k]);
+    }
+    worst = std::max(worst, std::abs(6.0 * s.Y(1)[3] - v2) / std::max(1.0, sc));
+  }
+  EXPECT_GE(ok, 300);
+  EXPECT_LT(worst, 1e-9);
+  std::printf("[car series] states=%d worst %.2e\n", ok, worst);
+}
+
+// ============================================================================================
+// Along the closed loop: the error follows exp(A_cl t) z̃(0)
+// ============================================================================================
+
+/// y_d(t) = c + a sin(ω t + φ) per output, with exact derivatives of every order.
+struct Sinusoid {
+  double c, a, w, ph;
+  double d(int k, double t) const {
+    const double s = a * std::pow(w, k) * std::sin(w * t + ph + k * kPi / 2);
+    return k == 0 ? c + s : s;
+  }
+};
+/// A ramp plus a sinusoid (the car's y1 must keep moving: δ₁ ≠ 0).
+struct RampSinusoid {
+  double slope;
+  Sinusoid s;
+  double d(int k, double t) const { return s.d(k, t) + (k == 0 ? slope * t : k == 1 ? slope : 0.0); }
+};
+
+template <typename Eval, typename Ref>
+typename Eval::RefDerivs ref_at(const Ref& ref, double t) {
+  typename Eval::RefDerivs yd;
+  for (int i = 0; i < Eval::m; ++i)
+    for (int k = 0; k < Eval::kRefCols; ++k) yd(i, k) = ref[i].d(k, t);
+  return yd;
+}
+
+struct LoopCheck {
+  bool ok = true;
+  std::string why;
+  double res_y = 0;  ///< max |e_i(t) − [exp(A t) z̃0]_i| / max(1, max |prediction|)
+  double res_z = 0;  ///< same for the evaluator's z̃(t) at the integrated states, all components
+  int evaluations = 0;
+};
+
+/// RK4 of ẋ = f(x) + G(x)(u_QSF(x, y_d(t)) + bias) over [0, T] in `steps` steps.
+template <typename Eval, typename Ref>
+LoopCheck closed_loop_check(const Eval& ev, const std::vector<Eigen::VectorXd>& gains, const typename Eval::VecN& x0,
+                            const Ref& ref, double T, int steps, const typename Eval::VecM& bias) {
+  using VecN = typename Eval::VecN;
+  LoopCheck L;
+  const auto& model = ev.model();
+  typename Eval::Result out;
+  auto F = [&](const VecN& x, double t) -> VecN {
+    ev.evaluate(x, ref_at<Eval>(ref, t), out);
+    ++L.evaluations;
+    return models::rhs(model, x, typename Eval::VecM(out.u + bias));
+  };
+  const Eigen::MatrixXd A = qsf::closed_loop_matrix(gains);
+  const int nz = static_cast<int>(A.rows());
+  std::vector<int> start;
+  {
+    int off = 0;
+    for (const auto& K : gains) {
+      start.push_back(off);
+      off += static_cast<int>(K.size());
+    }
+  }
+  try {
+    ev.evaluate(x0, ref_at<Eval>(ref, 0.0), out);
+    const Eigen::VectorXd z0 = out.z.head(nz);
+    std::vector<Eigen::VectorXd> pred, zev;
+    std::vector<Eigen::VectorXd> ymeas;
+    VecN x = x0;
+    const double h = T / steps;
+    const int every = std::max(1, steps / 20);
+    for (int s = 1; s <= steps; ++s) {
+      const double t = (s - 1) * h;
+      const VecN k1 = F(x, t);
+      const VecN k2 = F(x + 0.5 * h * k1, t + 0.5 * h);
+      const VecN k3 = F(x + 0.5 * h * k2, t + 0.5 * h);
+      const VecN k4 = F(x + h * k3, t + h);
+      x += h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
+      if (s % every == 0 || s == steps) {
+        const double ts = s * h;
+        const Eigen::MatrixXd E = (A * ts).exp();
+        pred.push_back(E * z0);
+        const auto yd = ref_at<Eval>(ref, ts);
+        ev.evaluate(x, yd, out);
+        zev.push_back(out.z.head(nz));
+        const auto y = model.h(x);
+        Eigen::VectorXd e(Eval::m);
+        for (int i = 0; i < Eval::m; ++i) e(i) = y(i) - yd(i, 0);
+        ymeas.push_back(e);
+      }
+    }
+    // Scales per component over the whole trajectory.
+    Eigen::VectorXd scale = Eigen::VectorXd::Ones(nz);
+    for (const auto& p : pred) scale = scale.cwiseMax(p.cwiseAbs());
+    for (std::size_t q = 0; q < pred.size(); ++q) {
+      for (int i = 0; i < Eval::m; ++i)
+        L.res_y = std::max(L.res_y, std::abs(ymeas[q](i) - pred[q](start[i])) / scale(start[i]));
+      L.res_z = std::max(L.res_z, ((zev[q] - pred[q]).cwiseAbs().cwiseQuotient(scale)).maxCoeff());
+    }
+  } catch (const qsf::QsfError& e) {
+    L.ok = false;
+    L.why = e.what();
+  }
+  return L;
+}
+
+TEST(QsfEvaluatorSls, ClosedLoopErrorFollowsLinearDesign) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> small(-0.25, 0.25), vel(-0.5, 0.5), yaw(-1, 1);
+  const std::array<Sinusoid, 4> ref = {Sinusoid{0.1, 0.4, 0.8, 0.2}, Sinusoid{-0.2, 0.3, 0.6, 1.1},
+                                       Sinusoid{-1.0, 0.2, 1.0, 0.0}, Sinusoid{0.1, 0.3, 0.5, 0.4}};
+  for (const SlsConfig& cfg : sls_configs()) {
+    SCOPED_TRACE(cfg.label);
+    const qsf::Structure S = qsf::analyze(cfg.model);
+    ASSERT_TRUE(S.supported);
+    const auto gains = design_gains(S.orders, 1.5);
+    const SlsEval ev(cfg.model, S, gains);
+    double worst_y = 0, worst_z = 0, worst_y_half = 0, min_bias_z = 1e300, min_bias_y = 1e300;
+    int trajectories = 0;
+    for (int trial = 0; trial < 6; ++trial) {
+      // Near the reference: the initial errors are O(0.25) in positions and angles.
+      SlsX x = SlsX::Zero();
+      for (int i = 0; i < 3; ++i) x(i) = ref[i].d(0, 0) + small(rng);
+      for (int i = 3; i < 7; ++i) x(i) = small(rng);
+      x(7) = ref[3].d(0, 0) + small(rng);
+      for (int i = 8; i < 16; ++i) x(i) = vel(rng);
+      const double T = 0.6;
+      const LoopCheck a = closed_loop_check(ev, gains, x, ref, T, 240, SlsU::Zero());
+      ASSERT_TRUE(a.ok) << a.why << " x0 = " << x.transpose();
+      const LoopCheck b = closed_loop_check(ev, gains, x, ref, T, 480, SlsU::Zero());
+      ASSERT_TRUE(b.ok) << b.why;
+      worst_y = std::max(worst_y, a.res_y);
+      worst_z = std::max(worst_z, a.res_z);
+      worst_y_half = std::max({worst_y_half, b.res_y, b.res_z});
+      EXPECT_LT(a.res_y, 1e-8);
+      EXPECT_LT(a.res_z, 1e-7);
+      EXPECT_LT(b.res_y, 1e-8);
+      EXPECT_LT(b.res_z, 1e-7);
+      // A 1e-5 N m error in τ1 (a free input) must be visible far above the residual.
+      if (trial < 2) {
+        SlsU bias = SlsU::Zero();
+        bias(1) = 1e-5;
+        const LoopCheck c = closed_loop_check(ev, gains, x, ref, T, 240, bias);
+        ASSERT_TRUE(c.ok) << c.why;
+        min_bias_z = std::min(min_bias_z, c.res_z);
+        min_bias_y = std::min(min_bias_y, c.res_y);
+        EXPECT_GT(c.res_z, 100 * a.res_z);
+      }
+      ++trajectories;
+    }
+    std::printf(
+        "[sls %s closed loop] trajectories=%d, T=0.6: worst output residual %.2e, z residual %.2e (halved step: %.2e); "
+        "with a 1e-5 N m bias in tau1: output %.2e, z %.2e\n",
+        cfg.label.c_str(), trajectories, worst_y, worst_z, worst_y_half, min_bias_y, min_bias_z);
+    RecordProperty(cfg.label + ": closed-loop z residual", rel_str(worst_z));
+  }
+}
+
+TEST(QsfEvaluatorCar, ClosedLoopErrorFollowsLinearDesign) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> err(-0.3, 0.3), ang(-0.4, 0.4);
+  const std::array<RampSinusoid, 2> ref = {RampSinusoid{0.8, Sinusoid{0.0, 0.2, 0.7, 0.0}},
+                                           RampSinusoid{0.0, Sinusoid{0.2, 0.5, 0.9, 0.3}}};
+  for (double l : {1.0, 2.5}) {
+    const KinematicCar car(l);
+    const qsf::Structure S = qsf::analyze(car);
+    const auto gains = design_gains(S.orders);
+    const CarEval ev(car, S, gains);
+    double worst_y = 0, worst_z = 0, bias_z = 1e300;
+    for (int trial = 0; trial < 10; ++trial) {
+      const Eigen::Vector4d x(ref[0].d(0, 0) + err(rng), ref[1].d(0, 0) + err(rng), ang(rng), ang(rng));
+      const LoopCheck a = closed_loop_check(ev, gains, x, ref, 1.0, 400, Eigen::Vector2d::Zero());
+      ASSERT_TRUE(a.ok) << a.why << " x0 = " << x.transpose();
+      worst_y = std::max(worst_y, a.res_y);
+      worst_z = std::max(worst_z, a.res_z);
+      EXPECT_LT(a.res_y, 1e-9);
+      EXPECT_LT(a.res_z, 1e-8);
+      if (trial < 2) {
+        const LoopCheck c = closed_loop_check(ev, gains, x, ref, 1.0, 400, Eigen::Vector2d(0.0, 1e-5));
+        ASSERT_TRUE(c.ok);
+        bias_z = std::min(bias_z, c.res_z);
+        EXPECT_GT(c.res_z, 100 * a.res_z);
+      }
+    }
+    std::printf("[car l=%.1f closed loop] worst output residual %.2e, z residual %.2e; 1e-5 bias in gamma_phi: z %.2e\n", l,
+                worst_y, worst_z, bias_z);
+  }
+}
+
+// ============================================================================================
+// Singular and out-of-chart states
+// ============================================================================================
+
+/// Either a QsfError (kind returned) or a finite u; anything else fails the test.
+template <typename Eval>
+std::optional<qsf::QsfError::Kind> evaluate_kind(const Eval& ev, const typename Eval::VecN& x,
+                                                 const typename Eval::RefDerivs& yd, std::string* what = nullptr) {
+  typename Eval::Result out;
+  try {
+    ev.evaluate(x, yd, out);
+  } catch (const qsf::QsfError& e) {
+    if (what) *what = e.what();
+    return e.kind;
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "evaluate threw a non-QsfError: " << e.what() << " at x = " << x.transpose();
+    return std::nullopt;
+  }
+  for (int j = 0; j < Eval::m; ++j) EXPECT_TRUE(std::isfinite(out.u(j))) << "u(" << j << ") = " << out.u(j) << " at x = " << x.transpose();
+  EXPECT_TRUE(std::isfinite(out.sigma_min));
+  return std::nullopt;
+}
+
+bool is_singular(std::optional<qsf::QsfError::Kind> k) {
+  return k && (*k == qsf::QsfError::Kind::singular_pivot_block || *k == qsf::QsfError::Kind::singular_decoupling);
+}
+
+TEST(QsfEvaluatorErrors, SlsChartAndSingularities) {
+  const SlungLoad sls{};
+  const qsf::Structure S = qsf::analyze(sls);
+  const SlsEval ev(sls, S, design_gains(S.orders));
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> ref(-1, 1);
+  for (int trial = 0; trial < 20; ++trial) {
+    SlsX x = random_sls_state(rng);
+    SlsEval::RefDerivs yd;
+    for (int i = 0; i < 4; ++i)
+      for (int k = 0; k < SlsEval::kRefCols; ++k) yd(i, k) = ref(rng);
+    for (double sgn : {1.0, -1.0}) {
+      std::string what;
+      SlsX xt = x;
+      xt(6) = sgn * kPi / 2;  // cos θ = 0
+      auto k = evaluate_kind(ev, xt, yd, &what);
+      ASSERT_TRUE(k.has_value());
+      EXPECT_EQ(*k, qsf::QsfError::Kind::chart);
+      EXPECT_NE(what.find("cos θ = 0"), std::string::npos) << what;
+      SlsX xb = x;
+      xb(4) = sgn * kPi / 2;  // cos β = 0
+      k = evaluate_kind(ev, xb, yd, &what);
+      ASSERT_TRUE(k.has_value());
+      EXPECT_EQ(*k, qsf::QsfError::Kind::chart);
+      EXPECT_NE(what.find("cos β = 0"), std::string::npos) << what;
+      SlsX xf = x;
+      xf(5) = sgn * kPi / 2;  // φ = ±π/2: ψ no longer sees τ3, thrust horizontal
+      k = evaluate_kind(ev, xf, yd, &what);
+      EXPECT_TRUE(is_singular(k)) << "phi = pi/2 gave " << (k ? static_cast<int>(*k) : -1) << " " << what;
+    }
+  }
+}
+
+TEST(QsfEvaluatorErrors, CarSingularities) {
+  for (double l : {1.0, 2.5}) {
+    const KinematicCar car(l);
+    const qsf::Structure S = qsf::analyze(car);
+    const CarEval ev(car, S, design_gains(S.orders));
+    std::mt19937_64 rng(4);
+    std::uniform_real_distribution<double> pos(-3, 3), ang(-1.2, 1.2), ref(-1, 1);
+    for (int trial = 0; trial < 50; ++trial) {
+      Eigen::Vector4d x(pos(rng), pos(rng), ang(rng), ang(rng));
+      CarEval::RefDerivs yd;
+      for (int i = 0; i < 2; ++i)
+        for (int k = 0; k < CarEval::kRefCols; ++k) yd(i, k) = ref(rng);
+      // δ₁ = ẏ_d1 + k (y1 − y_d1) = 0 with ẏ_d1 = 0 and y1 = y_d1: the car stands still.
+      CarEval::RefDerivs y0 = yd;
+      y0(0, 1) = 0.0;
+      y0(0, 0) = x(0);
+      std::string what;
+      auto k = evaluate_kind(ev, x, y0, &what);
+      ASSERT_TRUE(k.has_value()) << "delta_1 = 0 was not reported";
+      EXPECT_EQ(*k, qsf::QsfError::Kind::singular_decoupling) << what;
+      // cos φ = 0: outside the chart (tan φ).
+      Eigen::Vector4d xp = x;
+      xp(3) = (trial % 2 ? 1 : -1) * kPi / 2;
+      k = evaluate_kind(ev, xp, yd, &what);
+      ASSERT_TRUE(k.has_value());
+      EXPECT_EQ(*k, qsf::QsfError::Kind::chart);
+      // cos θ = 0: v = δ₁ / cos θ has no solution.
+      Eigen::Vector4d xt = x;
+      xt(2) = (trial % 2 ? 1 : -1) * kPi / 2;
+      k = evaluate_kind(ev, xt, yd, &what);
+      EXPECT_TRUE(k.has_value()) << "cos theta = 0 was not reported";
+      EXPECT_NE(k.value_or(qsf::QsfError::Kind::chart), qsf::QsfError::Kind::chart);
+    }
+  }
+}
+
+TEST(QsfEvaluatorErrors, NeverNonFiniteNearSingularSets) {
+  // Approach every singular set; each evaluation must either throw a QsfError or give a finite u.
+  const std::vector<double> eps = {0.0, 1e-15, -1e-15, 1e-12, -1e-12, 1e-9, -1e-9, 1e-6, -1e-6, 1e-3, -1e-3};
+  std::mt19937_64 rng(8);
+  std::uniform_real_distribution<double> ref(-1, 1);
+  int thrown = 0, finite = 0;
+  {
+    const SlungLoad sls{};
+    const qsf::Structure S = qsf::analyze(sls);
+    const SlsEval ev(sls, S, design_gains(S.orders));
+    for (int trial = 0; trial < 6; ++trial) {
+      const SlsX x = random_sls_state(rng);
+      SlsEval::RefDerivs yd;
+      for (int i = 0; i < 4; ++i)
+        for (int k = 0; k < SlsEval::kRefCols; ++k) yd(i, k) = ref(rng);
+      for (int idx : {4, 5, 6})
+        for (double e : eps) {
+          SlsX xs = x;
+          xs(idx) = kPi / 2 + e;
+          (evaluate_kind(ev, xs, yd) ? thrown : finite)++;
+        }
+      // Free fall: v₁ of P3 equal to g removes the thrust (the rod carries no tension).
+      SlsEval::RefDerivs yf = yd;
+      SlsEval::Result out;
+      try {
+        ev.evaluate(x, yd, out);
+      } catch (const qsf::QsfError&) {
+        continue;
+      }
+      ASSERT_EQ(S.independent.at(0), 2);  // row 0 of v₁ is P3
+      for (double e : eps) {
+        // P3 chain: v₁ = y_d3'' + K z̃ → shift y_d3'' so that v₁ = g + e
+        yf(2, 2) = yd(2, 2) + (sls.g + e - out.v1(0, 0));
+        (evaluate_kind(ev, x, yf) ? thrown : finite)++;
+      }
+    }
+  }
+  {
+    const KinematicCar car(1.0);
+    const qsf::Structure S = qsf::analyze(car);
+    const CarEval ev(car, S, design_gains(S.orders));
+    for (int trial = 0; trial < 20; ++trial) {
+      const Eigen::Vector4d x(ref(rng), ref(rng), ref(rng), ref(rng));
+      CarEval::RefDerivs yd;
+      for (int i = 0; i < 2; ++i)
+        for (int k = 0; k < CarEval::kRefCols; ++k) yd(i, k) = ref(rng);
+      for (double e : eps) {
+        for (int idx : {2, 3}) {
+          Eigen::Vector4d xs = x;
+          xs(idx) = kPi / 2 + e;
+          (evaluate_kind(ev, xs, yd) ? thrown : finite)++;
+        }
+        CarEval::RefDerivs y0 = yd;  // δ₁ = e
+        y0(0, 1) = e;
+        y0(0, 0) = x(0);
+        (evaluate_kind(ev, x, y0) ? thrown : finite)++;
+      }
+    }
+  }
+  std::printf("[near singular] thrown=%d finite=%d\n", thrown, finite);
+  EXPECT_GT(thrown, 0);
+  EXPECT_GT(finite, 0);
+}
+
+}  // namespace

@@ -1,0 +1,277 @@
+#include "verify/checks.hpp"
+
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include <Eigen/QR>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+namespace verify {
+
+RowMatrix linear_prediction(const Eigen::MatrixXd& A, const Eigen::VectorXd& z0, const std::vector<double>& t) {
+  RowMatrix zl(static_cast<Eigen::Index>(t.size()), z0.size());
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    const Eigen::MatrixXd Phi = (A * t[k]).exp();  // e^{A t}: scaling and squaring, per sample
+    zl.row(static_cast<Eigen::Index>(k)) = (Phi * z0).transpose();
+  }
+  return zl;
+}
+
+namespace {
+
+/// Relative least-squares residual of ‖z‖² ≈ Q(t) e^{−2λt} for fixed λ.
+double decay_residual(const std::vector<double>& t, const std::vector<double>& n2, int deg, double lambda, double T) {
+  const int N = static_cast<int>(t.size());
+  Eigen::MatrixXd V(N, deg + 1);
+  Eigen::VectorXd b = Eigen::VectorXd::Ones(N);
+  for (int k = 0; k < N; ++k) {
+    const double w = n2[k] * std::exp(2.0 * lambda * t[k]);
+    double s = 1.0;
+    for (int d = 0; d <= deg; ++d) {
+      V(k, d) = s / w;  // (Q(t_k) − w_k)/w_k with Q in the scaled time t/T
+      s *= t[k] / T;
+    }
+  }
+  const Eigen::VectorXd c = V.colPivHouseholderQr().solve(b);
+  return (V * c - b).squaredNorm();
+}
+
+std::string fmt(double v) {
+  std::ostringstream os;
+  os.precision(6);
+  os << v;
+  return os.str();
+}
+
+double limit_of(const Scenario& sc, const std::string& model, const std::string& key) {
+  auto it = sc.limits.find(key);
+  return it != sc.limits.end() ? it->second : default_limit(model, key);
+}
+
+}  // namespace
+
+double default_limit(const std::string& model, const std::string& key) {
+  if (key == "linearity") return 1e-6;
+  if (key == "decay") return 0.05;  // relative deviation of the measured from the designed rate
+  if (key == "tracking") return 1e-3;
+  if (key == "energy") return 1e-6;
+  if (key == "phi_max") return 85.0 * M_PI / 180.0;
+  if (key == "rotor_margin") return 0.0;
+  throw InputError("no default limit '" + key + "' for model " + model);
+}
+
+double fit_decay_rate(const std::vector<double>& t, const std::vector<double>& norm2, int multiplicity,
+                      double rate_guess, double floor) {
+  std::vector<double> ts, ns;
+  if (norm2.empty() || !(norm2[0] > 0)) return std::numeric_limits<double>::quiet_NaN();
+  const double stop = norm2[0] * floor * floor;
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    if (norm2[k] < stop) break;
+    ts.push_back(t[k]);
+    ns.push_back(norm2[k]);
+  }
+  // Thin to ≤ 400 points.
+  if (ts.size() > 400) {
+    std::vector<double> a, b;
+    const double stride = static_cast<double>(ts.size() - 1) / 399.0;
+    for (int i = 0; i < 400; ++i) {
+      const auto k = static_cast<std::size_t>(std::lround(i * stride));
+      a.push_back(ts[k]);
+      b.push_back(ns[k]);
+    }
+    ts.swap(a);
+    ns.swap(b);
+  }
+  const int deg = 2 * (multiplicity - 1);
+  if (static_cast<int>(ts.size()) < deg + 3) return std::numeric_limits<double>::quiet_NaN();
+  const double T = std::max(ts.back(), 1e-12);
+  // Coarse scan in log λ (the residual need not be unimodal over a wide bracket), then golden section.
+  const double lo = std::log(0.2 * rate_guess), hi = std::log(5.0 * rate_guess);
+  const int scan = 120;
+  int best = 0;
+  double fbest = std::numeric_limits<double>::infinity();
+  for (int i = 0; i <= scan; ++i) {
+    const double f = decay_residual(ts, ns, deg, std::exp(lo + (hi - lo) * i / scan), T);
+    if (f < fbest) fbest = f, best = i;
+  }
+  double a = lo + (hi - lo) * std::max(0, best - 1) / scan, b = lo + (hi - lo) * std::min(scan, best + 1) / scan;
+  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+  double c = b - g * (b - a), d = a + g * (b - a);
+  double fc = decay_residual(ts, ns, deg, std::exp(c), T), fd = decay_residual(ts, ns, deg, std::exp(d), T);
+  for (int it = 0; it < 100 && b - a > 1e-12; ++it) {
+    if (fc < fd) {
+      b = d, d = c, fd = fc, c = b - g * (b - a), fc = decay_residual(ts, ns, deg, std::exp(c), T);
+    } else {
+      a = c, c = d, fc = fd, d = a + g * (b - a), fd = decay_residual(ts, ns, deg, std::exp(d), T);
+    }
+  }
+  return std::exp(0.5 * (a + b));
+}
+
+void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>* energy) {
+  run.checks.clear();
+  const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
+  const int m = static_cast<int>(run.orders.size());
+
+  // completion
+  {
+    CheckResult c{"completed", run.t_end, sc.duration, ">=", run.completed, "", nlohmann::json::object()};
+    c.detail = run.completed ? "reached t = " + fmt(sc.duration) + " s" : run.stop_reason;
+    run.checks.push_back(c);
+  }
+  // linearity
+  {
+    const double z0 = run.z.row(0).cwiseAbs().maxCoeff();
+    double worst = 0, tw = 0;
+    for (Eigen::Index k = 0; k < N; ++k) {
+      const double d = (run.z.row(k) - run.z_lin.row(k)).cwiseAbs().maxCoeff();
+      if (d > worst) worst = d, tw = run.t[k];
+    }
+    const double v = worst / std::max(1.0, z0);
+    CheckResult c{"linearity", v, limit_of(sc, run.model, "linearity"), "<=", false, "", nlohmann::json::object()};
+    c.pass = v <= c.limit;
+    c.detail = "max |z - exp(Acl t) z0|_inf / max(1, |z0|_inf) at t = " + fmt(tw) + " s";
+    run.checks.push_back(c);
+  }
+  // decay, per chain, and time to 2 %
+  {
+    double measured = std::numeric_limits<double>::infinity(), designed = std::numeric_limits<double>::infinity();
+    nlohmann::json per = nlohmann::json::array();
+    for (int i = 0, off = 0; i < m; off += run.orders[i], ++i) {
+      std::vector<double> n2(N);
+      for (Eigen::Index k = 0; k < N; ++k) n2[k] = run.z.row(k).segment(off, run.orders[i]).squaredNorm();
+      double lam = std::numeric_limits<double>::infinity();
+      int mult = 0;
+      for (const auto& p : run.poles[i]) lam = std::min(lam, -p.real());
+      for (const auto& p : run.poles[i])
+        if (std::abs(-p.real() - lam) < 1e-9 * std::max(1.0, lam)) ++mult;
+      const double total0 = run.z.row(0).squaredNorm();
+      if (!(n2[0] > 1e-20 * std::max(total0, 1e-300))) {
+        per.push_back({{"output", i}, {"designed", lam}, {"measured", nullptr}, {"note", "no initial error"}});
+        continue;
+      }
+      const double fit = fit_decay_rate(run.t, n2, mult, lam);
+      per.push_back({{"output", i}, {"designed", lam}, {"measured", std::isfinite(fit) ? nlohmann::json(fit) : nullptr}});
+      if (std::isfinite(fit)) {
+        measured = std::min(measured, fit);
+        designed = std::min(designed, lam);
+      }
+    }
+    double t2 = std::numeric_limits<double>::quiet_NaN();
+    const double e0 = run.z.row(0).norm();
+    for (Eigen::Index k = N - 1; k >= 0; --k) {
+      if (run.z.row(k).norm() > 0.02 * e0) break;
+      t2 = run.t[k];
+    }
+    CheckResult c{"decay", 0, limit_of(sc, run.model, "decay"), "<=", false, "", nlohmann::json::object()};
+    if (std::isfinite(measured)) {
+      c.value = std::abs(measured - designed) / designed;
+      c.pass = c.value <= c.limit;
+      c.detail = "measured rate " + fmt(measured) + " 1/s vs designed " + fmt(designed) + " 1/s (relative deviation)";
+    } else {
+      c.value = 1.0;
+      c.detail = "no decay could be measured (z too small or too few samples)";
+    }
+    c.extra["measured_rate"] = std::isfinite(measured) ? nlohmann::json(measured) : nullptr;
+    c.extra["designed_rate"] = std::isfinite(designed) ? nlohmann::json(designed) : nullptr;
+    c.extra["t_2pct"] = std::isfinite(t2) ? nlohmann::json(t2) : nullptr;
+    c.extra["chains"] = per;
+    c.detail += std::isfinite(t2) ? "; 2 % of the initial error after " + fmt(t2) + " s" : "; 2 % not reached";
+    run.checks.push_back(c);
+  }
+  // tracking
+  {
+    CheckResult c{"tracking", 0, limit_of(sc, run.model, "tracking"), "<=", false, "", nlohmann::json::object()};
+    nlohmann::json fin = nlohmann::json::array(), rms = nlohmann::json::array();
+    for (int i = 0; i < m; ++i) {
+      double s = 0;
+      for (Eigen::Index k = 0; k < N; ++k) s += std::pow(run.y(k, i) - run.yd(k, i), 2);
+      const double f = std::abs(run.y(N - 1, i) - run.yd(N - 1, i));
+      fin.push_back(f);
+      rms.push_back(std::sqrt(s / static_cast<double>(N)));
+      c.value = std::max(c.value, f);
+    }
+    c.pass = c.value <= c.limit && run.completed;
+    c.extra["final"] = fin;
+    c.extra["rms"] = rms;
+    c.detail = "max over outputs of the final |y - y_d|";
+    run.checks.push_back(c);
+  }
+  // inputs
+  if (run.model == "sls") {
+    CheckResult c{"inputs", 0, limit_of(sc, run.model, "rotor_margin"), "<=", false, "", nlohmann::json::object()};
+    double worst = 0, tw = 0;
+    int rotor = -1;
+    for (Eigen::Index k = 0; k < N; ++k)
+      for (int r = 0; r < 4; ++r) {
+        const double cmd = run.rotor(k, r);
+        const double ex = std::max(cmd - 1.0, -cmd);
+        if (ex > worst) worst = ex, tw = run.t[k], rotor = r;
+      }
+    c.value = std::max(0.0, worst);
+    c.pass = worst <= c.limit;
+    c.extra["u_bar_min"] = run.u.col(0).minCoeff();
+    c.extra["u_bar_max"] = run.u.col(0).maxCoeff();
+    c.extra["tau_min"] = run.u.rightCols(3).minCoeff();
+    c.extra["tau_max"] = run.u.rightCols(3).maxCoeff();
+    c.extra["rotor_min"] = run.rotor.minCoeff();
+    c.extra["rotor_max"] = run.rotor.maxCoeff();
+    c.detail = c.pass ? "PX4 rotor commands within [0, 1] (min " + fmt(run.rotor.minCoeff()) + ", max " +
+                            fmt(run.rotor.maxCoeff()) + ")"
+                      : "rotor " + std::to_string(rotor + 1) + " saturates at t = " + fmt(tw) + " s (command " +
+                            fmt(run.rotor(static_cast<Eigen::Index>(std::find(run.t.begin(), run.t.end(), tw) - run.t.begin()), rotor)) +
+                            ", outside [0, 1] by " + fmt(worst) + ")";
+    c.extra["worst_time"] = tw;
+    c.extra["worst_rotor"] = rotor + 1;
+    run.checks.push_back(c);
+  } else if (run.model == "car") {
+    CheckResult c{"inputs", run.x.col(3).cwiseAbs().maxCoeff(), limit_of(sc, run.model, "phi_max"), "<=", false, "",
+                  nlohmann::json::object()};
+    c.pass = c.value <= c.limit;
+    c.extra["v_max"] = run.u.col(0).cwiseAbs().maxCoeff();
+    c.extra["gamma_phi_max"] = run.u.col(1).cwiseAbs().maxCoeff();
+    c.extra["phi_max"] = c.value;
+    c.detail = "max |phi| [rad] (max |v| = " + fmt(c.extra["v_max"]) + " m/s, max |gamma_phi| = " +
+               fmt(c.extra["gamma_phi_max"]) + " rad/s)";
+    run.checks.push_back(c);
+  }
+  // margins
+  {
+    CheckResult c{"margins", std::numeric_limits<double>::infinity(), 1.0, ">=", true, "", nlohmann::json::object()};
+    std::string worst;
+    for (const auto& ind : run.indicators) {
+      const auto& v = run.margins.at(ind.name);
+      const auto it = std::min_element(v.begin(), v.end());
+      const double mn = *it, tm = run.t[static_cast<std::size_t>(it - v.begin())];
+      c.extra[ind.name] = {{"min", mn}, {"t", tm}, {"threshold", ind.threshold}};
+      const double ratio = mn / ind.threshold;
+      if (ratio < c.value) c.value = ratio, worst = ind.name + " min " + fmt(mn) + " at t = " + fmt(tm) + " s";
+      if (!(mn > ind.threshold)) c.pass = false;
+    }
+    if (!run.completed) c.pass = false;
+    c.detail = "smallest (indicator minimum / threshold): " + worst;
+    run.checks.push_back(c);
+  }
+  // energy
+  if (energy) {
+    double scale = 0, worst = 0, tw = 0;
+    for (std::size_t k = 0; k < run.t.size(); ++k) {
+      scale = std::max({scale, std::abs((*energy)[k]), std::abs((*energy)[k] - run.energy_residual[k])});
+    }
+    for (std::size_t k = 0; k < run.t.size(); ++k)
+      if (std::abs(run.energy_residual[k]) > worst) worst = std::abs(run.energy_residual[k]), tw = run.t[k];
+    CheckResult c{"energy", scale > 0 ? worst / scale : worst, limit_of(sc, run.model, "energy"), "<=", false, "",
+                  nlohmann::json::object()};
+    c.pass = c.value <= c.limit;
+    c.detail = "max |E(t) - E(0) - integral of power| relative to the energy exchanged (" + fmt(scale) + " J), at t = " +
+               fmt(tw) + " s";
+    run.checks.push_back(c);
+  }
+  run.pass = true;
+  for (const auto& c : run.checks) run.pass = run.pass && c.pass;
+}
+
+}  // namespace verify

@@ -1,0 +1,120 @@
+// verify/closed_loop.hpp — the closed loop plant + controller + actuator as a CVODE system.
+//
+//   ẋ = f_plant(x) + G_plant(x) u_applied,   u_applied = actuator(t, u_cmd),   u_cmd = controller(t, x)
+//   Ẇ = P(x, u_applied)      (power quadrature for the energy check, when the model has one)
+//
+// The controller and the actuator are small interfaces so that a sampled-data controller, a
+// mixer with rotor saturation, a perturbed plant (plant parameters ≠ controller parameters) or an
+// external controller can drive the same simulation without touching the integrator. The default
+// is the continuous ideal loop: the exact QSF and an identity actuator.
+#pragma once
+
+#include "qsf/evaluator.hpp"
+#include "verify/cvode.hpp"
+#include "verify/plant_checks.hpp"
+#include "verify/scenario.hpp"
+
+#include <memory>
+#include <vector>
+
+namespace verify {
+
+/// u_cmd = controller(t, x). Must not allocate in compute().
+template <int n, int m>
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual void compute(double t, const Eigen::Matrix<double, n, 1>& x, Eigen::Matrix<double, m, 1>& u) = 0;
+};
+
+/// u_applied = actuator(t, u_cmd). The identity unless replaced.
+template <int m>
+class Actuator {
+ public:
+  virtual ~Actuator() = default;
+  virtual void apply(double /*t*/, const Eigen::Matrix<double, m, 1>& u_cmd, Eigen::Matrix<double, m, 1>& u) {
+    u = u_cmd;
+  }
+};
+
+/// The exact QSF with reference derivatives from jets of the scenario's reference signals.
+template <typename Model, int N>
+class QsfController : public Controller<Model::n, Model::m> {
+ public:
+  using Evaluator = qsf::QsfEvaluator<Model, N>;
+  QsfController(const Evaluator& ev, std::vector<ReferenceSignal> ref) : ev_(ev), ref_(std::move(ref)) {}
+
+  void reference(double t, typename Evaluator::RefDerivs& yd) const {
+    double d[Evaluator::kRefCols];
+    for (int i = 0; i < Model::m; ++i) {
+      ref_[i].template derivatives<Evaluator::kRefCols - 1>(t, d);
+      for (int k = 0; k < Evaluator::kRefCols; ++k) yd(i, k) = d[k];
+    }
+  }
+  void evaluate(double t, const Eigen::Matrix<double, Model::n, 1>& x, typename Evaluator::Result& r) const {
+    typename Evaluator::RefDerivs yd;
+    reference(t, yd);
+    ev_.evaluate(x, yd, r);
+  }
+  void compute(double t, const Eigen::Matrix<double, Model::n, 1>& x, Eigen::Matrix<double, Model::m, 1>& u) override {
+    evaluate(t, x, last_);
+    u = last_.u;
+  }
+  const typename Evaluator::Result& last() const { return last_; }
+  const Evaluator& evaluator() const { return ev_; }
+
+ private:
+  const Evaluator& ev_;
+  std::vector<ReferenceSignal> ref_;
+  typename Evaluator::Result last_;
+};
+
+/// The ODE: state [x, W]; root functions g_i = indicator_i − threshold_i.
+template <typename Model, int N>
+class ClosedLoopSystem : public OdeSystem {
+ public:
+  static constexpr int n = Model::n, m = Model::m;
+  using Checks = PlantChecks<Model>;
+  using VecN = Eigen::Matrix<double, n, 1>;
+  using VecM = Eigen::Matrix<double, m, 1>;
+
+  ClosedLoopSystem(const Model& plant, QsfController<Model, N>& ctrl, Actuator<m>& act,
+                   std::vector<IndicatorSpec> indicators)
+      : plant_(plant), ctrl_(ctrl), act_(act), ind_(std::move(indicators)) {}
+
+  int dim() const override { return n + 1; }
+  int num_roots() const override { return static_cast<int>(ind_.size()); }
+  int root_direction(int) const override { return -1; }  // only falling below a threshold stops
+
+  int rhs(double t, const double* y, double* ydot) override {
+    const Eigen::Map<const VecN> x(y);
+    VecM ucmd, u;
+    ctrl_.compute(t, x, ucmd);
+    act_.apply(t, ucmd, u);
+    const VecN dx = models::rhs(plant_, VecN(x), u);
+    for (int i = 0; i < n; ++i) ydot[i] = dx(i);
+    ydot[n] = Checks::has_energy ? Checks::power(plant_, x, u) : 0.0;
+    return 0;
+  }
+
+  int roots(double t, const double* y, double* g) override {
+    const Eigen::Map<const VecN> x(y);
+    VecM ucmd, u;
+    ctrl_.compute(t, x, ucmd);
+    act_.apply(t, ucmd, u);
+    double vals[16] = {};
+    Checks::indicator_values(plant_, x, u, ctrl_.last().sigma_min, vals);
+    for (std::size_t i = 0; i < ind_.size(); ++i) g[i] = vals[i] - ind_[i].threshold;
+    return 0;
+  }
+
+  const std::vector<IndicatorSpec>& indicators() const { return ind_; }
+
+ private:
+  const Model& plant_;
+  QsfController<Model, N>& ctrl_;
+  Actuator<m>& act_;
+  std::vector<IndicatorSpec> ind_;
+};
+
+}  // namespace verify

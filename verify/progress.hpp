@@ -1,0 +1,44 @@
+// verify/progress.hpp — a one-line progress bar on stderr, only when stderr is a terminal and the
+// work has already taken more than ~2 s (DESIGN.md CLI conventions).
+#pragma once
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+
+#include <unistd.h>
+
+namespace verify {
+
+class Progress {
+ public:
+  Progress(bool enabled, std::string label, double total)
+      : enabled_(enabled && isatty(fileno(stderr))), label_(std::move(label)), total_(total),
+        start_(std::chrono::steady_clock::now()) {}
+  void update(double done) {
+    if (!enabled_) return;
+    const auto now = std::chrono::steady_clock::now();
+    const double el = std::chrono::duration<double>(now - start_).count();
+    if (el < 2.0 || std::chrono::duration<double>(now - last_).count() < 0.1) return;
+    last_ = now;
+    const double f = total_ > 0 ? std::min(1.0, done / total_) : 1.0;
+    const int w = 30, fill = static_cast<int>(f * w);
+    std::fprintf(stderr, "\r%s [%s%s] %5.1f%%  %.1f s", label_.c_str(), std::string(fill, '#').c_str(),
+                 std::string(w - fill, '.').c_str(), 100 * f, el);
+    shown_ = true;
+  }
+  void finish() {
+    if (shown_) std::fprintf(stderr, "\r\033[K");
+    shown_ = false;
+  }
+  ~Progress() { finish(); }
+
+ private:
+  bool enabled_;
+  std::string label_;
+  double total_;
+  std::chrono::steady_clock::time_point start_, last_{};
+  bool shown_ = false;
+};
+
+}  // namespace verify

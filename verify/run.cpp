@@ -1,0 +1,116 @@
+#include "verify/run.hpp"
+
+#include "verify/h5io.hpp"
+
+#include <chrono>
+#include <ctime>
+
+namespace verify {
+
+RunData run_sls(const Scenario& sc, const RunOptions& opt);
+RunData run_car(const Scenario& sc, const RunOptions& opt);
+
+RunData run_scenario(const Scenario& sc, const RunOptions& opt) {
+  if (sc.model == "sls") return run_sls(sc, opt);
+  if (sc.model == "car") return run_car(sc, opt);
+  throw InputError(sc.source + ": unknown model '" + sc.model + "' (known: car, sls)");
+}
+
+namespace {
+std::string iso_now() {
+  const std::time_t now = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return buf;
+}
+}  // namespace
+
+nlohmann::json run_summary_json(const RunData& r) {
+  nlohmann::json j;
+  j["format"] = "qsfv-summary/1";
+  j["model"] = r.model;
+  j["scenario"] = r.scenario;
+  j["source"] = r.source;
+  j["output"] = r.output;
+  j["pass"] = r.pass;
+  j["completed"] = r.completed;
+  j["t_end"] = r.t_end;
+  if (!r.stop_reason.empty()) j["stop_reason"] = r.stop_reason;
+  nlohmann::json p = nlohmann::json::object();
+  for (const auto& [k, v] : r.params) p[k] = v;
+  j["params"] = p;
+  j["orders"] = r.orders;
+  j["designed_rate"] = r.designed_rate;
+  nlohmann::json poles = nlohmann::json::array();
+  for (const auto& ch : r.poles) {
+    nlohmann::json c = nlohmann::json::array();
+    for (const auto& z : ch) c.push_back(z.imag() == 0 ? nlohmann::json(z.real()) : nlohmann::json::array({z.real(), z.imag()}));
+    poles.push_back(c);
+  }
+  j["poles"] = poles;
+  j["solver"] = {{"method", r.solver.method},       {"rtol", r.solver.rtol},
+                 {"atol", r.solver.atol},           {"steps", r.solver.steps},
+                 {"rhs_evals", r.solver.rhs_evals}, {"err_test_fails", r.solver.err_test_fails},
+                 {"root_evals", r.solver.root_evals}, {"wall_s", r.solver.wall_s}};
+  nlohmann::json checks = nlohmann::json::object();
+  for (const auto& c : r.checks) {
+    nlohmann::json cj = {{"value", c.value}, {"limit", c.limit}, {"relation", c.relation}, {"pass", c.pass}, {"detail", c.detail}};
+    for (auto it = c.extra.begin(); it != c.extra.end(); ++it) cj[it.key()] = it.value();
+    checks[c.name] = cj;
+  }
+  j["checks"] = checks;
+  return j;
+}
+
+void write_run_h5(const RunData& r, const std::string& path) {
+  h5::Writer w(path);
+  w.attr("/", "format", "qsfv-run/1");
+  w.attr("/", "model", r.model);
+  w.attr("/", "scenario", r.scenario);
+  w.attr("/", "qsfv_version", QSFV_VERSION);
+  w.attr("/", "created", iso_now());
+  w.attr("/", "output", r.output);
+  w.attr("/", "pass", r.pass ? 1 : 0);
+  w.attr("/", "completed", r.completed ? 1 : 0);
+  w.attr("/", "stop_reason", r.stop_reason);
+  for (const auto& [k, v] : r.params) w.attr("/params", k, v);
+  w.attr("/controller", "output", r.output);
+  w.attr("/controller", "orders", std::span<const int>(r.orders));
+  std::vector<double> pre, pim;
+  for (const auto& ch : r.poles)
+    for (const auto& z : ch) pre.push_back(z.real()), pim.push_back(z.imag());
+  w.attr("/controller", "poles", std::span<const double>(pre));
+  w.attr("/controller", "poles_imag", std::span<const double>(pim));
+  w.attr("/controller", "designed_rate", r.designed_rate);
+  w.dataset("/controller/K", r.K);
+  w.dataset("/controller/Acl", r.Acl);
+  w.attr("/solver", "method", r.solver.method);
+  w.attr("/solver", "rtol", r.solver.rtol);
+  w.attr("/solver", "atol", r.solver.atol);
+  w.attr("/solver", "steps", r.solver.steps);
+  w.attr("/solver", "rhs_evals", r.solver.rhs_evals);
+  w.attr("/solver", "wall_s", r.solver.wall_s);
+  w.dataset("/t", std::span<const double>(r.t));
+  w.dataset("/x", r.x);
+  w.dataset("/u", r.u);
+  w.dataset("/y", r.y);
+  w.dataset("/yd", r.yd);
+  w.dataset("/z", r.z);
+  w.dataset("/z_lin", r.z_lin);
+  if (r.rotor.size() > 0) w.dataset("/rotor", r.rotor);
+  for (const auto& ind : r.indicators) {
+    w.dataset("/margins/" + ind.name, std::span<const double>(r.margins.at(ind.name)));
+    w.attr("/margins", "threshold_" + ind.name, ind.threshold);
+    w.attr("/margins", "description_" + ind.name, ind.description);
+  }
+  if (!r.energy_residual.empty()) w.dataset("/energy_residual", std::span<const double>(r.energy_residual));
+  for (const auto& c : r.checks) {
+    w.attr("/checks", c.name + "_value", c.value);
+    w.attr("/checks", c.name + "_limit", c.limit);
+    w.attr("/checks", c.name + "_pass", c.pass ? 1 : 0);
+    w.attr("/checks", c.name + "_detail", c.detail);
+  }
+  w.commit();
+}
+
+}  // namespace verify

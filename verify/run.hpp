@@ -1,0 +1,90 @@
+// verify/run.hpp — one closed-loop verification run: its data, its checks, its files.
+//
+// run_scenario() builds the model and the QSF from a Scenario, integrates the closed loop with
+// CVODE (verify/closed_loop.hpp), samples it, computes the checks (verify/checks.hpp) and returns
+// a RunData. write_run_h5 / run_summary_json write the `qsfv-run/1` file and the JSON summary.
+#pragma once
+
+#include "verify/scenario.hpp"
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include <complex>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace verify {
+
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+struct CheckResult {
+  std::string name;
+  double value = 0;
+  double limit = 0;
+  std::string relation = "<=";  ///< pass when value <relation> limit
+  bool pass = false;
+  std::string detail;           ///< human explanation (where/when, per-output values)
+  nlohmann::json extra = nlohmann::json::object();  ///< further named numbers for the summary
+};
+
+/// A domain indicator of the QSF (thesis §6.3) with its threshold: the run stops (and the
+/// `margins` check fails) when the indicator falls below it.
+struct IndicatorSpec {
+  std::string name;
+  std::string description;
+  double threshold;
+};
+
+struct SolverInfo {
+  std::string method;
+  double rtol = 0, atol = 0;
+  long steps = 0, rhs_evals = 0, err_test_fails = 0, nonlin_iters = 0, root_evals = 0;
+  double wall_s = 0;
+};
+
+struct RunOptions {
+  std::optional<double> rtol, atol;
+  std::optional<std::string> method;
+  std::optional<std::vector<std::vector<std::complex<double>>>> poles;  ///< from --gains
+  std::map<std::string, double> params;  ///< --param overrides (after the scenario's)
+  std::optional<std::string> output;     ///< --output override
+  /// For tests of the checks: a controller whose model parameters differ from the plant's.
+  std::map<std::string, double> controller_params;
+  bool progress = false;  ///< progress bar on stderr
+};
+
+struct RunData {
+  std::string model, scenario, output, source, description;
+  std::vector<std::pair<std::string, double>> params;
+  std::vector<int> orders;
+  std::vector<std::vector<std::complex<double>>> poles;
+  RowMatrix K;    ///< m × nz, row i holds chain i's gains in its columns
+  RowMatrix Acl;  ///< nz × nz
+  double designed_rate = 0;
+  int max_multiplicity = 1;
+  SolverInfo solver;
+
+  std::vector<double> t;
+  RowMatrix x, u, y, yd, z, z_lin, rotor;
+  std::vector<IndicatorSpec> indicators;
+  std::map<std::string, std::vector<double>> margins;
+  std::vector<double> energy_residual;  ///< SLS only
+
+  bool completed = false;    ///< reached the final time
+  std::string stop_reason;   ///< why it stopped early (indicator, chart, singularity)
+  double t_end = 0;
+  std::vector<CheckResult> checks;
+  bool pass = false;
+};
+
+/// Run one scenario end to end. Throws InputError for bad input (exit 2).
+RunData run_scenario(const Scenario& scenario, const RunOptions& options);
+
+/// The JSON summary (README "verify summary").
+nlohmann::json run_summary_json(const RunData& run);
+/// Write the `qsfv-run/1` HDF5 file (temporary name, renamed when complete).
+void write_run_h5(const RunData& run, const std::string& path);
+
+}  // namespace verify

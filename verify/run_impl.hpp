@@ -1,0 +1,201 @@
+// verify/run_impl.hpp — the templated body of run_scenario() for one model type.
+// Instantiated once per model in verify/run_<model>.cpp (the SLS evaluator is expensive to compile).
+#pragma once
+
+#include "qsf/gains.hpp"
+#include "qsf/qsfa.hpp"
+#include "verify/checks.hpp"
+#include "verify/closed_loop.hpp"
+#include "verify/progress.hpp"
+#include "verify/run.hpp"
+
+#include <chrono>
+#include <cmath>
+
+namespace verify {
+
+template <typename Model>
+Model apply_params(Model model, const std::map<std::string, double>& params, const std::string& where) {
+  for (const auto& [k, v] : params) {
+    try {
+      model = model.with_param(k, v);
+    } catch (const models::ParamError& e) {
+      throw InputError(where + ": " + e.what());
+    }
+  }
+  return model;
+}
+
+template <typename Model, int N>
+RunData run_model(const Model& plant, const Model& controller_model, const Scenario& sc, const RunOptions& opt) {
+  constexpr int n = Model::n, m = Model::m;
+  using Checks = PlantChecks<Model>;
+  RunData run;
+  run.model = Model::name;
+  run.scenario = sc.name;
+  run.source = sc.source;
+  run.description = sc.description;
+  run.params = plant.params();
+
+  // Structure and gains.
+  const qsf::Structure S = qsf::analyze(controller_model);
+  if (!S.supported) throw InputError(sc.source + ": the QSF structure of this model/output is not supported: " + S.diagnostic);
+  run.orders = S.orders;
+  run.poles = opt.poles ? *opt.poles : sc.poles;
+  if (static_cast<int>(run.poles.size()) != m)
+    throw InputError(sc.source + ": poles: expected " + std::to_string(m) + " chains");
+  std::vector<Eigen::VectorXd> gains;
+  int nz = 0;
+  for (int i = 0; i < m; ++i) {
+    if (static_cast<int>(run.poles[i].size()) != S.orders[i])
+      throw InputError(sc.source + ": poles[" + std::to_string(i) + "]: output " + std::to_string(i) + " has order " +
+                       std::to_string(S.orders[i]) + " and needs that many poles, got " +
+                       std::to_string(run.poles[i].size()));
+    try {
+      gains.push_back(qsf::chain_gains(run.poles[i]));
+    } catch (const std::invalid_argument& e) {
+      throw InputError(sc.source + ": poles[" + std::to_string(i) + "]: " + e.what());
+    }
+    nz += S.orders[i];
+  }
+  const Eigen::MatrixXd Acl = qsf::closed_loop_matrix(gains);
+  if (!qsf::is_hurwitz(Acl)) throw InputError(sc.source + ": poles: the closed-loop matrix is not Hurwitz");
+  run.Acl = Acl;
+  run.K = RowMatrix::Zero(m, nz);
+  for (int i = 0, off = 0; i < m; off += S.orders[i], ++i) run.K.row(i).segment(off, S.orders[i]) = gains[i].transpose();
+  const auto dd = qsf::designed_decay(run.poles);
+  run.designed_rate = dd.rate;
+  run.max_multiplicity = dd.max_multiplicity;
+
+  const qsf::QsfEvaluator<Model, N> ev(controller_model, S, gains);
+  QsfController<Model, N> ctrl(ev, sc.reference);
+  Actuator<m> actuator;
+
+  // Indicators with scenario overrides.
+  run.indicators = Checks::indicators();
+  for (const auto& [k, v] : sc.thresholds) {
+    bool found = false;
+    for (auto& ind : run.indicators)
+      if (ind.name == k) ind.threshold = v, found = true;
+    if (!found) throw InputError(sc.source + ": thresholds." + k + ": unknown indicator");
+  }
+  ClosedLoopSystem<Model, N> sys(plant, ctrl, actuator, run.indicators);
+
+  // Initial state.
+  Eigen::Matrix<double, n, 1> x0;
+  for (int i = 0; i < n; ++i) x0(i) = sc.x0[i];
+  if (auto why = plant.chart_violation(x0)) throw InputError(sc.source + ": x0 outside the chart: " + *why);
+  {
+    typename qsf::QsfEvaluator<Model, N>::Result r0;
+    try {
+      ctrl.evaluate(0.0, x0, r0);
+    } catch (const qsf::QsfError& e) {
+      throw InputError(sc.source + ": x0: the QSF cannot be evaluated at the initial state: " + e.what());
+    }
+    double vals[16] = {};
+    Eigen::Matrix<double, m, 1> u0 = r0.u;
+    Checks::indicator_values(plant, x0, u0, r0.sigma_min, vals);
+    for (std::size_t i = 0; i < run.indicators.size(); ++i)
+      if (!(vals[i] > run.indicators[i].threshold))
+        throw InputError(sc.source + ": x0: indicator " + run.indicators[i].name + " = " + std::to_string(vals[i]) +
+                         " starts below its threshold " + std::to_string(run.indicators[i].threshold));
+  }
+
+  CvodeOptions co;
+  co.method = (opt.method.value_or(sc.method) == "bdf") ? Method::bdf : Method::adams;
+  co.rtol = opt.rtol.value_or(sc.rtol);
+  co.atol = opt.atol.value_or(sc.atol);
+  co.stop_time = sc.duration;
+  run.solver.method = co.method == Method::bdf ? "bdf" : "adams";
+  run.solver.rtol = co.rtol;
+  run.solver.atol = co.atol;
+
+  // Sampling.
+  const long nsamp = static_cast<long>(std::floor(sc.duration * sc.sample_rate + 1e-9)) + 1;
+  std::vector<double> t, xs, us, ys, yds, zs, rot;
+  std::map<std::string, std::vector<double>> margins;
+  std::vector<double> E, W;
+  const double E0 = Checks::energy(plant, x0);
+  auto record = [&](double tt, const double* yv) {
+    Eigen::Matrix<double, n, 1> x;
+    for (int i = 0; i < n; ++i) x(i) = yv[i];
+    typename qsf::QsfEvaluator<Model, N>::Result r;
+    ctrl.evaluate(tt, x, r);
+    typename qsf::QsfEvaluator<Model, N>::RefDerivs yd;
+    ctrl.reference(tt, yd);
+    const auto y = plant.h(x);
+    t.push_back(tt);
+    for (int i = 0; i < n; ++i) xs.push_back(x(i));
+    for (int i = 0; i < m; ++i) us.push_back(r.u(i)), ys.push_back(y(i)), yds.push_back(yd(i, 0));
+    for (int i = 0; i < nz; ++i) zs.push_back(r.z(i));
+    const Eigen::Vector4d rc = Checks::rotor_commands(r.u);
+    for (int i = 0; i < 4; ++i) rot.push_back(rc(i));
+    double vals[16] = {};
+    Checks::indicator_values(plant, x, r.u, r.sigma_min, vals);
+    for (std::size_t i = 0; i < run.indicators.size(); ++i) margins[run.indicators[i].name].push_back(vals[i]);
+    E.push_back(Checks::energy(plant, x) - E0);
+    W.push_back(yv[n]);
+  };
+
+  std::vector<double> y(n + 1);
+  for (int i = 0; i < n; ++i) y[i] = x0(i);
+  y[n] = 0.0;
+  Progress progress(opt.progress, Model::name + std::string("/") + sc.name, sc.duration);
+  const auto wall0 = std::chrono::steady_clock::now();
+  record(0.0, y.data());
+  Cvode cv(sys, 0.0, y.data(), co);
+  run.completed = true;
+  for (long k = 1; k < nsamp; ++k) {
+    const double tout = std::min(sc.duration, static_cast<double>(k) / sc.sample_rate);
+    try {
+      const StepResult res = cv.advance_to(tout, y.data());
+      if (res.root_found()) {
+        record(res.t, y.data());
+        std::string which;
+        for (const auto& rc : res.roots) which += (which.empty() ? "" : ", ") + run.indicators[rc.index].name;
+        run.completed = false;
+        run.stop_reason = "domain indicator " + which + " fell below its threshold at t = " + std::to_string(res.t);
+        break;
+      }
+      record(tout, y.data());
+    } catch (const qsf::QsfError& e) {
+      run.completed = false;
+      run.stop_reason = std::string("QSF not evaluable: ") + e.what() + " near t = " + std::to_string(cv.t());
+      break;
+    } catch (const CvodeError& e) {
+      run.completed = false;
+      run.stop_reason = std::string("integration failed: ") + e.what() + " near t = " + std::to_string(cv.t());
+      break;
+    }
+    progress.update(tout);
+  }
+  progress.finish();
+  const auto st = cv.stats();
+  run.solver.steps = st.steps;
+  run.solver.rhs_evals = st.rhs_evals;
+  run.solver.err_test_fails = st.err_test_fails;
+  run.solver.nonlin_iters = st.nonlin_iters;
+  run.solver.root_evals = st.root_evals;
+  run.solver.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  run.t_end = t.back();
+
+  // Assemble matrices.
+  const Eigen::Index N_ = static_cast<Eigen::Index>(t.size());
+  run.t = t;
+  run.x = Eigen::Map<RowMatrix>(xs.data(), N_, n);
+  run.u = Eigen::Map<RowMatrix>(us.data(), N_, m);
+  run.y = Eigen::Map<RowMatrix>(ys.data(), N_, m);
+  run.yd = Eigen::Map<RowMatrix>(yds.data(), N_, m);
+  run.z = Eigen::Map<RowMatrix>(zs.data(), N_, nz);
+  if (Checks::has_rotors) run.rotor = Eigen::Map<RowMatrix>(rot.data(), N_, 4);
+  run.margins = margins;
+  run.z_lin = linear_prediction(run.Acl, run.z.row(0).transpose(), run.t);
+  if (Checks::has_energy) {
+    run.energy_residual.resize(t.size());
+    for (std::size_t k = 0; k < t.size(); ++k) run.energy_residual[k] = E[k] - W[k];
+  }
+  compute_checks(run, sc, Checks::has_energy ? &E : nullptr);
+  return run;
+}
+
+}  // namespace verify

@@ -1,0 +1,255 @@
+#include "verify/scenario.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace verify {
+
+namespace {
+
+struct Builtin {
+  const char* model;
+  const char* name;
+  const char* json;
+};
+const Builtin kBuiltins[] = {
+#include "builtin_scenarios.inc"
+};
+
+using nlohmann::json;
+
+/// Field access with errors that name the source and the field path.
+class Fields {
+ public:
+  explicit Fields(std::string source) : source_(std::move(source)) {}
+
+  [[noreturn]] void fail(const std::string& path, const std::string& what) const {
+    throw InputError(source_ + ": field '" + path + "': " + what);
+  }
+  static std::string type_of(const json& j) { return j.type_name(); }
+
+  double number(const json& j, const std::string& path) const {
+    if (!j.is_number()) fail(path, std::string("expected a number, got ") + type_of(j));
+    const double v = j.get<double>();
+    if (!std::isfinite(v)) fail(path, "must be finite");
+    return v;
+  }
+  double positive(const json& j, const std::string& path) const {
+    const double v = number(j, path);
+    if (!(v > 0)) fail(path, "must be positive, got " + j.dump());
+    return v;
+  }
+  std::string string(const json& j, const std::string& path) const {
+    if (!j.is_string()) fail(path, std::string("expected a string, got ") + type_of(j));
+    return j.get<std::string>();
+  }
+  const json& array(const json& j, const std::string& path) const {
+    if (!j.is_array()) fail(path, std::string("expected an array, got ") + type_of(j));
+    return j;
+  }
+  const json& object(const json& j, const std::string& path) const {
+    if (!j.is_object()) fail(path, std::string("expected an object, got ") + type_of(j));
+    return j;
+  }
+  const json& required(const json& obj, const char* key, const std::string& path) const {
+    auto it = obj.find(key);
+    if (it == obj.end()) fail(path.empty() ? key : path + "." + key, "missing");
+    return *it;
+  }
+  std::vector<double> numbers(const json& j, const std::string& path) const {
+    array(j, path);
+    std::vector<double> v;
+    for (std::size_t i = 0; i < j.size(); ++i) v.push_back(number(j[i], path + "[" + std::to_string(i) + "]"));
+    return v;
+  }
+  /// A pole: a number (real) or [re, im].
+  std::complex<double> pole(const json& j, const std::string& path) const {
+    if (j.is_number()) return {number(j, path), 0.0};
+    if (j.is_array() && j.size() == 2) return {number(j[0], path + "[0]"), number(j[1], path + "[1]")};
+    fail(path, "a pole is a number or a pair [re, im], got " + j.dump());
+  }
+  std::vector<std::vector<std::complex<double>>> poles(const json& j, const std::string& path) const {
+    array(j, path);
+    std::vector<std::vector<std::complex<double>>> chains;
+    for (std::size_t i = 0; i < j.size(); ++i) {
+      const std::string p = path + "[" + std::to_string(i) + "]";
+      array(j[i], p);
+      std::vector<std::complex<double>> c;
+      for (std::size_t k = 0; k < j[i].size(); ++k) {
+        const auto z = pole(j[i][k], p + "[" + std::to_string(k) + "]");
+        if (!(z.real() < 0)) fail(p + "[" + std::to_string(k) + "]", "pole must have a negative real part (Hurwitz)");
+        c.push_back(z);
+      }
+      chains.push_back(c);
+    }
+    return chains;
+  }
+
+ private:
+  std::string source_;
+};
+
+json parse_json(const std::string& text, const std::string& source) {
+  try {
+    return json::parse(text);
+  } catch (const json::parse_error& e) {
+    // nlohmann reports "... at line L, column C: ..." in e.what().
+    throw InputError(source + ": malformed JSON: " + e.what());
+  }
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+ReferenceSignal parse_reference(const Fields& F, const json& j, const std::string& path) {
+  ReferenceSignal r;
+  if (j.is_number()) {
+    r.polynomial = {F.number(j, path)};
+    return r;
+  }
+  F.object(j, path);
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string key = it.key(), p = path + "." + key;
+    if (key == "setpoint") {
+      r.polynomial.push_back(F.number(*it, p));
+    } else if (key == "polynomial") {
+      if (!r.polynomial.empty()) F.fail(p, "give either 'setpoint' or 'polynomial', not both");
+      r.polynomial = F.numbers(*it, p);
+    } else if (key == "sinusoids") {
+      F.array(*it, p);
+      for (std::size_t i = 0; i < it->size(); ++i) {
+        const std::string q = p + "[" + std::to_string(i) + "]";
+        const json& s = F.object((*it)[i], q);
+        Sinusoid sn;
+        sn.amplitude = F.number(F.required(s, "amplitude", q), q + ".amplitude");
+        sn.omega = F.number(F.required(s, "omega", q), q + ".omega");
+        if (s.contains("phase")) sn.phase = F.number(s["phase"], q + ".phase");
+        r.sinusoids.push_back(sn);
+      }
+    } else {
+      F.fail(p, "unknown reference field (known: setpoint, polynomial, sinusoids)");
+    }
+  }
+  if (r.polynomial.empty() && r.sinusoids.empty()) F.fail(path, "empty reference");
+  return r;
+}
+
+std::map<std::string, double> parse_number_map(const Fields& F, const json& j, const std::string& path) {
+  F.object(j, path);
+  std::map<std::string, double> m;
+  for (auto it = j.begin(); it != j.end(); ++it) m[it.key()] = F.number(*it, path + "." + it.key());
+  return m;
+}
+
+}  // namespace
+
+Scenario parse_scenario(const std::string& text, const std::string& source) {
+  const json j = parse_json(text, source);
+  const Fields F(source);
+  F.object(j, "(top level)");
+  Scenario s;
+  s.source = source;
+  static const char* known[] = {"format", "name",     "description", "model",      "params",  "output",
+                                "x0",     "reference", "poles",      "duration",   "sample_rate",
+                                "tolerances", "method", "thresholds", "limits"};
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    bool ok = false;
+    for (const char* k : known) ok = ok || it.key() == k;
+    if (!ok) F.fail(it.key(), "unknown field");
+  }
+  if (j.contains("format") && F.string(j["format"], "format") != "qsfv-scenario/1")
+    F.fail("format", "expected \"qsfv-scenario/1\", got " + j["format"].dump());
+  s.name = F.string(F.required(j, "name", ""), "name");
+  if (j.contains("description")) s.description = F.string(j["description"], "description");
+  s.model = F.string(F.required(j, "model", ""), "model");
+  if (s.model != "car" && s.model != "sls") F.fail("model", "unknown model '" + s.model + "' (known: car, sls)");
+  if (j.contains("params")) s.params = parse_number_map(F, j["params"], "params");
+  if (j.contains("output")) s.output = F.string(j["output"], "output");
+  if (s.output != "centre" && s.output != "load") F.fail("output", "unknown output '" + s.output + "' (known: centre, load)");
+  s.x0 = F.numbers(F.required(j, "x0", ""), "x0");
+  const std::size_t n = s.model == "car" ? 4 : 16, m = s.model == "car" ? 2 : 4;
+  if (s.x0.size() != n)
+    F.fail("x0", "expected " + std::to_string(n) + " numbers for model " + s.model + ", got " + std::to_string(s.x0.size()));
+  const json& ref = F.array(F.required(j, "reference", ""), "reference");
+  if (ref.size() != m)
+    F.fail("reference", "expected " + std::to_string(m) + " outputs for model " + s.model + ", got " + std::to_string(ref.size()));
+  for (std::size_t i = 0; i < ref.size(); ++i) s.reference.push_back(parse_reference(F, ref[i], "reference[" + std::to_string(i) + "]"));
+  s.poles = F.poles(F.required(j, "poles", ""), "poles");
+  if (s.poles.size() != m)
+    F.fail("poles", "expected one pole list per output (" + std::to_string(m) + "), got " + std::to_string(s.poles.size()));
+  if (j.contains("duration")) s.duration = F.positive(j["duration"], "duration");
+  if (j.contains("sample_rate")) s.sample_rate = F.positive(j["sample_rate"], "sample_rate");
+  if (j.contains("tolerances")) {
+    const json& t = F.object(j["tolerances"], "tolerances");
+    if (t.contains("rtol")) s.rtol = F.positive(t["rtol"], "tolerances.rtol");
+    if (t.contains("atol")) s.atol = F.positive(t["atol"], "tolerances.atol");
+  }
+  if (j.contains("method")) s.method = F.string(j["method"], "method");
+  if (s.method != "adams" && s.method != "bdf") F.fail("method", "unknown method '" + s.method + "' (known: adams, bdf)");
+  if (j.contains("thresholds")) s.thresholds = parse_number_map(F, j["thresholds"], "thresholds");
+  if (j.contains("limits")) s.limits = parse_number_map(F, j["limits"], "limits");
+  return s;
+}
+
+Scenario load_scenario_file(const std::string& path) { return parse_scenario(read_file(path), path); }
+
+std::vector<std::string> builtin_scenario_names(const std::string& model) {
+  std::vector<std::string> v;
+  for (const auto& b : kBuiltins)
+    if (model == b.model) v.push_back(b.name);
+  return v;
+}
+
+std::vector<std::string> default_scenario_names(const std::string& model) {
+  if (model == "car") return {"thesis-circle"};
+  if (model == "sls") return {"stabilize", "figure8"};
+  return {};
+}
+
+Scenario builtin_scenario(const std::string& model, const std::string& name) {
+  for (const auto& b : kBuiltins)
+    if (model == b.model && name == b.name) {
+      Scenario s = parse_scenario(b.json, "builtin:" + model + "/" + name);
+      return s;
+    }
+  std::string known;
+  for (const auto& n : builtin_scenario_names(model)) known += (known.empty() ? "" : ", ") + n;
+  throw InputError("unknown scenario '" + name + "' for model " + model + " (built in: " + known +
+                   "; or give a path to a .json file)");
+}
+
+GainsFile load_gains_file(const std::string& path) {
+  const json j = parse_json(read_file(path), path);
+  const Fields F(path);
+  F.object(j, "(top level)");
+  if (j.contains("format") && F.string(j["format"], "format") != "qsfv-gains/1")
+    F.fail("format", "expected \"qsfv-gains/1\", got " + j["format"].dump());
+  GainsFile g;
+  g.model = F.string(F.required(j, "model", ""), "model");
+  if (j.contains("output")) g.output = F.string(j["output"], "output");
+  g.poles = F.poles(F.required(j, "poles", ""), "poles");
+  return g;
+}
+
+nlohmann::json poles_to_json(const std::vector<std::vector<std::complex<double>>>& poles) {
+  json out = json::array();
+  for (const auto& chain : poles) {
+    json c = json::array();
+    for (const auto& p : chain) {
+      if (p.imag() == 0.0)
+        c.push_back(p.real());
+      else
+        c.push_back(json::array({p.real(), p.imag()}));
+    }
+    out.push_back(c);
+  }
+  return out;
+}
+
+}  // namespace verify

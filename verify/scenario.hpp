@@ -1,0 +1,93 @@
+// verify/scenario.hpp — closed-loop scenarios (JSON format `qsfv-scenario/1`, README "Scenario files").
+//
+// A scenario names the model, parameter overrides, the output choice, the initial state, the
+// reference (per output a set point, or a sum of sinusoids plus a polynomial), the chain poles,
+// tolerances, duration and sample rate, and optional thresholds / limits for the checks.
+// Reference derivatives of any order come from jets (Reference::derivatives), not formulas.
+#pragma once
+
+#include "qsf/jet.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <complex>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace verify {
+
+/// Bad input: the message names the file and the field (or the JSON line/column). Exit code 2.
+struct InputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// y_d(t) = Σ A sin(ω t + φ) + Σ c_k t^k for one output.
+struct Sinusoid {
+  double amplitude = 0, omega = 0, phase = 0;
+};
+struct ReferenceSignal {
+  std::vector<Sinusoid> sinusoids;
+  std::vector<double> polynomial;  ///< c_0, c_1, … (a set point is {c_0})
+
+  template <typename T>
+  T eval(const T& t) const {
+    using qsf::sin;
+    using std::sin;
+    T y = t * 0.0;
+    for (const auto& s : sinusoids) y += s.amplitude * sin(s.omega * t + s.phase);
+    T tk = t * 0.0 + 1.0;
+    for (double c : polynomial) {
+      y += c * tk;
+      tk = tk * t;
+    }
+    return y;
+  }
+  /// d[k] = y_d^(k)(t) for k = 0 … d.size()−1, from a jet of that order.
+  template <int D>
+  void derivatives(double t, double* d) const {
+    const auto y = eval(qsf::Jet<double, D>::variable(t));
+    for (int k = 0; k <= D; ++k) d[k] = y.derivative(k);
+  }
+};
+
+struct Scenario {
+  std::string name;
+  std::string description;
+  std::string model;                       ///< "car" | "sls"
+  std::map<std::string, double> params;    ///< overrides of the model defaults
+  std::string output = "centre";           ///< SLS: "centre" | "load"
+  std::vector<double> x0;
+  std::vector<ReferenceSignal> reference;  ///< one per output
+  std::vector<std::vector<std::complex<double>>> poles;  ///< one chain per output
+  double duration = 10;
+  double sample_rate = 100;
+  double rtol = 1e-10, atol = 1e-12;
+  std::string method = "adams";
+  std::map<std::string, double> thresholds;  ///< domain-indicator thresholds (override defaults)
+  std::map<std::string, double> limits;      ///< check limits (override defaults)
+  std::string source;                        ///< file path or "builtin:<model>/<name>"
+};
+
+/// Parse a scenario from JSON text; `source` is used in error messages. Throws InputError.
+Scenario parse_scenario(const std::string& text, const std::string& source);
+/// Read a scenario file. Throws InputError (missing file, malformed JSON with line/column, bad field).
+Scenario load_scenario_file(const std::string& path);
+/// Names of the built-in scenarios of a model (in the order verify runs them).
+std::vector<std::string> builtin_scenario_names(const std::string& model);
+/// The default set run by a bare `verify --model M` (excludes deliberately failing variants).
+std::vector<std::string> default_scenario_names(const std::string& model);
+/// A built-in scenario (the same JSON as verify/scenarios/<model>/<name>.json).
+Scenario builtin_scenario(const std::string& model, const std::string& name);
+
+/// Chain poles from a gains file (`qsfv-gains/1`): {"model", "output", "poles": [[…], …]}.
+struct GainsFile {
+  std::string model, output;
+  std::vector<std::vector<std::complex<double>>> poles;
+};
+GainsFile load_gains_file(const std::string& path);
+nlohmann::json poles_to_json(const std::vector<std::vector<std::complex<double>>>& poles);
+
+}  // namespace verify

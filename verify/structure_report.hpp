@@ -1,0 +1,18 @@
+// verify/structure_report.hpp — the QSFA structure as text and as JSON (`verify --analyze [--json]`).
+#pragma once
+
+#include "qsf/structure.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <ostream>
+
+namespace verify {
+
+/// Keys: n, m, steps (array of {step, rows, indices, rank, matrix}), r0, r1, s0, s1, independent,
+/// dependent, pivot_inputs, free_inputs, orders, order_sum, full_linearization, zero_dynamics_dim,
+/// supported, diagnostic, generic_points.
+nlohmann::json structure_json(const qsf::Structure& S);
+void print_structure(const qsf::Structure& S, std::ostream& os);
+
+}  // namespace verify
