@@ -7,6 +7,7 @@
 #include "verify/checks.hpp"
 #include "verify/closed_loop.hpp"
 #include "verify/progress.hpp"
+#include "verify/qsf_instances.hpp"
 #include "verify/run.hpp"
 
 #include <chrono>

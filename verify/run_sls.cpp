@@ -15,7 +15,7 @@ RunData run_sls(const Scenario& sc, const RunOptions& opt) {
     throw InputError(std::string("output: ") + e.what());
   }
   const models::SlungLoad controller = apply_params(plant, opt.controller_params, "controller params");
-  RunData run = run_model<models::SlungLoad, 6>(plant, controller, sc, opt);
+  RunData run = run_model<models::SlungLoad, kSlsJetOrder>(plant, controller, sc, opt);
   run.output = out;
   return run;
 }

@@ -1,7 +1,7 @@
 // verify — CVODE closed-loop verification of a QSF controller (README "verify").
 #include "models/car.hpp"
 #include "models/sls.hpp"
-#include "qsf/qsfa.hpp"
+#include "verify/qsf_instances.hpp"
 #include "verify/run.hpp"
 #include "verify/structure_report.hpp"
 
