@@ -59,6 +59,9 @@ class QsfEvaluator {
     VecM v2;                              ///< v₂ per dependent row (first m − s0 valid)
     models::Mat<double, m, m> D;          ///< D° in (pivot, free) input columns
     double sigma_min = 0, condition = 0;  ///< of D°
+    /// Only with evaluate(..., throw_on_singular = false): D° (or its pivot block) is singular to
+    /// working precision; u is then zero (not NaN) and must not be used.
+    bool singular = false;
   };
 
   /// Thresholds for "singular to working precision" (relative to the largest singular value).
@@ -96,7 +99,11 @@ class QsfEvaluator {
   /// Gains of output i's chain (size ρ_i).
   Eigen::VectorXd gains(int i) const { return K_.row(i).head(rho_[i]).transpose(); }
 
-  void evaluate(const VecN& x, const RefDerivs& yd, Result& out) const {
+  /// Evaluate the QSF at x. With throw_on_singular = false (domain mapping), a singular D° is
+  /// reported through out.singular / out.sigma_min instead of an exception; chart violations
+  /// always throw.
+  void evaluate(const VecN& x, const RefDerivs& yd, Result& out, bool throw_on_singular = true) const {
+    out.singular = false;
     if (auto why = model_.chart_violation(x)) throw QsfError(QsfError::Kind::chart, "state outside the chart: " + *why);
     typename Types::XJ X;
     typename Types::UJ U;
@@ -118,7 +125,13 @@ class QsfEvaluator {
     for (int a = 0; a < E_.s0; ++a)
       for (int b = 0; b < E_.s0; ++b) Dp(a, b) = Dt(a, E_.pivots[b]);
     const Eigen::PartialPivLU<decltype(Dp)> lu(Dp);
-    check_pivot_block(lu);
+    if (!pivot_block_regular(lu)) {
+      if (throw_on_singular)
+        throw QsfError(QsfError::Kind::singular_pivot_block,
+                       "decoupling block of the independent outputs (D~ on the pivot inputs) singular to working precision");
+      mark_singular(out);
+      return;
+    }
 
     // 2. z̃ of the independent rows and v₁^(k) by the error recursion; stored normalized in v1n.
     int zoff[m];
@@ -188,10 +201,16 @@ class QsfEvaluator {
     const auto& sv = svd.singularValues();
     out.sigma_min = sv(m - 1);
     out.condition = sv(m - 1) > 0 ? sv(0) / sv(m - 1) : std::numeric_limits<double>::infinity();
-    if (!(sv(m - 1) > kSingularTol * sv(0)))
+    if (!(sv(m - 1) > kSingularTol * sv(0))) {
+      if (!throw_on_singular) {
+        mark_singular(out);
+        out.sigma_min = sv(m - 1);
+        return;
+      }
       throw QsfError(QsfError::Kind::singular_decoupling,
                      "decoupling matrix D° singular to working precision (sigma_min/sigma_max = " +
                          std::to_string(sv(0) > 0 ? sv(m - 1) / sv(0) : 0.0) + ")");
+    }
 
     // 5. Free inputs and u(0).
     out.u = u0;
@@ -205,17 +224,22 @@ class QsfEvaluator {
   }
 
  private:
+  static void mark_singular(Result& out) {
+    out.singular = true;
+    out.u.setZero();
+    out.sigma_min = 0;
+    out.condition = std::numeric_limits<double>::infinity();
+  }
+
   template <typename LU>
-  void check_pivot_block(const LU& lu) const {
+  bool pivot_block_regular(const LU& lu) const {
     const auto& A = lu.matrixLU();
     double dmin = std::numeric_limits<double>::infinity(), dmax = 0;
     for (int a = 0; a < A.rows(); ++a) {
       dmin = std::min(dmin, std::abs(A(a, a)));
       dmax = std::max(dmax, std::abs(A(a, a)));
     }
-    if (A.rows() > 0 && !(dmin > kSingularTol * dmax))
-      throw QsfError(QsfError::Kind::singular_pivot_block,
-                     "decoupling block of the independent outputs (D~ on the pivot inputs) singular to working precision");
+    return A.rows() == 0 || dmin > kSingularTol * dmax;
   }
 
   Model model_;

@@ -21,6 +21,8 @@
 #include <Eigen/LU>
 
 #include <array>
+#include <type_traits>
+#include <utility>
 
 namespace qsf {
 
@@ -72,12 +74,33 @@ void taylor_step_truncated(const Model& model, typename FlowTypes<Model, N>::XJ&
   for (int i = 0; i < T::n; ++i) X(i).a[J + 1] = dx(i).a[J] * inv;
 }
 
-template <typename Model, int N, int J = 0>
-void taylor_step_dispatch(const Model& model, typename FlowTypes<Model, N>::XJ& X,
-                          const typename FlowTypes<Model, N>::UJ& U, int j) {
-  if constexpr (J < N) {
-    if (j == J) return taylor_step_truncated<Model, N, J>(model, X, U);
-    return taylor_step_dispatch<Model, N, J + 1>(model, X, U, j);
+/// Calls f(std::integral_constant<int, J>{}) for the runtime order j ∈ [0, Max].
+template <int Max, int J = 0, typename F>
+void dispatch_order(int j, F&& f) {
+  if constexpr (J <= Max) {
+    if (j == J) return f(std::integral_constant<int, J>{});
+    return dispatch_order<Max, J + 1>(j, std::forward<F>(f));
+  }
+}
+
+/// Output coefficients Y_0 … Y_J of y = h(X), computed on jets truncated to order J (coefficients
+/// above J in Y are left unchanged).
+template <typename Model, int N>
+void output_coefficients(const Model& model, const typename FlowTypes<Model, N>::XJ& X, int order,
+                         typename FlowTypes<Model, N>::YJ& Y) {
+  using T = FlowTypes<Model, N>;
+  if constexpr (N > 8) {
+    Y = model.h(X);
+  } else {
+    dispatch_order<N>(order, [&](auto Jc) {
+      constexpr int J = decltype(Jc)::value;
+      models::Vec<Jet<double, J>, T::n> Xt;
+      for (int i = 0; i < T::n; ++i)
+        for (int k = 0; k <= J; ++k) Xt(i).a[k] = X(i).a[k];
+      const models::Vec<Jet<double, J>, T::m> yt = model.h(Xt);
+      for (int i = 0; i < T::m; ++i)
+        for (int k = 0; k <= J; ++k) Y(i).a[k] = yt(i).a[k];
+    });
   }
 }
 
@@ -86,7 +109,7 @@ template <typename Model, int N>
 void taylor_step(const Model& model, typename FlowTypes<Model, N>::XJ& X, const typename FlowTypes<Model, N>::UJ& U,
                  int j) {
   if constexpr (N <= 8) {
-    taylor_step_dispatch<Model, N>(model, X, U, j);
+    dispatch_order<N - 1>(j, [&](auto Jc) { taylor_step_truncated<Model, N, decltype(Jc)::value>(model, X, U); });
   } else {  // high orders (structure analysis only): one instantiation, full-order jets
     using T = FlowTypes<Model, N>;
     const typename T::XJ dx = models::rhs(model, X, U);
@@ -135,7 +158,8 @@ void constrained_flow(const Model& model, const Elimination<Model::m>& E, const 
     // Provisional propagation with the pivot part of U_k at zero, far enough to see it.
     const int reach = std::min(k + E.rmax, N);
     for (int j = k; j < reach; ++j) taylor_step<Model, N>(model, X, U, j);
-    const typename T::YJ Y = model.h(X);
+    typename T::YJ Y;
+    output_coefficients<Model, N>(model, X, reach, Y);
     for (int a = 0; a < E.s0; ++a) {
       const int i = E.rows[a], r = E.r[a];
       // (r+k)!/k! · y_[r+k] must equal v₁_[k]; slope in U_k is D̃ (exactly).

@@ -34,6 +34,12 @@
 #include <stdexcept>
 #include <type_traits>
 
+#if defined(__GNUC__)
+#define QSF_JET_INLINE [[gnu::always_inline]] inline
+#else
+#define QSF_JET_INLINE inline
+#endif
+
 namespace qsf {
 
 template <typename T, int N>
@@ -118,16 +124,16 @@ struct Jet {
 
 namespace detail {
 /// Division needs a non-zero constant term; a zero one is a pole, reported, never NaN.
-inline void require_nonzero(double b0, const char* what) {
-  if (b0 == 0.0) throw std::domain_error(std::string("qsf::Jet: ") + what + " with zero constant term");
+[[noreturn, gnu::cold]] inline void throw_pole(const char* what) {
+  throw std::domain_error(std::string("qsf::Jet: ") + what + " with zero constant term");
+}
+QSF_JET_INLINE void require_nonzero(double b0, const char* what) {
+  if (b0 == 0.0) [[unlikely]]
+    throw_pole(what);
 }
 template <typename T, int N>
 void require_nonzero(const Jet<T, N>& b0, const char* what) {
   require_nonzero(b0.a[0], what);
-}
-template <typename T>
-T convert(double v) {
-  return T(v);
 }
 }  // namespace detail
 
@@ -137,23 +143,23 @@ Jet<T, N> operator+(const Jet<T, N>& x) {
   return x;
 }
 template <typename T, int N>
-Jet<T, N> operator-(const Jet<T, N>& x) {
+QSF_JET_INLINE Jet<T, N> operator-(const Jet<T, N>& x) {
   Jet<T, N> r;
   for (int k = 0; k <= N; ++k) r.a[k] = -x.a[k];
   return r;
 }
 template <typename T, int N>
-Jet<T, N> operator+(Jet<T, N> x, const Jet<T, N>& y) {
+QSF_JET_INLINE Jet<T, N> operator+(Jet<T, N> x, const Jet<T, N>& y) {
   return x += y;
 }
 template <typename T, int N>
-Jet<T, N> operator-(Jet<T, N> x, const Jet<T, N>& y) {
+QSF_JET_INLINE Jet<T, N> operator-(Jet<T, N> x, const Jet<T, N>& y) {
   return x -= y;
 }
 
 // (x·y)[k] = Σ_{j=0..k} x[j] y[k−j]   (Cauchy product)
 template <typename T, int N>
-Jet<T, N> operator*(const Jet<T, N>& x, const Jet<T, N>& y) {
+QSF_JET_INLINE Jet<T, N> operator*(const Jet<T, N>& x, const Jet<T, N>& y) {
   Jet<T, N> r;
   for (int k = 0; k <= N; ++k) {
     T s = x.a[0] * y.a[k];
@@ -165,7 +171,7 @@ Jet<T, N> operator*(const Jet<T, N>& x, const Jet<T, N>& y) {
 
 // q = x/y  ⇔  q·y = x:  q[k] = (x[k] − Σ_{j=1..k} y[j] q[k−j]) / y[0]
 template <typename T, int N>
-Jet<T, N> operator/(const Jet<T, N>& x, const Jet<T, N>& y) {
+QSF_JET_INLINE Jet<T, N> operator/(const Jet<T, N>& x, const Jet<T, N>& y) {
   detail::require_nonzero(y.a[0], "division by a jet");
   Jet<T, N> q;
   const T inv = T(1) / y.a[0];

@@ -56,8 +56,16 @@ class QsfController : public Controller<Model::n, Model::m> {
     reference(t, yd);
     ev_.evaluate(x, yd, r);
   }
+  /// CVODE evaluates the root functions at the end of a step and then the right-hand side at the
+  /// same (t, x) to start the next one; a one-entry cache (exact equality) saves that repeat.
   void compute(double t, const Eigen::Matrix<double, Model::n, 1>& x, Eigen::Matrix<double, Model::m, 1>& u) override {
-    evaluate(t, x, last_);
+    if (!(has_last_ && t == last_t_ && x == last_x_)) {
+      has_last_ = false;  // stays false if evaluate() throws
+      evaluate(t, x, last_);
+      last_t_ = t;
+      last_x_ = x;
+      has_last_ = true;
+    }
     u = last_.u;
   }
   const typename Evaluator::Result& last() const { return last_; }
@@ -67,14 +75,20 @@ class QsfController : public Controller<Model::n, Model::m> {
   const Evaluator& ev_;
   std::vector<ReferenceSignal> ref_;
   typename Evaluator::Result last_;
+  bool has_last_ = false;
+  double last_t_ = 0;
+  Eigen::Matrix<double, Model::n, 1> last_x_;
 };
 
-/// The ODE: state [x, W]; root functions g_i = indicator_i − threshold_i.
+/// The ODE: state [x, W]; root functions g_i = indicator_i − threshold_i, and for each indicator
+/// that is |s| of a signed s (PlantChecks::abs_indicators) also s − threshold (falling) and
+/// s + threshold (rising): |s| − threshold alone misses a crossing of s through 0 inside one step.
 template <typename Model, int N>
 class ClosedLoopSystem : public OdeSystem {
  public:
   static constexpr int n = Model::n, m = Model::m;
   using Checks = PlantChecks<Model>;
+  static constexpr std::size_t kAbs = Checks::abs_indicators.size();
   using VecN = Eigen::Matrix<double, n, 1>;
   using VecM = Eigen::Matrix<double, m, 1>;
 
@@ -83,8 +97,17 @@ class ClosedLoopSystem : public OdeSystem {
       : plant_(plant), ctrl_(ctrl), act_(act), ind_(std::move(indicators)) {}
 
   int dim() const override { return n + 1; }
-  int num_roots() const override { return static_cast<int>(ind_.size()); }
-  int root_direction(int) const override { return -1; }  // only falling below a threshold stops
+  int num_roots() const override { return static_cast<int>(ind_.size() + 2 * kAbs); }
+  // Only falling below a threshold stops; s + threshold rises into the band (−threshold, threshold).
+  int root_direction(int i) const override {
+    const int k = static_cast<int>(ind_.size());
+    return i < k || (i - k) % 2 == 0 ? -1 : +1;
+  }
+  /// The indicator (index into indicators()) that root function i watches.
+  int indicator_of_root(int i) const {
+    const int k = static_cast<int>(ind_.size());
+    return i < k ? i : Checks::abs_indicators[static_cast<std::size_t>((i - k) / 2)];
+  }
 
   int rhs(double t, const double* y, double* ydot) override {
     const Eigen::Map<const VecN> x(y);
@@ -105,6 +128,13 @@ class ClosedLoopSystem : public OdeSystem {
     double vals[16] = {};
     Checks::indicator_values(plant_, x, u, ctrl_.last().sigma_min, vals);
     for (std::size_t i = 0; i < ind_.size(); ++i) g[i] = vals[i] - ind_[i].threshold;
+    double s[kAbs > 0 ? kAbs : 1] = {};
+    Checks::abs_indicator_signed(plant_, x, u, s);
+    for (std::size_t j = 0; j < kAbs; ++j) {
+      const double thr = ind_[static_cast<std::size_t>(Checks::abs_indicators[j])].threshold;
+      g[ind_.size() + 2 * j] = s[j] - thr;
+      g[ind_.size() + 2 * j + 1] = s[j] + thr;
+    }
     return 0;
   }
 

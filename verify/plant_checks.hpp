@@ -9,6 +9,7 @@
 #include "qsf/flow.hpp"
 #include "verify/run.hpp"
 
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -54,6 +55,17 @@ struct PlantChecks<models::SlungLoad> {
     out[6] = sigma_min;
   }
 
+  /// Indicators that are |s| of a signed quantity s (indices into indicators()), and those s.
+  /// The root functions watch s − threshold and s + threshold: |s| − threshold has a V-shaped
+  /// minimum at s = 0 that one integrator step can jump over without a sign change.
+  static constexpr std::array<int, 3> abs_indicators{0, 4, 5};
+  static void abs_indicator_signed(const Model&, const Eigen::Matrix<double, Model::n, 1>& x,
+                                   const Eigen::Matrix<double, Model::m, 1>&, double* out) {
+    out[0] = std::cos(x(5));
+    out[1] = std::cos(x(6));
+    out[2] = std::cos(x(4));
+  }
+
   static double energy(const Model& model, const Eigen::Matrix<double, Model::n, 1>& x) { return model.energy(x); }
   /// dE/dt = −ū (R n3)·v_Q + τ·ω (MODEL-NOTES).
   static double power(const Model& model, const Eigen::Matrix<double, Model::n, 1>& x,
@@ -89,6 +101,14 @@ struct PlantChecks<models::KinematicCar> {
     out[1] = std::abs(u(0) * std::cos(x(2)));  // δ1 = ẏ1 = v cos θ
     out[2] = std::abs(std::cos(x(3)));
     out[3] = sigma_min;
+  }
+  /// As for the SLS: cos θ, δ1 and cos φ cross zero, their absolute values are the indicators.
+  static constexpr std::array<int, 3> abs_indicators{0, 1, 2};
+  static void abs_indicator_signed(const Model&, const Eigen::Matrix<double, Model::n, 1>& x,
+                                   const Eigen::Matrix<double, Model::m, 1>& u, double* out) {
+    out[0] = std::cos(x(2));
+    out[1] = u(0) * std::cos(x(2));
+    out[2] = std::cos(x(3));
   }
   static double energy(const Model&, const Eigen::Matrix<double, Model::n, 1>&) { return 0; }
   static double power(const Model&, const Eigen::Matrix<double, Model::n, 1>&, const Eigen::Matrix<double, Model::m, 1>&) {

@@ -10,6 +10,7 @@
 #include "verify/qsf_instances.hpp"
 #include "verify/run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -153,7 +154,13 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
       if (res.root_found()) {
         record(res.t, y.data());
         std::string which;
-        for (const auto& rc : res.roots) which += (which.empty() ? "" : ", ") + run.indicators[rc.index].name;
+        std::vector<int> seen;
+        for (const auto& rc : res.roots) {
+          const int i = sys.indicator_of_root(rc.index);
+          if (std::find(seen.begin(), seen.end(), i) != seen.end()) continue;
+          seen.push_back(i);
+          which += (which.empty() ? "" : ", ") + run.indicators[static_cast<std::size_t>(i)].name;
+        }
         run.completed = false;
         run.stop_reason = "domain indicator " + which + " fell below its threshold at t = " + std::to_string(res.t);
         break;
