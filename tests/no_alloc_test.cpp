@@ -1,0 +1,102 @@
+// The hot paths allocate nothing: the QSF evaluator (both models) and the closed-loop right-hand
+// side (QSF + reference jets + plant). Counted by replacing the global operator new.
+#include "qsf/gains.hpp"
+#include "verify/closed_loop.hpp"
+#include "verify/qsf_instances.hpp"
+#include "verify/scenario.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+namespace {
+std::atomic<long> g_allocations{0};
+}
+
+void* operator new(std::size_t n) {
+  ++g_allocations;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace {
+
+std::vector<Eigen::VectorXd> gains_for(const qsf::Structure& S, double pole) {
+  std::vector<Eigen::VectorXd> g;
+  for (int o : S.orders) g.push_back(qsf::chain_gains(qsf::ChainPoles(o, pole)));
+  return g;
+}
+
+TEST(NoAlloc, CounterSeesAllocations) {
+  const long before = g_allocations.load();
+  auto* v = new std::vector<double>(100);
+  EXPECT_GE(g_allocations.load() - before, 2);  // the vector object and its buffer
+  delete v;
+}
+
+TEST(NoAlloc, SlsEvaluatorAllocatesNothing) {
+  const models::SlungLoad model;
+  const auto S = qsf::analyze(model);
+  const verify::SlsEvaluator ev(model, S, gains_for(S, -1.5));
+  Eigen::Matrix<double, 16, 1> x = Eigen::Matrix<double, 16, 1>::Zero();
+  x(0) = 0.3, x(2) = -9.7, x(3) = 0.1, x(4) = -0.05, x(5) = 0.02, x(11) = 0.1;
+  verify::SlsEvaluator::RefDerivs yd = verify::SlsEvaluator::RefDerivs::Zero();
+  yd(2, 0) = -10;
+  verify::SlsEvaluator::Result r;
+  ev.evaluate(x, yd, r);  // warm up
+  const long before = g_allocations.load();
+  for (int i = 0; i < 50; ++i) {
+    x(6) = 0.001 * i;
+    ev.evaluate(x, yd, r);
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_TRUE(std::isfinite(r.u(0)));
+}
+
+TEST(NoAlloc, CarEvaluatorAllocatesNothing) {
+  const models::KinematicCar model;
+  const auto S = qsf::analyze(model);
+  const verify::CarEvaluator ev(model, S, gains_for(S, -0.5));
+  Eigen::Vector4d x(0.5, 0.5, 0.2, 0.1);
+  verify::CarEvaluator::RefDerivs yd = verify::CarEvaluator::RefDerivs::Zero();
+  yd(0, 1) = 1.0;
+  verify::CarEvaluator::Result r;
+  ev.evaluate(x, yd, r);
+  const long before = g_allocations.load();
+  for (int i = 0; i < 50; ++i) {
+    x(2) = 0.2 + 0.001 * i;
+    ev.evaluate(x, yd, r);
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+TEST(NoAlloc, ClosedLoopRightHandSideAllocatesNothing) {
+  const verify::Scenario sc = verify::builtin_scenario("sls", "figure8");
+  const models::SlungLoad model;
+  const auto S = qsf::analyze(model);
+  std::vector<Eigen::VectorXd> g;
+  for (const auto& ch : sc.poles) g.push_back(qsf::chain_gains(ch));
+  const verify::SlsEvaluator ev(model, S, g);
+  verify::QsfController<models::SlungLoad, verify::kSlsJetOrder> ctrl(ev, sc.reference);
+  verify::Actuator<4> act;
+  verify::ClosedLoopSystem<models::SlungLoad, verify::kSlsJetOrder> sys(
+      model, ctrl, act, verify::PlantChecks<models::SlungLoad>::indicators());
+  std::vector<double> y(17, 0.0), dy(17), gr(16);
+  for (int i = 0; i < 16; ++i) y[i] = sc.x0[i];
+  sys.rhs(0.0, y.data(), dy.data());
+  const long before = g_allocations.load();
+  for (int i = 1; i < 20; ++i) {
+    sys.rhs(0.01 * i, y.data(), dy.data());
+    sys.roots(0.01 * i + 0.005, y.data(), gr.data());
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
+}  // namespace
