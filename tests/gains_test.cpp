@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <cstdio>
 #include <limits>
 #include <random>
 #include <stdexcept>
@@ -20,6 +21,12 @@ namespace {
 
 using cd = std::complex<double>;
 using qsf::ChainPoles;
+
+std::string sci(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3e", x);
+  return buf;
+}
 
 /// Eigenvalues of a real matrix.
 std::vector<cd> eigenvalues(const Eigen::MatrixXd& A) {
@@ -105,7 +112,7 @@ TEST(ChainGains, CompanionEigenvaluesArePoles) {
     worst = std::max(worst, d);
     EXPECT_LT(d, 1e-9) << "chain of order " << poles.size();
   }
-  RecordProperty("worst_pole_error", std::to_string(worst));
+  RecordProperty("worst_pole_error", sci(worst));
 }
 
 TEST(ChainGains, RandomConjugateSets) {
@@ -113,22 +120,36 @@ TEST(ChainGains, RandomConjugateSets) {
   std::uniform_real_distribution<double> re(-4.0, -0.2), im(0.1, 3.0);
   double worst = 0;
   for (int trial = 0; trial < 200; ++trial) {
+    // Poles at least 0.25 apart: eigenvalues of a companion matrix are ill-conditioned for
+    // clustered roots, which would test the eigen-solver rather than the gains.
     ChainPoles poles;
+    auto separated = [&](const cd& z) {
+      for (const cd& p : poles)
+        if (std::abs(p - z) < 0.25) return false;
+      return true;
+    };
     const int pairs = trial % 3, reals = 1 + trial % 4;
-    for (int p = 0; p < pairs; ++p) {
+    for (int p = 0; p < pairs;) {
       const cd z(re(rng), im(rng));
+      if (!separated(z) || !separated(std::conj(z))) continue;
       poles.push_back(z);
       poles.push_back(std::conj(z));
+      ++p;
     }
-    for (int q = 0; q < reals; ++q) poles.push_back(re(rng));
+    for (int q = 0; q < reals;) {
+      const cd z(re(rng), 0.0);
+      if (!separated(z)) continue;
+      poles.push_back(z);
+      ++q;
+    }
     const Eigen::VectorXd K = qsf::chain_gains(poles);
     const Eigen::MatrixXd A = qsf::closed_loop_matrix({K});
     const double d = multiset_distance(eigenvalues(A), std::vector<cd>(poles.begin(), poles.end()));
     worst = std::max(worst, d);
-    EXPECT_LT(d, 1e-6) << "trial " << trial;  // random poles may lie close: eigenvalues are ill-conditioned then
+    EXPECT_LT(d, 1e-6) << "trial " << trial;  // companions of order ≤ 8: eigenvalues lose digits (measured ≤ 3e-8)
     EXPECT_TRUE(qsf::is_hurwitz(A));
   }
-  RecordProperty("worst_pole_error", std::to_string(worst));
+  RecordProperty("worst_pole_error", sci(worst));
 }
 
 TEST(ChainGains, RejectsBadPoles) {

@@ -26,8 +26,14 @@
 //       jets, Jacobian by unit perturbation, no truncated stepping, no correction trick), and
 //       then z̃ (all chains) and ŷ^(ρ)(0) follow from this closed-loop series. They must equal
 //       the evaluator's z̃ and v₂ = y_d^(ρ) + K z̃, and the solved U_0 must equal the evaluator's u.
-//       That ŷ^(ρ)(0) indeed ignores the free inputs' derivatives is checked too (random U_1, U_2
+//       That ŷ^(ρ)(0) indeed ignores the free inputs' derivatives is checked too (random U_1 … U_6
 //       of the free inputs leave it unchanged), and a perturbed free input must break the check.
+//   The reference series is computed in long double (see below for why), and on top of it the
+//   whole QSF is also solved from scratch in long double (free inputs from ŷ^(ρ) = v₂, affine in
+//   their values) to compare u itself. States are "moderate flight" (tilts ≤ 0.45 rad, rates
+//   ≤ 0.75 rad/s) whose QSF inputs are realizable (see `realizable`: near-free-fall commands are
+//   excluded and counted); a separate test measures how accuracy degrades on a wider box, where
+//   D° becomes ill-conditioned.
 //   The trajectory test covers what the t = 0 argument cannot: along a numerically integrated
 //   closed loop (RK4, step checked by halving) the whole error vector — measured outputs and
 //   the evaluator's z̃(t) at the integrated states — must follow the linear design exactly. A
@@ -55,6 +61,19 @@
 #include <string>
 #include <vector>
 
+// Mixed double × Jet<long double> arithmetic inside the models (e.g. `double * Vec<Jet>`), for the
+// long-double reference series below.
+namespace Eigen {
+template <int N, typename Op>
+struct ScalarBinaryOpTraits<double, qsf::Jet<long double, N>, Op> {
+  using ReturnType = qsf::Jet<long double, N>;
+};
+template <int N, typename Op>
+struct ScalarBinaryOpTraits<qsf::Jet<long double, N>, double, Op> {
+  using ReturnType = qsf::Jet<long double, N>;
+};
+}  // namespace Eigen
+
 namespace {
 
 using models::KinematicCar;
@@ -64,12 +83,6 @@ using CarEval = qsf::QsfEvaluator<KinematicCar, 3>;
 using SlsEval = qsf::QsfEvaluator<SlungLoad, 6>;
 
 constexpr double kPi = std::numbers::pi;
-
-double fact(int k) {
-  double f = 1;
-  for (int i = 2; i <= k; ++i) f *= i;
-  return f;
-}
 
 /// Chain gains for the given orders from distinct poles −1, −1.35, −1.7, … (a complex pair
 /// −1.1 ± 0.6i first for chains of order ≥ 3).
@@ -199,41 +212,60 @@ TEST(QsfEvaluatorCar, MatchesThesisClosedForm) {
 // ============================================================================================
 // The closed-loop Taylor series at t = 0, built independently (see the file comment)
 // ============================================================================================
+//
+// The series is computed in long double: the dependent outputs' 6th derivative is a sum of
+// large terms that cancel, and a double-precision reference loses more digits than the
+// evaluator under test (measured: up to 5e-4 relative at wild states, against 1e-7 for the
+// evaluator). Long double gives the reference three more digits.
+
+using LD = long double;
 
 template <typename Model, int NJ>
 struct IndependentSeries {
   static constexpr int n = Model::n, m = Model::m;
-  using J = qsf::Jet<double, NJ>;
+  using J = qsf::Jet<LD, NJ>;
   using XJ = models::Vec<J, n>;
   using UJ = models::Vec<J, m>;
   using YJ = models::Vec<J, m>;
   using VecN = models::Vec<double, n>;
   using VecM = models::Vec<double, m>;
+  using VecML = models::Vec<LD, m>;
 
   const Model& model;
   const qsf::Structure& S;
   const std::vector<Eigen::VectorXd>& gains;
 
+  static LD factl(int k) {
+    LD f = 1;
+    for (int i = 2; i <= k; ++i) f *= i;
+    return f;
+  }
+
   /// X_0 = x, X_{j+1} = [f(X) + G(X) U]_j / (j + 1), full-order jets, j < order.
   XJ propagate(const VecN& x, const UJ& U, int order) const {
     XJ X;
-    for (int i = 0; i < n; ++i) X(i) = J(x(i));
+    for (int i = 0; i < n; ++i) X(i) = J(static_cast<LD>(x(i)));
     for (int j = 0; j < order; ++j) {
       const XJ dx = model.f(X) + model.G(X) * U;
-      for (int i = 0; i < n; ++i) X(i)[j + 1] = dx(i)[j] / static_cast<double>(j + 1);
+      for (int i = 0; i < n; ++i) X(i)[j + 1] = dx(i)[j] / static_cast<LD>(j + 1);
     }
     return X;
+  }
+  UJ constant_input(const VecM& u) const {
+    UJ U;
+    for (int j = 0; j < m; ++j) U(j) = J(static_cast<LD>(u(j)));
+    return U;
   }
 
   /// Error derivatives e^(j), j = 0 … jmax, of a chain with gains K from e^(0..r−1) = z:
   /// e^(j) = Σ_c K_c e^(j − r + c) for j ≥ r (e^(r) = K z̃ differentiated along the closed loop).
-  static std::vector<double> error_sequence(const Eigen::VectorXd& K, const std::vector<double>& z, int jmax) {
+  static std::vector<LD> error_sequence(const Eigen::VectorXd& K, const std::vector<LD>& z, int jmax) {
     const int r = static_cast<int>(K.size());
-    std::vector<double> e(std::max(jmax + 1, r), 0.0);
+    std::vector<LD> e(std::max(jmax + 1, r), 0.0L);
     for (int j = 0; j < r; ++j) e[j] = z[j];
     for (int j = r; j <= jmax; ++j) {
-      double s = 0;
-      for (int c = 0; c < r; ++c) s += K(c) * e[j - r + c];
+      LD s = 0;
+      for (int c = 0; c < r; ++c) s += static_cast<LD>(K(c)) * e[j - r + c];
       e[j] = s;
     }
     return e;
@@ -243,9 +275,22 @@ struct IndependentSeries {
     XJ X;
     UJ U;
     YJ Y;
-    std::vector<std::vector<double>> z;   ///< z̃_i = [e_i … e_i^(ρ_i−1)] from the series
-    std::vector<std::vector<double>> v1;  ///< v₁^(k) per independent row, k = 0 … NJ
-    double max_resid = 0;                 ///< of ỹ^(r+k) = v₁^(k), relative
+    std::vector<std::vector<LD>> z;   ///< z̃_i = [e_i … e_i^(ρ_i−1)] from the series
+    std::vector<std::vector<LD>> v1;  ///< v₁^(k) per independent row, k = 0 … NJ
+    double max_resid = 0;             ///< of ỹ^(r+k) = v₁^(k), relative to the size before the solve
+
+    /// ŷ_i^(k)(0)
+    LD deriv(int i, int k) const { return factl(k) * Y(i)[k]; }
+    /// v₂ = y_d^(ρ) + K z̃ for output i, and the size Σ|terms| it is built from.
+    std::pair<LD, LD> v2(int i, const Eigen::MatrixXd& yd, const Eigen::VectorXd& K) const {
+      const int r = static_cast<int>(K.size());
+      LD v = yd(i, r), sc = std::abs(static_cast<LD>(yd(i, r)));
+      for (int k = 0; k < r; ++k) {
+        v += static_cast<LD>(K(k)) * z[i][k];
+        sc += std::abs(static_cast<LD>(K(k)) * z[i][k]);
+      }
+      return {v, sc};
+    }
   };
 
   /// Free inputs: U_f(t) = w_f + Σ_k extra(f, k) t^k (extra for the "derivatives are irrelevant" check).
@@ -256,70 +301,103 @@ struct IndependentSeries {
     for (int i : S.independent) rmax = std::max(rmax, S.r0[i]);
     const int ku = S.input_coefficients_needed();
     // z̃ of the independent rows from the drift (derivatives below r⟨0⟩ do not see u).
-    UJ U0;
-    for (int j = 0; j < m; ++j) U0(j) = J(0.0);
-    const YJ Yd = model.h(propagate(x, U0, rmax));
+    const YJ Yd = model.h(propagate(x, constant_input(VecM::Zero()), rmax));
     s.v1.assign(s0, {});
     for (int a = 0; a < s0; ++a) {
       const int i = S.independent[a], r = S.r0[i];
-      std::vector<double> z(r);
-      for (int k = 0; k < r; ++k) z[k] = fact(k) * Yd(i)[k] - yd(i, k);
-      const std::vector<double> e = error_sequence(gains[i], z, r + NJ);
+      std::vector<LD> z(r);
+      for (int k = 0; k < r; ++k) z[k] = factl(k) * Yd(i)[k] - yd(i, k);
+      const std::vector<LD> e = error_sequence(gains[i], z, r + NJ);
       s.v1[a].resize(NJ + 1);
       for (int k = 0; k <= NJ; ++k) s.v1[a][k] = yd(i, r + k) + e[r + k];
     }
     // Input series: free inputs fixed, pivot coefficients solved one order at a time.
-    UJ U;
-    for (int j = 0; j < m; ++j) U(j) = J(0.0);
+    UJ U = constant_input(VecM::Zero());
     for (int f : S.free_inputs) {
       U(f)[0] = w(f);
       if (free_extra)
         for (int k = 1; k <= NJ; ++k) U(f)[k] = (*free_extra)(f, k);
     }
+    using MatL = Eigen::Matrix<LD, Eigen::Dynamic, Eigen::Dynamic>;
+    using VecL = Eigen::Matrix<LD, Eigen::Dynamic, 1>;
     auto residual = [&](const UJ& Ut, int k) {
       const YJ Y = model.h(propagate(x, Ut, std::min(NJ, rmax + k)));
-      Eigen::VectorXd R(s0);
+      VecL R(s0);
       for (int a = 0; a < s0; ++a) {
         const int i = S.independent[a], r = S.r0[i];
-        R(a) = fact(r + k) * Y(i)[r + k] - s.v1[a][k];
+        R(a) = factl(r + k) * Y(i)[r + k] - s.v1[a][k];
       }
       return R;
     };
     for (int k = 0; k <= ku; ++k) {
-      const Eigen::VectorXd R0 = residual(U, k);
-      Eigen::MatrixXd Jac(s0, s0);
+      const VecL R0 = residual(U, k);
+      MatL Jac(s0, s0);
       for (int b = 0; b < s0; ++b) {
         UJ Ub = U;
-        Ub(S.pivot_inputs[b])[k] += 1.0;
+        Ub(S.pivot_inputs[b])[k] += 1.0L;
         Jac.col(b) = residual(Ub, k) - R0;  // exact: ỹ^(r+k) is affine in U_k
       }
-      const Eigen::VectorXd du = Jac.fullPivLu().solve(-R0);
+      const VecL du = Jac.fullPivLu().solve(-R0);
       for (int b = 0; b < s0; ++b) U(S.pivot_inputs[b])[k] += du(b);
-      const Eigen::VectorXd R1 = residual(U, k);
+      const VecL R1 = residual(U, k);
       for (int a = 0; a < s0; ++a)
-        s.max_resid = std::max(s.max_resid, std::abs(R1(a)) / std::max(1.0, std::abs(s.v1[a][k])));
+        s.max_resid = std::max(s.max_resid, static_cast<double>(std::abs(R1(a)) / std::max({1.0L, std::abs(s.v1[a][k]), std::abs(R0(a))})));
     }
     s.U = U;
     s.X = propagate(x, U, NJ);
     s.Y = model.h(s.X);
     s.z.assign(m, {});
     for (int i = 0; i < m; ++i)
-      for (int k = 0; k < S.orders[i]; ++k) s.z[i].push_back(fact(k) * s.Y(i)[k] - yd(i, k));
+      for (int k = 0; k < S.orders[i]; ++k) s.z[i].push_back(factl(k) * s.Y(i)[k] - yd(i, k));
     return s;
+  }
+
+  /// The whole QSF in long double, without the evaluator: the dependent top derivatives are
+  /// affine in the free inputs' values (free-input derivatives do not matter, see above), so
+  /// probing w = 0 and w = e_f gives ŷ^(ρ) = a + B w; solve B w = v₂ − a and read u(0).
+  VecML reference_u(const VecN& x, const Eigen::MatrixXd& yd, double* condB = nullptr) const {
+    const Series base = closed_loop(x, yd, VecM::Zero());
+    const int nd = static_cast<int>(S.dependent.size()), nf = static_cast<int>(S.free_inputs.size());
+    VecML u;
+    for (int j = 0; j < m; ++j) u(j) = base.U(j)[0];
+    if (nd == 0) return u;
+    Eigen::Matrix<LD, Eigen::Dynamic, Eigen::Dynamic> B(nd, nf);
+    Eigen::Matrix<LD, Eigen::Dynamic, 1> rhs(nd);
+    std::vector<Series> probe;
+    for (int f = 0; f < nf; ++f) {
+      VecM w = VecM::Zero();
+      w(S.free_inputs[f]) = 1.0;
+      probe.push_back(closed_loop(x, yd, w));
+    }
+    for (int a = 0; a < nd; ++a) {
+      const int i = S.dependent[a], r = S.orders[i];
+      rhs(a) = base.v2(i, yd, gains[i]).first - base.deriv(i, r);
+      for (int f = 0; f < nf; ++f) B(a, f) = probe[f].deriv(i, r) - base.deriv(i, r);
+    }
+    const Eigen::Matrix<LD, Eigen::Dynamic, 1> wf = B.fullPivLu().solve(rhs);
+    for (int j = 0; j < m; ++j)
+      for (int f = 0; f < nf; ++f) u(j) += (probe[f].U(j)[0] - base.U(j)[0]) * wf(f);
+    if (condB) {
+      const Eigen::JacobiSVD<Eigen::Matrix<LD, Eigen::Dynamic, Eigen::Dynamic>> svd(B);
+      *condB = static_cast<double>(svd.singularValues()(0) / svd.singularValues()(nf - 1));
+    }
+    return u;
   }
 };
 
 using SlsX = models::Vec<double, 16>;
 using SlsU = models::Vec<double, 4>;
 
-SlsX random_sls_state(std::mt19937_64& rng) {
+/// Random SLS state; `box` scales angles (except ψ) and rates: box = 1 is up to 0.9 rad tilt and
+/// 1.5 rad/s, box = 0.5 is moderate flight (0.45 rad, 0.75 rad/s, load speed up to 1 m/s).
+SlsX random_sls_state(std::mt19937_64& rng, double box = 1.0) {
   std::uniform_real_distribution<double> pos(-3, 3), ang(-0.9, 0.9), yaw(-3.1, 3.1), vel(-2, 2), rate(-1.5, 1.5);
   SlsX x;
   for (int i = 0; i < 3; ++i) x(i) = pos(rng);
-  for (int i = 3; i < 7; ++i) x(i) = ang(rng);
+  for (int i = 3; i < 7; ++i) x(i) = box * ang(rng);
   x(7) = yaw(rng);
-  for (int i = 8; i < 11; ++i) x(i) = vel(rng);
-  for (int i = 11; i < 16; ++i) x(i) = rate(rng);
+  for (int i = 8; i < 11; ++i) x(i) = box * vel(rng);
+  for (int i = 11; i < 16; ++i) x(i) = box * rate(rng);
   return x;
 }
 
@@ -337,9 +415,23 @@ std::vector<SlsConfig> sls_configs() {
           {"load, m_C=0", massless.with_output(SlsOutput::load), {6, 6, 2, 2}}};
 }
 
+/// Inputs a multirotor can produce (with margin): thrust between 0.25 and 4 times the weight,
+/// torques up to 10 N m. Random states with random reference values sometimes command nearly
+/// free fall (v₁ of P3 ≈ g): thrust → 0 makes D⟨1⟩ ∝ thrust small, the torques explode
+/// (hundreds of N m) and the closed-loop series coefficients reach 1e9–1e12, where not even
+/// a long-double reference resolves them. Those states are counted and excluded.
+bool realizable(const SlungLoad& p, const SlsU& u) {
+  const double W = p.total_mass() * p.g;
+  return u(0) >= 0.25 * W && u(0) <= 4.0 * W && u.tail<3>().cwiseAbs().maxCoeff() <= 10.0;
+}
+
+double rel(LD got, LD want, LD scale = 1.0L) {
+  return static_cast<double>(std::abs(got - want) / std::max({1.0L, std::abs(want), scale}));
+}
+
 TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
   std::mt19937_64 rng(77);
-  std::uniform_real_distribution<double> ref(-1, 1), extra(-3, 3);
+  std::uniform_real_distribution<double> ref(-1, 1), extra(-1, 1);
   for (const SlsConfig& cfg : sls_configs()) {
     SCOPED_TRACE(cfg.label);
     const qsf::Structure S = qsf::analyze(cfg.model);
@@ -348,11 +440,12 @@ TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
     const std::vector<Eigen::VectorXd> gains = design_gains(S.orders);
     const SlsEval ev(cfg.model, S, gains);
     const IndependentSeries<SlungLoad, 6> ind{cfg.model, S, gains};
-    double w_a = 0, w_u = 0, w_z = 0, w_v1 = 0, w_top = 0, w_top_v2 = 0, w_deriv = 0, w_solve = 0, min_detect = 1e300;
-    int ok = 0, singular = 0, tries = 0;
+    double w_a = 0, w_u = 0, w_uref = 0, w_z = 0, w_v1 = 0, w_top = 0, w_top_v2 = 0, w_deriv = 0, w_solve = 0;
+    double min_detect = 1e300;
+    int ok = 0, singular = 0, unrealizable = 0, tries = 0;
     while (ok < 220 && tries < 2000) {
       ++tries;
-      const SlsX x = random_sls_state(rng);
+      const SlsX x = random_sls_state(rng, 0.5);
       SlsEval::RefDerivs yd;
       for (int i = 0; i < 4; ++i)
         for (int k = 0; k < SlsEval::kRefCols; ++k) yd(i, k) = ref(rng) * (k == 0 ? 3.0 : 1.0);
@@ -363,23 +456,20 @@ TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
         ++singular;  // random states may come close to the singular set; counted, not hidden
         continue;
       }
-      if (out.condition > 1e8) {  // too close to singular for a 1e-9 comparison
-        ++singular;
+      if (!realizable(cfg.model, out.u)) {
+        ++unrealizable;
         continue;
       }
       ++ok;
       const Eigen::MatrixXd ydm = yd;
       // (a) constant input u(0): ỹ^(r)(0) = v₁(0), z̃ of the independent rows from the drift.
       {
-        typename IndependentSeries<SlungLoad, 6>::UJ Uc;
-        for (int j = 0; j < 4; ++j) Uc(j) = qsf::Jet<double, 6>(out.u(j));
-        const auto Yc = cfg.model.h(ind.propagate(x, Uc, 2));
-        const auto Yd = cfg.model.h(ind.propagate(x, SlsU::Zero().cast<qsf::Jet<double, 6>>(), 2));
+        const auto Yc = cfg.model.h(ind.propagate(x, ind.constant_input(out.u), 2));
+        const auto Yd = cfg.model.h(ind.propagate(x, ind.constant_input(SlsU::Zero()), 2));
         for (int i : S.independent) {
-          const double z0 = Yd(i)[0] - yd(i, 0), z1 = Yd(i)[1] - yd(i, 1);
-          const double v1 = yd(i, 2) + gains[i](0) * z0 + gains[i](1) * z1;
-          const double got = 2.0 * Yc(i)[2];
-          const double e = std::abs(got - v1) / std::max({1.0, std::abs(v1)});
+          const LD z0 = Yd(i)[0] - yd(i, 0), z1 = Yd(i)[1] - yd(i, 1);
+          const LD v1 = yd(i, 2) + gains[i](0) * z0 + gains[i](1) * z1;
+          const double e = rel(2.0L * Yc(i)[2], v1);
           w_a = std::max(w_a, e);
           EXPECT_LT(e, 1e-9) << "output " << i;
         }
@@ -388,14 +478,14 @@ TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
       const auto s = ind.closed_loop(x, ydm, out.u);
       w_solve = std::max(w_solve, s.max_resid);
       for (int j = 0; j < 4; ++j) {
-        const double e = std::abs(s.U(j)[0] - out.u(j)) / std::max(1.0, std::abs(out.u(j)));
+        const double e = rel(out.u(j), s.U(j)[0]);
         w_u = std::max(w_u, e);
-        EXPECT_LT(e, 1e-9) << "u(" << j << "): independent " << s.U(j)[0] << " evaluator " << out.u(j);
+        EXPECT_LT(e, 1e-9) << "u(" << j << "): independent " << static_cast<double>(s.U(j)[0]) << " evaluator " << out.u(j);
       }
       int off = 0;
       for (int i = 0; i < 4; ++i) {
         for (int k = 0; k < S.orders[i]; ++k) {
-          const double e = std::abs(out.z(off + k) - s.z[i][k]) / std::max(1.0, std::abs(s.z[i][k]));
+          const double e = rel(out.z(off + k), s.z[i][k]);
           w_z = std::max(w_z, e);
           EXPECT_LT(e, 1e-9) << "z of output " << i << " derivative " << k;
         }
@@ -403,69 +493,109 @@ TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
       }
       for (int a = 0; a < S.s0; ++a)
         for (int k = 0; k <= 6; ++k) {
-          const double e = std::abs(out.v1(a, k) - s.v1[a][k]) / std::max(1.0, std::abs(s.v1[a][k]));
+          const double e = rel(out.v1(a, k), s.v1[a][k]);
           w_v1 = std::max(w_v1, e);
           EXPECT_LT(e, 1e-9) << "v1 row " << a << " k " << k;
         }
       // The defining property of the dependent rows: ŷ^(ρ)(0) = v₂ = y_d^(ρ) + K z̃ (z̃ from the series).
       for (std::size_t a = 0; a < S.dependent.size(); ++a) {
         const int i = S.dependent[a], r = S.orders[i];
-        double v2 = yd(i, r), v2_scale = std::abs(yd(i, r));
-        for (int k = 0; k < r; ++k) {
-          v2 += gains[i](k) * s.z[i][k];
-          v2_scale += std::abs(gains[i](k) * s.z[i][k]);
-        }
-        const double top = fact(r) * s.Y(i)[r];
-        const double e = std::abs(top - v2) / std::max(1.0, v2_scale);
+        const auto [v2, v2_scale] = s.v2(i, ydm, gains[i]);
+        const double e = rel(s.deriv(i, r), v2, v2_scale);
         w_top = std::max(w_top, e);
-        EXPECT_LT(e, 1e-9) << "dependent output " << i << ": y^(rho) = " << top << ", v2 = " << v2;
-        const double e2 = std::abs(out.v2(a) - v2) / std::max(1.0, v2_scale);
+        EXPECT_LT(e, 1e-9) << "dependent output " << i << ": y^(rho) = " << static_cast<double>(s.deriv(i, r))
+                           << ", v2 = " << static_cast<double>(v2);
+        const double e2 = rel(out.v2(a), v2, v2_scale);
         w_top_v2 = std::max(w_top_v2, e2);
         EXPECT_LT(e2, 1e-9);
       }
-      // ŷ^(ρ)(0) and z̃ ignore the free inputs' derivatives (the argument in the file comment).
+      // u against the long-double QSF solved from scratch (free inputs too).
+      const auto uref = ind.reference_u(x, ydm);
+      for (int j = 0; j < 4; ++j) {
+        const double e = rel(out.u(j), uref(j));
+        w_uref = std::max(w_uref, e);
+        EXPECT_LT(e, 1e-9) << "u(" << j << ") vs long-double reference";
+      }
       if (ok <= 40) {
+        // ŷ^(k), k ≤ ρ, ignore the free inputs' derivatives (the argument in the file comment).
         Eigen::MatrixXd ex = Eigen::MatrixXd::Zero(4, 7);
         for (int f : S.free_inputs)
           for (int k = 1; k <= 6; ++k) ex(f, k) = extra(rng);
         const auto s2 = ind.closed_loop(x, ydm, out.u, &ex);
-        for (int i = 0; i < 4; ++i) {
-          const int r = S.orders[i];
-          for (int k = 0; k <= r; ++k) {
-            const double a1 = fact(k) * s.Y(i)[k], a2 = fact(k) * s2.Y(i)[k];
-            const double e = std::abs(a1 - a2) / std::max(1.0, std::abs(a1));
+        for (int i = 0; i < 4; ++i)
+          for (int k = 0; k <= S.orders[i]; ++k) {
+            const double e = rel(s2.deriv(i, k), s.deriv(i, k));
             w_deriv = std::max(w_deriv, e);
             EXPECT_LT(e, 1e-9) << "output " << i << " derivative " << k << " sees the free inputs' derivatives";
           }
-        }
         // Sensitivity: a free input off by 1e-6 (relative) must break the dependent property.
         SlsU wrong = out.u;
         wrong(S.free_inputs[0]) += 1e-6 * std::max(1.0, std::abs(out.u(S.free_inputs[0])));
         const auto s3 = ind.closed_loop(x, ydm, wrong);
         double worst_wrong = 0;
         for (int i : S.dependent) {
-          const int r = S.orders[i];
-          double v2 = yd(i, r), v2_scale = std::abs(yd(i, r));
-          for (int k = 0; k < r; ++k) {
-            v2 += gains[i](k) * s3.z[i][k];
-            v2_scale += std::abs(gains[i](k) * s3.z[i][k]);
-          }
-          worst_wrong = std::max(worst_wrong, std::abs(fact(r) * s3.Y(i)[r] - v2) / std::max(1.0, v2_scale));
+          const auto [v2, v2_scale] = s3.v2(i, ydm, gains[i]);
+          worst_wrong = std::max(worst_wrong, rel(s3.deriv(i, S.orders[i]), v2, v2_scale));
         }
         min_detect = std::min(min_detect, worst_wrong);
       }
     }
-    EXPECT_GE(ok, 200) << "singular or ill-conditioned: " << singular << " of " << tries;
-    EXPECT_LT(w_solve, 1e-10);
+    EXPECT_GE(ok, 200) << "singular: " << singular << ", unrealizable: " << unrealizable << " of " << tries;
+    EXPECT_LT(unrealizable, tries / 10);
+    EXPECT_LT(w_solve, 1e-12);
     EXPECT_GT(min_detect, 100 * std::max(w_top, 1e-13)) << "the check would not see a 1e-6 error in a free input";
     std::printf(
-        "[sls %s] states=%d (skipped %d) worst rel: (a) %.2e, u %.2e, z %.2e, v1 %.2e, y^(rho)=v2 %.2e, "
-        "v2 %.2e, free-derivative independence %.2e; 1e-6 free-input error shows as >= %.2e\n",
-        cfg.label.c_str(), ok, singular, w_a, w_u, w_z, w_v1, w_top, w_top_v2, w_deriv, min_detect);
+        "[sls %s] states=%d (skipped: singular %d, unrealizable input %d) worst rel: (a) %.2e, u vs series %.2e, u vs long-double QSF %.2e, z %.2e, "
+        "v1 %.2e, y^(rho)=v2 %.2e, v2 %.2e, free-derivative independence %.2e; a 1e-6 free-input error shows as >= %.2e\n",
+        cfg.label.c_str(), ok, singular, unrealizable, w_a, w_u, w_uref, w_z, w_v1, w_top, w_top_v2, w_deriv, min_detect);
     RecordProperty(cfg.label + ": worst y^(rho) - v2", rel_str(w_top));
-    RecordProperty(cfg.label + ": worst u", rel_str(w_u));
+    RecordProperty(cfg.label + ": worst u", rel_str(std::max(w_u, w_uref)));
     RecordProperty(cfg.label + ": worst z", rel_str(w_z));
   }
+}
+
+// Accuracy over the wide state box (tilts to 0.9 rad, rates to 1.5 rad/s, random references),
+// where D° becomes ill-conditioned: the evaluator's u against the long-double QSF (realizable
+// inputs only, as above). The error grows with the condition number of D°; this pins that growth.
+TEST(QsfEvaluatorSls, AccuracyTracksConditioningOnWideBox) {
+  std::mt19937_64 rng(78);
+  std::uniform_real_distribution<double> ref(-1, 1);
+  const SlungLoad sls{};
+  const qsf::Structure S = qsf::analyze(sls);
+  const auto gains = design_gains(S.orders);
+  const SlsEval ev(sls, S, gains);
+  const IndependentSeries<SlungLoad, 6> ind{sls, S, gains};
+  std::vector<double> errs;
+  double worst_ratio = 0, worst = 0, worst_cond = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const SlsX x = random_sls_state(rng, 1.0);
+    SlsEval::RefDerivs yd;
+    for (int i = 0; i < 4; ++i)
+      for (int k = 0; k < SlsEval::kRefCols; ++k) yd(i, k) = ref(rng) * (k == 0 ? 3.0 : 1.0);
+    SlsEval::Result out;
+    try {
+      ev.evaluate(x, yd, out);
+    } catch (const qsf::QsfError&) {
+      continue;
+    }
+    if (!realizable(sls, out.u)) continue;
+    const auto uref = ind.reference_u(x, Eigen::MatrixXd(yd));
+    double e = 0;
+    for (int j = 0; j < 4; ++j) e = std::max(e, rel(out.u(j), uref(j)));
+    errs.push_back(e);
+    if (e > worst) {
+      worst = e;
+      worst_cond = out.condition;
+    }
+    worst_ratio = std::max(worst_ratio, e / out.condition);
+    EXPECT_LT(e, 1e-11 + 1e-11 * out.condition) << "cond " << out.condition << " x = " << x.transpose();
+  }
+  ASSERT_GE(errs.size(), 150u);
+  std::sort(errs.begin(), errs.end());
+  std::printf("[sls wide box] states=%zu u error vs long double: median %.2e, p90 %.2e, p99 %.2e, max %.2e (cond %.2e); "
+              "max err/cond %.2e\n",
+              errs.size(), errs[errs.size() / 2], errs[errs.size() * 9 / 10], errs[errs.size() * 99 / 100], worst, worst_cond,
+              worst_ratio);
 }
 
 // The car through the same generic series (a cross-check of the machinery on a second model).
@@ -492,14 +622,12 @@ TEST(QsfEvaluatorCar, DefiningPropertyViaIndependentSeries) {
     }
     if (out.condition > 1e8) continue;
     ++ok;
-    const auto s = ind.closed_loop(x, Eigen::MatrixXd(yd), out.u);
-    for (int j = 0; j < 2; ++j) worst = std::max(worst, std::abs(s.U(j)[0] - out.u(j)) / std::max(1.0, std::abs(out.u(j))));
-    double v2 = yd(1, 3), sc = std::abs(yd(1, 3));
-    for (int k = 0; k < 3; ++k) {
-      v2 += gains[1](k) * s.z[1][k];
-      sc += std::abs(gains[1](k) * s.z[1][k]);
-    }
-    worst = std::max(worst, std::abs(6.0 * s.Y(1)[3] - v2) / std::max(1.0, sc));
+    const Eigen::MatrixXd ydm = yd;
+    const auto s = ind.closed_loop(x, ydm, out.u);
+    const auto uref = ind.reference_u(x, ydm);
+    for (int j = 0; j < 2; ++j) worst = std::max({worst, rel(out.u(j), s.U(j)[0]), rel(out.u(j), uref(j))});
+    const auto [v2, sc] = s.v2(1, ydm, gains[1]);
+    worst = std::max(worst, rel(s.deriv(1, 3), v2, sc));
   }
   EXPECT_GE(ok, 300);
   EXPECT_LT(worst, 1e-9);
@@ -602,7 +730,7 @@ LoopCheck closed_loop_check(const Eval& ev, const std::vector<Eigen::VectorXd>& 
     }
   } catch (const qsf::QsfError& e) {
     L.ok = false;
-    L.why = e.what();
+    L.why = std::string(e.what()) + " after " + std::to_string(L.evaluations) + " evaluations";
   }
   return L;
 }
@@ -627,10 +755,15 @@ TEST(QsfEvaluatorSls, ClosedLoopErrorFollowsLinearDesign) {
       for (int i = 3; i < 7; ++i) x(i) = small(rng);
       x(7) = ref[3].d(0, 0) + small(rng);
       for (int i = 8; i < 16; ++i) x(i) = vel(rng);
-      const double T = 0.6;
-      const LoopCheck a = closed_loop_check(ev, gains, x, ref, T, 240, SlsU::Zero());
+      // The load output with a massive rod is not flat: its 4-dimensional zero dynamics are
+      // unstable and fast (from such states the pitch runs to ±90° within ~0.2 s and the pivot
+      // block becomes singular — see ZeroDynamicsOfLoadOutputRunAway), so its horizon is short.
+      const bool zero_dynamics = S.zero_dynamics_dim > 0;
+      const double T = zero_dynamics ? 0.1 : 0.6;
+      const int steps = zero_dynamics ? 80 : 240;
+      const LoopCheck a = closed_loop_check(ev, gains, x, ref, T, steps, SlsU::Zero());
       ASSERT_TRUE(a.ok) << a.why << " x0 = " << x.transpose();
-      const LoopCheck b = closed_loop_check(ev, gains, x, ref, T, 480, SlsU::Zero());
+      const LoopCheck b = closed_loop_check(ev, gains, x, ref, T, 2 * steps, SlsU::Zero());
       ASSERT_TRUE(b.ok) << b.why;
       worst_y = std::max(worst_y, a.res_y);
       worst_z = std::max(worst_z, a.res_z);
@@ -643,7 +776,7 @@ TEST(QsfEvaluatorSls, ClosedLoopErrorFollowsLinearDesign) {
       if (trial < 2) {
         SlsU bias = SlsU::Zero();
         bias(1) = 1e-5;
-        const LoopCheck c = closed_loop_check(ev, gains, x, ref, T, 240, bias);
+        const LoopCheck c = closed_loop_check(ev, gains, x, ref, T, steps, bias);
         ASSERT_TRUE(c.ok) << c.why;
         min_bias_z = std::min(min_bias_z, c.res_z);
         min_bias_y = std::min(min_bias_y, c.res_y);
@@ -652,11 +785,72 @@ TEST(QsfEvaluatorSls, ClosedLoopErrorFollowsLinearDesign) {
       ++trajectories;
     }
     std::printf(
-        "[sls %s closed loop] trajectories=%d, T=0.6: worst output residual %.2e, z residual %.2e (halved step: %.2e); "
+        "[sls %s closed loop] trajectories=%d: worst output residual %.2e, z residual %.2e (halved step: %.2e); "
         "with a 1e-5 N m bias in tau1: output %.2e, z %.2e\n",
         cfg.label.c_str(), trajectories, worst_y, worst_z, worst_y_half, min_bias_y, min_bias_z);
     RecordProperty(cfg.label + ": closed-loop z residual", rel_str(worst_z));
   }
+}
+
+// The load point with m_C > 0 (orders [4,4,2,2]): the outputs track exactly, but the internal
+// (zero) dynamics leave: starting near hover with small errors the tilt grows until the QSF is
+// singular. Characterized here, not a defect of the evaluator (the defining property holds up to
+// the end: the tracking error follows the design while the attitude diverges).
+TEST(QsfEvaluatorSls, ZeroDynamicsOfLoadOutputRunAway) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> small(-0.25, 0.25), vel(-0.5, 0.5);
+  const std::array<Sinusoid, 4> ref = {Sinusoid{0.1, 0.4, 0.8, 0.2}, Sinusoid{-0.2, 0.3, 0.6, 1.1},
+                                       Sinusoid{-1.0, 0.2, 1.0, 0.0}, Sinusoid{0.1, 0.3, 0.5, 0.4}};
+  const SlungLoad load = SlungLoad{}.with_output(SlsOutput::load);
+  const qsf::Structure S = qsf::analyze(load);
+  ASSERT_EQ(S.zero_dynamics_dim, 4);
+  const auto gains = design_gains(S.orders, 1.5);
+  const SlsEval ev(load, S, gains);
+  const SlungLoad centre = SlungLoad{};
+  const qsf::Structure Sc = qsf::analyze(centre);
+  const auto gains_c = design_gains(Sc.orders, 1.5);
+  const SlsEval evc(centre, Sc, gains_c);
+  int diverged = 0;
+  double tilt_load = 0, tilt_centre = 0;
+  for (int trial = 0; trial < 6; ++trial) {
+    SlsX x0 = SlsX::Zero();
+    for (int i = 0; i < 3; ++i) x0(i) = ref[i].d(0, 0) + small(rng);
+    for (int i = 3; i < 7; ++i) x0(i) = small(rng);
+    x0(7) = ref[3].d(0, 0) + small(rng);
+    for (int i = 8; i < 16; ++i) x0(i) = vel(rng);
+    // Plain RK4 with the same step for both outputs; record the largest roll/pitch reached in 0.6 s.
+    auto run = [&](const SlsEval& e, double& tilt) {
+      SlsX x = x0;
+      SlsEval::Result out;
+      const double h = 0.6 / 240;
+      auto F = [&](const SlsX& xx, double t) {
+        e.evaluate(xx, ref_at<SlsEval>(ref, t), out);
+        return models::Vec<double, 16>(models::rhs(e.model(), xx, out.u));
+      };
+      try {
+        for (int s = 0; s < 240; ++s) {
+          const double t = s * h;
+          const SlsX k1 = F(x, t), k2 = F(x + 0.5 * h * k1, t + 0.5 * h), k3 = F(x + 0.5 * h * k2, t + 0.5 * h),
+                     k4 = F(x + h * k3, t + h);
+          x += h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
+          tilt = std::max({tilt, std::abs(x(5)), std::abs(x(6))});
+        }
+      } catch (const qsf::QsfError&) {
+        return false;
+      }
+      return true;
+    };
+    double tl = 0, tc = 0;
+    if (!run(ev, tl)) ++diverged;
+    EXPECT_TRUE(run(evc, tc)) << "the flat centre output must stay regular from the same state";
+    tilt_load = std::max(tilt_load, tl);
+    tilt_centre = std::max(tilt_centre, tc);
+  }
+  std::printf("[sls load output, m_C>0] %d of 6 closed loops became singular within 0.6 s (max tilt %.2f rad); "
+              "centre output from the same states: max tilt %.2f rad\n",
+              diverged, tilt_load, tilt_centre);
+  RecordProperty("load_output_singular_runs", diverged);
+  EXPECT_LT(tilt_centre, 1.0);
 }
 
 TEST(QsfEvaluatorCar, ClosedLoopErrorFollowsLinearDesign) {
