@@ -1,12 +1,65 @@
-// gain_opt: not implemented yet (see the open issue). Prints --help, and otherwise says so and exits 2.
+// gain_opt — choose QSF chain poles with NLopt against costs and constraints over scenarios
+// (README "gain_opt"; gain_opt/driver.hpp for the files, gain_opt/objective.hpp for the costs).
+#include "gain_opt/driver.hpp"
+#include "models/model_base.hpp"
+
 #include <CLI/CLI.hpp>
 
 #include <iostream>
 
 int main(int argc, char** argv) {
-  CLI::App app{"qsfv gain_opt — not available yet in this version"};
-  app.allow_extras();
-  CLI11_PARSE(app, argc, argv);
-  std::cerr << "gain_opt: not available yet in this version of qsfv\n";
-  return 2;
+  CLI::App app{
+      "qsfv gain_opt: choose the closed-loop poles of the QSF error chains with NLopt. Every candidate is\n"
+      "run through full CVODE closed loops (all scenarios, in parallel; --perturb adds perturbed plants and\n"
+      "optimizes the worst case). Objective: ISE + 2 % settling time + input activity, normalized by the\n"
+      "scenarios' default poles (weights in --objective). Constraints: completed runs, domain indicators\n"
+      "above their thresholds, SLS rotor commands in [margin, 1 - margin], car |phi| <= phi_max.\n"
+      "Writes DIR/<model>-gains.json (qsfv-gains/1, for `verify --gains`), <model>-history.h5\n"
+      "(qsfv-gainopt/1), <model>-summary.json and <model>-convergence.png.\n"
+      "Exit 0: a feasible optimum was found; 1: no feasible candidate; 2: bad input."};
+  gain_opt::Config cfg;
+  bool quiet = false, no_plot = false;
+  app.add_option("--model", cfg.model, "car | sls")->required()->check(CLI::IsMember({"car", "sls"}));
+  app.add_option("--scenario", cfg.scenarios,
+                 "built-in scenario name or FILE.json (repeatable; default: car thesis-circle; sls stabilize figure8)");
+  app.add_option("--objective", cfg.objective_file,
+                 "objective file (qsfv-objective/1): weights, constraint limits, chain parameterization and bounds");
+  app.add_option("--algorithm", cfg.algorithm,
+                 "GLOBAL+LOCAL: GLOBAL isres|direct|crs|esch|none, LOCAL cobyla|bobyqa|sbplx|neldermead|none\n"
+                 "(bobyqa/sbplx/neldermead run inside NLopt's AUGLAG for the constraints)")
+      ->capture_default_str();
+  app.add_option("--max-evals", cfg.max_evals, "distinct candidates to evaluate (default: car 150, sls 120)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--seed", cfg.seed, "seed of NLopt's random generator (isres, crs, esch)")->capture_default_str();
+  app.add_option("--global-fraction", cfg.global_fraction, "share of --max-evals for the global stage")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  app.add_option("--out", cfg.out_dir, "output directory")->capture_default_str();
+  app.add_option("--perturb", cfg.perturb_file,
+                 "perturbed plants, e.g. {\"params\": [{\"m_L\": 0.192}, {\"m_L\": 0.128}, {\"L\": 1.05}]};\n"
+                 "\"controller\": \"nominal\" (default: the QSF keeps the nominal model) or \"matched\"");
+  app.add_flag("--no-plot", no_plot, "do not draw the convergence plot");
+  app.add_flag("--quiet", quiet, "no table on stdout and no progress line");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  cfg.plot = !no_plot;
+  cfg.progress = !quiet;
+  try {
+    const gain_opt::Outcome o = gain_opt::run(cfg);
+    if (!quiet) gain_opt::print_summary(o, cfg.model, std::cout);
+    return o.result.feasible ? 0 : 1;
+  } catch (const verify::InputError& e) {
+    std::cerr << "gain_opt: error: " << e.what() << "\n";
+    return 2;
+  } catch (const models::ParamError& e) {
+    std::cerr << "gain_opt: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "gain_opt: internal error: " << e.what() << "\n";
+    return 3;
+  }
 }

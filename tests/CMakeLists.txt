@@ -13,3 +13,9 @@ foreach(f ${QSFV_TEST_FILES})
   get_filename_component(name ${f} NAME_WE)
   qsfv_add_test(${name})
 endforeach()
+
+# Every built-in scenario through verify, then report --check against the committed baseline.
+add_test(NAME regression_builtin_scenarios
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/regression.sh $<TARGET_FILE:verify> $<TARGET_FILE:report>
+          ${CMAKE_BINARY_DIR}/regression-report)
+set_tests_properties(regression_builtin_scenarios PROPERTIES TIMEOUT 600)

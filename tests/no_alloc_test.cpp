@@ -1,5 +1,10 @@
 // The hot paths allocate nothing: the QSF evaluator (both models) and the closed-loop right-hand
 // side (QSF + reference jets + plant). Counted by replacing the global operator new.
+// The replaced global operator new/delete below pair malloc with free on purpose.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+#endif
+
 #include "qsf/gains.hpp"
 #include "verify/closed_loop.hpp"
 #include "verify/qsf_instances.hpp"

@@ -39,6 +39,14 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
   run.description = sc.description;
   run.params = plant.params();
 
+  // Overrides from the command line / API (a scenario file's values are validated by the parser).
+  if (opt.rtol && !(std::isfinite(*opt.rtol) && *opt.rtol > 0))
+    throw InputError("--rtol: must be positive and finite, got " + std::to_string(*opt.rtol));
+  if (opt.atol && !(std::isfinite(*opt.atol) && *opt.atol > 0))
+    throw InputError("--atol: must be positive and finite, got " + std::to_string(*opt.atol));
+  if (opt.method && *opt.method != "adams" && *opt.method != "bdf")
+    throw InputError("--method: unknown method '" + *opt.method + "' (known: adams, bdf)");
+
   // Structure and gains.
   const qsf::Structure S = qsf::analyze(controller_model);
   if (!S.supported) throw InputError(sc.source + ": the QSF structure of this model/output is not supported: " + S.diagnostic);

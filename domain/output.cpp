@@ -1,0 +1,103 @@
+#include "domain/output.hpp"
+
+#include "verify/h5io.hpp"
+
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace domain {
+
+std::string iso_now() {
+  const std::time_t now = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return buf;
+}
+
+void write_header(verify::h5::Writer& w, const Header& h) {
+  w.attr("/", "format", "qsfv-domain/1");
+  w.attr("/", "model", h.model);
+  w.attr("/", "output", h.output);
+  w.attr("/", "mode", h.mode);
+  w.attr("/", "qsfv_version", QSFV_VERSION);
+  w.attr("/", "created", iso_now());
+  for (const auto& [k, v] : h.params) w.attr("/params", k, v);
+  std::string names;
+  for (const auto& c : h.conditions) {
+    names += (names.empty() ? "" : ",") + c.name;
+    w.attr("/conditions", "description_" + c.name, c.description);
+    w.attr("/conditions", "source_" + c.name, c.source);
+    w.attr("/conditions", "kind_" + c.name, c.kind);
+    w.attr("/conditions", "threshold_" + c.name, c.threshold);
+    w.attr("/conditions", "eps_" + c.name, c.eps);
+    w.attr("/conditions", "thesis_" + c.name, c.thesis ? 1 : 0);
+  }
+  w.attr("/conditions", "names", names);
+  if (!h.orders.empty()) {
+    w.attr("/structure", "r0", std::span<const int>(h.r0));
+    w.attr("/structure", "orders", std::span<const int>(h.orders));
+    w.attr("/structure", "independent", std::span<const int>(h.independent));
+    w.attr("/structure", "pivot_inputs", std::span<const int>(h.pivot_inputs));
+    w.attr("/structure", "free_inputs", std::span<const int>(h.free_inputs));
+    w.attr("/structure", "zero_dynamics_dim", h.zero_dynamics_dim);
+    w.attr("/structure", "full_linearization", h.full_linearization ? 1 : 0);
+  }
+}
+
+nlohmann::json structure_json(const Header& h) {
+  return {{"r0", h.r0},
+          {"orders", h.orders},
+          {"independent_outputs", h.independent},
+          {"pivot_inputs", h.pivot_inputs},
+          {"free_inputs", h.free_inputs},
+          {"zero_dynamics_dim", h.zero_dynamics_dim},
+          {"full_linearization", h.full_linearization}};
+}
+
+void write_json(const std::string& path, const nlohmann::json& j) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp);
+    if (!f) throw std::runtime_error("cannot write " + tmp);
+    f << j.dump(2) << "\n";
+    if (!f) throw std::runtime_error("cannot write " + tmp);
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+std::string run_gnuplot(const std::string& script, const std::string& png_tmp, const std::string& png) {
+  const std::string script_path = png_tmp + ".gp";
+  {
+    std::ofstream f(script_path);
+    f << script;
+  }
+  const std::string err_path = png_tmp + ".err";
+  const std::string cmd = "gnuplot '" + script_path + "' > /dev/null 2> '" + err_path + "'";
+  const int rc = std::system(cmd.c_str());
+  std::string why;
+  if (rc != 0 || !std::filesystem::exists(png_tmp)) {
+    std::ifstream e(err_path);
+    std::stringstream ss;
+    ss << e.rdbuf();
+    why = "gnuplot failed (exit " + std::to_string(rc) + "): " + ss.str();
+    std::filesystem::remove(png_tmp);
+  } else {
+    std::filesystem::rename(png_tmp, png);
+  }
+  std::filesystem::remove(script_path);
+  std::filesystem::remove(err_path);
+  return why;
+}
+
+std::string file_token(const std::string& s) {
+  std::string t = s;
+  for (char& c : t)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '.')) c = '_';
+  return t;
+}
+
+}  // namespace domain

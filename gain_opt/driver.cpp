@@ -1,0 +1,470 @@
+#include "gain_opt/driver.hpp"
+
+#include "verify/h5io.hpp"
+#include "verify/progress.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <ostream>
+#include <sstream>
+
+namespace gain_opt {
+
+using nlohmann::json;
+using verify::InputError;
+
+namespace {
+
+verify::Scenario resolve_scenario(const std::string& model, const std::string& spec) {
+  if (spec.size() > 5 && spec.substr(spec.size() - 5) == ".json") {
+    verify::Scenario s = verify::load_scenario_file(spec);
+    if (s.model != model)
+      throw InputError(spec + ": field 'model': scenario is for model '" + s.model + "', but --model is '" + model + "'");
+    return s;
+  }
+  return verify::builtin_scenario(model, spec);
+}
+
+std::string iso_now() {
+  const std::time_t now = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return buf;
+}
+
+std::string fmt(double v, int prec = 4) {
+  if (std::isnan(v)) return "n/a";
+  std::ostringstream os;
+  os << std::setprecision(prec) << v;
+  return os.str();
+}
+
+/// "-1.5×6" for repeated poles, "-0.3±0.4i" for pairs.
+std::string chain_string(const ChainPoles& c) {
+  std::string out;
+  for (std::size_t k = 0; k < c.size();) {
+    std::size_t n = 1;
+    while (k + n < c.size() && c[k + n] == c[k]) ++n;
+    std::string p;
+    if (c[k].imag() > 0 && k + 1 < c.size() && c[k + 1] == std::conj(c[k])) {
+      p = fmt(c[k].real(), 5) + "±" + fmt(c[k].imag(), 5) + "i";
+      n = 2;
+    } else {
+      p = fmt(c[k].real(), 5);
+      if (c[k].imag() != 0) {
+        std::ostringstream os;
+        os << "(" << p << std::showpos << c[k].imag() << "i)";
+        p = os.str();
+      }
+      if (n > 1) {
+        p += "×";
+        p += std::to_string(n);
+      }
+    }
+    if (!out.empty()) out += ", ";
+    out += p;
+    k += n;
+  }
+  return "[" + out + "]";
+}
+
+std::string poles_string(const Poles& P) {
+  std::string s;
+  for (const auto& c : P) {
+    if (!s.empty()) s += " ";
+    s += chain_string(c);
+  }
+  return s;
+}
+
+json metrics_json(const RunMetrics& m, const std::string& model) {
+  json j;
+  j["ok"] = m.ok;
+  j["completed"] = m.completed;
+  if (!m.error.empty()) j["error"] = m.error;
+  if (!m.ok) return j;
+  j["t_end"] = m.t_end;
+  j["ise"] = m.ise;
+  j["settling_2pct"] = m.settling;
+  j["settled"] = m.settled;
+  j["effort"] = m.effort;
+  j["margin_ratio"] = m.margin_ratio;
+  j["margin_worst"] = m.margin_worst;
+  j["indicator_min"] = m.indicator_min;
+  if (model == "sls") {
+    j["rotor_min"] = m.rotor_min;
+    j["rotor_max"] = m.rotor_max;
+    j["rotor_headroom"] = std::min(m.rotor_min, 1.0 - m.rotor_max);
+  } else {
+    j["phi_max_deg"] = m.phi_max * 180.0 / M_PI;
+  }
+  j["verify_pass"] = m.verify_pass;
+  j["failed_checks"] = m.failed_checks;
+  return j;
+}
+
+void write_text_atomic(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    if (!f) throw std::runtime_error(tmp + ": cannot create file");
+    f << text;
+    if (!f) throw std::runtime_error(tmp + ": write failed");
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+json spec_json(const GainProblem& P) {
+  const ObjectiveSpec& s = P.spec();
+  json j;
+  j["format"] = "qsfv-objective/1";
+  j["weights"] = {{"ise", s.w_ise}, {"settling", s.w_settling}, {"effort", s.w_effort}};
+  if (!s.output_weights.empty()) j["output_weights"] = s.output_weights;
+  j["normalize"] = s.normalize;
+  j["constraints"] = {{"rotor_margin", s.rotor_margin},
+                      {"indicator_factor", s.indicator_factor},
+                      {"phi_max_deg", s.phi_max * 180.0 / M_PI}};
+  j["failure_objective"] = s.failure_objective;
+  json chains = json::array();
+  for (const auto& c : P.parameterization().specs()) {
+    json cj = {{"mode", to_string(c.mode)}};
+    if (c.mode == ChainMode::complex) {
+      cj["omega"] = {c.lambda_min, c.lambda_max};
+      cj["zeta"] = {c.zeta_min, c.zeta_max};
+    } else if (c.mode != ChainMode::fixed) {
+      cj["lambda"] = {c.lambda_min, c.lambda_max};
+      if (c.mode == ChainMode::spread) cj["ratio_max"] = c.ratio_max;
+    }
+    chains.push_back(cj);
+  }
+  j["chains"] = chains;
+  return j;
+}
+
+/// The output the gains are for, as `verify` names it (the car has one flat output).
+std::string output_name(const GainProblem& P) { return P.model() == "sls" ? P.scenarios()[0].output : "flat"; }
+
+std::string join(const std::vector<std::string>& v, const char* sep = ",") {
+  std::string s;
+  for (const auto& x : v) {
+    if (!s.empty()) s += sep;
+    s += x;
+  }
+  return s;
+}
+
+void write_history(const std::string& path, const GainProblem& P, const Config& cfg, const Outcome& o) {
+  const auto& H = o.result.history;
+  const std::size_t E = H.size(), p = static_cast<std::size_t>(P.parameterization().dimension());
+  const auto cnames = P.constraint_names();
+  const auto mnames = P.metric_names();
+  verify::h5::Writer w(path);
+  w.attr("/", "format", "qsfv-gainopt/1");
+  w.attr("/", "model", P.model());
+  w.attr("/", "output", output_name(P));
+  w.attr("/", "scenarios", join(o.scenario_names));
+  w.attr("/", "perturbations", join(o.plant_labels, ";"));
+  w.attr("/", "algorithm", cfg.algorithm);
+  w.attr("/", "seed", static_cast<std::int64_t>(cfg.seed));
+  w.attr("/", "max_evals", cfg.max_evals);
+  w.attr("/", "evals", static_cast<std::int64_t>(E));
+  w.attr("/", "feasible", o.result.feasible ? 1 : 0);
+  w.attr("/", "best_index", o.result.best_index);
+  w.attr("/", "wall_s", o.wall_s);
+  w.attr("/", "cpu_s", o.cpu_s);
+  w.attr("/", "qsfv_version", QSFV_VERSION);
+  w.attr("/", "created", iso_now());
+  w.attr("/", "objective", spec_json(P).dump());
+  verify::h5::RowMatrix params(E, p), u(E, p), cons(E, cnames.size()), met(E, mnames.size());
+  std::vector<double> obj(E), feas(E), stage(E);
+  const auto& rows = P.metric_rows();
+  for (std::size_t i = 0; i < E; ++i) {
+    const auto v = P.parameterization().values(H[i].u);
+    for (std::size_t j = 0; j < p; ++j) params(i, j) = v[j], u(i, j) = H[i].u[j];
+    for (std::size_t k = 0; k < cnames.size(); ++k) cons(i, k) = H[i].eval.constraints[k];
+    for (std::size_t k = 0; k < mnames.size(); ++k)
+      met(i, k) = i < rows.size() && k < rows[i].size() ? rows[i][k] : std::numeric_limits<double>::quiet_NaN();
+    obj[i] = H[i].eval.objective;
+    feas[i] = H[i].feasible ? 1.0 : 0.0;
+    stage[i] = H[i].stage == "start" ? 0.0 : H[i].stage == "global" ? 1.0 : 2.0;
+  }
+  std::vector<std::string> pnames;
+  for (const auto& pi : P.parameterization().params()) pnames.push_back(pi.name);
+  w.dataset("/history/params", params);
+  w.attr("/history/params", "names", join(pnames));
+  w.dataset("/history/u", u);
+  w.dataset("/history/objective", std::span<const double>(obj));
+  w.dataset("/history/constraints", cons);
+  w.attr("/history/constraints", "names", join(cnames));
+  w.dataset("/history/feasible", std::span<const double>(feas));
+  w.dataset("/history/stage", std::span<const double>(stage));
+  w.dataset("/history/metrics", met);
+  w.attr("/history/metrics", "names", join(mnames));
+  w.attr("/best", "index", o.result.best_index);
+  w.attr("/best", "objective", o.result.best.objective);
+  w.attr("/best", "feasible", o.result.feasible ? 1 : 0);
+  w.attr("/best", "orders", std::span<const int>(P.orders()));
+  std::vector<double> re_im;
+  for (const auto& c : o.best_poles)
+    for (const auto& z : c) re_im.push_back(z.real()), re_im.push_back(z.imag());
+  w.dataset("/best/poles", re_im.size() / 2, 2, std::span<const double>(re_im));
+  w.commit();
+}
+
+/// Convergence plot with gnuplot: objective per evaluation (feasible / infeasible) and the best
+/// feasible so far; below, the largest constraint value. Returns "" or why there is no plot.
+std::string write_plot(const std::string& base, const Outcome& o, const std::string& title) {
+  const std::string dat = base + ".dat", gp = base + ".gp", png = base + ".png";
+  std::ostringstream d;
+  d << "# eval objective feasible best_feasible_so_far max_constraint stage(0 start,1 global,2 local)\n";
+  double best = std::numeric_limits<double>::quiet_NaN();
+  bool positive = true;
+  for (std::size_t i = 0; i < o.result.history.size(); ++i) {
+    const auto& h = o.result.history[i];
+    if (h.feasible && !(h.eval.objective >= best)) best = h.eval.objective;
+    double cmax = -std::numeric_limits<double>::infinity();
+    for (double c : h.eval.constraints) cmax = std::max(cmax, c);
+    positive = positive && h.eval.objective > 0;
+    d << i + 1 << " " << std::setprecision(10) << h.eval.objective << " " << (h.feasible ? 1 : 0) << " "
+      << (std::isnan(best) ? std::string("NaN") : fmt(best, 10)) << " " << cmax << " "
+      << (h.stage == "start" ? 0 : h.stage == "global" ? 1 : 2) << "\n";
+  }
+  write_text_atomic(dat, d.str());
+  auto q = [](const std::string& s) {  // a gnuplot single-quoted string
+    std::string r = "'";
+    for (char c : s) r += c == '\'' ? std::string("''") : std::string(1, c);
+    return r + "'";
+  };
+  std::ostringstream g;
+  g << "set terminal pngcairo size 1000,750 noenhanced\n"
+    << "set output " << q(png + ".tmp") << "\n"
+    << "set datafile missing 'NaN'\n"
+    << "set multiplot layout 2,1 title " << q(title) << "\n"
+    << "set grid\nset key top right\n"
+    << "set ylabel 'objective J'\n"
+    << (positive ? "set logscale y\n" : "")
+    << "plot " << q(dat) << " u 1:($3==1?$2:1/0) w p pt 7 ps 0.6 lc rgb '#1f77b4' t 'feasible', "
+    << q(dat) << " u 1:($3==0?$2:1/0) w p pt 6 ps 0.6 lc rgb '#d62728' t 'infeasible', "
+    << q(dat) << " u 1:4 w steps lw 2 lc rgb '#2ca02c' t 'best feasible so far'\n"
+    << "unset logscale y\n"
+    << "set xlabel 'evaluation'\nset ylabel 'max constraint c_k (<= 0 feasible)'\n"
+    << "plot " << q(dat) << " u 1:5 w p pt 7 ps 0.5 lc rgb '#555555' t 'max_k c_k', 0 w l lc rgb '#d62728' t ''\n"
+    << "unset multiplot\n";
+  write_text_atomic(gp, g.str());
+  std::string cmd = "gnuplot " + q(gp) + " >/dev/null 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::error_code ec;
+  if (rc != 0 || !std::filesystem::exists(png + ".tmp", ec)) {
+    std::filesystem::remove(png + ".tmp", ec);
+    return "gnuplot failed or is not installed (exit " + std::to_string(rc) + "); data in " + dat;
+  }
+  std::filesystem::rename(png + ".tmp", png, ec);
+  if (ec) return "cannot rename the plot: " + ec.message();
+  return "";
+}
+
+}  // namespace
+
+Outcome run(const Config& cfg_in) {
+  Config cfg = cfg_in;
+  if (cfg.model != "car" && cfg.model != "sls") throw InputError("--model: unknown model '" + cfg.model + "' (known: car, sls)");
+  if (cfg.max_evals <= 0) cfg.max_evals = cfg.model == "car" ? 150 : 120;
+  try {
+    (void)parse_algorithm(cfg.algorithm);
+  } catch (const std::invalid_argument& e) {
+    throw InputError(std::string("--algorithm: ") + e.what());
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();
+  if (cfg.scenarios.empty()) cfg.scenarios = verify::default_scenario_names(cfg.model);
+  std::vector<verify::Scenario> scs;
+  for (const auto& s : cfg.scenarios) scs.push_back(resolve_scenario(cfg.model, s));
+  // Distinct names for the constraint and metric labels.
+  for (std::size_t i = 0; i < scs.size(); ++i)
+    for (std::size_t k = 0; k < i; ++k)
+      if (scs[k].name == scs[i].name) {
+        scs[i].name += "#";
+        scs[i].name += std::to_string(i);
+      }
+  ObjectiveSpec spec = cfg.objective_file.empty() ? ObjectiveSpec{} : load_objective_file(cfg.objective_file);
+  std::vector<PlantVariant> pert = cfg.perturb_file.empty() ? std::vector<PlantVariant>{} : load_perturb_file(cfg.perturb_file);
+  GainProblem P(scs, spec, pert);
+
+  Outcome o;
+  for (const auto& s : P.scenarios()) o.scenario_names.push_back(s.name);
+  for (const auto& p : P.plants()) o.plant_labels.push_back(p.label);
+  o.default_poles = P.scenarios()[0].poles;
+  o.constraint_names = P.constraint_names();
+  for (const auto& pi : P.parameterization().params()) o.param_names.push_back(pi.name);
+
+  // The defaults: every scenario with its own poles; they also set the normalization.
+  o.default_metrics = P.calibrate();
+  o.default_eval = P.assess(o.default_metrics);
+  o.default_objective = o.default_eval.objective;
+  for (std::size_t s = 0; s < P.scenarios().size(); ++s) {
+    const RunMetrics& m = o.default_metrics[s][0];
+    if (!m.ok) {
+      // The scenario cannot even run as given: that is a problem of the input, not of a candidate.
+      throw InputError(P.scenarios()[s].source + ": the scenario does not run with its own poles: " + m.error);
+    }
+  }
+
+  OptimizerSettings os;
+  os.algorithm = cfg.algorithm;
+  os.max_evals = cfg.max_evals;
+  os.seed = cfg.seed;
+  os.global_fraction = cfg.global_fraction;
+  os.x0 = P.start();
+  os.failure_objective = spec.failure_objective * 2.0 * static_cast<double>(P.scenarios().size());
+  verify::Progress progress(cfg.progress, "gain_opt " + cfg.model, cfg.max_evals);
+  int count = 0;
+  const EvalFn f = [&](const std::vector<double>& u) {
+    Evaluation e = P.evaluate(u);
+    progress.update(++count);
+    return e;
+  };
+  o.result = minimize(f, P.parameterization().dimension(), static_cast<int>(o.constraint_names.size()), os);
+  progress.finish();
+  o.best_poles = P.parameterization().poles(o.result.u);
+  o.best_values = P.parameterization().values(o.result.u);
+  o.best_metrics = P.run_metrics().at(static_cast<std::size_t>(o.result.best_index));
+  o.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  o.cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+
+  // Files.
+  std::filesystem::create_directories(cfg.out_dir);
+  const std::string base = cfg.out_dir + "/" + cfg.model;
+  o.gains_path = base + "-gains.json";
+  o.history_path = base + "-history.h5";
+  o.summary_path = base + "-summary.json";
+  {
+    json g;
+    g["format"] = "qsfv-gains/1";
+    g["model"] = cfg.model;
+    g["output"] = output_name(P);
+    g["poles"] = verify::poles_to_json(o.best_poles);
+    g["gain_opt"] = {{"scenarios", o.scenario_names}, {"plants", o.plant_labels}, {"objective", o.result.best.objective},
+                     {"feasible", o.result.feasible}, {"evals", o.result.history.size()}, {"algorithm", cfg.algorithm},
+                     {"seed", cfg.seed}, {"created", iso_now()}};
+    write_text_atomic(o.gains_path, g.dump(2) + "\n");
+    // The file must read back as the poles we mean (it is what `verify --gains` will see).
+    const verify::GainsFile back = verify::load_gains_file(o.gains_path);
+    if (back.poles != o.best_poles) throw std::runtime_error(o.gains_path + ": gains do not read back identically");
+  }
+  write_history(o.history_path, P, cfg, o);
+  {
+    json s;
+    s["format"] = "qsfv-gainopt-summary/1";
+    s["model"] = cfg.model;
+    s["scenarios"] = o.scenario_names;
+    s["plants"] = o.plant_labels;
+    s["algorithm"] = cfg.algorithm;
+    s["seed"] = cfg.seed;
+    s["max_evals"] = cfg.max_evals;
+    s["evals"] = o.result.history.size();
+    s["wall_s"] = o.wall_s;
+    s["cpu_s"] = o.cpu_s;
+    s["feasible"] = o.result.feasible;
+    s["stages"] = o.result.stage_messages;
+    s["objective_settings"] = spec_json(P);
+    json params = json::object();
+    for (std::size_t j = 0; j < o.param_names.size(); ++j) params[o.param_names[j]] = o.best_values[j];
+    s["best_params"] = params;
+    auto side = [&](const Poles& poles, const Evaluation& e, const std::vector<std::vector<RunMetrics>>& m) {
+      json j;
+      j["poles"] = verify::poles_to_json(poles);
+      j["objective"] = e.objective;
+      json c = json::object();
+      for (std::size_t k = 0; k < o.constraint_names.size(); ++k) c[o.constraint_names[k]] = e.constraints[k];
+      j["constraints"] = c;
+      j["feasible"] = is_feasible(e, os.feasibility_tol);
+      json per = json::object();
+      for (std::size_t sc = 0; sc < m.size(); ++sc) {
+        json pl = json::object();
+        for (std::size_t p = 0; p < m[sc].size(); ++p) pl[o.plant_labels[p]] = metrics_json(m[sc][p], cfg.model);
+        per[o.scenario_names[sc]] = pl;
+      }
+      j["metrics"] = per;
+      return j;
+    };
+    s["defaults"] = side(o.default_poles, o.default_eval, o.default_metrics);
+    s["best"] = side(o.best_poles, o.result.best, o.best_metrics);
+    write_text_atomic(o.summary_path, s.dump(2) + "\n");
+  }
+  if (cfg.plot) {
+    o.plot_note = write_plot(base + "-convergence", o,
+                             "gain_opt " + cfg.model + " (" + join(o.scenario_names, ", ") + "), " + cfg.algorithm);
+    if (o.plot_note.empty()) o.plot_path = base + "-convergence.png";
+  }
+  return o;
+}
+
+void print_summary(const Outcome& o, const std::string& model, std::ostream& os) {
+  char line[512];
+  const bool sls = model == "sls";
+  os << "\ngain_opt " << model << ": " << o.scenario_names.size() << " scenario(s) x " << o.plant_labels.size()
+     << " plant(s), " << o.result.history.size() << " evaluations, " << fmt(o.wall_s, 3) << " s wall, "
+     << fmt(o.cpu_s, 3) << " s CPU\n";
+  for (const auto& m : o.result.stage_messages) os << "  " << m << "\n";
+  os << "  parameters:";
+  for (std::size_t j = 0; j < o.param_names.size(); ++j) os << " " << o.param_names[j] << " = " << fmt(o.best_values[j], 6);
+  os << "\n  default poles:   " << poles_string(o.default_poles) << "\n";
+  os << "  optimized poles: " << poles_string(o.best_poles) << "\n";
+  os << "  objective J:     defaults " << fmt(o.default_objective, 5) << (is_feasible(o.default_eval, 0.0) ? " (feasible)" : " (INFEASIBLE)")
+     << "  ->  optimized " << fmt(o.result.best.objective, 5) << (o.result.feasible ? " (feasible)" : " (INFEASIBLE)") << "\n";
+  os << "  constraints (<= 0 satisfied):\n";
+  for (std::size_t k = 0; k < o.constraint_names.size(); ++k) {
+    std::snprintf(line, sizeof line, "    %-28s %12.5g  ->  %12.5g\n", o.constraint_names[k].c_str(), o.default_eval.constraints[k],
+                  o.result.best.constraints[k]);
+    os << line;
+  }
+  auto row = [&](const char* metric, const std::string& a, const std::string& b) {
+    std::snprintf(line, sizeof line, "    %-30s %22s %22s\n", metric, a.c_str(), b.c_str());
+    os << line;
+  };
+  auto settle = [](const RunMetrics& m) {
+    if (!m.ok) return std::string("n/a");
+    return m.settled ? fmt(m.settling, 5) : "not reached (~" + fmt(m.settling, 4) + ")";
+  };
+  auto margin = [](const RunMetrics& m) { return m.ok ? fmt(m.margin_ratio, 4) + " (" + m.margin_worst + ")" : "n/a"; };
+  auto headroom = [&](const RunMetrics& m) {
+    if (!m.ok) return std::string("n/a");
+    if (sls) return fmt(std::min(m.rotor_min, 1.0 - m.rotor_max), 4) + " [" + fmt(m.rotor_min, 4) + ", " + fmt(m.rotor_max, 4) + "]";
+    return fmt(m.phi_max * 180.0 / M_PI, 5);
+  };
+  auto status = [](const RunMetrics& m) {
+    if (!m.ok) return std::string("FAILED");
+    if (!m.completed) return std::string("STOPPED at ") + fmt(m.t_end, 4);
+    return m.verify_pass ? std::string("PASS") : "FAIL (" + join(m.failed_checks) + ")";
+  };
+  for (std::size_t s = 0; s < o.scenario_names.size(); ++s) {
+    for (std::size_t p = 0; p < o.plant_labels.size(); ++p) {
+      const RunMetrics& a = o.default_metrics[s][p];
+      const RunMetrics& b = o.best_metrics[s][p];
+      os << "\n  " << model << "/" << o.scenario_names[s] << (o.plant_labels.size() > 1 ? "  plant " + o.plant_labels[p] : "") << "\n";
+      row("metric", "defaults", "optimized");
+      row("ISE  [sum of e^2 dt]", a.ok ? fmt(a.ise, 5) : "n/a", b.ok ? fmt(b.ise, 5) : "n/a");
+      row("2 % settling time [s]", settle(a), settle(b));
+      row("input activity", a.ok ? fmt(a.effort, 5) : "n/a", b.ok ? fmt(b.effort, 5) : "n/a");
+      row("min margin / threshold", margin(a), margin(b));
+      row(sls ? "rotor headroom [min, max]" : "max |phi| [deg]", headroom(a), headroom(b));
+      row("verify checks", status(a), status(b));
+    }
+  }
+  os << "\n  files: " << o.gains_path << "  " << o.history_path << "  " << o.summary_path;
+  if (!o.plot_path.empty()) os << "  " << o.plot_path;
+  os << "\n";
+  if (!o.plot_note.empty()) os << "  (no plot: " << o.plot_note << ")\n";
+  if (!o.result.feasible)
+    os << "  NO FEASIBLE CANDIDATE FOUND: the gains file holds the least-violating one; see the constraints above.\n";
+}
+
+}  // namespace gain_opt

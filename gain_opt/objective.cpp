@@ -1,0 +1,558 @@
+#include "gain_opt/objective.hpp"
+
+#include "models/car.hpp"
+#include "models/sls.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+
+namespace gain_opt {
+
+using nlohmann::json;
+using verify::InputError;
+
+namespace {
+
+// ---- JSON field helpers (errors name the file and the field) --------------------------------
+struct Fields {
+  std::string source;
+  [[noreturn]] void fail(const std::string& path, const std::string& what) const {
+    throw InputError(source + ": field '" + path + "': " + what);
+  }
+  double number(const json& j, const std::string& path) const {
+    if (!j.is_number()) fail(path, std::string("expected a number, got ") + j.type_name());
+    const double v = j.get<double>();
+    if (!std::isfinite(v)) fail(path, "must be finite");
+    return v;
+  }
+  double nonneg(const json& j, const std::string& path) const {
+    const double v = number(j, path);
+    if (v < 0) fail(path, "must not be negative, got " + j.dump());
+    return v;
+  }
+  const json& object(const json& j, const std::string& path) const {
+    if (!j.is_object()) fail(path, std::string("expected an object, got ") + j.type_name());
+    return j;
+  }
+  void known(const json& j, const std::string& path, std::initializer_list<const char*> keys) const {
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      bool ok = false;
+      std::string list;
+      for (const char* k : keys) {
+        ok = ok || it.key() == k;
+        if (!list.empty()) list += ", ";
+        list += k;
+      }
+      if (!ok) fail(path.empty() ? it.key() : path + "." + it.key(), "unknown field (known: " + list + ")");
+    }
+  }
+  /// [lo, hi] with 0 < lo ≤ hi.
+  std::pair<double, double> range(const json& j, const std::string& path, bool positive) const {
+    if (!j.is_array() || j.size() != 2) fail(path, "expected [lo, hi], got " + j.dump());
+    const double lo = number(j[0], path + "[0]"), hi = number(j[1], path + "[1]");
+    if (positive && !(lo > 0)) fail(path, "bounds must be positive, got " + j.dump());
+    if (!(hi >= lo)) fail(path, "need lo <= hi, got " + j.dump());
+    return {lo, hi};
+  }
+  std::complex<double> pole(const json& j, const std::string& path) const {
+    if (j.is_number()) return {number(j, path), 0.0};
+    if (j.is_array() && j.size() == 2) return {number(j[0], path + "[0]"), number(j[1], path + "[1]")};
+    fail(path, "a pole is a number or a pair [re, im], got " + j.dump());
+  }
+};
+
+json parse_json_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  try {
+    return json::parse(ss.str());
+  } catch (const json::parse_error& e) {
+    throw InputError(path + ": malformed JSON: " + e.what());
+  }
+}
+
+ChainSpec parse_chain(const Fields& F, const json& j, const std::string& path, ChainSpec c) {
+  F.object(j, path);
+  F.known(j, path, {"mode", "lambda", "omega", "ratio_max", "zeta"});
+  if (j.contains("mode")) {
+    if (!j["mode"].is_string()) F.fail(path + ".mode", "expected a string");
+    try {
+      c.mode = chain_mode_from_string(j["mode"].get<std::string>());
+    } catch (const std::invalid_argument& e) {
+      F.fail(path + ".mode", e.what());
+    }
+  }
+  if (j.contains("lambda")) std::tie(c.lambda_min, c.lambda_max) = F.range(j["lambda"], path + ".lambda", true);
+  if (j.contains("omega")) std::tie(c.lambda_min, c.lambda_max) = F.range(j["omega"], path + ".omega", true);
+  if (j.contains("ratio_max")) {
+    c.ratio_max = F.number(j["ratio_max"], path + ".ratio_max");
+    if (!(c.ratio_max >= 1)) F.fail(path + ".ratio_max", "must be at least 1");
+  }
+  if (j.contains("zeta")) {
+    std::tie(c.zeta_min, c.zeta_max) = F.range(j["zeta"], path + ".zeta", true);
+    if (c.zeta_max > 1) F.fail(path + ".zeta", "damping must not exceed 1");
+  }
+  return c;
+}
+
+double trapezoid(const std::vector<double>& t, const std::vector<double>& f) {
+  double s = 0;
+  for (std::size_t k = 1; k < t.size(); ++k) s += 0.5 * (t[k] - t[k - 1]) * (f[k] + f[k - 1]);
+  return s;
+}
+
+/// Nominal value of a parameter: the scenario's override, else the model default.
+double nominal_param(const verify::Scenario& sc, const std::string& key) {
+  if (auto it = sc.params.find(key); it != sc.params.end()) return it->second;
+  const models::ParamList defaults = sc.model == "sls" ? models::SlungLoad{}.params() : models::KinematicCar{}.params();
+  for (const auto& [k, v] : defaults)
+    if (k == key) return v;
+  throw InputError("--perturb: unknown " + sc.model + " parameter '" + key + "'");
+}
+
+void add_note(std::string& note, const std::string& what) {
+  if (!note.empty()) note += "; ";
+  note += what;
+}
+
+/// The margins constraint from the smallest indicator ratio (C¹ at r = 1).
+double margin_constraint(double r) {
+  if (!std::isfinite(r)) return 1.0;
+  return r >= 1.0 ? -std::log(r) : 1.0 - r;
+}
+
+}  // namespace
+
+// ---- objective file ----------------------------------------------------------------------------
+
+std::vector<ChainSpec> default_chain_specs(const std::string& model, const std::vector<int>& orders) {
+  std::vector<ChainSpec> v(orders.size());
+  if (model == "car") {
+    // y1's pole: |λ1|·0.5 < 1/300 keeps δ1 = ẏ1 away from 0 (MODEL-NOTES); the bound lets the
+    // optimizer find that limit rather than building it in.
+    if (!v.empty()) v[0].lambda_min = 1e-4, v[0].lambda_max = 0.02;
+    for (std::size_t i = 1; i < v.size(); ++i) v[i].lambda_min = 1e-3, v[i].lambda_max = 0.2;
+  } else {
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      v[i].lambda_min = 0.2;
+      v[i].lambda_max = orders[i] >= 4 ? 4.0 : 6.0;
+    }
+  }
+  return v;
+}
+
+ObjectiveSpec parse_objective(const json& j, const std::string& source) {
+  const Fields F{source};
+  ObjectiveSpec s;
+  F.object(j, "(top level)");
+  F.known(j, "", {"format", "description", "weights", "output_weights", "normalize", "constraints",
+                  "failure_objective", "chains", "initial"});
+  if (j.contains("format") && j["format"] != "qsfv-objective/1")
+    F.fail("format", "expected \"qsfv-objective/1\", got " + j["format"].dump());
+  if (j.contains("weights")) {
+    const json& w = F.object(j["weights"], "weights");
+    F.known(w, "weights", {"ise", "settling", "effort"});
+    if (w.contains("ise")) s.w_ise = F.nonneg(w["ise"], "weights.ise");
+    if (w.contains("settling")) s.w_settling = F.nonneg(w["settling"], "weights.settling");
+    if (w.contains("effort")) s.w_effort = F.nonneg(w["effort"], "weights.effort");
+  }
+  if (j.contains("output_weights")) {
+    if (!j["output_weights"].is_array()) F.fail("output_weights", "expected an array of numbers");
+    for (std::size_t i = 0; i < j["output_weights"].size(); ++i)
+      s.output_weights.push_back(F.nonneg(j["output_weights"][i], "output_weights[" + std::to_string(i) + "]"));
+  }
+  if (j.contains("normalize")) {
+    if (!j["normalize"].is_boolean()) F.fail("normalize", "expected true or false");
+    s.normalize = j["normalize"].get<bool>();
+  }
+  if (j.contains("constraints")) {
+    const json& c = F.object(j["constraints"], "constraints");
+    F.known(c, "constraints", {"rotor_margin", "indicator_factor", "phi_max_deg"});
+    if (c.contains("rotor_margin")) {
+      s.rotor_margin = F.number(c["rotor_margin"], "constraints.rotor_margin");
+      if (!(s.rotor_margin >= 0 && s.rotor_margin < 0.5)) F.fail("constraints.rotor_margin", "must lie in [0, 0.5)");
+    }
+    if (c.contains("indicator_factor")) {
+      s.indicator_factor = F.number(c["indicator_factor"], "constraints.indicator_factor");
+      if (!(s.indicator_factor > 0)) F.fail("constraints.indicator_factor", "must be positive");
+    }
+    if (c.contains("phi_max_deg")) {
+      const double d = F.number(c["phi_max_deg"], "constraints.phi_max_deg");
+      if (!(d > 0 && d < 90)) F.fail("constraints.phi_max_deg", "must lie in (0, 90)");
+      s.phi_max = d * M_PI / 180.0;
+    }
+  }
+  if (j.contains("failure_objective")) {
+    s.failure_objective = F.number(j["failure_objective"], "failure_objective");
+    if (!(s.failure_objective > 0)) F.fail("failure_objective", "must be positive");
+  }
+  if (j.contains("chains")) {
+    if (!j["chains"].is_object() && !j["chains"].is_array())
+      F.fail("chains", "expected an object (for every chain) or an array (one per chain)");
+    s.chains_json = j["chains"];
+    s.chains_source = source;
+  }
+  if (j.contains("initial")) {
+    const json& p = j["initial"];
+    if (!p.is_array()) F.fail("initial", "expected one list of poles per chain");
+    Poles P;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const std::string path = "initial[" + std::to_string(i) + "]";
+      if (!p[i].is_array()) F.fail(path, "expected a list of poles");
+      ChainPoles c;
+      for (std::size_t k = 0; k < p[i].size(); ++k) {
+        const auto z = F.pole(p[i][k], path + "[" + std::to_string(k) + "]");
+        if (!(z.real() < 0)) F.fail(path + "[" + std::to_string(k) + "]", "pole must have a negative real part");
+        c.push_back(z);
+      }
+      P.push_back(c);
+    }
+    s.initial = P;
+  }
+  return s;
+}
+
+ObjectiveSpec load_objective_file(const std::string& path) { return parse_objective(parse_json_file(path), path); }
+
+std::vector<PlantVariant> load_perturb_file(const std::string& path) {
+  const json j = parse_json_file(path);
+  const Fields F{path};
+  F.object(j, "(top level)");
+  F.known(j, "", {"format", "description", "params", "controller"});
+  bool matched = false;
+  if (j.contains("controller")) {
+    if (j["controller"] == "nominal")
+      matched = false;
+    else if (j["controller"] == "matched")
+      matched = true;
+    else
+      F.fail("controller", "expected \"nominal\" (controller keeps the nominal model, default) or \"matched\"");
+  }
+  if (!j.contains("params") || !j["params"].is_array() || j["params"].empty())
+    F.fail("params", "expected a non-empty array of parameter sets, e.g. [{\"m_L\": 0.192}, {\"L\": 1.05}]");
+  std::vector<PlantVariant> v;
+  for (std::size_t i = 0; i < j["params"].size(); ++i) {
+    const std::string p = "params[" + std::to_string(i) + "]";
+    const json& o = F.object(j["params"][i], p);
+    if (o.empty()) F.fail(p, "empty parameter set");
+    PlantVariant pv;
+    pv.matched = matched;
+    for (auto it = o.begin(); it != o.end(); ++it) {
+      pv.params[it.key()] = F.number(*it, p + "." + it.key());
+      std::ostringstream os;
+      os << it.key() << "=" << pv.params[it.key()];
+      if (!pv.label.empty()) pv.label += ",";
+      pv.label += os.str();
+    }
+    v.push_back(pv);
+  }
+  return v;
+}
+
+// ---- metrics -----------------------------------------------------------------------------------
+
+RunMetrics compute_metrics(const verify::RunData& r, const ObjectiveSpec& spec) {
+  RunMetrics M;
+  M.ok = true;
+  M.completed = r.completed;
+  M.error = r.stop_reason;
+  M.t_end = r.t_end;
+  M.duration = r.completed ? r.t_end : std::numeric_limits<double>::quiet_NaN();
+  const std::size_t N = r.t.size();
+  const int m = static_cast<int>(r.y.cols());
+  if (N == 0) {
+    M.ok = false;
+    M.error = "run has no samples";
+    return M;
+  }
+  // ISE
+  {
+    std::vector<double> e2(N, 0.0);
+    for (std::size_t k = 0; k < N; ++k)
+      for (int i = 0; i < m; ++i) {
+        const double w = i < static_cast<int>(spec.output_weights.size()) ? spec.output_weights[i] : 1.0;
+        const double e = r.y(static_cast<Eigen::Index>(k), i) - r.yd(static_cast<Eigen::Index>(k), i);
+        e2[k] += w * e * e;
+      }
+    M.ise = trapezoid(r.t, e2);
+  }
+  // 2 % settling of ‖z̃‖
+  {
+    const double e0 = r.z.row(0).norm();
+    if (!(e0 > 0)) {
+      M.settled = true;
+      M.settling = 0;
+    } else {
+      std::size_t first = N;  // first index from which ‖z‖ ≤ 2 % for good
+      for (std::size_t k = N; k-- > 0;) {
+        if (r.z.row(static_cast<Eigen::Index>(k)).norm() > 0.02 * e0) break;
+        first = k;
+      }
+      if (first < N) {
+        M.settled = true;
+        M.settling = r.t[first];
+      } else {
+        const double eT = r.z.row(static_cast<Eigen::Index>(N - 1)).norm();
+        const double lam = r.designed_rate > 0 ? r.designed_rate : 1.0;
+        M.settling = r.t.back() + std::max(0.0, std::log(eT / (0.02 * e0))) / lam;
+      }
+    }
+  }
+  // input activity
+  {
+    const verify::RowMatrix& c = r.rotor.size() > 0 ? r.rotor : r.u;
+    const double T = r.t.back() - r.t.front();
+    std::vector<double> f(N, 0.0);
+    for (Eigen::Index j = 0; j < c.cols(); ++j) {
+      std::vector<double> col(N);
+      for (std::size_t k = 0; k < N; ++k) col[k] = c(static_cast<Eigen::Index>(k), j);
+      const double mean = T > 0 ? trapezoid(r.t, col) / T : col[0];
+      for (std::size_t k = 0; k < N; ++k) f[k] += (col[k] - mean) * (col[k] - mean);
+    }
+    M.effort = trapezoid(r.t, f);
+  }
+  // margins
+  M.margin_ratio = std::numeric_limits<double>::infinity();
+  for (const auto& ind : r.indicators) {
+    const auto it = r.margins.find(ind.name);
+    if (it == r.margins.end() || it->second.empty()) continue;
+    const double mn = *std::min_element(it->second.begin(), it->second.end());
+    M.indicator_min[ind.name] = mn;
+    const double ratio = mn / ind.threshold;
+    if (ratio < M.margin_ratio) M.margin_ratio = ratio, M.margin_worst = ind.name;
+  }
+  if (r.rotor.size() > 0) {
+    M.rotor_min = r.rotor.minCoeff();
+    M.rotor_max = r.rotor.maxCoeff();
+  }
+  if (r.model == "car" && r.x.cols() >= 4) M.phi_max = r.x.col(3).cwiseAbs().maxCoeff();
+  M.verify_pass = r.pass;
+  for (const auto& c : r.checks)
+    if (!c.pass) M.failed_checks.push_back(c.name);
+  return M;
+}
+
+// ---- the problem -------------------------------------------------------------------------------
+
+namespace {
+
+std::vector<int> orders_of(const std::vector<verify::Scenario>& sc) {
+  if (sc.empty()) throw InputError("gain_opt: no scenario");
+  std::vector<int> o;
+  for (const auto& c : sc[0].poles) o.push_back(static_cast<int>(c.size()));
+  for (const auto& s : sc) {
+    if (s.model != sc[0].model)
+      throw InputError(s.source + ": field 'model': '" + s.model + "' differs from '" + sc[0].model + "'");
+    if (s.output != sc[0].output)
+      throw InputError(s.source + ": field 'output': '" + s.output + "' differs from '" + sc[0].output +
+                       "' (one gain set serves one output choice)");
+    std::vector<int> oi;
+    for (const auto& c : s.poles) oi.push_back(static_cast<int>(c.size()));
+    if (oi != o) throw InputError(s.source + ": field 'poles': chain orders differ from those of " + sc[0].source);
+  }
+  return o;
+}
+
+std::vector<ChainSpec> resolve_specs(const ObjectiveSpec& spec, const std::string& model, const std::vector<int>& orders) {
+  if (!spec.chains.empty()) return spec.chains;
+  std::vector<ChainSpec> d = default_chain_specs(model, orders);
+  const json& c = spec.chains_json;
+  if (c.is_null()) return d;
+  const Fields F{spec.chains_source};
+  if (c.is_object()) {
+    for (std::size_t i = 0; i < d.size(); ++i) d[i] = parse_chain(F, c, "chains", d[i]);
+    return d;
+  }
+  if (c.size() != orders.size())
+    F.fail("chains", "expected " + std::to_string(orders.size()) + " chain specs for model " + model + ", got " +
+                         std::to_string(c.size()));
+  for (std::size_t i = 0; i < d.size(); ++i) d[i] = parse_chain(F, c[i], "chains[" + std::to_string(i) + "]", d[i]);
+  return d;
+}
+
+}  // namespace
+
+GainProblem::GainProblem(std::vector<verify::Scenario> scenarios, ObjectiveSpec spec, std::vector<PlantVariant> perturbations)
+    : scenarios_(std::move(scenarios)),
+      spec_(std::move(spec)),
+      orders_(orders_of(scenarios_)),
+      param_([&] {
+        try {
+          const Poles fixed = spec_.initial ? *spec_.initial : scenarios_[0].poles;
+          return PoleParameterization(orders_, resolve_specs(spec_, scenarios_[0].model, orders_), fixed);
+        } catch (const std::invalid_argument& e) {
+          throw InputError(std::string("--objective: field 'chains': ") + e.what());
+        }
+      }()) {
+  model_ = scenarios_[0].model;
+  if (spec_.initial) {
+    std::vector<int> oi;
+    for (const auto& c : *spec_.initial) oi.push_back(static_cast<int>(c.size()));
+    if (oi != orders_) throw InputError("--objective: field 'initial': chain orders do not match the scenarios'");
+  }
+  plants_.push_back(PlantVariant{"nominal", {}, true});
+  for (auto& p : perturbations) {
+    // Validate the names and values now: a bad --perturb entry is bad input, not a failed candidate.
+    for (const auto& [k, v] : p.params) {
+      try {
+        if (model_ == "sls")
+          (void)models::SlungLoad{}.with_param(k, v);
+        else
+          (void)models::KinematicCar{}.with_param(k, v);
+      } catch (const models::ParamError& e) {
+        throw InputError(std::string("--perturb: ") + e.what());
+      }
+    }
+    plants_.push_back(std::move(p));
+  }
+  const std::size_t S = scenarios_.size();
+  ref_ise_.assign(S, 1.0);
+  ref_settling_.assign(S, 1.0);
+  ref_effort_.assign(S, 1.0);
+}
+
+std::vector<double> GainProblem::start() const {
+  return param_.project(spec_.initial ? *spec_.initial : scenarios_[0].poles);
+}
+
+std::vector<std::string> GainProblem::constraint_names() const {
+  std::vector<std::string> v;
+  for (const auto& s : scenarios_) {
+    v.push_back(s.name + ".completed");
+    v.push_back(s.name + ".margins");
+    v.push_back(s.name + (model_ == "sls" ? ".rotor" : ".phi"));
+  }
+  return v;
+}
+
+std::vector<std::string> GainProblem::metric_names() const {
+  std::vector<std::string> v;
+  for (const auto& s : scenarios_) {
+    for (const char* k : {".ise", ".settling", ".effort", ".margin_ratio"}) v.push_back(s.name + k);
+    v.push_back(s.name + (model_ == "sls" ? ".rotor_headroom" : ".phi_max"));
+  }
+  return v;
+}
+
+std::vector<std::vector<RunMetrics>> GainProblem::run_all(const std::optional<Poles>& poles) const {
+  const int S = static_cast<int>(scenarios_.size()), P = static_cast<int>(plants_.size());
+  std::vector<std::vector<RunMetrics>> out(S, std::vector<RunMetrics>(P));
+#ifdef _OPENMP
+#pragma omp parallel for schedule(dynamic, 1)
+#endif
+  for (int task = 0; task < S * P; ++task) {
+    const int s = task / P, p = task % P;
+    RunMetrics& M = out[s][p];
+    try {
+      verify::RunOptions opt;
+      opt.poles = poles;
+      opt.params = plants_[p].params;
+      if (!plants_[p].matched)
+        for (const auto& [k, v] : plants_[p].params) opt.controller_params[k] = nominal_param(scenarios_[s], k);
+      const verify::RunData run = verify::run_scenario(scenarios_[s], opt);
+      M = compute_metrics(run, spec_);
+      M.duration = scenarios_[s].duration;
+    } catch (const std::exception& e) {
+      M = RunMetrics{};
+      M.ok = false;
+      M.error = e.what();
+      M.duration = scenarios_[s].duration;
+    } catch (...) {
+      M = RunMetrics{};
+      M.ok = false;
+      M.error = "unknown exception";
+      M.duration = scenarios_[s].duration;
+    }
+  }
+  return out;
+}
+
+std::vector<std::vector<RunMetrics>> GainProblem::calibrate() {
+  auto m = run_all(std::nullopt);
+  for (std::size_t s = 0; s < scenarios_.size(); ++s) {
+    const RunMetrics& r = m[s][0];
+    const bool use = spec_.normalize && r.ok && r.completed;
+    ref_ise_[s] = use && r.ise > 0 ? r.ise : 1.0;
+    ref_settling_[s] = use && r.settling > 0 ? r.settling : 1.0;
+    ref_effort_[s] = use && r.effort > 0 ? r.effort : 1.0;
+  }
+  return m;
+}
+
+Evaluation GainProblem::assess(const std::vector<std::vector<RunMetrics>>& m) const {
+  Evaluation e;
+  const std::size_t S = scenarios_.size(), P = plants_.size();
+  std::vector<double> Jp(P, 0.0);
+  e.constraints.assign(3 * S, -std::numeric_limits<double>::infinity());
+  for (std::size_t s = 0; s < S; ++s)
+    for (std::size_t p = 0; p < P; ++p) {
+      const RunMetrics& r = m[s][p];
+      double c[3];
+      if (!r.ok) {
+        Jp[p] += spec_.failure_objective;
+        c[0] = c[1] = c[2] = 1.0;
+        add_note(e.note, scenarios_[s].name + "/" + plants_[p].label + ": " + r.error);
+      } else {
+        const double frac = r.duration > 0 ? std::clamp(r.t_end / r.duration, 0.0, 1.0) : 1.0;
+        if (!r.completed) {
+          Jp[p] += spec_.failure_objective * (2.0 - frac);
+          add_note(e.note, scenarios_[s].name + "/" + plants_[p].label + ": " + r.error);
+        } else {
+          Jp[p] += spec_.w_ise * r.ise / ref_ise_[s] + spec_.w_settling * r.settling / ref_settling_[s] +
+                   spec_.w_effort * r.effort / ref_effort_[s];
+        }
+        c[0] = r.completed ? 0.0 : std::max(1.0 - frac, 1e-3);
+        c[1] = margin_constraint(r.margin_ratio / spec_.indicator_factor);
+        c[2] = model_ == "sls" ? std::max(r.rotor_max - (1.0 - spec_.rotor_margin), spec_.rotor_margin - r.rotor_min)
+                               : r.phi_max - spec_.phi_max;
+      }
+      for (int k = 0; k < 3; ++k) e.constraints[3 * s + k] = std::max(e.constraints[3 * s + k], c[k]);
+    }
+  e.objective = *std::max_element(Jp.begin(), Jp.end());
+  e.ok = true;
+  for (double& c : e.constraints)
+    if (!std::isfinite(c)) c = 1.0;
+  return e;
+}
+
+std::vector<double> GainProblem::metric_row(const std::vector<std::vector<RunMetrics>>& m) const {
+  std::vector<double> v;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (std::size_t s = 0; s < scenarios_.size(); ++s) {
+    const RunMetrics& r = m[s][0];
+    if (!r.ok) {
+      v.insert(v.end(), 5, nan);
+      continue;
+    }
+    v.push_back(r.ise);
+    v.push_back(r.settling);
+    v.push_back(r.effort);
+    v.push_back(r.margin_ratio);
+    v.push_back(model_ == "sls" ? std::min(r.rotor_min, 1.0 - r.rotor_max) : r.phi_max);
+  }
+  return v;
+}
+
+Evaluation GainProblem::evaluate(const std::vector<double>& u) {
+  try {
+    const auto m = run_all(param_.poles(u));
+    metric_rows_.push_back(metric_row(m));
+    run_metrics_.push_back(m);
+    return assess(m);
+  } catch (const std::exception& ex) {
+    metric_rows_.push_back(std::vector<double>(metric_names().size(), std::numeric_limits<double>::quiet_NaN()));
+    run_metrics_.push_back(std::vector<std::vector<RunMetrics>>(scenarios_.size(), std::vector<RunMetrics>(plants_.size())));
+    Evaluation e;
+    e.ok = false;
+    e.note = ex.what();
+    return e;
+  }
+}
+
+}  // namespace gain_opt

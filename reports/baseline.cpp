@@ -1,0 +1,198 @@
+#include "reports/baseline.hpp"
+
+#include "reports/util.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <set>
+
+namespace reports {
+
+namespace {
+
+using nlohmann::json;
+
+json number_json(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  return v;
+}
+
+double number_from(const json& j, const std::string& where) {
+  if (j.is_number()) return j.get<double>();
+  if (j.is_string()) {
+    const std::string s = j.get<std::string>();
+    if (s == "nan") return std::nan("");
+    if (s == "inf") return HUGE_VAL;
+    if (s == "-inf") return -HUGE_VAL;
+  }
+  throw InputError(where + ": expected a number (or \"nan\", \"inf\", \"-inf\"), got " + j.dump());
+}
+
+/// 1-based line and column of byte offset `pos` in `text`.
+std::pair<std::size_t, std::size_t> line_col(const std::string& text, std::size_t pos) {
+  std::size_t line = 1, col = 1;
+  for (std::size_t i = 0; i < pos && i < text.size(); ++i) {
+    if (text[i] == '\n')
+      ++line, col = 1;
+    else
+      ++col;
+  }
+  return {line, col};
+}
+
+}  // namespace
+
+BaselineMetric default_metric(double value, double rtol, bool exact, double limit) {
+  if (exact) return {value, 0.0, 0.0};
+  const double r = rtol > 0 ? rtol : kDefaultRtol;
+  double abs_tol = std::max(kAbsTolPerRtol * r, kAbsTolFloor);
+  if (std::isfinite(limit) && limit != 0 && std::abs(value) < kNoiseBelowLimit * std::abs(limit))
+    abs_tol = std::max(abs_tol, kAbsTolPerLimit * std::abs(limit));
+  return {value, abs_tol, kDefaultRelTol};
+}
+
+Baseline make_baseline(const Metrics& metrics) {
+  Baseline b;
+  for (const auto& [name, m] : metrics) b.metrics[name] = default_metric(m.value, m.rtol, m.exact, m.limit);
+  return b;
+}
+
+Baseline parse_baseline(const std::string& text, const std::string& where) {
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    const auto [line, col] = line_col(text, e.byte > 0 ? e.byte - 1 : 0);
+    throw InputError(where + ":" + std::to_string(line) + ":" + std::to_string(col) + ": JSON syntax error: " + e.what());
+  }
+  if (!j.is_object()) throw InputError(where + ": expected a JSON object at the top level");
+  if (!j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != kBaselineFormat)
+    throw InputError(where + ": field 'format' must be \"" + std::string(kBaselineFormat) + "\"" +
+                     (j.contains("format") ? ", got " + j["format"].dump() : " (missing)"));
+  if (!j.contains("metrics") || !j["metrics"].is_object())
+    throw InputError(where + ": field 'metrics' must be an object {name: {value, abs_tol, rel_tol}}");
+  Baseline b;
+  for (auto it = j["metrics"].begin(); it != j["metrics"].end(); ++it) {
+    const std::string key = "metrics." + it.key();
+    if (!it->is_object()) throw InputError(where + ": field '" + key + "' must be an object {value, abs_tol, rel_tol}");
+    BaselineMetric m;
+    for (const char* f : {"value", "abs_tol", "rel_tol"})
+      if (!it->contains(f)) throw InputError(where + ": field '" + key + "." + f + "' is missing");
+    m.value = number_from((*it)["value"], where + ": field '" + key + ".value'");
+    m.abs_tol = number_from((*it)["abs_tol"], where + ": field '" + key + ".abs_tol'");
+    m.rel_tol = number_from((*it)["rel_tol"], where + ": field '" + key + ".rel_tol'");
+    if (!(m.abs_tol >= 0) || !std::isfinite(m.abs_tol))
+      throw InputError(where + ": field '" + key + ".abs_tol' must be finite and >= 0");
+    if (!(m.rel_tol >= 0) || !std::isfinite(m.rel_tol))
+      throw InputError(where + ": field '" + key + ".rel_tol' must be finite and >= 0");
+    b.metrics[it.key()] = m;
+  }
+  return b;
+}
+
+Baseline load_baseline(const std::string& path) {
+  return parse_baseline(read_file(path), path);
+}
+
+std::string baseline_json(const Baseline& b) {
+  json j;
+  j["format"] = kBaselineFormat;
+  j["tolerance_rule"] =
+      "a metric holds when |now - value| <= abs_tol + rel_tol*|value|. --update-baseline sets rel_tol = 1e-6 and "
+      "abs_tol = max(1000*rtol, 1e-12), rtol = the run's CVODE relative tolerance (abs_tol = 1e-7 at rtol 1e-10), and "
+      "at least 1e-4*|limit| for a check value below 1e-3*|limit|: values at the level of integration noise may move "
+      "across machines, real changes exceed it; *.pass flags are exact (abs_tol = rel_tol = 0). See "
+      "reports/baseline.hpp.";
+  json m = json::object();
+  for (const auto& [name, e] : b.metrics)
+    m[name] = {{"value", number_json(e.value)}, {"abs_tol", number_json(e.abs_tol)}, {"rel_tol", number_json(e.rel_tol)}};
+  j["metrics"] = m;
+  return j.dump(2) + "\n";
+}
+
+void save_baseline(const Baseline& b, const std::string& path) { write_file_atomic(path, baseline_json(b)); }
+
+const char* to_string(Verdict v) {
+  switch (v) {
+    case Verdict::ok: return "ok";
+    case Verdict::regression: return "REGRESSION";
+    case Verdict::missing: return "missing";
+    case Verdict::added: return "new";
+  }
+  return "?";
+}
+
+bool within_tolerance(double now, const BaselineMetric& base) {
+  if (std::isnan(base.value) || std::isnan(now)) return std::isnan(base.value) && std::isnan(now);
+  if (std::isinf(base.value) || std::isinf(now)) return base.value == now;
+  return std::abs(now - base.value) <= base.abs_tol + base.rel_tol * std::abs(base.value);
+}
+
+std::vector<Comparison> compare(const Baseline& baseline, const Metrics& now) {
+  std::set<std::string> names;
+  for (const auto& [k, v] : baseline.metrics) names.insert(k);
+  for (const auto& [k, v] : now) names.insert(k);
+  std::vector<Comparison> out;
+  for (const auto& name : names) {
+    Comparison c;
+    c.metric = name;
+    const auto b = baseline.metrics.find(name);
+    const auto n = now.find(name);
+    if (b != baseline.metrics.end()) {
+      c.baseline = b->second.value;
+      c.tolerance = b->second.abs_tol + b->second.rel_tol * std::abs(b->second.value);
+    }
+    if (n != now.end()) c.now = n->second.value;
+    if (c.baseline && c.now) {
+      c.difference = *c.now - *c.baseline;
+      c.verdict = within_tolerance(*c.now, b->second) ? Verdict::ok : Verdict::regression;
+    } else if (c.baseline) {
+      c.verdict = Verdict::missing;
+    } else {
+      c.verdict = Verdict::added;
+    }
+    out.push_back(c);
+  }
+  return out;
+}
+
+bool fails(const std::vector<Comparison>& cmp) {
+  return std::any_of(cmp.begin(), cmp.end(), [](const Comparison& c) {
+    return c.verdict == Verdict::regression || c.verdict == Verdict::missing;
+  });
+}
+
+std::string regression_summary(const std::vector<Comparison>& cmp) {
+  std::size_t n[4] = {0, 0, 0, 0};
+  for (const auto& c : cmp) ++n[static_cast<int>(c.verdict)];
+  return std::to_string(cmp.size()) + " metrics: " + std::to_string(n[0]) + " ok, " + std::to_string(n[1]) +
+         " REGRESSION, " + std::to_string(n[2]) + " missing, " + std::to_string(n[3]) + " new — " +
+         (fails(cmp) ? "FAIL" : "pass");
+}
+
+std::string regression_table_text(const std::vector<Comparison>& cmp) {
+  std::size_t w = 6;
+  for (const auto& c : cmp) w = std::max(w, c.metric.size());
+  std::string out;
+  char line[1024];
+  std::snprintf(line, sizeof line, "%-*s  %17s  %17s  %11s  %10s  %s\n", static_cast<int>(w), "metric", "baseline", "now",
+                "difference", "tolerance", "verdict");
+  out += line;
+  for (const auto& c : cmp) {
+    const std::string b = c.baseline ? fmt_g(*c.baseline, 10) : "-";
+    const std::string n = c.now ? fmt_g(*c.now, 10) : "-";
+    const std::string d = (c.baseline && c.now) ? fmt_g(c.difference, 3) : "-";
+    const std::string t = c.baseline ? fmt_g(c.tolerance, 3) : "-";
+    std::snprintf(line, sizeof line, "%-*s  %17s  %17s  %11s  %10s  %s\n", static_cast<int>(w), c.metric.c_str(), b.c_str(),
+                  n.c_str(), d.c_str(), t.c_str(), to_string(c.verdict));
+    out += line;
+  }
+  out += regression_summary(cmp) + "\n";
+  return out;
+}
+
+}  // namespace reports

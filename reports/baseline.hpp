@@ -1,0 +1,141 @@
+// reports/baseline.hpp — numeric regression against a committed baseline (CI).
+//
+// Metrics. Every input contributes named numbers:
+//   * each check of a run: "<model>-<scenario>.<check>" = /checks <check>_value
+//     (for domain / gain_opt files with a /checks group: "<file stem>.<check>");
+//   * whether it passed: "<model>-<scenario>.<check>.pass" = /checks <check>_pass (1 or 0) —
+//     compared exactly, so a check that flips is a regression even when its value moved by
+//     less than the tolerance (e.g. a value sitting on its limit);
+//   * a run's headline metric, the RMS tracking error per output i = 1..m:
+//     "<model>-<scenario>.tracking_rms.<i>" = sqrt(mean_k (y_i − y_d,i)²) over the samples
+//     (the same number as verify's summary `checks.tracking.rms`).
+// Solver statistics (steps, RHS evaluations, wall time) are not metrics: they differ across
+// machines without anything being wrong.
+//
+// Baseline file (format `qsfv-baseline/1`):
+//   {"format": "qsfv-baseline/1",
+//    "metrics": {"sls-stabilize.linearity": {"value": 2.73e-10, "abs_tol": 1e-07, "rel_tol": 1e-06}, …}}
+// Non-finite values are written as the strings "nan", "inf", "-inf". Other top-level keys
+// (e.g. "tolerance_rule") are ignored on reading.
+//
+// Comparison (numpy.isclose's rule): a metric holds when
+//     |now − baseline| ≤ abs_tol + rel_tol · |baseline|
+// (NaN holds only against NaN, ±inf only against the same infinity). Verdicts: ok,
+// REGRESSION (fails), missing (in the baseline, not in the runs: fails), new (in the runs, not
+// in the baseline: reported, does not fail).
+//
+// Default tolerances (`--update-baseline`), also written into the baseline's "tolerance_rule":
+//     check values, tracking RMS:  rel_tol = 1e-6,
+//                                  abs_tol = max(1000 · rtol, 1e-12), rtol = the run's CVODE
+//                                  relative tolerance (/solver rtol; 1e-10 when the file has
+//                                  none) — 1e-7 at the default rtol 1e-10;
+//                                  and for a check value below 1e-3 · |limit|, at least
+//                                  1e-4 · |limit|;
+//     pass flags:                  abs_tol = rel_tol = 0 (exact).
+// Why an absolute floor tied to rtol, and not one relative to the value (such as 10 × value):
+// every check is computed from a trajectory integrated at tolerance rtol. Its global error is
+// typically 10–100 × rtol (sls/figure8's linearity is 6.8e-9 at rtol 1e-10), and on another
+// machine (compiler, libm, FMA) round-off changes the adaptive step sequence, so the error is a
+// different draw of the same size. Values at that noise level (linearity, energy, decay
+// deviation, a converged tracking error: 1e-13 … 1e-8) can therefore change by orders of
+// magnitude relative to themselves without anything being wrong, but not by more than about
+// 10 × the largest of them, 1000 × rtol. Some checks amplify that noise: `decay` is a rate fitted
+// to log‖z̃‖ (into its noise floor), and a 0.01 % change of rtol moves sls/figure8's from 1.1e-8
+// to 1.6e-7. A value three orders of magnitude below its limit is noise with respect to what the
+// check tests, so it may also move by 1e-4 of the limit (5e-6 for decay's 0.05; for linearity,
+// energy and tracking this is ≤ 1000 · rtol and changes nothing) and stays ≥ 10 × below the limit,
+// while a real failure of the property moves it to the order of the limit.
+// Every real change still exceeds the floor: an inexact
+// linearization (≥ 1e-6, the linearity limit), a rotor command leaving [0, 1] by more than
+// 1e-7, a gain or parameter change (it moves margins, tracking RMS and input peaks by far more
+// than 1e-6 relative); and a check that changes its verdict fails through its pass flag.
+// Tolerances in a baseline may be edited by hand; `--update-baseline` recomputes them all.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace reports {
+
+inline constexpr const char* kBaselineFormat = "qsfv-baseline/1";
+inline constexpr double kDefaultRelTol = 1e-6;
+inline constexpr double kAbsTolPerRtol = 1000.0;
+inline constexpr double kAbsTolFloor = 1e-12;
+inline constexpr double kDefaultRtol = 1e-10;
+inline constexpr double kNoiseBelowLimit = 1e-3;   ///< |value| < this·|limit|: noise w.r.t. the check
+inline constexpr double kAbsTolPerLimit = 1e-4;    ///< … then abs_tol ≥ this·|limit|
+
+/// A metric measured now, with the integration tolerance it was computed at (for the default
+/// absolute tolerance; 0 = unknown, the default rtol is assumed).
+struct Measured {
+  double value = 0;
+  double rtol = 0;
+  std::string source;  ///< the file it came from
+  bool exact = false;  ///< a flag (pass = 1/0): compared without tolerance
+  double limit = 0;    ///< the check's limit (0 = none / not a check value)
+};
+using Metrics = std::map<std::string, Measured>;
+
+/// A baseline entry.
+struct BaselineMetric {
+  double value = 0;
+  double abs_tol = 0;
+  double rel_tol = 0;
+};
+
+struct Baseline {
+  std::map<std::string, BaselineMetric> metrics;
+};
+
+/// The default tolerances for a value computed at relative integration tolerance `rtol`
+/// (0 = unknown: kDefaultRtol) and checked against `limit` (0 = none), or zero tolerances for an
+/// `exact` one (see the file comment).
+BaselineMetric default_metric(double value, double rtol, bool exact = false, double limit = 0);
+
+/// A baseline from the metrics of the current runs, with default tolerances.
+Baseline make_baseline(const Metrics& metrics);
+
+/// Reads and validates a baseline file.
+/// @throws InputError naming the file and, for a JSON syntax error, the line and column; for a
+///         schema error, the offending key.
+Baseline load_baseline(const std::string& path);
+
+/// Parses baseline JSON text; `where` names it in error messages.
+Baseline parse_baseline(const std::string& text, const std::string& where);
+
+/// The baseline as JSON text (sorted keys, round-trip precision, with the tolerance rule).
+std::string baseline_json(const Baseline& b);
+
+/// Writes it (temporary name, then rename).
+void save_baseline(const Baseline& b, const std::string& path);
+
+enum class Verdict { ok, regression, missing, added };
+const char* to_string(Verdict v);
+
+struct Comparison {
+  std::string metric;
+  std::optional<double> baseline, now;
+  double difference = 0;  ///< now − baseline (when both exist)
+  double tolerance = 0;   ///< abs_tol + rel_tol·|baseline| (when in the baseline)
+  Verdict verdict = Verdict::ok;
+};
+
+/// True when |now − base| ≤ abs_tol + rel_tol·|base| (non-finite: equal kind).
+bool within_tolerance(double now, const BaselineMetric& base);
+
+/// Compares every metric in the baseline and in the runs; sorted by metric name.
+std::vector<Comparison> compare(const Baseline& baseline, const Metrics& now);
+
+/// Whether the comparison fails CI (any regression or missing metric).
+bool fails(const std::vector<Comparison>& cmp);
+
+/// Aligned plain-text table (metric, baseline, now, difference, tolerance, verdict) and a
+/// one-line summary.
+std::string regression_table_text(const std::vector<Comparison>& cmp);
+
+/// One-line summary, e.g. "21 metrics: 20 ok, 1 REGRESSION, 0 missing, 0 new".
+std::string regression_summary(const std::vector<Comparison>& cmp);
+
+}  // namespace reports

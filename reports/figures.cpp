@@ -1,0 +1,731 @@
+#include "reports/figures.hpp"
+
+#include "reports/util.hpp"
+
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <deque>
+#include <iostream>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+extern char** environ;
+
+namespace reports {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// Escapes gnuplot enhanced-text markup characters so that `s` prints literally.
+std::string esc(std::string_view s) {
+  std::string out;
+  for (const char c : s) {
+    if (c == '^' || c == '_' || c == '@' || c == '&' || c == '~' || c == '{' || c == '}') out += '\\';
+    out += c;
+  }
+  return out;
+}
+
+/// A gnuplot single-quoted string literal (backslashes are literal inside it; ' doubles).
+std::string gp_quote(std::string_view s) {
+  std::string out = "'";
+  for (const char c : s) {
+    if (c == '\'') out += '\'';
+    if (c == '\n') {
+      out += ' ';
+      continue;
+    }
+    out += c;
+  }
+  return out + "'";
+}
+
+std::string num(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+std::vector<double> column(const RowMatrix& m, Eigen::Index j) {
+  std::vector<double> c(static_cast<std::size_t>(m.rows()));
+  for (Eigen::Index k = 0; k < m.rows(); ++k) c[static_cast<std::size_t>(k)] = m(k, j);
+  return c;
+}
+
+/// Adds a data column and returns its index.
+std::size_t add_column(Figure& f, std::string header, std::vector<double> values) {
+  f.headers.push_back(std::move(header));
+  f.data.push_back(std::move(values));
+  return f.data.size() - 1;
+}
+
+struct Chan {
+  Eigen::Index col;
+  std::string title;   ///< enhanced text
+  std::string header;  ///< .dat header (plain)
+};
+
+/// A panel of the given channels of `src`.
+Panel channel_panel(Figure& f, const RowMatrix& src, const std::vector<Chan>& chans, std::string title, std::string ylabel) {
+  Panel p;
+  p.title = std::move(title);
+  p.ylabel = std::move(ylabel);
+  for (const auto& c : chans) p.series.push_back({add_column(f, c.header, column(src, c.col)), c.title, "lines lw 1.5"});
+  return p;
+}
+
+Figure time_figure(const RunFile& r, std::string name, std::string title, std::string caption) {
+  Figure f;
+  f.name = std::move(name);
+  f.title = std::move(title);
+  f.caption = std::move(caption);
+  add_column(f, "t", r.t);
+  return f;
+}
+
+enum class Kind { car, sls, generic };
+
+Kind kind_of(const RunFile& r) {
+  if (r.model == "sls" && r.x.cols() == 16 && r.u.cols() == 4 && r.y.cols() == 4) return Kind::sls;
+  if (r.model == "car" && r.x.cols() == 4 && r.u.cols() == 2 && r.y.cols() == 2) return Kind::car;
+  return Kind::generic;
+}
+
+std::string run_label(const RunFile& r) { return r.model + "/" + r.scenario; }
+
+const CheckRow* find_check(const RunFile& r, const std::string& name) {
+  for (const auto& c : r.checks)
+    if (c.name == name) return &c;
+  return nullptr;
+}
+
+Figure tracking_figure(const RunFile& r, Kind k) {
+  const RowMatrix e = r.y - r.yd;
+  Figure f = time_figure(r, "tracking", "Tracking error y − y_d — " + run_label(r), "");
+  if (k == Kind::sls) {
+    const bool load = r.output == "load";
+    const std::string P = load ? "p_{L" : "P_{";
+    const std::string sep = load ? "," : "";
+    auto name = [&](const char* ax) { return P + sep + ax + "}"; };
+    f.panels.push_back(channel_panel(
+        f, e,
+        {{0, name("x") + " − " + name("x") + "^d", "e_x"}, {1, name("y") + " − " + name("y") + "^d", "e_y"},
+         {2, name("z") + " − " + name("z") + "^d", "e_z"}},
+        load ? "load position error p_L − p_L^d" : "position error of the centre of oscillation P − P^d",
+        "position error [m]"));
+    f.panels.push_back(channel_panel(f, e, {{3, "ψ − ψ^d", "e_psi"}}, "yaw error ψ − ψ^d", "yaw error [rad]"));
+    f.caption = "Tracking error y − y_d of the outputs (" + std::string(load ? "load point p_L" : "centre of oscillation P") +
+                ", yaw ψ) (cf. thesis Fig. 7.4).";
+    f.height = 750;
+  } else if (k == Kind::car) {
+    f.panels.push_back(channel_panel(f, e, {{0, "e_1 = y_1 − y_{d1}", "e1"}, {1, "e_2 = y_2 − y_{d2}", "e2"}},
+                                     "tracking error of the rear-axle centre", "tracking error [m]"));
+    f.caption = "Tracking error e_i = y_i − y_di of the flat output (cf. thesis Fig. 5.2).";
+    f.height = 500;
+  } else {
+    std::vector<Chan> ch;
+    for (Eigen::Index i = 0; i < e.cols(); ++i)
+      ch.push_back({i, "e_{" + std::to_string(i + 1) + "}", "e" + std::to_string(i + 1)});
+    f.panels.push_back(channel_panel(f, e, ch, "tracking error e_i = y_i − y_{d,i}", "tracking error [output units]"));
+    f.caption = "Tracking error y − y_d per output.";
+    f.height = 500;
+  }
+  return f;
+}
+
+Figure states_figure(const RunFile& r, Kind k) {
+  Figure f = time_figure(r, "states", "States — " + run_label(r), "");
+  if (k == Kind::sls) {
+    f.panels.push_back(channel_panel(
+        f, r.x, {{0, "p_{L,x} (north)", "pLx"}, {1, "p_{L,y} (east)", "pLy"}, {2, "p_{L,z} (down)", "pLz"}},
+        "load position p_L (NED)", "p_L [m]"));
+    f.panels.push_back(channel_panel(f, r.x, {{3, "α", "alpha"}, {4, "β", "beta"}}, "rod angles α, β", "angle [rad]"));
+    f.panels.push_back(channel_panel(f, r.x, {{5, "φ (roll)", "phi"}, {6, "θ (pitch)", "theta"}, {7, "ψ (yaw)", "psi"}},
+                                     "drone attitude η = (φ, θ, ψ)", "angle [rad]"));
+    f.caption = "States: load position p_L, rod angles α, β and attitude η = (φ, θ, ψ) (cf. thesis Fig. 7.2 / 7.5).";
+    f.height = 950;
+  } else if (k == Kind::car) {
+    f.panels.push_back(
+        channel_panel(f, r.x, {{0, "y_1", "y1"}, {1, "y_2", "y2"}}, "rear-axle centre y_1, y_2", "position [m]"));
+    Panel ang = channel_panel(f, r.x, {{2, "θ (heading)", "theta"}, {3, "φ (steering)", "phi"}},
+                              "heading θ and steering angle φ", "angle [rad]");
+    if (const CheckRow* c = find_check(r, "inputs"); c != nullptr && c->has_limit && c->limit > 0) {
+      ang.refs.push_back({c->limit, "±φ_{max} = ±" + fmt_g(c->limit, 4) + " rad", "lines dt 2 lw 1.5 lc rgb '#c00000'"});
+      ang.refs.push_back({-c->limit, "", "lines dt 2 lw 1.5 lc rgb '#c00000'"});
+    }
+    f.panels.push_back(ang);
+    f.caption = "States y_1, y_2, θ, φ (cf. thesis Fig. 5.3); dashed: the steering limit of the inputs check.";
+    f.height = 700;
+  } else {
+    std::vector<Chan> ch;
+    for (Eigen::Index i = 0; i < r.x.cols(); ++i)
+      ch.push_back({i, "x_{" + std::to_string(i + 1) + "}", "x" + std::to_string(i + 1)});
+    f.panels.push_back(channel_panel(f, r.x, ch, "states x_i", "state [state units]"));
+    f.caption = "States x_i.";
+    f.height = 600;
+  }
+  return f;
+}
+
+Figure inputs_figure(const RunFile& r, Kind k) {
+  Figure f = time_figure(r, "inputs", "Inputs — " + run_label(r), "");
+  if (k == Kind::sls) {
+    f.panels.push_back(channel_panel(f, r.u, {{0, "ū", "u_bar"}}, "total thrust ū", "thrust [N]"));
+    f.panels.push_back(channel_panel(f, r.u, {{1, "τ_1", "tau1"}, {2, "τ_2", "tau2"}, {3, "τ_3", "tau3"}},
+                                     "body torques τ", "torque [N m]"));
+    f.caption = "Inputs: thrust ū and body torques τ (cf. thesis Fig. 7.3 / 7.6).";
+    f.height = 700;
+  } else if (k == Kind::car) {
+    f.panels.push_back(channel_panel(f, r.u, {{0, "v", "v"}}, "speed v", "speed [m/s]"));
+    f.panels.push_back(channel_panel(f, r.u, {{1, "γ_φ", "gamma_phi"}}, "steering rate γ_φ", "steering rate [rad/s]"));
+    f.caption = "Inputs: speed v and steering rate γ_φ (cf. thesis Fig. 5.4).";
+    f.height = 700;
+  } else {
+    std::vector<Chan> ch;
+    for (Eigen::Index i = 0; i < r.u.cols(); ++i)
+      ch.push_back({i, "u_{" + std::to_string(i + 1) + "}", "u" + std::to_string(i + 1)});
+    f.panels.push_back(channel_panel(f, r.u, ch, "inputs u_i", "input [input units]"));
+    f.caption = "Inputs u_i.";
+    f.height = 500;
+  }
+  return f;
+}
+
+Figure rotor_figure(const RunFile& r) {
+  Figure f = time_figure(r, "rotor", "Rotor commands — " + run_label(r), "");
+  std::vector<Chan> ch;
+  for (Eigen::Index i = 0; i < r.rotor.cols(); ++i)
+    ch.push_back({i, "rotor " + std::to_string(i + 1), "rotor" + std::to_string(i + 1)});
+  Panel p = channel_panel(f, r.rotor, ch, "normalized rotor commands (PX4 Ω̃^2); shaded: admissible range [0, 1]",
+                          "command [-]");
+  p.band01 = true;
+  double lo = 0, hi = 1;
+  for (Eigen::Index k = 0; k < r.rotor.rows(); ++k)
+    for (Eigen::Index j = 0; j < r.rotor.cols(); ++j)
+      if (std::isfinite(r.rotor(k, j))) lo = std::min(lo, r.rotor(k, j)), hi = std::max(hi, r.rotor(k, j));
+  const double pad = 0.05 * (hi - lo);
+  p.has_yrange = true, p.ymin = lo - pad, p.ymax = hi + pad;
+  p.refs.push_back({0.0, "saturation", "lines dt 2 lw 1.5 lc rgb '#c00000'"});
+  p.refs.push_back({1.0, "", "lines dt 2 lw 1.5 lc rgb '#c00000'"});
+  f.panels.push_back(p);
+  const CheckRow* c = find_check(r, "inputs");
+  f.caption = "Normalized rotor commands; a command outside [0, 1] saturates" +
+              (c != nullptr ? std::string(" (inputs check: ") + (c->has_pass && !c->pass ? "FAIL" : "pass") + ")" : "") +
+              " (cf. thesis Fig. 7.3 / 7.6).";
+  f.height = 500;
+  return f;
+}
+
+/// "[m/s²]" from a description "g − P̈3 [m/s²] (…)", or "".
+std::string units_in(const std::string& description) {
+  const auto a = description.find('[');
+  if (a == std::string::npos) return {};
+  const auto b = description.find(']', a);
+  if (b == std::string::npos) return {};
+  return description.substr(a, b - a + 1);
+}
+
+Figure margins_figure(const RunFile& r) {
+  Figure f = time_figure(r, "margins", "Domain margins — " + run_label(r), "");
+  for (const auto& m : r.margins) {
+    Panel p;
+    p.title = esc(m.description.empty() ? m.name : m.description);
+    const std::string units = units_in(m.description);
+    p.ylabel = esc(m.name) + " " + (units.empty() ? "[-]" : esc(units));
+    p.series.push_back({add_column(f, m.name, m.values), esc(m.name), "lines lw 1.5"});
+    bool positive = true;
+    double lo = HUGE_VAL, hi = 0;
+    for (const double v : m.values) {
+      if (!std::isfinite(v)) continue;
+      if (v <= 0) positive = false;
+      lo = std::min(lo, v), hi = std::max(hi, v);
+    }
+    if (m.has_threshold) {
+      p.refs.push_back({m.threshold, "threshold " + esc(fmt_g(m.threshold, 4)), "lines dt 2 lw 1.5 lc rgb '#c00000'"});
+      if (m.threshold <= 0) positive = false;
+      else lo = std::min(lo, m.threshold), hi = std::max(hi, m.threshold);
+    }
+    p.logy = positive && lo > 0 && hi / lo > 100;
+    f.panels.push_back(p);
+  }
+  f.layout_cols = f.panels.size() > 3 ? 2 : 1;
+  const int rows = static_cast<int>((f.panels.size() + static_cast<std::size_t>(f.layout_cols) - 1) /
+                                    static_cast<std::size_t>(f.layout_cols));
+  f.width = f.layout_cols == 2 ? 1200 : 1000;
+  f.height = std::max(450, 270 * rows);
+  f.caption = "Domain indicators along the run with their thresholds (dashed); the run leaves the QSF domain when an "
+              "indicator falls below its threshold.";
+  return f;
+}
+
+Figure decay_figure(const RunFile& r) {
+  Figure f = time_figure(r, "decay", "Exponential decay of the error coordinates — " + run_label(r), "");
+  const auto N = static_cast<std::size_t>(r.z.rows());
+  auto pos = [](double v) { return std::isfinite(v) && v > 0 ? v : kNaN; };
+  std::vector<double> nz(N), nlin(N, kNaN), ndiff(N, kNaN), ndes(N, kNaN);
+  const bool have_lin = r.z_lin.rows() == r.z.rows() && r.z_lin.cols() == r.z.cols() && r.z.cols() > 0;
+  const double z0 = N > 0 ? r.z.row(0).norm() : 0;
+  for (std::size_t k = 0; k < N; ++k) {
+    const auto kk = static_cast<Eigen::Index>(k);
+    nz[k] = pos(r.z.row(kk).norm());
+    if (have_lin) {
+      nlin[k] = pos(r.z_lin.row(kk).norm());
+      ndiff[k] = pos((r.z.row(kk) - r.z_lin.row(kk)).norm());
+    }
+    if (r.has_designed_rate && r.designed_rate > 0) ndes[k] = pos(z0 * std::exp(-r.designed_rate * (r.t[k] - r.t[0])));
+  }
+  Panel p;
+  p.title = "error coordinates z̃ of the linearized closed loop (2-norm)";
+  p.ylabel = "‖·‖_2 [-]";
+  p.logy = true;
+  p.series.push_back({add_column(f, "norm_z", nz), "‖z̃(t)‖ (closed loop)", "lines lw 2"});
+  if (have_lin)
+    p.series.push_back({add_column(f, "norm_z_lin", nlin), "‖z_{lin}(t)‖ = ‖e^{A_{cl} t} z̃(0)‖", "lines lw 1.5 dt 4"});
+  if (r.has_designed_rate && r.designed_rate > 0)
+    p.series.push_back({add_column(f, "designed", ndes),
+                        "‖z̃(0)‖ e^{−λt}, λ = " + esc(fmt_g(r.designed_rate, 4)) + " s^{−1}",
+                        "lines lw 1.5 dt 2 lc rgb 'black'"});
+  if (have_lin)
+    p.series.push_back({add_column(f, "norm_z_minus_z_lin", ndiff), "‖z̃ − z_{lin}‖ (linearization error)",
+                        "lines lw 1 lc rgb '#808080'"});
+  f.panels.push_back(p);
+  f.height = 600;
+  f.key = "inside bottom left Left reverse opaque box";
+  f.caption = "‖z̃‖ on a log axis against the designed decay ‖z̃(0)‖ e^{−λt} (λ = /controller designed_rate" +
+              (r.has_designed_rate ? " = " + fmt_g(r.designed_rate, 4) + " 1/s" : std::string(", not in the file")) +
+              ") and ‖z_lin‖ = ‖e^{A_cl t} z̃(0)‖; the grey curve is the deviation from the linear closed loop.";
+  return f;
+}
+
+}  // namespace
+
+std::vector<Figure> run_figures(const RunFile& r) {
+  const Kind k = kind_of(r);
+  std::vector<Figure> out;
+  out.push_back(tracking_figure(r, k));
+  out.push_back(states_figure(r, k));
+  out.push_back(inputs_figure(r, k));
+  if (r.rotor.rows() > 0 && r.rotor.cols() > 0) out.push_back(rotor_figure(r));
+  if (!r.margins.empty()) out.push_back(margins_figure(r));
+  if (r.z.rows() > 0 && r.z.cols() > 0) out.push_back(decay_figure(r));
+  return out;
+}
+
+Figure domain_figure(const DomainFile& d) {
+  Figure f;
+  f.name = "heatmap";
+  std::string title;
+  for (const auto& a : d.attrs)
+    if (a.name == "title" || a.name == "description") title = a.text;
+  f.title = "Domain map " + d.heatmap + (title.empty() ? "" : " — " + title);
+  f.caption = "Heat map of " + d.heatmap + " (" + std::to_string(d.map.rows()) + " × " + std::to_string(d.map.cols()) +
+              "); blank cells are undefined (NaN).";
+  f.heatmap = true;
+  f.z = d.map;
+  f.hx = d.axis_x;
+  f.hy = d.axis_y;
+  f.xlabel = d.xlabel;
+  f.ylabel = d.ylabel;
+  f.zlabel = d.zlabel;
+  f.width = 1000;
+  f.height = 750;
+  return f;
+}
+
+Figure gainopt_figure(const GainoptFile& g) {
+  Figure f;
+  f.name = "convergence";
+  f.title = "Gain optimization convergence — " + g.id;
+  f.xlabel = "evaluation";
+  f.points = true;
+  const bool have_feas = g.feasible.size() == g.objective.size() && !g.feasible.empty();
+  const std::size_t E = g.objective.size();
+  std::vector<double> idx(E), best(E), feas(E, kNaN), infeas(E, kNaN);
+  double b = HUGE_VAL;
+  bool positive = true;
+  double lo = HUGE_VAL, hi = 0;
+  for (std::size_t i = 0; i < E; ++i) {
+    idx[i] = static_cast<double>(i + 1);
+    const double v = g.objective[i];
+    const bool ok = !have_feas || g.feasible[i] != 0;
+    (ok ? feas : infeas)[i] = v;
+    if (std::isfinite(v)) {
+      if (ok) b = std::min(b, v);
+      if (v <= 0) positive = false;
+      lo = std::min(lo, v), hi = std::max(hi, v);
+    }
+    best[i] = std::isfinite(b) ? b : kNaN;
+  }
+  add_column(f, "evaluation", idx);
+  Panel p;
+  p.title = have_feas ? "objective per evaluation and best feasible so far" : "objective per evaluation and best so far";
+  p.ylabel = esc(g.ylabel);
+  p.logy = positive && lo > 0 && hi / lo > 100;
+  p.series.push_back({add_column(f, have_feas ? "objective_feasible" : "objective", feas),
+                      have_feas ? "feasible evaluation" : "objective", "points pt 7 ps 0.6"});
+  if (have_feas)
+    p.series.push_back({add_column(f, "objective_infeasible", infeas), "infeasible evaluation",
+                        "points pt 2 ps 0.8 lc rgb '#a0a0a0'"});
+  p.series.push_back({add_column(f, "best", best), have_feas ? "best feasible so far" : "best so far", "steps lw 2"});
+  f.panels.push_back(p);
+  f.height = 550;
+  f.caption = "Objective of every evaluation (/history/objective, " + std::to_string(E) + " evaluations" +
+              (have_feas ? ", feasibility from /history/feasible" : "") + ") and the best " +
+              (have_feas ? "feasible " : "") + "value so far" + (p.logy ? " (log axis)." : ".");
+  return f;
+}
+
+std::vector<Figure> figures_for(const Input& in) {
+  if (const auto* r = std::get_if<RunFile>(&in)) return run_figures(*r);
+  if (const auto* d = std::get_if<DomainFile>(&in)) {
+    if (d->heatmap.empty()) return {};
+    return {domain_figure(*d)};
+  }
+  return {gainopt_figure(std::get<GainoptFile>(in))};
+}
+
+std::string figure_data_text(const Figure& f) {
+  std::string out;
+  char buf[64];
+  auto put = [&](double v) {
+    if (std::isfinite(v)) {
+      std::snprintf(buf, sizeof buf, "%.10g", v);
+      out += buf;
+    } else {
+      out += "NaN";
+    }
+  };
+  if (f.heatmap) {
+    out += "# x y z (one block per row of the map)\n";
+    for (Eigen::Index i = 0; i < f.z.rows(); ++i) {
+      for (Eigen::Index j = 0; j < f.z.cols(); ++j) {
+        put(f.hx[static_cast<std::size_t>(j)]);
+        out += ' ';
+        put(f.hy[static_cast<std::size_t>(i)]);
+        out += ' ';
+        put(f.z(i, j));
+        out += '\n';
+      }
+      out += '\n';
+    }
+    return out;
+  }
+  out += "#";
+  for (const auto& h : f.headers) out += " " + h;
+  out += "\n";
+  const std::size_t N = f.data.empty() ? 0 : f.data[0].size();
+  for (std::size_t k = 0; k < N; ++k) {
+    for (std::size_t c = 0; c < f.data.size(); ++c) {
+      if (c) out += ' ';
+      put(k < f.data[c].size() ? f.data[c][k] : kNaN);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+namespace {
+
+/// Equally spaced (within 1e-6 of the step), as `with image` needs.
+bool uniform(const std::vector<double>& v) {
+  if (v.size() < 3) return true;
+  const double h = (v.back() - v.front()) / static_cast<double>(v.size() - 1);
+  if (!(std::abs(h) > 0)) return false;
+  for (std::size_t i = 1; i < v.size(); ++i)
+    if (std::abs((v[i] - v[i - 1]) - h) > 1e-6 * std::abs(h)) return false;
+  return true;
+}
+
+bool drawable(const std::vector<double>& v, bool logy) {
+  return std::any_of(v.begin(), v.end(), [&](double x) { return std::isfinite(x) && (!logy || x > 0); });
+}
+
+std::string preamble(const Figure& f, const std::string& source_file) {
+  std::ostringstream s;
+  s << "# " << f.title << "\n"
+    << "# generated by qsfv report from " << source_file << "\n"
+    << "# re-render in this directory: gnuplot " << f.name << ".gp  (SVG: gnuplot -e \"fmt='svg'\" " << f.name << ".gp)\n"
+    << "set encoding utf8\n"
+    << "if (!exists(\"fmt\")) fmt = 'png'\n"
+    << "if (!exists(\"outfile\")) outfile = '" << f.name << ".'.fmt\n"
+    << "if (fmt eq 'svg') {\n"
+    << "  set terminal svg size " << f.width << "," << f.height
+    << " dynamic enhanced font 'DejaVu Sans,12' background rgb 'white'\n"
+    << "} else {\n"
+    << "  set terminal pngcairo size " << f.width << "," << f.height << " enhanced font 'DejaVu Sans,10'\n"
+    << "}\n"
+    << "set output outfile\n"
+    << "data = '" << f.name << ".dat'\n";
+  return s.str();
+}
+
+}  // namespace
+
+std::string figure_script(const Figure& f, const std::string& source_file) {
+  std::ostringstream s;
+  s << preamble(f, source_file);
+  if (f.heatmap) {
+    double xlo = HUGE_VAL, xhi = -HUGE_VAL, ylo = HUGE_VAL, yhi = -HUGE_VAL;
+    for (const double v : f.hx) xlo = std::min(xlo, v), xhi = std::max(xhi, v);
+    for (const double v : f.hy) ylo = std::min(ylo, v), yhi = std::max(yhi, v);
+    bool any = false;
+    for (Eigen::Index i = 0; i < f.z.rows(); ++i)
+      for (Eigen::Index j = 0; j < f.z.cols(); ++j) any = any || std::isfinite(f.z(i, j));
+    s << "set title " << gp_quote(esc(f.title)) << "\n"
+      << "set xlabel " << gp_quote(esc(f.xlabel)) << "\n"
+      << "set ylabel " << gp_quote(esc(f.ylabel)) << "\n"
+      << "set cblabel " << gp_quote(esc(f.zlabel)) << "\n"
+      << "set palette defined (0 '#440154', 0.25 '#3b528b', 0.5 '#21908d', 0.75 '#5dc963', 1 '#fde725')\n"
+      << "set tics out\n";
+    double zlo = HUGE_VAL, zhi = -HUGE_VAL;
+    for (Eigen::Index i = 0; i < f.z.rows(); ++i)
+      for (Eigen::Index j = 0; j < f.z.cols(); ++j)
+        if (std::isfinite(f.z(i, j))) zlo = std::min(zlo, f.z(i, j)), zhi = std::max(zhi, f.z(i, j));
+    if (zlo > 0 && zhi / zlo > 1e3) s << "set logscale cb\nset format cb '10^{%L}'\n";
+    if (xhi > xlo) s << "set xrange [" << num(xlo) << ":" << num(xhi) << "]\n";
+    if (yhi > ylo) s << "set yrange [" << num(ylo) << ":" << num(yhi) << "]\n";
+    if (!any) {
+      s << "set label 1 'no finite values' at graph 0.5, graph 0.5 center\n"
+        << "plot 1 with lines lt -2 notitle\n";
+    } else if (uniform(f.hx) && uniform(f.hy)) {
+      // cell-centred image: one pixel per sample, NaN cells blank
+      const double dx = f.hx.size() > 1 ? (xhi - xlo) / static_cast<double>(f.hx.size() - 1) : 1.0;
+      const double dy = f.hy.size() > 1 ? (yhi - ylo) / static_cast<double>(f.hy.size() - 1) : 1.0;
+      s << "set xrange [" << num(xlo - dx / 2) << ":" << num(xhi + dx / 2) << "]\n"
+        << "set yrange [" << num(ylo - dy / 2) << ":" << num(yhi + dy / 2) << "]\n"
+        << "plot data using 1:2:3 with image notitle\n";
+    } else if (f.z.rows() >= 2 && f.z.cols() >= 2) {
+      s << "set view map\n"
+        << "set pm3d map corners2color c1\n"
+        << "splot data using 1:2:3 with pm3d notitle\n";
+    } else {
+      s << "plot data using 1:2:3 with points pt 5 ps 3 lc palette notitle\n";
+    }
+    s << "unset output\n";
+    return s.str();
+  }
+  const std::size_t np = f.panels.size();
+  const int cols = std::max(1, f.layout_cols);
+  const int rows = static_cast<int>((np + static_cast<std::size_t>(cols) - 1) / static_cast<std::size_t>(cols));
+  s << "set grid\n"
+    << "set autoscale xfix\n"
+    << (f.points ? "set offsets 0.5, 0.5, 0, 0\n" : "")
+    << "set xlabel " << gp_quote(esc(f.xlabel)) << "\n";
+  if (cols == 1 && !f.key.empty())
+    s << "set key " << f.key << "\n"
+      << "set lmargin at screen 0.09\n"
+      << "set rmargin at screen 0.96\n";
+  else if (cols == 1)
+    s << "set key at screen 0.775, graph 1 left top Left reverse noautotitle\n"
+      << "set lmargin at screen 0.09\n"
+      << "set rmargin at screen 0.76\n";
+  else
+    s << "set key outside top right horizontal Left reverse font ',9'\n";
+  s << "set multiplot layout " << rows << "," << cols << " title " << gp_quote(esc(f.title)) << " font ',13'\n";
+  for (std::size_t i = 0; i < np; ++i) {
+    const Panel& p = f.panels[i];
+    s << "# panel " << i + 1 << "\n"
+      << "set title " << gp_quote(p.title) << "\n"
+      << "set ylabel " << gp_quote(p.ylabel) << "\n";
+    if (p.logy) s << "set logscale y\nset format y '10^{%L}'\n";
+    if (p.has_yrange) s << "set yrange [" << num(p.ymin) << ":" << num(p.ymax) << "]\n";
+    if (p.band01)
+      s << "set object 1 rectangle from graph 0, first 0 to graph 1, first 1 behind fillcolor rgb '#e3f1e3' "
+           "fillstyle solid 1.0 noborder\n";
+    std::vector<std::string> items;
+    for (const auto& se : p.series) {
+      if (se.column >= f.data.size() || !drawable(f.data[se.column], p.logy)) continue;
+      items.push_back("data using 1:" + std::to_string(se.column + 1) + " with " + se.style + " title " +
+                      gp_quote(se.title));
+    }
+    const bool have_data = !items.empty();
+    for (const auto& r : p.refs) {
+      if (p.logy && !(r.y > 0)) continue;
+      items.push_back(num(r.y) + " with " + r.style + (r.title.empty() ? " notitle" : " title " + gp_quote(r.title)));
+    }
+    if (!have_data) {
+      s << "set label 1 'no finite data' at graph 0.5, graph 0.5 center\n";
+      if (p.logy) s << "unset logscale y\nset format y '% h'\n";
+      items.clear();
+      items.push_back("1 with lines lt -2 notitle");
+    }
+    s << "plot ";
+    for (std::size_t k = 0; k < items.size(); ++k) s << (k ? ", \\\n     " : "") << items[k];
+    s << "\n";
+    if (!have_data) s << "unset label 1\n";
+    if (p.logy) s << "unset logscale y\nset format y '% h'\n";
+    if (p.has_yrange) s << "set autoscale y\n";
+    if (p.band01) s << "unset object 1\n";
+  }
+  s << "unset multiplot\n"
+    << "unset output\n";
+  return s.str();
+}
+
+std::string find_executable(const std::string& requested) {
+  if (requested.empty()) return {};
+  auto executable = [](const fs::path& p) {
+    std::error_code ec;
+    return fs::is_regular_file(p, ec) && ::access(p.c_str(), X_OK) == 0;
+  };
+  if (requested.find('/') != std::string::npos) return executable(requested) ? requested : std::string();
+  const char* path = std::getenv("PATH");
+  if (path == nullptr) return {};
+  std::string_view pv(path);
+  std::size_t i = 0;
+  while (i <= pv.size()) {
+    const std::size_t j = std::min(pv.find(':', i), pv.size());
+    const fs::path dir(std::string(pv.substr(i, j - i)));
+    const fs::path cand = (dir.empty() ? fs::path(".") : dir) / requested;
+    if (executable(cand)) return cand.string();
+    i = j + 1;
+  }
+  return {};
+}
+
+namespace {
+
+struct Task {
+  std::size_t job;
+  std::string fmt;  ///< "png" or "svg"
+  fs::path dir, script, tmp_out, final_out, log;
+};
+
+pid_t spawn_gnuplot(const std::string& gnuplot, const Task& t) {
+  const std::string setup =
+      "cd " + gp_quote(t.dir.string()) + "; fmt = '" + t.fmt + "'; outfile = " + gp_quote(t.tmp_out.filename().string());
+  std::vector<std::string> args = {gnuplot, "-e", setup, t.script.string()};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, t.log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, gnuplot.c_str(), &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw std::runtime_error("report: cannot start gnuplot '" + gnuplot + "': " + std::strerror(rc));
+  return pid;
+}
+
+std::string log_excerpt(const fs::path& log) {
+  std::string text;
+  try {
+    text = read_file(log);
+  } catch (const std::exception&) {
+    return "(no log)";
+  }
+  if (text.size() > 1500) text = text.substr(0, 1500) + "…";
+  return text;
+}
+
+}  // namespace
+
+std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, const std::string& gnuplot, bool svg,
+                                           bool progress) {
+  std::vector<RenderedFigure> out;
+  std::vector<Task> tasks;
+  for (std::size_t i = 0; i < jobs.size(); ++i) {
+    const FigureJob& j = jobs[i];
+    const fs::path dir = fs::absolute(j.dir);
+    fs::create_directories(dir);
+    const std::string& n = j.figure.name;
+    write_file_atomic(dir / (n + ".dat"), figure_data_text(j.figure));
+    write_file_atomic(dir / (n + ".gp"), figure_script(j.figure, j.source_file));
+    RenderedFigure r;
+    r.name = n;
+    r.title = j.figure.title;
+    r.caption = j.figure.caption;
+    const std::string rel = j.rel_dir.empty() ? "" : j.rel_dir + "/";
+    r.script = rel + n + ".gp";
+    r.data = rel + n + ".dat";
+    r.png = rel + n + ".png";
+    if (svg) r.svg = rel + n + ".svg";
+    out.push_back(r);
+    for (const char* fmt : {"png", "svg"}) {
+      if (std::string_view(fmt) == "svg" && !svg) continue;
+      Task t;
+      t.job = i;
+      t.fmt = fmt;
+      t.dir = dir;
+      t.script = dir / (n + ".gp");
+      t.final_out = dir / (n + "." + fmt);
+      t.tmp_out = dir / (n + "." + fmt + ".tmp");
+      t.log = dir / (n + "." + fmt + ".log");
+      tasks.push_back(t);
+    }
+  }
+  if (gnuplot.empty()) return out;
+
+  const std::size_t max_parallel = std::min(8u, std::max(4u, std::thread::hardware_concurrency()));
+  std::deque<std::pair<pid_t, std::size_t>> running;  // oldest first; we wait for our own children only
+  std::size_t next = 0, done = 0;
+  std::string failure;
+  auto finish = [&](std::size_t index, int status) {
+    const Task& t = tasks[index];
+    ++done;
+    std::error_code ec;
+    const bool ok = WIFEXITED(status) && WEXITSTATUS(status) == 0 && fs::exists(t.tmp_out, ec) &&
+                    fs::file_size(t.tmp_out, ec) > 0;
+    if (!ok) {
+      fs::remove(t.tmp_out, ec);
+      if (failure.empty())
+        failure = "report: gnuplot failed on " + t.script.string() + " (" + t.fmt + "); its output (" + t.log.string() +
+                  "):\n" + log_excerpt(t.log);
+      return;
+    }
+    rename_file(t.tmp_out, t.final_out);
+    fs::remove(t.log, ec);
+    if (progress) std::cerr << "\rreport: figures " << done << "/" << tasks.size() << std::flush;
+  };
+  while (next < tasks.size() || !running.empty()) {
+    while (next < tasks.size() && running.size() < max_parallel && failure.empty()) {
+      pid_t pid = -1;
+      try {
+        pid = spawn_gnuplot(gnuplot, tasks[next]);
+      } catch (...) {
+        for (const auto& [p, i] : running) {  // reap what is running, then report
+          int st = 0;
+          ::waitpid(p, &st, 0);
+          std::error_code ec;
+          fs::remove(tasks[i].tmp_out, ec);
+        }
+        throw;
+      }
+      running.emplace_back(pid, next);
+      ++next;
+    }
+    if (running.empty()) break;
+    int status = 0;
+    const auto [pid, index] = running.front();
+    if (::waitpid(pid, &status, 0) < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error(std::string("report: waitpid failed: ") + std::strerror(errno));
+    }
+    running.pop_front();
+    finish(index, status);
+  }
+  if (progress) std::cerr << "\n";
+  if (!failure.empty()) throw std::runtime_error(failure);
+  return out;
+}
+
+}  // namespace reports

@@ -1,0 +1,132 @@
+// reports/inputs.hpp — the files a report is made of, read into memory.
+//
+// The report reads files only (DESIGN.md: "reports reads files only"); the one piece of
+// `verify` it uses is the HDF5 reader (verify/h5io.hpp). Each file is dispatched on its root
+// attribute `format`:
+//
+//   qsfv-run/1      a closed-loop verification run (DESIGN.md "Run file schema"): RunFile.
+//   qsfv-domain/1   a singular-domain map, read generically: the root attribute `heatmap`
+//                   names a 2-D dataset; optional 1-D datasets /axis_x (columns) and /axis_y
+//                   (rows) give its axes (a dataset stored as len(axis_x) × len(axis_y) is
+//                   recognised by the lengths and transposed), root attributes x_label and
+//                   y_label their names: DomainFile. A domain file without `heatmap` (e.g. a
+//                   trajectory probe) is reported with its attributes and checks only.
+//   qsfv-gainopt/1  a gain optimization, read generically: the 1-D dataset /history/objective
+//                   (one value per evaluation) and, when present with the same length,
+//                   /history/feasible (nonzero = feasible): GainoptFile.
+//
+// Any other format (or none) is an InputError naming the file and the format. For the generic
+// formats, string attributes `label` and `units` on a dataset name its axis, and a `/checks`
+// group with NAME_value / NAME_limit / NAME_pass / NAME_detail attributes is read as in a run.
+#pragma once
+
+#include "verify/h5io.hpp"
+
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace reports {
+
+using RowMatrix = verify::h5::RowMatrix;
+
+inline constexpr const char* kRunFormat = "qsfv-run/1";
+inline constexpr const char* kDomainFormat = "qsfv-domain/1";
+inline constexpr const char* kGainoptFormat = "qsfv-gainopt/1";
+
+/// One row of the /checks group: NAME_value, NAME_limit, NAME_pass, NAME_detail.
+struct CheckRow {
+  std::string name;
+  double value = 0;
+  bool has_limit = false;
+  double limit = 0;
+  bool has_pass = false;
+  bool pass = false;
+  std::string detail;
+};
+
+/// A root (or other) attribute rendered as text, for the "attributes" tables.
+struct AttrText {
+  std::string name;
+  std::string text;
+};
+
+/// A domain indicator along a run: /margins/NAME with threshold_NAME and description_NAME.
+struct MarginSeries {
+  std::string name;
+  std::string description;
+  bool has_threshold = false;
+  double threshold = 0;
+  std::vector<double> values;  ///< N samples, aligned with RunFile::t
+};
+
+/// A `qsfv-run/1` file.
+struct RunFile {
+  std::string path;
+  std::string model, scenario, output, qsfv_version, created, stop_reason;
+  bool has_pass = false, pass = false;
+  bool has_completed = false, completed = false;
+  std::vector<std::pair<std::string, double>> params;  ///< /params, in file order
+  std::vector<int> orders;                              ///< /controller orders
+  std::vector<double> poles_re, poles_im;               ///< /controller poles (, poles_imag)
+  double designed_rate = 0;                             ///< /controller designed_rate, if any
+  bool has_designed_rate = false;
+  std::string solver_method;
+  double rtol = 0, atol = 0;  ///< /solver rtol, atol (0 when absent)
+  long long steps = -1, rhs_evals = -1;
+  double wall_s = -1;
+
+  std::vector<double> t;         ///< N sample times
+  RowMatrix x, u, y, yd;         ///< N × n, N × m, N × m, N × m
+  RowMatrix z, z_lin;            ///< N × nz (0 × 0 when absent)
+  RowMatrix rotor;               ///< N × 4 (0 × 0 when absent)
+  std::vector<MarginSeries> margins;
+  std::vector<CheckRow> checks;
+
+  /// "<model>-<scenario>", the name `verify` gives the file and the prefix of its metrics.
+  std::string id() const { return model + "-" + scenario; }
+};
+
+/// A `qsfv-domain/1` file (generic).
+struct DomainFile {
+  std::string path;
+  std::string id;                  ///< the file name without extension
+  std::vector<AttrText> attrs;     ///< root attributes
+  std::string heatmap;             ///< dataset path named by the `heatmap` attribute ("" = none)
+  RowMatrix map;                   ///< ny × nx (rows follow axis_y, columns axis_x)
+  std::vector<double> axis_x, axis_y;  ///< nx and ny values (indices 0.. when absent)
+  std::string xlabel, ylabel, zlabel;
+  std::vector<CheckRow> checks;
+};
+
+/// A `qsfv-gainopt/1` file (generic).
+struct GainoptFile {
+  std::string path;
+  std::string id;               ///< the file name without extension
+  std::vector<AttrText> attrs;  ///< root attributes
+  std::vector<double> objective;  ///< /history/objective, one value per evaluation
+  std::vector<double> feasible;   ///< /history/feasible (1 / 0 per evaluation), empty when absent
+  std::string ylabel;
+  std::vector<CheckRow> checks;
+};
+
+using Input = std::variant<RunFile, DomainFile, GainoptFile>;
+
+/// The root attribute `format` of an HDF5 file.
+/// @throws InputError naming the file if it cannot be opened or has no `format` attribute.
+std::string file_format(const std::string& path);
+
+/// Reads one input file, dispatching on its `format`.
+/// @throws InputError naming the file (and the dataset or attribute) if the file is missing,
+///         not HDF5, of an unsupported format, or inconsistent with its format.
+Input load_input(const std::string& path);
+
+/// The /checks rows of an open file (empty when there is no /checks group).
+std::vector<CheckRow> read_checks(const verify::h5::Reader& r);
+
+/// Path of an input, and a display kind ("run", "domain", "gainopt").
+const std::string& input_path(const Input& in);
+std::string input_kind(const Input& in);
+std::string input_id(const Input& in);
+
+}  // namespace reports

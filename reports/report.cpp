@@ -1,0 +1,380 @@
+#include "reports/report.hpp"
+
+#include "reports/document.hpp"
+#include "reports/figures.hpp"
+#include "reports/util.hpp"
+
+#include <cmath>
+#include <ctime>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <set>
+
+#ifndef QSFV_SOURCE_DIR
+#define QSFV_SOURCE_DIR "."
+#endif
+#ifndef QSFV_VERSION
+#define QSFV_VERSION "unknown"
+#endif
+
+namespace reports {
+
+namespace fs = std::filesystem;
+
+std::string default_baseline_path() { return std::string(QSFV_SOURCE_DIR) + "/reports/baseline.json"; }
+
+namespace {
+
+std::vector<double> tracking_rms(const RunFile& r) {
+  std::vector<double> out;
+  const Eigen::Index N = r.y.rows();
+  for (Eigen::Index i = 0; i < r.y.cols(); ++i) {
+    double s = 0;
+    for (Eigen::Index k = 0; k < N; ++k) s += std::pow(r.y(k, i) - r.yd(k, i), 2);
+    out.push_back(std::sqrt(s / static_cast<double>(N)));
+  }
+  return out;
+}
+
+void add_metric(Metrics& m, const std::string& name, double value, double rtol, const std::string& source,
+                bool exact = false, double limit = 0) {
+  m[name] = Measured{value, rtol, source, exact, limit};
+}
+
+void add_checks(Metrics& m, const std::string& id, const std::vector<CheckRow>& checks, double rtol,
+                const std::string& source) {
+  for (const auto& c : checks) {
+    add_metric(m, id + "." + c.name, c.value, rtol, source, false, c.has_limit ? c.limit : 0.0);
+    if (c.has_pass) add_metric(m, id + "." + c.name + ".pass", c.pass ? 1.0 : 0.0, 0, source, true);
+  }
+}
+
+std::string iso_now() {
+  const std::time_t now = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return buf;
+}
+
+/// "−1.5 (×14), −2 (×2)" — consecutive equal poles grouped.
+std::string poles_text(const RunFile& r) {
+  std::string out;
+  std::size_t i = 0;
+  while (i < r.poles_re.size()) {
+    const double re = r.poles_re[i], im = i < r.poles_im.size() ? r.poles_im[i] : 0.0;
+    std::size_t j = i + 1;
+    while (j < r.poles_re.size() && r.poles_re[j] == re && (j < r.poles_im.size() ? r.poles_im[j] : 0.0) == im) ++j;
+    std::string p = fmt_g(re, 6);
+    if (im != 0) p += (im > 0 ? " + " : " − ") + fmt_g(std::abs(im), 6) + "i";
+    if (j - i > 1) p += " (×" + std::to_string(j - i) + ")";
+    out += (out.empty() ? "" : ", ") + p;
+    i = j;
+  }
+  return out;
+}
+
+std::string pass_text(const CheckRow& c) { return c.has_pass ? (c.pass ? "pass" : "FAIL") : "-"; }
+
+Table checks_table(const std::vector<CheckRow>& checks) {
+  Table t;
+  t.header = {"check", "value", "limit", "pass", "detail"};
+  t.align = "lrrcl";
+  for (const auto& c : checks) {
+    std::vector<Text> row;
+    row.push_back({code(c.name)});
+    row.push_back(plain(fmt_g(c.value, 6)));
+    row.push_back(plain(c.has_limit ? fmt_g(c.limit, 6) : "-"));
+    row.push_back(c.has_pass && !c.pass ? Text{bold("FAIL")} : plain(pass_text(c)));
+    row.push_back(plain(c.detail));
+    t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+
+std::string verdict_of(const std::vector<CheckRow>& checks) {
+  std::vector<std::string> failed;
+  for (const auto& c : checks)
+    if (c.has_pass && !c.pass) failed.push_back(c.name);
+  if (checks.empty()) return "no checks";
+  if (failed.empty()) return "PASS (" + std::to_string(checks.size()) + " checks)";
+  std::string s = "FAIL: ";
+  for (std::size_t i = 0; i < failed.size(); ++i) s += (i ? ", " : "") + failed[i];
+  return s;
+}
+
+Table attrs_table(const std::vector<AttrText>& attrs) {
+  Table t;
+  t.header = {"attribute", "value"};
+  t.align = "ll";
+  for (const auto& a : attrs) t.rows.push_back({{code(a.name)}, plain(a.text)});
+  return t;
+}
+
+void add_figures(Document& doc, const std::vector<RenderedFigure>& figs, bool rendered) {
+  for (const auto& f : figs) doc.figure(f, rendered);
+}
+
+void run_section(Document& doc, const RunFile& r, const std::vector<RenderedFigure>& figs, bool rendered) {
+  doc.heading(2, "Run " + r.model + "/" + r.scenario + " — " + verdict_of(r.checks));
+  std::vector<Text> info;
+  info.push_back({Span{"file: ", false, false, {}}, code(r.path)});
+  {
+    Text t{Span{"model ", false, false, {}}, code(r.model), Span{", scenario ", false, false, {}}, code(r.scenario)};
+    if (!r.output.empty()) t.push_back(Span{", output ", false, false, {}}), t.push_back(code(r.output));
+    if (!r.created.empty()) t.push_back(Span{"; created " + r.created, false, false, {}});
+    if (!r.qsfv_version.empty()) t.push_back(Span{" by qsfv " + r.qsfv_version, false, false, {}});
+    info.push_back(t);
+  }
+  {
+    std::string s = "samples: " + std::to_string(r.t.size()) + ", t = " + fmt_g(r.t.front(), 6) + " … " +
+                    fmt_g(r.t.back(), 6) + " s";
+    if (r.has_completed) s += r.completed ? "; completed" : "; stopped early";
+    if (!r.stop_reason.empty()) s += ": " + r.stop_reason;
+    info.push_back(plain(s));
+  }
+  if (!r.orders.empty() || !r.poles_re.empty()) {
+    std::string s = "controller: chain orders";
+    for (std::size_t i = 0; i < r.orders.size(); ++i) s += (i ? ", " : " ") + std::to_string(r.orders[i]);
+    if (!r.poles_re.empty()) s += "; poles " + poles_text(r);
+    if (r.has_designed_rate) s += "; designed decay rate λ = " + fmt_g(r.designed_rate, 6) + " 1/s";
+    info.push_back(plain(s));
+  }
+  if (!r.solver_method.empty()) {
+    std::string s = "solver: " + r.solver_method + ", rtol " + fmt_g(r.rtol, 3) + ", atol " + fmt_g(r.atol, 3);
+    if (r.steps >= 0) s += ", " + std::to_string(r.steps) + " steps";
+    if (r.rhs_evals >= 0) s += ", " + std::to_string(r.rhs_evals) + " RHS evaluations";
+    if (r.wall_s >= 0) s += ", " + fmt_g(r.wall_s, 3) + " s wall";
+    s += " (machine-dependent, not compared with the baseline)";
+    info.push_back(plain(s));
+  }
+  if (!r.params.empty()) {
+    std::string s = "parameters: ";
+    for (std::size_t i = 0; i < r.params.size(); ++i)
+      s += (i ? ", " : "") + r.params[i].first + " = " + fmt_g(r.params[i].second, 8);
+    info.push_back(plain(s));
+  }
+  doc.list(info);
+
+  doc.heading(3, "Checks");
+  if (r.checks.empty())
+    doc.paragraph(plain("The file has no /checks."));
+  else
+    doc.add_table(checks_table(r.checks));
+
+  doc.heading(3, "Tracking");
+  {
+    Table t;
+    t.header = {"output", "RMS |y − y_d|", "max |y − y_d|", "final |y − y_d|"};
+    t.align = "lrrr";
+    const std::vector<double> rms = tracking_rms(r);
+    for (Eigen::Index i = 0; i < r.y.cols(); ++i) {
+      double mx = 0;
+      for (Eigen::Index k = 0; k < r.y.rows(); ++k) mx = std::max(mx, std::abs(r.y(k, i) - r.yd(k, i)));
+      const double fin = std::abs(r.y(r.y.rows() - 1, i) - r.yd(r.y.rows() - 1, i));
+      t.rows.push_back({plain("y" + std::to_string(i + 1)), plain(fmt_g(rms[static_cast<std::size_t>(i)], 6)),
+                        plain(fmt_g(mx, 6)), plain(fmt_g(fin, 6))});
+    }
+    doc.add_table(t);
+  }
+  doc.heading(3, "Figures");
+  add_figures(doc, figs, rendered);
+}
+
+void domain_section(Document& doc, const DomainFile& d, const std::vector<RenderedFigure>& figs, bool rendered) {
+  doc.heading(2, "Domain map " + d.id + (d.checks.empty() ? "" : " — " + verdict_of(d.checks)));
+  if (d.heatmap.empty())
+    doc.list({{Span{"file: ", false, false, {}}, code(d.path)},
+              plain("no heat map: the file has no root attribute 'heatmap' naming a 2-D dataset")});
+  else
+    doc.list({{Span{"file: ", false, false, {}}, code(d.path)},
+              {Span{"heat map: ", false, false, {}}, code(d.heatmap),
+               Span{" (" + std::to_string(d.map.rows()) + " × " + std::to_string(d.map.cols()) + "; x: " + d.xlabel +
+                        ", y: " + d.ylabel + ")",
+                    false, false, {}}}});
+  if (!d.attrs.empty()) doc.add_table(attrs_table(d.attrs));
+  if (!d.checks.empty()) {
+    doc.heading(3, "Checks");
+    doc.add_table(checks_table(d.checks));
+  }
+  if (!figs.empty()) {
+    doc.heading(3, "Figures");
+    add_figures(doc, figs, rendered);
+  }
+}
+
+void gainopt_section(Document& doc, const GainoptFile& g, const std::vector<RenderedFigure>& figs, bool rendered) {
+  doc.heading(2, "Gain optimization " + g.id + (g.checks.empty() ? "" : " — " + verdict_of(g.checks)));
+  const bool have_feas = !g.feasible.empty();
+  double best = HUGE_VAL;
+  std::size_t at = 0, nfeas = 0;
+  for (std::size_t i = 0; i < g.objective.size(); ++i) {
+    const bool ok = !have_feas || g.feasible[i] != 0;
+    nfeas += ok ? 1 : 0;
+    if (ok && std::isfinite(g.objective[i]) && g.objective[i] < best) best = g.objective[i], at = i + 1;
+  }
+  const std::string what = have_feas ? "best feasible objective " : "best objective ";
+  std::vector<Text> info{
+      {Span{"file: ", false, false, {}}, code(g.path)},
+      plain(std::to_string(g.objective.size()) + " evaluations" +
+            (have_feas ? " (" + std::to_string(nfeas) + " feasible)" : std::string()) +
+            (std::isfinite(best) ? "; " + what + fmt_g(best, 8) + " at evaluation " + std::to_string(at)
+                                 : "; no finite " + std::string(have_feas ? "feasible " : "") + "objective"))};
+  doc.list(info);
+  if (!g.attrs.empty()) doc.add_table(attrs_table(g.attrs));
+  if (!g.checks.empty()) {
+    doc.heading(3, "Checks");
+    doc.add_table(checks_table(g.checks));
+  }
+  doc.heading(3, "Figures");
+  add_figures(doc, figs, rendered);
+}
+
+Table regression_table(const std::vector<Comparison>& cmp) {
+  Table t;
+  t.header = {"metric", "baseline", "now", "difference", "tolerance", "verdict"};
+  t.align = "lrrrrl";
+  for (const auto& c : cmp) {
+    const bool bad = c.verdict == Verdict::regression || c.verdict == Verdict::missing;
+    t.rows.push_back({{code(c.metric)},
+                      plain(c.baseline ? fmt_g(*c.baseline, 10) : "-"),
+                      plain(c.now ? fmt_g(*c.now, 10) : "-"),
+                      plain(c.baseline && c.now ? fmt_g(c.difference, 3) : "-"),
+                      plain(c.baseline ? fmt_g(c.tolerance, 3) : "-"),
+                      bad ? Text{bold(to_string(c.verdict))} : plain(to_string(c.verdict))});
+  }
+  return t;
+}
+
+}  // namespace
+
+Metrics collect_metrics(const std::vector<Input>& inputs) {
+  Metrics m;
+  std::map<std::string, std::string> seen;  // id -> file
+  for (const auto& in : inputs) {
+    const std::string id = input_id(in);
+    if (auto it = seen.find(id); it != seen.end())
+      throw InputError(input_path(in) + ": has the same id '" + id + "' as " + it->second +
+                       " — their metrics would collide; compare or baseline one of them at a time");
+    seen[id] = input_path(in);
+    if (const auto* r = std::get_if<RunFile>(&in)) {
+      add_checks(m, id, r->checks, r->rtol, r->path);
+      const std::vector<double> rms = tracking_rms(*r);
+      for (std::size_t i = 0; i < rms.size(); ++i)
+        add_metric(m, id + ".tracking_rms." + std::to_string(i + 1), rms[i], r->rtol, r->path);
+    } else if (const auto* d = std::get_if<DomainFile>(&in)) {
+      add_checks(m, id, d->checks, 0, d->path);
+    } else {
+      const auto& g = std::get<GainoptFile>(in);
+      add_checks(m, id, g.checks, 0, g.path);
+    }
+  }
+  return m;
+}
+
+int run(const Options& o, std::ostream& out, std::ostream& err) {
+  try {
+    if (o.inputs.empty()) throw InputError("report: no input files (give one or more FILE.h5)");
+    if (o.check && o.update_baseline)
+      throw InputError("report: --check and --update-baseline exclude each other (update, review the diff, then check)");
+
+    // 1. Read everything first: a bad input leaves nothing behind.
+    std::vector<Input> inputs;
+    for (const auto& p : o.inputs) inputs.push_back(load_input(p));
+    Metrics metrics;
+    if (o.check || o.update_baseline) metrics = collect_metrics(inputs);
+    Baseline baseline;
+    std::vector<Comparison> cmp;
+    if (o.check) {
+      std::error_code ec;
+      if (!fs::exists(o.baseline, ec))
+        throw InputError(o.baseline + ": baseline not found (create it with --update-baseline, or pass --baseline FILE)");
+      baseline = load_baseline(o.baseline);
+      cmp = compare(baseline, metrics);
+    }
+
+    // 2. Figures.
+    const fs::path dir = o.out_dir.empty() ? fs::path(".") : fs::path(o.out_dir);
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) throw InputError(o.out_dir + ": cannot create the output directory: " + ec.message());
+    fs::remove(dir / "index.md", ec);
+    fs::remove(dir / "index.html", ec);
+    const std::string gnuplot = find_executable(o.gnuplot);
+    const bool rendered = !gnuplot.empty();
+    if (!rendered)
+      err << "report: warning: gnuplot '" << o.gnuplot
+          << "' not found — the report has no figures (install gnuplot-nox or pass --gnuplot PATH)\n";
+    std::vector<FigureJob> jobs;
+    std::vector<std::pair<std::size_t, std::size_t>> ranges;  // per input: [begin, end) in jobs
+    std::set<std::string> dirs;
+    for (const auto& in : inputs) {
+      std::string name = safe_name(input_id(in));
+      for (int k = 2; dirs.count(name); ++k) name = safe_name(input_id(in)) + "-" + std::to_string(k);
+      dirs.insert(name);
+      const std::size_t begin = jobs.size();
+      for (auto& f : figures_for(in)) jobs.push_back({std::move(f), dir / name, name, input_path(in)});
+      ranges.emplace_back(begin, jobs.size());
+    }
+    const std::vector<RenderedFigure> figs = render_figures(jobs, gnuplot, o.svg, o.progress);
+
+    // 3. The document.
+    Document doc;
+    doc.title = "qsfv report";
+    doc.paragraph(plain("Generated " + iso_now() + " by qsfv report " + QSFV_VERSION + " from " +
+                        std::to_string(inputs.size()) + " file(s)."));
+    {
+      Table t;
+      t.header = {"input", "kind", "file", "result"};
+      t.align = "llll";
+      for (const auto& in : inputs)
+        t.rows.push_back({plain(input_id(in)), plain(input_kind(in)), {code(input_path(in))},
+                          plain(std::visit([](const auto& f) { return verdict_of(f.checks); }, in))});
+      doc.add_table(t);
+    }
+    if (!rendered)
+      doc.paragraph(plain("Figures were not rendered: gnuplot was not found. The data and gnuplot scripts are written; "
+                          "install gnuplot-nox and run the report again."));
+    if (o.check) {
+      doc.heading(2, "Regression against the baseline");
+      doc.paragraph({Span{"baseline: ", false, false, {}}, code(o.baseline), Span{". " + regression_summary(cmp) +
+                         ". A metric holds when |now − baseline| ≤ abs_tol + rel_tol·|baseline|.", false, false, {}}});
+      doc.add_table(regression_table(cmp));
+    }
+    for (std::size_t i = 0; i < inputs.size(); ++i) {
+      const std::vector<RenderedFigure> mine(figs.begin() + static_cast<std::ptrdiff_t>(ranges[i].first),
+                                             figs.begin() + static_cast<std::ptrdiff_t>(ranges[i].second));
+      if (const auto* r = std::get_if<RunFile>(&inputs[i]))
+        run_section(doc, *r, mine, rendered);
+      else if (const auto* d = std::get_if<DomainFile>(&inputs[i]))
+        domain_section(doc, *d, mine, rendered);
+      else
+        gainopt_section(doc, std::get<GainoptFile>(inputs[i]), mine, rendered);
+    }
+    const std::string md = doc.markdown();
+    const std::string html = doc.html(dir);
+    write_file_atomic(dir / "index.html", html);
+    write_file_atomic(dir / "index.md", md);
+    out << "report: wrote " << (dir / "index.md").string() << " and " << (dir / "index.html").string() << " ("
+        << inputs.size() << " input(s), " << figs.size() << " figure(s)" << (rendered ? "" : ", not rendered") << ")\n";
+
+    // 4. Baseline.
+    if (o.update_baseline) {
+      save_baseline(make_baseline(metrics), o.baseline);
+      out << "report: wrote baseline " << o.baseline << " (" << metrics.size() << " metrics)\n";
+    }
+    if (o.check) {
+      out << "\nregression against " << o.baseline << ":\n" << regression_table_text(cmp);
+      return fails(cmp) ? 1 : 0;
+    }
+    return 0;
+  } catch (const InputError& e) {
+    err << "report: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    err << "report: error: " << e.what() << "\n";
+    return 2;
+  }
+}
+
+}  // namespace reports

@@ -1,0 +1,199 @@
+// `domain check`: soundness of every known condition of both shipped models (≥ 100 random
+// generalized states exactly on each), what changes with the load-point output, the invariances
+// that let the search box leave coordinates out, and determinism across thread counts.
+#include "domain/domain.hpp"
+#include "verify/qsf_instances.hpp"
+
+#include <gtest/gtest.h>
+
+#include <omp.h>
+
+#include <map>
+#include <random>
+
+namespace {
+
+domain::CheckOptions soundness_only(int samples = 100) {
+  domain::CheckOptions o;
+  o.samples = samples;
+  o.completeness = false;
+  return o;
+}
+
+std::map<std::string, domain::SoundnessRow> rows(const domain::CheckResult& r) {
+  std::map<std::string, domain::SoundnessRow> m;
+  for (const auto& s : r.soundness) m[s.name] = s;
+  return m;
+}
+
+TEST(DomainCheck, SlsCentreEveryKnownConditionIsSound) {
+  const auto r = domain::check_model({"sls", "centre", {}}, soundness_only());
+  ASSERT_EQ(r.soundness.size(), 7u);
+  for (const auto& s : r.soundness) {
+    EXPECT_TRUE(s.pass) << s.name << ": " << s.detail;
+    EXPECT_EQ(s.samples, 100);
+    EXPECT_EQ(s.on_singular, 100) << s.name;
+    EXPECT_EQ(s.off_regular, 100) << s.name;
+    if (s.kind == "rank") {
+      EXPECT_LE(s.on_max, 1e-10) << s.name;
+      EXPECT_NEAR(s.order, 1.0, 0.05) << s.name << ": D° vanishes linearly";
+    }
+  }
+  const auto m = rows(r);
+  // cos θ = 0 is only a chart/pole: σ_rel stays O(0.1) next to it while κ_rel blows up.
+  EXPECT_GT(m.at("cos_theta").approach_sigma, 1e-2);
+  EXPECT_GT(m.at("cos_theta").approach_cond, 1e5);
+  // cos β = 0 also drops the rank (q3 = cos α cos β → 0).
+  EXPECT_LT(m.at("cos_beta").approach_sigma, 1e-4);
+  EXPECT_TRUE(r.soundness_pass);
+}
+
+TEST(DomainCheck, CarEveryKnownConditionIsSound) {
+  const auto r = domain::check_model({"car", "", {}}, soundness_only());
+  ASSERT_EQ(r.soundness.size(), 3u);
+  const auto m = rows(r);
+  for (const auto& s : r.soundness) EXPECT_TRUE(s.pass) << s.name << ": " << s.detail;
+  EXPECT_NEAR(m.at("cos_theta").order, 1.0, 0.05);
+  EXPECT_NEAR(m.at("delta1").order, 2.0, 0.05);  // B = δ1² / (l cos²φ cos³θ)
+  // cos φ = 0: B → ∞, a pole of D° (the chart refuses it), no rank drop.
+  EXPECT_GT(m.at("cos_phi").approach_sigma, 0.1);
+  EXPECT_GT(m.at("cos_phi").approach_cond, 1e10);
+}
+
+TEST(DomainCheck, SlsLoadOutputWithMassiveRodHasADifferentSingularSet) {
+  const auto r = domain::check_model({"sls", "load", {}}, soundness_only(30));
+  EXPECT_EQ(r.header.orders, (std::vector<int>{4, 4, 2, 2}));
+  EXPECT_EQ(r.header.zero_dynamics_dim, 4);
+  const auto m = rows(r);
+  EXPECT_TRUE(m.at("cos_phi").pass);
+  EXPECT_TRUE(m.at("thrust").pass);
+  // Not singular for y = [p_L, ψ] with m_C > 0: p̈_L has a thrust component off q.
+  for (const char* c : {"q_dot_Rn3", "g_minus_acc", "cos_alpha"}) {
+    EXPECT_FALSE(m.at(c).pass) << c;
+    EXPECT_EQ(m.at(c).on_singular, 0) << c;
+    EXPECT_GT(m.at(c).on_max, 1e-3) << c;
+  }
+  EXPECT_FALSE(r.soundness_pass);
+  // With a massless rod the load point is the centre of oscillation again.
+  const auto r0 = domain::check_model({"sls", "load", {{"m_C", 0.0}}}, soundness_only(30));
+  EXPECT_EQ(r0.header.orders, (std::vector<int>{6, 6, 2, 2}));
+  EXPECT_TRUE(r0.soundness_pass);
+}
+
+TEST(DomainCheck, ThesisListMissesTheHorizontalRod) {
+  domain::CheckOptions o;
+  o.soundness = false;
+  o.thesis_only = true;
+  o.starts = 4;
+  o.global_evals = 2000;
+  o.local_evals = 500;
+  const auto r = domain::check_model({"sls", "", {}}, o);
+  EXPECT_TRUE(r.unlisted);
+  double alpha = 0;
+  for (const auto& [k, v] : r.witness)
+    if (k == "alpha") alpha = v;
+  EXPECT_NEAR(std::cos(alpha), 0.0, 1e-6) << "witness alpha = " << alpha;
+}
+
+TEST(DomainCheck, BoxLeavesOutCoordinatesDoesNotDependOn) {
+  // D° is invariant under p_L and v_L (SLS) and under y1, y2 (car): the default boxes omit them.
+  using SlsProbe = domain::Probe<models::SlungLoad, verify::kSlsJetOrder>;
+  const models::SlungLoad sls;
+  const SlsProbe P(sls, qsf::analyze(sls));
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> U(-0.8, 0.8);
+  for (int t = 0; t < 10; ++t) {
+    auto s = P.reference();
+    for (int i = 3; i < 16; ++i) s.x(i) = U(rng);
+    for (int k = 0; k <= 4; ++k) s.v1(0, k) = 3 * U(rng), s.v1(1, k) = U(rng);
+    const auto a = P.evaluate(s);
+    for (int i : {0, 1, 2, 8, 9, 10}) s.x(i) += 5 * U(rng);
+    const auto b = P.evaluate(s);
+    EXPECT_NEAR(a.sigma, b.sigma, 1e-9 * a.sigma);
+  }
+  using CarProbe = domain::Probe<models::KinematicCar, verify::kCarJetOrder>;
+  const models::KinematicCar car;
+  const CarProbe C(car, qsf::analyze(car));
+  auto s = C.reference();
+  s.x << 0, 0, 0.3, -0.2;
+  const double a = C.evaluate(s).sigma;
+  s.x(0) = 7, s.x(1) = -3;
+  EXPECT_DOUBLE_EQ(C.evaluate(s).sigma, a);
+}
+
+TEST(DomainCheck, SameResultWithOneAndTwoThreads) {
+  domain::CheckOptions o;
+  o.samples = 20;
+  o.starts = 6;
+  o.global_evals = 1500;
+  o.local_evals = 400;
+  o.seed = 42;
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const auto a = domain::check_model({"sls", "", {}}, o);
+  const auto ca = domain::check_model({"car", "", {}}, o);
+  omp_set_num_threads(2);
+  const auto b = domain::check_model({"sls", "", {}}, o);
+  const auto cb = domain::check_model({"car", "", {}}, o);
+  omp_set_num_threads(saved);
+  for (const auto* p : {&a, &ca}) {
+    const auto& x = *p;
+    const auto& y = p == &a ? b : cb;
+    ASSERT_EQ(x.starts.size(), y.starts.size());
+    for (std::size_t s = 0; s < x.starts.size(); ++s) {
+      EXPECT_EQ(x.starts[s].sigma, y.starts[s].sigma) << "start " << s;
+      EXPECT_EQ(x.starts[s].evals, y.starts[s].evals) << "start " << s;
+      EXPECT_EQ(x.starts[s].z, y.starts[s].z) << "start " << s;
+    }
+    EXPECT_EQ(x.best, y.best);
+    EXPECT_EQ(x.evals, y.evals);
+    ASSERT_EQ(x.soundness.size(), y.soundness.size());
+    for (std::size_t c = 0; c < x.soundness.size(); ++c) {
+      EXPECT_EQ(x.soundness[c].on_max, y.soundness[c].on_max);
+      EXPECT_EQ(x.soundness[c].off_min, y.soundness[c].off_min);
+      EXPECT_EQ(x.soundness[c].draws, y.soundness[c].draws);
+    }
+  }
+  // A different seed gives a different search.
+  o.seed = 43;
+  const auto c = domain::check_model({"car", "", {}}, o);
+  EXPECT_NE(c.starts[0].z, ca.starts[0].z);
+}
+
+TEST(DomainCheck, SliceIsTheSameWithOneAndTwoThreads) {
+  domain::SliceOptions o;
+  o.resolution = 12;
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const auto a = domain::slice_model({"sls", "", {}}, o);
+  omp_set_num_threads(2);
+  const auto b = domain::slice_model({"sls", "", {}}, o);
+  omp_set_num_threads(saved);
+  EXPECT_EQ(a.sigma, b.sigma);
+  EXPECT_EQ(a.explained, b.explained);
+  ASSERT_EQ(a.curves.size(), b.curves.size());
+  for (std::size_t c = 0; c < a.curves.size(); ++c) EXPECT_EQ(a.curves[c].size(), b.curves[c].size());
+}
+
+TEST(DomainCheck, BadInput) {
+  domain::CheckOptions o = soundness_only(5);
+  o.box = {{"alpha", {1.0, 1.0}}};
+  EXPECT_THROW(domain::check_model({"sls", "", {}}, o), domain::InputError);  // no interior
+  o.box = {{"nonsense", {0.0, 1.0}}};
+  EXPECT_THROW(domain::check_model({"sls", "", {}}, o), domain::InputError);
+  o.box = {{"alpha", {0.0, 1.0}}};
+  o.set = {{"alpha", 0.5}};
+  EXPECT_THROW(domain::check_model({"sls", "", {}}, o), domain::InputError);  // both searched and fixed
+  o = soundness_only(0);
+  EXPECT_THROW(domain::check_model({"car", "", {}}, o), domain::InputError);
+  EXPECT_THROW(domain::parse_box_entry("alpha=2:1", "--box"), domain::InputError);
+  EXPECT_THROW(domain::parse_box_entry("alpha", "--box"), domain::InputError);
+  // A user range for thrust replaces the default P̈3 range it would clash with.
+  o = soundness_only(5);
+  o.box = {{"thrust", {1.0, 30.0}}};
+  const auto r = domain::check_model({"sls", "", {}}, o);
+  EXPECT_EQ(std::count(r.box_names.begin(), r.box_names.end(), "v1_0_0"), 0);
+  EXPECT_EQ(std::count(r.box_names.begin(), r.box_names.end(), "u0"), 1);
+}
+
+}  // namespace
