@@ -23,22 +23,7 @@ using verify::InputError;
 
 namespace {
 
-verify::Scenario resolve_scenario(const std::string& model, const std::string& spec) {
-  if (spec.size() > 5 && spec.substr(spec.size() - 5) == ".json") {
-    verify::Scenario s = verify::load_scenario_file(spec);
-    if (s.model != model)
-      throw InputError(spec + ": field 'model': scenario is for model '" + s.model + "', but --model is '" + model + "'");
-    return s;
-  }
-  return verify::builtin_scenario(model, spec);
-}
 
-std::string iso_now() {
-  const std::time_t now = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  return buf;
-}
 
 std::string fmt(double v, int prec = 4) {
   if (std::isnan(v)) return "n/a";
@@ -181,7 +166,7 @@ void write_history(const std::string& path, const GainProblem& P, const Config& 
   w.attr("/", "wall_s", o.wall_s);
   w.attr("/", "cpu_s", o.cpu_s);
   w.attr("/", "qsfv_version", QSFV_VERSION);
-  w.attr("/", "created", iso_now());
+  w.attr("/", "created", verify::iso8601_now());
   w.attr("/", "objective", spec_json(P).dump());
   verify::h5::RowMatrix params(E, p), u(E, p), cons(E, cnames.size()), met(E, mnames.size());
   std::vector<double> obj(E), feas(E), stage(E);
@@ -286,7 +271,7 @@ Outcome run(const Config& cfg_in) {
   const std::clock_t c0 = std::clock();
   if (cfg.scenarios.empty()) cfg.scenarios = verify::default_scenario_names(cfg.model);
   std::vector<verify::Scenario> scs;
-  for (const auto& s : cfg.scenarios) scs.push_back(resolve_scenario(cfg.model, s));
+  for (const auto& s : cfg.scenarios) scs.push_back(verify::resolve_scenario(cfg.model, s));
   // Distinct names for the constraint and metric labels.
   for (std::size_t i = 0; i < scs.size(); ++i)
     for (std::size_t k = 0; k < i; ++k)
@@ -353,7 +338,7 @@ Outcome run(const Config& cfg_in) {
     g["poles"] = verify::poles_to_json(o.best_poles);
     g["gain_opt"] = {{"scenarios", o.scenario_names}, {"plants", o.plant_labels}, {"objective", o.result.best.objective},
                      {"feasible", o.result.feasible}, {"evals", o.result.history.size()}, {"algorithm", cfg.algorithm},
-                     {"seed", cfg.seed}, {"created", iso_now()}};
+                     {"seed", cfg.seed}, {"created", verify::iso8601_now()}};
     write_text_atomic(o.gains_path, g.dump(2) + "\n");
     // The file must read back as the poles we mean (it is what `verify --gains` will see).
     const verify::GainsFile back = verify::load_gains_file(o.gains_path);

@@ -16,14 +16,6 @@ RunData run_scenario(const Scenario& sc, const RunOptions& opt) {
   throw InputError(sc.source + ": unknown model '" + sc.model + "' (known: car, sls)");
 }
 
-namespace {
-std::string iso_now() {
-  const std::time_t now = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  return buf;
-}
-}  // namespace
 
 nlohmann::json run_summary_json(const RunData& r) {
   nlohmann::json j;
@@ -68,7 +60,7 @@ void write_run_h5(const RunData& r, const std::string& path) {
   w.attr("/", "model", r.model);
   w.attr("/", "scenario", r.scenario);
   w.attr("/", "qsfv_version", QSFV_VERSION);
-  w.attr("/", "created", iso_now());
+  w.attr("/", "created", verify::iso8601_now());
   w.attr("/", "output", r.output);
   w.attr("/", "pass", r.pass ? 1 : 0);
   w.attr("/", "completed", r.completed ? 1 : 0);

@@ -1,6 +1,7 @@
 #include "verify/scenario.hpp"
 
 #include <cmath>
+#include <ctime>
 #include <fstream>
 #include <sstream>
 
@@ -222,6 +223,23 @@ Scenario builtin_scenario(const std::string& model, const std::string& name) {
   for (const auto& n : builtin_scenario_names(model)) known += (known.empty() ? "" : ", ") + n;
   throw InputError("unknown scenario '" + name + "' for model " + model + " (built in: " + known +
                    "; or give a path to a .json file)");
+}
+
+Scenario resolve_scenario(const std::string& model, const std::string& spec) {
+  if (spec.size() > 5 && spec.substr(spec.size() - 5) == ".json") {
+    Scenario s = load_scenario_file(spec);
+    if (s.model != model)
+      throw InputError(spec + ": field 'model': scenario is for model '" + s.model + "', but --model is '" + model + "'");
+    return s;
+  }
+  return builtin_scenario(model, spec);
+}
+
+std::string iso8601_now() {
+  const std::time_t now = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
+  return buf;
 }
 
 GainsFile load_gains_file(const std::string& path) {

@@ -82,6 +82,12 @@ std::vector<std::string> default_scenario_names(const std::string& model);
 /// A built-in scenario (the same JSON as verify/scenarios/<model>/<name>.json).
 Scenario builtin_scenario(const std::string& model, const std::string& name);
 
+/// A built-in scenario name, or a path ending in .json whose "model" must equal `model`.
+Scenario resolve_scenario(const std::string& model, const std::string& spec);
+
+/// The current UTC time as ISO 8601 (for the `created` attributes of result files).
+std::string iso8601_now();
+
 /// Chain poles from a gains file (`qsfv-gains/1`): {"model", "output", "poles": [[…], …]}.
 struct GainsFile {
   std::string model, output;

@@ -30,15 +30,6 @@ std::pair<std::string, double> parse_param(const std::string& s) {
   }
 }
 
-verify::Scenario resolve_scenario(const std::string& model, const std::string& spec) {
-  if (spec.size() > 5 && spec.substr(spec.size() - 5) == ".json") {
-    verify::Scenario s = verify::load_scenario_file(spec);
-    if (s.model != model)
-      throw InputError(spec + ": field 'model': scenario is for model '" + s.model + "', but --model is '" + model + "'");
-    return s;
-  }
-  return verify::builtin_scenario(model, spec);
-}
 
 void print_table(const verify::RunData& r, std::ostream& os) {
   char line[512];
@@ -126,7 +117,7 @@ int main(int argc, char** argv) {
 
     if (scenarios.empty()) scenarios = verify::default_scenario_names(model);
     std::vector<verify::Scenario> list_sc;
-    for (const auto& s : scenarios) list_sc.push_back(resolve_scenario(model, s));
+    for (const auto& s : scenarios) list_sc.push_back(verify::resolve_scenario(model, s));
     verify::RunOptions opt;
     if (rtol > 0) opt.rtol = rtol;
     if (atol > 0) opt.atol = atol;
