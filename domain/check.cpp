@@ -4,6 +4,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <sstream>
 
 namespace domain {
@@ -19,6 +20,7 @@ nlohmann::json check_summary(const CheckResult& r) {
   j["model"] = r.header.model;
   j["output"] = r.header.output;
   j["pass"] = r.pass;
+  j["structure"] = structure_json(r.header);
   j["known"] = r.known;
   j["eps"] = r.eps;
   j["conditions"] = r.options.thesis_only ? "thesis" : "all";
@@ -31,6 +33,7 @@ nlohmann::json check_summary(const CheckResult& r) {
                    {"samples", s.samples},
                    {"draws", s.draws},
                    {"on_singular", s.on_singular},
+                   {"on_below_1e-10", s.on_strict},
                    {"off_regular", s.off_regular},
                    {"off_rejected_by_evaluator", s.off_refused},
                    {"on_sigma_max", s.on_max},
@@ -42,6 +45,9 @@ nlohmann::json check_summary(const CheckResult& r) {
                    {"detail", s.detail}};
   j["soundness"] = snd;
   j["soundness_pass"] = r.soundness_pass;
+  j["soundness_on_tol"] = r.options.on_tol;
+  j["soundness_off_tol"] = r.options.off_tol;
+  j["soundness_delta"] = r.options.delta;
   nlohmann::json box = nlohmann::json::object();
   for (std::size_t i = 0; i < r.box.size(); ++i) box[r.box_names[i]] = {r.box[i].lo, r.box[i].hi};
   nlohmann::json comp;
@@ -68,6 +74,7 @@ nlohmann::json check_summary(const CheckResult& r) {
     const auto& b = r.starts[static_cast<std::size_t>(r.best)];
     comp["best_closest_indicator"] = b.closest;
     comp["best_closest_ratio_to_eps"] = b.closest_ratio;
+    comp["best_active_constraints"] = b.active;
     comp["best_cond_rel"] = finite_or_null(r.witness_cond);
     nlohmann::json w = nlohmann::json::object(), wi = nlohmann::json::object();
     for (const auto& [k, v] : r.witness) w[k] = finite_or_null(v);
@@ -75,8 +82,13 @@ nlohmann::json check_summary(const CheckResult& r) {
     comp["best_state"] = w;
     comp["best_indicators"] = wi;
   }
+  comp["candidate"] = r.candidate;
   comp["unlisted_singularity"] = r.unlisted;
-  if (r.unlisted) comp["witness_sigma_rel_after_polish"] = finite_or_null(r.confirm_sigma);
+  if (r.candidate) comp["witness_sigma_rel_after_polish"] = finite_or_null(r.confirm_sigma);
+  std::map<std::string, long> active_count;
+  for (const auto& s : r.starts)
+    for (const auto& a : s.active) ++active_count[a];
+  comp["active_constraints_count"] = active_count;
   comp["wall_s"] = r.wall_search;
   j["completeness"] = comp;
   j["soundness_wall_s"] = r.wall_soundness;
@@ -152,13 +164,17 @@ std::string check_table(const CheckResult& r) {
     os << line;
     if (r.best >= 0) {
       const auto& b = r.starts[static_cast<std::size_t>(r.best)];
-      std::snprintf(line, sizeof line,
-                    "  best min sigma_rel = %.3e (start %d; closest constraint %s at %.3g x eps) -> %s\n", r.best_sigma,
-                    r.best, b.closest.c_str(), b.closest_ratio,
-                    r.unlisted ? "UNLISTED SINGULARITY" : "no unlisted singularity");
+      std::string active;
+      for (const auto& a : b.active) active += (active.empty() ? "" : ", ") + a;
+      std::snprintf(line, sizeof line, "  best min sigma_rel = %.3e (start %d; constraints at eps: %s) -> %s\n", r.best_sigma,
+                    r.best, active.empty() ? "none" : active.c_str(),
+                    r.unlisted    ? "UNLISTED SINGULARITY"
+                    : r.candidate ? "below tol but not confirmed (stays on the eps boundary)"
+                                  : "no unlisted singularity");
       os << line;
-      if (r.unlisted) {
-        std::snprintf(line, sizeof line, "  witness after polish: sigma_rel = %.3e at\n   ", r.confirm_sigma);
+      if (r.candidate) {
+        std::snprintf(line, sizeof line, "  %s after polish: sigma_rel = %.3e at\n   ", r.unlisted ? "witness" : "candidate",
+                      r.confirm_sigma);
         os << line;
         for (const auto& [k, v] : r.witness) os << " " << k << "=" << v;
         os << "\n";

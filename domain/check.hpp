@@ -4,8 +4,8 @@
 // Soundness. For each known condition: `samples` random generalized states, uniform in the search
 // box with every *other* known indicator at least its ε, are moved exactly onto the condition
 // (ModelTraits::place_on). A rank condition is sound when σ_rel ≤ on_tol there for every sample,
-// (σ_rel / max(1, σ_max,rel): zero to working precision next to the state's own magnitude), a
-// chart condition when the evaluator refuses every sample (outside the chart); in both cases
+// (default 1e−8; how many also meet 1e−10 is reported, see CheckOptions::on_tol), a chart
+// condition when the evaluator refuses every sample (outside the chart); in both cases
 // the state moved by δ along the condition's coordinate must be regular with σ_rel > off_tol.
 // Also measured: the vanishing order log10(σ_rel(δ)/σ_rel(δ/10)) (1 for a simple zero) and σ_rel,
 // κ_rel at distance 1e−6 (a chart condition whose σ_rel stays finite there is a pole of D°, not a
@@ -48,8 +48,18 @@ struct CheckOptions {
   int local_evals = 2000;   ///< LN_COBYLA evaluations per start
   int population = 60;      ///< GN_ISRES population
   double eps_scale = 1.0;   ///< multiplies every condition's ε
-  double tol = 1e-6;        ///< feasible σ_rel ≤ tol: unlisted singularity
-  double on_tol = 1e-10;    ///< soundness: σ_rel / max(1, σ_max,rel) on a rank condition
+  /// A feasible σ_rel ≤ tol is a candidate; it is an unlisted singularity when a longer local
+  /// polish (still subject to the constraints) drives σ_rel to ≤ on_tol. A minimum that is only a
+  /// product of known indicators held at their ε stays on that floor (e.g. SLS with --eps-scale
+  /// 0.1: σ_rel = 1.25e−7 with cos β, ū, g − P̈3 at ε) and is reported, not counted.
+  double tol = 1e-6;
+  /// Soundness: σ_rel on a rank condition. 1e−8 rather than 1e−10: where
+  /// D° vanishes only through B (SLS ū = 0, g − P̈₃ = 0), the evaluator forms B as a difference of
+  /// P^(6) jet coefficients that can be 10⁵× larger than B at extreme generalized states (|ū| of
+  /// 100–400 N, rod rates near 3 rad/s), and the exact zero comes out as roundoff up to ~2e−9.
+  /// How many samples also meet 1e−10 is reported (SoundnessRow::on_strict).
+  double on_tol = 1e-8;
+  static constexpr double kStrictOnTol = 1e-10;
   double off_tol = 1e-8;    ///< soundness: σ_rel just off a condition must exceed this
   double delta = 1e-3;      ///< soundness: step off the condition
   unsigned long seed = 1;
@@ -66,10 +76,11 @@ struct SoundnessRow {
   int samples = 0;
   long draws = 0;          ///< random states drawn (rejections included)
   int on_singular = 0;     ///< rank: σ_rel ≤ on_tol; chart: refused by the evaluator
+  int on_strict = 0;       ///< rank: … ≤ 1e−10
   int off_regular = 0;     ///< full rank with σ_rel > off_tol at δ
   int off_refused = 0;     ///< … of which the evaluator still calls D° singular to working precision
                            ///< (σ_min/σ_max < 1e−13: ill-conditioned next to a pole, not rank-deficient)
-  double on_max = 0;       ///< largest σ_rel / max(1, σ_max,rel) on the condition (rank)
+  double on_max = 0;       ///< largest σ_rel on the condition (rank)
   double on_indicator = 0; ///< largest |indicator| after placement (should be ~1e−16)
   double off_min = std::numeric_limits<double>::infinity();  ///< smallest σ_rel at δ
   double order = std::numeric_limits<double>::quiet_NaN();   ///< median vanishing order
@@ -86,6 +97,7 @@ struct StartResult {
   bool feasible = false;
   std::string closest;        ///< the known indicator closest to its ε there
   double closest_ratio = 0;   ///< its |indicator| / ε
+  std::vector<std::string> active;  ///< known indicators within 5 % of their ε there
 };
 
 struct CheckResult {
@@ -102,7 +114,8 @@ struct CheckResult {
   std::vector<std::pair<std::string, double>> witness;             ///< every coordinate at the best point
   std::vector<std::pair<std::string, double>> witness_indicators;  ///< known indicators there
   double witness_cond = std::numeric_limits<double>::quiet_NaN();
-  bool unlisted = false;
+  bool candidate = false;  ///< best σ_rel ≤ tol
+  bool unlisted = false;   ///< … and the polish reached σ_rel ≤ on_tol
   double confirm_sigma = std::numeric_limits<double>::quiet_NaN();  ///< after the longer polish
   long evals = 0;
   double wall_soundness = 0, wall_search = 0;
@@ -359,7 +372,8 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
       const Coordinate& pert = P.find(cs.perturb);
       std::vector<double> on_sigma(static_cast<std::size_t>(opt.samples)), on_ind(on_sigma.size()), off_sigma(on_sigma.size()),
           order(on_sigma.size()), ap_sigma(on_sigma.size()), ap_cond(on_sigma.size());
-      std::vector<int> on_ok(on_sigma.size()), off_ok(on_sigma.size()), off_refused(on_sigma.size());
+      std::vector<int> on_ok(on_sigma.size()), on_strict(on_sigma.size()), off_ok(on_sigma.size()),
+          off_refused(on_sigma.size());
       std::vector<long> draws(on_sigma.size());
 #pragma omp parallel for schedule(dynamic, 4)
       for (int i = 0; i < opt.samples; ++i) {
@@ -383,10 +397,10 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
         }
         const auto on = P.evaluate(s);
         on_ind[ii] = std::abs(on.ind[static_cast<std::size_t>(c)]);
-        // Zero to working precision: relative to the larger of 1 (the reference) and σ_max there.
-        const double on_rel = on.sigma / std::max(1.0, on.sigma_max);
+        const double on_rel = on.sigma;
         on_sigma[ii] = on_rel;
         on_ok[ii] = cs.kind == ConditionKind::rank ? on_rel <= opt.on_tol : on.status == kChart;
+        on_strict[ii] = cs.kind == ConditionKind::rank && on_rel <= CheckOptions::kStrictOnTol;
         auto moved = [&](double d) {
           State t = s;
           P.set(t, pert, P.get(s, pert) + d);
@@ -405,6 +419,7 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
       for (std::size_t i = 0; i < on_sigma.size(); ++i) {
         row.draws += draws[i];
         row.on_singular += on_ok[i];
+        row.on_strict += on_strict[i];
         row.off_regular += off_ok[i];
         row.off_refused += off_refused[i];
         if (std::isfinite(on_sigma[i])) row.on_max = std::max(row.on_max, on_sigma[i]);
@@ -417,15 +432,11 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
       row.pass = row.on_singular == row.samples && row.off_regular == row.samples;
       char buf[400];
       if (cs.kind == ConditionKind::rank) {
-        std::snprintf(buf, sizeof buf, "%d/%d on: sigma_rel/max(1,sigma_max) <= %.0e (max %.2e); %d/%d regular at delta %.0e (min %.2e); order %.2f",
-                      row.on_singular, row.samples, opt.on_tol, row.on_max, row.off_regular, row.samples, opt.delta,
-                      row.off_min, row.order);
-      if (row.off_refused > 0) {
-        char more[160];
-        std::snprintf(more, sizeof more, "; %d of those the evaluator rejects as ill-conditioned (cond > 1e13)",
-                      row.off_refused);
-        std::strncat(buf, more, sizeof buf - std::strlen(buf) - 1);
-      }
+        std::snprintf(buf, sizeof buf,
+                      "%d/%d on: sigma_rel <= %.0e (%d <= 1e-10; max %.2e); %d/%d regular at delta %.0e "
+                      "(min %.2e); order %.2f",
+                      row.on_singular, row.samples, opt.on_tol, row.on_strict, row.on_max, row.off_regular, row.samples,
+                      opt.delta, row.off_min, row.order);
       } else {
         std::snprintf(buf, sizeof buf,
                       "%d/%d refused (outside the chart); %d/%d regular at delta %.0e (min %.2e); at 1e-6: sigma_rel %.3g, "
@@ -433,6 +444,12 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
                       row.on_singular, row.samples, row.off_regular, row.samples, opt.delta, row.off_min,
                       row.approach_sigma, row.approach_cond,
                       row.approach_sigma < 1e-4 ? "rank drop" : "pole of D°, no rank drop");
+      }
+      if (row.off_refused > 0) {
+        char more[160];
+        std::snprintf(more, sizeof more, "; %d of those the evaluator rejects as ill-conditioned (cond > 1e13)",
+                      row.off_refused);
+        std::strncat(buf, more, sizeof buf - std::strlen(buf) - 1);
       }
       row.detail = buf;
       res.soundness_pass = res.soundness_pass && row.pass;
@@ -470,6 +487,7 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
         for (std::size_t k = 0; k < pb.known.size(); ++k) {
           const double ratio = std::abs(ind[pb.known[k]]) / pb.eps[k];
           if (ratio < r.closest_ratio) r.closest_ratio = ratio, r.closest = res.known[k];
+          if (ratio <= 1.05) r.active.push_back(res.known[k]);
         }
       }
 #pragma omp critical(domain_check_progress)
@@ -488,8 +506,8 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
     }
     if (res.best >= 0) {
       std::vector<double> z = res.starts[static_cast<std::size_t>(res.best)].z;
-      res.unlisted = res.best_sigma <= opt.tol;
-      if (res.unlisted) {  // polish the witness further: does σ_rel go to zero?
+      res.candidate = res.best_sigma <= opt.tol;
+      if (res.candidate) {  // polish the witness further: does σ_rel go to zero?
         detail::StartContext<Model, N> ctx;
         ctx.pb = &pb;
         ctx.best = res.best_sigma;
@@ -498,6 +516,7 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
         detail::run_nlopt(nlopt::LN_COBYLA, pb, ctx, z, 4 * opt.local_evals, opt.population);
         res.evals += ctx.evals;
         res.confirm_sigma = ctx.best;
+        res.unlisted = ctx.best <= opt.on_tol;
         z = ctx.best_z;
       }
       const State w = pb.state(z.data());

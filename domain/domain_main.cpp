@@ -84,6 +84,8 @@ int main(int argc, char** argv) {
   check->add_option("--eps-scale", co.eps_scale, "multiplies every condition's eps (constraint |indicator| >= eps)")
       ->capture_default_str();
   check->add_option("--tol", co.tol, "feasible sigma_rel <= tol is an unlisted singularity")->capture_default_str();
+  check->add_option("--on-tol", co.on_tol, "soundness: sigma_rel on a rank condition must be <= this (1e-10 is also counted)")
+      ->capture_default_str();
   check->add_option("--box", box, "search range NAME=LO:HI (repeatable; replaces the model's range for NAME)");
   check->add_option("--set", csets, "fix a coordinate NAME=VALUE (not searched)");
   check->add_option("--conditions", conditions,

@@ -1,22 +1,15 @@
 #include "domain/output.hpp"
 
 #include "verify/h5io.hpp"
+#include "verify/scenario.hpp"  // iso8601_now
 
 #include <cstdio>
 #include <cstdlib>
-#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
 namespace domain {
-
-std::string iso_now() {
-  const std::time_t now = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  return buf;
-}
 
 void write_header(verify::h5::Writer& w, const Header& h) {
   w.attr("/", "format", "qsfv-domain/1");
@@ -24,7 +17,7 @@ void write_header(verify::h5::Writer& w, const Header& h) {
   w.attr("/", "output", h.output);
   w.attr("/", "mode", h.mode);
   w.attr("/", "qsfv_version", QSFV_VERSION);
-  w.attr("/", "created", iso_now());
+  w.attr("/", "created", verify::iso8601_now());
   for (const auto& [k, v] : h.params) w.attr("/params", k, v);
   std::string names;
   for (const auto& c : h.conditions) {

@@ -39,9 +39,6 @@ nlohmann::json structure_json(const Header& h);
 /// /params, /conditions and (when known) /structure.
 void write_header(verify::h5::Writer& w, const Header& h);
 
-/// UTC time as ISO 8601.
-std::string iso_now();
-
 /// Write `j` to `path` via a temporary name.
 void write_json(const std::string& path, const nlohmann::json& j);
 

@@ -75,6 +75,7 @@ nlohmann::json slice_summary(const SliceResult& r) {
   j["model"] = r.header.model;
   j["output"] = r.header.output;
   j["x"] = r.x;
+  j["structure"] = structure_json(r.header);
   j["y"] = r.y;
   j["x_range"] = {r.axis_x.front(), r.axis_x.back()};
   j["y_range"] = {r.axis_y.front(), r.axis_y.back()};
