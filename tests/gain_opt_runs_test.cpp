@@ -206,7 +206,7 @@ TEST(GainOptRuns, ShippedExampleFilesParseAndResolve) {
 
 TEST(GainOptRuns, CommandLineExitCodes) {
   const char* bd = std::getenv("QSFV_BUILD_DIR");
-  if (!bd || !fs::exists(fs::path(bd) / "gain_opt")) GTEST_SKIP() << "gain_opt executable not found (QSFV_BUILD_DIR)";
+  if (!bd || !fs::exists(fs::path(bd) / "gain_opt")) GTEST_FAIL() << "gain_opt executable not found (QSFV_BUILD_DIR)";
   const fs::path d = temp_dir("cli");
   const std::string exe = (fs::path(bd) / "gain_opt").string();
   auto run = [&](const std::string& args) {

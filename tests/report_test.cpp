@@ -474,7 +474,7 @@ TEST_F(ReportTest, DuplicateRunIdsCannotBeBaselined) {
 // Figures, Markdown, HTML.
 
 TEST_F(ReportTest, FiguresForSmallRuns) {
-  if (!have_gnuplot()) GTEST_SKIP() << "gnuplot not installed (apt-get install -y gnuplot-nox)";
+  if (!have_gnuplot()) GTEST_FAIL() << "gnuplot not installed (apt-get install -y gnuplot-nox)";
   write_run(file("sls.h5"), {});
   RunSpec car;
   car.model = "car";
@@ -524,7 +524,7 @@ TEST_F(ReportTest, FiguresForSmallRuns) {
 }
 
 TEST_F(ReportTest, DomainHeatMapAndGainoptConvergence) {
-  if (!have_gnuplot()) GTEST_SKIP() << "gnuplot not installed (apt-get install -y gnuplot-nox)";
+  if (!have_gnuplot()) GTEST_FAIL() << "gnuplot not installed (apt-get install -y gnuplot-nox)";
   write_domain(file("dom.h5"));
   write_gainopt(file("opt.h5"));
   const auto d = std::get<reports::DomainFile>(reports::load_input(file("dom.h5")));
@@ -706,7 +706,7 @@ TEST_F(ReportTest, RealVerifyRunAndReportExecutable) {
   const fs::path verify_exe = bd ? fs::path(bd) / "verify" : fs::path();
   const fs::path report_exe = bd ? fs::path(bd) / "report" : fs::path();
   if (!bd || !fs::exists(verify_exe) || !fs::exists(report_exe))
-    GTEST_SKIP() << "verify/report executables not built in QSFV_BUILD_DIR";
+    GTEST_FAIL() << "verify/report executables not built in QSFV_BUILD_DIR";
   const std::string q = "'";
   const std::string runs = file("runs");
   ASSERT_EQ(std::system((q + verify_exe.string() + q + " --model car --quiet --out " + q + runs + q + " > /dev/null").c_str()) >> 8,

@@ -144,7 +144,7 @@ ExeResult run_verify(const std::string& args, const fs::path& cwd) {
 
 #define REQUIRE_VERIFY_EXE()                                                              \
   do {                                                                                    \
-    if (verify_exe().empty()) GTEST_SKIP() << "QSFV_BUILD_DIR/verify not found (run via ctest)"; \
+    if (verify_exe().empty()) GTEST_FAIL() << "QSFV_BUILD_DIR/verify not found (run via ctest)"; \
   } while (0)
 
 // ---------------------------------------------------------------------------------------------

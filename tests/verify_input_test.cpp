@@ -291,7 +291,7 @@ std::vector<std::string> files_in(const fs::path& dir) {
 
 #define REQUIRE_VERIFY_EXE()                                                                      \
   do {                                                                                            \
-    if (verify_exe().empty()) GTEST_SKIP() << "QSFV_BUILD_DIR/verify not found (run via ctest)"; \
+    if (verify_exe().empty()) GTEST_FAIL() << "QSFV_BUILD_DIR/verify not found (run via ctest)"; \
   } while (0)
 
 /// `verify ARGS --out out` in `dir` must exit 2, say `message` on stderr and leave `out` empty.
