@@ -26,15 +26,24 @@ if(QSFV_SANITIZE)
 endif()
 
 # ---------------------------------------------------------------------------
-# The library: models <- qsf <- verify <- {domain, gain_opt}; reports reads files only.
-file(GLOB QSFV_SOURCES CONFIGURE_DEPENDS
-  ${CMAKE_CURRENT_SOURCE_DIR}/models/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/qsf/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/verify/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/domain/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/gain_opt/*.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/reports/*.cpp)
-list(FILTER QSFV_SOURCES EXCLUDE REGEX ".*_main\\.cpp$")
+# The bottom layer every folder may use: errors and exit codes, atomic files and signal
+# cleanup, starting programs without a shell, the clock. It depends on nothing of ours.
+file(GLOB QSFV_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp)
+add_library(qsfv_core STATIC ${QSFV_CORE_SOURCES})
+target_compile_features(qsfv_core PUBLIC cxx_std_20)
+target_include_directories(qsfv_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(qsfv_core PRIVATE qsfv_warnings)
+
+# ---------------------------------------------------------------------------
+# One library per folder; dependencies point one way and the link graph enforces them:
+#   core <- qsf (with the header-only models) <- verify <- {domain, gain_opt}; reports <- verify (h5io).
+# `verify` links only qsfv_verify, so building it compiles no domain, gain_opt or reports code.
+function(qsfv_folder_library name dir)
+  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
+  list(FILTER srcs EXCLUDE REGEX ".*_main\\.cpp$")
+  add_library(${name} STATIC ${srcs})
+  target_link_libraries(${name} PRIVATE qsfv_warnings)
+endfunction()
 
 # Built-in scenarios: the JSON files under verify/scenarios are the single source; they are
 # compiled in so that `verify --model sls` works from any directory.
@@ -50,19 +59,36 @@ foreach(f ${QSFV_SCENARIO_FILES})
 endforeach()
 file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_scenarios.inc CONTENT "${QSFV_SCENARIO_INC}" @ONLY)
 
-add_library(qsfv STATIC ${QSFV_SOURCES})
-target_compile_features(qsfv PUBLIC cxx_std_20)
-target_include_directories(qsfv PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_compile_definitions(qsfv PUBLIC QSFV_VERSION="${PROJECT_VERSION}"
+target_compile_definitions(qsfv_core PUBLIC QSFV_VERSION="${PROJECT_VERSION}"
   QSFV_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-target_link_libraries(qsfv
-  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+
+qsfv_folder_library(qsfv_qsf qsf)
+target_link_libraries(qsfv_qsf PUBLIC qsfv_core Eigen3::Eigen)
+
+qsfv_folder_library(qsfv_verify verify)
+target_include_directories(qsfv_verify PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(qsfv_verify
+  PUBLIC qsfv_qsf nlohmann_json::nlohmann_json
          SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense
-         NLopt::nlopt_cxx hdf5::hdf5_cpp hdf5::hdf5
-  PRIVATE qsfv_warnings)
+         hdf5::hdf5_cpp hdf5::hdf5)
+
+qsfv_folder_library(qsfv_domain domain)
+target_link_libraries(qsfv_domain PUBLIC qsfv_verify NLopt::nlopt_cxx)
+
+qsfv_folder_library(qsfv_gain_opt gain_opt)
+target_link_libraries(qsfv_gain_opt PUBLIC qsfv_verify NLopt::nlopt_cxx)
+
+qsfv_folder_library(qsfv_reports reports)
+target_link_libraries(qsfv_reports PUBLIC qsfv_verify)
+
 if(OpenMP_CXX_FOUND)
-  target_link_libraries(qsfv PUBLIC OpenMP::OpenMP_CXX)
+  target_link_libraries(qsfv_domain PUBLIC OpenMP::OpenMP_CXX)
+  target_link_libraries(qsfv_gain_opt PUBLIC OpenMP::OpenMP_CXX)
 endif()
+
+# Everything, for the tests and benchmarks.
+add_library(qsfv INTERFACE)
+target_link_libraries(qsfv INTERFACE qsfv_domain qsfv_gain_opt qsfv_reports)
 
 # One executable per job.
 foreach(job verify domain gain_opt report)
@@ -72,7 +98,7 @@ foreach(job verify domain gain_opt report)
     set(dir ${job})
   endif()
   add_executable(${job} ${dir}/${job}_main.cpp)
-  target_link_libraries(${job} PRIVATE qsfv CLI11::CLI11 qsfv_warnings)
+  target_link_libraries(${job} PRIVATE qsfv_${dir} CLI11::CLI11 qsfv_warnings)
 endforeach()
 
 if(QSFV_BUILD_TESTS)

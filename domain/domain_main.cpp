@@ -3,8 +3,12 @@
 //
 //   domain --model car|sls [--output centre|load] [--param K=V] [--out DIR] slice|check|trajectory …
 // Exit 0: done / all checks hold; 1: a check failed (check: a known condition is not singular or
-// an unlisted singularity was found; trajectory: a margin fell below its threshold); 2: bad input.
+// an unlisted singularity was found; trajectory: a margin fell below its threshold); 2: bad input;
+// 4: the results could not be written.
 #include "domain/domain.hpp"
+
+#include "core/cli.hpp"
+#include "core/files.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -38,7 +42,8 @@ int main(int argc, char** argv) {
       "qsfv domain: where can the QSF be evaluated? Maps sigma_min of the final decoupling matrix D° over slices\n"
       "of the generalized state (x, v1, v1', ...), checks that each known singular condition really is singular\n"
       "(soundness) and searches with NLopt for singularities nobody listed (completeness), and measures how close a\n"
-      "verify run comes to the singular set. Exit 0: done / checks hold; 1: a check failed; 2: bad input."};
+      "verify run comes to the singular set. Exit 0: done / checks hold; 1: a check failed; 2: bad input;\n"
+      "4: the results could not be written (disk full, read-only; nothing kept)."};
   app.fallthrough();
   app.require_subcommand(0, 1);
   domain::ModelOptions mo;
@@ -53,7 +58,8 @@ int main(int argc, char** argv) {
   app.add_option("--param", params, "model parameter NAME=VALUE (repeatable), e.g. --param m_C=0");
   app.add_option("--out", out_dir, "output directory")->capture_default_str();
   app.add_option("--seed", seed, "random seed (check); results do not depend on the thread count")->capture_default_str();
-  app.add_option("--threads", threads, "OpenMP threads (default: OMP_NUM_THREADS or all cores)")->check(CLI::PositiveNumber);
+  app.add_option("--threads", threads, "OpenMP threads (default: OMP_NUM_THREADS or all cores)")
+      ->check(core::cli::count_in(1, 1024));
   app.add_flag("--quiet", quiet, "print the JSON summary instead of the table");
   app.add_flag("--list", list, "list the model's coordinates, aliases, known conditions and QSFA structure (JSON) and exit");
 
@@ -66,9 +72,13 @@ int main(int argc, char** argv) {
   slice->add_option("--y", so.y, "y coordinate (default: sls alpha, car delta1)");
   slice->add_option("--x-range", xr, "x range LO:HI (default: the model's for its default axes, else value ± 1)");
   slice->add_option("--y-range", yr, "y range LO:HI");
-  slice->add_option("--resolution", so.resolution, "N: the grid has N x N points")->capture_default_str();
+  slice->add_option("--resolution", so.resolution, "N: the grid has N x N points (2 ... 2000)")
+      ->check(core::cli::count_in(2, domain::SliceOptions::kMaxResolution))
+      ->capture_default_str();
   slice->add_option("--set", sets, "fix a coordinate NAME=VALUE (repeatable; default: the reference state)");
-  slice->add_option("--near", so.near, "sigma_rel below this counts as near-singular")->capture_default_str();
+  slice->add_option("--near", so.near, "sigma_rel below this counts as near-singular, in (0, 1]")
+      ->check(core::cli::finite_in(0.0, 1.0))
+      ->capture_default_str();
   slice->add_flag("--no-plot", no_plot, "no PNG");
 
   auto* check = app.add_subcommand("check", "soundness of the known conditions and an NLopt search for unlisted singularities");
@@ -76,15 +86,29 @@ int main(int argc, char** argv) {
   std::vector<std::string> box, csets;
   std::string conditions = "all";
   bool no_sound = false, no_search = false;
-  check->add_option("--samples", co.samples, "soundness: random states on each condition")->capture_default_str();
-  check->add_option("--starts", co.starts, "completeness: independent starts")->capture_default_str();
-  check->add_option("--global-evals", co.global_evals, "GN_ISRES evaluations per start")->capture_default_str();
-  check->add_option("--local-evals", co.local_evals, "LN_COBYLA evaluations per start")->capture_default_str();
-  check->add_option("--population", co.population, "GN_ISRES population")->capture_default_str();
-  check->add_option("--eps-scale", co.eps_scale, "multiplies every condition's eps (constraint |indicator| >= eps)")
+  check->add_option("--samples", co.samples, "soundness: random states on each condition")
+      ->check(core::cli::count_in(1, 100000))
       ->capture_default_str();
-  check->add_option("--tol", co.tol, "feasible sigma_rel <= tol is an unlisted singularity")->capture_default_str();
-  check->add_option("--on-tol", co.on_tol, "soundness: sigma_rel on a rank condition must be <= this (1e-10 is also counted)")
+  check->add_option("--starts", co.starts, "completeness: independent starts")
+      ->check(core::cli::count_in(1, 10000))
+      ->capture_default_str();
+  check->add_option("--global-evals", co.global_evals, "GN_ISRES evaluations per start")
+      ->check(core::cli::count_in(1, 10000000))
+      ->capture_default_str();
+  check->add_option("--local-evals", co.local_evals, "LN_COBYLA evaluations per start")
+      ->check(core::cli::count_in(1, 10000000))
+      ->capture_default_str();
+  check->add_option("--population", co.population, "GN_ISRES population")
+      ->check(core::cli::count_in(2, 100000))
+      ->capture_default_str();
+  check->add_option("--eps-scale", co.eps_scale, "multiplies every condition's eps (constraint |indicator| >= eps)")
+      ->check(core::cli::finite_in(0.0, 1e3))
+      ->capture_default_str();
+  check->add_option("--tol", co.tol, "feasible sigma_rel <= tol is an unlisted singularity, in (0, 1]")
+      ->check(core::cli::finite_in(0.0, 1.0))
+      ->capture_default_str();
+  check->add_option("--on-tol", co.on_tol, "soundness: sigma_rel on a rank condition must be <= this, in (0, 1]")
+      ->check(core::cli::finite_in(0.0, 1.0))
       ->capture_default_str();
   check->add_option("--box", box, "search range NAME=LO:HI (repeatable; replaces the model's range for NAME)");
   check->add_option("--set", csets, "fix a coordinate NAME=VALUE (not searched)");
@@ -106,6 +130,7 @@ int main(int argc, char** argv) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
   }
+  core::install_signal_cleanup();
 
   try {
 #ifdef _OPENMP
@@ -118,9 +143,13 @@ int main(int argc, char** argv) {
       return 0;
     }
     const bool progress = !quiet;
+    // --out is proven writable before any work; a failed invocation removes what it wrote.
+    core::OutputDir out(out_dir);
     if (*traj) {
       const auto r = domain::analyse_trajectory(run_file);
-      const std::string stem = std::filesystem::path(run_file).stem().string() + "-margins";
+      // The stem comes from the input's name: reduced to a safe file-name component.
+      const std::string stem = domain::file_token(std::filesystem::path(run_file).stem().string()) + "-margins";
+      out.expect_stem(stem);
       const auto j = domain::write_trajectory(r, out_dir, stem, !no_plot);
       if (quiet)
         std::cout << j.dump(2) << "\n";
@@ -128,6 +157,7 @@ int main(int argc, char** argv) {
         std::cout << domain::trajectory_table(r) << "\nwrote " << out_dir << "/" << stem << ".{h5,json"
                   << (j.contains("png") ? ",png" : "") << "}\n";
       if (j.contains("plot_error")) std::cerr << "domain: warning: " << j["plot_error"].get<std::string>() << "\n";
+      out.commit();
       return r.pass ? 0 : 1;
     }
     if (*check) {
@@ -140,11 +170,13 @@ int main(int argc, char** argv) {
       for (const auto& s : csets) co.set.push_back(domain::parse_assignment(s, "--set"));
       const auto r = domain::check_model(mo, co);
       const std::string stem = model_stem(mo) + "-check" + (co.thesis_only ? "-thesis" : "");
+      out.expect_stem(stem);
       auto j = domain::write_check(r, out_dir, stem);
       if (quiet)
         std::cout << j.dump(2) << "\n";
       else
         std::cout << domain::check_table(r) << "\nwrote " << out_dir << "/" << stem << ".{h5,json}\n";
+      out.commit();
       return r.pass ? 0 : 1;
     }
     // slice (also the default mode)
@@ -154,6 +186,7 @@ int main(int argc, char** argv) {
     so.progress = progress;
     const auto r = domain::slice_model(mo, so);
     const std::string stem = model_stem(mo) + "-slice-" + domain::file_token(r.x) + "-" + domain::file_token(r.y);
+    out.expect_stem(stem);
     const auto j = domain::write_slice(r, out_dir, stem, !no_plot);
     if (quiet) {
       std::cout << j.dump(2) << "\n";
@@ -166,10 +199,14 @@ int main(int argc, char** argv) {
                 << ")\nwrote " << out_dir << "/" << stem << ".{h5,json" << (j.contains("png") ? ",png" : "") << "}\n";
     }
     if (j.contains("plot_error")) std::cerr << "domain: warning: " << j["plot_error"].get<std::string>() << "\n";
+    out.commit();
     return 0;
   } catch (const InputError& e) {
     std::cerr << "domain: error: " << e.what() << "\n";
     return 2;
+  } catch (const core::IoError& e) {
+    std::cerr << "domain: error: " << e.what() << " (no result file of this invocation was kept)\n";
+    return core::kExitIo;
   } catch (const std::exception& e) {
     std::cerr << "domain: internal error: " << e.what() << "\n";
     return 3;

@@ -1,7 +1,8 @@
 #include "domain/output.hpp"
 
+#include "core/clock.hpp"
+#include "core/files.hpp"
 #include "verify/h5io.hpp"
-#include "verify/scenario.hpp"  // iso8601_now
 
 #include <cstdio>
 #include <cstdlib>
@@ -17,7 +18,7 @@ void write_header(verify::h5::Writer& w, const Header& h) {
   w.attr("/", "output", h.output);
   w.attr("/", "mode", h.mode);
   w.attr("/", "qsfv_version", QSFV_VERSION);
-  w.attr("/", "created", verify::iso8601_now());
+  w.attr("/", "created", core::iso8601_now());
   for (const auto& [k, v] : h.params) w.attr("/params", k, v);
   std::string names;
   for (const auto& c : h.conditions) {
@@ -51,40 +52,7 @@ nlohmann::json structure_json(const Header& h) {
           {"full_linearization", h.full_linearization}};
 }
 
-void write_json(const std::string& path, const nlohmann::json& j) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!f) throw std::runtime_error("cannot write " + tmp);
-    f << j.dump(2) << "\n";
-    if (!f) throw std::runtime_error("cannot write " + tmp);
-  }
-  std::filesystem::rename(tmp, path);
-}
-
-std::string run_gnuplot(const std::string& script, const std::string& png_tmp, const std::string& png) {
-  const std::string script_path = png_tmp + ".gp";
-  {
-    std::ofstream f(script_path);
-    f << script;
-  }
-  const std::string err_path = png_tmp + ".err";
-  const std::string cmd = "gnuplot '" + script_path + "' > /dev/null 2> '" + err_path + "'";
-  const int rc = std::system(cmd.c_str());
-  std::string why;
-  if (rc != 0 || !std::filesystem::exists(png_tmp)) {
-    std::ifstream e(err_path);
-    std::stringstream ss;
-    ss << e.rdbuf();
-    why = "gnuplot failed (exit " + std::to_string(rc) + "): " + ss.str();
-    std::filesystem::remove(png_tmp);
-  } else {
-    std::filesystem::rename(png_tmp, png);
-  }
-  std::filesystem::remove(script_path);
-  std::filesystem::remove(err_path);
-  return why;
-}
+void write_json(const std::string& path, const nlohmann::json& j) { core::write_file_atomic(path, j.dump(2) + "\n"); }
 
 std::string file_token(const std::string& s) {
   std::string t = s;

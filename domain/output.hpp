@@ -39,12 +39,8 @@ nlohmann::json structure_json(const Header& h);
 /// /params, /conditions and (when known) /structure.
 void write_header(verify::h5::Writer& w, const Header& h);
 
-/// Write `j` to `path` via a temporary name.
+/// Write `j` to `path` atomically (core::write_file_atomic). @throws core::IoError.
 void write_json(const std::string& path, const nlohmann::json& j);
-
-/// Run gnuplot on `script` (which must write to `png_tmp`), then rename png_tmp → png.
-/// Returns an empty string on success, otherwise why not (gnuplot missing or failed).
-std::string run_gnuplot(const std::string& script, const std::string& png_tmp, const std::string& png);
 
 /// A string usable in a file name (non-alphanumerics → '_').
 std::string file_token(const std::string& s);

@@ -1,5 +1,7 @@
 #include "domain/slice.hpp"
 
+#include "core/files.hpp"
+#include "core/process.hpp"
 #include "verify/h5io.hpp"
 
 #include <algorithm>
@@ -127,10 +129,12 @@ nlohmann::json slice_summary(const SliceResult& r) {
 }
 
 std::string plot_slice(const SliceResult& r, const std::string& png) {
-  const std::string tmp = png + ".tmp.png";
-  const std::string heat = png + ".heat.dat", curves = png + ".curves.dat";
+  // Data files are hidden temporaries beside the PNG; gnuplot runs in that folder and sees
+  // them by their (quoted) plain names.
+  const core::TempPath heat_file(png + ".heat.dat"), curves_file(png + ".curves.dat");
+  const std::string heat = heat_file.path().filename().string(), curves = curves_file.path().filename().string();
   {
-    std::ofstream f(heat);
+    std::ostringstream f;
     f.precision(9);
     f << r.nx;
     for (double x : r.axis_x) f << ' ' << x;
@@ -146,10 +150,11 @@ std::string plot_slice(const SliceResult& r, const std::string& png) {
       }
       f << '\n';
     }
+    core::write_file_atomic(heat_file.path(), f.str());
   }
   std::vector<std::size_t> drawn;
   {
-    std::ofstream f(curves);
+    std::ostringstream f;
     f.precision(9);
     for (std::size_t c = 0; c < r.curves.size(); ++c) {
       if (r.curves[c].empty()) continue;
@@ -157,6 +162,7 @@ std::string plot_slice(const SliceResult& r, const std::string& png) {
       f << "\n";  // two blank lines end a gnuplot data block (index)
       drawn.push_back(c);
     }
+    core::write_file_atomic(curves_file.path(), f.str());
   }
   // Colour range: down to the smallest finite value on the grid (at most 12 decades).
   double lmin = 0;
@@ -166,26 +172,23 @@ std::string plot_slice(const SliceResult& r, const std::string& png) {
   static const char* colours[] = {"#00bfff", "#00c853", "#2962ff", "#ffffff", "#00e5ff", "#76ff03", "#d500f9", "#1de9b6"};
   std::ostringstream gp;
   gp << "set terminal pngcairo size 960,800 font 'DejaVu Sans,11'\n"
-     << "set output '" << tmp << "'\n"
-     << "set title \"" << r.header.model << " (output " << r.header.output << "): log10 sigma_rel of D°; lines: known singular sets\\n\\n\" noenhanced\n"
-     << "set xlabel '" << r.x << "' noenhanced\nset ylabel '" << r.y << "' noenhanced\n"
+     << "set output outfile\n"
+     << "set title " << core::gnuplot_quote(r.header.model + " (output " + r.header.output + "): log10 sigma_rel of D°; lines: known singular sets") << " noenhanced\n"
+     << "set xlabel " << core::gnuplot_quote(r.x) << " noenhanced\nset ylabel " << core::gnuplot_quote(r.y) << " noenhanced\n"
      << "set xrange [" << r.axis_x.front() << ":" << r.axis_x.back() << "]\n"
      << "set yrange [" << r.axis_y.front() << ":" << r.axis_y.back() << "]\n"
      << "set cbrange [" << cb_lo << ":1]\nset cblabel 'log10 sigma_rel (1 = reference)' noenhanced\n"
      << "set palette defined (-12 '#000004', -9 '#3b0f70', -6 '#8c2981', -4 '#de4968', -2 '#fe9f6d', 0 '#fcfdbf', 1 '#ffffff')\n"
      << "set key outside top center horizontal noenhanced box opaque\n"
      << "set size square\n"
-     << "plot '" << heat << "' nonuniform matrix with image notitle";
+     << "plot " << core::gnuplot_quote(heat) << " nonuniform matrix with image notitle";
   for (std::size_t k = 0; k < drawn.size(); ++k) {
     const auto& ci = r.header.conditions[drawn[k]];
-    gp << ", '" << curves << "' index " << k << " with lines lw 2 dt " << (ci.kind == "chart" ? 2 : 1) << " lc rgb '"
-       << colours[drawn[k] % 8] << "' title '" << ci.name << " = 0'";
+    gp << ", " << core::gnuplot_quote(curves) << " index " << k << " with lines lw 2 dt " << (ci.kind == "chart" ? 2 : 1)
+       << " lc rgb '" << colours[drawn[k] % 8] << "' title " << core::gnuplot_quote(ci.name + " = 0");
   }
   gp << "\n";
-  const std::string why = run_gnuplot(gp.str(), tmp, png);
-  std::filesystem::remove(heat);
-  std::filesystem::remove(curves);
-  return why;
+  return core::render_gnuplot(png, gp.str());
 }
 
 nlohmann::json write_slice(const SliceResult& r, const std::string& dir, const std::string& stem, bool plot) {

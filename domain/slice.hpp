@@ -33,7 +33,8 @@ inline double explain_joint(double near) { return 4.0 * near; }
 struct SliceOptions {
   std::string x, y;                 ///< coordinate names (default: the model's default slice)
   std::optional<Range> xr, yr;      ///< ranges (default: the model's, or ±1 around the base value)
-  int resolution = 200;             ///< N: the grid is N × N
+  static constexpr int kMaxResolution = 2000;  ///< 4·10⁶ points: bounded memory (≈ 0.4 GB)
+  int resolution = 200;             ///< N: the grid is N × N (2 … kMaxResolution)
   std::vector<std::pair<std::string, double>> set;  ///< fixed coordinates (over the reference)
   double near = 1e-2;               ///< σ_rel below this is "near-singular"
   bool trace_curves = true;
@@ -142,7 +143,8 @@ SliceResult run_slice(const Probe<Model, N>& P, const SliceOptions& opt) {
   SliceResult res;
   res.x = opt.x.empty() ? def.x : opt.x;
   res.y = opt.y.empty() ? def.y : opt.y;
-  if (opt.resolution < 2) throw InputError("--resolution " + std::to_string(opt.resolution) + ": need N ≥ 2");
+  if (opt.resolution < 2 || opt.resolution > SliceOptions::kMaxResolution)
+    throw InputError("--resolution " + std::to_string(opt.resolution) + ": need 2 <= N <= " + std::to_string(SliceOptions::kMaxResolution));
   const Coordinate& cx = P.find(res.x);
   const Coordinate& cy = P.find(res.y);
   res.x_canonical = cx.name;

@@ -2,6 +2,8 @@
 
 #include "domain/space.hpp"
 #include "domain/traits.hpp"
+#include "core/files.hpp"
+#include "core/process.hpp"
 #include "verify/h5io.hpp"
 
 #include <algorithm>
@@ -167,27 +169,30 @@ nlohmann::json write_trajectory(const TrajectoryResult& r, const std::string& di
   nlohmann::json j = trajectory_summary(r);
   j["h5"] = base + ".h5";
   if (plot) {
-    const std::string png = base + ".png", tmp = png + ".tmp.png", dat = png + ".dat";
+    const std::string png = base + ".png";
+    const core::TempPath dat_file(png + ".dat");
+    const std::string dat = dat_file.path().filename().string();
     {
-      std::ofstream f(dat);
+      std::ostringstream f;
       f.precision(9);
       for (std::size_t k = 0; k < r.t.size(); ++k) {
         f << r.t[k];
         for (const auto& m : r.margins) f << ' ' << (std::isfinite(m.ratio[k]) ? std::max(m.ratio[k], 1e-3) : 1e-3);
         f << '\n';
       }
+      core::write_file_atomic(dat_file.path(), f.str());
     }
     std::ostringstream gp;
-    gp << "set terminal pngcairo size 960,600 font 'DejaVu Sans,11'\nset output '" << tmp << "'\n"
-       << "set title \"" << r.header.model << "/" << r.scenario << ": domain margins (value / threshold; 1 = threshold)\" noenhanced\n"
+    gp << "set terminal pngcairo size 960,600 font 'DejaVu Sans,11'\nset output outfile\n"
+       << "set title " << core::gnuplot_quote(r.header.model + "/" + r.scenario + ": domain margins (value / threshold; 1 = threshold)") << " noenhanced\n"
        << "set xlabel 't [s]'\nset ylabel 'margin / threshold (clipped at 1e-3)'\nset logscale y\nset grid\n"
        << "set key outside right noenhanced\n"
        << "plot 1 with lines lw 2 lc rgb 'black' dt 2 title 'threshold'";
     for (std::size_t i = 0; i < r.margins.size(); ++i)
-      gp << ", '" << dat << "' using 1:" << i + 2 << " with lines lw 1.5 title '" << r.margins[i].name << "'";
+      gp << ", " << core::gnuplot_quote(dat) << " using 1:" << i + 2 << " with lines lw 1.5 title "
+         << core::gnuplot_quote(r.margins[i].name);
     gp << "\n";
-    const std::string why = run_gnuplot(gp.str(), tmp, png);
-    std::filesystem::remove(dat);
+    const std::string why = core::render_gnuplot(png, gp.str());
     if (why.empty())
       j["png"] = png;
     else

@@ -1,7 +1,12 @@
 #include "gain_opt/driver.hpp"
 
+#include "core/clock.hpp"
+#include "core/files.hpp"
+#include "core/process.hpp"
 #include "verify/h5io.hpp"
 #include "verify/progress.hpp"
+
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -96,16 +101,7 @@ json metrics_json(const RunMetrics& m, const std::string& model) {
   return j;
 }
 
-void write_text_atomic(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw std::runtime_error(tmp + ": cannot create file");
-    f << text;
-    if (!f) throw std::runtime_error(tmp + ": write failed");
-  }
-  std::filesystem::rename(tmp, path);
-}
+void write_text_atomic(const std::string& path, const std::string& text) { core::write_file_atomic(path, text); }
 
 json spec_json(const GainProblem& P) {
   const ObjectiveSpec& s = P.spec();
@@ -166,7 +162,7 @@ void write_history(const std::string& path, const GainProblem& P, const Config& 
   w.attr("/", "wall_s", o.wall_s);
   w.attr("/", "cpu_s", o.cpu_s);
   w.attr("/", "qsfv_version", QSFV_VERSION);
-  w.attr("/", "created", verify::iso8601_now());
+  w.attr("/", "created", core::iso8601_now());
   w.attr("/", "objective", spec_json(P).dump());
   verify::h5::RowMatrix params(E, p), u(E, p), cons(E, cnames.size()), met(E, mnames.size());
   std::vector<double> obj(E), feas(E), stage(E);
@@ -207,7 +203,9 @@ void write_history(const std::string& path, const GainProblem& P, const Config& 
 /// Convergence plot with gnuplot: objective per evaluation (feasible / infeasible) and the best
 /// feasible so far; below, the largest constraint value. Returns "" or why there is no plot.
 std::string write_plot(const std::string& base, const Outcome& o, const std::string& title) {
-  const std::string dat = base + ".dat", gp = base + ".gp", png = base + ".png";
+  const std::string png = base + ".png";
+  const core::TempPath dat_file(base + ".dat");
+  const std::string dat = dat_file.path().filename().string();  // gnuplot runs in the output folder
   std::ostringstream d;
   d << "# eval objective feasible best_feasible_so_far max_constraint stage(0 start,1 global,2 local)\n";
   double best = std::numeric_limits<double>::quiet_NaN();
@@ -222,15 +220,11 @@ std::string write_plot(const std::string& base, const Outcome& o, const std::str
       << (std::isnan(best) ? std::string("NaN") : fmt(best, 10)) << " " << cmax << " "
       << (h.stage == "start" ? 0 : h.stage == "global" ? 1 : 2) << "\n";
   }
-  write_text_atomic(dat, d.str());
-  auto q = [](const std::string& s) {  // a gnuplot single-quoted string
-    std::string r = "'";
-    for (char c : s) r += c == '\'' ? std::string("''") : std::string(1, c);
-    return r + "'";
-  };
+  write_text_atomic(dat_file.path(), d.str());
+  const auto q = core::gnuplot_quote;
   std::ostringstream g;
   g << "set terminal pngcairo size 1000,750 noenhanced\n"
-    << "set output " << q(png + ".tmp") << "\n"
+    << "set output outfile\n"
     << "set datafile missing 'NaN'\n"
     << "set multiplot layout 2,1 title " << q(title) << "\n"
     << "set grid\nset key top right\n"
@@ -243,17 +237,7 @@ std::string write_plot(const std::string& base, const Outcome& o, const std::str
     << "set xlabel 'evaluation'\nset ylabel 'max constraint c_k (<= 0 feasible)'\n"
     << "plot " << q(dat) << " u 1:5 w p pt 7 ps 0.5 lc rgb '#555555' t 'max_k c_k', 0 w l lc rgb '#d62728' t ''\n"
     << "unset multiplot\n";
-  write_text_atomic(gp, g.str());
-  std::string cmd = "gnuplot " + q(gp) + " >/dev/null 2>&1";
-  const int rc = std::system(cmd.c_str());
-  std::error_code ec;
-  if (rc != 0 || !std::filesystem::exists(png + ".tmp", ec)) {
-    std::filesystem::remove(png + ".tmp", ec);
-    return "gnuplot failed or is not installed (exit " + std::to_string(rc) + "); data in " + dat;
-  }
-  std::filesystem::rename(png + ".tmp", png, ec);
-  if (ec) return "cannot rename the plot: " + ec.message();
-  return "";
+  return core::render_gnuplot(png, g.str());
 }
 
 }  // namespace
@@ -262,6 +246,7 @@ Outcome run(const Config& cfg_in) {
   Config cfg = cfg_in;
   if (cfg.model != "car" && cfg.model != "sls") throw InputError("--model: unknown model '" + cfg.model + "' (known: car, sls)");
   if (cfg.max_evals <= 0) cfg.max_evals = cfg.model == "car" ? 150 : 120;
+  core::prepare_output_dir(cfg.out_dir);  // before the optimization, not after it
   try {
     (void)parse_algorithm(cfg.algorithm);
   } catch (const std::invalid_argument& e) {
@@ -325,11 +310,11 @@ Outcome run(const Config& cfg_in) {
   o.cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
 
   // Files.
-  std::filesystem::create_directories(cfg.out_dir);
   const std::string base = cfg.out_dir + "/" + cfg.model;
   o.gains_path = base + "-gains.json";
   o.history_path = base + "-history.h5";
   o.summary_path = base + "-summary.json";
+  std::string gains_text;
   {
     json g;
     g["format"] = "qsfv-gains/1";
@@ -338,51 +323,62 @@ Outcome run(const Config& cfg_in) {
     g["poles"] = verify::poles_to_json(o.best_poles);
     g["gain_opt"] = {{"scenarios", o.scenario_names}, {"plants", o.plant_labels}, {"objective", o.result.best.objective},
                      {"feasible", o.result.feasible}, {"evals", o.result.history.size()}, {"algorithm", cfg.algorithm},
-                     {"seed", cfg.seed}, {"created", verify::iso8601_now()}};
-    write_text_atomic(o.gains_path, g.dump(2) + "\n");
+                     {"seed", cfg.seed}, {"created", core::iso8601_now()}};
+    gains_text = g.dump(2) + "\n";
     // The file must read back as the poles we mean (it is what `verify --gains` will see).
-    const verify::GainsFile back = verify::load_gains_file(o.gains_path);
+    const verify::GainsFile back = verify::parse_gains(gains_text, o.gains_path);
     if (back.poles != o.best_poles) throw std::runtime_error(o.gains_path + ": gains do not read back identically");
   }
-  write_history(o.history_path, P, cfg, o);
-  {
-    json s;
-    s["format"] = "qsfv-gainopt-summary/1";
-    s["model"] = cfg.model;
-    s["scenarios"] = o.scenario_names;
-    s["plants"] = o.plant_labels;
-    s["algorithm"] = cfg.algorithm;
-    s["seed"] = cfg.seed;
-    s["max_evals"] = cfg.max_evals;
-    s["evals"] = o.result.history.size();
-    s["wall_s"] = o.wall_s;
-    s["cpu_s"] = o.cpu_s;
-    s["feasible"] = o.result.feasible;
-    s["stages"] = o.result.stage_messages;
-    s["objective_settings"] = spec_json(P);
-    json params = json::object();
-    for (std::size_t j = 0; j < o.param_names.size(); ++j) params[o.param_names[j]] = o.best_values[j];
-    s["best_params"] = params;
-    auto side = [&](const Poles& poles, const Evaluation& e, const std::vector<std::vector<RunMetrics>>& m) {
-      json j;
-      j["poles"] = verify::poles_to_json(poles);
-      j["objective"] = e.objective;
-      json c = json::object();
-      for (std::size_t k = 0; k < o.constraint_names.size(); ++k) c[o.constraint_names[k]] = e.constraints[k];
-      j["constraints"] = c;
-      j["feasible"] = is_feasible(e, os.feasibility_tol);
-      json per = json::object();
-      for (std::size_t sc = 0; sc < m.size(); ++sc) {
-        json pl = json::object();
-        for (std::size_t p = 0; p < m[sc].size(); ++p) pl[o.plant_labels[p]] = metrics_json(m[sc][p], cfg.model);
-        per[o.scenario_names[sc]] = pl;
-      }
-      j["metrics"] = per;
-      return j;
-    };
-    s["defaults"] = side(o.default_poles, o.default_eval, o.default_metrics);
-    s["best"] = side(o.best_poles, o.result.best, o.best_metrics);
-    write_text_atomic(o.summary_path, s.dump(2) + "\n");
+  // Written last-to-be-used first; a failure removes what this run already wrote, so no result
+  // file of a failed run is left (the gains file, which verify consumes, comes last).
+  std::vector<std::string> written;
+  try {
+    write_history(o.history_path, P, cfg, o);
+    written.push_back(o.history_path);
+    {
+      json s;
+      s["format"] = "qsfv-gainopt-summary/1";
+      s["model"] = cfg.model;
+      s["scenarios"] = o.scenario_names;
+      s["plants"] = o.plant_labels;
+      s["algorithm"] = cfg.algorithm;
+      s["seed"] = cfg.seed;
+      s["max_evals"] = cfg.max_evals;
+      s["evals"] = o.result.history.size();
+      s["wall_s"] = o.wall_s;
+      s["cpu_s"] = o.cpu_s;
+      s["feasible"] = o.result.feasible;
+      s["stages"] = o.result.stage_messages;
+      s["objective_settings"] = spec_json(P);
+      json params = json::object();
+      for (std::size_t j = 0; j < o.param_names.size(); ++j) params[o.param_names[j]] = o.best_values[j];
+      s["best_params"] = params;
+      auto side = [&](const Poles& poles, const Evaluation& e, const std::vector<std::vector<RunMetrics>>& m) {
+        json j;
+        j["poles"] = verify::poles_to_json(poles);
+        j["objective"] = e.objective;
+        json c = json::object();
+        for (std::size_t k = 0; k < o.constraint_names.size(); ++k) c[o.constraint_names[k]] = e.constraints[k];
+        j["constraints"] = c;
+        j["feasible"] = is_feasible(e, os.feasibility_tol);
+        json per = json::object();
+        for (std::size_t sc = 0; sc < m.size(); ++sc) {
+          json pl = json::object();
+          for (std::size_t p = 0; p < m[sc].size(); ++p) pl[o.plant_labels[p]] = metrics_json(m[sc][p], cfg.model);
+          per[o.scenario_names[sc]] = pl;
+        }
+        j["metrics"] = per;
+        return j;
+      };
+      s["defaults"] = side(o.default_poles, o.default_eval, o.default_metrics);
+      s["best"] = side(o.best_poles, o.result.best, o.best_metrics);
+      write_text_atomic(o.summary_path, s.dump(2) + "\n");
+      written.push_back(o.summary_path);
+    }
+    write_text_atomic(o.gains_path, gains_text);
+  } catch (...) {
+    for (const auto& f : written) ::unlink(f.c_str());
+    throw;
   }
   if (cfg.plot) {
     o.plot_note = write_plot(base + "-convergence", o,

@@ -3,6 +3,9 @@
 #include "gain_opt/driver.hpp"
 #include "models/model_base.hpp"
 
+#include "core/cli.hpp"
+#include "core/files.hpp"
+
 #include <CLI/CLI.hpp>
 
 #include <iostream>
@@ -16,7 +19,8 @@ int main(int argc, char** argv) {
       "above their thresholds, SLS rotor commands in [margin, 1 - margin], car |phi| <= phi_max.\n"
       "Writes DIR/<model>-gains.json (qsfv-gains/1, for `verify --gains`), <model>-history.h5\n"
       "(qsfv-gainopt/1), <model>-summary.json and <model>-convergence.png.\n"
-      "Exit 0: a feasible optimum was found; 1: no feasible candidate; 2: bad input."};
+      "Exit 0: a feasible optimum was found; 1: no feasible candidate; 2: bad input; 4: the results could not\n"
+      "be written (disk full, read-only; nothing kept)."};
   gain_opt::Config cfg;
   bool quiet = false, no_plot = false;
   app.add_option("--model", cfg.model, "car | sls")->required()->check(CLI::IsMember({"car", "sls"}));
@@ -29,10 +33,10 @@ int main(int argc, char** argv) {
                  "(bobyqa/sbplx/neldermead run inside NLopt's AUGLAG for the constraints)")
       ->capture_default_str();
   app.add_option("--max-evals", cfg.max_evals, "distinct candidates to evaluate (default: car 150, sls 120)")
-      ->check(CLI::PositiveNumber);
+      ->check(core::cli::count_in(1, 100000));
   app.add_option("--seed", cfg.seed, "seed of NLopt's random generator (isres, crs, esch)")->capture_default_str();
   app.add_option("--global-fraction", cfg.global_fraction, "share of --max-evals for the global stage")
-      ->check(CLI::Range(0.0, 1.0))
+      ->check(core::cli::finite_in(0.0, 1.0, /*lo_closed=*/true))
       ->capture_default_str();
   app.add_option("--out", cfg.out_dir, "output directory")->capture_default_str();
   app.add_option("--perturb", cfg.perturb_file,
@@ -46,6 +50,7 @@ int main(int argc, char** argv) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
   }
+  core::install_signal_cleanup();
   cfg.plot = !no_plot;
   cfg.progress = !quiet;
   try {
@@ -58,6 +63,9 @@ int main(int argc, char** argv) {
   } catch (const models::ParamError& e) {
     std::cerr << "gain_opt: error: " << e.what() << "\n";
     return 2;
+  } catch (const core::IoError& e) {
+    std::cerr << "gain_opt: error: " << e.what() << " (no result file of this invocation was kept)\n";
+    return core::kExitIo;
   } catch (const std::exception& e) {
     std::cerr << "gain_opt: internal error: " << e.what() << "\n";
     return 3;

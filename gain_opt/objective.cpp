@@ -1,5 +1,7 @@
 #include "gain_opt/objective.hpp"
 
+#include "core/files.hpp"
+
 #include "models/car.hpp"
 #include "models/sls.hpp"
 
@@ -66,14 +68,13 @@ struct Fields {
 };
 
 json parse_json_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
+  const std::string text = core::read_input_file(path);
   try {
-    return json::parse(ss.str());
+    return json::parse(text);
   } catch (const json::parse_error& e) {
     throw InputError(path + ": malformed JSON: " + e.what());
+  } catch (const json::exception& e) {  // e.g. "number overflow parsing '1e400'"
+    throw InputError(path + ": unusable JSON: " + e.what());
   }
 }
 

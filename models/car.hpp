@@ -26,8 +26,7 @@ struct KinematicCar {
   explicit KinematicCar(double wheelbase) : l(wheelbase) { validate(); }
 
   void validate() const {
-    if (!(l > 0.0) || !std::isfinite(l))
-      throw ParamError("car parameter l (wheelbase) must be positive and finite, got " + std::to_string(l));
+    check_param_range("car", "l", "wheelbase [m]", l, 0.0, 1e3);
   }
   ParamList params() const { return {{"l", l}}; }
   KinematicCar with_param(std::string_view pname, double value) const {

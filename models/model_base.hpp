@@ -11,6 +11,8 @@
 
 #include <Eigen/Core>
 
+#include <cmath>
+#include <cstdio>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -31,6 +33,18 @@ using ParamList = std::vector<std::pair<std::string, double>>;
 struct ParamError : std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
+
+/// Checks lo < v <= hi (lo <= v if `lo_closed`), finite; the message names the model, the
+/// parameter, its meaning, the range and the value (%g, never hundreds of digits). The upper
+/// bounds are physical sanity limits: beyond them the structure analysis loses its precision.
+inline void check_param_range(const char* model, const char* name, const char* what, double v, double lo, double hi,
+                              bool lo_closed = false) {
+  if (std::isfinite(v) && (lo_closed ? v >= lo : v > lo) && v <= hi) return;
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%s parameter %s (%s) must be finite and in %s%g, %g], got %g", model, name, what,
+                lo_closed ? "[" : "(", lo, hi, v);
+  throw ParamError(buf);
+}
 
 /// ẋ = f(x) + G(x) u for any model. A model may provide a fused `rhs(x, u)` member that shares
 /// intermediate terms between f and G (same formulas, assembled once); it is used when present.

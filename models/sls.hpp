@@ -63,20 +63,14 @@ struct SlungLoad {
   SlungLoad() = default;
 
   void validate() const {
-    auto positive = [](const char* pname, double v, const char* what) {
-      if (!(v > 0.0) || !std::isfinite(v))
-        throw ParamError(std::string("sls parameter ") + pname + " (" + what + ") must be positive and finite, got " +
-                         std::to_string(v));
-    };
-    positive("m_Q", m_Q, "drone mass");
-    positive("m_L", m_L, "load mass");
-    if (!(m_C >= 0.0) || !std::isfinite(m_C))
-      throw ParamError("sls parameter m_C (rod mass) must be non-negative and finite, got " + std::to_string(m_C));
-    positive("L", L, "rod length");
-    positive("J1", J1, "inertia");
-    positive("J2", J2, "inertia");
-    positive("J3", J3, "inertia");
-    if (!std::isfinite(g)) throw ParamError("sls parameter g (gravity) must be finite");
+    check_param_range("sls", "m_Q", "drone mass [kg]", m_Q, 0.0, 1e4);
+    check_param_range("sls", "m_L", "load mass [kg]", m_L, 0.0, 1e4);
+    check_param_range("sls", "m_C", "rod mass [kg]", m_C, 0.0, 1e4, /*lo_closed=*/true);
+    check_param_range("sls", "L", "rod length [m]", L, 0.0, 1e3);
+    check_param_range("sls", "J1", "inertia [kg m^2]", J1, 0.0, 1e4);
+    check_param_range("sls", "J2", "inertia [kg m^2]", J2, 0.0, 1e4);
+    check_param_range("sls", "J3", "inertia [kg m^2]", J3, 0.0, 1e4);
+    check_param_range("sls", "g", "gravity [m/s^2]", g, 0.0, 1e3);
   }
 
   ParamList params() const {

@@ -2,6 +2,9 @@
 
 #include "reports/util.hpp"
 
+#include "core/files.hpp"
+#include "core/process.hpp"
+
 #include <spawn.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -42,19 +45,8 @@ std::string esc(std::string_view s) {
   return out;
 }
 
-/// A gnuplot single-quoted string literal (backslashes are literal inside it; ' doubles).
-std::string gp_quote(std::string_view s) {
-  std::string out = "'";
-  for (const char c : s) {
-    if (c == '\'') out += '\'';
-    if (c == '\n') {
-      out += ' ';
-      continue;
-    }
-    out += c;
-  }
-  return out + "'";
-}
+/// A gnuplot single-quoted string literal (core::gnuplot_quote).
+std::string gp_quote(std::string_view s) { return core::gnuplot_quote(s); }
 
 std::string num(double v) {
   char buf[64];
@@ -578,26 +570,7 @@ std::string figure_script(const Figure& f, const std::string& source_file) {
   return s.str();
 }
 
-std::string find_executable(const std::string& requested) {
-  if (requested.empty()) return {};
-  auto executable = [](const fs::path& p) {
-    std::error_code ec;
-    return fs::is_regular_file(p, ec) && ::access(p.c_str(), X_OK) == 0;
-  };
-  if (requested.find('/') != std::string::npos) return executable(requested) ? requested : std::string();
-  const char* path = std::getenv("PATH");
-  if (path == nullptr) return {};
-  std::string_view pv(path);
-  std::size_t i = 0;
-  while (i <= pv.size()) {
-    const std::size_t j = std::min(pv.find(':', i), pv.size());
-    const fs::path dir(std::string(pv.substr(i, j - i)));
-    const fs::path cand = (dir.empty() ? fs::path(".") : dir) / requested;
-    if (executable(cand)) return cand.string();
-    i = j + 1;
-  }
-  return {};
-}
+std::string find_executable(const std::string& requested) { return core::find_executable(requested); }
 
 namespace {
 
@@ -607,23 +580,28 @@ struct Task {
   fs::path dir, script, tmp_out, final_out, log;
 };
 
+/// gnuplot runs in the figure's folder (set by the spawn, not by a shell or a gnuplot `cd`).
 pid_t spawn_gnuplot(const std::string& gnuplot, const Task& t) {
-  const std::string setup =
-      "cd " + gp_quote(t.dir.string()) + "; fmt = '" + t.fmt + "'; outfile = " + gp_quote(t.tmp_out.filename().string());
-  std::vector<std::string> args = {gnuplot, "-e", setup, t.script.string()};
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, 1, t.log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_adddup2(&fa, 1, 2);
-  posix_spawn_file_actions_addopen(&fa, 0, "/dev/null", O_RDONLY, 0);
-  pid_t pid = -1;
-  const int rc = posix_spawn(&pid, gnuplot.c_str(), &fa, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  if (rc != 0) throw std::runtime_error("report: cannot start gnuplot '" + gnuplot + "': " + std::strerror(rc));
-  return pid;
+  const std::string setup = "fmt = '" + t.fmt + "'; outfile = " + gp_quote(t.tmp_out.filename().string());
+  try {
+    return core::spawn_process({gnuplot, "-e", setup, t.script.filename().string()}, t.dir, t.log);
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("report: ") + e.what());
+  }
+}
+
+/// Removes every file the figure jobs wrote (data, script, log, outputs) and their folders when
+/// empty again.
+void discard_figures(const std::vector<Task>& tasks, const std::vector<FigureJob>& jobs) {
+  std::error_code ec;
+  for (const Task& t : tasks)
+    for (const fs::path& p : {t.final_out, t.tmp_out, t.log, t.script}) fs::remove(p, ec);
+  for (const FigureJob& j : jobs) {
+    const fs::path dir = fs::absolute(j.dir);
+    fs::remove(dir / (j.figure.name + ".dat"), ec);
+    fs::remove(dir / (j.figure.name + ".gp"), ec);
+    if (fs::is_empty(dir, ec)) fs::remove(dir, ec);
+  }
 }
 
 std::string log_excerpt(const fs::path& log) {
@@ -668,7 +646,7 @@ std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, c
       t.dir = dir;
       t.script = dir / (n + ".gp");
       t.final_out = dir / (n + "." + fmt);
-      t.tmp_out = dir / (n + "." + fmt + ".tmp");
+      t.tmp_out = core::unique_temp_path(t.final_out);
       t.log = dir / (n + "." + fmt + ".log");
       tasks.push_back(t);
     }
@@ -708,6 +686,7 @@ std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, c
           std::error_code ec;
           fs::remove(tasks[i].tmp_out, ec);
         }
+        discard_figures(tasks, jobs);
         throw;
       }
       running.emplace_back(pid, next);
@@ -724,7 +703,10 @@ std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, c
     finish(index, status);
   }
   if (progress) std::cerr << "\n";
-  if (!failure.empty()) throw std::runtime_error(failure);
+  if (!failure.empty()) {
+    discard_figures(tasks, jobs);  // a failed report leaves no half-rendered figure folders
+    throw std::runtime_error(failure);
+  }
   return out;
 }
 

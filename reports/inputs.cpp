@@ -69,23 +69,43 @@ std::string axis_label(const Reader& r, const std::string& ds, const std::string
   return label;
 }
 
-/// A dataset as a matrix with exactly `rows` rows (and `cols` columns when cols ≥ 0).
+/// Refuses a dataset with a NaN or an infinity: a report never shows "nan" as a result.
+void require_finite(const Reader& r, const std::string& path, const double* v, std::size_t n, std::size_t cols) {
+  for (std::size_t i = 0; i < n; ++i)
+    if (!std::isfinite(v[i]))
+      throw InputError(r.path() + ": dataset '" + path + "' has a value that is not finite (row " + std::to_string(i / cols) +
+                       ", column " + std::to_string(i % cols) + "); the file is damaged or was not written by verify");
+}
+
+/// A dataset as a finite matrix with exactly `rows` rows (and `cols` columns when cols ≥ 0).
 RowMatrix matrix_rows(const Reader& r, const std::string& path, std::size_t rows, long cols = -1) {
   if (!r.is_dataset(path)) throw InputError(r.path() + ": dataset " + path + " is missing (required by " + kRunFormat + ")");
+  const verify::h5::Array a = r.dataset(path);
+  if (a.rank() != 2)
+    throw InputError(r.path() + ": dataset '" + path + "' must be 2-D (samples x columns), has rank " + std::to_string(a.rank()));
   RowMatrix m = r.matrix(path);
-  if (static_cast<std::size_t>(m.rows()) != rows)
-    throw InputError(r.path() + ": dataset " + path + " has " + std::to_string(m.rows()) + " rows, but /t has " +
-                     std::to_string(rows) + " samples");
-  if (cols >= 0 && m.cols() != cols)
-    throw InputError(r.path() + ": dataset " + path + " has " + std::to_string(m.cols()) + " columns, expected " +
-                     std::to_string(cols));
+  if (static_cast<std::size_t>(m.rows()) != rows || (cols >= 0 && m.cols() != cols))
+    throw InputError(r.path() + ": dataset '" + path + "' is " + std::to_string(m.rows()) + " x " + std::to_string(m.cols()) +
+                     ", expected " + std::to_string(rows) + " x " + (cols >= 0 ? std::to_string(cols) : std::string("any")) +
+                     " (rows: the samples of /t)");
+  require_finite(r, path, m.data(), static_cast<std::size_t>(m.size()), static_cast<std::size_t>(std::max<Eigen::Index>(1, m.cols())));
   return m;
 }
 
 std::vector<double> vector_of(const Reader& r, const std::string& path) {
   const verify::h5::Array a = r.dataset(path);
   if (a.rank() != 1) throw InputError(r.path() + ": dataset " + path + " must be 1-D, has rank " + std::to_string(a.rank()));
+  require_finite(r, path, a.data.data(), a.data.size(), 1);
   return a.data;
+}
+
+/// A non-negative integer root attribute (dimensions n, m written by verify), or -1 if absent.
+long dim_attr(const Reader& r, const char* name) {
+  if (!r.has_attr("/", name)) return -1;
+  const double v = r.attr_double("/", name);
+  if (!(v >= 0 && v <= 1e6) || v != std::floor(v))
+    throw InputError(r.path() + ": root attribute '" + name + "' must be a dimension, got " + fmt_g(v));
+  return static_cast<long>(v);
 }
 
 RunFile load_run(const Reader& r) {
@@ -123,13 +143,17 @@ RunFile load_run(const Reader& r) {
   f.t = vector_of(r, "/t");
   const std::size_t N = f.t.size();
   if (N == 0) throw InputError(f.path + ": dataset /t is empty");
-  f.x = matrix_rows(r, "/x", N);
-  f.u = matrix_rows(r, "/u", N);
-  f.y = matrix_rows(r, "/y", N);
+  // Shapes against the schema: x is N x n, u, y, yd are N x m, z and z_lin N x sum(orders).
+  const long n = dim_attr(r, "n"), m = dim_attr(r, "m");
+  long nz = 0;
+  for (int o : f.orders) nz += o;
+  f.x = matrix_rows(r, "/x", N, n);
+  f.u = matrix_rows(r, "/u", N, m >= 0 ? m : (f.orders.empty() ? -1 : static_cast<long>(f.orders.size())));
+  f.y = matrix_rows(r, "/y", N, f.u.cols());
   f.yd = matrix_rows(r, "/yd", N, f.y.cols());
-  if (r.is_dataset("/z")) f.z = matrix_rows(r, "/z", N);
+  if (r.is_dataset("/z")) f.z = matrix_rows(r, "/z", N, f.orders.empty() ? -1 : nz);
   if (r.is_dataset("/z_lin")) f.z_lin = matrix_rows(r, "/z_lin", N, f.z.cols());
-  if (r.is_dataset("/rotor")) f.rotor = matrix_rows(r, "/rotor", N);
+  if (r.is_dataset("/rotor")) f.rotor = matrix_rows(r, "/rotor", N, 4);
   if (r.is_group("/margins")) {
     for (const auto& n : r.children("/margins")) {
       const std::string p = "/margins/" + n;

@@ -1,5 +1,8 @@
 #include "reports/report.hpp"
 
+#include "core/clock.hpp"
+#include "core/errors.hpp"
+
 #include "reports/document.hpp"
 #include "reports/figures.hpp"
 #include "reports/util.hpp"
@@ -50,12 +53,7 @@ void add_checks(Metrics& m, const std::string& id, const std::vector<CheckRow>& 
   }
 }
 
-std::string iso_now() {
-  const std::time_t now = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  return buf;
-}
+std::string iso_now() { return core::iso8601_now(); }
 
 /// "−1.5 (×14), −2 (×2)" — consecutive equal poles grouped.
 std::string poles_text(const RunFile& r) {
@@ -371,6 +369,9 @@ int run(const Options& o, std::ostream& out, std::ostream& err) {
   } catch (const InputError& e) {
     err << "report: error: " << e.what() << "\n";
     return 2;
+  } catch (const core::IoError& e) {
+    err << "report: error: " << e.what() << "\n";
+    return core::kExitIo;
   } catch (const std::exception& e) {
     err << "report: error: " << e.what() << "\n";
     return 2;

@@ -3,6 +3,8 @@
 #include "reports/baseline.hpp"
 #include "reports/report.hpp"
 
+#include "core/files.hpp"
+
 #include <CLI/CLI.hpp>
 #include <unistd.h>
 
@@ -18,7 +20,8 @@ int main(int argc, char** argv) {
       "|now - baseline| <= abs_tol + rel_tol*|baseline|; --update-baseline sets rel_tol = 1e-6 and\n"
       "abs_tol = max(1000*rtol, 1e-12) (rtol: the run's CVODE tolerance; 1e-7 at 1e-10), and at least\n"
       "1e-4*|limit| for a check value below 1e-3*|limit| (reports/baseline.hpp explains why).\n"
-      "Exit 0: report written (and no regression); 1: --check found a regression or a missing metric; 2: bad input."};
+      "Exit 0: report written (and no regression); 1: --check found a regression or a missing metric; 2: bad input;\n"
+      "4: the report could not be written (disk full, read-only)."};
   app.add_option("files", o.inputs, "result files FILE.h5 ...")->required()->check(CLI::ExistingFile);
   app.add_option("--out", o.out_dir, "output directory")->capture_default_str();
   app.add_option("--baseline", o.baseline, "baseline file (qsfv-baseline/1)")->capture_default_str();
@@ -36,6 +39,7 @@ int main(int argc, char** argv) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
   }
+  core::install_signal_cleanup();
   o.progress = ::isatty(2) != 0;
   return reports::run(o, std::cout, std::cerr);
 }

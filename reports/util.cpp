@@ -1,5 +1,7 @@
 #include "reports/util.hpp"
 
+#include "core/files.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -28,29 +30,10 @@ void write_file_atomic(const fs::path& path, std::string_view content) {
       throw std::runtime_error("report: cannot create directory '" + path.parent_path().string() +
                                "': " + ec.message());
   }
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("report: cannot write '" + tmp.string() + "'");
-    out.write(content.data(), static_cast<std::streamsize>(content.size()));
-    out.close();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw std::runtime_error("report: writing '" + tmp.string() + "' failed (disk full?)");
-    }
-  }
-  rename_file(tmp, path);
+  core::write_file_atomic(path, content);
 }
 
-std::string read_file(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path.string() + ": cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw InputError(path.string() + ": read error");
-  return ss.str();
-}
+std::string read_file(const fs::path& path) { return core::read_input_file(path, std::size_t{256} << 20); }
 
 std::string fmt_g(double v, int digits) {
   if (std::isnan(v)) return "nan";

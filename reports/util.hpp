@@ -2,6 +2,8 @@
 // atomic file writes, number formatting, escaping for Markdown / HTML, base64.
 #pragma once
 
+#include "core/errors.hpp"
+
 #include <cstdint>
 #include <filesystem>
 #include <stdexcept>
@@ -14,10 +16,7 @@ namespace reports {
 /// Bad input or usage: a file that is missing, unreadable, of an unsupported format or
 /// inconsistent; a malformed baseline. The message names the file (and where in it).
 /// The `report` command exits with status 2 on it.
-class InputError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+using core::InputError;
 
 /// Writes `content` to `path + ".tmp"` and renames it over `path` (atomic on POSIX), so a
 /// reader never sees a half-written file. Creates missing parent directories.

@@ -1,9 +1,21 @@
 include(GoogleTest)
 
-# One test file per feature; each becomes its own executable registered with CTest.
+# One test file per feature; each becomes its own executable registered with CTest. A test
+# links the folder library it tests (by its name's prefix), so layering holds in tests too.
 function(qsfv_add_test name)
   add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE qsfv GTest::gtest_main qsfv_warnings)
+  if(name MATCHES "^domain_")
+    set(lib qsfv_domain)
+  elseif(name MATCHES "^gain_opt_")
+    set(lib qsfv_gain_opt)
+  elseif(name MATCHES "^report_")
+    set(lib qsfv_reports)
+  elseif(name MATCHES "^(car_model|rotors|sls_model|jet|gains|qsf_evaluator|qsf_structure)_")
+    set(lib qsfv_qsf)
+  else()
+    set(lib qsfv_verify)
+  endif()
+  target_link_libraries(${name} PRIVATE ${lib} GTest::gtest_main qsfv_warnings)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "QSFV_BUILD_DIR=${CMAKE_BINARY_DIR}")
 endfunction()

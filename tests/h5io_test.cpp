@@ -68,14 +68,14 @@ TEST_F(H5Test, HeaderExample) {
   const std::vector<double> t{0, 1, 2}, x_rowmajor{1, 2, 3, 4, 5, 6};
   const Eigen::MatrixXd K = Eigen::MatrixXd::Identity(2, 4);
   {
-    verify::h5::Writer w("out/run.h5");            // writes out/run.h5.tmp
+    verify::h5::Writer w("out/run.h5");            // builds the file in memory
     w.attr("/", "format", "qsfv-run/1");
     w.attr("/params", "l", 1.0);                    // creates /params
     w.attr("/controller", "orders", std::vector<int>{2, 2});
     w.dataset("/t", t);                             // std::vector<double>, 1-D
     w.dataset("/x", N, n, x_rowmajor);              // 2-D from a contiguous buffer
     w.dataset("/controller/K", K);                  // any Eigen matrix, 2-D
-    w.commit();                                     // closes, renames to out/run.h5
+    w.commit();                                     // writes out/run.h5 atomically
   }
   verify::h5::Reader r("out/run.h5");
   std::string format = r.attr_string("/", "format");
@@ -207,9 +207,8 @@ TEST_F(H5Test, TemporaryFileUntilCommit) {
   {
     Writer w(path);
     EXPECT_EQ(w.path(), path);
-    EXPECT_EQ(w.temp_path(), path + ".tmp");
     w.dataset("/t", std::vector<double>{1, 2});
-    EXPECT_TRUE(fs::exists(path + ".tmp"));
+    EXPECT_TRUE(fs::is_empty(dir_));  // the image is in memory until commit
     EXPECT_FALSE(fs::exists(path));
     w.commit();
     EXPECT_TRUE(w.committed());
@@ -227,7 +226,7 @@ TEST_F(H5Test, UncommittedWriterLeavesNothing) {
     Writer w(path);
     w.attr("/", "format", "qsfv-run/1");
     w.dataset("/x", 2, 2, std::vector<double>{1, 2, 3, 4});
-    EXPECT_TRUE(fs::exists(path + ".tmp"));
+    EXPECT_TRUE(fs::is_empty(dir_));
   }  // e.g. an exception unwound past it
   EXPECT_FALSE(fs::exists(path + ".tmp"));
   EXPECT_FALSE(fs::exists(path));
@@ -315,9 +314,9 @@ TEST_F(H5Test, FileErrorsNameTheFile) {
   ::testing::internal::CaptureStderr();
   e = error_of([&] { Writer w(nodir); });
   EXPECT_EQ(::testing::internal::GetCapturedStderr(), "") << "HDF5 printed its error stack";
-  EXPECT_NE(e.find(nodir + ".tmp"), std::string::npos) << e;
+  EXPECT_NE(e.find(nodir), std::string::npos) << e;
   EXPECT_NE(e.find("cannot create file"), std::string::npos) << e;
-  EXPECT_NE(e.find("No such file or directory"), std::string::npos) << e;  // innermost HDF5 error
+  EXPECT_NE(e.find("No such file or directory"), std::string::npos) << e;
 }
 
 TEST_F(H5Test, WrongWritesAreRejected) {

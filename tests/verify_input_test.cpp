@@ -180,8 +180,9 @@ TEST(VerifyInput, WrongArrayLengthsAreNamed) {
   {
     verify::RunOptions opt;
     opt.poles = std::vector<std::vector<std::complex<double>>>{{-1.0}};
+    opt.poles_source = "G.json";  // poles from a gains file are blamed on it, not on the scenario
     EXPECT_CONTAINS(input_error([&] { verify::run_scenario(verify::builtin_scenario("car", "thesis-circle"), opt); }),
-                    "builtin:car/thesis-circle: poles: expected 2 chains");
+                    "G.json: poles: expected 2 chains, got 1");
   }
 }
 
@@ -201,7 +202,7 @@ TEST(VerifyInput, OtherBadFieldsAreNamed) {
   EXPECT_CONTAINS(with("sample_rate", -10), "field 'sample_rate': must be positive");
   EXPECT_CONTAINS(with("poles", json::parse("[[0.1], [-1, -1, -1]]")), "field 'poles[0][0]': pole must have a negative real part");
   EXPECT_CONTAINS(with("params", json{{"wheels", 4}}), "f.json: params: unknown car parameter 'wheels'");
-  EXPECT_CONTAINS(with("params", json{{"l", -1}}), "f.json: params: car parameter l (wheelbase) must be positive");
+  EXPECT_CONTAINS(with("params", json{{"l", -1}}), "f.json: params: car parameter l (wheelbase [m]) must be finite and in (0, 1000], got -1");
   EXPECT_CONTAINS(with("thresholds", json{{"nope", 1}}), "f.json: thresholds.nope: unknown indicator");
 }
 

@@ -13,6 +13,8 @@
 // property list), name-by-index lookups, file locking and the error-stack walk.
 #include "verify/h5io.hpp"
 
+#include "core/files.hpp"
+
 #include <H5Cpp.h>
 
 #include <algorithm>
@@ -108,10 +110,17 @@ struct PropList {
 
 H5::FileAccPropList file_access() {
   H5::FileAccPropList fapl;
-  // STRONG: closing the file closes everything still open in it, so rename sees a closed file.
+  // STRONG: closing the file closes everything still open in it.
   c_check(H5Pset_fclose_degree(fapl.getId(), H5F_CLOSE_STRONG), "H5Pset_fclose_degree");
   // Lock as usual, but do not fail on file systems without locking support (NFS, some FUSE).
   c_check(H5Pset_file_locking(fapl.getId(), true, true), "H5Pset_file_locking");
+  return fapl;
+}
+
+/// Access for a file built in memory: the core driver, growing by 1 MiB, no backing store.
+H5::FileAccPropList memory_file_access() {
+  H5::FileAccPropList fapl = file_access();
+  c_check(H5Pset_fapl_core(fapl.getId(), std::size_t{1} << 20, 0), "H5Pset_fapl_core");
   return fapl;
 }
 
@@ -189,7 +198,7 @@ struct WriterState {
   WriterState(const WriterState&) = delete;
   WriterState& operator=(const WriterState&) = delete;
 
-  /// Not committed: close quietly and remove the temporary file.
+  /// Not committed: discard the in-memory image (nothing is on disk).
   ~WriterState() {
     if (committed) return;
     try {
@@ -197,8 +206,6 @@ struct WriterState {
     } catch (...) {  // nothing useful to do with a close error while discarding the file
     }
     file.reset();
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
   }
 
   H5::H5File& open_file(const std::string& what) {
@@ -302,7 +309,16 @@ struct WriterState {
 Writer::Writer(std::string path) : impl_(std::make_unique<detail::WriterState>()) {
   H5::Exception::dontPrint();
   impl_->path = std::move(path);
-  impl_->tmp = impl_->path + ".tmp";
+  // The image lives in memory (core driver, no backing store): HDF5 never writes to disk, so a
+  // full disk cannot fail inside HDF5's close path; commit() hands the bytes to the atomic
+  // writer, which checks every write. The name only identifies the image inside HDF5.
+  impl_->tmp = core::unique_temp_path(impl_->path).string();
+  {
+    std::error_code ec;
+    const auto parent = std::filesystem::path(impl_->path).parent_path();
+    if (!parent.empty() && !std::filesystem::is_directory(parent, ec))
+      fail(impl_->path, "cannot create file: directory " + quote(parent.string()) + ": No such file or directory");
+  }
   // The property lists outlive the guard: closing them while an exception unwinds would
   // clear the HDF5 error stack that guard() reads the reason from (every API call does).
   H5::FileCreatPropList fcpl;
@@ -310,7 +326,7 @@ Writer::Writer(std::string path) : impl_(std::make_unique<detail::WriterState>()
   guard(impl_->tmp, "cannot create file", [&] {
     c_check(H5Pset_link_creation_order(fcpl.getId(), crt_order), "H5Pset_link_creation_order");
     c_check(H5Pset_attr_creation_order(fcpl.getId(), crt_order), "H5Pset_attr_creation_order");
-    fapl.emplace(file_access());
+    fapl.emplace(memory_file_access());
     impl_->file.emplace(impl_->tmp, H5F_ACC_TRUNC, fcpl, *fapl);
   });
 }
@@ -375,12 +391,19 @@ void Writer::dataset(std::string_view path, std::size_t rows, std::size_t cols,
 void Writer::commit() {
   detail::WriterState& s = *impl_;
   s.open_file("commit");
-  guard(s.tmp, "closing file", [&] { s.file->close(); });
+  std::vector<char> image;
+  guard(s.path, "building the file image", [&] {
+    const hid_t id = s.file->getId();
+    c_check(H5Fflush(id, H5F_SCOPE_GLOBAL), "H5Fflush");
+    const ssize_t size = H5Fget_file_image(id, nullptr, 0);
+    c_check(size < 0 ? herr_t{-1} : herr_t{0}, "H5Fget_file_image");
+    image.resize(static_cast<std::size_t>(size));
+    c_check(H5Fget_file_image(id, image.data(), image.size()) < 0 ? herr_t{-1} : herr_t{0}, "H5Fget_file_image");
+    s.file->close();
+  });
   s.file.reset();
-  std::error_code ec;
-  std::filesystem::rename(s.tmp, s.path, ec);
-  if (ec) fail(s.path, "cannot rename " + quote(s.tmp) + " to it: " + ec.message());
-  s.committed = true;
+  s.committed = true;  // the in-memory file is closed either way; a failed write leaves nothing
+  core::write_file_atomic(s.path, std::string_view(image.data(), image.size()));
 }
 
 // =============================================================================================

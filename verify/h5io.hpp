@@ -5,23 +5,24 @@
 // row-major (rows × cols, time first). This header is the only interface qsfv code needs; it
 // includes no HDF5 header.
 //
-//     verify::h5::Writer w("out/run.h5");            // writes out/run.h5.tmp
+//     verify::h5::Writer w("out/run.h5");            // builds the file in memory
 //     w.attr("/", "format", "qsfv-run/1");
 //     w.attr("/params", "l", 1.0);                    // creates /params
 //     w.attr("/controller", "orders", std::vector<int>{2, 2});
 //     w.dataset("/t", t);                             // std::vector<double>, 1-D
 //     w.dataset("/x", N, n, x_rowmajor);              // 2-D from a contiguous buffer
 //     w.dataset("/controller/K", K);                  // any Eigen matrix, 2-D
-//     w.commit();                                     // closes, renames to out/run.h5
+//     w.commit();                                     // writes out/run.h5 atomically
 //
 //     verify::h5::Reader r("out/run.h5");
 //     std::string format = r.attr_string("/", "format");
 //     verify::h5::Array x = r.dataset("/x");          // x.shape = {N, n}, x.data row-major
 //
 // Guarantees:
-//   * Nothing half-written is left behind: the Writer works on `path + ".tmp"`; `commit()`
-//     closes it and renames it over `path` (atomic on POSIX); a Writer destroyed without a
-//     successful commit removes the temporary file.
+//   * Nothing half-written is left behind: the Writer builds the file in memory (HDF5 core
+//     driver); `commit()` writes the image with core::write_file_atomic (unique temporary,
+//     checked writes, rename over `path`). A Writer destroyed without a commit writes nothing;
+//     a full disk gives core::IoError and no file.
 //   * Attribute names and child links keep their creation order (HDF5 creation-order
 //     tracking), so `attr_names` and `children` list them in the order they were written —
 //     e.g. model parameters in the order the model documents them.
@@ -85,8 +86,8 @@ struct ReaderState;
 /// Non-copyable, movable. Writing an attribute or dataset that already exists replaces it.
 class Writer {
  public:
-  /// Creates (truncating) `path + ".tmp"`. The directory must exist.
-  /// @throws Error naming the temporary file if it cannot be created.
+  /// Starts a file image in memory; nothing touches the disk before commit(). The directory
+  /// must exist. @throws Error naming `path` if it does not.
   explicit Writer(std::string path);
   /// Without a successful commit(): closes and removes the temporary file (never throws).
   ~Writer();
@@ -95,7 +96,7 @@ class Writer {
   Writer(const Writer&) = delete;
   Writer& operator=(const Writer&) = delete;
 
-  /// The final path, and the temporary one being written.
+  /// The final path, and the name of the in-memory image (never a file on disk).
   const std::string& path() const noexcept;
   std::string temp_path() const;
   bool committed() const noexcept;
@@ -140,9 +141,10 @@ class Writer {
     }
   }
 
-  /// Flushes and closes the file and renames it to path(), replacing any file there.
-  /// Afterwards every write throws. @throws Error if closing or renaming fails (the temporary
-  /// file is then still removed by the destructor).
+  /// Serializes the image and writes it to path() with core::write_file_atomic (unique
+  /// temporary, checked writes, rename), replacing any file there. Afterwards every write
+  /// throws. @throws Error if HDF5 fails, core::IoError if the disk write fails (nothing is
+  /// left on disk then).
   void commit();
 
  private:

@@ -65,6 +65,8 @@ void write_run_h5(const RunData& r, const std::string& path) {
   w.attr("/", "pass", r.pass ? 1 : 0);
   w.attr("/", "completed", r.completed ? 1 : 0);
   w.attr("/", "stop_reason", r.stop_reason);
+  w.attr("/", "n", static_cast<int>(r.x.cols()));  // state dimension: /x is N x n
+  w.attr("/", "m", static_cast<int>(r.u.cols()));  // input = output dimension
   for (const auto& [k, v] : r.params) w.attr("/params", k, v);
   w.attr("/controller", "output", r.output);
   w.attr("/controller", "orders", std::span<const int>(r.orders));

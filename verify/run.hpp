@@ -48,6 +48,7 @@ struct RunOptions {
   std::optional<double> rtol, atol;
   std::optional<std::string> method;
   std::optional<std::vector<std::vector<std::complex<double>>>> poles;  ///< from --gains
+  std::string poles_source = "--gains";  ///< where `poles` came from (the gains file), for messages
   std::map<std::string, double> params;  ///< --param overrides (after the scenario's)
   std::optional<std::string> output;     ///< --output override
   /// For tests of the checks: a controller whose model parameters differ from the plant's.

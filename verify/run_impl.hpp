@@ -52,24 +52,26 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
   if (!S.supported) throw InputError(sc.source + ": the QSF structure of this model/output is not supported: " + S.diagnostic);
   run.orders = S.orders;
   run.poles = opt.poles ? *opt.poles : sc.poles;
+  // Errors in the poles are blamed on where they came from: the gains file or the scenario.
+  const std::string psrc = opt.poles ? opt.poles_source : sc.source;
   if (static_cast<int>(run.poles.size()) != m)
-    throw InputError(sc.source + ": poles: expected " + std::to_string(m) + " chains");
+    throw InputError(psrc + ": poles: expected " + std::to_string(m) + " chains, got " + std::to_string(run.poles.size()));
   std::vector<Eigen::VectorXd> gains;
   int nz = 0;
   for (int i = 0; i < m; ++i) {
     if (static_cast<int>(run.poles[i].size()) != S.orders[i])
-      throw InputError(sc.source + ": poles[" + std::to_string(i) + "]: output " + std::to_string(i) + " has order " +
+      throw InputError(psrc + ": poles[" + std::to_string(i) + "]: output " + std::to_string(i) + " has order " +
                        std::to_string(S.orders[i]) + " and needs that many poles, got " +
                        std::to_string(run.poles[i].size()));
     try {
       gains.push_back(qsf::chain_gains(run.poles[i]));
     } catch (const std::invalid_argument& e) {
-      throw InputError(sc.source + ": poles[" + std::to_string(i) + "]: " + e.what());
+      throw InputError(psrc + ": poles[" + std::to_string(i) + "]: " + e.what());
     }
     nz += S.orders[i];
   }
   const Eigen::MatrixXd Acl = qsf::closed_loop_matrix(gains);
-  if (!qsf::is_hurwitz(Acl)) throw InputError(sc.source + ": poles: the closed-loop matrix is not Hurwitz");
+  if (!qsf::is_hurwitz(Acl) || !Acl.allFinite()) throw InputError(psrc + ": poles: the closed-loop matrix is not Hurwitz");
   run.Acl = Acl;
   run.K = RowMatrix::Zero(m, nz);
   for (int i = 0, off = 0; i < m; off += S.orders[i], ++i) run.K.row(i).segment(off, S.orders[i]) = gains[i].transpose();
@@ -120,8 +122,13 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
   run.solver.rtol = co.rtol;
   run.solver.atol = co.atol;
 
-  // Sampling.
-  const long nsamp = static_cast<long>(std::floor(sc.duration * sc.sample_rate + 1e-9)) + 1;
+  // Sampling: t_k = k / rate, and the final time is always a sample (the last step may be
+  // shorter). The scenario parser bounds duration × rate (kMaxSamples).
+  const double grid = sc.duration * sc.sample_rate;
+  if (!(grid >= 1.0 && grid <= static_cast<double>(kMaxSamples)))
+    throw InputError(sc.source + ": duration x sample_rate = " + std::to_string(grid) + " is outside [1, " +
+                     std::to_string(kMaxSamples) + "]");
+  const long nsamp = static_cast<long>(std::ceil(grid - 1e-9)) + 1;
   std::vector<double> t, xs, us, ys, yds, zs, rot;
   std::map<std::string, std::vector<double>> margins;
   std::vector<double> E, W;
@@ -194,7 +201,10 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
   run.solver.root_evals = st.root_evals;
   run.solver.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   run.t_end = t.back();
-
+  // Completed means: the time actually reached is the final time (not just "no stop reported").
+  run.completed = run.completed && run.t_end >= sc.duration * (1.0 - 1e-12);
+  if (!run.completed && run.stop_reason.empty())
+    run.stop_reason = "stopped at t = " + std::to_string(run.t_end) + " s before the final time";
   // Assemble matrices.
   const Eigen::Index N_ = static_cast<Eigen::Index>(t.size());
   run.t = t;

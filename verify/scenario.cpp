@@ -1,6 +1,10 @@
 #include "verify/scenario.hpp"
 
+#include "core/clock.hpp"
+#include "core/files.hpp"
+
 #include <cmath>
+#include <cstdio>
 #include <ctime>
 #include <fstream>
 #include <sstream>
@@ -19,6 +23,13 @@ const Builtin kBuiltins[] = {
 };
 
 using nlohmann::json;
+
+/// A number for a message: %.6g, never hundreds of digits.
+std::string num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
 
 /// Field access with errors that name the source and the field path.
 class Fields {
@@ -80,6 +91,8 @@ class Fields {
       for (std::size_t k = 0; k < j[i].size(); ++k) {
         const auto z = pole(j[i][k], p + "[" + std::to_string(k) + "]");
         if (!(z.real() < 0)) fail(p + "[" + std::to_string(k) + "]", "pole must have a negative real part (Hurwitz)");
+        if (std::abs(z) > kMaxPoleMagnitude)
+          fail(p + "[" + std::to_string(k) + "]", "pole magnitude must be at most 1e6 1/s, got " + j[i][k].dump());
         c.push_back(z);
       }
       chains.push_back(c);
@@ -97,15 +110,23 @@ json parse_json(const std::string& text, const std::string& source) {
   } catch (const json::parse_error& e) {
     // nlohmann reports "... at line L, column C: ..." in e.what().
     throw InputError(source + ": malformed JSON: " + e.what());
+  } catch (const json::exception& e) {  // e.g. out_of_range 406 "number overflow parsing '1e999'"
+    throw InputError(source + ": unusable JSON: " + e.what());
   }
 }
 
-std::string read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+std::string read_file(const std::string& path) { return core::read_input_file(path); }
+
+/// Check limits: known keys and their valid ranges (README "What each check means").
+void validate_limits(const Fields& F, const std::map<std::string, double>& limits) {
+  static const char* known[] = {"linearity", "decay", "tracking", "energy", "phi_max", "rotor_margin"};
+  for (const auto& [k, v] : limits) {
+    bool ok = false;
+    for (const char* n : known) ok = ok || k == n;
+    if (!ok) F.fail("limits." + k, "unknown limit (known: linearity, decay, tracking, energy, phi_max, rotor_margin)");
+    if (k == "rotor_margin" ? v < 0 : !(v > 0))
+      F.fail("limits." + k, std::string("must be ") + (k == "rotor_margin" ? ">= 0" : "> 0") + ", got " + num(v));
+  }
 }
 
 ReferenceSignal parse_reference(const Fields& F, const json& j, const std::string& path) {
@@ -167,6 +188,10 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   if (j.contains("format") && F.string(j["format"], "format") != "qsfv-scenario/1")
     F.fail("format", "expected \"qsfv-scenario/1\", got " + j["format"].dump());
   s.name = F.string(F.required(j, "name", ""), "name");
+  // The name becomes part of the output file names: one safe component, never a path.
+  if (!core::is_safe_name(s.name))
+    F.fail("name", "'" + s.name.substr(0, 60) + (s.name.size() > 60 ? "…" : "") +
+                       "' is not a safe file name (1-100 characters of A-Z a-z 0-9 . _ + -, not starting with . or -)");
   if (j.contains("description")) s.description = F.string(j["description"], "description");
   s.model = F.string(F.required(j, "model", ""), "model");
   if (s.model != "car" && s.model != "sls") F.fail("model", "unknown model '" + s.model + "' (known: car, sls)");
@@ -186,6 +211,13 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
     F.fail("poles", "expected one pole list per output (" + std::to_string(m) + "), got " + std::to_string(s.poles.size()));
   if (j.contains("duration")) s.duration = F.positive(j["duration"], "duration");
   if (j.contains("sample_rate")) s.sample_rate = F.positive(j["sample_rate"], "sample_rate");
+  if (s.duration > kMaxDuration) F.fail("duration", "at most " + std::to_string(static_cast<long>(kMaxDuration)) + " s, got " + j["duration"].dump());
+  // Bounded memory: every sample stores the state, input, output, z̃ and margins.
+  const double samples = s.duration * s.sample_rate;
+  if (!(samples >= 1.0) || samples > static_cast<double>(kMaxSamples))
+    F.fail(j.contains("sample_rate") ? "sample_rate" : "duration",
+           "duration x sample_rate = " + num(samples) + " samples; must be between 1 and " +
+               std::to_string(kMaxSamples));
   if (j.contains("tolerances")) {
     const json& t = F.object(j["tolerances"], "tolerances");
     if (t.contains("rtol")) s.rtol = F.positive(t["rtol"], "tolerances.rtol");
@@ -194,7 +226,10 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   if (j.contains("method")) s.method = F.string(j["method"], "method");
   if (s.method != "adams" && s.method != "bdf") F.fail("method", "unknown method '" + s.method + "' (known: adams, bdf)");
   if (j.contains("thresholds")) s.thresholds = parse_number_map(F, j["thresholds"], "thresholds");
+  for (const auto& [k, v] : s.thresholds)
+    if (!(v > 0)) F.fail("thresholds." + k, "a threshold is a positive distance from the singular set, got " + num(v));
   if (j.contains("limits")) s.limits = parse_number_map(F, j["limits"], "limits");
+  validate_limits(F, s.limits);
   return s;
 }
 
@@ -235,15 +270,12 @@ Scenario resolve_scenario(const std::string& model, const std::string& spec) {
   return builtin_scenario(model, spec);
 }
 
-std::string iso8601_now() {
-  const std::time_t now = std::time(nullptr);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&now));
-  return buf;
-}
+std::string iso8601_now() { return core::iso8601_now(); }
 
-GainsFile load_gains_file(const std::string& path) {
-  const json j = parse_json(read_file(path), path);
+GainsFile load_gains_file(const std::string& path) { return parse_gains(read_file(path), path); }
+
+GainsFile parse_gains(const std::string& text, const std::string& path) {
+  const json j = parse_json(text, path);
   const Fields F(path);
   F.object(j, "(top level)");
   if (j.contains("format") && F.string(j["format"], "format") != "qsfv-gains/1")

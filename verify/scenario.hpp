@@ -6,6 +6,7 @@
 // Reference derivatives of any order come from jets (Reference::derivatives), not formulas.
 #pragma once
 
+#include "core/errors.hpp"
 #include "qsf/jet.hpp"
 
 #include <nlohmann/json.hpp>
@@ -20,9 +21,7 @@
 namespace verify {
 
 /// Bad input: the message names the file and the field (or the JSON line/column). Exit code 2.
-struct InputError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using core::InputError;
 
 /// y_d(t) = Σ A sin(ω t + φ) + Σ c_k t^k for one output.
 struct Sinusoid {
@@ -52,6 +51,11 @@ struct ReferenceSignal {
     for (int k = 0; k <= D; ++k) d[k] = y.derivative(k);
   }
 };
+
+/// Bounds that keep a run's memory and time finite (README "Scenario files").
+inline constexpr long kMaxSamples = 200000;    ///< duration × sample_rate
+inline constexpr double kMaxDuration = 1e5;    ///< s
+inline constexpr double kMaxPoleMagnitude = 1e6;  ///< 1/s (faster poles overflow the chain gains)
 
 struct Scenario {
   std::string name;
@@ -94,6 +98,8 @@ struct GainsFile {
   std::vector<std::vector<std::complex<double>>> poles;
 };
 GainsFile load_gains_file(const std::string& path);
+/// The same from text; `source` names it in error messages.
+GainsFile parse_gains(const std::string& text, const std::string& source);
 nlohmann::json poles_to_json(const std::vector<std::vector<std::complex<double>>>& poles);
 
 }  // namespace verify

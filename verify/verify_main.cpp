@@ -5,9 +5,14 @@
 #include "verify/run.hpp"
 #include "verify/structure_report.hpp"
 
+#include "core/cli.hpp"
+#include "core/files.hpp"
+
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -20,14 +25,31 @@ std::pair<std::string, double> parse_param(const std::string& s) {
   const auto eq = s.find('=');
   if (eq == std::string::npos || eq == 0) throw InputError("--param '" + s + "': expected NAME=VALUE");
   const std::string name = s.substr(0, eq), val = s.substr(eq + 1);
-  try {
-    std::size_t used = 0;
-    const double v = std::stod(val, &used);
-    if (used != val.size()) throw std::invalid_argument("trailing");
-    return {name, v};
-  } catch (const std::exception&) {
-    throw InputError("--param '" + s + "': value '" + val + "' is not a number");
+  char* end = nullptr;
+  const double v = std::strtod(val.c_str(), &end);
+  if (val.empty() || end == val.c_str() || *end != '\0') throw InputError("--param '" + s + "': value '" + val + "' is not a number");
+  if (!std::isfinite(v)) throw InputError("--param '" + s + "': value '" + val + "' is not finite");
+  return {name, v};
+}
+
+/// --param NAME=VALUE, each name at most once.
+std::map<std::string, double> parse_params(const std::vector<std::string>& params) {
+  std::map<std::string, double> pmap;
+  for (const auto& p : params) {
+    const auto [k, v] = parse_param(p);
+    if (!pmap.emplace(k, v).second) throw InputError("--param " + k + " is given twice");
   }
+  return pmap;
+}
+
+/// Two runs with one name would write the same files: refuse instead of keeping one silently.
+void require_distinct_names(const std::vector<verify::Scenario>& scenarios) {
+  for (std::size_t i = 0; i < scenarios.size(); ++i)
+    for (std::size_t k = 0; k < i; ++k)
+      if (scenarios[i].name == scenarios[k].name)
+        throw InputError(scenarios[i].source + ": field 'name': '" + scenarios[i].name + "' is also the name of " +
+                         scenarios[k].source + " (both would write " + scenarios[i].model + "-" + scenarios[i].name +
+                         ".*); give each scenario its own name");
 }
 
 
@@ -65,7 +87,8 @@ int main(int argc, char** argv) {
   CLI::App app{
       "qsfv verify: integrate a QSF closed loop with CVODE and check exact linearization, decay, tracking,\n"
       "input realizability, domain margins and (SLS) the energy balance. Writes DIR/<model>-<scenario>.h5\n"
-      "(qsfv-run/1) and .json per scenario. Exit 0: all checks pass; 1: a check failed; 2: bad input."};
+      "(qsfv-run/1) and .json per scenario. Exit 0: all checks pass; 1: a check failed; 2: bad input or\n"
+      "usage (nothing written); 4: the results could not be written (disk full, read-only; nothing kept)."};
   std::string model;
   std::vector<std::string> scenarios, params;
   std::string gains_file, out_dir = "qsfv-out", method, output;
@@ -75,8 +98,10 @@ int main(int argc, char** argv) {
   app.add_option("--scenario", scenarios,
                  "built-in scenario name or FILE.json (repeatable; default: car thesis-circle; sls stabilize figure8)");
   app.add_option("--gains", gains_file, "poles file (qsfv-gains/1, as written by gain_opt) overriding the scenario's");
-  app.add_option("--rtol", rtol, "CVODE relative tolerance (default: scenario's, 1e-10)")->check(CLI::PositiveNumber);
-  app.add_option("--atol", atol, "CVODE absolute tolerance (default: scenario's, 1e-12)")->check(CLI::PositiveNumber);
+  app.add_option("--rtol", rtol, "CVODE relative tolerance in (0, 0.1] (default: scenario's, 1e-10)")
+      ->check(core::cli::finite_in(0.0, 0.1));
+  app.add_option("--atol", atol, "CVODE absolute tolerance in (0, 1] (default: scenario's, 1e-12)")
+      ->check(core::cli::finite_in(0.0, 1.0));
   app.add_option("--method", method, "adams | bdf (default: scenario's, adams)")->check(CLI::IsMember({"adams", "bdf"}));
   app.add_option("--out", out_dir, "output directory")->capture_default_str();
   app.add_option("--output", output, "SLS output: centre (centre of oscillation, default) | load")
@@ -92,6 +117,7 @@ int main(int argc, char** argv) {
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
   }
+  core::install_signal_cleanup();
 
   try {
     if (list) {
@@ -101,8 +127,10 @@ int main(int argc, char** argv) {
       }
       return 0;
     }
-    std::map<std::string, double> pmap;
-    for (const auto& p : params) pmap.insert(parse_param(p));
+    const std::map<std::string, double> pmap = parse_params(params);
+    if (model == "car" && !output.empty())
+      throw InputError("--output " + output + ": the car has one flat output (y1, y2); --output chooses the SLS output");
+    if (json && !analyze) throw InputError("--json: only with --analyze (the run summary is always written as JSON)");
     if (analyze) {
       if (model == "car") {
         models::KinematicCar c;
@@ -118,6 +146,7 @@ int main(int argc, char** argv) {
     if (scenarios.empty()) scenarios = verify::default_scenario_names(model);
     std::vector<verify::Scenario> list_sc;
     for (const auto& s : scenarios) list_sc.push_back(verify::resolve_scenario(model, s));
+    require_distinct_names(list_sc);
     verify::RunOptions opt;
     if (rtol > 0) opt.rtol = rtol;
     if (atol > 0) opt.atol = atol;
@@ -129,41 +158,44 @@ int main(int argc, char** argv) {
       const auto g = verify::load_gains_file(gains_file);
       if (g.model != model) throw InputError(gains_file + ": field 'model': gains are for '" + g.model + "', not '" + model + "'");
       opt.poles = g.poles;
+      opt.poles_source = gains_file;
     }
 
+    // --out is proven writable before any work; a failed invocation removes what it wrote.
+    core::OutputDir out(out_dir);
     // Run everything first, so that bad input leaves no files behind.
     std::vector<verify::RunData> runs;
     for (const auto& sc : list_sc) runs.push_back(verify::run_scenario(sc, opt));
 
-    std::filesystem::create_directories(out_dir);
     bool all = true;
     nlohmann::json all_json = nlohmann::json::array();
     for (const auto& r : runs) {
-      const std::string base = out_dir + "/" + r.model + "-" + r.scenario;
-      verify::write_run_h5(r, base + ".h5");
+      const std::string stem = r.model + "-" + r.scenario;
+      const auto h5 = out.file(stem + ".h5"), js = out.file(stem + ".json");
+      verify::write_run_h5(r, h5.string());
+      out.wrote(h5);
       const nlohmann::json j = verify::run_summary_json(r);
-      {
-        const std::string tmp = base + ".json.tmp";
-        std::ofstream f(tmp);
-        f << j.dump(2) << "\n";
-        f.close();
-        std::filesystem::rename(tmp, base + ".json");
-      }
+      core::write_file_atomic(js, j.dump(2) + "\n");
+      out.wrote(js);
       all_json.push_back(j);
       if (!quiet) print_table(r, std::cout);
       all = all && r.pass;
     }
     if (!quiet) std::cout << "\nwrote " << runs.size() << " run(s) to " << out_dir << "/  — " << (all ? "all checks pass" : "SOME CHECKS FAILED") << "\n";
     if (quiet) std::cout << all_json.dump(2) << "\n";
-    return all ? 0 : 1;
+    out.commit();
+    return all ? core::kExitPass : core::kExitCheckFailed;
   } catch (const InputError& e) {
     std::cerr << "verify: error: " << e.what() << "\n";
-    return 2;
+    return core::kExitInput;
   } catch (const models::ParamError& e) {
     std::cerr << "verify: error: " << e.what() << "\n";
-    return 2;
+    return core::kExitInput;
+  } catch (const core::IoError& e) {
+    std::cerr << "verify: error: " << e.what() << " (no result file of this invocation was kept)\n";
+    return core::kExitIo;
   } catch (const std::exception& e) {
     std::cerr << "verify: internal error: " << e.what() << "\n";
-    return 3;
+    return core::kExitInternal;
   }
 }

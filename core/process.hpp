@@ -1,0 +1,48 @@
+// core/process.hpp — starting helper programs (gnuplot) without a shell.
+//
+// Programs are started with posix_spawn: arguments are passed as an argv array, never through
+// a shell string, so no character in a path (', ;, $(), spaces) can run anything. The child's
+// working directory is set by the spawn itself, so scripts refer to files by plain names.
+// Text that must appear inside a gnuplot script goes through gnuplot_quote().
+#pragma once
+
+#include <sys/types.h>
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace core {
+
+/// The executable `name` would run as: `name` itself if it contains '/', else the first match
+/// on PATH; "" when there is none.
+std::string find_executable(const std::string& name);
+
+/// Starts argv[0] (resolved with find_executable) with working directory `cwd`, stdin from
+/// /dev/null and stdout+stderr to `log` (created/truncated). @throws std::runtime_error if the
+/// program cannot be started.
+pid_t spawn_process(const std::vector<std::string>& argv, const std::filesystem::path& cwd,
+                    const std::filesystem::path& log);
+
+/// Waits for `pid` (retrying on EINTR); returns the raw wait status.
+int wait_process(pid_t pid);
+
+/// True if a raw wait status means "exited with status 0".
+bool exited_ok(int status);
+/// "exit 3", "killed by signal 9", … for messages.
+std::string describe_status(int status);
+
+/// A gnuplot single-quoted string literal: backslashes and backquotes are literal inside single
+/// quotes (no command substitution), a ' is doubled, control characters become spaces (a
+/// newline would end the command).
+std::string gnuplot_quote(std::string_view text);
+
+/// Renders one figure: runs gnuplot on `script` in the directory of `out_file`. The script must
+/// `set output outfile` (the variable is defined to a unique temporary name) and refer to its
+/// data files by names relative to that directory. On success the temporary is renamed to
+/// `out_file` and "" is returned; otherwise nothing is left and the reason (exit status and the
+/// start of gnuplot's messages) is returned. Returns a reason too when gnuplot is not installed.
+std::string render_gnuplot(const std::filesystem::path& out_file, std::string_view script);
+
+}  // namespace core

@@ -1,0 +1,573 @@
+// tests/hostile_input_test.cpp — the hostile-input and fault sweep, kept as a table (issue 10).
+//
+// Each row runs one built executable ($QSFV_BUILD_DIR/{verify,domain,gain_opt,report}) in a
+// fresh directory with a deadline (a hang is a failure) and asserts: the exit code, a fragment
+// of stderr, and that nothing is left in --out (no result, no temporary). Rows cover the defects
+// of the sweep (numbered as in the issue) and the inputs that were already handled.
+// Beside the table: no-shell paths (', ;, $(), spaces), a full disk (a small tmpfs when the
+// machine lets us mount one, else a file-size limit: the test prints which ran), concurrent
+// writers, SIGTERM/SIGINT while temporaries exist, and tampered run files given to `report`.
+#include "core/files.hpp"
+#include "verify/h5io.hpp"
+
+#include <H5Cpp.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <signal.h>
+#include <sys/mount.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string build_dir() {
+  const char* b = std::getenv("QSFV_BUILD_DIR");
+  return b ? b : "build";
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+json shipped(const std::string& model, const std::string& name) {
+  return json::parse(slurp(std::string(QSFV_SOURCE_DIR) + "/verify/scenarios/" + model + "/" + name + ".json"));
+}
+
+/// A short car scenario that runs in milliseconds (the thesis circle, 2 s).
+json short_car() {
+  json j = shipped("car", "thesis-circle");
+  j["name"] = "cshort";
+  j["duration"] = 2;
+  return j;
+}
+
+struct Result {
+  int code = -1;        ///< exit status, or 128 + signal
+  bool timed_out = false;
+  std::string out, err;
+};
+
+/// Runs build/<job> with `args` in `cwd`; kills it after `timeout_s`. `fsize` > 0 sets
+/// RLIMIT_FSIZE in the child (SIGXFSZ ignored, so writes past it fail with EFBIG).
+Result run(const std::string& job, const std::vector<std::string>& args, const fs::path& cwd, double timeout_s = 120,
+           long fsize = 0) {
+  const fs::path out = cwd / (".stdout." + job), err = cwd / (".stderr." + job);
+  const std::string exe = fs::absolute(fs::path(build_dir()) / job).string();
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    if (::chdir(cwd.c_str()) != 0) ::_exit(126);
+    if (!std::freopen(out.c_str(), "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) ::_exit(126);
+    if (fsize > 0) {
+      ::signal(SIGXFSZ, SIG_IGN);
+      rlimit rl{static_cast<rlim_t>(fsize), static_cast<rlim_t>(fsize)};
+      ::setrlimit(RLIMIT_FSIZE, &rl);
+    }
+    std::vector<std::string> a = {exe};
+    a.insert(a.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (auto& s : a) argv.push_back(s.data());
+    argv.push_back(nullptr);
+    ::execv(exe.c_str(), argv.data());
+    ::_exit(127);
+  }
+  Result r;
+  const auto t0 = std::chrono::steady_clock::now();
+  int status = 0;
+  for (;;) {
+    const pid_t w = ::waitpid(pid, &status, WNOHANG);
+    if (w == pid) break;
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > timeout_s) {
+      ::kill(pid, SIGKILL);
+      ::waitpid(pid, &status, 0);
+      r.timed_out = true;
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.out = slurp(out);
+  r.err = slurp(err);
+  fs::remove(out);
+  fs::remove(err);
+  return r;
+}
+
+/// Every entry below `dir` (recursively), as relative paths; empty if `dir` does not exist.
+std::vector<std::string> entries(const fs::path& dir) {
+  std::vector<std::string> v;
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) return v;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) v.push_back(fs::relative(e.path(), dir).string());
+  std::sort(v.begin(), v.end());
+  return v;
+}
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += x + " ";
+  return s;
+}
+
+/// A fresh directory per test.
+class Sandbox {
+ public:
+  Sandbox() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    std::string n = std::string(info->test_suite_name()) + "_" + info->name();
+    for (char& c : n)
+      if (c == '/') c = '_';
+    path_ = fs::temp_directory_path() / ("qsfv_hostile_" + n + "_" + std::to_string(::getpid()));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~Sandbox() {
+    std::error_code ec;
+    fs::permissions(path_, fs::perms::owner_all, fs::perm_options::add, ec);
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+  fs::path write(const std::string& name, const std::string& text) const {
+    const fs::path p = path_ / name;
+    fs::create_directories(p.parent_path());
+    std::ofstream(p) << text;
+    return p;
+  }
+  fs::path write(const std::string& name, const json& j) const { return write(name, j.dump(2)); }
+
+ private:
+  fs::path path_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// The table.
+
+struct Row {
+  const char* name;      ///< test name (and the issue item it covers)
+  const char* job;       ///< verify | domain | gain_opt | report
+  std::vector<std::string> args;  ///< {S} = the sandbox, {OUT} = {S}/out
+  std::vector<std::pair<std::string, std::string>> files;  ///< created in {S}; content "@FIFO", "@DIR"
+  int code;              ///< expected exit status
+  const char* fragment;  ///< expected in stderr
+  const char* absent = nullptr;  ///< must not be in stderr
+};
+
+std::string expand(std::string s, const fs::path& sandbox) {
+  for (const auto& [key, val] : {std::pair<std::string, std::string>{"{OUT}", (sandbox / "out").string()},
+                                 std::pair<std::string, std::string>{"{S}", sandbox.string()}}) {
+    for (std::size_t i = s.find(key); i != std::string::npos; i = s.find(key, i + val.size())) s.replace(i, key.size(), val);
+  }
+  return s;
+}
+
+std::string scenario_with(const std::string& field, const json& value) {
+  json j = short_car();
+  j[field] = value;
+  return j.dump(2);
+}
+
+std::string gains(const json& poles) { return json{{"format", "qsfv-gains/1"}, {"model", "car"}, {"poles", poles}}.dump(); }
+
+std::vector<Row> rows() {
+  const std::string car = short_car().dump(2);
+  json thr = short_car();
+  thr["thresholds"] = {{"cos_phi", -1e9}};
+  json lim = short_car();
+  lim["limits"] = {{"tracking", -1.0}};
+  json limu = short_car();
+  limu["limits"] = {{"frobnicate", 1.0}};
+  json other = short_car();
+  other["x0"] = {0.4, 0.5, 0.0, 0.0};
+  const std::string overflow = "{\"format\": \"qsfv-scenario/1\", \"name\": \"x\", \"model\": \"car\", \"duration\": 1e999}";
+  return {
+      // 5. Bounded sample count; no false "completed".
+      {"duration_1e300", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
+       {{"s.json", scenario_with("duration", 1e300)}}, 2, "field 'duration'"},
+      {"sample_rate_1e-300", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
+       {{"s.json", scenario_with("sample_rate", 1e-300)}}, 2, "field 'sample_rate'"},
+      {"sample_rate_1e12", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
+       {{"s.json", scenario_with("sample_rate", 1e12)}}, 2, "must be between 1 and 200000"},
+      // 6. NaN and ranges of numeric options.
+      {"rtol_nan", "verify", {"--model", "car", "--rtol", "nan", "--out", "{OUT}"}, {}, 2, "'nan' is not finite"},
+      {"atol_nan", "verify", {"--model", "car", "--atol", "nan", "--out", "{OUT}"}, {}, 2, "'nan' is not finite"},
+      {"rtol_negative", "verify", {"--model", "car", "--rtol", "-1e-8", "--out", "{OUT}"}, {}, 2, "outside (0, 0.1]"},
+      {"domain_near_nan", "domain", {"--model", "car", "--out", "{OUT}", "slice", "--near", "nan"}, {}, 2, "not finite"},
+      {"domain_near_negative", "domain", {"--model", "car", "--out", "{OUT}", "slice", "--near", "-1"}, {}, 2, "outside"},
+      {"domain_on_tol_nan", "domain", {"--model", "car", "--out", "{OUT}", "check", "--on-tol", "nan"}, {}, 2, "not finite"},
+      {"domain_threads_0", "domain", {"--model", "car", "--threads", "0", "--out", "{OUT}", "slice"}, {}, 2, "outside [1, 1024]"},
+      {"gain_opt_global_fraction_nan", "gain_opt", {"--model", "car", "--global-fraction", "nan", "--out", "{OUT}"}, {}, 2,
+       "not finite"},
+      {"gain_opt_max_evals_0", "gain_opt", {"--model", "car", "--max-evals", "0", "--out", "{OUT}"}, {}, 2, "outside"},
+      // 7. JSON overflow, unsafe names, unusable --out (checked before any work).
+      {"json_number_overflow", "verify", {"--model", "car", "--scenario", "{S}/o.json", "--out", "{OUT}"},
+       {{"o.json", overflow}}, 2, "o.json: unusable JSON"},
+      {"objective_number_overflow", "gain_opt", {"--model", "car", "--objective", "{S}/obj.json", "--out", "{OUT}"},
+       {{"obj.json", "{\"weights\": {\"ise\": 1e400}}"}}, 2, "obj.json: unusable JSON"},
+      {"name_with_slash", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
+       {{"s.json", scenario_with("name", "../escape")}}, 2, "field 'name'"},
+      {"name_dotdot", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
+       {{"s.json", scenario_with("name", "..")}}, 2, "not a safe file name"},
+      {"name_300_chars", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
+       {{"s.json", scenario_with("name", std::string(300, 'a'))}}, 2, "not a safe file name"},
+      {"out_is_a_file", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{S}/afile"},
+       {{"s.json", car}, {"afile", "x"}}, 2, "--out"},
+      {"out_under_proc", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "/proc/qsfv-out"},
+       {{"s.json", car}}, 2, "--out '/proc/qsfv-out'"},
+      {"out_dev_full", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "/dev/full"},
+       {{"s.json", car}}, 2, "exists and is not a directory"},
+      {"out_read_only_fs", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "/sys/qsfv-out"},
+       {{"s.json", car}}, 2, "--out '/sys/qsfv-out'"},
+      {"out_empty", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", ""}, {{"s.json", car}}, 2,
+       "must not be empty"},
+      {"domain_out_is_a_file", "domain", {"--model", "car", "--out", "{S}/afile", "slice", "--resolution", "4"},
+       {{"afile", "x"}}, 2, "--out"},
+      {"gain_opt_out_is_a_file", "gain_opt", {"--model", "car", "--max-evals", "2", "--out", "{S}/afile"},
+       {{"afile", "x"}}, 2, "--out"},
+      // 8. --gains errors are blamed on the gains file.
+      {"gains_wrong_chain_sizes", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--gains", "{S}/g.json", "--out", "{OUT}"},
+       {{"s.json", car}, {"g.json", gains({{-1.0, -1.0}, {-1.0}})}}, 2, "g.json: poles[0]"},
+      {"gains_unpaired_complex", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--gains", "{S}/g.json", "--out", "{OUT}"},
+       {{"s.json", car}, {"g.json", gains({{-1.0}, {json{-1.0, 1.0}, -1.0, -1.0}})}}, 2, "g.json: poles[1]"},
+      {"gains_huge_pole", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--gains", "{S}/g.json", "--out", "{OUT}"},
+       {{"s.json", car}, {"g.json", gains({{-1e300}, {-1.0, -1.0, -1.0}})}}, 2, "g.json: field 'poles[0][0]'"},
+      // 9. Thresholds and limits.
+      {"threshold_negative", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
+       {{"s.json", thr.dump()}}, 2, "field 'thresholds.cos_phi'"},
+      {"limit_negative", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
+       {{"s.json", lim.dump()}}, 2, "field 'limits.tracking'"},
+      {"limit_unknown", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
+       {{"s.json", limu.dump()}}, 2, "unknown limit"},
+      // 10. Messages that say what is wrong.
+      {"rtol_not_a_number", "verify", {"--model", "car", "--rtol", "abc", "--out", "{OUT}"}, {}, 2, "'abc' is not a number",
+       "17976931348623157"},
+      {"scenario_is_a_directory", "verify", {"--model", "car", "--scenario", "{S}/d.json", "--out", "{OUT}"},
+       {{"d.json", "@DIR"}}, 2, "d.json: is a directory, not a file"},
+      {"param_1e300", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--param", "l=1e300", "--out", "{OUT}"},
+       {{"s.json", car}}, 2, "car parameter l (wheelbase [m]) must be finite and in (0, 1000], got 1e+300"},
+      // 11. Unbounded allocation, blocking reads.
+      {"resolution_100000", "domain", {"--model", "car", "--out", "{OUT}", "slice", "--resolution", "100000"}, {}, 2,
+       "outside [2, 2000]"},
+      {"scenario_is_a_fifo", "verify", {"--model", "car", "--scenario", "{S}/f.json", "--out", "{OUT}"},
+       {{"f.json", "@FIFO"}}, 2, "not a regular file"},
+      // 12. Duplicates are errors.
+      {"two_scenarios_one_name", "verify",
+       {"--model", "car", "--scenario", "{S}/a.json", "--scenario", "{S}/b.json", "--out", "{OUT}"},
+       {{"a.json", car}, {"b.json", other.dump()}}, 2, "is also the name of"},
+      {"param_twice", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--param", "l=2", "--param", "l=3", "--out", "{OUT}"},
+       {{"s.json", car}}, 2, "--param l is given twice"},
+      {"param_nan", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--param", "l=nan", "--out", "{OUT}"},
+       {{"s.json", car}}, 2, "is not finite"},
+      // Already handled before the sweep (kept so that they stay handled).
+      {"unknown_model", "verify", {"--model", "boat", "--out", "{OUT}"}, {}, 2, "--model"},
+      {"malformed_json", "verify", {"--model", "car", "--scenario", "{S}/m.json", "--out", "{OUT}"},
+       {{"m.json", "{\"name\": \"x\",,}"}}, 2, "m.json: malformed JSON"},
+      {"missing_scenario_file", "verify", {"--model", "car", "--scenario", "{S}/none.json", "--out", "{OUT}"}, {}, 2,
+       "none.json: cannot open file"},
+      {"unknown_param", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--param", "zz=1", "--out", "{OUT}"},
+       {{"s.json", car}}, 2, "unknown car parameter 'zz'"},
+      {"car_has_no_load_output", "verify", {"--model", "car", "--output", "load", "--out", "{OUT}"}, {}, 2,
+       "the car has one flat output"},
+      {"report_missing_file", "report", {"{S}/none.h5", "--out", "{OUT}"}, {}, 2, "none.h5"},
+      {"report_not_hdf5", "report", {"{S}/t.h5", "--out", "{OUT}"}, {{"t.h5", "not HDF5"}}, 2, "t.h5"},
+  };
+}
+
+void PrintTo(const Row& r, std::ostream* os) { *os << r.name; }
+
+class Hostile : public ::testing::TestWithParam<Row> {};
+
+TEST_P(Hostile, ExitCodeMessageAndNothingLeft) {
+  const Row& row = GetParam();
+  const Sandbox sb;
+  for (const auto& [name, content] : row.files) {
+    const fs::path p = sb.path() / name;
+    if (content == "@FIFO")
+      ASSERT_EQ(::mkfifo(p.c_str(), 0644), 0);
+    else if (content == "@DIR")
+      fs::create_directories(p);
+    else
+      sb.write(name, content);
+  }
+  std::vector<std::string> args;
+  for (const auto& a : row.args) args.push_back(expand(a, sb.path()));
+  const Result r = run(row.job, args, sb.path(), 60);
+  EXPECT_FALSE(r.timed_out) << "hung";
+  EXPECT_EQ(r.code, row.code) << "stderr: " << r.err;
+  EXPECT_NE(r.err.find(expand(row.fragment, sb.path())), std::string::npos)
+      << "expected '" << row.fragment << "' in stderr: " << r.err;
+  if (row.absent) {
+    EXPECT_EQ(r.err.find(row.absent), std::string::npos) << r.err;
+  }
+  EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+  EXPECT_TRUE(entries(sb.path() / "out").empty()) << "left in --out: " << joined(entries(sb.path() / "out"));
+}
+
+INSTANTIATE_TEST_SUITE_P(Sweep, Hostile, ::testing::ValuesIn(rows()),
+                         [](const ::testing::TestParamInfo<Row>& i) {
+                           std::string n = i.param.name;
+                           for (char& c : n)
+                             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+                           return n;
+                         });
+
+// ---------------------------------------------------------------------------------------------
+// 1. No shell: a path with ', ;, $() and spaces is used as a path and runs nothing.
+
+TEST(NoShell, HostilePathRunsNothing) {
+  const Sandbox sb;
+  const std::string weird = "out/inj'; touch PWNED; echo '$(touch PWNED2) `touch PWNED3` x";
+  const Result r = run("domain", {"--model", "car", "--out", weird, "slice", "--resolution", "10"}, sb.path(), 120);
+  EXPECT_EQ(r.code, 0) << r.err;
+  for (const char* f : {"PWNED", "PWNED2", "PWNED3"}) {
+    EXPECT_FALSE(fs::exists(sb.path() / f)) << f << " was created: a shell ran";
+    EXPECT_FALSE(fs::exists(sb.path() / "out" / f)) << f << " was created: a shell ran";
+  }
+  const fs::path dir = sb.path() / weird;
+  EXPECT_TRUE(fs::exists(dir / "car-slice-theta-delta1.png")) << joined(entries(dir)) << r.err;  // gnuplot did draw
+  EXPECT_TRUE(fs::exists(dir / "car-slice-theta-delta1.h5"));
+  for (const auto& e : entries(dir)) EXPECT_EQ(e.find(".tmp"), std::string::npos) << e;
+
+  // gain_opt's convergence plot and report's figures go through the same path handling.
+  const fs::path s = sb.write("s.json", short_car());
+  const Result g = run("gain_opt", {"--model", "car", "--scenario", s.string(), "--max-evals", "3", "--out", weird, "--quiet"},
+                       sb.path(), 120);
+  EXPECT_LE(g.code, 1) << g.err;
+  EXPECT_TRUE(fs::exists(dir / "car-convergence.png")) << joined(entries(dir)) << g.err;
+  const Result v = run("verify", {"--model", "car", "--scenario", s.string(), "--out", weird, "--quiet"}, sb.path(), 60);
+  EXPECT_LE(v.code, 1) << v.err;
+  const Result rep = run("report", {(dir / "car-cshort.h5").string(), "--out", weird + "/rep"}, sb.path(), 120);
+  EXPECT_EQ(rep.code, 0) << rep.err;
+  EXPECT_TRUE(fs::exists(dir / "rep" / "index.md")) << rep.err;
+  for (const char* f : {"PWNED", "PWNED2", "PWNED3"}) EXPECT_FALSE(fs::exists(sb.path() / f)) << f;
+}
+
+// ---------------------------------------------------------------------------------------------
+// 2, 3, 14. A full disk: a clear error (exit 4), nothing left — no temporary, no empty JSON.
+
+/// Mounts a 64 KiB tmpfs at `dir` if the machine allows it.
+bool mount_small_tmpfs(const fs::path& dir) {
+  fs::create_directories(dir);
+  return ::mount("tmpfs", dir.c_str(), "tmpfs", 0, "size=64k") == 0;
+}
+
+TEST(FullDisk, VerifyDomainGainOptFailCleanly) {
+  const Sandbox sb;
+  const fs::path s = sb.write("s.json", short_car());
+  const fs::path disk = sb.path() / "disk";
+  const bool tmpfs = mount_small_tmpfs(disk);
+  // Where mounting is allowed, fill the 64 KiB tmpfs up to its last 4 KiB page; elsewhere a
+  // file-size limit of 4 KiB makes every larger write fail with EFBIG, which exercises the same
+  // paths as ENOSPC (every write checked, temporaries removed, exit 4).
+  if (tmpfs) {
+    std::ofstream filler(disk / "filler", std::ios::binary);
+    filler << std::string(60 * 1024, 'x');
+  }
+  const long fsize = tmpfs ? 0 : 4096;
+  std::cout << "[ full disk ] " << (tmpfs ? "64 KiB tmpfs, 4 KiB free" : "RLIMIT_FSIZE = 4 KiB (no mount permission)") << "\n";
+  struct Case {
+    const char* job;
+    std::vector<std::string> args;
+  };
+  auto out = [&](const char* job) { return (disk / job).string(); };
+  const std::vector<Case> cases = {
+      {"verify", {"--model", "car", "--scenario", s.string(), "--out", out("verify")}},
+      {"domain", {"--model", "car", "--out", out("domain"), "slice", "--resolution", "150"}},
+      {"gain_opt", {"--model", "car", "--scenario", s.string(), "--max-evals", "2", "--out", out("gain_opt"), "--quiet"}},
+  };
+  for (const auto& c : cases) {
+    const Result r = run(c.job, c.args, sb.path(), 120, fsize);
+    EXPECT_EQ(r.code, 4) << c.job << ": " << r.err;
+    EXPECT_NE(r.err.find("cannot write"), std::string::npos) << c.job << ": " << r.err;
+    EXPECT_TRUE(entries(out(c.job)).empty()) << c.job << " left: " << joined(entries(out(c.job)));
+  }
+  if (tmpfs) ::umount(disk.c_str());
+}
+
+// ---------------------------------------------------------------------------------------------
+// 4. Concurrent writers of the same files: every final file is complete.
+
+TEST(Concurrency, TwoWritersLeaveCompleteFiles) {
+  const Sandbox sb;
+  const fs::path s = sb.write("s.json", short_car());
+  const fs::path out = sb.path() / "out";
+  const std::string exe = fs::absolute(fs::path(build_dir()) / "verify").string();
+  for (int trial = 0; trial < 6; ++trial) {
+    std::vector<std::thread> th;
+    std::vector<Result> res(2);
+    for (int k = 0; k < 2; ++k)
+      th.emplace_back([&, k] {
+        std::string wname = "w";
+        wname.append(std::to_string(k));
+        const fs::path cwd = sb.path() / wname;
+        fs::create_directories(cwd);
+        res[static_cast<std::size_t>(k)] = run("verify", {"--model", "car", "--scenario", s.string(), "--out", out.string(), "--quiet"}, cwd, 60);
+      });
+    for (auto& t : th) t.join();
+    for (const auto& r : res) EXPECT_EQ(r.code, 1) << r.err;  // the thesis circle fails tracking by design
+    EXPECT_EQ(entries(out), (std::vector<std::string>{"car-cshort.h5", "car-cshort.json"})) << joined(entries(out));
+    verify::h5::Reader h((out / "car-cshort.h5").string());
+    EXPECT_EQ(h.attr_string("/", "format"), "qsfv-run/1");
+    EXPECT_EQ(h.dataset("/t").shape.at(0), 21u);
+    EXPECT_EQ(json::parse(slurp(out / "car-cshort.json"))["format"], "qsfv-summary/1");
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 14. Signals: SIGTERM/SIGINT remove the temporaries still held, and the process dies with the
+// signal (the handler is the one every job installs).
+
+TEST(Signals, TemporariesAreRemovedOnSigtermAndSigint) {
+  const Sandbox sb;
+  for (int sig : {SIGTERM, SIGINT}) {
+    std::string tname = "r";
+    tname.append(std::to_string(sig)).append(".h5");
+    const fs::path target = sb.path() / tname;
+    int pipefd[2];
+    ASSERT_EQ(::pipe(pipefd), 0);
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      core::install_signal_cleanup();
+      core::TempPath tmp(target);
+      std::ofstream(tmp.path()) << "half a file";
+      const std::string p = tmp.path().string();
+      (void)!::write(pipefd[1], p.c_str(), p.size());
+      ::close(pipefd[1]);
+      for (;;) ::pause();
+    }
+    ::close(pipefd[1]);
+    char buf[4096] = {};
+    const ssize_t n = ::read(pipefd[0], buf, sizeof buf - 1);
+    ::close(pipefd[0]);
+    ASSERT_GT(n, 0);
+    const fs::path tmp(std::string(buf, static_cast<std::size_t>(n)));
+    EXPECT_TRUE(fs::exists(tmp));
+    EXPECT_EQ(tmp.filename().string().rfind(".r", 0), 0u) << tmp;  // hidden, beside the target
+    ::kill(pid, sig);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == sig);
+    EXPECT_FALSE(fs::exists(tmp)) << "temporary left after signal " << sig;
+    EXPECT_FALSE(fs::exists(target));
+  }
+}
+
+TEST(Signals, SigtermDuringRunsLeavesNoTemporary) {
+  const Sandbox sb;
+  json j = shipped("sls", "figure8");
+  j["name"] = "f8";
+  j["duration"] = 4;
+  const fs::path s = sb.write("s.json", j);
+  const fs::path out = sb.path() / "out";
+  const std::string exe = fs::absolute(fs::path(build_dir()) / "verify").string();
+  for (int delay_ms : {50, 200, 400, 800}) {
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      if (!std::freopen("/dev/null", "w", stdout) || !std::freopen("/dev/null", "w", stderr)) ::_exit(126);
+      ::execl(exe.c_str(), exe.c_str(), "--model", "sls", "--scenario", s.c_str(), "--out", out.c_str(), "--quiet",
+              static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+    ::kill(pid, SIGTERM);
+    int status = 0;
+    ::waitpid(pid, &status, 0);
+    for (const auto& e : entries(out)) {
+      EXPECT_EQ(e.find(".tmp"), std::string::npos) << "after " << delay_ms << " ms: " << e;
+      if (e == "sls-f8.h5") {
+        EXPECT_EQ(verify::h5::Reader((out / e).string()).attr_string("/", "format"), "qsfv-run/1");
+      }
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// 13. Readers validate shapes and finiteness; 14. a failed report leaves no figure folders.
+
+/// A car run file in `dir` (the short thesis circle).
+fs::path make_run(const Sandbox& sb) {
+  const fs::path s = sb.write("s.json", short_car());
+  const Result r = run("verify", {"--model", "car", "--scenario", s.string(), "--out", (sb.path() / "runs").string(), "--quiet"},
+                       sb.path(), 60);
+  EXPECT_EQ(r.code, 1) << r.err;
+  return sb.path() / "runs" / "car-cshort.h5";
+}
+
+/// Replaces dataset `name` of an HDF5 file by a rows × cols matrix filled with `value`.
+void replace_dataset(const fs::path& file, const std::string& name, hsize_t rows, hsize_t cols, double value) {
+  H5::H5File f(file.string(), H5F_ACC_RDWR);
+  f.unlink(name);
+  const hsize_t dims[2] = {rows, cols};
+  H5::DataSpace space(cols == 0 ? 1 : 2, dims);
+  H5::DataSet ds = f.createDataSet(name, H5::PredType::IEEE_F64LE, space);
+  std::vector<double> v(static_cast<std::size_t>(rows * (cols == 0 ? 1 : cols)), value);
+  ds.write(v.data(), H5::PredType::NATIVE_DOUBLE);
+}
+
+TEST(TamperedRunFile, WrongColumnCountIsRefused) {
+  const Sandbox sb;
+  const fs::path run_file = make_run(sb);
+  replace_dataset(run_file, "/x", 21, 3, 0.0);  // the car has 4 states
+  const Result r = run("report", {run_file.string(), "--out", (sb.path() / "out").string()}, sb.path(), 60);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("'/x'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("21 x 4"), std::string::npos) << r.err;
+  EXPECT_TRUE(entries(sb.path() / "out").empty()) << joined(entries(sb.path() / "out"));
+}
+
+TEST(TamperedRunFile, NonFiniteMarginsAreRefused) {
+  const Sandbox sb;
+  const fs::path run_file = make_run(sb);
+  replace_dataset(run_file, "/margins/cos_phi", 21, 0, std::nan(""));
+  const Result r = run("report", {run_file.string(), "--out", (sb.path() / "out").string()}, sb.path(), 60);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("/margins/cos_phi"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("not finite"), std::string::npos) << r.err;
+  EXPECT_TRUE(entries(sb.path() / "out").empty()) << joined(entries(sb.path() / "out"));
+}
+
+TEST(FailedReport, GnuplotFailureLeavesNoFigureFolder) {
+  const Sandbox sb;
+  const fs::path run_file = make_run(sb);
+  const Result r = run("report", {run_file.string(), "--out", (sb.path() / "out").string(), "--gnuplot", "/bin/false"},
+                       sb.path(), 60);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("gnuplot failed"), std::string::npos) << r.err;
+  EXPECT_TRUE(entries(sb.path() / "out").empty()) << joined(entries(sb.path() / "out"));
+}
+
+// A run whose time is bounded still completes only when it reaches its final time: the
+// "completed" check compares the time actually reached (5; and the final time is a sample).
+TEST(Completed, FinalTimeIsAlwaysASample) {
+  const Sandbox sb;
+  json j = short_car();
+  j["duration"] = 0.5;
+  j["sample_rate"] = 3;
+  const fs::path s = sb.write("s.json", j);
+  const Result r = run("verify", {"--model", "car", "--scenario", s.string(), "--out", (sb.path() / "out").string(), "--quiet"},
+                       sb.path(), 60);
+  ASSERT_LE(r.code, 1) << r.err;
+  const json sum = json::parse(r.out)[0];
+  EXPECT_DOUBLE_EQ(sum["t_end"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(sum["checks"]["completed"]["value"].get<double>(), 0.5);
+  EXPECT_TRUE(sum["checks"]["completed"]["pass"].get<bool>());
+  verify::h5::Reader h((sb.path() / "out" / "car-cshort.h5").string());
+  EXPECT_EQ(h.dataset("/t").data, (std::vector<double>{0.0, 1.0 / 3.0, 0.5}));
+}
+
+}  // namespace
