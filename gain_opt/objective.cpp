@@ -452,7 +452,9 @@ std::vector<std::vector<RunMetrics>> GainProblem::run_all(const std::optional<Po
     RunMetrics& M = out[s][p];
     try {
       verify::RunOptions opt;
-      opt.poles = poles;
+      // emplace, not optional assignment: GCC 12 at -O2 -g (RelWithDebInfo, the sanitizer
+      // build) reports a false -Wmaybe-uninitialized inside the optional's copy-assignment.
+      if (poles) opt.poles.emplace(*poles);
       opt.params = plants_[p].params;
       if (!plants_[p].matched)
         for (const auto& [k, v] : plants_[p].params) opt.controller_params[k] = nominal_param(scenarios_[s], k);

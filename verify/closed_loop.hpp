@@ -14,10 +14,16 @@
 #include "verify/plant_checks.hpp"
 #include "verify/scenario.hpp"
 
+#include <Eigen/SVD>
+
+#include <array>
 #include <memory>
 #include <vector>
 
 namespace verify {
+
+/// Upper bound on a model's indicator count (buffers on the stack in the root functions).
+inline constexpr std::size_t kMaxIndicators = 16;
 
 /// u_cmd = controller(t, x). Must not allocate in compute().
 template <int n, int m>
@@ -71,7 +77,27 @@ class QsfController : public Controller<Model::n, Model::m> {
   const typename Evaluator::Result& last() const { return last_; }
   const Evaluator& evaluator() const { return ev_; }
 
+  /// Fixes the scaling of σ_rel (PlantChecks kSigmaRelDescription) from the evaluation at the
+  /// start of the run: S = diag(1/‖row i of D°‖), σ_ref = σ_min(S D°).
+  void calibrate_sigma(const typename Evaluator::Result& r0) {
+    for (int i = 0; i < Model::m; ++i) {
+      const double nr = r0.D.row(i).norm();
+      row_scale_(i) = nr > 0 ? 1.0 / nr : 1.0;
+    }
+    sigma_ref_ = 1.0;
+    sigma_ref_ = sigma_rel(r0);
+    if (!(sigma_ref_ > 0)) sigma_ref_ = 1.0;
+  }
+  /// σ_min(S D°) / σ_ref for an evaluation (fixed-size SVD: no allocation).
+  double sigma_rel(const typename Evaluator::Result& r) const {
+    const Eigen::Matrix<double, Model::m, Model::m> SD = row_scale_.asDiagonal() * r.D;
+    const Eigen::JacobiSVD<Eigen::Matrix<double, Model::m, Model::m>> svd(SD);
+    return svd.singularValues()(Model::m - 1) / sigma_ref_;
+  }
+
  private:
+  Eigen::Matrix<double, Model::m, 1> row_scale_ = Eigen::Matrix<double, Model::m, 1>::Ones();
+  double sigma_ref_ = 1.0;
   const Evaluator& ev_;
   std::vector<ReferenceSignal> ref_;
   typename Evaluator::Result last_;
@@ -94,7 +120,9 @@ class ClosedLoopSystem : public OdeSystem {
 
   ClosedLoopSystem(const Model& plant, QsfController<Model, N>& ctrl, Actuator<m>& act,
                    std::vector<IndicatorSpec> indicators)
-      : plant_(plant), ctrl_(ctrl), act_(act), ind_(std::move(indicators)) {}
+      : plant_(plant), ctrl_(ctrl), act_(act), ind_(std::move(indicators)) {
+    if (ind_.size() > kMaxIndicators) throw std::invalid_argument("ClosedLoopSystem: more than kMaxIndicators indicators");
+  }
 
   int dim() const override { return n + 1; }
   int num_roots() const override { return static_cast<int>(ind_.size() + 2 * kAbs); }
@@ -125,8 +153,8 @@ class ClosedLoopSystem : public OdeSystem {
     VecM ucmd, u;
     ctrl_.compute(t, x, ucmd);
     act_.apply(t, ucmd, u);
-    double vals[16] = {};
-    Checks::indicator_values(plant_, x, u, ctrl_.last().sigma_min, vals);
+    std::array<double, kMaxIndicators> vals{};
+    Checks::indicator_values(plant_, x, u, ctrl_.sigma_rel(ctrl_.last()), vals.data());
     for (std::size_t i = 0; i < ind_.size(); ++i) g[i] = vals[i] - ind_[i].threshold;
     double s[kAbs > 0 ? kAbs : 1] = {};
     Checks::abs_indicator_signed(plant_, x, u, s);

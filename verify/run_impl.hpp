@@ -91,6 +91,7 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
       if (ind.name == k) ind.threshold = v, found = true;
     if (!found) throw InputError(sc.source + ": thresholds." + k + ": unknown indicator");
   }
+  static_assert(kMaxIndicators >= 8, "indicator buffers too small for the shipped models");
   ClosedLoopSystem<Model, N> sys(plant, ctrl, actuator, run.indicators);
 
   // Initial state.
@@ -104,9 +105,10 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
     } catch (const qsf::QsfError& e) {
       throw InputError(sc.source + ": x0: the QSF cannot be evaluated at the initial state: " + e.what());
     }
-    double vals[16] = {};
+    ctrl.calibrate_sigma(r0);
+    std::array<double, kMaxIndicators> vals{};
     Eigen::Matrix<double, m, 1> u0 = r0.u;
-    Checks::indicator_values(plant, x0, u0, r0.sigma_min, vals);
+    Checks::indicator_values(plant, x0, u0, ctrl.sigma_rel(r0), vals.data());
     for (std::size_t i = 0; i < run.indicators.size(); ++i)
       if (!(vals[i] > run.indicators[i].threshold))
         throw InputError(sc.source + ": x0: indicator " + run.indicators[i].name + " = " + std::to_string(vals[i]) +
@@ -147,8 +149,8 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
     for (int i = 0; i < nz; ++i) zs.push_back(r.z(i));
     const Eigen::Vector4d rc = Checks::rotor_commands(r.u);
     for (int i = 0; i < 4; ++i) rot.push_back(rc(i));
-    double vals[16] = {};
-    Checks::indicator_values(plant, x, r.u, r.sigma_min, vals);
+    std::array<double, kMaxIndicators> vals{};
+    Checks::indicator_values(plant, x, r.u, ctrl.sigma_rel(r), vals.data());
     for (std::size_t i = 0; i < run.indicators.size(); ++i) margins[run.indicators[i].name].push_back(vals[i]);
     E.push_back(Checks::energy(plant, x) - E0);
     W.push_back(yv[n]);
