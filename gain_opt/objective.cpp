@@ -135,7 +135,7 @@ double margin_constraint(double r) {
 std::vector<ChainSpec> default_chain_specs(const std::string& model, const std::vector<int>& orders) {
   std::vector<ChainSpec> v(orders.size());
   if (model == "car") {
-    // y1's pole: |λ1|·0.5 < 1/300 keeps δ1 = ẏ1 away from 0 (MODEL-NOTES); the bound lets the
+    // y1's pole: |λ1|·0.5 < 1/300 keeps δ1 = ẏ1 away from 0 (docs/MODEL-NOTES.md); the bound lets the
     // optimizer find that limit rather than building it in.
     if (!v.empty()) v[0].lambda_min = 1e-4, v[0].lambda_max = 0.02;
     for (std::size_t i = 1; i < v.size(); ++i) v[i].lambda_min = 1e-3, v[i].lambda_max = 0.2;

@@ -1,4 +1,4 @@
-// models/model_base.hpp — what every plant model offers (DESIGN.md, decision 1).
+// models/model_base.hpp — what every plant model offers (README "Adding a model").
 //
 // A model is an immutable struct with its parameters and templated members over the scalar
 // type T (double, qsf::Jet<double,N>, nested jets):

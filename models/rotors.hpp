@@ -4,7 +4,7 @@
 // τ = [τ1, τ2, τ3] [N m]. A quadrotor realizes them through four squared rotor speeds. This
 // header holds that mapping with the thesis numbers, so that input realizability (does the
 // commanded [ū, τ] fit the rotors' range?) can be checked rather than assumed: at hover the SLS
-// needs ū = (m_Q + m_L + m_C) g ≈ 17.76 N of the 20 N full-throttle thrust (MODEL-NOTES).
+// needs ū = (m_Q + m_L + m_C) g ≈ 17.76 N of the 20 N full-throttle thrust (docs/MODEL-NOTES.md).
 //
 // ---- Rotor geometry and signs (3.17), (7.1) ---------------------------------------------------
 // Body frame FRD (x forward, y right, z down; the body frame of the NED model in sls.hpp). Each

@@ -1,6 +1,6 @@
 // models/sls.hpp — multirotor slung-load system (thesis ch. 3), derived from first principles.
 //
-// Setting (MODEL-NOTES): NED frame, n3 points down, gravity +g n3. A drone (point mass m_Q at
+// Setting (docs/MODEL-NOTES.md): NED frame, n3 points down, gravity +g n3. A drone (point mass m_Q at
 // p_Q, attitude R = R3(ψ)R2(θ)R1(φ), body rates ω, inertia J = diag(J1,J2,J3)) carries a thin
 // rigid rod (mass m_C, length L, inertia m_C L²/12 about its centre) pivoting at its centre of
 // mass; a point load m_L sits at the rod's tip:
@@ -25,7 +25,7 @@
 //
 // Outputs: the centre of oscillation P = p_Q + ℓ* q, ℓ* = S2/S1 = L (m_L + m_C/3)/(m_L + m_C/2),
 // with ψ (default; (P̈ − g n3) ∥ q exactly, so the QSF fully linearizes), or the load point
-// p_L with ψ (flat only when m_C = 0; MODEL-NOTES).
+// p_L with ψ (flat only when m_C = 0; docs/MODEL-NOTES.md).
 #pragma once
 
 #include "models/model_base.hpp"
@@ -103,9 +103,9 @@ struct SlungLoad {
   double total_mass() const { return m_Q + m_L + m_C; }
   double S1() const { return L * (m_L + 0.5 * m_C); }
   double S2() const { return L * L * (m_L + m_C / 3.0); }
-  /// ℓ* = S2/S1: distance of the centre of oscillation from the pivot (MODEL-NOTES).
+  /// ℓ* = S2/S1: distance of the centre of oscillation from the pivot (docs/MODEL-NOTES.md).
   double centre_distance() const { return S2() / S1(); }
-  /// M0 = (2 m_Q + m_C) / (2 M), the drift factor of v̇_L (MODEL-NOTES, corrected (3.16)).
+  /// M0 = (2 m_Q + m_C) / (2 M), the drift factor of v̇_L (docs/MODEL-NOTES.md, corrected (3.16)).
   double M0() const { return (2.0 * m_Q + m_C) / (2.0 * total_mass()); }
   double k_q() const {
     const double M = total_mass();
@@ -182,7 +182,7 @@ struct SlungLoad {
     dx(5) = w(0) + k.sf * tt * w(1) + k.cf * tt * w(2);
     dx(6) = k.cf * w(1) - k.sf * w(2);
     dx(7) = (k.sf * w(1) + k.cf * w(2)) / k.ct;
-    // v̇_L = g n3 − |q̇|² L M0 q          (3.16), M0 corrected (MODEL-NOTES)
+    // v̇_L = g n3 − |q̇|² L M0 q          (3.16), M0 corrected (docs/MODEL-NOTES.md)
     const T qdot2 = ga * ga * P.cb * P.cb + gb * gb;
     dx.template segment<3>(8) = -(qdot2 * (L * M0())) * P.q;
     dx(10) += T(g);

@@ -428,7 +428,7 @@ TEST(VerifyExeAnalyze, JsonStructureOfTheShippedModels) {
     EXPECT_EQ(j.at("steps")[1].at("indices").get<std::vector<int>>(), (std::vector<int>{2, 2}));
   }
   {
-    // With a massless rod (m_C = 0) the load output is flat again (MODEL-NOTES).
+    // With a massless rod (m_C = 0) the load output is flat again (docs/MODEL-NOTES.md).
     const json j = analyze(dir, "--model sls --output load --param m_C=0");
     expect_structure(j, {6, 6, 2, 2}, true, 0);
   }

@@ -84,7 +84,7 @@ struct PlantChecks<models::SlungLoad> {
   }
 
   static double energy(const Model& model, const Eigen::Matrix<double, Model::n, 1>& x) { return model.energy(x); }
-  /// dE/dt = −ū (R n3)·v_Q + τ·ω (MODEL-NOTES).
+  /// dE/dt = −ū (R n3)·v_Q + τ·ω (docs/MODEL-NOTES.md).
   static double power(const Model& model, const Eigen::Matrix<double, Model::n, 1>& x,
                       const Eigen::Matrix<double, Model::m, 1>& u) {
     const Eigen::Vector3d Rn3 = Model::thrust_axis(x(5), x(6), x(7));
