@@ -1,7 +1,7 @@
 // tests/qsf_structure_test.cpp — the QSFA structure analysis (qsf/qsfa.hpp) on the shipped
 // systems and on small hand-made models whose structure is known by inspection.
 //
-// Expected results (thesis ch. 5, 6; MODEL-NOTES):
+// Expected results (thesis ch. 5, 6; docs/MODEL-NOTES.md):
 //   car, y = [y1, y2]:          r<0> = [1,1], s(0) = 1, r<1> = [2], orders [1,3]  (Σ = 4 = n)
 //   SLS, y = [P, ψ] (centre):   r<0> = [2,2,2,2], s(0) = 2, r<1> = [4,4], orders [6,6,2,2] (Σ = 16)
 //   SLS, y = [p_L, ψ], m_C > 0: orders [4,4,2,2], zero dynamics of dimension 4

@@ -583,7 +583,7 @@ TEST(SlsModel, DefaultsAreTable71) {
   EXPECT_EQ(s.g, 9.81);
   EXPECT_EQ(s.output, SlsOutput::centre);
   EXPECT_NO_THROW(s.validate());
-  // Corrected M0 (MODEL-NOTES): (2 m_Q + m_C) / (2 (m_Q + m_L + m_C)).
+  // Corrected M0 (docs/MODEL-NOTES.md): (2 m_Q + m_C) / (2 (m_Q + m_L + m_C)).
   EXPECT_NEAR(s.M0(), (2 * 1.6 + 0.05) / (2 * 1.81), 1e-15);
 }
 
