@@ -29,7 +29,7 @@ Eigen::MatrixXd closed_loop_matrix(const std::vector<Eigen::VectorXd>& gains);
 bool is_hurwitz(const Eigen::MatrixXd& A);
 
 /// The slowest designed decay rate λ = min_j −Re(p_j) over all chains, and the largest pole
-/// multiplicity (needed to fit t^k e^{−λt}; DESIGN of the `decay` check).
+/// multiplicity (reported with the design; the `decay` check identifies each chain instead).
 struct DesignedDecay {
   double rate;
   int max_multiplicity;

@@ -104,7 +104,7 @@ std::string baseline_json(const Baseline& b) {
   j["tolerance_rule"] =
       "a metric holds when |now - value| <= abs_tol + rel_tol*|value|. --update-baseline sets rel_tol = 1e-6 and "
       "abs_tol = max(1000*rtol, 1e-12), rtol = the run's CVODE relative tolerance (abs_tol = 1e-7 at rtol 1e-10), and "
-      "at least 1e-4*|limit| for a check value below 1e-3*|limit|: values at the level of integration noise may move "
+      "at least 1e-2*|limit| for a check value below 1e-2*|limit|: values at the level of integration noise may move "
       "across machines, real changes exceed it; *.pass flags are exact (abs_tol = rel_tol = 0). See "
       "reports/baseline.hpp.";
   json m = json::object();

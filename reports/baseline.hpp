@@ -29,8 +29,8 @@
 //                                  abs_tol = max(1000 · rtol, 1e-12), rtol = the run's CVODE
 //                                  relative tolerance (/solver rtol; 1e-10 when the file has
 //                                  none) — 1e-7 at the default rtol 1e-10;
-//                                  and for a check value below 1e-3 · |limit|, at least
-//                                  1e-4 · |limit|;
+//                                  and for a check value below 1e-2 · |limit|, at least
+//                                  1e-2 · |limit|;
 //     pass flags:                  abs_tol = rel_tol = 0 (exact).
 // Why an absolute floor tied to rtol, and not one relative to the value (such as 10 × value):
 // every check is computed from a trajectory integrated at tolerance rtol. Its global error is
@@ -39,12 +39,14 @@
 // different draw of the same size. Values at that noise level (linearity, energy, decay
 // deviation, a converged tracking error: 1e-13 … 1e-8) can therefore change by orders of
 // magnitude relative to themselves without anything being wrong, but not by more than about
-// 10 × the largest of them, 1000 × rtol. Some checks amplify that noise: `decay` is a rate fitted
-// to log‖z̃‖ (into its noise floor), and a 0.01 % change of rtol moves sls/figure8's from 1.1e-8
-// to 1.6e-7. A value three orders of magnitude below its limit is noise with respect to what the
-// check tests, so it may also move by 1e-4 of the limit (5e-6 for decay's 0.05; for linearity,
-// energy and tracking this is ≤ 1000 · rtol and changes nothing) and stays ≥ 10 × below the limit,
-// while a real failure of the property moves it to the order of the limit.
+// 10 × the largest of them, 1000 × rtol. Some checks amplify that noise: `decay` is the deviation
+// of poles identified from z̃ (a least-squares one-step map) from the design, which for repeated
+// poles grows like √(noise) (cluster spread), and a 0.01 % change of rtol moves sls/figure8's from
+// 1.8e-4 to 3.0e-4 or 1.0e-4. A value two orders of magnitude below its limit is noise with
+// respect to what the check tests, so it may also move by 1e-2 of the limit (5e-4 for decay's
+// 0.05; 1e-5 for tracking's 1e-3; for linearity and energy this is ≤ 1000 · rtol) and stays
+// ≥ 50 × below the limit, while a real failure of the property moves it to the order of the
+// limit (gains 10 % slower than designed: decay 0.1).
 // Every real change still exceeds the floor: an inexact
 // linearization (≥ 1e-6, the linearity limit), a rotor command leaving [0, 1] by more than
 // 1e-7, a gain or parameter change (it moves margins, tracking RMS and input peaks by far more
@@ -64,8 +66,8 @@ inline constexpr double kDefaultRelTol = 1e-6;
 inline constexpr double kAbsTolPerRtol = 1000.0;
 inline constexpr double kAbsTolFloor = 1e-12;
 inline constexpr double kDefaultRtol = 1e-10;
-inline constexpr double kNoiseBelowLimit = 1e-3;   ///< |value| < this·|limit|: noise w.r.t. the check
-inline constexpr double kAbsTolPerLimit = 1e-4;    ///< … then abs_tol ≥ this·|limit|
+inline constexpr double kNoiseBelowLimit = 1e-2;   ///< |value| < this·|limit|: noise w.r.t. the check
+inline constexpr double kAbsTolPerLimit = 1e-2;    ///< … then abs_tol ≥ this·|limit|
 
 /// A metric measured now, with the integration tolerance it was computed at (for the default
 /// absolute tolerance; 0 = unknown, the default rtol is assumed).

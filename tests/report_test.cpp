@@ -321,13 +321,16 @@ TEST(BaselineCompare, DefaultToleranceRule) {
   EXPECT_TRUE(reports::within_tolerance(2e-8, lin)) << "noise at the level seen in sls/figure8 must not fail";
   EXPECT_TRUE(reports::within_tolerance(0.0, lin));
   EXPECT_FALSE(reports::within_tolerance(1e-6, lin)) << "linearization no longer exact must fail";
-  // A value far below its check limit may move by 1e-4 of the limit (decay: 0.05 -> 5e-6) …
-  const BaselineMetric decay = reports::default_metric(1.1e-8, 1e-10, false, 0.05);
-  EXPECT_DOUBLE_EQ(decay.abs_tol, 5e-6);
-  EXPECT_TRUE(reports::within_tolerance(1.6e-7, decay)) << "rate-fit noise must not fail";
-  EXPECT_FALSE(reports::within_tolerance(1e-3, decay)) << "a decay rate really off must fail";
+  // A value two decades below its check limit may move by 1e-2 of the limit (decay: 0.05 -> 5e-4) …
+  const BaselineMetric decay = reports::default_metric(1.8e-4, 1e-10, false, 0.05);
+  EXPECT_DOUBLE_EQ(decay.abs_tol, 5e-4);
+  EXPECT_TRUE(reports::within_tolerance(3.0e-4, decay)) << "identification noise (rtol changed by 0.01 %) must not fail";
+  EXPECT_TRUE(reports::within_tolerance(1.0e-4, decay));
+  EXPECT_FALSE(reports::within_tolerance(0.1, decay)) << "gains 10 % slower than designed must fail";
+  EXPECT_FALSE(reports::within_tolerance(5e-3, decay)) << "a tenth of the limit is not noise";
   // … but not a value near its limit, and limits below the 1000·rtol floor change nothing.
-  EXPECT_DOUBLE_EQ(reports::default_metric(5.15e-6, 1e-10, false, 1e-3).abs_tol, 1e-7);
+  EXPECT_DOUBLE_EQ(reports::default_metric(2e-5, 1e-10, false, 1e-3).abs_tol, 1e-7);
+  EXPECT_DOUBLE_EQ(reports::default_metric(5.15e-6, 1e-10, false, 1e-3).abs_tol, 1e-5);
   EXPECT_DOUBLE_EQ(reports::default_metric(2.7e-10, 1e-10, false, 1e-6).abs_tol, 1e-7);
   // Pass flags are exact.
   const BaselineMetric flag = reports::default_metric(1.0, 1e-10, true);
@@ -453,7 +456,7 @@ TEST_F(ReportTest, InconsistentRunIsRejected) {
     reports::load_input(file("bad.h5"));
     FAIL() << "expected InputError";
   } catch (const reports::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("/x has 2 rows"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("dataset '/x' is 2 x 4, expected 3 x"), std::string::npos) << e.what();
   }
 }
 

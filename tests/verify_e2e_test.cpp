@@ -342,12 +342,22 @@ TEST(VerifyDomain, ThesisCircleWithFastY1PoleStopsOnSteeringBeforeDelta1) {
 // y1 − y_d1 = 0, so δ1 = ẏ_d1 = cos(t/2)/2 passes through 0 at t = π while nothing else is
 // near its limit (θ = φ = 0). |δ1| < 1e−5 only for |t − π| < 4e−5 s, far shorter than one
 // integrator step: the run must stop there on delta1, not pass through the singularity.
-TEST(VerifyDomain, StraightLineReversalStopsOnDelta1) {
+// With the default thresholds the generic sigma_rel trips first: σ_rel ∝ δ1² for the car, so
+// σ_rel = 1e−4 where δ1 = 0.01 δ1(0), i.e. cos(t/2) = 0.01, t = 2 acos(0.01) = 3.12159 s.
+TEST(VerifyDomain, StraightLineReversalStopsOnSigmaRelThenDelta1) {
   const std::string text = R"({
     "name": "reverse", "model": "car", "x0": [0, 0, 0, 0],
     "reference": [{"sinusoids": [{"amplitude": 1.0, "omega": 0.5}]}, {"setpoint": 0.0}],
     "poles": [[-1], [-1, -1, -1]], "duration": 10, "sample_rate": 10})";
-  const auto sc = verify::parse_scenario(text, "reverse.json");
+  auto sc = verify::parse_scenario(text, "reverse.json");
+  {
+    const RunData first = verify::run_scenario(sc, {});
+    EXPECT_EQ(first.stop_reason.rfind("domain indicator sigma_rel fell below its threshold at t = 3.12", 0), 0u)
+        << first.stop_reason;
+    EXPECT_NEAR(first.t_end, 2.0 * std::acos(0.01), 1e-6);
+    EXPECT_NEAR(first.margins.at("delta1").back(), 0.005, 1e-8);  // δ1 = 0.01 · 0.5
+  }
+  sc.thresholds["sigma_rel"] = 1e-12;  // out of the way: the delta1 root itself is under test
   const RunData r = verify::run_scenario(sc, {});
   SCOPED_TRACE(describe(r));
   EXPECT_FALSE(r.completed);

@@ -1,11 +1,12 @@
 #include "verify/checks.hpp"
 
-#include <unsupported/Eigen/MatrixFunctions>
+#include "verify/decay.hpp"
 
-#include <Eigen/QR>
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <limits>
 #include <sstream>
 
@@ -21,23 +22,6 @@ RowMatrix linear_prediction(const Eigen::MatrixXd& A, const Eigen::VectorXd& z0,
 }
 
 namespace {
-
-/// Relative least-squares residual of ‖z‖² ≈ Q(t) e^{−2λt} for fixed λ.
-double decay_residual(const std::vector<double>& t, const std::vector<double>& n2, int deg, double lambda, double T) {
-  const int N = static_cast<int>(t.size());
-  Eigen::MatrixXd V(N, deg + 1);
-  Eigen::VectorXd b = Eigen::VectorXd::Ones(N);
-  for (int k = 0; k < N; ++k) {
-    const double w = n2[k] * std::exp(2.0 * lambda * t[k]);
-    double s = 1.0;
-    for (int d = 0; d <= deg; ++d) {
-      V(k, d) = s / w;  // (Q(t_k) − w_k)/w_k with Q in the scaled time t/T
-      s *= t[k] / T;
-    }
-  }
-  const Eigen::VectorXd c = V.colPivHouseholderQr().solve(b);
-  return (V * c - b).squaredNorm();
-}
 
 std::string fmt(double v) {
   std::ostringstream os;
@@ -63,54 +47,6 @@ double default_limit(const std::string& model, const std::string& key) {
   throw InputError("no default limit '" + key + "' for model " + model);
 }
 
-double fit_decay_rate(const std::vector<double>& t, const std::vector<double>& norm2, int multiplicity,
-                      double rate_guess, double floor) {
-  std::vector<double> ts, ns;
-  if (norm2.empty() || !(norm2[0] > 0)) return std::numeric_limits<double>::quiet_NaN();
-  const double stop = norm2[0] * floor * floor;
-  for (std::size_t k = 0; k < t.size(); ++k) {
-    if (norm2[k] < stop) break;
-    ts.push_back(t[k]);
-    ns.push_back(norm2[k]);
-  }
-  // Thin to ≤ 400 points.
-  if (ts.size() > 400) {
-    std::vector<double> a, b;
-    const double stride = static_cast<double>(ts.size() - 1) / 399.0;
-    for (int i = 0; i < 400; ++i) {
-      const auto k = static_cast<std::size_t>(std::lround(i * stride));
-      a.push_back(ts[k]);
-      b.push_back(ns[k]);
-    }
-    ts.swap(a);
-    ns.swap(b);
-  }
-  const int deg = 2 * (multiplicity - 1);
-  if (static_cast<int>(ts.size()) < deg + 3) return std::numeric_limits<double>::quiet_NaN();
-  const double T = std::max(ts.back(), 1e-12);
-  // Coarse scan in log λ (the residual need not be unimodal over a wide bracket), then golden section.
-  const double lo = std::log(0.2 * rate_guess), hi = std::log(5.0 * rate_guess);
-  const int scan = 120;
-  int best = 0;
-  double fbest = std::numeric_limits<double>::infinity();
-  for (int i = 0; i <= scan; ++i) {
-    const double f = decay_residual(ts, ns, deg, std::exp(lo + (hi - lo) * i / scan), T);
-    if (f < fbest) fbest = f, best = i;
-  }
-  double a = lo + (hi - lo) * std::max(0, best - 1) / scan, b = lo + (hi - lo) * std::min(scan, best + 1) / scan;
-  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
-  double c = b - g * (b - a), d = a + g * (b - a);
-  double fc = decay_residual(ts, ns, deg, std::exp(c), T), fd = decay_residual(ts, ns, deg, std::exp(d), T);
-  for (int it = 0; it < 100 && b - a > 1e-12; ++it) {
-    if (fc < fd) {
-      b = d, d = c, fd = fc, c = b - g * (b - a), fc = decay_residual(ts, ns, deg, std::exp(c), T);
-    } else {
-      a = c, c = d, fc = fd, d = a + g * (b - a), fd = decay_residual(ts, ns, deg, std::exp(d), T);
-    }
-  }
-  return std::exp(0.5 * (a + b));
-}
-
 void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>* energy) {
   run.checks.clear();
   const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
@@ -119,7 +55,7 @@ void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>*
   // completion
   {
     CheckResult c{"completed", run.t_end, sc.duration, ">=", run.completed, "", nlohmann::json::object()};
-    c.detail = run.completed ? "reached t = " + fmt(sc.duration) + " s" : run.stop_reason;
+    c.detail = run.completed ? "reached t = " + fmt(run.t_end) + " s" : run.stop_reason;
     run.checks.push_back(c);
   }
   // linearity
@@ -136,29 +72,39 @@ void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>*
     c.detail = "max |z - exp(Acl t) z0|_inf / max(1, |z0|_inf) at t = " + fmt(tw) + " s";
     run.checks.push_back(c);
   }
-  // decay, per chain, and time to 2 %
+  // decay: per chain, the dynamics identified from the logged z̃ against the reported design
+  // (verify/decay.hpp); the worst chain decides. And the time to 2 % of the initial error.
   {
-    double measured = std::numeric_limits<double>::infinity(), designed = std::numeric_limits<double>::infinity();
+    const std::vector<ChainDecay> chains = identify_decay(run.t, run.z, run.orders, run.poles);
     nlohmann::json per = nlohmann::json::array();
-    for (int i = 0, off = 0; i < m; off += run.orders[i], ++i) {
-      std::vector<double> n2(N);
-      for (Eigen::Index k = 0; k < N; ++k) n2[k] = run.z.row(k).segment(off, run.orders[i]).squaredNorm();
-      double lam = std::numeric_limits<double>::infinity();
-      int mult = 0;
-      for (const auto& p : run.poles[i]) lam = std::min(lam, -p.real());
-      for (const auto& p : run.poles[i])
-        if (std::abs(-p.real() - lam) < 1e-9 * std::max(1.0, lam)) ++mult;
-      const double total0 = run.z.row(0).squaredNorm();
-      if (!(n2[0] > 1e-20 * std::max(total0, 1e-300))) {
-        per.push_back({{"output", i}, {"designed", lam}, {"measured", nullptr}, {"note", "no initial error"}});
-        continue;
+    const ChainDecay* worst = nullptr;
+    auto poles_json = [](const std::vector<std::complex<double>>& p) {
+      nlohmann::json a = nlohmann::json::array();
+      for (const auto& q : p)  // as in the summary's "poles": a number, or [re, im]
+        a.push_back(q.imag() == 0 ? nlohmann::json(q.real()) : nlohmann::json::array({q.real(), q.imag()}));
+      return a;
+    };
+    for (const auto& ch : chains) {
+      nlohmann::json j = {{"output", ch.output},
+                          {"order", ch.order},
+                          {"designed_poles", poles_json(ch.designed)},
+                          {"designed", ch.designed_rate}};
+      if (ch.measured) {
+        j["identified_poles"] = poles_json(ch.identified);
+        j["measured"] = ch.identified_rate;
+        j["deviation"] = ch.deviation;
+        j["pole_deviation"] = ch.pole_deviation;
+        j["rate_deviation"] = ch.rate_deviation;
+        j["slowest_pole_rate"] = ch.slowest_pole_rate;
+        j["residual"] = ch.residual;
+        j["window"] = {{"t_start", ch.t_start}, {"t_end", ch.t_end}, {"samples", ch.samples}, {"lag", ch.lag}};
+        if (!ch.note.empty()) j["note"] = ch.note;
+        if (!worst || ch.deviation > worst->deviation) worst = &ch;
+      } else {
+        j["measured"] = nullptr;
+        j["note"] = ch.note;
       }
-      const double fit = fit_decay_rate(run.t, n2, mult, lam);
-      per.push_back({{"output", i}, {"designed", lam}, {"measured", std::isfinite(fit) ? nlohmann::json(fit) : nullptr}});
-      if (std::isfinite(fit)) {
-        measured = std::min(measured, fit);
-        designed = std::min(designed, lam);
-      }
+      per.push_back(j);
     }
     double t2 = std::numeric_limits<double>::quiet_NaN();
     const double e0 = run.z.row(0).norm();
@@ -167,16 +113,19 @@ void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>*
       t2 = run.t[k];
     }
     CheckResult c{"decay", 0, limit_of(sc, run.model, "decay"), "<=", false, "", nlohmann::json::object()};
-    if (std::isfinite(measured)) {
-      c.value = std::abs(measured - designed) / designed;
+    if (worst) {
+      c.value = worst->deviation;
       c.pass = c.value <= c.limit;
-      c.detail = "measured rate " + fmt(measured) + " 1/s vs designed " + fmt(designed) + " 1/s (relative deviation)";
+      c.detail = "worst chain: output " + std::to_string(worst->output) + ", identified poles deviate by " + fmt(c.value) +
+                 " (relative) from the design; slowest rate " + fmt(worst->identified_rate) + " 1/s vs designed " +
+                 fmt(worst->designed_rate) + " 1/s";
     } else {
       c.value = 1.0;
-      c.detail = "no decay could be measured (z too small or too few samples)";
+      c.detail = "no decay could be measured (no chain has an initial error above the noise floor, or too few samples)";
     }
-    c.extra["measured_rate"] = std::isfinite(measured) ? nlohmann::json(measured) : nullptr;
-    c.extra["designed_rate"] = std::isfinite(designed) ? nlohmann::json(designed) : nullptr;
+    c.extra["measured_rate"] = worst ? nlohmann::json(worst->identified_rate) : nlohmann::json(nullptr);
+    c.extra["designed_rate"] = worst ? nlohmann::json(worst->designed_rate) : nlohmann::json(nullptr);
+    c.extra["worst_output"] = worst ? nlohmann::json(worst->output) : nlohmann::json(nullptr);
     c.extra["t_2pct"] = std::isfinite(t2) ? nlohmann::json(t2) : nullptr;
     c.extra["chains"] = per;
     c.detail += std::isfinite(t2) ? "; 2 % of the initial error after " + fmt(t2) + " s" : "; 2 % not reached";

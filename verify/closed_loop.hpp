@@ -60,8 +60,17 @@ class QsfController : public Controller<Model::n, Model::m> {
   void evaluate(double t, const Eigen::Matrix<double, Model::n, 1>& x, typename Evaluator::Result& r) const {
     typename Evaluator::RefDerivs yd;
     reference(t, yd);
+    ++evaluations_;
     ev_.evaluate(x, yd, r);
   }
+  /// The QSF at (t, x) through the one-entry cache (used by the RHS, the roots and the log).
+  const typename Evaluator::Result& at(double t, const Eigen::Matrix<double, Model::n, 1>& x) {
+    Eigen::Matrix<double, Model::m, 1> u;
+    compute(t, x, u);
+    return last_;
+  }
+  /// QSF evaluations so far (cache hits not counted): the solver statistics report them.
+  long evaluations() const { return evaluations_; }
   /// CVODE evaluates the root functions at the end of a step and then the right-hand side at the
   /// same (t, x) to start the next one; a one-entry cache (exact equality) saves that repeat.
   void compute(double t, const Eigen::Matrix<double, Model::n, 1>& x, Eigen::Matrix<double, Model::m, 1>& u) override {
@@ -96,6 +105,7 @@ class QsfController : public Controller<Model::n, Model::m> {
   }
 
  private:
+  mutable long evaluations_ = 0;
   Eigen::Matrix<double, Model::m, 1> row_scale_ = Eigen::Matrix<double, Model::m, 1>::Ones();
   double sigma_ref_ = 1.0;
   const Evaluator& ev_;

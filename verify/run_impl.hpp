@@ -138,8 +138,7 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
   auto record = [&](double tt, const double* yv) {
     Eigen::Matrix<double, n, 1> x;
     for (int i = 0; i < n; ++i) x(i) = yv[i];
-    typename qsf::QsfEvaluator<Model, N>::Result r;
-    ctrl.evaluate(tt, x, r);
+    const auto& r = ctrl.at(tt, x);  // cached: a root located at this point was just evaluated
     typename qsf::QsfEvaluator<Model, N>::RefDerivs yd;
     ctrl.reference(tt, yd);
     const auto y = plant.h(x);
@@ -201,6 +200,7 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
   run.solver.err_test_fails = st.err_test_fails;
   run.solver.nonlin_iters = st.nonlin_iters;
   run.solver.root_evals = st.root_evals;
+  run.solver.qsf_evals = ctrl.evaluations();
   run.solver.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   run.t_end = t.back();
   // Completed means: the time actually reached is the final time (not just "no stop reported").

@@ -65,9 +65,11 @@ void print_table(const verify::RunData& r, std::ostream& os) {
                   c.limit, c.pass ? "ok" : "FAIL", c.detail.c_str());
     os << line;
   }
-  std::snprintf(line, sizeof line, "  solver %s rtol %.1e atol %.1e: %ld steps, %ld RHS evaluations, %.3f s wall (%.2f us/RHS)\n",
-                r.solver.method.c_str(), r.solver.rtol, r.solver.atol, r.solver.steps, r.solver.rhs_evals, r.solver.wall_s,
-                r.solver.rhs_evals > 0 ? 1e6 * r.solver.wall_s / static_cast<double>(r.solver.rhs_evals) : 0.0);
+  std::snprintf(line, sizeof line,
+                "  solver %s rtol %.1e atol %.1e: %ld steps, %ld RHS evaluations, %ld QSF evaluations (%.2f per RHS), %.3f s wall\n",
+                r.solver.method.c_str(), r.solver.rtol, r.solver.atol, r.solver.steps, r.solver.rhs_evals, r.solver.qsf_evals,
+                r.solver.rhs_evals > 0 ? static_cast<double>(r.solver.qsf_evals) / static_cast<double>(r.solver.rhs_evals) : 0.0,
+                r.solver.wall_s);
   os << line;
 }
 
