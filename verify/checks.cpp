@@ -13,10 +13,26 @@
 namespace verify {
 
 RowMatrix linear_prediction(const Eigen::MatrixXd& A, const Eigen::VectorXd& z0, const std::vector<double>& t) {
+  // z_lin(t_k) = e^{A t_k} z0 by the recurrence z_lin(t_{k+1}) = e^{A (t_{k+1} − t_k)} z_lin(t_k):
+  // one matrix exponential per distinct step (uniform samples: one, plus the shorter last step
+  // or a root stop), not one per sample. The recurrence adds ~k·eps of rounding, far below the
+  // 1e−6 linearity limit and the integrator's own error (checked against per-sample e^{A t_k}
+  // in verify_decay_test / checks tests).
   RowMatrix zl(static_cast<Eigen::Index>(t.size()), z0.size());
-  for (std::size_t k = 0; k < t.size(); ++k) {
-    const Eigen::MatrixXd Phi = (A * t[k]).exp();  // e^{A t}: scaling and squaring, per sample
-    zl.row(static_cast<Eigen::Index>(k)) = (Phi * z0).transpose();
+  if (t.empty()) return zl;
+  Eigen::VectorXd z = (t[0] == 0.0) ? z0 : Eigen::VectorXd((A * t[0]).exp() * z0);
+  zl.row(0) = z.transpose();
+  double h_cached = std::numeric_limits<double>::quiet_NaN();
+  Eigen::MatrixXd Phi;
+  for (std::size_t k = 1; k < t.size(); ++k) {
+    const double h = t[k] - t[k - 1];
+    // Sample times are k/f: steps equal to the cached one up to rounding of k/f reuse it.
+    if (!(std::abs(h - h_cached) <= 1e-12 * std::max(1.0, std::abs(h)))) {
+      Phi = (A * h).exp();
+      h_cached = h;
+    }
+    z = Phi * z;
+    zl.row(static_cast<Eigen::Index>(k)) = z.transpose();
   }
   return zl;
 }
