@@ -19,7 +19,7 @@ int main(int argc, char** argv) {
       "tracking error per output (<model>-<scenario>.tracking_rms.<i>). A metric holds when\n"
       "|now - baseline| <= abs_tol + rel_tol*|baseline|; --update-baseline sets rel_tol = 1e-6 and\n"
       "abs_tol = max(1000*rtol, 1e-12) (rtol: the run's CVODE tolerance; 1e-7 at 1e-10), and at least\n"
-      "1e-4*|limit| for a check value below 1e-3*|limit| (reports/baseline.hpp explains why).\n"
+      "1e-2*|limit| for a check value below 1e-2*|limit| (reports/baseline.hpp explains why).\n"
       "Exit 0: report written (and no regression); 1: --check found a regression or a missing metric; 2: bad input;\n"
       "4: the report could not be written (disk full, read-only)."};
   app.add_option("files", o.inputs, "result files FILE.h5 ...")->required()->check(CLI::ExistingFile);
