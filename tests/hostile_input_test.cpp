@@ -230,7 +230,7 @@ std::vector<Row> rows() {
       {"out_under_proc", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "/proc/qsfv-out"},
        {{"s.json", car}}, 2, "--out '/proc/qsfv-out'"},
       {"out_dev_full", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "/dev/full"},
-       {{"s.json", car}}, 2, "exists and is not a directory"},
+       {{"s.json", car}}, 2, "--out '/dev/full': cannot create the output directory: Not a directory"},
       {"out_read_only_fs", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "/sys/qsfv-out"},
        {{"s.json", car}}, 2, "--out '/sys/qsfv-out'"},
       {"out_empty", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", ""}, {{"s.json", car}}, 2,
