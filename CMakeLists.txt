@@ -59,6 +59,18 @@ foreach(f ${QSFV_SCENARIO_FILES})
 endforeach()
 file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_scenarios.inc CONTENT "${QSFV_SCENARIO_INC}" @ONLY)
 
+# The checkout a build came from, recorded in every result file (at configure time; "unknown"
+# outside a git checkout).
+execute_process(COMMAND git describe --always --dirty --tags
+  WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} OUTPUT_VARIABLE QSFV_GIT_DESCRIBE
+  OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE qsfv_git_rc)
+if(NOT qsfv_git_rc EQUAL 0 OR QSFV_GIT_DESCRIBE STREQUAL "")
+  set(QSFV_GIT_DESCRIBE "unknown")
+endif()
+# One generated translation unit, so that a new describe string recompiles nothing else.
+file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp CONTENT
+  "#include \"core/build_info.hpp\"\nconst char* core::git_describe() { return \"${QSFV_GIT_DESCRIBE}\"; }\n")
+target_sources(qsfv_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 target_compile_definitions(qsfv_core PUBLIC QSFV_VERSION="${PROJECT_VERSION}"
   QSFV_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 

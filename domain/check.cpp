@@ -11,6 +11,18 @@ namespace domain {
 
 namespace {
 nlohmann::json finite_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+/// Median over samples of a samples × distances table, per distance (null where no sample was evaluable).
+nlohmann::json path_median(const SoundnessRow& s, const std::vector<double>& table) {
+  nlohmann::json j = nlohmann::json::array();
+  const std::size_t K = s.distance.size();
+  for (std::size_t k = 0; k < K; ++k) {
+    std::vector<double> col;
+    for (std::size_t i = 0; K > 0 && i < table.size() / K; ++i) col.push_back(table[i * K + k]);
+    j.push_back(finite_or_null(detail::median(col)));
+  }
+  return j;
+}
 }  // namespace
 
 nlohmann::json check_summary(const CheckResult& r) {
@@ -36,7 +48,25 @@ nlohmann::json check_summary(const CheckResult& r) {
                    {"on_below_1e-10", s.on_strict},
                    {"off_regular", s.off_regular},
                    {"off_rejected_by_evaluator", s.off_refused},
-                   {"on_sigma_max", s.on_max},
+                   {"on_sigma_max", finite_or_null(s.on_max)},
+                   {"on_measured", s.on_measured},
+                   {"on_refused", s.on_refused},
+                   {"placed", s.placed},
+                   {"sound_samples", s.sound_samples},
+                   {"fitted_samples", s.fitted},
+                   {"exponent_median", finite_or_null(s.exponent)},
+                   {"exponent_min", finite_or_null(s.exponent_min)},
+                   {"cond_exponent_median", finite_or_null(s.cond_exponent)},
+                   {"cond_exponent_min", finite_or_null(s.cond_exponent_min)},
+                   {"input_exponent_median", finite_or_null(s.input_exponent)},
+                   {"fit_rms_decades", finite_or_null(s.fit_rms)},
+                   {"min_evaluable_distance", finite_or_null(s.min_distance)},
+                   {"min_evaluable_distance_best", finite_or_null(s.min_distance_best)},
+                   {"min_accepted_distance", finite_or_null(s.min_accepted)},
+                   {"min_resolved_distance", finite_or_null(s.min_resolved)},
+                   {"statement", s.statement},
+                   {"path_sigma_median", path_median(s, s.path_sigma)},
+                   {"path_cond_median", path_median(s, s.path_cond)},
                    {"on_indicator_max", s.on_indicator},
                    {"off_sigma_min", finite_or_null(s.off_min)},
                    {"vanishing_order", finite_or_null(s.order)},
@@ -48,6 +78,15 @@ nlohmann::json check_summary(const CheckResult& r) {
   j["soundness_on_tol"] = r.options.on_tol;
   j["soundness_off_tol"] = r.options.off_tol;
   j["soundness_delta"] = r.options.delta;
+  j["soundness_path"] = {{"max", r.options.path_max},
+                         {"min", r.options.path_min},
+                         {"per_decade", r.options.path_per_decade},
+                         {"fit_decades", r.options.fit_decades},
+                         {"resolve_step", CheckOptions::kResolveStep},
+                         {"resolve_tol_decades", CheckOptions::kResolveTol},
+                         {"distances", r.soundness.empty() ? std::vector<double>{} : r.soundness.front().distance}};
+  j["soundness_exponent_min"] = r.options.exponent_min;
+  j["omitted"] = r.options.omit;
   nlohmann::json box = nlohmann::json::object();
   for (std::size_t i = 0; i < r.box.size(); ++i) box[r.box_names[i]] = {r.box[i].lo, r.box[i].hi};
   nlohmann::json comp;
@@ -115,6 +154,34 @@ void write_check_h5(const CheckResult& r, const std::string& path) {
     w.attr(g, "approach_sigma", s.approach_sigma);
     w.attr(g, "approach_cond", s.approach_cond);
     w.attr(g, "detail", s.detail);
+    // The measured approach.
+    w.attr(g, "placed", static_cast<long>(s.placed));
+    w.attr(g, "on_measured", static_cast<long>(s.on_measured));
+    w.attr(g, "on_refused", static_cast<long>(s.on_refused));
+    w.attr(g, "sound_samples", static_cast<long>(s.sound_samples));
+    w.attr(g, "fitted", static_cast<long>(s.fitted));
+    w.attr(g, "exponent", s.exponent);
+    w.attr(g, "exponent_min", s.exponent_min);
+    w.attr(g, "cond_exponent", s.cond_exponent);
+    w.attr(g, "cond_exponent_min", s.cond_exponent_min);
+    w.attr(g, "input_exponent", s.input_exponent);
+    w.attr(g, "fit_rms", s.fit_rms);
+    w.attr(g, "min_distance", s.min_distance);
+    w.attr(g, "min_distance_best", s.min_distance_best);
+    w.attr(g, "min_accepted_distance", s.min_accepted);
+    w.attr(g, "min_resolved_distance", s.min_resolved);
+    w.attr(g, "exponent_threshold", r.options.exponent_min);
+    w.attr(g, "statement", s.statement);
+    const std::size_t K = s.distance.size();
+    if (K > 0) {
+      w.dataset(g + "/distance", std::span<const double>(s.distance));
+      w.dataset(g + "/sigma_rel", s.path_sigma.size() / K, K, std::span<const double>(s.path_sigma));
+      w.dataset(g + "/cond_rel", s.path_cond.size() / K, K, std::span<const double>(s.path_cond));
+      w.dataset(g + "/exponent", std::span<const double>(s.sample_exponent));
+      w.dataset(g + "/cond_exponent", std::span<const double>(s.sample_cond_exponent));
+      w.dataset(g + "/input_exponent", std::span<const double>(s.sample_input_exponent));
+      w.dataset(g + "/min_distance", std::span<const double>(s.sample_min_distance));
+    }
   }
   if (!r.starts.empty()) {
     const std::size_t d = r.box.size();
@@ -145,10 +212,14 @@ void write_check_h5(const CheckResult& r, const std::string& path) {
 
 std::string check_table(const CheckResult& r) {
   std::ostringstream os;
-  char line[600];
+  char line[1000];
   os << "\n" << r.header.model << " (output " << r.header.output << ")  domain check  " << (r.pass ? "PASS" : "FAIL") << "\n";
   if (!r.soundness.empty()) {
-    os << "  soundness (" << r.options.samples << " random generalized states exactly on each condition):\n";
+    std::snprintf(line, sizeof line,
+                  "  soundness (%d random generalized states on each condition, approached from d = %.0e to %.0e; sound: "
+                  "exponent >= %.2g):\n",
+                  r.options.samples, r.options.path_max, r.options.path_min, r.options.exponent_min);
+    os << line;
     for (const auto& s : r.soundness) {
       std::snprintf(line, sizeof line, "  %-12s %-5s %-4s  %s\n", s.name.c_str(), s.kind.c_str(), s.pass ? "ok" : "FAIL",
                     s.detail.c_str());

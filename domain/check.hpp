@@ -1,15 +1,30 @@
 // domain/check.hpp — `domain check`: are the known singular conditions sound (D° really is
 // singular on each, regular just off it), and are they complete (no singularity of D° elsewhere)?
 //
-// Soundness. For each known condition: `samples` random generalized states, uniform in the search
-// box with every *other* known indicator at least its ε, are moved exactly onto the condition
-// (ModelTraits::place_on). A rank condition is sound when σ_rel ≤ on_tol there for every sample,
-// (default 1e−8; how many also meet 1e−10 is reported, see CheckOptions::on_tol), a chart
-// condition when the evaluator refuses every sample (outside the chart); in both cases
-// the state moved by δ along the condition's coordinate must be regular with σ_rel > off_tol.
-// Also measured: the vanishing order log10(σ_rel(δ)/σ_rel(δ/10)) (1 for a simple zero) and σ_rel,
-// κ_rel at distance 1e−6 (a chart condition whose σ_rel stays finite there is a pole of D°, not a
-// rank drop).
+// Soundness — measured, never assigned. For each known condition: `samples` random generalized
+// states, uniform in the search box with every *other* known indicator at least its ε, are moved
+// exactly onto the condition (ModelTraits::place_on), then the condition is approached along a
+// path: the condition's coordinate (ConditionSpec::perturb; of several, the one the indicator is
+// most sensitive to at the sample) is moved by d = 1e−2, 10^−2.5, …, 1e−8
+// (CheckOptions::path_*) and σ_rel, κ_rel and |u| are evaluated at every d. Evaluable: the
+// evaluator forms D° (also where it calls the unscaled D° singular to working precision); resolved:
+// the value is reproduced at d·1.01 to 0.05 decades (sporadic roundoff collapses are not) and σ_rel
+// stands above 10× its value measured exactly on the condition (its roundoff floor). Per sample
+// the asymptotic exponents of σ_rel ∝ d^p, κ_rel ∝ d^(−q) and |u| ∝ d^(−p_u) are fitted by least
+// squares in log–log over the resolved points of the smallest 3 decades (at least 3 points).
+// Reported per condition: median and minimum of p and q over the samples, the smallest evaluable,
+// resolved and accepted (the QSF would run) distance, and what the approach shows ("rank drop",
+// "pole", "regular").
+//   rank condition:  sound when, on every sample, p ≥ exponent_min (0.5, see CheckOptions), the
+//                    point exactly on the condition is singular (σ_rel ≤ on_tol measured, or the
+//                    evaluator refuses it — recorded separately as "refused on the condition",
+//                    never as σ_rel = 0), and the point δ off it (1e−3) is regular (σ_rel > off_tol);
+//   chart condition: the evaluator refuses the point on it (outside the chart), and D° degenerates
+//                    on the approach: p ≥ exponent_min (a rank drop) or p_κ ≥ exponent_min (a pole
+//                    of D°: entries blow up, the row-scaled σ_rel may stay finite), and δ off it is
+//                    regular. A chart boundary on which D° stays regular is reported as such and
+//                    fails: it is a coordinate artifact, not a singularity of the QSF.
+// Also kept: the vanishing order log10(σ_rel(δ)/σ_rel(δ/10)) and σ_rel, κ_rel at distance 1e−6.
 //
 // Completeness. `starts` independent NLopt runs, each GN_ISRES (global, stochastic ranking with
 // the nonlinear constraints) followed by LN_COBYLA (local polish from the best feasible point):
@@ -62,6 +77,23 @@ struct CheckOptions {
   static constexpr double kStrictOnTol = 1e-10;
   double off_tol = 1e-8;    ///< soundness: σ_rel just off a condition must exceed this
   double delta = 1e-3;      ///< soundness: step off the condition
+  /// Soundness approach path: distances path_max, …, path_min, path_per_decade per decade.
+  double path_max = 1e-2, path_min = 1e-8;
+  int path_per_decade = 2;
+  /// Soundness: fitted exponent a sample needs (σ_rel ∝ d^p, or κ_rel ∝ d^(−p) for a chart
+  /// pole). 0.5 lies halfway between "does not vanish" (p = 0: a wrong or shifted condition,
+  /// σ_rel tends to a nonzero constant and the fit scatters by ≲ 0.05 around 0) and the smallest
+  /// order of a genuine zero of an analytic D° (p = 1 for a simple zero; the car's δ1 = 0 has
+  /// p = 2). A fit needs at least 3 distances spanning 2 decades.
+  double exponent_min = 0.5;
+  static constexpr int kMinFitPoints = 3;
+  /// The exponents are asymptotic: fitted over the smallest fit_decades decades of the resolved
+  /// distances (a pole can set in only below 1e−4, e.g. SLS cos θ = 0 where κ_rel is flat first).
+  double fit_decades = 3;
+  /// A value at d is resolved when it agrees with the one at d·(1 + kResolveStep) to kResolveTol decades.
+  static constexpr double kResolveStep = 0.01, kResolveTol = 0.05;
+  /// Conditions left out of the known list (planted-defect tests; also --conditions thesis).
+  std::vector<std::string> omit;
   unsigned long seed = 1;
   std::vector<std::pair<std::string, Range>> box;   ///< overrides / additions to the model's box
   std::vector<std::pair<std::string, double>> set;  ///< fixed coordinates (removed from the box)
@@ -74,18 +106,46 @@ struct SoundnessRow {
   std::string name, kind, source;
   bool thesis = true;
   int samples = 0;
+  int placed = 0;          ///< samples placed on the condition with every other indicator ≥ its ε
   long draws = 0;          ///< random states drawn (rejections included)
-  int on_singular = 0;     ///< rank: σ_rel ≤ on_tol; chart: refused by the evaluator
+  int on_singular = 0;     ///< rank: σ_rel ≤ on_tol *measured* on the condition; chart: refused there
   int on_strict = 0;       ///< rank: … ≤ 1e−10
+  int on_measured = 0;     ///< the evaluator formed D° exactly on the condition
+  int on_refused = 0;      ///< … refused it (outside the chart, or D̃_p singular): no σ_rel recorded
   int off_regular = 0;     ///< full rank with σ_rel > off_tol at δ
   int off_refused = 0;     ///< … of which the evaluator still calls D° singular to working precision
                            ///< (σ_min/σ_max < 1e−13: ill-conditioned next to a pole, not rank-deficient)
-  double on_max = 0;       ///< largest σ_rel on the condition (rank)
+  /// Largest σ_rel measured on the condition (NaN when the evaluator refused every sample there).
+  double on_max = std::numeric_limits<double>::quiet_NaN();
   double on_indicator = 0; ///< largest |indicator| after placement (should be ~1e−16)
   double off_min = std::numeric_limits<double>::infinity();  ///< smallest σ_rel at δ
   double order = std::numeric_limits<double>::quiet_NaN();   ///< median vanishing order
   double approach_sigma = std::numeric_limits<double>::quiet_NaN();  ///< median σ_rel at 1e−6
   double approach_cond = std::numeric_limits<double>::quiet_NaN();   ///< median κ_rel at 1e−6
+  // The measured approach (path distances d = path_max … path_min).
+  std::vector<double> distance;       ///< the path distances
+  std::vector<double> path_sigma;     ///< samples × distances, σ_rel (NaN where not evaluable)
+  std::vector<double> path_cond;      ///< samples × distances, κ_rel
+  std::vector<double> sample_exponent, sample_cond_exponent, sample_input_exponent, sample_min_distance;
+  double exponent = std::numeric_limits<double>::quiet_NaN();       ///< median p (σ_rel ∝ d^p)
+  double exponent_min = std::numeric_limits<double>::quiet_NaN();   ///< smallest p over samples (NaN: a sample had no fit)
+  double cond_exponent = std::numeric_limits<double>::quiet_NaN();  ///< median p_κ (κ_rel ∝ d^−p_κ)
+  double cond_exponent_min = std::numeric_limits<double>::quiet_NaN();
+  double input_exponent = std::numeric_limits<double>::quiet_NaN();  ///< median p_u (|u| ∝ d^−p_u)
+  double fit_rms = std::numeric_limits<double>::quiet_NaN();  ///< median rms residual of the σ fit [decades]
+  int fitted = 0;          ///< samples with ≥ kMinFitPoints evaluable distances above the floor
+  int sound_samples = 0;   ///< samples meeting the per-sample criterion
+  /// Smallest evaluable distance: the largest over samples of each sample's smallest distance
+  /// with D° formed and regular (every sample is evaluable down to it; NaN if one never is), and
+  /// the smallest over samples.
+  double min_distance = std::numeric_limits<double>::quiet_NaN();
+  double min_distance_best = std::numeric_limits<double>::quiet_NaN();
+  /// The same for the distances where the evaluator *accepts* D° (σ_min/σ_max ≥ 1e−13 unscaled):
+  /// the QSF can run there.
+  double min_accepted = std::numeric_limits<double>::quiet_NaN();
+  /// … where σ_rel is resolved (reproducible under d → d·1.01, above the on-condition roundoff).
+  double min_resolved = std::numeric_limits<double>::quiet_NaN();
+  std::string statement;   ///< what the approach shows: "rank drop", "pole", "regular" (median exponents)
   bool pass = false;
   std::string detail;
 };
@@ -144,6 +204,173 @@ inline double median(std::vector<double> v) {
   if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
   std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
   return v[v.size() / 2];
+}
+
+inline double min_or_nan(const std::vector<double>& v) {
+  double r = std::numeric_limits<double>::infinity();
+  for (double d : v) {
+    if (!std::isfinite(d)) return std::numeric_limits<double>::quiet_NaN();
+    r = std::min(r, d);
+  }
+  return v.empty() ? std::numeric_limits<double>::quiet_NaN() : r;
+}
+
+/// Least-squares slope b of log10 y = a + b log10 d over the points with use[k]; NaN with fewer
+/// than `min_points` points. rms: residual in decades.
+struct LogLogFit {
+  double slope = std::numeric_limits<double>::quiet_NaN();
+  double rms = std::numeric_limits<double>::quiet_NaN();
+  int points = 0;
+};
+inline LogLogFit loglog_fit(const std::vector<double>& d, const std::vector<double>& y, const std::vector<char>& use,
+                            int min_points) {
+  LogLogFit f;
+  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  for (std::size_t k = 0; k < d.size(); ++k) {
+    if (!use[k]) continue;
+    const double lx = std::log10(d[k]), ly = std::log10(y[k]);
+    sx += lx, sy += ly, sxx += lx * lx, sxy += lx * ly;
+    ++f.points;
+  }
+  if (f.points < min_points) return f;
+  const double n = f.points, den = n * sxx - sx * sx;
+  if (!(den > 0)) return f;
+  f.slope = (n * sxy - sx * sy) / den;
+  const double a = (sy - f.slope * sx) / n;
+  double ss = 0;
+  for (std::size_t k = 0; k < d.size(); ++k)
+    if (use[k]) {
+      const double r = std::log10(y[k]) - a - f.slope * std::log10(d[k]);
+      ss += r * r;
+    }
+  f.rms = std::sqrt(ss / n);
+  return f;
+}
+
+/// The approach distances path_max, …, path_min (path_per_decade per decade).
+inline std::vector<double> path_distances(const CheckOptions& o) {
+  const int steps = static_cast<int>(std::lround(std::log10(o.path_max / o.path_min) * o.path_per_decade));
+  std::vector<double> d;
+  for (int k = 0; k <= steps; ++k) d.push_back(o.path_max * std::pow(10.0, -static_cast<double>(k) / o.path_per_decade));
+  return d;
+}
+
+/// What one soundness sample measured (check.hpp, run_check).
+struct SampleMeasure {
+  static constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  long draws = 0;
+  bool placed = false, on_measured = false, on_refused = false, on_ok = false, on_tol = false, on_strict = false;
+  bool off_ok = false, off_refused = false, sound = false;
+  double on_sigma = nan, on_ind = 0, off_sigma = nan, order = nan, ap_sigma = nan, ap_cond = nan;
+  double p = nan, p_cond = nan, p_u = nan, rms = nan, dmin = nan, dacc = nan, dres = nan;
+};
+
+/// The asymptotic window of a fit: among the usable points (use[k]; distances decreasing), those
+/// within `decades` of the smallest usable distance — or the kMinFitPoints smallest, if fewer.
+inline std::vector<char> tail_window(const std::vector<double>& d, const std::vector<char>& use, double decades) {
+  std::vector<char> w(d.size(), 0);
+  double dmin = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < d.size(); ++k)
+    if (use[k]) dmin = std::min(dmin, d[k]);
+  if (!std::isfinite(dmin)) return w;
+  int n = 0;
+  for (std::size_t k = 0; k < d.size(); ++k)
+    if (use[k] && d[k] <= dmin * std::pow(10.0, decades) * (1 + 1e-9)) w[k] = 1, ++n;
+  // Too few in the window: extend it towards larger distances.
+  for (std::size_t k = d.size(); k-- > 0 && n < CheckOptions::kMinFitPoints;)
+    if (use[k] && !w[k]) w[k] = 1, ++n;
+  return w;
+}
+
+/// One approach of a condition from the state s on it: the coordinate `pert` moved by each
+/// distance d of the path. At each d the evaluator is asked twice, at d and d·(1 + kResolveStep);
+/// a value counts as *resolved* when the two agree to kResolveTol decades (a power law with
+/// p ≤ 5 changes by < 0.022 decades; roundoff — e.g. the jet cancellations in B next to
+/// q·Rn3 = 0, where ū ∝ 1/d — makes σ_min collapse sporadically by many decades and is caught).
+/// σ_rel ∝ d^p, κ_rel ∝ d^(−p_cond), |u| ∝ d^(−p_u) are fitted by least squares in log–log over
+/// the resolved points of the asymptotic window (the smallest fit_decades decades of them); σ_rel
+/// only where it exceeds 10·floor (the σ_rel measured on the condition: its roundoff).
+struct Approach {
+  static constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<double> sigma, cond, input;  ///< per distance (NaN: not evaluable)
+  std::vector<char> resolved;              ///< per distance: σ_rel resolved (used for the fit if in the window)
+  double p = nan, p_cond = nan, p_u = nan, rms = nan;
+  int points = 0;             ///< distances in the σ fit
+  double min_distance = nan;  ///< smallest evaluable distance (D° formed, σ_rel finite)
+  double min_resolved = nan;  ///< smallest distance with σ_rel resolved (and above the floor)
+  double min_accepted = nan;  ///< smallest distance where the evaluator accepts D° (status regular)
+};
+template <typename Model, int N>
+Approach approach(const Probe<Model, N>& P, const typename Probe<Model, N>::State& s, const Coordinate& pert,
+                  const std::vector<double>& dist, double floor, double fit_decades = CheckOptions{}.fit_decades) {
+  const std::size_t K = dist.size();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  Approach a;
+  a.sigma.assign(K, nan);
+  a.cond.assign(K, nan);
+  a.input.assign(K, nan);
+  a.resolved.assign(K, 0);
+  std::vector<char> use_c(K, 0), use_u(K, 0);
+  auto at = [&](double d) {
+    auto t = s;
+    P.set(t, pert, P.get(s, pert) + d);
+    return P.evaluate(t);
+  };
+  auto agree = [](double x, double y) {
+    return std::isfinite(x) && std::isfinite(y) && x > 0 && y > 0 &&
+           std::abs(std::log10(y / x)) <= CheckOptions::kResolveTol;
+  };
+  for (std::size_t k = 0; k < K; ++k) {
+    const auto smp = at(dist[k]);
+    const auto nb = at(dist[k] * (1 + CheckOptions::kResolveStep));
+    const double unorm = smp.u.norm();
+    if (std::isfinite(unorm) && unorm > 0) a.input[k] = unorm, use_u[k] = agree(unorm, nb.u.norm());
+    // Evaluable: the evaluator formed D° and σ_rel is finite — also where it calls D° singular
+    // to working precision (σ_min/σ_max of the *unscaled* D° < 1e−13, e.g. next to a pole in
+    // another column): such points are ill-conditioned, not unmeasured; whether the value is
+    // resolved is tested above. Accepted: the QSF itself would run there.
+    if (!smp.formed || !std::isfinite(smp.sigma)) continue;
+    a.sigma[k] = smp.sigma;
+    a.cond[k] = smp.cond;
+    a.min_distance = dist[k];  // distances decrease along the path
+    if (smp.status == kRegular) a.min_accepted = dist[k];
+    if (nb.formed) {
+      a.resolved[k] = agree(smp.sigma, nb.sigma) && smp.sigma > 10 * floor;
+      use_c[k] = agree(smp.cond, nb.cond);
+    }
+    if (a.resolved[k]) a.min_resolved = dist[k];
+  }
+  const auto fs = loglog_fit(dist, a.sigma, tail_window(dist, a.resolved, fit_decades), CheckOptions::kMinFitPoints);
+  a.p = fs.slope;
+  a.rms = fs.rms;
+  a.points = fs.points;
+  a.p_cond = -loglog_fit(dist, a.cond, tail_window(dist, use_c, fit_decades), CheckOptions::kMinFitPoints).slope;
+  a.p_u = -loglog_fit(dist, a.input, tail_window(dist, use_u, fit_decades), CheckOptions::kMinFitPoints).slope;
+  return a;
+}
+
+/// The coordinate of the comma-separated list `names` that moves indicator c most at s (a step of
+/// 1e−6): the approach then crosses the condition instead of sliding along it (e.g. φ is tangent to
+/// q·Rn3 = 0 where ∂(Rn3)/∂φ ⊥ q; θ is not, there).
+template <typename Model, int N>
+const Coordinate& choose_perturbation(const Probe<Model, N>& P, const typename Probe<Model, N>::State& s, int c,
+                                      const std::string& names) {
+  const Coordinate* best = nullptr;
+  double best_rate = -1;
+  double ind0[Probe<Model, N>::kMaxConditions], ind1[Probe<Model, N>::kMaxConditions];
+  P.indicators(s, ind0);
+  std::size_t start = 0;
+  while (start <= names.size()) {
+    const std::size_t comma = std::min(names.find(',', start), names.size());
+    const Coordinate& co = P.find(names.substr(start, comma - start));
+    auto t = s;
+    P.set(t, co, P.get(s, co) + 1e-6);
+    P.indicators(t, ind1);
+    const double rate = std::abs(ind1[c] - ind0[c]);
+    if (!best || (std::isfinite(rate) && rate > best_rate)) best = &co, best_rate = std::isfinite(rate) ? rate : -1;
+    start = comma + 1;
+  }
+  return *best;
 }
 
 /// splitmix64 of (seed, stream, index): a well-mixed 64-bit seed per start.
@@ -275,12 +502,19 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
   if (opt.global_evals < 1 || opt.local_evals < 1) throw InputError("--global-evals and --local-evals must be ≥ 1");
   if (!(opt.eps_scale > 0)) throw InputError("--eps-scale must be positive");
   if (opt.population < 2) throw InputError("--population must be ≥ 2");
+  if (!(opt.path_max > opt.path_min && opt.path_min > 0) || opt.path_per_decade < 1 ||
+      std::log10(opt.path_max / opt.path_min) * opt.path_per_decade < CheckOptions::kMinFitPoints - 1)
+    throw InputError("soundness path: need path_max > path_min > 0 spanning at least " +
+                     std::to_string(CheckOptions::kMinFitPoints) + " distances");
   const auto& conds = P.conditions();
+  for (const auto& o : opt.omit)
+    if (P.condition_index(o) < 0) throw InputError("omit: no known condition '" + o + "'");
 
   detail::Problem<Model, N> pb;
   pb.P = &P;
   for (std::size_t c = 0; c < conds.size(); ++c) {
     if (opt.thesis_only && !conds[c].thesis) continue;
+    if (std::find(opt.omit.begin(), opt.omit.end(), conds[c].name) != opt.omit.end()) continue;
     pb.known.push_back(static_cast<int>(c));
     pb.eps.push_back(conds[c].eps * opt.eps_scale);
     res.known.push_back(conds[c].name);
@@ -360,97 +594,180 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
   // ---- soundness ---------------------------------------------------------------------------
   const auto t0 = std::chrono::steady_clock::now();
   if (opt.soundness) {
+    const std::vector<double> dist = detail::path_distances(opt);
+    const std::size_t K = dist.size();
+    static constexpr double nan = std::numeric_limits<double>::quiet_NaN();
     for (std::size_t kk = 0; kk < pb.known.size(); ++kk) {
       const int c = pb.known[kk];
       const ConditionSpec& cs = conds[static_cast<std::size_t>(c)];
+      const bool rank = cs.kind == ConditionKind::rank;
       SoundnessRow row;
       row.name = cs.name;
-      row.kind = cs.kind == ConditionKind::rank ? "rank" : "chart";
+      row.kind = rank ? "rank" : "chart";
       row.source = cs.source;
       row.thesis = cs.thesis;
       row.samples = opt.samples;
-      const Coordinate& pert = P.find(cs.perturb);
-      std::vector<double> on_sigma(static_cast<std::size_t>(opt.samples)), on_ind(on_sigma.size()), off_sigma(on_sigma.size()),
-          order(on_sigma.size()), ap_sigma(on_sigma.size()), ap_cond(on_sigma.size());
-      std::vector<int> on_ok(on_sigma.size()), on_strict(on_sigma.size()), off_ok(on_sigma.size()),
-          off_refused(on_sigma.size());
-      std::vector<long> draws(on_sigma.size());
+      row.distance = dist;
+      for (std::size_t st = 0, cm = 0; st <= cs.perturb.size(); st = cm + 1) {  // every name must exist
+        cm = std::min(cs.perturb.find(',', st), cs.perturb.size());
+        (void)P.find(cs.perturb.substr(st, cm - st));
+      }
+      const std::size_t ns = static_cast<std::size_t>(opt.samples);
+      // Per sample (filled in parallel, reduced in order: the result does not depend on threads).
+      using Measure = detail::SampleMeasure;
+      std::vector<Measure> ms(ns);
+      row.path_sigma.assign(ns * K, nan);
+      row.path_cond.assign(ns * K, nan);
 #pragma omp parallel for schedule(dynamic, 4)
       for (int i = 0; i < opt.samples; ++i) {
         const std::size_t ii = static_cast<std::size_t>(i);
+        Measure& me = ms[ii];
         std::mt19937_64 rng(detail::mix_seed(opt.seed, 1000 + static_cast<std::uint64_t>(c), ii));
         State s;
-        bool found = false;
-        for (int tries = 0; tries < 20000 && !found; ++tries) {
-          ++draws[ii];
+        for (int tries = 0; tries < 20000 && !me.placed; ++tries) {
+          ++me.draws;
           const auto z = pb.random_point(rng);
           s = pb.state(z.data());
           ModelTraits<Model>::place_on(P, cs.name, s, rng);
           double ind[ProbeT::kMaxConditions];
           P.indicators(s, ind);
-          found = pb.feasibility(ind, c) >= 1.0;
-          if (found && cs.kind == ConditionKind::rank) found = !P.model().chart_violation(s.x);
+          me.placed = pb.feasibility(ind, c) >= 1.0;
+          if (me.placed && rank) me.placed = !P.model().chart_violation(s.x);
         }
-        if (!found) {
-          on_sigma[ii] = off_sigma[ii] = std::numeric_limits<double>::quiet_NaN();
-          continue;
-        }
+        if (!me.placed) continue;
+        const Coordinate& pert = detail::choose_perturbation(P, s, c, cs.perturb);
+        // Exactly on the condition: measured when the evaluator forms D°, otherwise "refused".
         const auto on = P.evaluate(s);
-        on_ind[ii] = std::abs(on.ind[static_cast<std::size_t>(c)]);
-        const double on_rel = on.sigma;
-        on_sigma[ii] = on_rel;
-        on_ok[ii] = cs.kind == ConditionKind::rank ? on_rel <= opt.on_tol : on.status == kChart;
-        on_strict[ii] = cs.kind == ConditionKind::rank && on_rel <= CheckOptions::kStrictOnTol;
+        me.on_ind = std::abs(on.ind[static_cast<std::size_t>(c)]);
+        me.on_measured = on.formed;
+        me.on_refused = !on.formed;
+        if (on.formed) me.on_sigma = on.sigma;
+        me.on_tol = me.on_measured && me.on_sigma <= opt.on_tol;
+        me.on_ok = rank ? (me.on_refused || me.on_tol) : on.status == kChart;
+        me.on_strict = rank && me.on_measured && me.on_sigma <= CheckOptions::kStrictOnTol;
         auto moved = [&](double d) {
           State t = s;
           P.set(t, pert, P.get(s, pert) + d);
           return P.evaluate(t);
         };
         const auto off = moved(opt.delta);
-        off_sigma[ii] = off.sigma;
-        off_ok[ii] = (off.status == kRegular || off.status == kSingular) && off.sigma > opt.off_tol;
-        off_refused[ii] = off.status == kSingular;
+        me.off_sigma = off.formed ? off.sigma : nan;
+        me.off_ok = off.formed && (off.status == kRegular || off.status == kSingular) && off.sigma > opt.off_tol;
+        me.off_refused = off.status == kSingular;
         const auto off10 = moved(opt.delta / 10);
-        order[ii] = std::log10(off.sigma / off10.sigma);
+        if (off.formed && off10.formed) me.order = std::log10(off.sigma / off10.sigma);
         const auto ap = moved(1e-6);
-        ap_sigma[ii] = ap.sigma;
-        ap_cond[ii] = ap.cond;
+        if (ap.formed) me.ap_sigma = ap.sigma, me.ap_cond = ap.cond;
+        // The approach path.
+        const double floor = me.on_measured && me.on_sigma <= opt.on_tol ? me.on_sigma : 0.0;
+        const auto ap_path = detail::approach(P, s, pert, dist, floor, opt.fit_decades);
+        std::copy(ap_path.sigma.begin(), ap_path.sigma.end(), row.path_sigma.begin() + static_cast<long>(ii * K));
+        std::copy(ap_path.cond.begin(), ap_path.cond.end(), row.path_cond.begin() + static_cast<long>(ii * K));
+        me.p = ap_path.p;
+        me.rms = ap_path.rms;
+        me.p_cond = ap_path.p_cond;
+        me.p_u = ap_path.p_u;
+        me.dmin = ap_path.min_distance;
+        me.dacc = ap_path.min_accepted;
+        me.dres = ap_path.min_resolved;
+        const bool drops = me.p >= opt.exponent_min, pole = me.p_cond >= opt.exponent_min;
+        me.sound = me.on_ok && me.off_ok && (rank ? drops : (drops || pole));
       }
-      for (std::size_t i = 0; i < on_sigma.size(); ++i) {
-        row.draws += draws[i];
-        row.on_singular += on_ok[i];
-        row.on_strict += on_strict[i];
-        row.off_regular += off_ok[i];
-        row.off_refused += off_refused[i];
-        if (std::isfinite(on_sigma[i])) row.on_max = std::max(row.on_max, on_sigma[i]);
-        row.on_indicator = std::max(row.on_indicator, on_ind[i]);
-        if (std::isfinite(off_sigma[i])) row.off_min = std::min(row.off_min, off_sigma[i]);
+      std::vector<double> order, ap_sigma, ap_cond, p, pc, pu, rms, dmin, dacc, dres;
+      for (const auto& me : ms) {
+        row.draws += me.draws;
+        row.placed += me.placed;
+        row.on_singular += rank ? me.on_tol : me.on_ok;
+        row.on_strict += me.on_strict;
+        row.on_measured += me.on_measured;
+        row.on_refused += me.on_refused;
+        row.off_regular += me.off_ok;
+        row.off_refused += me.off_refused;
+        row.sound_samples += me.sound;
+        row.fitted += std::isfinite(me.p);
+        if (me.on_measured && std::isfinite(me.on_sigma))
+          row.on_max = std::isnan(row.on_max) ? me.on_sigma : std::max(row.on_max, me.on_sigma);
+        row.on_indicator = std::max(row.on_indicator, me.on_ind);
+        if (std::isfinite(me.off_sigma)) row.off_min = std::min(row.off_min, me.off_sigma);
+        order.push_back(me.order);
+        ap_sigma.push_back(me.ap_sigma);
+        ap_cond.push_back(me.ap_cond);
+        p.push_back(me.p);
+        pc.push_back(me.p_cond);
+        pu.push_back(me.p_u);
+        rms.push_back(me.rms);
+        dmin.push_back(me.dmin);
+        dacc.push_back(me.dacc);
+        dres.push_back(me.dres);
       }
+      row.sample_exponent = p;
+      row.sample_cond_exponent = pc;
+      row.sample_input_exponent = pu;
+      row.sample_min_distance = dmin;
       row.order = detail::median(order);
       row.approach_sigma = detail::median(ap_sigma);
       row.approach_cond = detail::median(ap_cond);
-      row.pass = row.on_singular == row.samples && row.off_regular == row.samples;
-      char buf[400];
-      if (cs.kind == ConditionKind::rank) {
-        std::snprintf(buf, sizeof buf,
-                      "%d/%d on: sigma_rel <= %.0e (%d <= 1e-10; max %.2e); %d/%d regular at delta %.0e "
-                      "(min %.2e); order %.2f",
-                      row.on_singular, row.samples, opt.on_tol, row.on_strict, row.on_max, row.off_regular, row.samples,
-                      opt.delta, row.off_min, row.order);
+      row.exponent = detail::median(p);
+      row.exponent_min = detail::min_or_nan(p);
+      row.cond_exponent = detail::median(pc);
+      row.cond_exponent_min = detail::min_or_nan(pc);
+      row.input_exponent = detail::median(pu);
+      row.fit_rms = detail::median(rms);
+      auto worst_best = [](const std::vector<double>& v, double& worst_out, double& best_out) {
+        double worst = 0, best = std::numeric_limits<double>::infinity();
+        bool all = true;
+        for (double d : v) {
+          if (std::isnan(d)) all = false;
+          else worst = std::max(worst, d), best = std::min(best, d);
+        }
+        worst_out = all && !v.empty() ? worst : nan;
+        best_out = std::isfinite(best) ? best : nan;
+      };
+      worst_best(dmin, row.min_distance, row.min_distance_best);
+      double acc_best = nan, res_best = nan;
+      worst_best(dacc, row.min_accepted, acc_best);
+      worst_best(dres, row.min_resolved, res_best);
+      row.statement = row.exponent >= opt.exponent_min        ? "rank drop"
+                      : row.cond_exponent >= opt.exponent_min ? "pole"
+                                                              : "regular";
+      row.pass = row.sound_samples == row.samples;
+      char buf[700];
+      const char* what = rank ? "sigma_rel ~ d^p" : "sigma_rel ~ d^p, cond_rel ~ d^-q";
+      int len = std::snprintf(buf, sizeof buf, "%d/%d sound; %s: p median %.2f min %.2f", row.sound_samples, row.samples,
+                              what, row.exponent, row.exponent_min);
+      if (!rank)
+        len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), ", q median %.2f min %.2f",
+                             row.cond_exponent, row.cond_exponent_min);
+      len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len),
+                           " (%d fitted; d %.0e..%.0e: evaluable to %.1e, resolved to %.1e, QSF accepts to %.1e) -> %s",
+                           row.fitted, opt.path_max, opt.path_min, row.min_distance, row.min_resolved, row.min_accepted,
+                           row.statement.c_str());
+      if (rank && row.statement == "pole")
+        len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), " of D°, not a rank drop");
+      if (!rank && row.statement == "regular")
+        len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), " (chart boundary only)");
+      if (rank) {
+        len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), "; on: ");
+        if (row.on_refused > 0)
+          len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len),
+                               "%d refused on the condition (D~_p singular)%s", row.on_refused,
+                               row.on_measured > 0 ? ", " : "");
+        if (row.on_measured > 0)
+          len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len),
+                               "%d measured, %d <= %.0e (%d <= 1e-10; max %.2e)", row.on_measured,
+                               row.on_singular, opt.on_tol, row.on_strict, row.on_max);
       } else {
-        std::snprintf(buf, sizeof buf,
-                      "%d/%d refused (outside the chart); %d/%d regular at delta %.0e (min %.2e); at 1e-6: sigma_rel %.3g, "
-                      "cond_rel %.3g (%s)",
-                      row.on_singular, row.samples, row.off_regular, row.samples, opt.delta, row.off_min,
-                      row.approach_sigma, row.approach_cond,
-                      row.approach_sigma < 1e-4 ? "rank drop" : "pole of D°, no rank drop");
+        len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), "; on: %d/%d refused (outside the chart)",
+                             row.on_refused, row.samples);
       }
-      if (row.off_refused > 0) {
-        char more[160];
-        std::snprintf(more, sizeof more, "; %d of those the evaluator rejects as ill-conditioned (cond > 1e13)",
-                      row.off_refused);
-        std::strncat(buf, more, sizeof buf - std::strlen(buf) - 1);
-      }
+      len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), "; %d/%d regular at %.0e (min %.2e)",
+                           row.off_regular, row.samples, opt.delta, row.off_min);
+      if (row.off_refused > 0)
+        len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len),
+                             "; %d of those the evaluator rejects as ill-conditioned (cond > 1e13)", row.off_refused);
+      if (row.placed < row.samples)
+        std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), "; only %d/%d samples could be placed",
+                      row.placed, row.samples);
       row.detail = buf;
       res.soundness_pass = res.soundness_pass && row.pass;
       res.soundness.push_back(row);

@@ -14,7 +14,8 @@
 //     κ_rel(ξ) = cond(S D°(ξ)).
 // σ_rel = 1 at the reference (for both shipped models S D_ref is a signed permutation, so all its
 // singular values are 1), and σ_rel → 0 exactly where D° loses rank. When the evaluator finds the
-// pivot block D̃_p singular it does not form D°; σ_rel is then 0.
+// pivot block D̃_p singular it does not form D°; σ_rel is then recorded as 0 for the slice map
+// (status 1), with Sample::formed = false: `check` measures the approach instead (check.hpp).
 #pragma once
 
 #include "domain/output.hpp"
@@ -72,6 +73,10 @@ class Probe {
     double sigma_raw = 0;  ///< evaluator's σ_min(D°), unscaled
     double cond_raw = 0;   ///< evaluator's cond(D°)
     int status = kRegular;
+    /// The evaluator formed D° (false outside the chart, on a QSF error, and where it refused
+    /// the pivot block D̃_p as singular: σ_rel = 0 is then recorded for the slice, but it is
+    /// not a measurement — `check` never uses σ_rel of a sample with formed = false).
+    bool formed = true;
     VecM u = VecM::Zero();  ///< pivot inputs implied by v₁ (free inputs 0; +∞ if D̃_p is singular)
     std::array<double, kMaxConditions> ind{};  ///< signed indicators, conditions() order
   };
@@ -98,7 +103,12 @@ class Probe {
     for (const auto& [alias, target] : Traits::aliases())
       for (const auto& c : coords_)
         if (c.name == target) aliases_.push_back({alias, target});
-    conds_ = Traits::conditions();
+    // A model whose singular set depends on its parameters or output (SLS load output) provides
+    // conditions(model); the others a fixed list.
+    if constexpr (requires { Traits::conditions(model); })
+      conds_ = Traits::conditions(model);
+    else
+      conds_ = Traits::conditions();
     if (static_cast<int>(conds_.size()) > kMaxConditions) throw std::logic_error("domain: too many conditions");
     // Reference and row scaling.
     ref_ = State{};
@@ -241,6 +251,7 @@ class Probe {
     Traits::indicators(model_, s.x, out.u, s.v1, out.ind.data());
     if (model_.chart_violation(s.x)) {
       out.status = kChart;
+      out.formed = false;
       out.sigma = out.sigma_max = out.cond = out.sigma_raw = out.cond_raw = std::numeric_limits<double>::quiet_NaN();
       return out;
     }
@@ -251,10 +262,14 @@ class Probe {
       ev_.evaluate(s.x, yd, r, false);
     } catch (const qsf::QsfError& e) {
       out.status = e.kind == qsf::QsfError::Kind::chart ? kChart : kError;
+      out.formed = false;
       out.sigma = out.sigma_max = out.cond = out.sigma_raw = out.cond_raw = std::numeric_limits<double>::quiet_NaN();
       return out;
     }
     out.status = r.singular ? kSingular : kRegular;
+    // The evaluator returns before forming D° when D̃_p is singular (r.D stays zero); a formed
+    // D° always contains the nonzero D̃ block.
+    out.formed = !(r.singular && r.D.isZero(0.0));
     out.sigma_raw = r.sigma_min;
     out.cond_raw = r.condition;
     const Eigen::JacobiSVD<models::Mat<double, m, m>> svd(row_scale_.asDiagonal() * r.D);

@@ -1,5 +1,6 @@
-// `domain check`: soundness of every known condition of both shipped models (≥ 100 random
-// generalized states exactly on each), what changes with the load-point output, the invariances
+// `domain check`: measured soundness of every known condition of both shipped models (≥ 100
+// random generalized states on each, approached from 1e−2 to 1e−8 with the exponent of σ_rel or
+// κ_rel fitted), what changes with the load-point output, the invariances
 // that let the search box leave coordinates out, and determinism across thread counts.
 #include "domain/domain.hpp"
 #include "verify/qsf_instances.hpp"
@@ -8,6 +9,7 @@
 
 #include <omp.h>
 
+#include <cmath>
 #include <map>
 #include <random>
 
@@ -18,6 +20,14 @@ domain::CheckOptions soundness_only(int samples = 100) {
   o.samples = samples;
   o.completeness = false;
   return o;
+}
+
+/// Bitwise the same numbers (NaN equal to NaN).
+bool same(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (!(a[i] == b[i] || (std::isnan(a[i]) && std::isnan(b[i])))) return false;
+  return true;
 }
 
 std::map<std::string, domain::SoundnessRow> rows(const domain::CheckResult& r) {
@@ -32,20 +42,50 @@ TEST(DomainCheck, SlsCentreEveryKnownConditionIsSound) {
   for (const auto& s : r.soundness) {
     EXPECT_TRUE(s.pass) << s.name << ": " << s.detail;
     EXPECT_EQ(s.samples, 100);
-    EXPECT_EQ(s.on_singular, 100) << s.name;
+    EXPECT_EQ(s.sound_samples, 100) << s.name;
     EXPECT_EQ(s.off_regular, 100) << s.name;
+    EXPECT_EQ(s.fitted, 100) << s.name;
+    // Measured along the whole path 1e−2 … 1e−8.
+    EXPECT_DOUBLE_EQ(s.min_distance, 1e-8) << s.name;
     if (s.kind == "rank") {
-      EXPECT_LE(s.on_max, 1e-8) << s.name;
-      EXPECT_GE(s.on_strict, 95) << s.name << ": σ_rel ≤ 1e−10 for almost all samples";
+      // On the condition: either measured (σ_rel ≤ on_tol) or refused by the evaluator —
+      // counted apart, never recorded as σ_rel = 0.
+      EXPECT_EQ(s.on_singular + s.on_refused, 100) << s.name;
+      EXPECT_EQ(s.on_measured + s.on_refused, 100) << s.name;
+      if (s.on_measured > 0) {
+        EXPECT_LE(s.on_max, 1e-8) << s.name;
+        EXPECT_GE(s.on_strict, s.on_measured * 95 / 100) << s.name << ": σ_rel ≤ 1e−10 for almost all samples";
+      }
       EXPECT_NEAR(s.order, 1.0, 0.05) << s.name << ": D° vanishes linearly";
+      EXPECT_NEAR(s.exponent, 1.0, 0.02) << s.name << ": σ_rel ∝ d";
+      EXPECT_GT(s.exponent_min, 0.7) << s.name;
+      EXPECT_EQ(s.statement, "rank drop") << s.name;
+    } else {
+      EXPECT_EQ(s.on_refused, 100) << s.name;  // outside the chart
     }
   }
   const auto m = rows(r);
-  // cos θ = 0 is only a chart/pole: σ_rel stays O(0.1) next to it while κ_rel blows up.
+  // The pivot block D̃_p is singular exactly on q·Rn3 = 0 and cos α = 0: the evaluator refuses
+  // every sample there (formerly recorded as σ_rel := 0); the approach measures σ_rel ∝ d.
+  for (const char* c : {"q_dot_Rn3", "cos_alpha"}) {
+    EXPECT_EQ(m.at(c).on_refused, 100) << c;
+    EXPECT_EQ(m.at(c).on_measured, 0) << c;
+    EXPECT_TRUE(std::isnan(m.at(c).on_max)) << c;
+    EXPECT_GT(m.at(c).exponent_min, 0.95) << c;
+  }
+  // ū = 0 and g − P̈3 = 0 vanish through B: D° is formed on them and σ_rel measured there.
+  for (const char* c : {"thrust", "g_minus_acc"}) EXPECT_EQ(m.at(c).on_measured, 100) << c;
+  // cos θ = 0 is only a chart/pole: σ_rel stays O(0.1) next to it while κ_rel ∝ 1/d.
   EXPECT_GT(m.at("cos_theta").approach_sigma, 1e-2);
   EXPECT_GT(m.at("cos_theta").approach_cond, 1e5);
+  EXPECT_EQ(m.at("cos_theta").statement, "pole");
+  EXPECT_NEAR(m.at("cos_theta").exponent, 0.0, 0.02);
+  EXPECT_NEAR(m.at("cos_theta").cond_exponent, 1.0, 0.02);
+  EXPECT_GT(m.at("cos_theta").cond_exponent_min, 0.5);
   // cos β = 0 also drops the rank (q3 = cos α cos β → 0).
   EXPECT_LT(m.at("cos_beta").approach_sigma, 1e-4);
+  EXPECT_EQ(m.at("cos_beta").statement, "rank drop");
+  EXPECT_NEAR(m.at("cos_beta").exponent, 1.0, 0.02);
   EXPECT_TRUE(r.soundness_pass);
 }
 
@@ -53,31 +93,36 @@ TEST(DomainCheck, CarEveryKnownConditionIsSound) {
   const auto r = domain::check_model({"car", "", {}}, soundness_only());
   ASSERT_EQ(r.soundness.size(), 3u);
   const auto m = rows(r);
-  for (const auto& s : r.soundness) EXPECT_TRUE(s.pass) << s.name << ": " << s.detail;
+  for (const auto& s : r.soundness) {
+    EXPECT_TRUE(s.pass) << s.name << ": " << s.detail;
+    EXPECT_DOUBLE_EQ(s.min_distance, 1e-8) << s.name;
+  }
   EXPECT_NEAR(m.at("cos_theta").order, 1.0, 0.05);
   EXPECT_NEAR(m.at("delta1").order, 2.0, 0.05);  // B = δ1² / (l cos²φ cos³θ)
-  // cos φ = 0: B → ∞, a pole of D° (the chart refuses it), no rank drop.
+  EXPECT_NEAR(m.at("cos_theta").exponent, 1.0, 0.02);
+  EXPECT_NEAR(m.at("delta1").exponent, 2.0, 0.05);
+  EXPECT_GT(m.at("delta1").exponent_min, 1.5);
+  // cos φ = 0: B → ∞, a pole of D° (the chart refuses it), no rank drop: κ_rel ∝ 1/cos²φ.
   EXPECT_GT(m.at("cos_phi").approach_sigma, 0.1);
   EXPECT_GT(m.at("cos_phi").approach_cond, 1e10);
+  EXPECT_EQ(m.at("cos_phi").statement, "pole");
+  EXPECT_NEAR(m.at("cos_phi").exponent, 0.0, 0.02);
+  EXPECT_NEAR(m.at("cos_phi").cond_exponent, 2.0, 0.02);
 }
 
-TEST(DomainCheck, SlsLoadOutputWithMassiveRodHasADifferentSingularSet) {
+TEST(DomainCheck, SlsLoadOutputWithMassiveRodHasItsOwnList) {
   const auto r = domain::check_model({"sls", "load", {}}, soundness_only(30));
   EXPECT_EQ(r.header.orders, (std::vector<int>{4, 4, 2, 2}));
   EXPECT_EQ(r.header.zero_dynamics_dim, 4);
-  const auto m = rows(r);
-  EXPECT_TRUE(m.at("cos_phi").pass);
-  EXPECT_TRUE(m.at("thrust").pass);
-  // Not singular for y = [p_L, ψ] with m_C > 0: p̈_L has a thrust component off q.
-  for (const char* c : {"q_dot_Rn3", "g_minus_acc", "cos_alpha"}) {
-    EXPECT_FALSE(m.at(c).pass) << c;
-    EXPECT_EQ(m.at(c).on_singular, 0) << c;
-    EXPECT_GT(m.at(c).on_max, 1e-3) << c;
-  }
-  EXPECT_FALSE(r.soundness_pass);
-  // With a massless rod the load point is the centre of oscillation again.
+  // Not the centre output's list (q·Rn3, g − p̈3 and cos α are not singular for y = [p_L, ψ],
+  // and cos β is only a chart boundary: domain_soundness_test), but the pivot surface.
+  EXPECT_EQ(r.known, (std::vector<std::string>{"cos_phi", "thrust", "cos_theta", "load_surface"}));
+  for (const auto& s : r.soundness) EXPECT_TRUE(s.pass) << s.name << ": " << s.detail;
+  EXPECT_TRUE(r.soundness_pass);
+  // With a massless rod the load point is the centre of oscillation again: the centre's list.
   const auto r0 = domain::check_model({"sls", "load", {{"m_C", 0.0}}}, soundness_only(30));
   EXPECT_EQ(r0.header.orders, (std::vector<int>{6, 6, 2, 2}));
+  EXPECT_EQ(r0.known.size(), 7u);
   EXPECT_TRUE(r0.soundness_pass);
 }
 
@@ -150,9 +195,14 @@ TEST(DomainCheck, SameResultWithOneAndTwoThreads) {
     EXPECT_EQ(x.evals, y.evals);
     ASSERT_EQ(x.soundness.size(), y.soundness.size());
     for (std::size_t c = 0; c < x.soundness.size(); ++c) {
-      EXPECT_EQ(x.soundness[c].on_max, y.soundness[c].on_max);
+      EXPECT_EQ(std::isnan(x.soundness[c].on_max), std::isnan(y.soundness[c].on_max));
+      if (!std::isnan(x.soundness[c].on_max)) {
+        EXPECT_EQ(x.soundness[c].on_max, y.soundness[c].on_max);
+      }
       EXPECT_EQ(x.soundness[c].off_min, y.soundness[c].off_min);
       EXPECT_EQ(x.soundness[c].draws, y.soundness[c].draws);
+      EXPECT_TRUE(same(x.soundness[c].sample_exponent, y.soundness[c].sample_exponent)) << x.soundness[c].name;
+      EXPECT_TRUE(same(x.soundness[c].path_sigma, y.soundness[c].path_sigma)) << x.soundness[c].name;
     }
   }
   // A different seed gives a different search.

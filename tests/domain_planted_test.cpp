@@ -1,9 +1,11 @@
 // `domain check` on a test model with a planted singularity: the completeness search must find it
-// when it is not listed, and the check must pass (soundness included) when it is.
+// when it is not listed, and the check must pass (soundness included) when it is; a listed
+// condition that is *not* singular (the circle shifted outwards) must fail the measured soundness.
 //
 // Planted model (n = m = 2, driftless, y = x):  ẋ = G(x) u,  G = diag(x0 − 2, x0² + x1² − r²).
 // D° = D⟨0⟩ = G: singular on the line x0 = 2 (the "known" condition a) and on the circle
-// x0² + x1² = r² (the planted one). The evaluator for this model is instantiated here (order 1).
+// x0² + x1² = r² (the planted one). The listed circle has radius r + shift (shift = 0: correct).
+// The evaluator for this model is instantiated here (order 1).
 #include "domain/check.hpp"
 #include "domain/slice.hpp"
 
@@ -18,13 +20,18 @@ struct Planted {
   static constexpr int n = 2;
   static constexpr int m = 2;
   static constexpr const char* name = "planted";
-  double r = 0.5;  ///< radius of the planted singular circle
+  double r = 0.5;      ///< radius of the planted singular circle
+  double shift = 0.0;  ///< the listed circle has radius r + shift (a planted defect when ≠ 0)
 
-  models::ParamList params() const { return {{"r", r}}; }
+  models::ParamList params() const { return {{"r", r}, {"shift", shift}}; }
   Planted with_param(std::string_view p, double v) const {
-    if (p != "r") throw models::ParamError("unknown planted parameter " + std::string(p));
     Planted q = *this;
-    q.r = v;
+    if (p == "r")
+      q.r = v;
+    else if (p == "shift")
+      q.shift = v;
+    else
+      throw models::ParamError("unknown planted parameter " + std::string(p));
     return q;
   }
   template <typename T>
@@ -57,13 +64,14 @@ struct ModelTraits<Planted> {
   static std::string output_name(const Model&) { return "x"; }
   static std::vector<ConditionSpec> conditions() {
     return {{"a", "x0 − 2", "test: listed", ConditionKind::rank, 0.1, 0.05, "x0", true},
-            {"circle", "x0² + x1² − r²", "test: planted", ConditionKind::rank, 0.1, 0.05, "x1", false}};
+            {"circle", "x0² + x1² − (r + shift)²", "test: planted", ConditionKind::rank, 0.1, 0.05, "x1", false}};
   }
   template <typename V1>
   static void indicators(const Model& model, const models::Vec<double, 2>& x, const models::Vec<double, 2>&, const V1&,
                          double* out) {
     out[0] = x(0) - 2.0;
-    out[1] = x(0) * x(0) + x(1) * x(1) - model.r * model.r;
+    const double R = model.r + model.shift;
+    out[1] = x(0) * x(0) + x(1) * x(1) - R * R;
   }
   template <typename Probe>
   static void place_on(const Probe& P, const std::string& name, typename Probe::State& s, std::mt19937_64& rng) {
@@ -71,8 +79,9 @@ struct ModelTraits<Planted> {
       s.x(0) = 2.0;
     } else {
       const double t = std::uniform_real_distribution<double>(-std::numbers::pi, std::numbers::pi)(rng);
-      s.x(0) = P.model().r * std::cos(t);
-      s.x(1) = P.model().r * std::sin(t);
+      const double R = P.model().r + P.model().shift;
+      s.x(0) = R * std::cos(t);
+      s.x(1) = R * std::sin(t);
     }
   }
   static std::vector<std::pair<std::string, double>> reference() { return {}; }
@@ -144,14 +153,58 @@ TEST(DomainPlanted, CheckPassesWhenThePlantedConditionIsListed) {
   ASSERT_EQ(r.soundness.size(), 2u);
   for (const auto& s : r.soundness) {
     EXPECT_TRUE(s.pass) << s.name << ": " << s.detail;
-    EXPECT_EQ(s.on_singular, 100);
+    EXPECT_EQ(s.sound_samples, 100) << s.name;
+    // D° = D̃_p here: exactly on either curve the evaluator refuses the pivot block. That is
+    // recorded as such, never as σ_rel = 0; soundness rests on the measured approach.
+    EXPECT_EQ(s.on_refused, 100) << s.name;
+    EXPECT_EQ(s.on_measured, 0) << s.name;
+    EXPECT_TRUE(std::isnan(s.on_max)) << s.name;
     EXPECT_NEAR(s.order, 1.0, 0.05) << s.name;  // simple zeros
+    // σ_rel ∝ d¹ along the whole path 1e−2 … 1e−8, evaluable to its end.
+    EXPECT_NEAR(s.exponent, 1.0, 0.02) << s.name;
+    EXPECT_GT(s.exponent_min, 0.9) << s.name;
+    EXPECT_EQ(s.fitted, 100) << s.name;
+    EXPECT_DOUBLE_EQ(s.min_distance, 1e-8) << s.name;
+    EXPECT_EQ(s.statement, "rank drop") << s.name;
   }
   EXPECT_FALSE(r.unlisted);
   EXPECT_TRUE(r.pass);
   // The best minimum lies on an ε boundary: σ_rel = ε/2 (line, scale 2) or ε/r² · … (circle).
   EXPECT_GT(r.best_sigma, 1e-3);
   EXPECT_LT(r.best_sigma, 0.05);
+}
+
+// Planted defect: the listed circle has radius r + 0.1 = 0.6, where D° is regular
+// (σ_rel = |0.36 − 0.25| / 0.25 = 0.44 exactly on it). Measured: σ_rel does not vanish on the
+// approach (exponent ≈ 0), so the condition is unsound and the check fails.
+TEST(DomainPlanted, ShiftedCircleFailsTheMeasuredSoundness) {
+  static const Planted model = Planted{}.with_param("shift", 0.1);
+  static const PlantedProbe P(model, qsf::analyze(model));
+  auto o = fast_options();
+  o.samples = 40;
+  o.completeness = false;
+  const auto r = domain::run_check(P, o);
+  ASSERT_EQ(r.soundness.size(), 2u);
+  const auto& line = r.soundness[0];
+  const auto& circle = r.soundness[1];
+  EXPECT_TRUE(line.pass) << line.detail;
+  EXPECT_NEAR(line.exponent, 1.0, 0.02);
+  EXPECT_FALSE(circle.pass) << circle.detail;
+  EXPECT_FALSE(r.soundness_pass);
+  EXPECT_FALSE(r.pass);
+  EXPECT_EQ(circle.sound_samples, 0);
+  EXPECT_NEAR(circle.exponent, 0.0, 0.01) << circle.detail;
+  EXPECT_LT(std::abs(circle.exponent_min), 0.05);
+  EXPECT_EQ(circle.statement, "regular");
+  EXPECT_EQ(circle.on_measured, 40);  // D° is formed (and regular) on the wrong circle
+  EXPECT_EQ(circle.on_singular, 0);
+  EXPECT_NEAR(circle.on_max, 0.44, 1e-9);
+  EXPECT_DOUBLE_EQ(circle.min_distance, 1e-8);
+  // The true circle is still found by the search when the wrong one is the only one listed.
+  o.completeness = true;
+  o.soundness = false;
+  const auto s = domain::run_check(P, o);
+  EXPECT_TRUE(s.unlisted);
 }
 
 TEST(DomainPlanted, SliceTracesBothCurves) {

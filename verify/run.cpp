@@ -2,6 +2,8 @@
 
 #include "verify/h5io.hpp"
 
+#include "core/hash.hpp"
+
 #include <chrono>
 #include <ctime>
 
@@ -17,9 +19,25 @@ RunData run_scenario(const Scenario& sc, const RunOptions& opt) {
 }
 
 
+std::string config_hash(const Scenario& sc, const RunOptions& opt) {
+  nlohmann::json c;
+  c["model"] = sc.model;
+  c["scenario"] = sc.text.empty() ? sc.source : sc.text;
+  c["params"] = opt.params;
+  c["controller_params"] = opt.controller_params;
+  if (opt.poles) c["poles"] = poles_to_json(*opt.poles);
+  if (opt.output) c["output"] = *opt.output;
+  if (opt.rtol) c["rtol"] = *opt.rtol;
+  if (opt.atol) c["atol"] = *opt.atol;
+  if (opt.method) c["method"] = *opt.method;
+  return core::fnv1a64_hex(c.dump());
+}
+
 nlohmann::json run_summary_json(const RunData& r) {
   nlohmann::json j;
   j["format"] = "qsfv-summary/1";
+  j["config_hash"] = r.config_hash;
+  j["provenance"] = r.provenance;
   j["model"] = r.model;
   j["scenario"] = r.scenario;
   j["source"] = r.source;
@@ -66,6 +84,10 @@ void write_run_h5(const RunData& r, const std::string& path) {
   w.attr("/", "pass", r.pass ? 1 : 0);
   w.attr("/", "completed", r.completed ? 1 : 0);
   w.attr("/", "stop_reason", r.stop_reason);
+  w.attr("/", "config_hash", r.config_hash);
+  w.attr("/", "frame", "NED (x north, y east, z down; gravity +g along z)");
+  for (auto it = r.provenance.begin(); it != r.provenance.end(); ++it)
+    w.attr("/provenance", it.key(), it.value().is_string() ? it.value().get<std::string>() : it.value().dump());
   w.attr("/", "n", static_cast<int>(r.x.cols()));  // state dimension: /x is N x n
   w.attr("/", "m", static_cast<int>(r.u.cols()));  // input = output dimension
   for (const auto& [k, v] : r.params) w.attr("/params", k, v);

@@ -55,6 +55,9 @@ struct RunOptions {
   /// For tests of the checks: a controller whose model parameters differ from the plant's.
   std::map<std::string, double> controller_params;
   bool progress = false;  ///< progress bar on stderr
+  /// Recorded in every result file: how this run was asked for (command line, gains file path
+  /// and content, parameter overrides, output); the scenario text and the version are added.
+  nlohmann::json provenance = nlohmann::json::object();
 };
 
 struct RunData {
@@ -79,7 +82,15 @@ struct RunData {
   double t_end = 0;
   std::vector<CheckResult> checks;
   bool pass = false;
+  nlohmann::json provenance = nlohmann::json::object();  ///< see RunOptions::provenance
+  std::string config_hash;  ///< of everything that determines the run (refuses silent overwrites)
 };
+
+/// A hash of everything that determines a run's result: the model, the scenario text, the
+/// overrides of RunOptions (poles, parameters, output, tolerances, method, controller model).
+/// Two invocations with the same hash produce the same file; `verify` refuses to overwrite a
+/// file of another configuration without --force.
+std::string config_hash(const Scenario& scenario, const RunOptions& options);
 
 /// Run one scenario end to end. Throws InputError for bad input (exit 2).
 RunData run_scenario(const Scenario& scenario, const RunOptions& options);

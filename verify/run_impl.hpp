@@ -2,6 +2,7 @@
 // Instantiated once per model in verify/run_<model>.cpp (the SLS evaluator is expensive to compile).
 #pragma once
 
+#include "core/build_info.hpp"
 #include "qsf/gains.hpp"
 #include "qsf/qsfa.hpp"
 #include "verify/checks.hpp"
@@ -37,6 +38,12 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
   run.scenario = sc.name;
   run.source = sc.source;
   run.description = sc.description;
+  run.config_hash = config_hash(sc, opt);
+  run.provenance = opt.provenance;
+  run.provenance["scenario_source"] = sc.source;
+  run.provenance["scenario_json"] = sc.text;
+  run.provenance["qsfv_version"] = QSFV_VERSION;
+  run.provenance["git_describe"] = core::git_describe();
   run.params = plant.params();
 
   // Overrides from the command line / API (a scenario file's values are validated by the parser).

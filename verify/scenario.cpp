@@ -177,6 +177,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   F.object(j, "(top level)");
   Scenario s;
   s.source = source;
+  s.text = text;
   static const char* known[] = {"format", "name",     "description", "model",      "params",  "output",
                                 "x0",     "reference", "poles",      "duration",   "sample_rate",
                                 "tolerances", "method", "thresholds", "limits"};
@@ -258,6 +259,10 @@ Scenario builtin_scenario(const std::string& model, const std::string& name) {
   for (const auto& n : builtin_scenario_names(model)) known += (known.empty() ? "" : ", ") + n;
   throw InputError("unknown scenario '" + name + "' for model " + model + " (built in: " + known +
                    "; or give a path to a .json file)");
+}
+
+std::string builtin_scenario_text(const std::string& model, const std::string& name) {
+  return builtin_scenario(model, name).text;
 }
 
 Scenario resolve_scenario(const std::string& model, const std::string& spec) {

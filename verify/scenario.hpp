@@ -73,6 +73,7 @@ struct Scenario {
   std::map<std::string, double> thresholds;  ///< domain-indicator thresholds (override defaults)
   std::map<std::string, double> limits;      ///< check limits (override defaults)
   std::string source;                        ///< file path or "builtin:<model>/<name>"
+  std::string text;                          ///< the JSON exactly as given (provenance)
 };
 
 /// Parse a scenario from JSON text; `source` is used in error messages. Throws InputError.
@@ -91,6 +92,9 @@ Scenario resolve_scenario(const std::string& model, const std::string& spec);
 
 /// The current UTC time as ISO 8601 (for the `created` attributes of result files).
 std::string iso8601_now();
+
+/// The JSON text of a built-in scenario (what `verify --dump-scenario` prints).
+std::string builtin_scenario_text(const std::string& model, const std::string& name);
 
 /// Chain poles from a gains file (`qsfv-gains/1`): {"model", "output", "poles": [[…], …]}.
 struct GainsFile {

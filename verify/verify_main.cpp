@@ -2,6 +2,7 @@
 #include "models/car.hpp"
 #include "models/sls.hpp"
 #include "verify/qsf_instances.hpp"
+#include "verify/h5io.hpp"
 #include "verify/run.hpp"
 #include "verify/structure_report.hpp"
 
@@ -40,6 +41,39 @@ std::map<std::string, double> parse_params(const std::vector<std::string>& param
     if (!pmap.emplace(k, v).second) throw InputError("--param " + k + " is given twice");
   }
   return pmap;
+}
+
+/// The command line as one string, each argument shell-quoted where needed (provenance).
+std::string command_line(int argc, char** argv) {
+  std::string s;
+  for (int i = 0; i < argc; ++i) {
+    std::string a = argv[i];
+    const bool plain = !a.empty() && a.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-+=./:,@") == std::string::npos;
+    if (!plain) {
+      std::string q = "'";
+      for (char c : a) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+      a = q + "'";
+    }
+    s += (i ? " " : "") + a;
+  }
+  return s;
+}
+
+/// A result file of another configuration is not overwritten silently (README "verify").
+void refuse_foreign_overwrite(const std::filesystem::path& h5, const std::string& hash) {
+  std::error_code ec;
+  if (!std::filesystem::exists(h5, ec)) return;
+  std::string theirs;
+  try {
+    const verify::h5::Reader r(h5.string());
+    if (r.has_attr("/", "config_hash")) theirs = r.attr_string("/", "config_hash");
+  } catch (const std::exception&) {
+    theirs = "(unreadable)";
+  }
+  if (theirs == hash) return;
+  throw InputError(h5.string() + " exists and was written by a different configuration (config_hash " +
+                   (theirs.empty() ? std::string("absent: an older qsfv") : theirs) + ", this run " + hash +
+                   "): give --out another directory, or --force to overwrite it");
 }
 
 /// Two runs with one name would write the same files: refuse instead of keeping one silently.
@@ -95,7 +129,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> scenarios, params;
   std::string gains_file, out_dir = "qsfv-out", method, output;
   double rtol = 0, atol = 0;
-  bool quiet = false, analyze = false, json = false, list = false;
+  bool quiet = false, analyze = false, json = false, list = false, force = false;
+  std::string dump;
   app.add_option("--model", model, "car | sls")->required()->check(CLI::IsMember({"car", "sls"}));
   app.add_option("--scenario", scenarios,
                  "built-in scenario name or FILE.json (repeatable; default: car thesis-circle; sls stabilize figure8)");
@@ -113,6 +148,9 @@ int main(int argc, char** argv) {
   app.add_flag("--analyze", analyze, "print the QSFA structure analysis and exit");
   app.add_flag("--json", json, "with --analyze: print it as JSON");
   app.add_flag("--list", list, "list the built-in scenarios of the model and exit");
+  app.add_option("--dump-scenario", dump, "print the JSON of a built-in scenario (a starting point for your own) and exit");
+  app.add_flag("--force", force,
+               "overwrite result files written by a different configuration (scenario, gains, parameters, output)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -122,6 +160,10 @@ int main(int argc, char** argv) {
   core::install_signal_cleanup();
 
   try {
+    if (!dump.empty()) {
+      std::cout << verify::builtin_scenario_text(model, dump);
+      return 0;
+    }
     if (list) {
       for (const auto& n : verify::builtin_scenario_names(model)) {
         const auto s = verify::builtin_scenario(model, n);
@@ -161,18 +203,35 @@ int main(int argc, char** argv) {
       if (g.model != model) throw InputError(gains_file + ": field 'model': gains are for '" + g.model + "', not '" + model + "'");
       opt.poles = g.poles;
       opt.poles_source = gains_file;
+      opt.provenance["gains_file"] = std::filesystem::absolute(gains_file).string();
+      opt.provenance["gains_json"] = core::read_input_file(gains_file);
     }
+    opt.provenance["command_line"] = command_line(argc, argv);
+    opt.provenance["param_overrides"] = nlohmann::json(pmap).dump();
+    opt.provenance["output_override"] = output;
 
     // --out is proven writable before any work; a failed invocation removes what it wrote.
     core::OutputDir out(out_dir);
+    // A run with overrides (gains, parameters, output, tolerances, method) gets its own file
+    // name, <model>-<scenario>-<first 8 hex digits of its config_hash>, so it never replaces
+    // the plain run; a file of the same name but another configuration (e.g. a user scenario
+    // named like a built-in) is refused without --force.
+    const bool overridden = !gains_file.empty() || !pmap.empty() || !output.empty() || rtol > 0 || atol > 0 || !method.empty();
+    auto stem_of = [&](const verify::Scenario& sc) {
+      return sc.model + "-" + sc.name + (overridden ? "-" + verify::config_hash(sc, opt).substr(0, 8) : std::string());
+    };
+    if (!force)
+      for (const auto& sc : list_sc) refuse_foreign_overwrite(out.file(stem_of(sc) + ".h5"), verify::config_hash(sc, opt));
     // Run everything first, so that bad input leaves no files behind.
     std::vector<verify::RunData> runs;
     for (const auto& sc : list_sc) runs.push_back(verify::run_scenario(sc, opt));
 
     bool all = true;
+    std::string files;
     nlohmann::json all_json = nlohmann::json::array();
-    for (const auto& r : runs) {
-      const std::string stem = r.model + "-" + r.scenario;
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const verify::RunData& r = runs[i];
+      const std::string stem = stem_of(list_sc[i]);
       const auto h5 = out.file(stem + ".h5"), js = out.file(stem + ".json");
       verify::write_run_h5(r, h5.string());
       out.wrote(h5);
@@ -180,10 +239,14 @@ int main(int argc, char** argv) {
       core::write_file_atomic(js, j.dump(2) + "\n");
       out.wrote(js);
       all_json.push_back(j);
+      files += " " + h5.string();
       if (!quiet) print_table(r, std::cout);
       all = all && r.pass;
     }
-    if (!quiet) std::cout << "\nwrote " << runs.size() << " run(s) to " << out_dir << "/  — " << (all ? "all checks pass" : "SOME CHECKS FAILED") << "\n";
+    if (!quiet)
+      std::cout << "\nwrote " << runs.size() << " run(s) to " << out_dir << "/  — " << (all ? "all checks pass" : "SOME CHECKS FAILED")
+                << "\nnext: report" << files << " --out " << (std::filesystem::path(out_dir) / "report").string()
+                << "   (Markdown/HTML with figures)\n";
     if (quiet) std::cout << all_json.dump(2) << "\n";
     out.commit();
     return all ? core::kExitPass : core::kExitCheckFailed;
