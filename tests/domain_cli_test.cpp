@@ -86,11 +86,11 @@ TEST(DomainCli, SliceAndCheckExitCodes) {
   EXPECT_EQ(run("--model car check --samples 10 --starts 2 --global-evals 300 --local-evals 100 --out " + d), 0);
   EXPECT_TRUE(std::filesystem::exists(d + "/car-check.h5"));
   // The load-point output with a massive rod: its own list (ū, cos φ, cos θ, the load surface)
-  // is sound → exit 0; the thesis list (written for the centre output) contains conditions that
-  // are not singular for it → exit 1.
+  // is sound → exit 0; the thesis list lacks the load surface, and the search finds a witness
+  // on it → exit 1.
   EXPECT_EQ(run("--model sls --output load check --samples 10 --no-search --out " + d), 0);
   EXPECT_TRUE(std::filesystem::exists(d + "/sls-load-check.json"));
-  EXPECT_EQ(run("--model sls --output load check --conditions thesis --samples 10 --no-search --out " + d), 1);
+  EXPECT_EQ(run("--model sls --output load check --conditions thesis --samples 10 --starts 8 --out " + d), 1);
   EXPECT_TRUE(std::filesystem::exists(d + "/sls-load-check-thesis.json"));
 }
 
