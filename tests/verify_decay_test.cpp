@@ -22,8 +22,14 @@
 #include "verify/scenario.hpp"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <complex>
 #include <random>
 #include <sstream>
@@ -395,6 +401,36 @@ TEST(DecayEndToEnd, GainsTenPercentSlowerThanReportedFail) {
   EXPECT_NEAR(y.value, 0.1, 1e-4);
   EXPECT_EQ(y.extra.at("worst_output").get<int>(), 3);
   EXPECT_NEAR(y.extra.at("measured_rate").get<double>(), 1.8, 1e-6);
+}
+
+// Through the executable, as a user does it: `verify --gains FILE` with spread real poles and
+// with complex pairs (the shapes gain_opt's `spread` and `complex` modes write) passes decay
+// and every other check on sls/stabilize; the summary's decay value is the identified deviation.
+TEST(DecayCli, GainsFilesWithSpreadAndComplexPolesPass) {
+  const char* b = std::getenv("QSFV_BUILD_DIR");
+  ASSERT_NE(b, nullptr) << "run via ctest";
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("qsfv_decay_cli_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const nlohmann::json sp = {-1.0, -1.5, -2.0, -2.5, -3.0, -3.5};
+  const nlohmann::json cx = {{-1.3, 0.8}, {-1.3, -0.8}, {-1.5, 1.5}, {-1.5, -1.5}, {-1.8, 0.5}, {-1.8, -0.5}};
+  const std::vector<std::pair<std::string, nlohmann::json>> designs = {
+      {"spread", {sp, sp, {-1.5, -2.0}, {-2.0, -2.5}}},
+      {"complex", {cx, cx, {{-1.5, 0.5}, {-1.5, -0.5}}, {-2.0, -2.0}}}};
+  for (const auto& [name, poles] : designs) {
+    const fs::path g = dir / (name + ".json");
+    std::ofstream(g) << nlohmann::json{{"format", "qsfv-gains/1"}, {"model", "sls"}, {"poles", poles}}.dump();
+    const fs::path out = dir / ("out-" + name);
+    const std::string cmd = std::string(b) + "/verify --model sls --scenario stabilize --quiet --gains " + g.string() +
+                            " --out " + out.string() + " > " + (dir / "s.json").string() + " 2>&1";
+    const int rc = std::system(cmd.c_str());
+    EXPECT_EQ(WEXITSTATUS(rc), 0) << name;
+    std::ifstream in(dir / "s.json");
+    const nlohmann::json sum = nlohmann::json::parse(in)[0];
+    EXPECT_TRUE(sum["pass"].get<bool>()) << name;
+    EXPECT_LT(sum["checks"]["decay"]["value"].get<double>(), 1e-4) << name;  // measured 3.8e-8, 7.3e-6
+  }
+  fs::remove_all(dir);
 }
 
 }  // namespace
