@@ -7,6 +7,7 @@
 // Beside the table: no-shell paths (', ;, $(), spaces), a full disk (a small tmpfs when the
 // machine lets us mount one, else a file-size limit: the test prints which ran), concurrent
 // writers, SIGTERM/SIGINT while temporaries exist, and tampered run files given to `report`.
+#include "test_util.hpp"
 #include "core/files.hpp"
 #include "verify/h5io.hpp"
 
@@ -31,19 +32,14 @@
 
 namespace {
 
+using qsfv_test::slurp;
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 std::string build_dir() {
   const char* b = std::getenv("QSFV_BUILD_DIR");
   return b ? b : "build";
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 json shipped(const std::string& model, const std::string& name) {

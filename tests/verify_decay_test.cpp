@@ -15,6 +15,7 @@
 //       complex-pair (1.4e−9) poles pass decay, repeated poles also at rtol 1e−8 (7.6e−4); a run
 //       whose gains are 10 % slower than the design it reports fails with δ = 0.1001, and so
 //       does one misreporting only the fastest chain (yaw), named as the worst.
+#include "test_util.hpp"
 #include "qsf/gains.hpp"
 #include "verify/checks.hpp"
 #include "verify/decay.hpp"
@@ -37,6 +38,8 @@
 #include <vector>
 
 namespace {
+
+using qsfv_test::check;
 
 using cplx = std::complex<double>;
 using Poles = std::vector<cplx>;
@@ -75,14 +78,6 @@ Eigen::MatrixXd chain_data(const Poles& poles, const std::vector<double>& t, dou
     for (Eigen::Index k = 0; k < z.rows(); ++k)
       for (Eigen::Index j = 0; j < z.cols(); ++j) z(k, j) += noise * d(gen);
   return z;
-}
-
-const CheckResult& check(const RunData& r, const std::string& name) {
-  for (const auto& c : r.checks)
-    if (c.name == name) return c;
-  static const CheckResult none{};
-  ADD_FAILURE() << "no check '" << name << "'";
-  return none;
 }
 
 std::string describe(const ChainDecay& c) {

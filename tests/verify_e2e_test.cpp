@@ -16,6 +16,7 @@
 // Through the built executable ($QSFV_BUILD_DIR/verify, set by CTest):
 //   * `verify --model sls` exits 0 and writes both runs; `verify --model car` exits 1 (the
 //     finding) and writes its files; no temporary files are left.
+#include "test_util.hpp"
 #include "verify/h5io.hpp"
 #include "verify/run.hpp"
 #include "verify/scenario.hpp"
@@ -39,18 +40,13 @@
 
 namespace {
 
+using qsfv_test::check;
+using qsfv_test::slurp;
+
 namespace fs = std::filesystem;
 using verify::CheckResult;
 using verify::RunData;
 using verify::RunOptions;
-
-const CheckResult& check(const RunData& r, const std::string& name) {
-  for (const auto& c : r.checks)
-    if (c.name == name) return c;
-  static const CheckResult none{};
-  ADD_FAILURE() << "no check '" << name << "' in " << r.model << "/" << r.scenario;
-  return none;
-}
 
 std::set<std::string> failing(const RunData& r) {
   std::set<std::string> s;
@@ -105,13 +101,6 @@ std::vector<std::string> files_in(const fs::path& dir) {
   for (const auto& e : fs::directory_iterator(dir)) v.push_back(e.path().filename().string());
   std::sort(v.begin(), v.end());
   return v;
-}
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 /// $QSFV_BUILD_DIR/verify, or "" when not run under CTest.

@@ -8,6 +8,7 @@
 // name, bad options → exit code 2, the message on stderr, and no file in --out; --analyze --json
 // prints the QSFA structure (car orders [1,3]; SLS [6,6,2,2]; SLS load output: zero dynamics of
 // dimension 4; load output with m_C = 0: [6,6,2,2] again).
+#include "test_util.hpp"
 #include "verify/run.hpp"
 #include "verify/scenario.hpp"
 
@@ -28,16 +29,11 @@
 
 namespace {
 
+using qsfv_test::slurp;
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 using verify::InputError;
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 /// The shipped scenario files (the same text as the built-ins).
 json shipped(const std::string& model, const std::string& name) {

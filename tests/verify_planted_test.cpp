@@ -13,6 +13,7 @@
 //   energy      a potential-energy term with a 1e−4 relative error (the load's m_L g p_L3)
 // `linearity` (controller model ≠ plant), `inputs` (aggressive set point) and the domain stops
 // are planted in verify_e2e_test; `decay` in verify_decay_test.
+#include "test_util.hpp"
 #include "models/sls.hpp"
 #include "verify/checks.hpp"
 #include "verify/run.hpp"
@@ -27,16 +28,10 @@
 
 namespace {
 
+using qsfv_test::check;
+
 using verify::CheckResult;
 using verify::RunData;
-
-const CheckResult& check(const RunData& r, const std::string& name) {
-  for (const auto& c : r.checks)
-    if (c.name == name) return c;
-  static const CheckResult none{};
-  ADD_FAILURE() << "no check '" << name << "'";
-  return none;
-}
 
 struct IndicatorCase {
   const char* model;

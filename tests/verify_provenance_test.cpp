@@ -9,6 +9,7 @@
 //     unless --force;
 //   * --dump-scenario prints a built-in's JSON; run from a file it is the same configuration
 //     (same hash), so it may overwrite the built-in's result.
+#include "test_util.hpp"
 #include "verify/h5io.hpp"
 
 #include <gtest/gtest.h>
@@ -24,15 +25,10 @@
 
 namespace {
 
+using qsfv_test::slurp;
+
 namespace fs = std::filesystem;
 using nlohmann::json;
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 class Provenance : public ::testing::Test {
  protected:
