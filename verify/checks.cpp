@@ -63,109 +63,116 @@ double default_limit(const std::string& model, const std::string& key) {
   throw InputError("no default limit '" + key + "' for model " + model);
 }
 
-void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>* energy) {
-  run.checks.clear();
+namespace {
+
+// completion
+void check_completed(RunData& run, const Scenario& sc) {
+  CheckResult c{"completed", run.t_end, sc.duration, ">=", run.completed, "", nlohmann::json::object()};
+  c.detail = run.completed ? "reached t = " + fmt(run.t_end) + " s" : run.stop_reason;
+  run.checks.push_back(c);
+}
+
+// linearity
+void check_linearity(RunData& run, const Scenario& sc) {
+  const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
+  const double z0 = run.z.row(0).cwiseAbs().maxCoeff();
+  double worst = 0, tw = 0;
+  for (Eigen::Index k = 0; k < N; ++k) {
+    const double d = (run.z.row(k) - run.z_lin.row(k)).cwiseAbs().maxCoeff();
+    if (d > worst) worst = d, tw = run.t[k];
+  }
+  const double v = worst / std::max(1.0, z0);
+  CheckResult c{"linearity", v, limit_of(sc, run.model, "linearity"), "<=", false, "", nlohmann::json::object()};
+  c.pass = v <= c.limit;
+  c.detail = "max |z - exp(Acl t) z0|_inf / max(1, |z0|_inf) at t = " + fmt(tw) + " s";
+  run.checks.push_back(c);
+}
+
+// decay: per chain, the dynamics identified from the logged z̃ against the reported design
+// (verify/decay.hpp); the worst chain decides. And the time to 2 % of the initial error.
+void check_decay(RunData& run, const Scenario& sc) {
+  const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
+  const std::vector<ChainDecay> chains = identify_decay(run.t, run.z, run.orders, run.poles);
+  nlohmann::json per = nlohmann::json::array();
+  const ChainDecay* worst = nullptr;
+  auto poles_json = [](const std::vector<std::complex<double>>& p) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const auto& q : p)  // as in the summary's "poles": a number, or [re, im]
+      a.push_back(q.imag() == 0 ? nlohmann::json(q.real()) : nlohmann::json::array({q.real(), q.imag()}));
+    return a;
+  };
+  for (const auto& ch : chains) {
+    nlohmann::json j = {{"output", ch.output},
+                        {"order", ch.order},
+                        {"designed_poles", poles_json(ch.designed)},
+                        {"designed", ch.designed_rate}};
+    if (ch.measured) {
+      j["identified_poles"] = poles_json(ch.identified);
+      j["measured"] = ch.identified_rate;
+      j["deviation"] = ch.deviation;
+      j["pole_deviation"] = ch.pole_deviation;
+      j["rate_deviation"] = ch.rate_deviation;
+      j["slowest_pole_rate"] = ch.slowest_pole_rate;
+      j["residual"] = ch.residual;
+      j["window"] = {{"t_start", ch.t_start}, {"t_end", ch.t_end}, {"samples", ch.samples}, {"lag", ch.lag}};
+      if (!ch.note.empty()) j["note"] = ch.note;
+      if (!worst || ch.deviation > worst->deviation) worst = &ch;
+    } else {
+      j["measured"] = nullptr;
+      j["note"] = ch.note;
+    }
+    per.push_back(j);
+  }
+  double t2 = std::numeric_limits<double>::quiet_NaN();
+  const double e0 = run.z.row(0).norm();
+  for (Eigen::Index k = N - 1; k >= 0; --k) {
+    if (run.z.row(k).norm() > 0.02 * e0) break;
+    t2 = run.t[k];
+  }
+  CheckResult c{"decay", 0, limit_of(sc, run.model, "decay"), "<=", false, "", nlohmann::json::object()};
+  if (worst) {
+    c.value = worst->deviation;
+    c.pass = c.value <= c.limit;
+    c.detail = "worst chain: output " + std::to_string(worst->output) + ", identified poles deviate by " + fmt(c.value) +
+               " (relative) from the design; slowest rate " + fmt(worst->identified_rate) + " 1/s vs designed " +
+               fmt(worst->designed_rate) + " 1/s";
+  } else {
+    c.value = 1.0;
+    c.detail = "no decay could be measured (no chain has an initial error above the noise floor, or too few samples)";
+  }
+  c.extra["measured_rate"] = worst ? nlohmann::json(worst->identified_rate) : nlohmann::json(nullptr);
+  c.extra["designed_rate"] = worst ? nlohmann::json(worst->designed_rate) : nlohmann::json(nullptr);
+  c.extra["worst_output"] = worst ? nlohmann::json(worst->output) : nlohmann::json(nullptr);
+  c.extra["t_2pct"] = std::isfinite(t2) ? nlohmann::json(t2) : nullptr;
+  c.extra["chains"] = per;
+  c.detail += std::isfinite(t2) ? "; 2 % of the initial error after " + fmt(t2) + " s" : "; 2 % not reached";
+  run.checks.push_back(c);
+}
+
+// tracking
+void check_tracking(RunData& run, const Scenario& sc) {
   const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
   const int m = static_cast<int>(run.orders.size());
+  CheckResult c{"tracking", 0, limit_of(sc, run.model, "tracking"), "<=", false, "", nlohmann::json::object()};
+  nlohmann::json fin = nlohmann::json::array(), rms = nlohmann::json::array();
+  for (int i = 0; i < m; ++i) {
+    double s = 0;
+    for (Eigen::Index k = 0; k < N; ++k) s += std::pow(run.y(k, i) - run.yd(k, i), 2);
+    const double f = std::abs(run.y(N - 1, i) - run.yd(N - 1, i));
+    fin.push_back(f);
+    rms.push_back(std::sqrt(s / static_cast<double>(N)));
+    c.value = std::max(c.value, f);
+  }
+  c.pass = c.value <= c.limit && run.completed;
+  c.extra["final"] = fin;
+  c.extra["rms"] = rms;
+  c.detail = "max over outputs of the final |y - y_d|";
+  run.checks.push_back(c);
+}
 
-  // completion
-  {
-    CheckResult c{"completed", run.t_end, sc.duration, ">=", run.completed, "", nlohmann::json::object()};
-    c.detail = run.completed ? "reached t = " + fmt(run.t_end) + " s" : run.stop_reason;
-    run.checks.push_back(c);
-  }
-  // linearity
-  {
-    const double z0 = run.z.row(0).cwiseAbs().maxCoeff();
-    double worst = 0, tw = 0;
-    for (Eigen::Index k = 0; k < N; ++k) {
-      const double d = (run.z.row(k) - run.z_lin.row(k)).cwiseAbs().maxCoeff();
-      if (d > worst) worst = d, tw = run.t[k];
-    }
-    const double v = worst / std::max(1.0, z0);
-    CheckResult c{"linearity", v, limit_of(sc, run.model, "linearity"), "<=", false, "", nlohmann::json::object()};
-    c.pass = v <= c.limit;
-    c.detail = "max |z - exp(Acl t) z0|_inf / max(1, |z0|_inf) at t = " + fmt(tw) + " s";
-    run.checks.push_back(c);
-  }
-  // decay: per chain, the dynamics identified from the logged z̃ against the reported design
-  // (verify/decay.hpp); the worst chain decides. And the time to 2 % of the initial error.
-  {
-    const std::vector<ChainDecay> chains = identify_decay(run.t, run.z, run.orders, run.poles);
-    nlohmann::json per = nlohmann::json::array();
-    const ChainDecay* worst = nullptr;
-    auto poles_json = [](const std::vector<std::complex<double>>& p) {
-      nlohmann::json a = nlohmann::json::array();
-      for (const auto& q : p)  // as in the summary's "poles": a number, or [re, im]
-        a.push_back(q.imag() == 0 ? nlohmann::json(q.real()) : nlohmann::json::array({q.real(), q.imag()}));
-      return a;
-    };
-    for (const auto& ch : chains) {
-      nlohmann::json j = {{"output", ch.output},
-                          {"order", ch.order},
-                          {"designed_poles", poles_json(ch.designed)},
-                          {"designed", ch.designed_rate}};
-      if (ch.measured) {
-        j["identified_poles"] = poles_json(ch.identified);
-        j["measured"] = ch.identified_rate;
-        j["deviation"] = ch.deviation;
-        j["pole_deviation"] = ch.pole_deviation;
-        j["rate_deviation"] = ch.rate_deviation;
-        j["slowest_pole_rate"] = ch.slowest_pole_rate;
-        j["residual"] = ch.residual;
-        j["window"] = {{"t_start", ch.t_start}, {"t_end", ch.t_end}, {"samples", ch.samples}, {"lag", ch.lag}};
-        if (!ch.note.empty()) j["note"] = ch.note;
-        if (!worst || ch.deviation > worst->deviation) worst = &ch;
-      } else {
-        j["measured"] = nullptr;
-        j["note"] = ch.note;
-      }
-      per.push_back(j);
-    }
-    double t2 = std::numeric_limits<double>::quiet_NaN();
-    const double e0 = run.z.row(0).norm();
-    for (Eigen::Index k = N - 1; k >= 0; --k) {
-      if (run.z.row(k).norm() > 0.02 * e0) break;
-      t2 = run.t[k];
-    }
-    CheckResult c{"decay", 0, limit_of(sc, run.model, "decay"), "<=", false, "", nlohmann::json::object()};
-    if (worst) {
-      c.value = worst->deviation;
-      c.pass = c.value <= c.limit;
-      c.detail = "worst chain: output " + std::to_string(worst->output) + ", identified poles deviate by " + fmt(c.value) +
-                 " (relative) from the design; slowest rate " + fmt(worst->identified_rate) + " 1/s vs designed " +
-                 fmt(worst->designed_rate) + " 1/s";
-    } else {
-      c.value = 1.0;
-      c.detail = "no decay could be measured (no chain has an initial error above the noise floor, or too few samples)";
-    }
-    c.extra["measured_rate"] = worst ? nlohmann::json(worst->identified_rate) : nlohmann::json(nullptr);
-    c.extra["designed_rate"] = worst ? nlohmann::json(worst->designed_rate) : nlohmann::json(nullptr);
-    c.extra["worst_output"] = worst ? nlohmann::json(worst->output) : nlohmann::json(nullptr);
-    c.extra["t_2pct"] = std::isfinite(t2) ? nlohmann::json(t2) : nullptr;
-    c.extra["chains"] = per;
-    c.detail += std::isfinite(t2) ? "; 2 % of the initial error after " + fmt(t2) + " s" : "; 2 % not reached";
-    run.checks.push_back(c);
-  }
-  // tracking
-  {
-    CheckResult c{"tracking", 0, limit_of(sc, run.model, "tracking"), "<=", false, "", nlohmann::json::object()};
-    nlohmann::json fin = nlohmann::json::array(), rms = nlohmann::json::array();
-    for (int i = 0; i < m; ++i) {
-      double s = 0;
-      for (Eigen::Index k = 0; k < N; ++k) s += std::pow(run.y(k, i) - run.yd(k, i), 2);
-      const double f = std::abs(run.y(N - 1, i) - run.yd(N - 1, i));
-      fin.push_back(f);
-      rms.push_back(std::sqrt(s / static_cast<double>(N)));
-      c.value = std::max(c.value, f);
-    }
-    c.pass = c.value <= c.limit && run.completed;
-    c.extra["final"] = fin;
-    c.extra["rms"] = rms;
-    c.detail = "max over outputs of the final |y - y_d|";
-    run.checks.push_back(c);
-  }
-  // inputs
+// inputs
+void check_inputs(RunData& run, const Scenario& sc) {
+  const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
   if (run.model == "sls") {
     CheckResult c{"inputs", 0, limit_of(sc, run.model, "rotor_margin"), "<=", false, "", nlohmann::json::object()};
     double worst = 0, tw = 0;
@@ -203,24 +210,28 @@ void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>*
                fmt(c.extra["gamma_phi_max"]) + " rad/s)";
     run.checks.push_back(c);
   }
-  // margins
-  {
-    CheckResult c{"margins", std::numeric_limits<double>::infinity(), 1.0, ">=", true, "", nlohmann::json::object()};
-    std::string worst;
-    for (const auto& ind : run.indicators) {
-      const auto& v = run.margins.at(ind.name);
-      const auto it = std::min_element(v.begin(), v.end());
-      const double mn = *it, tm = run.t[static_cast<std::size_t>(it - v.begin())];
-      c.extra[ind.name] = {{"min", mn}, {"t", tm}, {"threshold", ind.threshold}};
-      const double ratio = mn / ind.threshold;
-      if (ratio < c.value) c.value = ratio, worst = ind.name + " min " + fmt(mn) + " at t = " + fmt(tm) + " s";
-      if (!(mn > ind.threshold)) c.pass = false;
-    }
-    if (!run.completed) c.pass = false;
-    c.detail = "smallest (indicator minimum / threshold): " + worst;
-    run.checks.push_back(c);
+}
+
+// margins
+void check_margins(RunData& run) {
+  CheckResult c{"margins", std::numeric_limits<double>::infinity(), 1.0, ">=", true, "", nlohmann::json::object()};
+  std::string worst;
+  for (const auto& ind : run.indicators) {
+    const auto& v = run.margins.at(ind.name);
+    const auto it = std::min_element(v.begin(), v.end());
+    const double mn = *it, tm = run.t[static_cast<std::size_t>(it - v.begin())];
+    c.extra[ind.name] = {{"min", mn}, {"t", tm}, {"threshold", ind.threshold}};
+    const double ratio = mn / ind.threshold;
+    if (ratio < c.value) c.value = ratio, worst = ind.name + " min " + fmt(mn) + " at t = " + fmt(tm) + " s";
+    if (!(mn > ind.threshold)) c.pass = false;
   }
-  // energy
+  if (!run.completed) c.pass = false;
+  c.detail = "smallest (indicator minimum / threshold): " + worst;
+  run.checks.push_back(c);
+}
+
+// energy
+void check_energy(RunData& run, const Scenario& sc, const std::vector<double>* energy) {
   if (energy) {
     double scale = 0, worst = 0, tw = 0;
     for (std::size_t k = 0; k < run.t.size(); ++k) {
@@ -235,6 +246,19 @@ void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>*
                fmt(tw) + " s";
     run.checks.push_back(c);
   }
+}
+
+}  // namespace
+
+void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>* energy) {
+  run.checks.clear();
+  check_completed(run, sc);
+  check_linearity(run, sc);
+  check_decay(run, sc);
+  check_tracking(run, sc);
+  check_inputs(run, sc);
+  check_margins(run);
+  check_energy(run, sc, energy);
   run.pass = true;
   for (const auto& c : run.checks) run.pass = run.pass && c.pass;
 }
