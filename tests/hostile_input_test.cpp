@@ -197,6 +197,8 @@ std::vector<Row> rows() {
        {{"s.json", scenario_with("duration", 1e300)}}, 2, "field 'duration'"},
       {"sample_rate_1e-300", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
        {{"s.json", scenario_with("sample_rate", 1e-300)}}, 2, "field 'sample_rate'"},
+      {"gain_opt_duration_1e300", "gain_opt", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
+       {{"s.json", scenario_with("duration", 1e300)}}, 2, "field 'duration'"},
       {"sample_rate_1e12", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
        {{"s.json", scenario_with("sample_rate", 1e12)}}, 2, "must be between 1 and 200000"},
       // 6. NaN and ranges of numeric options.
