@@ -25,8 +25,7 @@ namespace verify {
 /// The raw σ_min(D°) has units that differ per row and cannot carry a threshold. 1e−4 (four
 /// decades lost) trips well before the QSF input blows up (σ_rel ∝ δ1² for the car,
 /// ∝ distance for the SLS conditions).
-inline constexpr const char* kSigmaRelDescription =
-    "σ_min(S D°)/σ_min(S D°(0)): smallest singular value of the row-scaled final decoupling matrix, relative to the start";
+inline constexpr const char* kSigmaRelDescription = "σ_min(S D°)/σ_min(S D°(0)): row-scaled D°, relative to the start";
 inline constexpr double kSigmaRelThreshold = 1e-4;
 
 template <typename Model>
@@ -47,7 +46,7 @@ struct PlantChecks<models::SlungLoad> {
         {"g_minus_acc", "g − P̈3 [m/s²] (or g − p̈_L3): free fall of the output is singular (6.18d)", 0.5},
         {"cos_theta", "|cos θ| (Euler-angle chart)", 0.1},
         {"cos_beta", "|cos β| (pendulum-angle chart)", 0.1},
-        {"cos_alpha", "|cos α|: horizontal rod, ū ∝ 1/cos α for the centre output (found by domain)", 0.1},
+        {"cos_alpha", "|cos α|: horizontal rod, ū ∝ 1/cos α (centre output)", 0.1},
         {"sigma_rel", kSigmaRelDescription, kSigmaRelThreshold},
     };
   }
