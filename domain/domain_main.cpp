@@ -52,7 +52,8 @@ int main(int argc, char** argv) {
   unsigned long seed = 1;
   int threads = 0;
   bool quiet = false, list = false;
-  app.add_option("--model", mo.model, "car | sls")->check(CLI::IsMember({"car", "sls"}))->capture_default_str();
+  auto* model_opt =
+      app.add_option("--model", mo.model, "car | sls (trajectory: taken from the run file)")->check(CLI::IsMember({"car", "sls"}))->capture_default_str();
   app.add_option("--output", mo.output, "SLS output: centre (centre of oscillation, default) | load (load point)")
       ->check(CLI::IsMember({"centre", "center", "load"}));
   app.add_option("--param", params, "model parameter NAME=VALUE (repeatable), e.g. --param m_C=0");
@@ -147,6 +148,10 @@ int main(int argc, char** argv) {
     core::OutputDir out(out_dir);
     if (*traj) {
       const auto r = domain::analyse_trajectory(run_file);
+      // An option the subcommand would ignore is an error, not a silent no-op.
+      if (model_opt->count() > 0 && r.header.model != mo.model)
+        throw InputError("--model " + mo.model + ": " + run_file + " is a run of model '" + r.header.model +
+                         "' (trajectory takes the model from the file; drop --model)");
       // The stem comes from the input's name: reduced to a safe file-name component.
       const std::string stem = domain::file_token(std::filesystem::path(run_file).stem().string()) + "-margins";
       out.expect_stem(stem);

@@ -539,6 +539,21 @@ TEST(TamperedRunFile, NonFiniteMarginsAreRefused) {
   EXPECT_TRUE(entries(sb.path() / "out").empty()) << joined(entries(sb.path() / "out"));
 }
 
+// An option a subcommand would ignore is an error: trajectory takes the model from the file.
+TEST(IgnoredOption, TrajectoryRefusesAnotherModel) {
+  const Sandbox sb;
+  const fs::path run_file = make_run(sb);
+  const Result r = run("domain", {"--model", "sls", "--out", (sb.path() / "out").string(), "trajectory", run_file.string()},
+                       sb.path(), 60);
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("is a run of model 'car'"), std::string::npos) << r.err;
+  EXPECT_TRUE(entries(sb.path() / "out").empty()) << joined(entries(sb.path() / "out"));
+  const Result ok = run("domain", {"--model", "car", "--out", (sb.path() / "out").string(), "trajectory", "--no-plot",
+                                   run_file.string()},
+                        sb.path(), 60);
+  EXPECT_LE(ok.code, 1) << ok.err;  // the matching model is accepted
+}
+
 TEST(FailedReport, GnuplotFailureLeavesNoFigureFolder) {
   const Sandbox sb;
   const fs::path run_file = make_run(sb);
