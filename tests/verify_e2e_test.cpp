@@ -32,7 +32,6 @@
 #include <filesystem>
 #include <fstream>
 #include <numbers>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -44,6 +43,16 @@ using qsfv_test::check;
 using qsfv_test::slurp;
 
 namespace fs = std::filesystem;
+
+/// "YYYY-MM-DDTHH:MM:SSZ" (what core::iso8601_now writes). Checked by hand: GCC 12's <regex>
+/// trips -Wmaybe-uninitialized under -O2 with the sanitizers (a libstdc++ false positive).
+bool is_iso8601_utc(const std::string& s) {
+  static const char pattern[] = "dddd-dd-ddTdd:dd:ddZ";
+  if (s.size() != sizeof pattern - 1) return false;
+  for (std::size_t i = 0; i < s.size(); ++i)
+    if (pattern[i] == 'd' ? !(s[i] >= '0' && s[i] <= '9') : s[i] != pattern[i]) return false;
+  return true;
+}
 using verify::CheckResult;
 using verify::RunData;
 using verify::RunOptions;
@@ -388,9 +397,7 @@ TEST(VerifyFiles, Hdf5RunFileHasTheWholeSchema) {
   EXPECT_EQ(h.attr_string("/", "model"), "sls");
   EXPECT_EQ(h.attr_string("/", "scenario"), "stabilize");
   EXPECT_EQ(h.attr_string("/", "qsfv_version"), QSFV_VERSION);
-  EXPECT_TRUE(std::regex_match(h.attr_string("/", "created"),
-                               std::regex(R"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d(Z|[+-]\d\d:?\d\d)?)")))
-      << h.attr_string("/", "created");
+  EXPECT_TRUE(is_iso8601_utc(h.attr_string("/", "created"))) << h.attr_string("/", "created");
 
   // /params: every model parameter, as double.
   ASSERT_TRUE(h.is_group("/params"));
@@ -582,8 +589,16 @@ TEST(VerifyExe, AggressiveScenarioFailsWithRotorInTheTable) {
   const TempDir dir;
   const ExeResult res = run_verify("--model sls --scenario stabilize-aggressive --out out", dir.path());
   EXPECT_EQ(res.code, 1) << res.out << res.err;
-  EXPECT_TRUE(std::regex_search(res.out, std::regex(R"(inputs .*FAIL +rotor [1-4] saturates at t = [0-9.e+-]+ s)")))
-      << res.out;
+  // The table's inputs row: "inputs … FAIL  rotor N saturates at t = T s …".
+  const std::size_t row = res.out.find("\n  inputs ");
+  ASSERT_NE(row, std::string::npos) << res.out;
+  const std::string line = res.out.substr(row + 1, res.out.find('\n', row + 1) - row - 1);
+  const std::size_t fail = line.find("FAIL"), rotor = line.find("rotor ");
+  EXPECT_NE(fail, std::string::npos) << line;
+  ASSERT_NE(rotor, std::string::npos) << line;
+  EXPECT_LT(fail, rotor) << line;
+  EXPECT_TRUE(line[rotor + 6] >= '1' && line[rotor + 6] <= '4') << line;
+  EXPECT_EQ(line.compare(rotor + 7, 18, " saturates at t = "), 0) << line;
   EXPECT_NE(res.out.find("SOME CHECKS FAILED"), std::string::npos);
 }
 
