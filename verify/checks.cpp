@@ -95,12 +95,8 @@ void check_decay(RunData& run, const Scenario& sc) {
   const std::vector<ChainDecay> chains = identify_decay(run.t, run.z, run.orders, run.poles);
   nlohmann::json per = nlohmann::json::array();
   const ChainDecay* worst = nullptr;
-  auto poles_json = [](const std::vector<std::complex<double>>& p) {
-    nlohmann::json a = nlohmann::json::array();
-    for (const auto& q : p)  // as in the summary's "poles": a number, or [re, im]
-      a.push_back(q.imag() == 0 ? nlohmann::json(q.real()) : nlohmann::json::array({q.real(), q.imag()}));
-    return a;
-  };
+  // One chain in the summary's "poles" form: a number, or [re, im].
+  auto poles_json = [](const std::vector<std::complex<double>>& p) { return poles_to_json({p})[0]; };
   for (const auto& ch : chains) {
     nlohmann::json j = {{"output", ch.output},
                         {"order", ch.order},

@@ -51,13 +51,7 @@ nlohmann::json run_summary_json(const RunData& r) {
   j["params"] = p;
   j["orders"] = r.orders;
   j["designed_rate"] = r.designed_rate;
-  nlohmann::json poles = nlohmann::json::array();
-  for (const auto& ch : r.poles) {
-    nlohmann::json c = nlohmann::json::array();
-    for (const auto& z : ch) c.push_back(z.imag() == 0 ? nlohmann::json(z.real()) : nlohmann::json::array({z.real(), z.imag()}));
-    poles.push_back(c);
-  }
-  j["poles"] = poles;
+  j["poles"] = poles_to_json(r.poles);
   j["solver"] = {{"method", r.solver.method},       {"rtol", r.solver.rtol},
                  {"atol", r.solver.atol},           {"steps", r.solver.steps},
                  {"rhs_evals", r.solver.rhs_evals}, {"err_test_fails", r.solver.err_test_fails},
