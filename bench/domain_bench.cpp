@@ -8,7 +8,7 @@
 //   BM_CarSlice/400     the default car slice
 // Run in Release:  domain_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 #include "domain/domain.hpp"
-#include "verify/qsf_instances.hpp"
+#include "registry/registry.hpp"
 
 #include <benchmark/benchmark.h>
 #include <omp.h>
@@ -46,7 +46,7 @@ BENCHMARK(BM_SlsSlice)->Arg(400)->Iterations(2)->Unit(benchmark::kSecond)->UseRe
 BENCHMARK(BM_CarSlice)->Arg(400)->Iterations(2)->Unit(benchmark::kSecond)->UseRealTime();
 
 void BM_SlsProbe(benchmark::State& state) {
-  using Probe = domain::Probe<models::SlungLoad, verify::kSlsJetOrder>;
+  using Probe = domain::Probe<models::SlungLoad, registry::ModelTrait<models::SlungLoad>::jet_order>;
   static const models::SlungLoad model;
   static const Probe P(model, qsf::analyze(model));
   std::mt19937_64 rng(3);

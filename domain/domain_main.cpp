@@ -6,6 +6,7 @@
 // an unlisted singularity was found; trajectory: a margin fell below its threshold); 2: bad input;
 // 4: the results could not be written.
 #include "domain/domain.hpp"
+#include "registry/registry.hpp"
 
 #include "core/cli.hpp"
 #include "core/files.hpp"
@@ -23,17 +24,6 @@
 namespace {
 
 using domain::InputError;
-
-std::string model_stem(const domain::ModelOptions& m) {
-  std::string s = m.model;
-  if (m.model == "sls" && (m.output == "load")) s += "-load";
-  for (const auto& [k, v] : m.params) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%g", v);
-    s += "-" + k + domain::file_token(buf);
-  }
-  return s;
-}
 
 }  // namespace
 
@@ -53,9 +43,9 @@ int main(int argc, char** argv) {
   int threads = 0;
   bool quiet = false, list = false;
   auto* model_opt =
-      app.add_option("--model", mo.model, "car | sls (trajectory: taken from the run file)")->check(CLI::IsMember({"car", "sls"}))->capture_default_str();
-  app.add_option("--output", mo.output, "SLS output: centre (centre of oscillation, default) | load (load point)")
-      ->check(CLI::IsMember({"centre", "center", "load"}));
+      app.add_option("--model", mo.model, registry::model_choices() + " (required for slice and check; trajectory takes it from the run file)")
+          ->check(CLI::IsMember(registry::model_names()));
+  app.add_option("--output", mo.output, "the model's output (default: its first; see --list)");
   app.add_option("--param", params, "model parameter NAME=VALUE (repeatable), e.g. --param m_C=0");
   app.add_option("--out", out_dir, "output directory")->capture_default_str();
   app.add_option("--seed", seed, "random seed (check); results do not depend on the thread count")->capture_default_str();
@@ -137,7 +127,8 @@ int main(int argc, char** argv) {
 #ifdef _OPENMP
     if (threads > 0) omp_set_num_threads(threads);
 #endif
-    if (mo.output == "center") mo.output = "centre";
+    if (!*traj && mo.model.empty())
+      throw InputError("--model is required (known: " + registry::known_models() + ")");
     for (const auto& p : params) mo.params.push_back(domain::parse_assignment(p, "--param"));
     if (list) {
       std::cout << domain::describe_model(mo).dump(2) << "\n";
@@ -174,7 +165,7 @@ int main(int argc, char** argv) {
       for (const auto& b : box) co.box.push_back(domain::parse_box_entry(b, "--box"));
       for (const auto& s : csets) co.set.push_back(domain::parse_assignment(s, "--set"));
       const auto r = domain::check_model(mo, co);
-      const std::string stem = model_stem(mo) + "-check" + (co.thesis_only ? "-thesis" : "");
+      const std::string stem = domain::model_stem(mo) + "-check" + (co.thesis_only ? "-thesis" : "");
       out.expect_stem(stem);
       auto j = domain::write_check(r, out_dir, stem);
       if (quiet)
@@ -190,7 +181,7 @@ int main(int argc, char** argv) {
     for (const auto& s : sets) so.set.push_back(domain::parse_assignment(s, "--set"));
     so.progress = progress;
     const auto r = domain::slice_model(mo, so);
-    const std::string stem = model_stem(mo) + "-slice-" + domain::file_token(r.x) + "-" + domain::file_token(r.y);
+    const std::string stem = domain::model_stem(mo) + "-slice-" + domain::file_token(r.x) + "-" + domain::file_token(r.y);
     out.expect_stem(stem);
     const auto j = domain::write_slice(r, out_dir, stem, !no_plot);
     if (quiet) {

@@ -239,7 +239,7 @@ class Probe {
   /// Signed indicators only (no QSF evaluation): cheap, for constraints and curve tracing.
   void indicators(const State& s, double* out) const {
     const VecM u = inputs(s);
-    Traits::indicators(model_, s.x, u, s.v1, out);
+    Traits::condition_values(model_, s.x, u, s.v1, out);
   }
 
   /// D° and the indicators at ξ. Thread-safe (const, no shared scratch).
@@ -248,7 +248,7 @@ class Probe {
     Drift d;
     drift(s.x, d);
     out.u = solve_inputs(s, d);
-    Traits::indicators(model_, s.x, out.u, s.v1, out.ind.data());
+    Traits::condition_values(model_, s.x, out.u, s.v1, out.ind.data());
     if (model_.chart_violation(s.x)) {
       out.status = kChart;
       out.formed = false;

@@ -5,7 +5,7 @@
 // derivatives: the commanded top derivatives of the independent outputs (thesis (6.10)–(6.13);
 // for the SLS ỹ = [P₃, ψ], so v₁ = [P̈₃, ψ̈] and v₁^(k), k ≤ 4). The *generalized state* is
 // ξ = (x, v₁, v̇₁, …, v₁^(K_u)), K_u = Structure::input_coefficients_needed(). Its coordinates are
-//   - state components by the model's names (ModelTraits<Model>::state_names()),
+//   - state components by the model's names (the model trait's state_names()),
 //   - `v1_A_K` = v₁,A^(K) (A indexes the independent rows in elimination order, K ≤ K_u),
 //   - `uJ` = the pivot input J implied by v₁ (v₁(0) = ã(x) + D̃(x) u with the free inputs at 0),
 //   - model aliases (e.g. SLS `thrust` = u0, `acc3` = v1_0_0; car `delta1` = v1_0_0, `v` = u0).
@@ -13,6 +13,7 @@
 // applied state first, then v₁, then inputs (apply_pins).
 #pragma once
 
+#include "registry/trait.hpp"
 #include "verify/scenario.hpp"  // verify::InputError (exit 2)
 
 #include <string>
@@ -34,10 +35,7 @@ struct Coordinate {
   int order = 0;  ///< derivative order K (v1 only)
 };
 
-/// A closed interval [lo, hi].
-struct Range {
-  double lo = 0, hi = 0;
-};
+using registry::Range;  ///< a closed interval [lo, hi]
 
 /// "LO:HI" → Range; InputError (naming `where`) unless both are finite numbers with LO < HI.
 Range parse_range(const std::string& text, const std::string& where);

@@ -55,22 +55,6 @@ TrajectoryResult analyse_trajectory(const std::string& path) {
     throw InputError(e.what());
   }
   if (r.margins.empty()) throw InputError(path + ": /margins has no indicators");
-  // Known conditions that verify does not record but that depend on the state only: computed
-  // here from /x (SLS: cos α, the horizontal rod, found by `domain check`).
-  if (r.header.model == models::SlungLoad::name && r.n == static_cast<std::size_t>(models::SlungLoad::n)) {
-    for (const auto& c : ModelTraits<models::SlungLoad>::conditions()) {
-      if (c.name != "cos_alpha") continue;
-      bool present = false;
-      for (const auto& m : r.margins) present = present || m.name == c.name;
-      if (present) continue;
-      MarginTrace m;
-      m.name = c.name;
-      m.description = "|cos α| (computed by domain from /x; not among verify's margins)";
-      m.threshold = c.threshold;
-      for (std::size_t k = 0; k < r.t.size(); ++k) m.value.push_back(std::abs(std::cos(r.x[k * r.n + 3])));
-      r.margins.push_back(std::move(m));
-    }
-  }
   double best = std::numeric_limits<double>::infinity();
   r.pass = true;
   for (std::size_t i = 0; i < r.margins.size(); ++i) {

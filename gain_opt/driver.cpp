@@ -3,6 +3,7 @@
 #include "core/clock.hpp"
 #include "core/files.hpp"
 #include "core/process.hpp"
+#include "registry/registry.hpp"
 #include "verify/h5io.hpp"
 #include "verify/progress.hpp"
 
@@ -76,6 +77,8 @@ std::string poles_string(const Poles& P) {
 }
 
 json metrics_json(const RunMetrics& m, const std::string& model) {
+  const registry::InputCheckSpec input =
+      registry::visit_model(model, []<typename M>(std::type_identity<M>) { return registry::ModelTrait<M>::input_check; });
   json j;
   j["ok"] = m.ok;
   j["completed"] = m.completed;
@@ -89,12 +92,12 @@ json metrics_json(const RunMetrics& m, const std::string& model) {
   j["margin_ratio"] = m.margin_ratio;
   j["margin_worst"] = m.margin_worst;
   j["indicator_min"] = m.indicator_min;
-  if (model == "sls") {
+  if (input.kind == registry::InputCheckKind::rotors) {
     j["rotor_min"] = m.rotor_min;
     j["rotor_max"] = m.rotor_max;
-    j["rotor_headroom"] = std::min(m.rotor_min, 1.0 - m.rotor_max);
+    j[input.metric] = std::min(m.rotor_min, 1.0 - m.rotor_max);
   } else {
-    j["phi_max_deg"] = m.phi_max * 180.0 / M_PI;
+    j[input.metric] = m.bound_max;
   }
   j["verify_pass"] = m.verify_pass;
   j["failed_checks"] = m.failed_checks;
@@ -110,9 +113,11 @@ json spec_json(const GainProblem& P) {
   j["weights"] = {{"ise", s.w_ise}, {"settling", s.w_settling}, {"effort", s.w_effort}};
   if (!s.output_weights.empty()) j["output_weights"] = s.output_weights;
   j["normalize"] = s.normalize;
-  j["constraints"] = {{"rotor_margin", s.rotor_margin},
-                      {"indicator_factor", s.indicator_factor},
-                      {"phi_max_deg", s.phi_max * 180.0 / M_PI}};
+  j["constraints"] = {{"indicator_factor", s.indicator_factor}};
+  if (P.rotors())
+    j["constraints"]["rotor_margin"] = s.rotor_margin;
+  else
+    j["constraints"]["input_bound"] = P.input_bound();
   j["failure_objective"] = s.failure_objective;
   json chains = json::array();
   for (const auto& c : P.parameterization().specs()) {
@@ -130,8 +135,8 @@ json spec_json(const GainProblem& P) {
   return j;
 }
 
-/// The output the gains are for, as `verify` names it (the car has one flat output).
-std::string output_name(const GainProblem& P) { return P.model() == "sls" ? P.scenarios()[0].output : "flat"; }
+/// The output the gains are for, as `verify` names it (the scenario parser resolves the default).
+std::string output_name(const GainProblem& P) { return P.scenarios()[0].output; }
 
 std::string join(const std::vector<std::string>& v, const char* sep = ",") {
   std::string s;
@@ -244,8 +249,10 @@ std::string write_plot(const std::string& base, const Outcome& o, const std::str
 
 Outcome run(const Config& cfg_in) {
   Config cfg = cfg_in;
-  if (cfg.model != "car" && cfg.model != "sls") throw InputError("--model: unknown model '" + cfg.model + "' (known: car, sls)");
-  if (cfg.max_evals <= 0) cfg.max_evals = cfg.model == "car" ? 150 : 120;
+  registry::require_model(cfg.model, "--model");
+  if (cfg.max_evals <= 0)
+    cfg.max_evals = registry::visit_model(
+        cfg.model, []<typename M>(std::type_identity<M>) { return registry::ModelTrait<M>::gain_opt_max_evals; });
   core::prepare_output_dir(cfg.out_dir);  // before the optimization, not after it
   try {
     (void)parse_algorithm(cfg.algorithm);
@@ -390,7 +397,9 @@ Outcome run(const Config& cfg_in) {
 
 void print_summary(const Outcome& o, const std::string& model, std::ostream& os) {
   char line[512];
-  const bool sls = model == "sls";
+  const registry::InputCheckSpec input =
+      registry::visit_model(model, []<typename M>(std::type_identity<M>) { return registry::ModelTrait<M>::input_check; });
+  const bool rotors = input.kind == registry::InputCheckKind::rotors;
   os << "\ngain_opt " << model << ": " << o.scenario_names.size() << " scenario(s) x " << o.plant_labels.size()
      << " plant(s), " << o.result.history.size() << " evaluations, " << fmt(o.wall_s, 3) << " s wall, "
      << fmt(o.cpu_s, 3) << " s CPU\n";
@@ -418,8 +427,8 @@ void print_summary(const Outcome& o, const std::string& model, std::ostream& os)
   auto margin = [](const RunMetrics& m) { return m.ok ? fmt(m.margin_ratio, 4) + " (" + m.margin_worst + ")" : "n/a"; };
   auto headroom = [&](const RunMetrics& m) {
     if (!m.ok) return std::string("n/a");
-    if (sls) return fmt(std::min(m.rotor_min, 1.0 - m.rotor_max), 4) + " [" + fmt(m.rotor_min, 4) + ", " + fmt(m.rotor_max, 4) + "]";
-    return fmt(m.phi_max * 180.0 / M_PI, 5);
+    if (rotors) return fmt(std::min(m.rotor_min, 1.0 - m.rotor_max), 4) + " [" + fmt(m.rotor_min, 4) + ", " + fmt(m.rotor_max, 4) + "]";
+    return fmt(m.bound_max, 5);
   };
   auto status = [](const RunMetrics& m) {
     if (!m.ok) return std::string("FAILED");
@@ -436,7 +445,7 @@ void print_summary(const Outcome& o, const std::string& model, std::ostream& os)
       row("2 % settling time [s]", settle(a), settle(b));
       row("input activity", a.ok ? fmt(a.effort, 5) : "n/a", b.ok ? fmt(b.effort, 5) : "n/a");
       row("min margin / threshold", margin(a), margin(b));
-      row(sls ? "rotor headroom [min, max]" : "max |phi| [deg]", headroom(a), headroom(b));
+      row(rotors ? "rotor headroom [min, max]" : input.quantity, headroom(a), headroom(b));
       row("verify checks", status(a), status(b));
     }
   }

@@ -32,7 +32,7 @@
 namespace gain_opt {
 
 struct Config {
-  std::string model;                   ///< "car" | "sls"
+  std::string model;                   ///< a registered model
   std::vector<std::string> scenarios;  ///< built-in names or FILE.json (empty: the model's defaults)
   std::string objective_file;          ///< optional
   std::string perturb_file;            ///< optional

@@ -1,6 +1,7 @@
 // gain_opt — choose QSF chain poles with NLopt against costs and constraints over scenarios
 // (README "gain_opt"; gain_opt/driver.hpp for the files, gain_opt/objective.hpp for the costs).
 #include "gain_opt/driver.hpp"
+#include "registry/registry.hpp"
 #include "models/model_base.hpp"
 
 #include "core/cli.hpp"
@@ -16,16 +17,16 @@ int main(int argc, char** argv) {
       "run through full CVODE closed loops (all scenarios, in parallel; --perturb adds perturbed plants and\n"
       "optimizes the worst case). Objective: ISE + 2 % settling time + input activity, normalized by the\n"
       "scenarios' default poles (weights in --objective). Constraints: completed runs, domain indicators\n"
-      "above their thresholds, SLS rotor commands in [margin, 1 - margin], car |phi| <= phi_max.\n"
+      "above their thresholds, rotor commands in [margin, 1 - margin] (rotorcraft) or the model's input bound\n"
+      "(e.g. the car's |phi|, constraints.input_bound).\n"
       "Writes DIR/<model>-gains.json (qsfv-gains/1, for `verify --gains`), <model>-history.h5\n"
       "(qsfv-gainopt/1), <model>-summary.json and <model>-convergence.png.\n"
       "Exit 0: a feasible optimum was found; 1: no feasible candidate; 2: bad input; 4: the results could not\n"
       "be written (disk full, read-only; nothing kept)."};
   gain_opt::Config cfg;
   bool quiet = false, no_plot = false;
-  app.add_option("--model", cfg.model, "car | sls")->required()->check(CLI::IsMember({"car", "sls"}));
-  app.add_option("--scenario", cfg.scenarios,
-                 "built-in scenario name or FILE.json (repeatable; default: car thesis-circle; sls stabilize figure8)");
+  app.add_option("--model", cfg.model, registry::model_choices())->required()->check(CLI::IsMember(registry::model_names()));
+  app.add_option("--scenario", cfg.scenarios, "built-in scenario name or FILE.json (repeatable; default: the model's built-ins)");
   app.add_option("--objective", cfg.objective_file,
                  "objective file (qsfv-objective/1): weights, constraint limits, chain parameterization and bounds");
   app.add_option("--algorithm", cfg.algorithm,

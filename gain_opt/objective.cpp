@@ -2,8 +2,7 @@
 
 #include "core/files.hpp"
 
-#include "models/car.hpp"
-#include "models/sls.hpp"
+#include "registry/registry.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -111,7 +110,8 @@ double trapezoid(const std::vector<double>& t, const std::vector<double>& f) {
 /// Nominal value of a parameter: the scenario's override, else the model default.
 double nominal_param(const verify::Scenario& sc, const std::string& key) {
   if (auto it = sc.params.find(key); it != sc.params.end()) return it->second;
-  const models::ParamList defaults = sc.model == "sls" ? models::SlungLoad{}.params() : models::KinematicCar{}.params();
+  const models::ParamList defaults =
+      registry::visit_model(sc.model, []<typename M>(std::type_identity<M>) { return M{}.params(); });
   for (const auto& [k, v] : defaults)
     if (k == key) return v;
   throw InputError("--perturb: unknown " + sc.model + " parameter '" + key + "'");
@@ -133,18 +133,10 @@ double margin_constraint(double r) {
 // ---- objective file ----------------------------------------------------------------------------
 
 std::vector<ChainSpec> default_chain_specs(const std::string& model, const std::vector<int>& orders) {
+  const registry::ChainBounds b = registry::visit_model(
+      model, [&]<typename M>(std::type_identity<M>) { return registry::ModelTrait<M>::chain_bounds(orders); });
   std::vector<ChainSpec> v(orders.size());
-  if (model == "car") {
-    // y1's pole: |λ1|·0.5 < 1/300 keeps δ1 = ẏ1 away from 0 (docs/MODEL-NOTES.md); the bound lets the
-    // optimizer find that limit rather than building it in.
-    if (!v.empty()) v[0].lambda_min = 1e-4, v[0].lambda_max = 0.02;
-    for (std::size_t i = 1; i < v.size(); ++i) v[i].lambda_min = 1e-3, v[i].lambda_max = 0.2;
-  } else {
-    for (std::size_t i = 0; i < v.size(); ++i) {
-      v[i].lambda_min = 0.2;
-      v[i].lambda_max = orders[i] >= 4 ? 4.0 : 6.0;
-    }
-  }
+  for (std::size_t i = 0; i < v.size() && i < b.size(); ++i) v[i].lambda_min = b[i].first, v[i].lambda_max = b[i].second;
   return v;
 }
 
@@ -174,7 +166,7 @@ ObjectiveSpec parse_objective(const json& j, const std::string& source) {
   }
   if (j.contains("constraints")) {
     const json& c = F.object(j["constraints"], "constraints");
-    F.known(c, "constraints", {"rotor_margin", "indicator_factor", "phi_max_deg"});
+    F.known(c, "constraints", {"rotor_margin", "indicator_factor", "input_bound"});
     if (c.contains("rotor_margin")) {
       s.rotor_margin = F.number(c["rotor_margin"], "constraints.rotor_margin");
       if (!(s.rotor_margin >= 0 && s.rotor_margin < 0.5)) F.fail("constraints.rotor_margin", "must lie in [0, 0.5)");
@@ -183,10 +175,9 @@ ObjectiveSpec parse_objective(const json& j, const std::string& source) {
       s.indicator_factor = F.number(c["indicator_factor"], "constraints.indicator_factor");
       if (!(s.indicator_factor > 0)) F.fail("constraints.indicator_factor", "must be positive");
     }
-    if (c.contains("phi_max_deg")) {
-      const double d = F.number(c["phi_max_deg"], "constraints.phi_max_deg");
-      if (!(d > 0 && d < 90)) F.fail("constraints.phi_max_deg", "must lie in (0, 90)");
-      s.phi_max = d * M_PI / 180.0;
+    if (c.contains("input_bound")) {
+      s.input_bound = F.number(c["input_bound"], "constraints.input_bound");
+      if (!(*s.input_bound > 0)) F.fail("constraints.input_bound", "must be positive");
     }
   }
   if (j.contains("failure_objective")) {
@@ -332,7 +323,7 @@ RunMetrics compute_metrics(const verify::RunData& r, const ObjectiveSpec& spec) 
     M.rotor_min = r.rotor.minCoeff();
     M.rotor_max = r.rotor.maxCoeff();
   }
-  if (r.model == "car" && r.x.cols() >= 4) M.phi_max = r.x.col(3).cwiseAbs().maxCoeff();
+  if (!r.input_quantity.empty()) M.bound_max = *std::max_element(r.input_quantity.begin(), r.input_quantity.end());
   M.verify_pass = r.pass;
   for (const auto& c : r.checks)
     if (!c.pass) M.failed_checks.push_back(c.name);
@@ -392,6 +383,7 @@ GainProblem::GainProblem(std::vector<verify::Scenario> scenarios, ObjectiveSpec 
         }
       }()) {
   model_ = scenarios_[0].model;
+  input_ = registry::visit_model(model_, []<typename M>(std::type_identity<M>) { return registry::ModelTrait<M>::input_check; });
   if (spec_.initial) {
     std::vector<int> oi;
     for (const auto& c : *spec_.initial) oi.push_back(static_cast<int>(c.size()));
@@ -402,10 +394,7 @@ GainProblem::GainProblem(std::vector<verify::Scenario> scenarios, ObjectiveSpec 
     // Validate the names and values now: a bad --perturb entry is bad input, not a failed candidate.
     for (const auto& [k, v] : p.params) {
       try {
-        if (model_ == "sls")
-          (void)models::SlungLoad{}.with_param(k, v);
-        else
-          (void)models::KinematicCar{}.with_param(k, v);
+        registry::visit_model(model_, [&]<typename M>(std::type_identity<M>) { (void)M{}.with_param(k, v); });
       } catch (const models::ParamError& e) {
         throw InputError(std::string("--perturb: ") + e.what());
       }
@@ -427,7 +416,7 @@ std::vector<std::string> GainProblem::constraint_names() const {
   for (const auto& s : scenarios_) {
     v.push_back(s.name + ".completed");
     v.push_back(s.name + ".margins");
-    v.push_back(s.name + (model_ == "sls" ? ".rotor" : ".phi"));
+    v.push_back(s.name + (rotors() ? ".rotor" : "." + std::string(input_.metric)));
   }
   return v;
 }
@@ -436,7 +425,7 @@ std::vector<std::string> GainProblem::metric_names() const {
   std::vector<std::string> v;
   for (const auto& s : scenarios_) {
     for (const char* k : {".ise", ".settling", ".effort", ".margin_ratio"}) v.push_back(s.name + k);
-    v.push_back(s.name + (model_ == "sls" ? ".rotor_headroom" : ".phi_max"));
+    v.push_back(s.name + "." + input_.metric);
   }
   return v;
 }
@@ -512,8 +501,8 @@ Evaluation GainProblem::assess(const std::vector<std::vector<RunMetrics>>& m) co
         }
         c[0] = r.completed ? 0.0 : std::max(1.0 - frac, 1e-3);
         c[1] = margin_constraint(r.margin_ratio / spec_.indicator_factor);
-        c[2] = model_ == "sls" ? std::max(r.rotor_max - (1.0 - spec_.rotor_margin), spec_.rotor_margin - r.rotor_min)
-                               : r.phi_max - spec_.phi_max;
+        c[2] = rotors() ? std::max(r.rotor_max - (1.0 - spec_.rotor_margin), spec_.rotor_margin - r.rotor_min)
+                        : r.bound_max - input_bound();
       }
       for (int k = 0; k < 3; ++k) e.constraints[3 * s + k] = std::max(e.constraints[3 * s + k], c[k]);
     }
@@ -537,7 +526,7 @@ std::vector<double> GainProblem::metric_row(const std::vector<std::vector<RunMet
     v.push_back(r.settling);
     v.push_back(r.effort);
     v.push_back(r.margin_ratio);
-    v.push_back(model_ == "sls" ? std::min(r.rotor_min, 1.0 - r.rotor_max) : r.phi_max);
+    v.push_back(rotors() ? std::min(r.rotor_min, 1.0 - r.rotor_max) : r.bound_max);
   }
   return v;
 }

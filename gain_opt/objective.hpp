@@ -47,10 +47,12 @@ struct ObjectiveSpec {
   double w_ise = 1.0, w_settling = 0.5, w_effort = 0.1;
   std::vector<double> output_weights;  ///< ISE weight per output (empty: all 1)
   bool normalize = true;
-  double rotor_margin = 0.01;          ///< SLS: rotor commands must stay in [margin, 1 − margin]
-                                       ///< (figure8's feed-forward alone needs 0.984 of capacity)
+  double rotor_margin = 0.01;          ///< rotor models: commands must stay in [margin, 1 − margin]
+                                       ///< (the SLS figure8's feed-forward alone needs 0.984 of capacity)
   double indicator_factor = 1.0;       ///< indicators must stay above factor × threshold
-  double phi_max = 85.0 * M_PI / 180.0;  ///< car: |φ| bound [rad] (file: phi_max_deg)
+  /// Bound models: the bound on the model's input quantity (e.g. the car's |φ| [rad]); default:
+  /// the model's own limit (its trait's input_check).
+  std::optional<double> input_bound;
   double failure_objective = 100.0;
   std::vector<ChainSpec> chains;       ///< one per chain, used as given (empty: see chains_json)
   /// The file's "chains": an object applied to every chain or an array with one object per
@@ -63,8 +65,7 @@ struct ObjectiveSpec {
 /// Parse an objective file's JSON; `source` names it in errors. Throws verify::InputError.
 ObjectiveSpec parse_objective(const nlohmann::json& j, const std::string& source);
 ObjectiveSpec load_objective_file(const std::string& path);
-/// Default chain specs of a model: repeated poles; car λ ∈ [1e-4, 0.02] (y1), [1e-3, 0.2] (y2);
-/// SLS λ ∈ [0.2, 4] for the order-6 chains (x, y), [0.2, 6] for z and yaw.
+/// Default chain specs of a model: repeated poles, |λ| in the model's chain_bounds (its registry trait).
 std::vector<ChainSpec> default_chain_specs(const std::string& model, const std::vector<int>& orders);
 
 /// A perturbed plant: parameter overrides, and whether the controller keeps the nominal model
@@ -89,8 +90,8 @@ struct RunMetrics {
   double margin_ratio = 0; ///< min over indicators of min_t value / threshold (verify's margins value)
   std::string margin_worst;
   std::map<std::string, double> indicator_min;
-  double rotor_min = 0, rotor_max = 0;  ///< SLS
-  double phi_max = 0;                   ///< car, max |φ| [rad]
+  double rotor_min = 0, rotor_max = 0;  ///< rotor models: range of the PX4 rotor commands
+  double bound_max = 0;                 ///< bound models: max of the input quantity (car: |φ| [rad])
   bool verify_pass = false;             ///< every verify check passed
   std::vector<std::string> failed_checks;
 };
@@ -106,6 +107,10 @@ class GainProblem {
   GainProblem(std::vector<verify::Scenario> scenarios, ObjectiveSpec spec, std::vector<PlantVariant> perturbations);
 
   const std::string& model() const { return model_; }
+  /// How the model's inputs are judged (rotors or a bound), and the bound in force.
+  const registry::InputCheckSpec& input_check() const { return input_; }
+  bool rotors() const { return input_.kind == registry::InputCheckKind::rotors; }
+  double input_bound() const { return spec_.input_bound.value_or(input_.default_limit); }
   const std::vector<int>& orders() const { return orders_; }
   const PoleParameterization& parameterization() const { return param_; }
   const std::vector<verify::Scenario>& scenarios() const { return scenarios_; }
@@ -141,6 +146,7 @@ class GainProblem {
 
  private:
   std::string model_;
+  registry::InputCheckSpec input_;
   std::vector<verify::Scenario> scenarios_;
   ObjectiveSpec spec_;
   std::vector<PlantVariant> plants_;

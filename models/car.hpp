@@ -8,7 +8,7 @@
 #pragma once
 
 #include "models/model_base.hpp"
-#include "qsf/jet.hpp"
+#include "core/jet.hpp"
 
 #include <cmath>
 #include <string_view>
@@ -46,7 +46,7 @@ struct KinematicCar {
 
   template <typename T>
   Mat<T, n, m> G(const Vec<T, n>& x) const {
-    using qsf::sincos;
+    using core::sincos;
     using std::tan;
     T s, c;
     sincos(x(2), &s, &c);

@@ -1,7 +1,7 @@
 // models/model_base.hpp — what every plant model offers (README "Adding a model").
 //
 // A model is an immutable struct with its parameters and templated members over the scalar
-// type T (double, qsf::Jet<double,N>, nested jets):
+// type T (double, core::Jet<double,N>, nested jets):
 //   static constexpr int n, m;             state and input (= output) dimensions
 //   f(x) -> Vec<T,n>,  G(x) -> Mat<T,n,m>,  h(x) -> Vec<T,m>      ẋ = f(x) + G(x)u, y = h(x)
 //   chart_violation(x) -> optional message when x is outside the model's coordinate chart

@@ -29,7 +29,7 @@
 #pragma once
 
 #include "models/model_base.hpp"
-#include "qsf/jet.hpp"
+#include "core/jet.hpp"
 
 #include <cmath>
 #include <string>
@@ -121,7 +121,7 @@ struct SlungLoad {
   };
   template <typename T>
   static Pendulum<T> pendulum(const T& alpha, const T& beta) {
-    using qsf::sincos;
+    using core::sincos;
     Pendulum<T> P;
     sincos(alpha, &P.sa, &P.ca);
     sincos(beta, &P.sb, &P.cb);
@@ -134,7 +134,7 @@ struct SlungLoad {
   /// Thrust direction R n3 for R = R3(ψ) R2(θ) R1(φ).
   template <typename T>
   static Vec<T, 3> thrust_axis(const T& phi, const T& theta, const T& psi) {
-    using qsf::sincos;
+    using core::sincos;
     T sf, cf, st, ct, sp, cp;
     sincos(phi, &sf, &cf);
     sincos(theta, &st, &ct);
@@ -159,7 +159,7 @@ struct SlungLoad {
   };
   template <typename T>
   static Terms<T> terms(const Vec<T, n>& x) {
-    using qsf::sincos;
+    using core::sincos;
     Terms<T> k{pendulum(x(3), x(4)), T(), T(), T(), T()};
     sincos(x(5), &k.sf, &k.cf);
     sincos(x(6), &k.st, &k.ct);
@@ -204,7 +204,7 @@ struct SlungLoad {
   };
   template <typename T>
   ThrustColumn<T> thrust_column(const Vec<T, n>& x, const Terms<T>& k) const {
-    using qsf::sincos;
+    using core::sincos;
     const Pendulum<T>& P = k.P;
     T sp, cp;
     sincos(x(7), &sp, &cp);

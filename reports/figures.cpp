@@ -4,6 +4,7 @@
 
 #include "core/files.hpp"
 #include "core/process.hpp"
+#include "registry/registry.hpp"
 
 #include <spawn.h>
 #include <sys/stat.h>
@@ -12,6 +13,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <optional>
 #include <cmath>
 #include <cstdio>
 #include <cerrno>
@@ -91,12 +93,22 @@ Figure time_figure(const RunFile& r, std::string name, std::string title, std::s
   return f;
 }
 
-enum class Kind { car, sls, generic };
+enum class Plot { tracking, states, inputs };
 
-Kind kind_of(const RunFile& r) {
-  if (r.model == "sls" && r.x.cols() == 16 && r.u.cols() == 4 && r.y.cols() == 4) return Kind::sls;
-  if (r.model == "car" && r.x.cols() == 4 && r.u.cols() == 2 && r.y.cols() == 2) return Kind::car;
-  return Kind::generic;
+/// The registered model's layout of this plot, when the file is a run of a registered model
+/// with its dimensions (else the generic one-panel plot).
+std::optional<registry::PlotLayout> model_layout(const RunFile& r, Plot which) {
+  if (!registry::is_model(r.model)) return std::nullopt;
+  return registry::visit_model(r.model, [&]<typename M>(std::type_identity<M>) -> std::optional<registry::PlotLayout> {
+    using Trait = registry::ModelTrait<M>;
+    if (r.x.cols() != M::n || r.u.cols() != M::m || r.y.cols() != M::m) return std::nullopt;
+    switch (which) {
+      case Plot::tracking: return Trait::tracking_plot(r.output);
+      case Plot::states: return Trait::states_plot();
+      case Plot::inputs: return Trait::inputs_plot();
+    }
+    return std::nullopt;
+  });
 }
 
 std::string run_label(const RunFile& r) { return r.model + "/" + r.scenario; }
@@ -107,96 +119,48 @@ const CheckRow* find_check(const RunFile& r, const std::string& name) {
   return nullptr;
 }
 
-Figure tracking_figure(const RunFile& r, Kind k) {
-  const RowMatrix e = r.y - r.yd;
-  Figure f = time_figure(r, "tracking", "Tracking error y − y_d — " + run_label(r), "");
-  if (k == Kind::sls) {
-    const bool load = r.output == "load";
-    const std::string P = load ? "p_{L" : "P_{";
-    const std::string sep = load ? "," : "";
-    auto name = [&](const char* ax) { return P + sep + ax + "}"; };
-    f.panels.push_back(channel_panel(
-        f, e,
-        {{0, name("x") + " − " + name("x") + "^d", "e_x"}, {1, name("y") + " − " + name("y") + "^d", "e_y"},
-         {2, name("z") + " − " + name("z") + "^d", "e_z"}},
-        load ? "load position error p_L − p_L^d" : "position error of the centre of oscillation P − P^d",
-        "position error [m]"));
-    f.panels.push_back(channel_panel(f, e, {{3, "ψ − ψ^d", "e_psi"}}, "yaw error ψ − ψ^d", "yaw error [rad]"));
-    f.caption = "Tracking error y − y_d of the outputs (" + std::string(load ? "load point p_L" : "centre of oscillation P") +
-                ", yaw ψ) (cf. thesis Fig. 7.4).";
-    f.height = 750;
-  } else if (k == Kind::car) {
-    f.panels.push_back(channel_panel(f, e, {{0, "e_1 = y_1 − y_{d1}", "e1"}, {1, "e_2 = y_2 − y_{d2}", "e2"}},
-                                     "tracking error of the rear-axle centre", "tracking error [m]"));
-    f.caption = "Tracking error e_i = y_i − y_di of the flat output (cf. thesis Fig. 5.2).";
-    f.height = 500;
-  } else {
-    std::vector<Chan> ch;
-    for (Eigen::Index i = 0; i < e.cols(); ++i)
-      ch.push_back({i, "e_{" + std::to_string(i + 1) + "}", "e" + std::to_string(i + 1)});
-    f.panels.push_back(channel_panel(f, e, ch, "tracking error e_i = y_i − y_{d,i}", "tracking error [output units]"));
-    f.caption = "Tracking error y − y_d per output.";
-    f.height = 500;
-  }
-  return f;
-}
-
-Figure states_figure(const RunFile& r, Kind k) {
-  Figure f = time_figure(r, "states", "States — " + run_label(r), "");
-  if (k == Kind::sls) {
-    f.panels.push_back(channel_panel(
-        f, r.x, {{0, "p_{L,x} (north)", "pLx"}, {1, "p_{L,y} (east)", "pLy"}, {2, "p_{L,z} (down)", "pLz"}},
-        "load position p_L (NED)", "p_L [m]"));
-    f.panels.push_back(channel_panel(f, r.x, {{3, "α", "alpha"}, {4, "β", "beta"}}, "rod angles α, β", "angle [rad]"));
-    f.panels.push_back(channel_panel(f, r.x, {{5, "φ (roll)", "phi"}, {6, "θ (pitch)", "theta"}, {7, "ψ (yaw)", "psi"}},
-                                     "drone attitude η = (φ, θ, ψ)", "angle [rad]"));
-    f.caption = "States: load position p_L, rod angles α, β and attitude η = (φ, θ, ψ) (cf. thesis Fig. 7.2 / 7.5).";
-    f.height = 950;
-  } else if (k == Kind::car) {
-    f.panels.push_back(
-        channel_panel(f, r.x, {{0, "y_1", "y1"}, {1, "y_2", "y2"}}, "rear-axle centre y_1, y_2", "position [m]"));
-    Panel ang = channel_panel(f, r.x, {{2, "θ (heading)", "theta"}, {3, "φ (steering)", "phi"}},
-                              "heading θ and steering angle φ", "angle [rad]");
-    if (const CheckRow* c = find_check(r, "inputs"); c != nullptr && c->has_limit && c->limit > 0) {
-      ang.refs.push_back({c->limit, "±φ_{max} = ±" + fmt_g(c->limit, 4) + " rad", "lines dt 2 lw 1.5 lc rgb '#c00000'"});
-      ang.refs.push_back({-c->limit, "", "lines dt 2 lw 1.5 lc rgb '#c00000'"});
+/// The figure of `src` in the model's layout, or one panel of all its columns named `sym`_i.
+Figure layout_figure(const RunFile& r, const RowMatrix& src, Plot which, Figure f, const std::string& sym,
+                     const std::string& generic_title, const std::string& generic_ylabel, const std::string& generic_caption) {
+  if (const auto L = model_layout(r, which)) {
+    const CheckRow* inputs = find_check(r, "inputs");
+    for (const auto& pp : L->panels) {
+      std::vector<Chan> ch;
+      for (const auto& c : pp.channels) ch.push_back({c.index, c.label, c.key});
+      Panel p = channel_panel(f, src, ch, pp.title, pp.ylabel);
+      if (pp.input_limit && inputs != nullptr && inputs->has_limit && inputs->limit > 0) {
+        p.refs.push_back({inputs->limit, "± limit = ±" + fmt_g(inputs->limit, 4), "lines dt 2 lw 1.5 lc rgb '#c00000'"});
+        p.refs.push_back({-inputs->limit, "", "lines dt 2 lw 1.5 lc rgb '#c00000'"});
+      }
+      f.panels.push_back(p);
     }
-    f.panels.push_back(ang);
-    f.caption = "States y_1, y_2, θ, φ (cf. thesis Fig. 5.3); dashed: the steering limit of the inputs check.";
-    f.height = 700;
-  } else {
-    std::vector<Chan> ch;
-    for (Eigen::Index i = 0; i < r.x.cols(); ++i)
-      ch.push_back({i, "x_{" + std::to_string(i + 1) + "}", "x" + std::to_string(i + 1)});
-    f.panels.push_back(channel_panel(f, r.x, ch, "states x_i", "state [state units]"));
-    f.caption = "States x_i.";
-    f.height = 600;
+    f.caption = L->caption;
+    f.height = L->height;
+    return f;
   }
+  std::vector<Chan> ch;
+  for (Eigen::Index i = 0; i < src.cols(); ++i)
+    ch.push_back({i, sym + "_{" + std::to_string(i + 1) + "}", sym + std::to_string(i + 1)});
+  f.panels.push_back(channel_panel(f, src, ch, generic_title, generic_ylabel));
+  f.caption = generic_caption;
+  f.height = which == Plot::states ? 600 : 500;
   return f;
 }
 
-Figure inputs_figure(const RunFile& r, Kind k) {
-  Figure f = time_figure(r, "inputs", "Inputs — " + run_label(r), "");
-  if (k == Kind::sls) {
-    f.panels.push_back(channel_panel(f, r.u, {{0, "ū", "u_bar"}}, "total thrust ū", "thrust [N]"));
-    f.panels.push_back(channel_panel(f, r.u, {{1, "τ_1", "tau1"}, {2, "τ_2", "tau2"}, {3, "τ_3", "tau3"}},
-                                     "body torques τ", "torque [N m]"));
-    f.caption = "Inputs: thrust ū and body torques τ (cf. thesis Fig. 7.3 / 7.6).";
-    f.height = 700;
-  } else if (k == Kind::car) {
-    f.panels.push_back(channel_panel(f, r.u, {{0, "v", "v"}}, "speed v", "speed [m/s]"));
-    f.panels.push_back(channel_panel(f, r.u, {{1, "γ_φ", "gamma_phi"}}, "steering rate γ_φ", "steering rate [rad/s]"));
-    f.caption = "Inputs: speed v and steering rate γ_φ (cf. thesis Fig. 5.4).";
-    f.height = 700;
-  } else {
-    std::vector<Chan> ch;
-    for (Eigen::Index i = 0; i < r.u.cols(); ++i)
-      ch.push_back({i, "u_{" + std::to_string(i + 1) + "}", "u" + std::to_string(i + 1)});
-    f.panels.push_back(channel_panel(f, r.u, ch, "inputs u_i", "input [input units]"));
-    f.caption = "Inputs u_i.";
-    f.height = 500;
-  }
-  return f;
+Figure tracking_figure(const RunFile& r) {
+  return layout_figure(r, r.y - r.yd, Plot::tracking, time_figure(r, "tracking", "Tracking error y − y_d — " + run_label(r), ""),
+                       "e", "tracking error e_i = y_i − y_{d,i}", "tracking error [output units]",
+                       "Tracking error y − y_d per output.");
+}
+
+Figure states_figure(const RunFile& r) {
+  return layout_figure(r, r.x, Plot::states, time_figure(r, "states", "States — " + run_label(r), ""), "x", "states x_i",
+                       "state [state units]", "States x_i.");
+}
+
+Figure inputs_figure(const RunFile& r) {
+  return layout_figure(r, r.u, Plot::inputs, time_figure(r, "inputs", "Inputs — " + run_label(r), ""), "u", "inputs u_i",
+                       "input [input units]", "Inputs u_i.");
 }
 
 Figure rotor_figure(const RunFile& r) {
@@ -308,11 +272,10 @@ Figure decay_figure(const RunFile& r) {
 }  // namespace
 
 std::vector<Figure> run_figures(const RunFile& r) {
-  const Kind k = kind_of(r);
   std::vector<Figure> out;
-  out.push_back(tracking_figure(r, k));
-  out.push_back(states_figure(r, k));
-  out.push_back(inputs_figure(r, k));
+  out.push_back(tracking_figure(r));
+  out.push_back(states_figure(r));
+  out.push_back(inputs_figure(r));
   if (r.rotor.rows() > 0 && r.rotor.cols() > 0) out.push_back(rotor_figure(r));
   if (!r.margins.empty()) out.push_back(margins_figure(r));
   if (r.z.rows() > 0 && r.z.cols() > 0) out.push_back(decay_figure(r));

@@ -3,7 +3,7 @@
 // κ_rel fitted), what changes with the load-point output, the invariances
 // that let the search box leave coordinates out, and determinism across thread counts.
 #include "domain/domain.hpp"
-#include "verify/qsf_instances.hpp"
+#include "registry/registry.hpp"
 
 #include <gtest/gtest.h>
 
@@ -143,7 +143,7 @@ TEST(DomainCheck, ThesisListMissesTheHorizontalRod) {
 
 TEST(DomainCheck, BoxLeavesOutCoordinatesDoesNotDependOn) {
   // D° is invariant under p_L and v_L (SLS) and under y1, y2 (car): the default boxes omit them.
-  using SlsProbe = domain::Probe<models::SlungLoad, verify::kSlsJetOrder>;
+  using SlsProbe = domain::Probe<models::SlungLoad, registry::ModelTrait<models::SlungLoad>::jet_order>;
   const models::SlungLoad sls;
   const SlsProbe P(sls, qsf::analyze(sls));
   std::mt19937_64 rng(5);
@@ -157,7 +157,7 @@ TEST(DomainCheck, BoxLeavesOutCoordinatesDoesNotDependOn) {
     const auto b = P.evaluate(s);
     EXPECT_NEAR(a.sigma, b.sigma, 1e-9 * a.sigma);
   }
-  using CarProbe = domain::Probe<models::KinematicCar, verify::kCarJetOrder>;
+  using CarProbe = domain::Probe<models::KinematicCar, registry::ModelTrait<models::KinematicCar>::jet_order>;
   const models::KinematicCar car;
   const CarProbe C(car, qsf::analyze(car));
   auto s = C.reference();

@@ -67,7 +67,7 @@ struct ModelTraits<Planted> {
             {"circle", "x0² + x1² − (r + shift)²", "test: planted", ConditionKind::rank, 0.1, 0.05, "x1", false}};
   }
   template <typename V1>
-  static void indicators(const Model& model, const models::Vec<double, 2>& x, const models::Vec<double, 2>&, const V1&,
+  static void condition_values(const Model& model, const models::Vec<double, 2>& x, const models::Vec<double, 2>&, const V1&,
                          double* out) {
     out[0] = x(0) - 2.0;
     const double R = model.r + model.shift;

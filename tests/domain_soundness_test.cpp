@@ -9,7 +9,7 @@
 // D° = G: a rank drop on x0 = 2 ("a"), a pole on cos x1 = 0 (a chart: the model refuses it),
 // and a chart boundary x1 = −1 that the model refuses although D° is regular there.
 #include "domain/domain.hpp"
-#include "verify/qsf_instances.hpp"
+#include "registry/registry.hpp"
 
 #include <gtest/gtest.h>
 
@@ -75,7 +75,7 @@ struct ModelTraits<PoleModel> {
             {"boundary", "x1 + 1", "test: chart boundary, D° regular", ConditionKind::chart, 0.1, 0.05, "x1", false}};
   }
   template <typename V1>
-  static void indicators(const Model& model, const models::Vec<double, 2>& x, const models::Vec<double, 2>&, const V1&,
+  static void condition_values(const Model& model, const models::Vec<double, 2>& x, const models::Vec<double, 2>&, const V1&,
                          double* out) {
     out[0] = x(0) - 2.0;
     out[1] = std::cos(x(1) - model.shift);
@@ -101,7 +101,7 @@ struct ModelTraits<PoleModel> {
 namespace {
 
 using PoleProbe = domain::Probe<PoleModel, 2>;
-using SlsProbe = domain::Probe<models::SlungLoad, verify::kSlsJetOrder>;
+using SlsProbe = domain::Probe<models::SlungLoad, registry::ModelTrait<models::SlungLoad>::jet_order>;
 using SlsTraits = domain::ModelTraits<models::SlungLoad>;
 
 domain::CheckOptions soundness_only(int samples) {
@@ -226,7 +226,7 @@ TEST(DomainSoundness, LoadPivotCoefficientsFromTheParameters) {
   // Massless rod: κ = 0 (the surface degenerates into q·Rn3 = 0 ∪ q3 = 0, the centre list).
   const auto m0 = load_model().with_param("m_C", 0.0);
   EXPECT_NEAR(SlsTraits::load_pivot(m0).kappa, 0.0, 1e-15);
-  EXPECT_EQ(SlsTraits::conditions(m0).size(), SlsTraits::conditions().size());
+  EXPECT_EQ(SlsTraits::conditions(m0).size(), SlsTraits::centre_conditions().size());
   EXPECT_FALSE(SlsTraits::load_list(models::SlungLoad{}));
   EXPECT_TRUE(SlsTraits::load_list(load_model()));
 

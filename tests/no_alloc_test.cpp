@@ -7,7 +7,7 @@
 
 #include "qsf/gains.hpp"
 #include "verify/closed_loop.hpp"
-#include "verify/qsf_instances.hpp"
+#include "registry/registry.hpp"
 #include "verify/scenario.hpp"
 
 #include <gtest/gtest.h>
@@ -59,12 +59,12 @@ TEST(NoAlloc, CounterSeesAllocations) {
 TEST(NoAlloc, SlsEvaluatorAllocatesNothing) {
   const models::SlungLoad model;
   const auto S = qsf::analyze(model);
-  const verify::SlsEvaluator ev(model, S, gains_for(S, -1.5));
+  const registry::Evaluator<models::SlungLoad> ev(model, S, gains_for(S, -1.5));
   Eigen::Matrix<double, 16, 1> x = Eigen::Matrix<double, 16, 1>::Zero();
   x(0) = 0.3, x(2) = -9.7, x(3) = 0.1, x(4) = -0.05, x(5) = 0.02, x(11) = 0.1;
-  verify::SlsEvaluator::RefDerivs yd = verify::SlsEvaluator::RefDerivs::Zero();
+  registry::Evaluator<models::SlungLoad>::RefDerivs yd = registry::Evaluator<models::SlungLoad>::RefDerivs::Zero();
   yd(2, 0) = -10;
-  verify::SlsEvaluator::Result r;
+  registry::Evaluator<models::SlungLoad>::Result r;
   ev.evaluate(x, yd, r);  // warm up
   const long before = g_allocations.load();
   for (int i = 0; i < 50; ++i) {
@@ -78,11 +78,11 @@ TEST(NoAlloc, SlsEvaluatorAllocatesNothing) {
 TEST(NoAlloc, CarEvaluatorAllocatesNothing) {
   const models::KinematicCar model;
   const auto S = qsf::analyze(model);
-  const verify::CarEvaluator ev(model, S, gains_for(S, -0.5));
+  const registry::Evaluator<models::KinematicCar> ev(model, S, gains_for(S, -0.5));
   Eigen::Vector4d x(0.5, 0.5, 0.2, 0.1);
-  verify::CarEvaluator::RefDerivs yd = verify::CarEvaluator::RefDerivs::Zero();
+  registry::Evaluator<models::KinematicCar>::RefDerivs yd = registry::Evaluator<models::KinematicCar>::RefDerivs::Zero();
   yd(0, 1) = 1.0;
-  verify::CarEvaluator::Result r;
+  registry::Evaluator<models::KinematicCar>::Result r;
   ev.evaluate(x, yd, r);
   const long before = g_allocations.load();
   for (int i = 0; i < 50; ++i) {
@@ -98,11 +98,11 @@ TEST(NoAlloc, ClosedLoopRightHandSideAllocatesNothing) {
   const auto S = qsf::analyze(model);
   std::vector<Eigen::VectorXd> g;
   for (const auto& ch : sc.poles) g.push_back(qsf::chain_gains(ch));
-  const verify::SlsEvaluator ev(model, S, g);
-  verify::QsfController<models::SlungLoad, verify::kSlsJetOrder> ctrl(ev, sc.reference);
+  const registry::Evaluator<models::SlungLoad> ev(model, S, g);
+  verify::QsfController<models::SlungLoad, registry::ModelTrait<models::SlungLoad>::jet_order> ctrl(ev, sc.reference);
   verify::Actuator<4> act;
-  verify::ClosedLoopSystem<models::SlungLoad, verify::kSlsJetOrder> sys(
-      model, ctrl, act, verify::PlantChecks<models::SlungLoad>::indicators());
+  verify::ClosedLoopSystem<models::SlungLoad, registry::ModelTrait<models::SlungLoad>::jet_order> sys(
+      model, ctrl, act, registry::ModelTrait<models::SlungLoad>::indicators());
   std::vector<double> y(17, 0.0), dy(17), gr(16);
   for (int i = 0; i < 16; ++i) y[i] = sc.x0[i];
   sys.rhs(0.0, y.data(), dy.data());

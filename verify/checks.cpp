@@ -46,9 +46,11 @@ std::string fmt(double v) {
   return os.str();
 }
 
-double limit_of(const Scenario& sc, const std::string& model, const std::string& key) {
+double limit_of(const Scenario& sc, const RunData& run, const std::string& key) {
   auto it = sc.limits.find(key);
-  return it != sc.limits.end() ? it->second : default_limit(model, key);
+  if (it != sc.limits.end()) return it->second;
+  if (key == run.input_check.limit_key) return run.input_check.default_limit;
+  return default_limit(run.model, key);
 }
 
 }  // namespace
@@ -58,8 +60,6 @@ double default_limit(const std::string& model, const std::string& key) {
   if (key == "decay") return 0.05;  // relative deviation of the measured from the designed rate
   if (key == "tracking") return 1e-3;
   if (key == "energy") return 1e-6;
-  if (key == "phi_max") return 85.0 * M_PI / 180.0;
-  if (key == "rotor_margin") return 0.0;
   throw InputError("no default limit '" + key + "' for model " + model);
 }
 
@@ -82,7 +82,7 @@ void check_linearity(RunData& run, const Scenario& sc) {
     if (d > worst) worst = d, tw = run.t[k];
   }
   const double v = worst / std::max(1.0, z0);
-  CheckResult c{"linearity", v, limit_of(sc, run.model, "linearity"), "<=", false, "", nlohmann::json::object()};
+  CheckResult c{"linearity", v, limit_of(sc, run, "linearity"), "<=", false, "", nlohmann::json::object()};
   c.pass = v <= c.limit;
   c.detail = "max |z - exp(Acl t) z0|_inf / max(1, |z0|_inf) at t = " + fmt(tw) + " s";
   run.checks.push_back(c);
@@ -125,7 +125,7 @@ void check_decay(RunData& run, const Scenario& sc) {
     if (run.z.row(k).norm() > 0.02 * e0) break;
     t2 = run.t[k];
   }
-  CheckResult c{"decay", 0, limit_of(sc, run.model, "decay"), "<=", false, "", nlohmann::json::object()};
+  CheckResult c{"decay", 0, limit_of(sc, run, "decay"), "<=", false, "", nlohmann::json::object()};
   if (worst) {
     c.value = worst->deviation;
     c.pass = c.value <= c.limit;
@@ -149,7 +149,7 @@ void check_decay(RunData& run, const Scenario& sc) {
 void check_tracking(RunData& run, const Scenario& sc) {
   const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
   const int m = static_cast<int>(run.orders.size());
-  CheckResult c{"tracking", 0, limit_of(sc, run.model, "tracking"), "<=", false, "", nlohmann::json::object()};
+  CheckResult c{"tracking", 0, limit_of(sc, run, "tracking"), "<=", false, "", nlohmann::json::object()};
   nlohmann::json fin = nlohmann::json::array(), rms = nlohmann::json::array();
   for (int i = 0; i < m; ++i) {
     double s = 0;
@@ -167,45 +167,68 @@ void check_tracking(RunData& run, const Scenario& sc) {
 }
 
 // inputs
-void check_inputs(RunData& run, const Scenario& sc) {
-  const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
-  if (run.model == "sls") {
-    CheckResult c{"inputs", 0, limit_of(sc, run.model, "rotor_margin"), "<=", false, "", nlohmann::json::object()};
-    double worst = 0, tw = 0;
-    int rotor = -1;
-    for (Eigen::Index k = 0; k < N; ++k)
-      for (int r = 0; r < 4; ++r) {
-        const double cmd = run.rotor(k, r);
-        const double ex = std::max(cmd - 1.0, -cmd);
-        if (ex > worst) worst = ex, tw = run.t[k], rotor = r;
-      }
-    c.value = std::max(0.0, worst);
-    c.pass = worst <= c.limit;
-    c.extra["u_bar_min"] = run.u.col(0).minCoeff();
-    c.extra["u_bar_max"] = run.u.col(0).maxCoeff();
-    c.extra["tau_min"] = run.u.rightCols(3).minCoeff();
-    c.extra["tau_max"] = run.u.rightCols(3).maxCoeff();
-    c.extra["rotor_min"] = run.rotor.minCoeff();
-    c.extra["rotor_max"] = run.rotor.maxCoeff();
-    c.detail = c.pass ? "PX4 rotor commands within [0, 1] (min " + fmt(run.rotor.minCoeff()) + ", max " +
-                            fmt(run.rotor.maxCoeff()) + ")"
-                      : "rotor " + std::to_string(rotor + 1) + " saturates at t = " + fmt(tw) + " s (command " +
-                            fmt(run.rotor(static_cast<Eigen::Index>(std::find(run.t.begin(), run.t.end(), tw) - run.t.begin()), rotor)) +
-                            ", outside [0, 1] by " + fmt(worst) + ")";
-    c.extra["worst_time"] = tw;
-    c.extra["worst_rotor"] = rotor + 1;
-    run.checks.push_back(c);
-  } else if (run.model == "car") {
-    CheckResult c{"inputs", run.x.col(3).cwiseAbs().maxCoeff(), limit_of(sc, run.model, "phi_max"), "<=", false, "",
-                  nlohmann::json::object()};
-    c.pass = c.value <= c.limit;
-    c.extra["v_max"] = run.u.col(0).cwiseAbs().maxCoeff();
-    c.extra["gamma_phi_max"] = run.u.col(1).cwiseAbs().maxCoeff();
-    c.extra["phi_max"] = c.value;
-    c.detail = "max |phi| [rad] (max |v| = " + fmt(c.extra["v_max"]) + " m/s, max |gamma_phi| = " +
-               fmt(c.extra["gamma_phi_max"]) + " rad/s)";
-    run.checks.push_back(c);
+/// Per input: its range over the run, as <name>_min / <name>_max (the model's input names).
+void add_input_ranges(const RunData& run, CheckResult& c) {
+  for (Eigen::Index i = 0; i < run.u.cols(); ++i) {
+    std::string name = "u";  // (built by append: GCC 12 -Wrestrict false positive on "u" + to_string)
+    if (static_cast<std::size_t>(i) < run.input_names.size())
+      name = run.input_names[static_cast<std::size_t>(i)];
+    else
+      name.append(std::to_string(i));
+    c.extra[name + "_min"] = run.u.col(i).minCoeff();
+    c.extra[name + "_max"] = run.u.col(i).maxCoeff();
   }
+}
+
+/// Rotor models: the PX4 rotor commands must lie in [0, 1] (limit: the tolerated excess).
+void check_rotor_inputs(RunData& run, const Scenario& sc) {
+  const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
+  CheckResult c{"inputs", 0, limit_of(sc, run, run.input_check.limit_key), "<=", false, "", nlohmann::json::object()};
+  double worst = 0, tw = 0, cw = 0;
+  int rotor = -1;
+  for (Eigen::Index k = 0; k < N; ++k)
+    for (int r = 0; r < 4; ++r) {
+      const double cmd = run.rotor(k, r);
+      const double ex = std::max(cmd - 1.0, -cmd);
+      if (ex > worst) worst = ex, tw = run.t[static_cast<std::size_t>(k)], cw = cmd, rotor = r;
+    }
+  c.value = std::max(0.0, worst);
+  c.pass = worst <= c.limit;
+  add_input_ranges(run, c);
+  c.extra["rotor_min"] = run.rotor.minCoeff();
+  c.extra["rotor_max"] = run.rotor.maxCoeff();
+  c.detail = c.pass ? "PX4 rotor commands within [0, 1] (min " + fmt(run.rotor.minCoeff()) + ", max " +
+                          fmt(run.rotor.maxCoeff()) + ")"
+                    : "rotor " + std::to_string(rotor + 1) + " saturates at t = " + fmt(tw) + " s (command " + fmt(cw) +
+                          ", outside [0, 1] by " + fmt(worst) + ")";
+  c.extra["worst_time"] = tw;
+  c.extra["worst_rotor"] = rotor + 1;
+  run.checks.push_back(c);
+}
+
+/// Bound models: the model's input quantity (e.g. the car's |φ|) stays at or below its limit.
+void check_bounded_inputs(RunData& run, const Scenario& sc) {
+  const auto& q = run.input_quantity;
+  const auto it = std::max_element(q.begin(), q.end());
+  const double value = it == q.end() ? 0.0 : *it;
+  const double tw = it == q.end() ? 0.0 : run.t[static_cast<std::size_t>(it - q.begin())];
+  CheckResult c{"inputs", value, limit_of(sc, run, run.input_check.limit_key), "<=", false, "", nlohmann::json::object()};
+  c.pass = c.value <= c.limit;
+  add_input_ranges(run, c);
+  c.extra[run.input_check.metric] = c.value;
+  c.extra["worst_time"] = tw;
+  std::string ranges;
+  for (const auto& n : run.input_names)
+    ranges += (ranges.empty() ? "" : ", ") + n + " in [" + fmt(c.extra[n + "_min"]) + ", " + fmt(c.extra[n + "_max"]) + "]";
+  c.detail = std::string(run.input_check.quantity) + ", largest at t = " + fmt(tw) + " s (" + ranges + ")";
+  run.checks.push_back(c);
+}
+
+void check_inputs(RunData& run, const Scenario& sc) {
+  if (run.input_check.kind == registry::InputCheckKind::rotors)
+    check_rotor_inputs(run, sc);
+  else
+    check_bounded_inputs(run, sc);
 }
 
 // margins
@@ -235,7 +258,7 @@ void check_energy(RunData& run, const Scenario& sc, const std::vector<double>* e
     }
     for (std::size_t k = 0; k < run.t.size(); ++k)
       if (std::abs(run.energy_residual[k]) > worst) worst = std::abs(run.energy_residual[k]), tw = run.t[k];
-    CheckResult c{"energy", scale > 0 ? worst / scale : worst, limit_of(sc, run.model, "energy"), "<=", false, "",
+    CheckResult c{"energy", scale > 0 ? worst / scale : worst, limit_of(sc, run, "energy"), "<=", false, "",
                   nlohmann::json::object()};
     c.pass = c.value <= c.limit;
     c.detail = "max |E(t) - E(0) - integral of power| relative to the energy exchanged (" + fmt(scale) + " J), at t = " +

@@ -11,7 +11,7 @@
 
 #include "qsf/evaluator.hpp"
 #include "verify/cvode.hpp"
-#include "verify/plant_checks.hpp"
+#include "registry/trait.hpp"
 #include "verify/scenario.hpp"
 
 #include <Eigen/SVD>
@@ -23,7 +23,7 @@
 namespace verify {
 
 /// Upper bound on a model's indicator count (buffers on the stack in the root functions).
-inline constexpr std::size_t kMaxIndicators = 16;
+inline constexpr std::size_t kMaxIndicators = registry::kMaxIndicators;
 
 /// u_cmd = controller(t, x). Must not allocate in compute().
 template <int n, int m>
@@ -86,7 +86,7 @@ class QsfController : public Controller<Model::n, Model::m> {
   const typename Evaluator::Result& last() const { return last_; }
   const Evaluator& evaluator() const { return ev_; }
 
-  /// Fixes the scaling of σ_rel (PlantChecks kSigmaRelDescription) from the evaluation at the
+  /// Fixes the scaling of σ_rel (registry::kSigmaRelDescription) from the evaluation at the
   /// start of the run: S = diag(1/‖row i of D°‖), σ_ref = σ_min(S D°).
   void calibrate_sigma(const typename Evaluator::Result& r0) {
     for (int i = 0; i < Model::m; ++i) {
@@ -117,13 +117,14 @@ class QsfController : public Controller<Model::n, Model::m> {
 };
 
 /// The ODE: state [x, W]; root functions g_i = indicator_i − threshold_i, and for each indicator
-/// that is |s| of a signed s (PlantChecks::abs_indicators) also s − threshold (falling) and
+/// that is |s| of a signed s (ModelTrait::abs_indicators) also s − threshold (falling) and
 /// s + threshold (rising): |s| − threshold alone misses a crossing of s through 0 inside one step.
 template <typename Model, int N>
 class ClosedLoopSystem : public OdeSystem {
  public:
   static constexpr int n = Model::n, m = Model::m;
-  using Checks = PlantChecks<Model>;
+  using Checks = registry::ModelTrait<Model>;
+  static_assert(Checks::indicator_count <= registry::kMaxIndicators, "indicator buffers too small for this model");
   static constexpr std::size_t kAbs = Checks::abs_indicators.size();
   using VecN = Eigen::Matrix<double, n, 1>;
   using VecM = Eigen::Matrix<double, m, 1>;

@@ -3,19 +3,16 @@
 #include "verify/h5io.hpp"
 
 #include "core/hash.hpp"
+#include "registry/registry.hpp"
 
 #include <chrono>
 #include <ctime>
 
 namespace verify {
 
-RunData run_sls(const Scenario& sc, const RunOptions& opt);
-RunData run_car(const Scenario& sc, const RunOptions& opt);
-
 RunData run_scenario(const Scenario& sc, const RunOptions& opt) {
-  if (sc.model == "sls") return run_sls(sc, opt);
-  if (sc.model == "car") return run_car(sc, opt);
-  throw InputError(sc.source + ": unknown model '" + sc.model + "' (known: car, sls)");
+  return registry::visit_model(
+      sc.model, [&]<typename Model>(std::type_identity<Model>) { return run_model<Model>(sc, opt); }, sc.source + ": model");
 }
 
 

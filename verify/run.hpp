@@ -5,6 +5,7 @@
 // a RunData. write_run_h5 / run_summary_json write the `qsfv-run/1` file and the JSON summary.
 #pragma once
 
+#include "registry/trait.hpp"
 #include "verify/scenario.hpp"
 
 #include <Eigen/Core>
@@ -29,13 +30,7 @@ struct CheckResult {
   nlohmann::json extra = nlohmann::json::object();  ///< further named numbers for the summary
 };
 
-/// A domain indicator of the QSF (thesis §6.3) with its threshold: the run stops (and the
-/// `margins` check fails) when the indicator falls below it.
-struct IndicatorSpec {
-  std::string name;
-  std::string description;
-  double threshold;
-};
+using registry::IndicatorSpec;
 
 struct SolverInfo {
   std::string method;
@@ -74,6 +69,9 @@ struct RunData {
   std::vector<double> t;
   RowMatrix x, u, y, yd, z, z_lin, rotor;
   std::vector<IndicatorSpec> indicators;
+  registry::InputCheckSpec input_check;   ///< how the inputs check judges realizability (the model's trait)
+  std::vector<std::string> input_names;   ///< the model's input names
+  std::vector<double> input_quantity;     ///< bound-checked models: the bounded quantity per sample
   std::map<std::string, std::vector<double>> margins;
   std::vector<double> energy_residual;  ///< SLS only
 
@@ -94,6 +92,9 @@ std::string config_hash(const Scenario& scenario, const RunOptions& options);
 
 /// Run one scenario end to end. Throws InputError for bad input (exit 2).
 RunData run_scenario(const Scenario& scenario, const RunOptions& options);
+/// The same for one registered model type (instantiated per model in generated/verify/model_<name>.cpp).
+template <typename Model>
+RunData run_model(const Scenario& scenario, const RunOptions& options);
 
 /// The JSON summary (README "verify summary").
 nlohmann::json run_summary_json(const RunData& run);

@@ -1,5 +1,6 @@
 // verify/run_impl.hpp — the templated body of run_scenario() for one model type.
-// Instantiated once per model in verify/run_<model>.cpp (the SLS evaluator is expensive to compile).
+// Instantiated once per registered model in generated/verify/model_<name>.cpp (CMake writes one
+// per line of registry/models.cmake; the SLS evaluator is expensive to compile).
 #pragma once
 
 #include "core/build_info.hpp"
@@ -8,7 +9,7 @@
 #include "verify/checks.hpp"
 #include "verify/closed_loop.hpp"
 #include "verify/progress.hpp"
-#include "verify/qsf_instances.hpp"
+#include "registry/registry.hpp"
 #include "verify/run.hpp"
 
 #include <algorithm>
@@ -29,10 +30,11 @@ Model apply_params(Model model, const std::map<std::string, double>& params, con
   return model;
 }
 
-template <typename Model, int N>
-RunData run_model(const Model& plant, const Model& controller_model, const Scenario& sc, const RunOptions& opt) {
+template <typename Model>
+RunData run_closed_loop(const Model& plant, const Model& controller_model, const Scenario& sc, const RunOptions& opt) {
   constexpr int n = Model::n, m = Model::m;
-  using Checks = PlantChecks<Model>;
+  constexpr int N = registry::ModelTrait<Model>::jet_order;
+  using Checks = registry::ModelTrait<Model>;
   RunData run;
   run.model = Model::name;
   run.scenario = sc.name;
@@ -98,7 +100,6 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
       if (ind.name == k) ind.threshold = v, found = true;
     if (!found) throw InputError(sc.source + ": thresholds." + k + ": unknown indicator");
   }
-  static_assert(kMaxIndicators >= 8, "indicator buffers too small for the shipped models");
   ClosedLoopSystem<Model, N> sys(plant, ctrl, actuator, run.indicators);
 
   // Initial state.
@@ -138,7 +139,8 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
     throw InputError(sc.source + ": duration x sample_rate = " + std::to_string(grid) + " is outside [1, " +
                      std::to_string(kMaxSamples) + "]");
   const long nsamp = static_cast<long>(std::ceil(grid - 1e-9)) + 1;
-  std::vector<double> t, xs, us, ys, yds, zs, rot;
+  std::vector<double> t, xs, us, ys, yds, zs, rot, quantity;
+  constexpr bool rotors = Checks::input_check.kind == registry::InputCheckKind::rotors;
   std::map<std::string, std::vector<double>> margins;
   std::vector<double> E, W;
   const double E0 = Checks::energy(plant, x0);
@@ -153,8 +155,12 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
     for (int i = 0; i < n; ++i) xs.push_back(x(i));
     for (int i = 0; i < m; ++i) us.push_back(r.u(i)), ys.push_back(y(i)), yds.push_back(yd(i, 0));
     for (int i = 0; i < nz; ++i) zs.push_back(r.z(i));
-    const Eigen::Vector4d rc = Checks::rotor_commands(r.u);
-    for (int i = 0; i < 4; ++i) rot.push_back(rc(i));
+    if constexpr (rotors) {
+      const Eigen::Vector4d rc = Checks::rotor_commands(r.u);
+      for (int i = 0; i < 4; ++i) rot.push_back(rc(i));
+    } else {
+      quantity.push_back(Checks::input_quantity(plant, x, r.u));
+    }
     std::array<double, kMaxIndicators> vals{};
     Checks::indicator_values(plant, x, r.u, ctrl.sigma_rel(r), vals.data());
     for (std::size_t i = 0; i < run.indicators.size(); ++i) margins[run.indicators[i].name].push_back(vals[i]);
@@ -222,7 +228,10 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
   run.y = Eigen::Map<RowMatrix>(ys.data(), N_, m);
   run.yd = Eigen::Map<RowMatrix>(yds.data(), N_, m);
   run.z = Eigen::Map<RowMatrix>(zs.data(), N_, nz);
-  if (Checks::has_rotors) run.rotor = Eigen::Map<RowMatrix>(rot.data(), N_, 4);
+  if constexpr (rotors) run.rotor = Eigen::Map<RowMatrix>(rot.data(), N_, 4);
+  run.input_quantity = quantity;
+  run.input_check = Checks::input_check;
+  run.input_names = Checks::input_names();
   run.margins = margins;
   run.z_lin = linear_prediction(run.Acl, run.z.row(0).transpose(), run.t);
   if (Checks::has_energy) {
@@ -230,6 +239,24 @@ RunData run_model(const Model& plant, const Model& controller_model, const Scena
     for (std::size_t k = 0; k < t.size(); ++k) run.energy_residual[k] = E[k] - W[k];
   }
   compute_checks(run, sc, Checks::has_energy ? &E : nullptr);
+  return run;
+}
+
+/// Plant and controller model from the scenario and the overrides, then the closed loop.
+template <typename Model>
+RunData run_model(const Scenario& sc, const RunOptions& opt) {
+  using Trait = registry::ModelTrait<Model>;
+  Model plant = apply_params(Model{}, sc.params, sc.source + ": params");
+  plant = apply_params(plant, opt.params, "--param");
+  const std::string out = opt.output.value_or(sc.output.empty() ? Trait::outputs().front() : sc.output);
+  try {
+    plant = Trait::with_output(plant, out);
+  } catch (const models::ParamError& e) {
+    throw InputError(std::string(opt.output ? "--output" : sc.source + ": output") + ": " + e.what());
+  }
+  const Model controller = apply_params(plant, opt.controller_params, "controller params");
+  RunData run = run_closed_loop<Model>(plant, controller, sc, opt);
+  run.output = Trait::output_name(plant);
   return run;
 }
 

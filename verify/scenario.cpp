@@ -2,6 +2,9 @@
 
 #include "core/clock.hpp"
 #include "core/files.hpp"
+#include "registry/registry.hpp"
+
+#include <algorithm>
 
 #include <cmath>
 #include <cstdio>
@@ -117,15 +120,35 @@ json parse_json(const std::string& text, const std::string& source) {
 
 std::string read_file(const std::string& path) { return core::read_input_file(path); }
 
-/// Check limits: known keys and their valid ranges (README "What each check means").
-void validate_limits(const Fields& F, const std::map<std::string, double>& limits) {
-  static const char* known[] = {"linearity", "decay", "tracking", "energy", "phi_max", "rotor_margin"};
+/// What the parser needs to know about the scenario's model (from the registry).
+struct ModelShape {
+  std::size_t n = 0, m = 0;
+  std::vector<std::string> outputs;  ///< the first is the default
+  registry::InputCheckSpec input_check;
+  bool has_energy = false;
+};
+ModelShape model_shape(const std::string& model) {
+  return registry::visit_model(model, []<typename M>(std::type_identity<M>) {
+    using Trait = registry::ModelTrait<M>;
+    return ModelShape{M::n, M::m, Trait::outputs(), Trait::input_check, Trait::has_energy};
+  });
+}
+
+/// Check limits: known keys for this model and their valid ranges (README "What each check means").
+void validate_limits(const Fields& F, const std::map<std::string, double>& limits, const ModelShape& shape) {
+  std::vector<std::string> known = {"linearity", "decay", "tracking"};
+  if (shape.has_energy) known.push_back("energy");
+  const std::string input_key = shape.input_check.limit_key;
+  known.push_back(input_key);
+  // Rotors: the tolerated excess outside [0, 1] may be 0; a bound must be positive.
+  const bool may_be_zero = shape.input_check.kind == registry::InputCheckKind::rotors;
+  std::string list;
+  for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
   for (const auto& [k, v] : limits) {
-    bool ok = false;
-    for (const char* n : known) ok = ok || k == n;
-    if (!ok) F.fail("limits." + k, "unknown limit (known: linearity, decay, tracking, energy, phi_max, rotor_margin)");
-    if (k == "rotor_margin" ? v < 0 : !(v > 0))
-      F.fail("limits." + k, std::string("must be ") + (k == "rotor_margin" ? ">= 0" : "> 0") + ", got " + num(v));
+    if (std::find(known.begin(), known.end(), k) == known.end())
+      F.fail("limits." + k, "unknown limit for this model (known: " + list + ")");
+    const bool zero_ok = k == input_key && may_be_zero;
+    if (zero_ok ? v < 0 : !(v > 0)) F.fail("limits." + k, std::string("must be ") + (zero_ok ? ">= 0" : "> 0") + ", got " + num(v));
   }
 }
 
@@ -195,12 +218,17 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
                        "' is not a safe file name (1-100 characters of A-Z a-z 0-9 . _ + -, not starting with . or -)");
   if (j.contains("description")) s.description = F.string(j["description"], "description");
   s.model = F.string(F.required(j, "model", ""), "model");
-  if (s.model != "car" && s.model != "sls") F.fail("model", "unknown model '" + s.model + "' (known: car, sls)");
+  if (!registry::is_model(s.model))
+    F.fail("model", "unknown model '" + s.model.substr(0, 60) + "' (known: " + registry::known_models() + ")");
+  const ModelShape shape = model_shape(s.model);
   if (j.contains("params")) s.params = parse_number_map(F, j["params"], "params");
+  s.output = shape.outputs.front();
   if (j.contains("output")) s.output = F.string(j["output"], "output");
-  if (s.output != "centre" && s.output != "load") F.fail("output", "unknown output '" + s.output + "' (known: centre, load)");
+  if (std::find(shape.outputs.begin(), shape.outputs.end(), s.output) == shape.outputs.end())
+    F.fail("output", "unknown output '" + s.output.substr(0, 60) + "' for model " + s.model + " (known: " +
+                         registry::outputs_text(s.model) + ")");
   s.x0 = F.numbers(F.required(j, "x0", ""), "x0");
-  const std::size_t n = s.model == "car" ? 4 : 16, m = s.model == "car" ? 2 : 4;
+  const std::size_t n = shape.n, m = shape.m;
   if (s.x0.size() != n)
     F.fail("x0", "expected " + std::to_string(n) + " numbers for model " + s.model + ", got " + std::to_string(s.x0.size()));
   const json& ref = F.array(F.required(j, "reference", ""), "reference");
@@ -230,7 +258,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   for (const auto& [k, v] : s.thresholds)
     if (!(v > 0)) F.fail("thresholds." + k, "a threshold is a positive distance from the singular set, got " + num(v));
   if (j.contains("limits")) s.limits = parse_number_map(F, j["limits"], "limits");
-  validate_limits(F, s.limits);
+  validate_limits(F, s.limits, shape);
   return s;
 }
 
@@ -244,9 +272,8 @@ std::vector<std::string> builtin_scenario_names(const std::string& model) {
 }
 
 std::vector<std::string> default_scenario_names(const std::string& model) {
-  if (model == "car") return {"thesis-circle"};
-  if (model == "sls") return {"stabilize", "figure8"};
-  return {};
+  if (!registry::is_model(model)) return {};
+  return registry::visit_model(model, []<typename M>(std::type_identity<M>) { return registry::ModelTrait<M>::default_scenarios(); });
 }
 
 Scenario builtin_scenario(const std::string& model, const std::string& name) {

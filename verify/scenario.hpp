@@ -60,9 +60,9 @@ inline constexpr double kMaxPoleMagnitude = 1e6;  ///< 1/s (faster poles overflo
 struct Scenario {
   std::string name;
   std::string description;
-  std::string model;                       ///< "car" | "sls"
+  std::string model;                       ///< a registered model (registry/models.cmake)
   std::map<std::string, double> params;    ///< overrides of the model defaults
-  std::string output = "centre";           ///< SLS: "centre" | "load"
+  std::string output;                      ///< one of the model's outputs (default: its first)
   std::vector<double> x0;
   std::vector<ReferenceSignal> reference;  ///< one per output
   std::vector<std::vector<std::complex<double>>> poles;  ///< one chain per output

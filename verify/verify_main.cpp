@@ -1,7 +1,5 @@
 // verify — CVODE closed-loop verification of a QSF controller (README "verify").
-#include "models/car.hpp"
-#include "models/sls.hpp"
-#include "verify/qsf_instances.hpp"
+#include "registry/registry.hpp"
 #include "verify/h5io.hpp"
 #include "verify/run.hpp"
 #include "verify/structure_report.hpp"
@@ -117,12 +115,36 @@ int analyze_and_print(const Model& model, bool json) {
   return S.supported ? 0 : 1;
 }
 
+/// "car: flat; sls: centre | load; …" for --help.
+std::string output_choices() {
+  std::string s;
+  for (const auto& m : registry::model_names()) {
+    std::string o = registry::outputs_text(m);
+    for (std::size_t p; (p = o.find(", ")) != std::string::npos;) o.replace(p, 2, " | ");
+    s += (s.empty() ? "" : "; ") + m + ": " + o;
+  }
+  return s;
+}
+
+/// --output must name one of the model's outputs.
+void check_output(const std::string& model, const std::string& output) {
+  registry::visit_model(model, [&]<typename M>(std::type_identity<M>) {
+    try {
+      (void)registry::ModelTrait<M>::with_output(M{}, output);
+    } catch (const models::ParamError& e) {
+      throw InputError("--output " + output.substr(0, 60) + ": " + e.what() + " (outputs of " + model + ": " +
+                       registry::outputs_text(model) + ")");
+    }
+  });
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{
       "qsfv verify: integrate a QSF closed loop with CVODE and check exact linearization, decay, tracking,\n"
-      "input realizability, domain margins and (SLS) the energy balance. Writes DIR/<model>-<scenario>.h5\n"
+      "input realizability, domain margins and (where the model has one) the energy balance. Writes\n"
+      "DIR/<model>-<scenario>.h5\n"
       "(qsfv-run/1) and .json per scenario. Exit 0: all checks pass; 1: a check failed; 2: bad input or\n"
       "usage (nothing written); 4: the results could not be written (disk full, read-only; nothing kept)."};
   std::string model;
@@ -131,9 +153,13 @@ int main(int argc, char** argv) {
   double rtol = 0, atol = 0;
   bool quiet = false, analyze = false, json = false, list = false, force = false;
   std::string dump;
-  app.add_option("--model", model, "car | sls")->required()->check(CLI::IsMember({"car", "sls"}));
-  app.add_option("--scenario", scenarios,
-                 "built-in scenario name or FILE.json (repeatable; default: car thesis-circle; sls stabilize figure8)");
+  std::string defaults;
+  for (const auto& m : registry::model_names()) {
+    defaults += (defaults.empty() ? "" : "; ") + m;
+    for (const auto& s : verify::default_scenario_names(m)) defaults += " " + s;
+  }
+  app.add_option("--model", model, registry::model_choices())->required()->check(CLI::IsMember(registry::model_names()));
+  app.add_option("--scenario", scenarios, "built-in scenario name or FILE.json (repeatable; default: " + defaults + ")");
   app.add_option("--gains", gains_file, "poles file (qsfv-gains/1, as written by gain_opt) overriding the scenario's");
   app.add_option("--rtol", rtol, "CVODE relative tolerance in (0, 0.1] (default: scenario's, 1e-10)")
       ->check(core::cli::finite_in(0.0, 0.1));
@@ -141,8 +167,7 @@ int main(int argc, char** argv) {
       ->check(core::cli::finite_in(0.0, 1.0));
   app.add_option("--method", method, "adams | bdf (default: scenario's, adams)")->check(CLI::IsMember({"adams", "bdf"}));
   app.add_option("--out", out_dir, "output directory")->capture_default_str();
-  app.add_option("--output", output, "SLS output: centre (centre of oscillation, default) | load")
-      ->check(CLI::IsMember({"centre", "center", "load"}));
+  app.add_option("--output", output, "the output to control (default: the model's first): " + output_choices());
   app.add_option("--param", params, "model parameter NAME=VALUE (repeatable), e.g. --param m_C=0");
   app.add_flag("--quiet", quiet, "no table on stdout (the JSON summary is still written)");
   app.add_flag("--analyze", analyze, "print the QSFA structure analysis and exit");
@@ -172,19 +197,15 @@ int main(int argc, char** argv) {
       return 0;
     }
     const std::map<std::string, double> pmap = parse_params(params);
-    if (model == "car" && !output.empty())
-      throw InputError("--output " + output + ": the car has one flat output (y1, y2); --output chooses the SLS output");
+    if (!output.empty()) check_output(model, output);
     if (json && !analyze) throw InputError("--json: only with --analyze (the run summary is always written as JSON)");
     if (analyze) {
-      if (model == "car") {
-        models::KinematicCar c;
-        for (const auto& [k, v] : pmap) c = c.with_param(k, v);
-        return analyze_and_print(c, json);
-      }
-      models::SlungLoad s;
-      for (const auto& [k, v] : pmap) s = s.with_param(k, v);
-      if (!output.empty()) s = s.with_output(models::sls_output_from_string(output));
-      return analyze_and_print(s, json);
+      return registry::visit_model(model, [&]<typename M>(std::type_identity<M>) {
+        M m;
+        for (const auto& [k, v] : pmap) m = m.with_param(k, v);
+        if (!output.empty()) m = registry::ModelTrait<M>::with_output(m, output);
+        return analyze_and_print(m, json);
+      });
     }
 
     if (scenarios.empty()) scenarios = verify::default_scenario_names(model);
@@ -195,7 +216,7 @@ int main(int argc, char** argv) {
     if (rtol > 0) opt.rtol = rtol;
     if (atol > 0) opt.atol = atol;
     if (!method.empty()) opt.method = method;
-    if (!output.empty()) opt.output = output == "center" ? "centre" : output;
+    if (!output.empty()) opt.output = output;
     opt.params = pmap;
     opt.progress = !quiet;
     if (!gains_file.empty()) {
