@@ -26,6 +26,12 @@ if(QSFV_SANITIZE)
 endif()
 
 # ---------------------------------------------------------------------------
+# The include layering (cmake/CheckLayers.cmake), checked before anything of ours compiles.
+add_custom_target(qsfv_layers
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/CheckLayers.cmake
+  COMMENT "Checking the include layering" VERBATIM)
+
+# ---------------------------------------------------------------------------
 # The bottom layer every folder may use: errors and exit codes, atomic files and signal
 # cleanup, starting programs without a shell, the clock. It depends on nothing of ours.
 file(GLOB QSFV_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp)
@@ -33,10 +39,11 @@ add_library(qsfv_core STATIC ${QSFV_CORE_SOURCES})
 target_compile_features(qsfv_core PUBLIC cxx_std_20)
 target_include_directories(qsfv_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(qsfv_core PRIVATE qsfv_warnings)
+add_dependencies(qsfv_core qsfv_layers)
 
 # ---------------------------------------------------------------------------
-# One library per folder; dependencies point one way and the link graph enforces them:
-#   core <- qsf (with the header-only models) <- verify <- {domain, gain_opt}; reports <- verify (h5io).
+# One library per folder; dependencies point one way, the link graph and qsfv_layers enforce them:
+#   core <- models (header-only) <- qsf <- registry <- verify <- {domain, gain_opt, reports}.
 # `verify` links only qsfv_verify, so building it compiles no domain, gain_opt or reports code.
 function(qsfv_folder_library name dir)
   file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)

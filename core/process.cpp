@@ -81,13 +81,18 @@ std::string describe_status(int status) {
 }
 
 std::string gnuplot_quote(std::string_view text) {
-  std::string out = "'";
+  // Double quotes: a single-quoted gnuplot string cannot hold two consecutive apostrophes (its ''
+  // escape works once: 'x''''y' is a syntax error). Inside double quotes \ and " are escaped, and
+  // a backquote, which gnuplot would run as a shell command there, is written as the octal escape
+  // \140, so the script line itself never contains one.
+  std::string out = "\"";
   for (const char c : text) {
-    if (c == '\'') out += "''";
+    if (c == '\\' || c == '"') out += '\\', out += c;
+    else if (c == '`') out += "\\140";
     else if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) out += ' ';
     else out += c;
   }
-  return out + "'";
+  return out + "\"";
 }
 
 namespace {

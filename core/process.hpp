@@ -33,9 +33,9 @@ bool exited_ok(int status);
 /// "exit 3", "killed by signal 9", … for messages.
 std::string describe_status(int status);
 
-/// A gnuplot single-quoted string literal: backslashes and backquotes are literal inside single
-/// quotes (no command substitution), a ' is doubled, control characters become spaces (a
-/// newline would end the command).
+/// A gnuplot double-quoted string literal that gnuplot reads back as exactly `text`: backslash
+/// and double quote are backslash-escaped, a backquote (command substitution inside double quotes)
+/// becomes the octal escape 140, control characters become spaces (a newline would end the command).
 std::string gnuplot_quote(std::string_view text);
 
 /// Renders one figure: runs gnuplot on `script` in the directory of `out_file`. The script must

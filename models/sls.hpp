@@ -28,6 +28,7 @@
 // p_L with ψ (flat only when m_C = 0; docs/MODEL-NOTES.md).
 #pragma once
 
+#include "models/attitude.hpp"
 #include "models/model_base.hpp"
 #include "core/jet.hpp"
 
@@ -131,17 +132,10 @@ struct SlungLoad {
     return P;
   }
 
-  /// Thrust direction R n3 for R = R3(ψ) R2(θ) R1(φ).
+  /// Thrust direction R n3 for R = R3(ψ) R2(θ) R1(φ) (models/attitude.hpp).
   template <typename T>
   static Vec<T, 3> thrust_axis(const T& phi, const T& theta, const T& psi) {
-    using core::sincos;
-    T sf, cf, st, ct, sp, cp;
-    sincos(phi, &sf, &cf);
-    sincos(theta, &st, &ct);
-    sincos(psi, &sp, &cp);
-    Vec<T, 3> r;
-    r << cp * st * cf + sp * sf, sp * st * cf - cp * sf, ct * cf;
-    return r;
+    return models::thrust_axis(phi, theta, psi);
   }
 
   /// q̇ = q_α γ_α + q_β γ_β.

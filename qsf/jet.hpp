@@ -23,5 +23,6 @@ using core::log;
 using core::pow;
 using core::sin;
 using core::sqrt;
+using core::square;
 using core::tan;
 }  // namespace qsf

@@ -21,6 +21,7 @@ struct ModelTrait<models::KinematicCar> {
   using U = models::Vec<double, Model::m>;
   static constexpr int jet_order = 3;
   static constexpr const char* summary = "kinematic car (thesis ch. 5): 4 states, u = [speed, steering rate]";
+  static constexpr const char* frame = "planar (y1, y2 ground plane; heading theta from the y1 axis)";
 
   static std::vector<std::string> outputs() { return {"flat"}; }
   static Model with_output(const Model& m, const std::string& name) {

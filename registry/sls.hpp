@@ -28,6 +28,7 @@ struct ModelTrait<models::SlungLoad> {
   using U = models::Vec<double, Model::m>;
   static constexpr int jet_order = 6;
   static constexpr const char* summary = "multirotor slung-load system (thesis ch. 3, 6, 7): 16 states, u = [thrust, torque]";
+  static constexpr const char* frame = "NED (x north, y east, z down; gravity +g along z)";
 
   // ---- outputs and names ----------------------------------------------------------------
   static std::vector<std::string> outputs() { return {"centre", "load"}; }

@@ -7,6 +7,7 @@
 //
 //   jet_order                        order of the QSF evaluator's jets (Structure::required_jet_order())
 //   summary                          one line for `--help` and the README's model table
+//   frame                            the coordinate frame of x and y (written into result files)
 //   outputs(), with_output(m, name), output_name(m)
 //                                    the outputs offered (the first is the default) and how to pick one
 //   state_names(), input_names()     coordinate names (domain coordinates, messages)
@@ -92,7 +93,7 @@ struct ConditionSpec {
   /// when one coordinate can be tangent to the condition (per sample, `check` moves the one the
   /// indicator is most sensitive to).
   std::string perturb;
-  bool thesis = true;       ///< listed by the thesis (false: added by this analysis)
+  bool thesis = true;       ///< listed a priori (the thesis or the model's derivation); false: found by `domain check`
 };
 
 /// A closed interval [lo, hi].

@@ -47,7 +47,7 @@ std::string esc(std::string_view s) {
   return out;
 }
 
-/// A gnuplot single-quoted string literal (core::gnuplot_quote).
+/// A gnuplot string literal (core::gnuplot_quote).
 std::string gp_quote(std::string_view s) { return core::gnuplot_quote(s); }
 
 std::string num(double v) {

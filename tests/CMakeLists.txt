@@ -33,3 +33,11 @@ add_test(NAME regression_builtin_scenarios
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/regression.sh $<TARGET_FILE:verify> $<TARGET_FILE:report>
           ${CMAKE_BINARY_DIR}/regression-report)
 set_tests_properties(regression_builtin_scenarios PROPERTIES TIMEOUT 600)
+
+# The layering check must see a planted violation (tests/layering_planted/models includes qsf/).
+add_test(NAME layering_planted_violation_is_refused
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering_planted -P ${CMAKE_SOURCE_DIR}/cmake/CheckLayers.cmake)
+set_tests_properties(layering_planted_violation_is_refused PROPERTIES
+  PASS_REGULAR_EXPRESSION "models/planted.hpp includes qsf/ \\(models/ may include: core, models\\)")
+add_test(NAME layering_of_the_sources_holds
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_SOURCE_DIR} -P ${CMAKE_SOURCE_DIR}/cmake/CheckLayers.cmake)

@@ -98,10 +98,10 @@ TEST(DomainTrajectory, ClosestApproachAndExitCode) {
   const std::string d = tmp("traj");
   write_run(d + "/run.h5", false);
   const auto r = domain::analyse_trajectory(d + "/run.h5");
-  ASSERT_EQ(r.margins.size(), 4u);  // the file's three and cos α, computed from /x for the SLS
+  // Exactly the file's indicators: trajectory adds none of its own (verify records every
+  // indicator of the model's trait, cos α included for the SLS).
+  ASSERT_EQ(r.margins.size(), 3u);
   EXPECT_TRUE(r.pass);
-  EXPECT_EQ(r.margins[3].name, "cos_alpha");
-  EXPECT_NEAR(r.margins[3].min_ratio, 10.0, 1e-12);  // α = 0, threshold 0.1
   const auto& thrust = r.margins[1];
   EXPECT_EQ(thrust.name, "thrust");
   EXPECT_NEAR(thrust.t_min, M_PI, 0.006);

@@ -85,7 +85,7 @@ TEST(GainOptRuns, CarEndToEndAndGainsRoundTripIntoVerify) {
   ASSERT_TRUE(o.result.feasible) << "no feasible car gains in 45 evaluations";
   EXPECT_EQ(o.result.history.size(), 45u);
   // The defaults reach |φ| ≈ 87.7° > 85°: infeasible; the optimum respects φ_max.
-  EXPECT_GT(o.default_metrics[0][0].phi_max, 85.0 * M_PI / 180);
+  EXPECT_GT(o.default_metrics[0][0].bound_max, 85.0 * M_PI / 180);
   EXPECT_FALSE(gain_opt::is_feasible(o.default_eval, 0.0));
   ASSERT_TRUE(fs::exists(o.gains_path));
   ASSERT_TRUE(fs::exists(o.history_path));
@@ -113,7 +113,7 @@ TEST(GainOptRuns, CarEndToEndAndGainsRoundTripIntoVerify) {
   EXPECT_EQ(h.dataset("/history/objective").shape, (std::vector<std::size_t>{45}));
   EXPECT_EQ(h.dataset("/history/constraints").shape, (std::vector<std::size_t>{45, 3}));
   EXPECT_EQ(h.dataset("/history/feasible").shape, (std::vector<std::size_t>{45}));
-  EXPECT_EQ(h.attr_string("/history/constraints", "names"), "thesis-circle.completed,thesis-circle.margins,thesis-circle.phi");
+  EXPECT_EQ(h.attr_string("/history/constraints", "names"), "thesis-circle.completed,thesis-circle.margins,thesis-circle.phi_max");
   const auto best = static_cast<std::size_t>(h.attr_int("/best", "index"));
   EXPECT_DOUBLE_EQ(h.dataset("/history/feasible").data.at(best), 1.0);
   EXPECT_NEAR(params.data.at(best * 2), -g.poles[0][0].real(), 1e-12);
@@ -171,7 +171,7 @@ TEST(GainOptRuns, PerturbedPlantsAreEvaluatedWorstCase) {
   for (const auto& m : o.best_metrics[0]) EXPECT_TRUE(m.ok) << m.error;
   // The constraint is the worst over the plants.
   double worst = -1e300;
-  for (const auto& m : o.best_metrics[0]) worst = std::max(worst, m.phi_max - 85.0 * M_PI / 180);
+  for (const auto& m : o.best_metrics[0]) worst = std::max(worst, m.bound_max - 85.0 * M_PI / 180);
   EXPECT_DOUBLE_EQ(o.result.best.constraints[2], worst);
   fs::remove_all(d);
 }
@@ -184,7 +184,7 @@ TEST(GainOptRuns, ShippedExampleFilesParseAndResolve) {
   EXPECT_EQ(def.w_settling, builtin.w_settling);
   EXPECT_EQ(def.w_effort, builtin.w_effort);
   EXPECT_EQ(def.rotor_margin, builtin.rotor_margin);
-  EXPECT_NEAR(def.phi_max, builtin.phi_max, 1e-15);
+  EXPECT_EQ(def.input_bound.has_value(), builtin.input_bound.has_value());
   const gain_opt::GainProblem car({verify::builtin_scenario("car", "thesis-circle")},
                                   gain_opt::load_objective_file((ex / "car-objective-complex.json").string()), {});
   ASSERT_EQ(car.parameterization().dimension(), 3);

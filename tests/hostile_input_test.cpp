@@ -9,6 +9,7 @@
 // writers, SIGTERM/SIGINT while temporaries exist, and tampered run files given to `report`.
 #include "test_util.hpp"
 #include "core/files.hpp"
+#include "core/process.hpp"
 #include "verify/h5io.hpp"
 
 #include <H5Cpp.h>
@@ -280,7 +281,7 @@ std::vector<Row> rows() {
       {"unknown_param", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--param", "zz=1", "--out", "{OUT}"},
        {{"s.json", car}}, 2, "unknown car parameter 'zz'"},
       {"car_has_no_load_output", "verify", {"--model", "car", "--output", "load", "--out", "{OUT}"}, {}, 2,
-       "the car has one flat output"},
+       "the car has one output"},
       {"report_missing_file", "report", {"{S}/none.h5", "--out", "{OUT}"}, {}, 2, "none.h5"},
       {"report_not_hdf5", "report", {"{S}/t.h5", "--out", "{OUT}"}, {{"t.h5", "not HDF5"}}, 2, "t.h5"},
   };
@@ -584,3 +585,34 @@ TEST(Completed, FinalTimeIsAlwaysASample) {
 }
 
 }  // namespace
+
+// Every text that reaches a gnuplot script (paths, titles, indicator descriptions) goes through
+// core::gnuplot_quote: gnuplot must read back exactly the text, and run nothing. Two consecutive
+// apostrophes (e.g. "ψ''") broke the former single-quoted form; a backquote inside double quotes
+// is command substitution in gnuplot, so it must not reach the script as a backquote.
+TEST(GnuplotQuote, RoundTripsHostileTextAndRunsNothing) {
+  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) GTEST_FAIL() << "gnuplot is a dependency (gnuplot-nox)";
+  const std::string dir = testing::TempDir() + "/gnuplot_quote";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::vector<std::string> texts = {"psi''", "x''''y", "'lead", "a`touch PWNED`b", "back\\slash \\n",
+                                          "quo\"te", "@foo $(touch PWNED2) ;", "τ3 enters ψ'' with cos φ"};
+  std::ofstream gp(dir + "/q.gp");
+  gp << "foo = \"MACRO\"\n";
+  for (const auto& t : texts) gp << "print " << core::gnuplot_quote(t) << "\n";
+  gp.close();
+  ASSERT_EQ(std::system(("cd " + dir + " && gnuplot q.gp > out.txt 2>&1").c_str()), 0) << qsfv_test::slurp(dir + "/out.txt");
+  std::istringstream got(qsfv_test::slurp(dir + "/out.txt"));
+  for (const auto& t : texts) {
+    std::string line;
+    std::getline(got, line);
+    EXPECT_EQ(line, t);
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir + "/PWNED"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/PWNED2"));
+  // The planted defect: the former single-quoted form fails on two consecutive apostrophes.
+  std::ofstream bad(dir + "/bad.gp");
+  bad << "print 'x''''y'\n";
+  bad.close();
+  EXPECT_NE(std::system(("cd " + dir + " && gnuplot bad.gp > bad.txt 2>&1").c_str()), 0);
+}

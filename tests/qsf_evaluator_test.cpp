@@ -39,6 +39,7 @@
 //   the evaluator's z̃(t) at the integrated states — must follow the linear design exactly. A
 //   1e-5 error in one input raises that residual by orders of magnitude (checked).
 #include "models/car.hpp"
+#include "models/quadrotor.hpp"
 #include "models/sls.hpp"
 #include "qsf/evaluator.hpp"
 #include "qsf/gains.hpp"
@@ -429,34 +430,47 @@ double rel(LD got, LD want, LD scale = 1.0L) {
   return static_cast<double>(std::abs(got - want) / std::max({1.0L, std::abs(want), scale}));
 }
 
-TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
-  std::mt19937_64 rng(77);
+/// The defining property at random states for one model (see the file comment): the evaluator's
+/// u, z̃, v₁, v₂ against the closed-loop series solved here, ŷ^(ρ)(0) = v₂, and a planted 1e-6
+/// free-input error that must be seen.
+template <typename Model, int NJ, typename RandomState, typename Realizable>
+void check_defining_property(const Model& model, const std::vector<int>& orders, const std::string& label,
+                             RandomState random_state, Realizable realizable_u, std::uint64_t seed) {
+  constexpr int m = Model::m;
+  using Eval = qsf::QsfEvaluator<Model, NJ>;
+  using U = models::Vec<double, m>;
+  std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> ref(-1, 1), extra(-1, 1);
-  for (const SlsConfig& cfg : sls_configs()) {
+  {
+    const struct {
+      std::string label;
+      const Model& model;
+      std::vector<int> orders;
+    } cfg{label, model, orders};
     SCOPED_TRACE(cfg.label);
     const qsf::Structure S = qsf::analyze(cfg.model);
     ASSERT_TRUE(S.supported) << S.diagnostic;
     ASSERT_EQ(S.orders, cfg.orders);
     const std::vector<Eigen::VectorXd> gains = design_gains(S.orders);
-    const SlsEval ev(cfg.model, S, gains);
-    const IndependentSeries<SlungLoad, 6> ind{cfg.model, S, gains};
+    const Eval ev(cfg.model, S, gains);
+    const IndependentSeries<Model, NJ> ind{cfg.model, S, gains};
     double w_a = 0, w_u = 0, w_uref = 0, w_z = 0, w_v1 = 0, w_top = 0, w_top_v2 = 0, w_deriv = 0, w_solve = 0;
     double min_detect = 1e300;
     int ok = 0, singular = 0, unrealizable = 0, tries = 0;
     while (ok < 220 && tries < 2000) {
       ++tries;
-      const SlsX x = random_sls_state(rng, 0.5);
-      SlsEval::RefDerivs yd;
-      for (int i = 0; i < 4; ++i)
-        for (int k = 0; k < SlsEval::kRefCols; ++k) yd(i, k) = ref(rng) * (k == 0 ? 3.0 : 1.0);
-      SlsEval::Result out;
+      const auto x = random_state(rng);
+      typename Eval::RefDerivs yd;
+      for (int i = 0; i < m; ++i)
+        for (int k = 0; k < Eval::kRefCols; ++k) yd(i, k) = ref(rng) * (k == 0 ? 3.0 : 1.0);
+      typename Eval::Result out;
       try {
         ev.evaluate(x, yd, out);
       } catch (const qsf::QsfError& e) {
         ++singular;  // random states may come close to the singular set; counted, not hidden
         continue;
       }
-      if (!realizable(cfg.model, out.u)) {
+      if (!realizable_u(cfg.model, out.u)) {
         ++unrealizable;
         continue;
       }
@@ -465,7 +479,7 @@ TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
       // (a) constant input u(0): ỹ^(r)(0) = v₁(0), z̃ of the independent rows from the drift.
       {
         const auto Yc = cfg.model.h(ind.propagate(x, ind.constant_input(out.u), 2));
-        const auto Yd = cfg.model.h(ind.propagate(x, ind.constant_input(SlsU::Zero()), 2));
+        const auto Yd = cfg.model.h(ind.propagate(x, ind.constant_input(U::Zero()), 2));
         for (int i : S.independent) {
           const LD z0 = Yd(i)[0] - yd(i, 0), z1 = Yd(i)[1] - yd(i, 1);
           const LD v1 = yd(i, 2) + gains[i](0) * z0 + gains[i](1) * z1;
@@ -477,13 +491,13 @@ TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
       // (b) the closed-loop series with the free inputs held at the evaluator's values.
       const auto s = ind.closed_loop(x, ydm, out.u);
       w_solve = std::max(w_solve, s.max_resid);
-      for (int j = 0; j < 4; ++j) {
+      for (int j = 0; j < m; ++j) {
         const double e = rel(out.u(j), s.U(j)[0]);
         w_u = std::max(w_u, e);
         EXPECT_LT(e, 1e-9) << "u(" << j << "): independent " << static_cast<double>(s.U(j)[0]) << " evaluator " << out.u(j);
       }
       int off = 0;
-      for (int i = 0; i < 4; ++i) {
+      for (int i = 0; i < m; ++i) {
         for (int k = 0; k < S.orders[i]; ++k) {
           const double e = rel(out.z(off + k), s.z[i][k]);
           w_z = std::max(w_z, e);
@@ -492,7 +506,7 @@ TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
         off += S.orders[i];
       }
       for (int a = 0; a < S.s0; ++a)
-        for (int k = 0; k <= 6; ++k) {
+        for (int k = 0; k <= NJ; ++k) {
           const double e = rel(out.v1(a, k), s.v1[a][k]);
           w_v1 = std::max(w_v1, e);
           EXPECT_LT(e, 1e-9) << "v1 row " << a << " k " << k;
@@ -511,25 +525,25 @@ TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
       }
       // u against the long-double QSF solved from scratch (free inputs too).
       const auto uref = ind.reference_u(x, ydm);
-      for (int j = 0; j < 4; ++j) {
+      for (int j = 0; j < m; ++j) {
         const double e = rel(out.u(j), uref(j));
         w_uref = std::max(w_uref, e);
         EXPECT_LT(e, 1e-9) << "u(" << j << ") vs long-double reference";
       }
       if (ok <= 40) {
         // ŷ^(k), k ≤ ρ, ignore the free inputs' derivatives (the argument in the file comment).
-        Eigen::MatrixXd ex = Eigen::MatrixXd::Zero(4, 7);
+        Eigen::MatrixXd ex = Eigen::MatrixXd::Zero(m, NJ + 1);
         for (int f : S.free_inputs)
-          for (int k = 1; k <= 6; ++k) ex(f, k) = extra(rng);
+          for (int k = 1; k <= NJ; ++k) ex(f, k) = extra(rng);
         const auto s2 = ind.closed_loop(x, ydm, out.u, &ex);
-        for (int i = 0; i < 4; ++i)
+        for (int i = 0; i < m; ++i)
           for (int k = 0; k <= S.orders[i]; ++k) {
             const double e = rel(s2.deriv(i, k), s.deriv(i, k));
             w_deriv = std::max(w_deriv, e);
             EXPECT_LT(e, 1e-9) << "output " << i << " derivative " << k << " sees the free inputs' derivatives";
           }
         // Sensitivity: a free input off by 1e-6 (relative) must break the dependent property.
-        SlsU wrong = out.u;
+        U wrong = out.u;
         wrong(S.free_inputs[0]) += 1e-6 * std::max(1.0, std::abs(out.u(S.free_inputs[0])));
         const auto s3 = ind.closed_loop(x, ydm, wrong);
         double worst_wrong = 0;
@@ -545,13 +559,47 @@ TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
     EXPECT_LT(w_solve, 1e-12);
     EXPECT_GT(min_detect, 100 * std::max(w_top, 1e-13)) << "the check would not see a 1e-6 error in a free input";
     std::printf(
-        "[sls %s] states=%d (skipped: singular %d, unrealizable input %d) worst rel: (a) %.2e, u vs series %.2e, u vs long-double QSF %.2e, z %.2e, "
+        "[%s] states=%d (skipped: singular %d, unrealizable input %d) worst rel: (a) %.2e, u vs series %.2e, u vs long-double QSF %.2e, z %.2e, "
         "v1 %.2e, y^(rho)=v2 %.2e, v2 %.2e, free-derivative independence %.2e; a 1e-6 free-input error shows as >= %.2e\n",
         cfg.label.c_str(), ok, singular, unrealizable, w_a, w_u, w_uref, w_z, w_v1, w_top, w_top_v2, w_deriv, min_detect);
-    RecordProperty(cfg.label + ": worst y^(rho) - v2", rel_str(w_top));
-    RecordProperty(cfg.label + ": worst u", rel_str(std::max(w_u, w_uref)));
-    RecordProperty(cfg.label + ": worst z", rel_str(w_z));
+    testing::Test::RecordProperty(cfg.label + ": worst y^(rho) - v2", rel_str(w_top));
+    testing::Test::RecordProperty(cfg.label + ": worst u", rel_str(std::max(w_u, w_uref)));
+    testing::Test::RecordProperty(cfg.label + ": worst z", rel_str(w_z));
   }
+}
+
+TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
+  std::uint64_t seed = 77;
+  for (const SlsConfig& cfg : sls_configs())
+    check_defining_property<SlungLoad, 6>(cfg.model, cfg.orders, "sls " + cfg.label,
+                                          [](std::mt19937_64& rng) { return random_sls_state(rng, 0.5); }, realizable,
+                                          seed++);
+}
+
+/// Random quadrotor state in moderate flight: tilts ≤ 0.45 rad, rates ≤ 0.75 rad/s, speeds ≤ 1 m/s.
+models::Vec<double, 12> random_quadrotor_state(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> pos(-3, 3), ang(-0.45, 0.45), yaw(-3.1, 3.1), vel(-1, 1), rate(-0.75, 0.75);
+  models::Vec<double, 12> x;
+  for (int i = 0; i < 3; ++i) x(i) = pos(rng);
+  x(3) = ang(rng), x(4) = ang(rng), x(5) = yaw(rng);
+  for (int i = 6; i < 9; ++i) x(i) = vel(rng);
+  for (int i = 9; i < 12; ++i) x(i) = rate(rng);
+  return x;
+}
+
+// The quadrotor through the same generic machinery: r⟨0⟩ = [2,2,2,2], orders [4,4,2,2].
+TEST(QsfEvaluatorQuadrotor, DefiningPropertyAtRandomStates) {
+  const models::Quadrotor q{};
+  const qsf::Structure S = qsf::analyze(q);
+  ASSERT_TRUE(S.supported) << S.diagnostic;
+  EXPECT_EQ(S.r0, (std::vector<int>{2, 2, 2, 2}));
+  EXPECT_EQ(S.s0, 2);
+  EXPECT_TRUE(S.full_linearization);
+  auto realizable_q = [](const models::Quadrotor& p, const models::Vec<double, 4>& u) {
+    const double W = p.mass * p.g;
+    return u(0) >= 0.25 * W && u(0) <= 4.0 * W && u.tail<3>().cwiseAbs().maxCoeff() <= 10.0;
+  };
+  check_defining_property<models::Quadrotor, 4>(q, {4, 4, 2, 2}, "quadrotor", random_quadrotor_state, realizable_q, 91);
 }
 
 // Accuracy over the wide state box (tilts to 0.9 rad, rates to 1.5 rad/s, random references),

@@ -22,6 +22,8 @@
 
 namespace verify {
 
+using registry::IndicatorSpec;
+
 /// Upper bound on a model's indicator count (buffers on the stack in the root functions).
 inline constexpr std::size_t kMaxIndicators = registry::kMaxIndicators;
 

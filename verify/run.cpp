@@ -76,7 +76,7 @@ void write_run_h5(const RunData& r, const std::string& path) {
   w.attr("/", "completed", r.completed ? 1 : 0);
   w.attr("/", "stop_reason", r.stop_reason);
   w.attr("/", "config_hash", r.config_hash);
-  w.attr("/", "frame", "NED (x north, y east, z down; gravity +g along z)");
+  w.attr("/", "frame", r.frame);
   for (auto it = r.provenance.begin(); it != r.provenance.end(); ++it)
     w.attr("/provenance", it.key(), it.value().is_string() ? it.value().get<std::string>() : it.value().dump());
   w.attr("/", "n", static_cast<int>(r.x.cols()));  // state dimension: /x is N x n

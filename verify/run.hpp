@@ -69,6 +69,7 @@ struct RunData {
   std::vector<double> t;
   RowMatrix x, u, y, yd, z, z_lin, rotor;
   std::vector<IndicatorSpec> indicators;
+  std::string frame;                      ///< coordinate frame of x and y (the model's trait)
   registry::InputCheckSpec input_check;   ///< how the inputs check judges realizability (the model's trait)
   std::vector<std::string> input_names;   ///< the model's input names
   std::vector<double> input_quantity;     ///< bound-checked models: the bounded quantity per sample

@@ -231,6 +231,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   if constexpr (rotors) run.rotor = Eigen::Map<RowMatrix>(rot.data(), N_, 4);
   run.input_quantity = quantity;
   run.input_check = Checks::input_check;
+  run.frame = Checks::frame;
   run.input_names = Checks::input_names();
   run.margins = margins;
   run.z_lin = linear_prediction(run.Acl, run.z.row(0).transpose(), run.t);

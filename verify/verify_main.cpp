@@ -158,7 +158,9 @@ int main(int argc, char** argv) {
     defaults += (defaults.empty() ? "" : "; ") + m;
     for (const auto& s : verify::default_scenario_names(m)) defaults += " " + s;
   }
-  app.add_option("--model", model, registry::model_choices())->required()->check(CLI::IsMember(registry::model_names()));
+  bool list_models = false;
+  app.add_option("--model", model, registry::model_choices() + " (required)")->check(CLI::IsMember(registry::model_names()));
+  app.add_flag("--list-models", list_models, "list the registered models (name and summary) and exit");
   app.add_option("--scenario", scenarios, "built-in scenario name or FILE.json (repeatable; default: " + defaults + ")");
   app.add_option("--gains", gains_file, "poles file (qsfv-gains/1, as written by gain_opt) overriding the scenario's");
   app.add_option("--rtol", rtol, "CVODE relative tolerance in (0, 0.1] (default: scenario's, 1e-10)")
@@ -185,6 +187,14 @@ int main(int argc, char** argv) {
   core::install_signal_cleanup();
 
   try {
+    if (list_models) {
+      for (const auto& m : registry::model_names())
+        std::cout << m << "  "
+                  << registry::visit_model(m, []<typename M>(std::type_identity<M>) { return registry::ModelTrait<M>::summary; })
+                  << "\n";
+      return 0;
+    }
+    if (model.empty()) throw InputError("--model is required (known: " + registry::known_models() + ")");
     if (!dump.empty()) {
       std::cout << verify::builtin_scenario_text(model, dump);
       return 0;

@@ -1,0 +1,98 @@
+// models/quadrotor.hpp — a quadrotor (the SLS drone without its load; thesis ch. 3, Table 7.1).
+//
+// NED frame, n3 down, gravity +g n3. Position p, ZYX Euler angles η = (φ, θ, ψ) with
+// R = R3(ψ) R2(θ) R1(φ), velocity v, body rates ω, mass m, inertia J = diag(J1, J2, J3):
+//     ṗ = v,   η̇ = W(η)⁻¹ ω,   v̇ = g n3 − (ū/m) R n3,   J ω̇ = −ω × Jω + τ
+// State x = [p, η, v, ω] ∈ R¹², input u = [ū, τ] ∈ R⁴ (thrust [N], body torques [N m]), realized
+// by the same four rotors and PX4 mixer as the SLS (models/rotors.hpp). Flat output y = [p, ψ]:
+// r⟨0⟩ = [2, 2, 2, 2] (p̈ sees ū only, ψ̈ sees τ2, τ3), D⟨0⟩ has rank 2, and the QSFA finds the
+// orders [4, 4, 2, 2], which sum to n = 12: full linearization.
+// Energy E = ½ m |v|² + ½ ωᵀJω − m g p3, with dE/dt = −ū (R n3)·v + τ·ω.
+#pragma once
+
+#include "models/attitude.hpp"
+#include "models/model_base.hpp"
+
+#include <cmath>
+#include <string>
+#include <string_view>
+
+namespace models {
+
+struct Quadrotor {
+  static constexpr int n = 12;
+  static constexpr int m = 4;
+  static constexpr const char* name = "quadrotor";
+
+  // Table 7.1 drone values (3DR Iris).
+  double mass = 1.6;                       ///< [kg]
+  double J1 = 0.03, J2 = 0.03, J3 = 0.05;  ///< principal inertia [kg m²]
+  double g = 9.81;                         ///< [m/s²]
+
+  void validate() const {
+    check_param_range("quadrotor", "mass", "mass [kg]", mass, 0.0, 1e4);
+    check_param_range("quadrotor", "J1", "inertia [kg m^2]", J1, 0.0, 1e4);
+    check_param_range("quadrotor", "J2", "inertia [kg m^2]", J2, 0.0, 1e4);
+    check_param_range("quadrotor", "J3", "inertia [kg m^2]", J3, 0.0, 1e4);
+    check_param_range("quadrotor", "g", "gravity [m/s^2]", g, 0.0, 1e3);
+  }
+  ParamList params() const { return {{"mass", mass}, {"J1", J1}, {"J2", J2}, {"J3", J3}, {"g", g}}; }
+  Quadrotor with_param(std::string_view pname, double value) const {
+    Quadrotor q = *this;
+    double* slot = pname == "mass" ? &q.mass : pname == "J1" ? &q.J1 : pname == "J2" ? &q.J2 : pname == "J3" ? &q.J3
+                 : pname == "g"    ? &q.g
+                                   : nullptr;
+    if (!slot) throw ParamError("unknown quadrotor parameter '" + std::string(pname) + "' (known: mass, J1, J2, J3, g)");
+    *slot = value;
+    q.validate();
+    return q;
+  }
+
+  template <typename T>
+  Vec<T, n> f(const Vec<T, n>& x) const {
+    const Vec<T, 3> w = x.template segment<3>(9);
+    Vec<T, n> dx;
+    dx.template segment<3>(0) = x.template segment<3>(6);       // ṗ = v
+    dx.template segment<3>(3) = euler_rates(x(3), x(4), w);     // η̇ = W⁻¹ ω
+    dx.template segment<3>(6) = Vec<T, 3>(T(0.0), T(0.0), T(g));  // v̇ = g n3 (drift)
+    dx(9) = (J2 - J3) * w(1) * w(2) / J1;                        // J ω̇ = −ω × Jω
+    dx(10) = (J3 - J1) * w(2) * w(0) / J2;
+    dx(11) = (J1 - J2) * w(0) * w(1) / J3;
+    return dx;
+  }
+
+  template <typename T>
+  Mat<T, n, m> G(const Vec<T, n>& x) const {
+    Mat<T, n, m> Gm = Mat<T, n, m>::Constant(T(0.0));
+    Gm.template block<3, 1>(6, 0) = thrust_axis(x(3), x(4), x(5)) * T(-1.0 / mass);  // −(ū/m) R n3
+    Gm(9, 1) = T(1.0 / J1);  // ω̇ = J⁻¹ τ
+    Gm(10, 2) = T(1.0 / J2);
+    Gm(11, 3) = T(1.0 / J3);
+    return Gm;
+  }
+
+  /// y = [p, ψ].
+  template <typename T>
+  Vec<T, m> h(const Vec<T, n>& x) const {
+    Vec<T, m> y;
+    y << x(0), x(1), x(2), x(5);
+    return y;
+  }
+
+  template <typename T>
+  T energy(const Vec<T, n>& x) const {
+    const Vec<T, 3> v = x.template segment<3>(6), w = x.template segment<3>(9);
+    return 0.5 * mass * v.squaredNorm() + 0.5 * (J1 * w(0) * w(0) + J2 * w(1) * w(1) + J3 * w(2) * w(2)) -
+           mass * g * x(2);
+  }
+
+  /// Hover at rest, level: where the QSFA picks its elimination.
+  Vec<double, n> nominal_state() const { return Vec<double, n>::Zero(); }
+
+  std::optional<std::string> chart_violation(const Vec<double, n>& x) const {
+    if (std::abs(std::cos(x(4))) < 1e-9) return "cos θ = 0 (pitch ±90°): Euler-angle chart singular";
+    return std::nullopt;
+  }
+};
+
+}  // namespace models
