@@ -102,7 +102,7 @@ TEST(VerifyInput, UnknownModel) {
   json j = shipped("car", "thesis-circle");
   j["model"] = "boat";
   const std::string msg = file_error(dir, "boat.json", j);
-  EXPECT_CONTAINS(msg, dir.path().string() + "/boat.json: field 'model': unknown model 'boat' (known: car, quadrotor, sls)");
+  EXPECT_CONTAINS(msg, dir.path().string() + "/boat.json: field 'model': unknown model 'boat' (known: car, pvtol, quadrotor, sls)");
 
   verify::Scenario sc = verify::builtin_scenario("car", "thesis-circle");
   sc.model = "boat";

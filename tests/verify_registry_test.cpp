@@ -65,13 +65,14 @@ TEST(Registry, EveryTraitIsConsistent) { check_all(registry::ShippedModels{}); }
 
 TEST(Registry, NamesAreSortedAndVisitReachesEach) {
   const auto names = registry::model_names();
-  EXPECT_EQ(names, (std::vector<std::string>{"car", "quadrotor", "sls"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"car", "pvtol", "quadrotor", "sls"}));
   for (const auto& n : names) {
     const int dims = registry::visit_model(n, []<typename M>(std::type_identity<M>) { return M::n * 100 + M::m; });
     const std::string name = registry::visit_model(n, []<typename M>(std::type_identity<M>) { return std::string(M::name); });
     EXPECT_EQ(name, n);
     EXPECT_GT(dims, 0);
   }
+  EXPECT_EQ(registry::visit_model("pvtol", []<typename M>(std::type_identity<M>) { return M::n; }), 6);
   EXPECT_EQ(registry::visit_model("quadrotor", []<typename M>(std::type_identity<M>) { return M::n; }), 12);
 }
 
@@ -80,7 +81,7 @@ TEST(Registry, UnknownModelIsInputErrorListingTheKnown) {
     registry::visit_model("plane", []<typename M>(std::type_identity<M>) { return 0; });
     FAIL() << "no error";
   } catch (const core::InputError& e) {
-    EXPECT_STREQ(e.what(), "--model: unknown model 'plane' (known: car, quadrotor, sls)");
+    EXPECT_STREQ(e.what(), "--model: unknown model 'plane' (known: car, pvtol, quadrotor, sls)");
   }
   EXPECT_FALSE(registry::is_model("Car"));
   EXPECT_EQ(registry::outputs_text("sls"), "centre, load");
