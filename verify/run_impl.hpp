@@ -30,13 +30,8 @@ Model apply_params(Model model, const std::map<std::string, double>& params, con
   return model;
 }
 
-template <typename Model>
-RunData run_closed_loop(const Model& plant, const Model& controller_model, const Scenario& sc, const RunOptions& opt) {
-  constexpr int n = Model::n, m = Model::m;
-  constexpr int N = registry::ModelTrait<Model>::jet_order;
-  using Checks = registry::ModelTrait<Model>;
-  RunData run;
-  run.model = Model::name;
+/// What the result files say about where a run came from (README "Provenance").
+inline void describe_run(RunData& run, const Scenario& sc, const RunOptions& opt) {
   run.scenario = sc.name;
   run.source = sc.source;
   run.description = sc.description;
@@ -46,22 +41,24 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   run.provenance["scenario_json"] = sc.text;
   run.provenance["qsfv_version"] = QSFV_VERSION;
   run.provenance["git_describe"] = core::git_describe();
-  run.params = plant.params();
+}
 
-  // Overrides from the command line / API (a scenario file's values are validated by the parser).
+/// Overrides from the command line / API (a scenario file's values are validated by the parser).
+inline void check_solver_overrides(const RunOptions& opt) {
   if (opt.rtol && !(std::isfinite(*opt.rtol) && *opt.rtol > 0))
     throw InputError("--rtol: must be positive and finite, got " + std::to_string(*opt.rtol));
   if (opt.atol && !(std::isfinite(*opt.atol) && *opt.atol > 0))
     throw InputError("--atol: must be positive and finite, got " + std::to_string(*opt.atol));
   if (opt.method && *opt.method != "adams" && *opt.method != "bdf")
     throw InputError("--method: unknown method '" + *opt.method + "' (known: adams, bdf)");
+}
 
-  // Structure and gains.
-  const qsf::Structure S = qsf::analyze(controller_model);
-  if (!S.supported) throw InputError(sc.source + ": the QSF structure of this model/output is not supported: " + S.diagnostic);
+/// Chain gains from the poles (the gains file's or the scenario's; errors blame that source),
+/// and the closed-loop matrix, gain matrix and designed rate in `run`.
+inline std::vector<Eigen::VectorXd> chain_gains_for(RunData& run, const qsf::Structure& S, const Scenario& sc,
+                                                    const RunOptions& opt, int m) {
   run.orders = S.orders;
   run.poles = opt.poles ? *opt.poles : sc.poles;
-  // Errors in the poles are blamed on where they came from: the gains file or the scenario.
   const std::string psrc = opt.poles ? opt.poles_source : sc.source;
   if (static_cast<int>(run.poles.size()) != m)
     throw InputError(psrc + ": poles: expected " + std::to_string(m) + " chains, got " + std::to_string(run.poles.size()));
@@ -87,42 +84,48 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   const auto dd = qsf::designed_decay(run.poles);
   run.designed_rate = dd.rate;
   run.max_multiplicity = dd.max_multiplicity;
+  return gains;
+}
 
-  const qsf::QsfEvaluator<Model, N> ev(controller_model, S, gains);
-  QsfController<Model, N> ctrl(ev, sc.reference);
-  Actuator<m> actuator;
-
-  // Indicators with scenario overrides.
-  run.indicators = Checks::indicators();
+/// The model's indicators with the scenario's threshold overrides.
+template <typename Model>
+std::vector<IndicatorSpec> indicators_for(const Scenario& sc) {
+  std::vector<IndicatorSpec> ind = registry::ModelTrait<Model>::indicators();
   for (const auto& [k, v] : sc.thresholds) {
     bool found = false;
-    for (auto& ind : run.indicators)
-      if (ind.name == k) ind.threshold = v, found = true;
+    for (auto& i : ind)
+      if (i.name == k) i.threshold = v, found = true;
     if (!found) throw InputError(sc.source + ": thresholds." + k + ": unknown indicator");
   }
-  ClosedLoopSystem<Model, N> sys(plant, ctrl, actuator, run.indicators);
+  return ind;
+}
 
-  // Initial state.
-  Eigen::Matrix<double, n, 1> x0;
-  for (int i = 0; i < n; ++i) x0(i) = sc.x0[i];
+/// x0 from the scenario, inside the chart, the QSF evaluable there and every indicator above its
+/// threshold; fixes the σ_rel scaling from the evaluation at x0.
+template <typename Model, int N>
+Eigen::Matrix<double, Model::n, 1> initial_state(const Model& plant, QsfController<Model, N>& ctrl,
+                                                 const RunData& run, const Scenario& sc) {
+  Eigen::Matrix<double, Model::n, 1> x0;
+  for (int i = 0; i < Model::n; ++i) x0(i) = sc.x0[i];
   if (auto why = plant.chart_violation(x0)) throw InputError(sc.source + ": x0 outside the chart: " + *why);
-  {
-    typename qsf::QsfEvaluator<Model, N>::Result r0;
-    try {
-      ctrl.evaluate(0.0, x0, r0);
-    } catch (const qsf::QsfError& e) {
-      throw InputError(sc.source + ": x0: the QSF cannot be evaluated at the initial state: " + e.what());
-    }
-    ctrl.calibrate_sigma(r0);
-    std::array<double, kMaxIndicators> vals{};
-    Eigen::Matrix<double, m, 1> u0 = r0.u;
-    Checks::indicator_values(plant, x0, u0, ctrl.sigma_rel(r0), vals.data());
-    for (std::size_t i = 0; i < run.indicators.size(); ++i)
-      if (!(vals[i] > run.indicators[i].threshold))
-        throw InputError(sc.source + ": x0: indicator " + run.indicators[i].name + " = " + std::to_string(vals[i]) +
-                         " starts below its threshold " + std::to_string(run.indicators[i].threshold));
+  typename qsf::QsfEvaluator<Model, N>::Result r0;
+  try {
+    ctrl.evaluate(0.0, x0, r0);
+  } catch (const qsf::QsfError& e) {
+    throw InputError(sc.source + ": x0: the QSF cannot be evaluated at the initial state: " + e.what());
   }
+  ctrl.calibrate_sigma(r0);
+  std::array<double, kMaxIndicators> vals{};
+  Eigen::Matrix<double, Model::m, 1> u0 = r0.u;
+  registry::ModelTrait<Model>::indicator_values(plant, x0, u0, ctrl.sigma_rel(r0), vals.data());
+  for (std::size_t i = 0; i < run.indicators.size(); ++i)
+    if (!(vals[i] > run.indicators[i].threshold))
+      throw InputError(sc.source + ": x0: indicator " + run.indicators[i].name + " = " + std::to_string(vals[i]) +
+                       " starts below its threshold " + std::to_string(run.indicators[i].threshold));
+  return x0;
+}
 
+inline CvodeOptions solver_options(RunData& run, const Scenario& sc, const RunOptions& opt) {
   CvodeOptions co;
   co.method = (opt.method.value_or(sc.method) == "bdf") ? Method::bdf : Method::adams;
   co.rtol = opt.rtol.value_or(sc.rtol);
@@ -131,20 +134,30 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   run.solver.method = co.method == Method::bdf ? "bdf" : "adams";
   run.solver.rtol = co.rtol;
   run.solver.atol = co.atol;
+  return co;
+}
 
-  // Sampling: t_k = k / rate, and the final time is always a sample (the last step may be
-  // shorter). The scenario parser bounds duration × rate (kMaxSamples).
-  const double grid = sc.duration * sc.sample_rate;
-  if (!(grid >= 1.0 && grid <= static_cast<double>(kMaxSamples)))
-    throw InputError(sc.source + ": duration x sample_rate = " + std::to_string(grid) + " is outside [1, " +
-                     std::to_string(kMaxSamples) + "]");
-  const long nsamp = static_cast<long>(std::ceil(grid - 1e-9)) + 1;
-  std::vector<double> t, xs, us, ys, yds, zs, rot, quantity;
-  constexpr bool rotors = Checks::input_check.kind == registry::InputCheckKind::rotors;
+/// The sampled record of a run: one row per sample of state, input, output, reference, z̃,
+/// input-check quantity and indicators, and the energy balance terms.
+template <typename Model, int N>
+struct RunRecorder {
+  static constexpr int n = Model::n, m = Model::m;
+  using Trait = registry::ModelTrait<Model>;
+  static constexpr bool rotors = Trait::input_check.kind == registry::InputCheckKind::rotors;
+
+  RunRecorder(const Model& p, QsfController<Model, N>& c, const std::vector<IndicatorSpec>& ind, int nz_, double E0_)
+      : plant(p), ctrl(c), indicators(ind), nz(nz_), E0(E0_) {}
+
+  const Model& plant;
+  QsfController<Model, N>& ctrl;
+  const std::vector<IndicatorSpec>& indicators;
+  int nz;
+  double E0;
+  std::vector<double> t, xs, us, ys, yds, zs, rot, quantity, E, W;
   std::map<std::string, std::vector<double>> margins;
-  std::vector<double> E, W;
-  const double E0 = Checks::energy(plant, x0);
-  auto record = [&](double tt, const double* yv) {
+
+  /// One sample at time tt of the integrator state yv = [x, ∫power].
+  void record(double tt, const double* yv) {
     Eigen::Matrix<double, n, 1> x;
     for (int i = 0; i < n; ++i) x(i) = yv[i];
     const auto& r = ctrl.at(tt, x);  // cached: a root located at this point was just evaluated
@@ -156,32 +169,53 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
     for (int i = 0; i < m; ++i) us.push_back(r.u(i)), ys.push_back(y(i)), yds.push_back(yd(i, 0));
     for (int i = 0; i < nz; ++i) zs.push_back(r.z(i));
     if constexpr (rotors) {
-      const Eigen::Vector4d rc = Checks::rotor_commands(r.u);
+      const Eigen::Vector4d rc = Trait::rotor_commands(r.u);
       for (int i = 0; i < 4; ++i) rot.push_back(rc(i));
     } else {
-      quantity.push_back(Checks::input_quantity(plant, x, r.u));
+      quantity.push_back(Trait::input_quantity(plant, x, r.u));
     }
     std::array<double, kMaxIndicators> vals{};
-    Checks::indicator_values(plant, x, r.u, ctrl.sigma_rel(r), vals.data());
-    for (std::size_t i = 0; i < run.indicators.size(); ++i) margins[run.indicators[i].name].push_back(vals[i]);
-    E.push_back(Checks::energy(plant, x) - E0);
+    Trait::indicator_values(plant, x, r.u, ctrl.sigma_rel(r), vals.data());
+    for (std::size_t i = 0; i < indicators.size(); ++i) margins[indicators[i].name].push_back(vals[i]);
+    E.push_back(Trait::energy(plant, x) - E0);
     W.push_back(yv[n]);
-  };
+  }
 
-  std::vector<double> y(n + 1);
-  for (int i = 0; i < n; ++i) y[i] = x0(i);
-  y[n] = 0.0;
-  Progress progress(opt.progress, Model::name + std::string("/") + sc.name, sc.duration);
-  const auto wall0 = std::chrono::steady_clock::now();
-  record(0.0, y.data());
-  Cvode cv(sys, 0.0, y.data(), co);
+  /// The samples as matrices in `run`.
+  void assemble(RunData& run) const {
+    const Eigen::Index N_ = static_cast<Eigen::Index>(t.size());
+    run.t = t;
+    run.x = Eigen::Map<const RowMatrix>(xs.data(), N_, n);
+    run.u = Eigen::Map<const RowMatrix>(us.data(), N_, m);
+    run.y = Eigen::Map<const RowMatrix>(ys.data(), N_, m);
+    run.yd = Eigen::Map<const RowMatrix>(yds.data(), N_, m);
+    run.z = Eigen::Map<const RowMatrix>(zs.data(), N_, nz);
+    if constexpr (rotors) run.rotor = Eigen::Map<const RowMatrix>(rot.data(), N_, 4);
+    run.input_quantity = quantity;
+    run.margins = margins;
+    if (Trait::has_energy) {
+      run.energy_residual.resize(t.size());
+      for (std::size_t k = 0; k < t.size(); ++k) run.energy_residual[k] = E[k] - W[k];
+    }
+  }
+};
+
+/// Integrate from y (= [x0, 0]) sample by sample to the final time, recording every sample and
+/// the point where an indicator root stops the run; sets completed / stop_reason.
+template <typename Model, int N>
+void integrate_samples(Cvode& cv, ClosedLoopSystem<Model, N>& sys, RunRecorder<Model, N>& rec, std::vector<double>& y,
+                       RunData& run, const Scenario& sc, Progress& progress) {
+  // t_k = k / rate, and the final time is always a sample (the last step may be shorter). The
+  // scenario parser bounds duration × rate (kMaxSamples).
+  const double grid = sc.duration * sc.sample_rate;
+  const long nsamp = static_cast<long>(std::ceil(grid - 1e-9)) + 1;
   run.completed = true;
   for (long k = 1; k < nsamp; ++k) {
     const double tout = std::min(sc.duration, static_cast<double>(k) / sc.sample_rate);
     try {
       const StepResult res = cv.advance_to(tout, y.data());
       if (res.root_found()) {
-        record(res.t, y.data());
+        rec.record(res.t, y.data());
         std::string which;
         std::vector<int> seen;
         for (const auto& rc : res.roots) {
@@ -194,7 +228,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
         run.stop_reason = "domain indicator " + which + " fell below its threshold at t = " + std::to_string(res.t);
         break;
       }
-      record(tout, y.data());
+      rec.record(tout, y.data());
     } catch (const qsf::QsfError& e) {
       run.completed = false;
       run.stop_reason = std::string("QSF not evaluable: ") + e.what() + " near t = " + std::to_string(cv.t());
@@ -207,6 +241,43 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
     progress.update(tout);
   }
   progress.finish();
+}
+
+template <typename Model>
+RunData run_closed_loop(const Model& plant, const Model& controller_model, const Scenario& sc, const RunOptions& opt) {
+  constexpr int n = Model::n, m = Model::m;
+  constexpr int N = registry::ModelTrait<Model>::jet_order;
+  using Trait = registry::ModelTrait<Model>;
+  RunData run;
+  run.model = Model::name;
+  describe_run(run, sc, opt);
+  run.params = plant.params();
+  check_solver_overrides(opt);
+
+  const qsf::Structure S = qsf::analyze(controller_model);
+  if (!S.supported) throw InputError(sc.source + ": the QSF structure of this model/output is not supported: " + S.diagnostic);
+  const std::vector<Eigen::VectorXd> gains = chain_gains_for(run, S, sc, opt, m);
+  const qsf::QsfEvaluator<Model, N> ev(controller_model, S, gains);
+  QsfController<Model, N> ctrl(ev, sc.reference);
+  Actuator<m> actuator;
+  run.indicators = indicators_for<Model>(sc);
+  ClosedLoopSystem<Model, N> sys(plant, ctrl, actuator, run.indicators);
+  const Eigen::Matrix<double, n, 1> x0 = initial_state(plant, ctrl, run, sc);
+  const CvodeOptions co = solver_options(run, sc, opt);
+
+  const double grid = sc.duration * sc.sample_rate;
+  if (!(grid >= 1.0 && grid <= static_cast<double>(kMaxSamples)))
+    throw InputError(sc.source + ": duration x sample_rate = " + std::to_string(grid) + " is outside [1, " +
+                     std::to_string(kMaxSamples) + "]");
+  RunRecorder<Model, N> rec(plant, ctrl, run.indicators, static_cast<int>(run.K.cols()), Trait::energy(plant, x0));
+  std::vector<double> y(n + 1);
+  for (int i = 0; i < n; ++i) y[i] = x0(i);
+  y[n] = 0.0;
+  Progress progress(opt.progress, Model::name + std::string("/") + sc.name, sc.duration);
+  const auto wall0 = std::chrono::steady_clock::now();
+  rec.record(0.0, y.data());
+  Cvode cv(sys, 0.0, y.data(), co);
+  integrate_samples(cv, sys, rec, y, run, sc, progress);
   const auto st = cv.stats();
   run.solver.steps = st.steps;
   run.solver.rhs_evals = st.rhs_evals;
@@ -215,31 +286,17 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   run.solver.root_evals = st.root_evals;
   run.solver.qsf_evals = ctrl.evaluations();
   run.solver.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  run.t_end = t.back();
+  run.t_end = rec.t.back();
   // Completed means: the time actually reached is the final time (not just "no stop reported").
   run.completed = run.completed && run.t_end >= sc.duration * (1.0 - 1e-12);
   if (!run.completed && run.stop_reason.empty())
     run.stop_reason = "stopped at t = " + std::to_string(run.t_end) + " s before the final time";
-  // Assemble matrices.
-  const Eigen::Index N_ = static_cast<Eigen::Index>(t.size());
-  run.t = t;
-  run.x = Eigen::Map<RowMatrix>(xs.data(), N_, n);
-  run.u = Eigen::Map<RowMatrix>(us.data(), N_, m);
-  run.y = Eigen::Map<RowMatrix>(ys.data(), N_, m);
-  run.yd = Eigen::Map<RowMatrix>(yds.data(), N_, m);
-  run.z = Eigen::Map<RowMatrix>(zs.data(), N_, nz);
-  if constexpr (rotors) run.rotor = Eigen::Map<RowMatrix>(rot.data(), N_, 4);
-  run.input_quantity = quantity;
-  run.input_check = Checks::input_check;
-  run.frame = Checks::frame;
-  run.input_names = Checks::input_names();
-  run.margins = margins;
+  rec.assemble(run);
   run.z_lin = linear_prediction(run.Acl, run.z.row(0).transpose(), run.t);
-  if (Checks::has_energy) {
-    run.energy_residual.resize(t.size());
-    for (std::size_t k = 0; k < t.size(); ++k) run.energy_residual[k] = E[k] - W[k];
-  }
-  compute_checks(run, sc, Checks::has_energy ? &E : nullptr);
+  run.input_check = Trait::input_check;
+  run.frame = Trait::frame;
+  run.input_names = Trait::input_names();
+  compute_checks(run, sc, Trait::has_energy ? &rec.E : nullptr);
   return run;
 }
 
