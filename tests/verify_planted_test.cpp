@@ -11,7 +11,8 @@
 //   tracking    a plant whose load mass is 20 % heavier than the controller's model: a set
 //        point offset (the QSF has no integral action)
 //   energy      a potential-energy term with a 1e−4 relative error (the load's m_L g p_L3)
-// `linearity` (controller model ≠ plant), `inputs` (aggressive set point) and the domain stops
+// inputs (bound form)  the PVTOL circle with a tilt limit of half its largest tilt
+// `linearity` (controller model ≠ plant), `inputs` (rotors: aggressive set point) and the domain stops
 // are planted in verify_e2e_test; `decay` in verify_decay_test.
 #include "test_util.hpp"
 #include "models/sls.hpp"
@@ -78,7 +79,11 @@ INSTANTIATE_TEST_SUITE_P(
                       IndicatorCase{"sls", "stabilize", "cos_theta"}, IndicatorCase{"sls", "stabilize", "cos_beta"},
                       IndicatorCase{"sls", "stabilize", "cos_alpha"}, IndicatorCase{"sls", "stabilize", "sigma_rel"},
                       IndicatorCase{"car", "thesis-circle", "cos_theta"}, IndicatorCase{"car", "thesis-circle", "delta1"},
-                      IndicatorCase{"car", "thesis-circle", "cos_phi"}, IndicatorCase{"car", "thesis-circle", "sigma_rel"}),
+                      IndicatorCase{"car", "thesis-circle", "cos_phi"}, IndicatorCase{"car", "thesis-circle", "sigma_rel"},
+                      IndicatorCase{"quadrotor", "figure8", "cos_phi"}, IndicatorCase{"quadrotor", "stabilize", "thrust"},
+                      IndicatorCase{"quadrotor", "figure8", "cos_theta"}, IndicatorCase{"quadrotor", "figure8", "sigma_rel"},
+                      IndicatorCase{"pvtol", "step", "thrust_eff"}, IndicatorCase{"pvtol", "circle", "cos_theta"},
+                      IndicatorCase{"pvtol", "circle", "sigma_rel"}),
     [](const ::testing::TestParamInfo<IndicatorCase>& i) { return std::string(i.param.model) + "_" + i.param.indicator; });
 
 // σ_rel can fail: with the listed conditions' thresholds out of the way, a car run steered by a
@@ -153,3 +158,21 @@ TEST(PlantedEnergy, PotentialTermWithRelativeErrorFails) {
 }
 
 }  // namespace
+
+// The bound form of the inputs check (registry InputCheckKind::bound) can fail: the PVTOL circle
+// tilts to max |θ| ≈ 0.0377 rad; a planted tilt limit of half that must fail with the same value.
+TEST(PlantedInputBound, PvtolTiltLimitBelowTheRunsTiltFails) {
+  verify::Scenario sc = verify::builtin_scenario("pvtol", "circle");
+  const RunData ok = verify::run_scenario(sc, {});
+  const auto& pass = check(ok, "inputs");
+  ASSERT_TRUE(pass.pass) << pass.detail;
+  EXPECT_NEAR(pass.limit, M_PI / 3, 1e-15);
+  EXPECT_NEAR(pass.value, 0.0377, 5e-4);
+  sc.limits["theta_max"] = 0.5 * pass.value;
+  const RunData bad = verify::run_scenario(sc, {});
+  const auto& fail = check(bad, "inputs");
+  EXPECT_FALSE(fail.pass);
+  EXPECT_DOUBLE_EQ(fail.value, pass.value);
+  EXPECT_DOUBLE_EQ(fail.limit, 0.5 * pass.value);
+  EXPECT_FALSE(bad.pass);
+}
