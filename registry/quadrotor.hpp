@@ -5,7 +5,7 @@
 #pragma once
 
 #include "models/quadrotor.hpp"
-#include "models/rotors.hpp"
+#include "registry/rotorcraft.hpp"
 #include "registry/trait.hpp"
 
 #include <cmath>
@@ -34,7 +34,7 @@ struct ModelTrait<models::Quadrotor> {
   static std::vector<std::string> state_names() {
     return {"px", "py", "pz", "phi", "theta", "psi", "vx", "vy", "vz", "omega1", "omega2", "omega3"};
   }
-  static std::vector<std::string> input_names() { return {"thrust", "tau1", "tau2", "tau3"}; }
+  static std::vector<std::string> input_names() { return rotorcraft::input_names(); }
   static std::vector<std::string> default_scenarios() { return {"stabilize", "figure8"}; }
 
   // ---- verify ----------------------------------------------------------------------------------
@@ -66,12 +66,8 @@ struct ModelTrait<models::Quadrotor> {
     return -u(0) * models::thrust_axis(x(3), x(4), x(5)).dot(x.segment<3>(6)) + u.tail<3>().dot(x.tail<3>());
   }
 
-  static constexpr InputCheckSpec input_check{InputCheckKind::rotors, "rotor_margin", 0.0,
-                                              "PX4 rotor commands outside [0, 1]", "rotor_headroom"};
-  static Eigen::Vector4d rotor_commands(const U& u) {
-    static const models::RotorConfig rotors{};
-    return rotors.px4_commands(u);
-  }
+  static constexpr InputCheckSpec input_check = rotorcraft::input_check;
+  static Eigen::Vector4d rotor_commands(const U& u) { return rotorcraft::rotor_commands(u); }
 
   // ---- domain ----------------------------------------------------------------------------------
   static std::vector<std::pair<std::string, std::string>> aliases() {
@@ -142,19 +138,12 @@ struct ModelTrait<models::Quadrotor> {
             700};
   }
   static PlotLayout inputs_plot() {
-    return {{{{{0, "ū", "u_bar"}}, "total thrust ū", "thrust [N]"},
-             {{{1, "τ_1", "tau1"}, {2, "τ_2", "tau2"}, {3, "τ_3", "tau3"}}, "body torques τ", "torque [N m]"}},
-            "Inputs: thrust ū and body torques τ.",
-            700};
+    return rotorcraft::inputs_plot("Inputs: thrust ū and body torques τ.");
   }
 
   // ---- gain_opt --------------------------------------------------------------------------------
   static constexpr int gain_opt_max_evals = 120;
-  static ChainBounds chain_bounds(const std::vector<int>& orders) {
-    ChainBounds b;
-    for (int r : orders) b.push_back({0.2, r >= 4 ? 4.0 : 6.0});
-    return b;
-  }
+  static ChainBounds chain_bounds(const std::vector<int>& orders) { return rotorcraft::chain_bounds(orders); }
 };
 
 }  // namespace registry

@@ -4,9 +4,9 @@
 // mixer (models/rotors.hpp), the energy balance, domain presets and gain_opt defaults.
 #pragma once
 
-#include "models/rotors.hpp"
 #include "models/sls.hpp"
 #include "qsf/flow.hpp"
+#include "registry/rotorcraft.hpp"
 #include "registry/trait.hpp"
 
 #include <Eigen/Geometry>
@@ -40,7 +40,7 @@ struct ModelTrait<models::SlungLoad> {
     return {"pL1", "pL2", "pL3", "alpha", "beta", "phi", "theta", "psi",
             "vL1", "vL2", "vL3", "gamma_alpha", "gamma_beta", "omega1", "omega2", "omega3"};
   }
-  static std::vector<std::string> input_names() { return {"thrust", "tau1", "tau2", "tau3"}; }
+  static std::vector<std::string> input_names() { return rotorcraft::input_names(); }
   static std::vector<std::string> default_scenarios() { return {"stabilize", "figure8"}; }
 
   // ---- verify: indicators ---------------------------------------------------------------
@@ -96,12 +96,8 @@ struct ModelTrait<models::SlungLoad> {
     return -u(0) * Rn3.dot(model.drone_velocity(x)) + u.tail<3>().dot(x.tail<3>());
   }
 
-  static constexpr InputCheckSpec input_check{InputCheckKind::rotors, "rotor_margin", 0.0,
-                                              "PX4 rotor commands outside [0, 1]", "rotor_headroom"};
-  static Eigen::Vector4d rotor_commands(const U& u) {
-    static const models::RotorConfig rotors{};
-    return rotors.px4_commands(u);
-  }
+  static constexpr InputCheckSpec input_check = rotorcraft::input_check;
+  static Eigen::Vector4d rotor_commands(const U& u) { return rotorcraft::rotor_commands(u); }
 
   // ---- domain -------------------------------------------------------------------------------
   /// alias → canonical coordinate (domain/space.hpp).
@@ -306,20 +302,12 @@ struct ModelTrait<models::SlungLoad> {
             950};
   }
   static PlotLayout inputs_plot() {
-    return {{{{{0, "ū", "u_bar"}}, "total thrust ū", "thrust [N]"},
-             {{{1, "τ_1", "tau1"}, {2, "τ_2", "tau2"}, {3, "τ_3", "tau3"}}, "body torques τ", "torque [N m]"}},
-            "Inputs: thrust ū and body torques τ (cf. thesis Fig. 7.3 / 7.6).",
-            700};
+    return rotorcraft::inputs_plot("Inputs: thrust ū and body torques τ (cf. thesis Fig. 7.3 / 7.6).");
   }
 
   // ---- gain_opt -----------------------------------------------------------------------------
   static constexpr int gain_opt_max_evals = 120;
-  /// |λ| ∈ [0.2, 4] for the order-4 position chains, [0.2, 6] for the order-2 ones.
-  static ChainBounds chain_bounds(const std::vector<int>& orders) {
-    ChainBounds b;
-    for (int r : orders) b.push_back({0.2, r >= 4 ? 4.0 : 6.0});
-    return b;
-  }
+  static ChainBounds chain_bounds(const std::vector<int>& orders) { return rotorcraft::chain_bounds(orders); }
 };
 
 }  // namespace registry
