@@ -1,9 +1,12 @@
 // bench/qsf_bench.cpp — cost of one exact QSF evaluation against one plant right-hand side.
 //
-//   BM_SlsEvaluate   QsfEvaluator<SlungLoad, 6>::evaluate (centre output, [6,6,2,2])
-//   BM_SlsRhs        models::rhs(SlungLoad, x, u) in double
-//   BM_CarEvaluate   QsfEvaluator<KinematicCar, 3>::evaluate ([1,3])
-//   BM_CarRhs        models::rhs(KinematicCar, x, u) in double
+//   BM_SlsEvaluate            QsfEvaluator<SlungLoad, 6>::evaluate with the compiled program (the
+//                             default; centre output, [6,6,2,2]) — target ≤ 3 µs (issue 13)
+//   BM_SlsEvaluateReference   the same through the generic Taylor-mode evaluator (the reference)
+//   BM_SlsRhs                 models::rhs(SlungLoad, x, u) in double
+//   BM_CarEvaluate            QsfEvaluator<KinematicCar, 3>::evaluate, compiled ([1,3]) — target ≤ 0.2 µs
+//   BM_CarEvaluateReference   the same, generic
+//   BM_CarRhs                 models::rhs(KinematicCar, x, u) in double
 // Each iteration cycles through a fixed set of pre-generated nonsingular states so that branch
 // prediction and caches see realistic variety; the evaluator's result is consumed with
 // DoNotOptimize. Run in Release:
@@ -13,6 +16,8 @@
 #include "qsf/evaluator.hpp"
 #include "qsf/gains.hpp"
 #include "qsf/qsfa.hpp"
+#include "registry/compiled.hpp"
+#include "registry/registry.hpp"
 
 #include <benchmark/benchmark.h>
 
@@ -48,10 +53,15 @@ const models::SlungLoad& sls() {
   static const models::SlungLoad m{};
   return m;
 }
-const SlsEval& sls_eval() {
+const SlsEval& sls_eval(bool compiled) {
   static const qsf::Structure S = qsf::analyze(sls());
-  static const SlsEval ev(sls(), S, gains_for(S.orders));
-  return ev;
+  static const SlsEval ref(sls(), S, gains_for(S.orders));
+  static const SlsEval fast = [] {
+    SlsEval ev(sls(), S, gains_for(S.orders));
+    if (!registry::attach_compiled(ev)) throw std::runtime_error("sls: compiled QSF refused");
+    return ev;
+  }();
+  return compiled ? fast : ref;
 }
 const Workload<SlsEval>& sls_work() {
   static const Workload<SlsEval> w = [] {
@@ -66,7 +76,7 @@ const Workload<SlsEval>& sls_work() {
         for (int k = 0; k < SlsEval::kRefCols; ++k) yd(i, k) = ref(rng);
       SlsEval::Result out;
       try {
-        sls_eval().evaluate(x, yd, out);
+        sls_eval(false).evaluate(x, yd, out);
       } catch (const qsf::QsfError&) {
         continue;
       }
@@ -83,10 +93,15 @@ const models::KinematicCar& car() {
   static const models::KinematicCar m(1.0);
   return m;
 }
-const CarEval& car_eval() {
+const CarEval& car_eval(bool compiled) {
   static const qsf::Structure S = qsf::analyze(car());
-  static const CarEval ev(car(), S, gains_for(S.orders));
-  return ev;
+  static const CarEval ref(car(), S, gains_for(S.orders));
+  static const CarEval fast = [] {
+    CarEval ev(car(), S, gains_for(S.orders));
+    if (!registry::attach_compiled(ev)) throw std::runtime_error("car: compiled QSF refused");
+    return ev;
+  }();
+  return compiled ? fast : ref;
 }
 const Workload<CarEval>& car_work() {
   static const Workload<CarEval> w = [] {
@@ -101,7 +116,7 @@ const Workload<CarEval>& car_work() {
       yd(0, 1) = 1.0;  // keep δ₁ away from 0
       CarEval::Result out;
       try {
-        car_eval().evaluate(x, yd, out);
+        car_eval(false).evaluate(x, yd, out);
       } catch (const qsf::QsfError&) {
         continue;
       }
@@ -114,8 +129,8 @@ const Workload<CarEval>& car_work() {
   return w;
 }
 
-void BM_SlsEvaluate(benchmark::State& state) {
-  const auto& ev = sls_eval();
+void BM_SlsEvaluate(benchmark::State& state, bool compiled) {
+  const auto& ev = sls_eval(compiled);
   const auto& w = sls_work();
   SlsEval::Result out;
   int i = 0;
@@ -126,7 +141,8 @@ void BM_SlsEvaluate(benchmark::State& state) {
     i = (i + 1) % kStates;
   }
 }
-BENCHMARK(BM_SlsEvaluate);
+BENCHMARK_CAPTURE(BM_SlsEvaluate, compiled, true)->Name("BM_SlsEvaluate");
+BENCHMARK_CAPTURE(BM_SlsEvaluate, reference, false)->Name("BM_SlsEvaluateReference");
 
 void BM_SlsRhs(benchmark::State& state) {
   const auto& w = sls_work();
@@ -140,8 +156,8 @@ void BM_SlsRhs(benchmark::State& state) {
 }
 BENCHMARK(BM_SlsRhs);
 
-void BM_CarEvaluate(benchmark::State& state) {
-  const auto& ev = car_eval();
+void BM_CarEvaluate(benchmark::State& state, bool compiled) {
+  const auto& ev = car_eval(compiled);
   const auto& w = car_work();
   CarEval::Result out;
   int i = 0;
@@ -152,7 +168,8 @@ void BM_CarEvaluate(benchmark::State& state) {
     i = (i + 1) % kStates;
   }
 }
-BENCHMARK(BM_CarEvaluate);
+BENCHMARK_CAPTURE(BM_CarEvaluate, compiled, true)->Name("BM_CarEvaluate");
+BENCHMARK_CAPTURE(BM_CarEvaluate, reference, false)->Name("BM_CarEvaluateReference");
 
 void BM_CarRhs(benchmark::State& state) {
   const auto& w = car_work();

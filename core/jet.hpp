@@ -131,9 +131,10 @@ CORE_JET_INLINE void require_nonzero(double b0, const char* what) {
   if (b0 == 0.0) [[unlikely]]
     throw_pole(what);
 }
-template <typename T, int N>
-void require_nonzero(const Jet<T, N>& b0, const char* what) {
-  require_nonzero(b0.a[0], what);
+/// Any other coefficient type (nested jets, recorded scalars): by its innermost value.
+template <typename T>
+void require_nonzero(const T& b0, const char* what) {
+  require_nonzero(scalar_value(b0), what);
 }
 }  // namespace detail
 
@@ -484,6 +485,17 @@ struct ScalarBinaryOpTraits<core::Jet<T, N>, T, BinaryOp> {
 };
 template <typename T, int N, typename BinaryOp>
 struct ScalarBinaryOpTraits<T, core::Jet<T, N>, BinaryOp> {
+  using ReturnType = core::Jet<T, N>;
+};
+// Jets over another coefficient type (recorded scalars, nested jets) also take double factors.
+template <typename T, int N, typename BinaryOp>
+  requires(!std::is_same_v<T, double>)
+struct ScalarBinaryOpTraits<core::Jet<T, N>, double, BinaryOp> {
+  using ReturnType = core::Jet<T, N>;
+};
+template <typename T, int N, typename BinaryOp>
+  requires(!std::is_same_v<T, double>)
+struct ScalarBinaryOpTraits<double, core::Jet<T, N>, BinaryOp> {
   using ReturnType = core::Jet<T, N>;
 };
 }  // namespace Eigen

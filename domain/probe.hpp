@@ -22,6 +22,7 @@
 #include "domain/space.hpp"
 #include "domain/traits.hpp"
 #include "qsf/evaluator.hpp"
+#include "registry/compiled.hpp"
 #include "qsf/gains.hpp"
 #include "qsf/qsfa.hpp"
 
@@ -88,6 +89,7 @@ class Probe {
       throw InputError("domain: characteristic index " + std::to_string(E_.rmax) + " > " + std::to_string(R) +
                        " is not supported by the probe's drift flow");
     if (ku_ > N) throw InputError("domain: the structure needs v1 derivatives beyond the jet order");
+    registry::attach_compiled(ev_);
     // Coordinates.
     const auto names = Traits::state_names();
     for (int i = 0; i < n; ++i) coords_.push_back({names.at(i), "state x" + std::to_string(i), CoordKind::state, i, 0});

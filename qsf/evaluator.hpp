@@ -18,6 +18,7 @@
 // condition — it never returns NaN or Inf.
 #pragma once
 
+#include "qsf/compiled.hpp"
 #include "qsf/flow.hpp"
 #include "qsf/qsfa.hpp"
 #include "qsf/structure.hpp"
@@ -25,6 +26,7 @@
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -99,28 +101,143 @@ class QsfEvaluator {
   /// Gains of output i's chain (size ρ_i).
   Eigen::VectorXd gains(int i) const { return K_.row(i).head(rho_[i]).transpose(); }
 
+  /// What the drift flow and the probe flows u = e_j give (step 1): y(a, k) = normalized
+  /// coefficient k ≤ r_a of independent row a along the drift flow, and D̃ (rows a < s0).
+  template <typename S>
+  struct DriftValues {
+    Eigen::Matrix<S, m, N + 1> y;
+    Eigen::Matrix<S, m, m> Dt;
+  };
+  /// What the constrained flows give (step 3): y(a, k) = coefficient k ≤ ρ of dependent row a
+  /// for w = 0, top(a, f) = its coefficient ρ for w = e_f, u(j, 0) = u_j(0) for w = 0 and
+  /// u(j, 1 + f) for w = e_f.
+  template <typename S>
+  struct ConstrainedValues {
+    Eigen::Matrix<S, m, N + 1> y;
+    Eigen::Matrix<S, m, m> top;
+    Eigen::Matrix<S, m, m + 1> u;
+  };
+  static constexpr int kDriftValues = m * (N + 1) + m * m;
+  static constexpr int kConstrainedValues = m * (N + 1) + m * m + m * (m + 1);
+  static constexpr int kConstrainedInputs = n + n * m + 2 * m * m + m * (N + 1);
+
+  /// Step 1 on scalars S (double; qsf::trace::Sym when recording the program).
+  template <typename S>
+  void drift_stage(const models::Vec<S, n>& x, DriftValues<S>& d) const {
+    using T = FlowTypes<Model, N, S>;
+    typename T::XJ X;
+    d.y.setConstant(S(0.0));
+    d.Dt.setConstant(S(0.0));
+    constant_input_flow<Model, N, S>(model_, x, VecM::Zero(), E_.rmax, X);
+    const typename T::YJ Y0 = model_.h(X);
+    for (int a = 0; a < E_.s0; ++a)
+      for (int k = 0; k <= E_.r[a]; ++k) d.y(a, k) = Y0(E_.rows[a]).a[k];
+    for (int j = 0; j < m; ++j) {
+      constant_input_flow<Model, N, S>(model_, x, VecM::Unit(j), E_.rmax, X);
+      const typename T::YJ Yj = model_.h(X);
+      for (int a = 0; a < E_.s0; ++a) {
+        const int i = E_.rows[a], r = E_.r[a];
+        d.Dt(a, j) = (Yj(i).a[r] - Y0(i).a[r]) * factorial(r);
+      }
+    }
+  }
+
+  /// Step 3 on scalars S. G0 = G(x) (always evaluated in double by the caller, so that the
+  /// program and the generic path use the same numbers); `pivot_solve.solve(b)` returns D̃_p⁻¹ b;
+  /// v1n(a, k) = v₁,a^(k)/k!.
+  template <typename S, typename Solve>
+  void constrained_stage(const models::Vec<S, n>& x, const models::Mat<S, n, m>& G0, const Solve& pivot_solve,
+                         const Eigen::Matrix<S, m, N + 1>& v1n, ConstrainedValues<S>& c) const {
+    using T = FlowTypes<Model, N, S>;
+    typename T::XJ X;
+    typename T::UJ U;
+    c.y.setConstant(S(0.0));
+    c.top.setConstant(S(0.0));
+    c.u.setConstant(S(0.0));
+    VecM w = VecM::Zero();
+    constrained_flow<Model, N, S>(model_, E_, x, G0, pivot_solve, v1n, w, ku_, rho_max_, X, U);
+    const typename T::YJ Yc = model_.h(X);
+    for (int a = 0; a < ndep_; ++a)
+      for (int k = 0; k <= rho_[dep_[a]]; ++k) c.y(a, k) = Yc(dep_[a]).a[k];
+    for (int j = 0; j < m; ++j) c.u(j, 0) = U(j).a[0];
+    for (int f = 0; f < E_.nfree; ++f) {
+      w.setZero();
+      w(E_.free[f]) = 1.0;
+      constrained_flow<Model, N, S>(model_, E_, x, G0, pivot_solve, v1n, w, ku_, rho_max_, X, U);
+      const typename T::YJ Yf = model_.h(X);
+      for (int a = 0; a < ndep_; ++a) c.top(a, f) = Yf(dep_[a]).a[rho_[dep_[a]]];
+      for (int j = 0; j < m; ++j) c.u(j, 1 + f) = U(j).a[0];
+    }
+  }
+
+  /// The stage values as one array (column-major per matrix), the layout of the compiled
+  /// program's outputs; unflatten is the inverse.
+  template <typename S>
+  static void flatten(const DriftValues<S>& d, S* out) {
+    out = std::copy(d.y.data(), d.y.data() + d.y.size(), out);
+    std::copy(d.Dt.data(), d.Dt.data() + d.Dt.size(), out);
+  }
+  template <typename S>
+  static void flatten(const ConstrainedValues<S>& c, S* out) {
+    out = std::copy(c.y.data(), c.y.data() + c.y.size(), out);
+    out = std::copy(c.top.data(), c.top.data() + c.top.size(), out);
+    std::copy(c.u.data(), c.u.data() + c.u.size(), out);
+  }
+  static void unflatten(const double* in, DriftValues<double>& d) {
+    std::copy(in, in + d.y.size(), d.y.data());
+    std::copy(in + d.y.size(), in + d.y.size() + d.Dt.size(), d.Dt.data());
+  }
+  static void unflatten(const double* in, ConstrainedValues<double>& c) {
+    std::copy(in, in + c.y.size(), c.y.data());
+    in += c.y.size();
+    std::copy(in, in + c.top.size(), c.top.data());
+    in += c.top.size();
+    std::copy(in, in + c.u.size(), c.u.data());
+  }
+
+  /// Use a generated program for the two flow stages. Refused (returns false, the generic path
+  /// stays) unless it was generated for this model's dimensions, jet order, parameter values and
+  /// structure; the caller (registry::attach_compiled) also checks the output.
+  bool use_compiled(const CompiledStages* p) {
+    prog_ = nullptr;
+    if (!p || p->n != n || p->m != m || p->N != N || p->s0 != E_.s0) return false;
+    const models::ParamList params = model_.params();
+    if (static_cast<int>(params.size()) != p->nparams) return false;
+    for (int k = 0; k < p->nparams; ++k)
+      if (params[static_cast<std::size_t>(k)].first != p->param_names[k] ||
+          params[static_cast<std::size_t>(k)].second != p->param_values[k])
+        return false;
+    for (int i = 0; i < m; ++i)
+      if (p->orders[i] != rho_[i]) return false;
+    for (int a = 0; a < E_.s0; ++a)
+      if (p->independent[a] != E_.rows[a] || p->pivots[a] != E_.pivots[a]) return false;
+    for (int f = 0; f < E_.nfree; ++f)
+      if (p->free_inputs[f] != E_.free[f]) return false;
+    prog_ = p;
+    return true;
+  }
+  /// The generated program in use, or nullptr (generic Taylor-mode evaluation).
+  const CompiledStages* compiled() const { return prog_; }
+
   /// Evaluate the QSF at x. With throw_on_singular = false (domain mapping), a singular D° is
   /// reported through out.singular / out.sigma_min instead of an exception; chart violations
   /// always throw.
   void evaluate(const VecN& x, const RefDerivs& yd, Result& out, bool throw_on_singular = true) const {
     out.singular = false;
     if (auto why = model_.chart_violation(x)) throw QsfError(QsfError::Kind::chart, "state outside the chart: " + *why);
-    typename Types::XJ X;
-    typename Types::UJ U;
-    const int rmax = E_.rmax;
 
     // 1. Drift flow (u = 0) and probes u = e_j: derivatives below r, ã, D̃ = [D̃_p D̃_f].
-    constant_input_flow<Model, N>(model_, x, VecM::Zero(), rmax, X);
-    const typename Types::YJ Y0 = model_.h(X);
-    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, m, m> Dt(E_.s0, m);
-    for (int j = 0; j < m; ++j) {
-      constant_input_flow<Model, N>(model_, x, VecM::Unit(j), rmax, X);
-      const typename Types::YJ Yj = model_.h(X);
-      for (int a = 0; a < E_.s0; ++a) {
-        const int i = E_.rows[a], r = E_.r[a];
-        Dt(a, j) = (Yj(i).a[r] - Y0(i).a[r]) * factorial(r);
-      }
+    DriftValues<double> dv;
+    if (prog_) {
+      double buf[kDriftValues];
+      prog_->drift(x.data(), buf);
+      unflatten(buf, dv);
+      // A pole inside the program (x/0) gives Inf/NaN there; the generic path names it.
+      if (!dv.y.allFinite() || !dv.Dt.allFinite()) drift_stage<double>(x, dv);
+    } else {
+      drift_stage<double>(x, dv);
     }
+    const auto& Dt = dv.Dt;
     Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, m, m> Dp(E_.s0, E_.s0);
     for (int a = 0; a < E_.s0; ++a)
       for (int b = 0; b < E_.s0; ++b) Dp(a, b) = Dt(a, E_.pivots[b]);
@@ -143,11 +260,11 @@ class QsfEvaluator {
       }
       out.nz = off;
     }
-    Eigen::Matrix<double, m, N + 1> v1n;
+    Eigen::Matrix<double, m, N + 1> v1n = Eigen::Matrix<double, m, N + 1>::Zero();
     for (int a = 0; a < E_.s0; ++a) {
       const int i = E_.rows[a], r = E_.r[a];
       Eigen::Matrix<double, N, 1> z = Eigen::Matrix<double, N, 1>::Zero();
-      for (int k = 0; k < r; ++k) z(k) = Y0(i).a[k] * factorial(k) - yd(i, k);
+      for (int k = 0; k < r; ++k) z(k) = dv.y(a, k) * factorial(k) - yd(i, k);
       out.z.segment(zoff[i], r) = z.head(r);
       for (int k = 0; k <= N; ++k) {
         const double ez = K_.row(i).head(r).dot(z.head(r));  // e^(r) = K z̃ along the closed loop
@@ -160,33 +277,46 @@ class QsfEvaluator {
     }
 
     // 3. Constrained flow for w = 0 and w = e_f.
-    const auto G0 = model_.G(x);
-    VecM w = VecM::Zero();
-    constrained_flow<Model, N>(model_, E_, x, G0, lu, v1n, w, ku_, rho_max_, X, U);
-    const typename Types::YJ Yc = model_.h(X);
-    VecM u0;
-    for (int j = 0; j < m; ++j) u0(j) = U(j).a[0];
+    ConstrainedValues<double> cv;
+    const models::Mat<double, n, m> G0 = model_.G(x);
+    if (prog_) {
+      double in[kConstrainedInputs], buf[kConstrainedValues];
+      Eigen::Map<VecN> xin(in);
+      Eigen::Map<models::Mat<double, n, m>> Gin(in + n);
+      Eigen::Map<models::Mat<double, m, m>> P(in + n + n * m), LU(in + n + n * m + m * m);
+      Eigen::Map<Eigen::Matrix<double, m, N + 1>> v1in(in + n + n * m + 2 * m * m);
+      xin = x;
+      Gin = G0;
+      P.setZero();
+      LU.setZero();
+      const auto& perm = lu.permutationP().indices();
+      for (int a = 0; a < E_.s0; ++a) P(perm(a), a) = 1.0;  // (P b)(perm(a)) = b(a)
+      LU.topLeftCorner(E_.s0, E_.s0) = lu.matrixLU();
+      v1in = v1n;
+      prog_->constrained(in, buf);
+      unflatten(buf, cv);
+      if (!cv.y.allFinite() || !cv.top.allFinite() || !cv.u.allFinite()) constrained_stage<double>(x, G0, lu, v1n, cv);
+    } else {
+      constrained_stage<double>(x, G0, lu, v1n, cv);
+    }
+    const VecM u0 = cv.u.col(0);
     Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, m, m> B(ndep_, E_.nfree);
     models::Mat<double, m, m> du;  // du.col(f) = ∂u(0)/∂w_f (exact: u(0) is affine in w)
     for (int f = 0; f < E_.nfree; ++f) {
-      w.setZero();
-      w(E_.free[f]) = 1.0;
-      constrained_flow<Model, N>(model_, E_, x, G0, lu, v1n, w, ku_, rho_max_, X, U);
-      const typename Types::YJ Yf = model_.h(X);
       for (int a = 0; a < ndep_; ++a) {
-        const int i = dep_[a], r = rho_[i];
-        B(a, f) = (Yf(i).a[r] - Yc(i).a[r]) * factorial(r);
+        const int r = rho_[dep_[a]];
+        B(a, f) = (cv.top(a, f) - cv.y(a, r)) * factorial(r);
       }
-      for (int j = 0; j < m; ++j) du(j, f) = U(j).a[0] - u0(j);
+      for (int j = 0; j < m; ++j) du(j, f) = cv.u(j, 1 + f) - u0(j);
     }
 
     // 4. Dependent chains: z̃, v₂ = y_d^(ρ) + K z̃, and B w = v₂ − a.
     Eigen::Matrix<double, Eigen::Dynamic, 1, 0, m, 1> rhs(ndep_);
     for (int a = 0; a < ndep_; ++a) {
       const int i = dep_[a], r = rho_[i];
-      for (int k = 0; k < r; ++k) out.z(zoff[i] + k) = Yc(i).a[k] * factorial(k) - yd(i, k);
+      for (int k = 0; k < r; ++k) out.z(zoff[i] + k) = cv.y(a, k) * factorial(k) - yd(i, k);
       out.v2(a) = yd(i, r) + K_.row(i).head(r).dot(out.z.segment(zoff[i], r));
-      rhs(a) = out.v2(a) - Yc(i).a[r] * factorial(r);
+      rhs(a) = out.v2(a) - cv.y(a, r) * factorial(r);
     }
 
     // D° in (pivot, free) columns and its conditioning.
@@ -251,6 +381,7 @@ class QsfEvaluator {
   int rho_max_ = 0;
   int ku_ = 0;
   Eigen::Matrix<double, m, N> K_;
+  const CompiledStages* prog_ = nullptr;
 };
 
 }  // namespace qsf

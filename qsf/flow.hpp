@@ -46,11 +46,13 @@ inline double factorial(int k) {
   return f;
 }
 
-template <typename Model, int N>
+/// S is the coefficient scalar: double for evaluation, qsf::trace::Sym when the QSF program is
+/// recorded for code generation (qsf/trace.hpp).
+template <typename Model, int N, typename S = double>
 struct FlowTypes {
   static constexpr int n = Model::n;
   static constexpr int m = Model::m;
-  using J = Jet<double, N>;
+  using J = Jet<S, N>;
   using XJ = models::Vec<J, n>;
   using UJ = models::Vec<J, m>;
   using YJ = models::Vec<J, m>;
@@ -58,11 +60,11 @@ struct FlowTypes {
 
 /// X_{j+1} = [f(X) + G(X)U]_j / (j+1), evaluated on jets truncated to order j: coefficient j
 /// needs nothing higher, and a Jet<double, j> product costs (j+1)(j+2)/2 instead of (N+1)(N+2)/2.
-template <typename Model, int N, int J>
-void taylor_step_truncated(const Model& model, typename FlowTypes<Model, N>::XJ& X,
-                           const typename FlowTypes<Model, N>::UJ& U) {
-  using T = FlowTypes<Model, N>;
-  using JJ = Jet<double, J>;
+template <typename Model, int N, int J, typename S>
+void taylor_step_truncated(const Model& model, typename FlowTypes<Model, N, S>::XJ& X,
+                           const typename FlowTypes<Model, N, S>::UJ& U) {
+  using T = FlowTypes<Model, N, S>;
+  using JJ = Jet<S, J>;
   models::Vec<JJ, T::n> Xt;
   models::Vec<JJ, T::m> Ut;
   for (int i = 0; i < T::n; ++i)
@@ -85,19 +87,19 @@ void dispatch_order(int j, F&& f) {
 
 /// Output coefficients Y_0 … Y_J of y = h(X), computed on jets truncated to order J (coefficients
 /// above J in Y are left unchanged).
-template <typename Model, int N>
-void output_coefficients(const Model& model, const typename FlowTypes<Model, N>::XJ& X, int order,
-                         typename FlowTypes<Model, N>::YJ& Y) {
-  using T = FlowTypes<Model, N>;
+template <typename Model, int N, typename S = double>
+void output_coefficients(const Model& model, const typename FlowTypes<Model, N, S>::XJ& X, int order,
+                         typename FlowTypes<Model, N, S>::YJ& Y) {
+  using T = FlowTypes<Model, N, S>;
   if constexpr (N > 8) {
     Y = model.h(X);
   } else {
     dispatch_order<N>(order, [&](auto Jc) {
       constexpr int J = decltype(Jc)::value;
-      models::Vec<Jet<double, J>, T::n> Xt;
+      models::Vec<Jet<S, J>, T::n> Xt;
       for (int i = 0; i < T::n; ++i)
         for (int k = 0; k <= J; ++k) Xt(i).a[k] = X(i).a[k];
-      const models::Vec<Jet<double, J>, T::m> yt = model.h(Xt);
+      const models::Vec<Jet<S, J>, T::m> yt = model.h(Xt);
       for (int i = 0; i < T::m; ++i)
         for (int k = 0; k <= J; ++k) Y(i).a[k] = yt(i).a[k];
     });
@@ -105,13 +107,13 @@ void output_coefficients(const Model& model, const typename FlowTypes<Model, N>:
 }
 
 /// X_{j+1} = [f(X) + G(X)U]_j / (j+1), 0 ≤ j < N.
-template <typename Model, int N>
-void taylor_step(const Model& model, typename FlowTypes<Model, N>::XJ& X, const typename FlowTypes<Model, N>::UJ& U,
-                 int j) {
+template <typename Model, int N, typename S = double>
+void taylor_step(const Model& model, typename FlowTypes<Model, N, S>::XJ& X,
+                 const typename FlowTypes<Model, N, S>::UJ& U, int j) {
   if constexpr (N <= 8) {
-    dispatch_order<N - 1>(j, [&](auto Jc) { taylor_step_truncated<Model, N, decltype(Jc)::value>(model, X, U); });
+    dispatch_order<N - 1>(j, [&](auto Jc) { taylor_step_truncated<Model, N, decltype(Jc)::value, S>(model, X, U); });
   } else {  // high orders (structure analysis only): one instantiation, full-order jets
-    using T = FlowTypes<Model, N>;
+    using T = FlowTypes<Model, N, S>;
     const typename T::XJ dx = models::rhs(model, X, U);
     const double inv = 1.0 / static_cast<double>(j + 1);
     for (int i = 0; i < T::n; ++i) X(i).a[j + 1] = dx(i).a[j] * inv;
@@ -119,20 +121,21 @@ void taylor_step(const Model& model, typename FlowTypes<Model, N>::XJ& X, const 
 }
 
 /// Set X to the constant x0 (all higher coefficients zero).
-template <typename Model, int N>
-void seed_state(const models::Vec<double, Model::n>& x0, typename FlowTypes<Model, N>::XJ& X) {
-  for (int i = 0; i < Model::n; ++i) X(i) = Jet<double, N>(x0(i));
+template <typename Model, int N, typename S>
+void seed_state(const models::Vec<S, Model::n>& x0, typename FlowTypes<Model, N, S>::XJ& X) {
+  for (int i = 0; i < Model::n; ++i) X(i) = Jet<S, N>(x0(i));
 }
 
 /// Free flow with a constant input u: fills X_0 … X_{order}.
-template <typename Model, int N>
-void constant_input_flow(const Model& model, const models::Vec<double, Model::n>& x0,
-                         const models::Vec<double, Model::m>& u, int order, typename FlowTypes<Model, N>::XJ& X) {
-  using T = FlowTypes<Model, N>;
-  seed_state<Model, N>(x0, X);
+template <typename Model, int N, typename S>
+void constant_input_flow(const Model& model, const models::Vec<S, Model::n>& x0,
+                         const models::Vec<double, Model::m>& u, int order,
+                         typename FlowTypes<Model, N, S>::XJ& X) {
+  using T = FlowTypes<Model, N, S>;
+  seed_state<Model, N, S>(x0, X);
   typename T::UJ U;
-  for (int i = 0; i < T::m; ++i) U(i) = Jet<double, N>(u(i));
-  for (int j = 0; j < order; ++j) taylor_step<Model, N>(model, X, U, j);
+  for (int i = 0; i < T::m; ++i) U(i) = Jet<S, N>(S(u(i)));
+  for (int j = 0; j < order; ++j) taylor_step<Model, N, S>(model, X, U, j);
 }
 
 /// Constrained flow. Inputs: x0, G0 = G(x0), the LU factors of D̃_p(x0) (s0 × s0, rows in
@@ -140,26 +143,26 @@ void constant_input_flow(const Model& model, const models::Vec<double, Model::n>
 /// (i over independent rows), the free input values w (held constant), ku = highest U coefficient
 /// to determine, and `order` = highest X coefficient to fill. Outputs X and U (U_k = 0 for k > ku
 /// apart from the constant free part).
-template <typename Model, int N, typename LU, typename V1>
-void constrained_flow(const Model& model, const Elimination<Model::m>& E, const models::Vec<double, Model::n>& x0,
-                      const models::Mat<double, Model::n, Model::m>& G0, const LU& Dp_lu, const V1& v1,
+template <typename Model, int N, typename S, typename LU, typename V1>
+void constrained_flow(const Model& model, const Elimination<Model::m>& E, const models::Vec<S, Model::n>& x0,
+                      const models::Mat<S, Model::n, Model::m>& G0, const LU& Dp_lu, const V1& v1,
                       const models::Vec<double, Model::m>& w, int ku, int order,
-                      typename FlowTypes<Model, N>::XJ& X, typename FlowTypes<Model, N>::UJ& U) {
-  using T = FlowTypes<Model, N>;
+                      typename FlowTypes<Model, N, S>::XJ& X, typename FlowTypes<Model, N, S>::UJ& U) {
+  using T = FlowTypes<Model, N, S>;
   constexpr int m = T::m;
-  seed_state<Model, N>(x0, X);
-  for (int i = 0; i < m; ++i) U(i) = Jet<double, N>(0.0);
-  for (int f = 0; f < E.nfree; ++f) U(E.free[f]).a[0] = w(E.free[f]);
+  seed_state<Model, N, S>(x0, X);
+  for (int i = 0; i < m; ++i) U(i) = Jet<S, N>(S(0.0));
+  for (int f = 0; f < E.nfree; ++f) U(E.free[f]).a[0] = S(w(E.free[f]));
 
-  using SmallVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, m, 1>;
+  using SmallVec = Eigen::Matrix<S, Eigen::Dynamic, 1, 0, m, 1>;
   SmallVec rhs(E.s0), du(E.s0);
   int filled = 0;  // X_0 … X_filled are final
   for (int k = 0; k <= ku; ++k) {
     // Provisional propagation with the pivot part of U_k at zero, far enough to see it.
     const int reach = std::min(k + E.rmax, N);
-    for (int j = k; j < reach; ++j) taylor_step<Model, N>(model, X, U, j);
+    for (int j = k; j < reach; ++j) taylor_step<Model, N, S>(model, X, U, j);
     typename T::YJ Y;
-    output_coefficients<Model, N>(model, X, reach, Y);
+    output_coefficients<Model, N, S>(model, X, reach, Y);
     for (int a = 0; a < E.s0; ++a) {
       const int i = E.rows[a], r = E.r[a];
       // (r+k)!/k! · y_[r+k] must equal v₁_[k]; slope in U_k is D̃ (exactly).
@@ -176,7 +179,7 @@ void constrained_flow(const Model& model, const Elimination<Model::m>& E, const 
     filled = k + 1;
   }
   // Remaining coefficients with the inputs now fixed.
-  for (int j = filled; j < order; ++j) taylor_step<Model, N>(model, X, U, j);
+  for (int j = filled; j < order; ++j) taylor_step<Model, N, S>(model, X, U, j);
 }
 
 }  // namespace qsf

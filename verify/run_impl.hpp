@@ -4,6 +4,7 @@
 #pragma once
 
 #include "core/build_info.hpp"
+#include "registry/compiled.hpp"
 #include "qsf/gains.hpp"
 #include "qsf/qsfa.hpp"
 #include "verify/checks.hpp"
@@ -257,7 +258,9 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   const qsf::Structure S = qsf::analyze(controller_model);
   if (!S.supported) throw InputError(sc.source + ": the QSF structure of this model/output is not supported: " + S.diagnostic);
   const std::vector<Eigen::VectorXd> gains = chain_gains_for(run, S, sc, opt, m);
-  const qsf::QsfEvaluator<Model, N> ev(controller_model, S, gains);
+  qsf::QsfEvaluator<Model, N> ev(controller_model, S, gains);
+  registry::attach_compiled(ev);
+  run.solver.qsf_engine = registry::qsf_engine(ev);
   QsfController<Model, N> ctrl(ev, sc.reference);
   Actuator<m> actuator;
   run.indicators = indicators_for<Model>(sc);

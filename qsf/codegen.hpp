@@ -1,0 +1,157 @@
+// qsf/codegen.hpp — generate the compiled QSF program of a model (issue 13).
+//
+// Runs the evaluator's two flow stages once on recorded scalars (qsf/trace.hpp) and writes
+// them as straight-line C functions plus the qsf::CompiledStages descriptor that ties them to
+// the model's name, parameter values, output and structure. Called in the build by the
+// generated qsfv_codegen_<model> programs (registry/models.cmake); never edited by hand.
+#pragma once
+
+#include "qsf/evaluator.hpp"
+#include "qsf/trace.hpp"
+
+#include <Eigen/Core>
+
+#include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace qsf {
+
+struct GeneratedProgram {
+  std::string source;            ///< a C++ translation unit defining `const qsf::CompiledStages <symbol>`
+  trace::Emitted drift, constrained;
+};
+
+namespace codegen_detail {
+
+/// D̃_p⁻¹ b from the runtime's LU factors of D̃_p (P D̃_p = L U, Eigen::PartialPivLU), given as
+/// recorded inputs and applied in the operation order of Eigen's solve (permutation, unit-lower
+/// then upper triangular substitution), so that the program rounds exactly like the generic
+/// evaluator. The permutation enters as a 0/1 matrix: its products and sums are exact.
+template <int M>
+struct LuSolve {
+  Eigen::Matrix<trace::Sym, M, M> P, LU;
+  int s0 = 0;
+  Eigen::Matrix<trace::Sym, Eigen::Dynamic, 1, 0, M, 1> solve(
+      const Eigen::Matrix<trace::Sym, Eigen::Dynamic, 1, 0, M, 1>& rhs) const {
+    Eigen::Matrix<trace::Sym, Eigen::Dynamic, 1, 0, M, 1> b(s0);
+    for (int a = 0; a < s0; ++a) {
+      trace::Sym v(0.0);
+      for (int c = 0; c < s0; ++c) v += P(a, c) * rhs(c);
+      b(a) = v;
+    }
+    for (int i = 0; i < s0; ++i)
+      for (int r = i + 1; r < s0; ++r) b(r) -= b(i) * LU(r, i);
+    for (int i = s0 - 1; i >= 0; --i) {
+      b(i) /= LU(i, i);
+      for (int r = 0; r < i; ++r) b(r) -= b(i) * LU(r, i);
+    }
+    return b;
+  }
+};
+
+inline std::string int_array(const std::vector<int>& v) {
+  std::string s = "{";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + std::to_string(v[i]);
+  return s + (v.empty() ? "0}" : "}");
+}
+
+}  // namespace codegen_detail
+
+/// The program of `model` with output `output_name` and structure S, as C++ source defining
+/// `extern const qsf::CompiledStages <symbol>`.
+template <typename Model, int N>
+GeneratedProgram generate_program(const Model& model, const Structure& S, const std::string& output_name,
+                                  const std::string& symbol, const std::string& provenance) {
+  using Eval = QsfEvaluator<Model, N>;
+  constexpr int n = Model::n, m = Model::m;
+  std::vector<Eigen::VectorXd> gains;
+  for (int r : S.orders) gains.push_back(Eigen::VectorXd::Ones(r));  // gains do not enter the stages
+  const Eval ev(model, S, gains);
+  // The recording point: a generic state of the analysis (values matter only for branches).
+  models::Vec<double, n> x0;
+  for (int i = 0; i < n; ++i) x0(i) = S.generic_points.empty() ? 0.0 : S.generic_points[0][static_cast<std::size_t>(i)];
+  typename Eval::template DriftValues<double> d0;
+  ev.drift_stage(x0, d0);
+
+  GeneratedProgram g;
+  trace::Tape t1;
+  {
+    trace::Recording rec(t1);
+    models::Vec<trace::Sym, n> x;
+    for (int i = 0; i < n; ++i) x(i) = trace::Sym::input(i, x0(i));
+    typename Eval::template DriftValues<trace::Sym> d;
+    ev.drift_stage(x, d);
+    std::vector<trace::Sym> out(Eval::kDriftValues);
+    Eval::flatten(d, out.data());
+    g.drift = trace::emit_c_function(t1, out, symbol + "_drift");
+  }
+  trace::Tape t2;
+  {
+    trace::Recording rec(t2);
+    models::Vec<trace::Sym, n> x;
+    for (int i = 0; i < n; ++i) x(i) = trace::Sym::input(i, x0(i));
+    // G(x) enters as inputs (the runtime evaluates it in double, as the generic path does), except
+    // its entries that are constants for every x (structural zeros, 1/J, …): those fold.
+    const models::Mat<double, n, m> G0v = model.G(x0);
+    const models::Mat<trace::Sym, n, m> Gsym = model.G(x);
+    models::Mat<trace::Sym, n, m> G0;
+    int next = n;
+    for (int c = 0; c < m; ++c)
+      for (int i = 0; i < n; ++i, ++next)
+        G0(i, c) = Gsym(i, c).is_constant() ? Gsym(i, c) : trace::Sym::input(next, G0v(i, c));
+    codegen_detail::LuSolve<m> solve;
+    solve.s0 = S.s0;
+    for (int c = 0; c < m; ++c)
+      for (int a = 0; a < m; ++a) solve.P(a, c) = trace::Sym::input(next++, a == c ? 1.0 : 0.0);
+    for (int c = 0; c < m; ++c)
+      for (int a = 0; a < m; ++a) solve.LU(a, c) = trace::Sym::input(next++, a == c ? 1.0 : 0.0);
+    Eigen::Matrix<trace::Sym, m, N + 1> v1n;
+    for (int k = 0; k <= N; ++k)
+      for (int a = 0; a < m; ++a) v1n(a, k) = trace::Sym::input(next++, 0.0);
+    typename Eval::template ConstrainedValues<trace::Sym> c;
+    ev.constrained_stage(x, G0, solve, v1n, c);
+    std::vector<trace::Sym> out(Eval::kConstrainedValues);
+    Eval::flatten(c, out.data());
+    g.constrained = trace::emit_c_function(t2, out, symbol + "_constrained");
+  }
+
+  const models::ParamList params = model.params();
+  std::ostringstream os;
+  os.precision(17);
+  os << "// " << provenance << " — do not edit.\n"
+     << "// The QSF flow stages of model '" << Model::name << "' (output " << output_name << ", orders";
+  for (int r : S.orders) os << ' ' << r;
+  os << ", jet order " << N << ") as straight-line code: drift stage " << g.drift.operations << " operations ("
+     << g.drift.transcendental << " transcendental), constrained stage " << g.constrained.operations << " ("
+     << g.constrained.transcendental << "); recorded before elimination: " << g.drift.recorded + g.constrained.recorded
+     << ".\n#include \"qsf/compiled.hpp\"\n\n#include <math.h>\n\n";
+  os << g.drift.code << "\n" << g.constrained.code << "\n";
+  os << "static const char* const " << symbol << "_param_names[] = {";
+  for (std::size_t k = 0; k < params.size(); ++k) os << (k ? ", " : "") << '"' << params[k].first << '"';
+  os << (params.empty() ? "nullptr" : "") << "};\nstatic const double " << symbol << "_param_values[] = {";
+  for (std::size_t k = 0; k < params.size(); ++k) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g", params[k].second);
+    os << (k ? ", " : "") << buf;
+  }
+  os << (params.empty() ? "0" : "") << "};\n";
+  using codegen_detail::int_array;
+  os << "static const int " << symbol << "_orders[] = " << int_array(S.orders) << ";\n"
+     << "static const int " << symbol << "_independent[] = " << int_array(S.independent) << ";\n"
+     << "static const int " << symbol << "_pivots[] = " << int_array(S.pivot_inputs) << ";\n"
+     << "static const int " << symbol << "_free[] = " << int_array(S.free_inputs) << ";\n\n"
+     << "extern const qsf::CompiledStages " << symbol << ";\n"
+     << "const qsf::CompiledStages " << symbol << " = {\"" << Model::name << "\", \"" << output_name << "\", " << n
+     << ", " << m << ", " << N << ", " << params.size() << ", " << symbol << "_param_names, " << symbol
+     << "_param_values, " << S.s0 << ", " << symbol << "_orders, " << symbol << "_independent, " << symbol
+     << "_pivots, " << symbol << "_free, " << symbol << "_drift, " << symbol << "_constrained, "
+     << g.drift.operations + g.constrained.operations << ", "
+     << g.drift.transcendental + g.constrained.transcendental << ", " << g.drift.recorded + g.constrained.recorded
+     << "};\n";
+  g.source = os.str();
+  return g;
+}
+
+}  // namespace qsf

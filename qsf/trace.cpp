@@ -1,0 +1,210 @@
+#include "qsf/trace.hpp"
+
+#include <cstdio>
+#include <cstring>
+#include <initializer_list>
+#include <string_view>
+#include <stdexcept>
+
+namespace qsf::trace {
+
+namespace {
+
+std::uint64_t bits_of(double v) {
+  std::uint64_t b = 0;
+  std::memcpy(&b, &v, sizeof b);
+  return b;
+}
+
+/// CSE key: op and both operand refs (commutative operands ordered).
+std::uint64_t key_of(Op op, int a, int b) {
+  if ((op == Op::add || op == Op::mul) && b < a) std::swap(a, b);
+  const auto ua = static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) & 0x0fffffffULL;
+  const auto ub = static_cast<std::uint64_t>(static_cast<std::uint32_t>(b)) & 0x0fffffffULL;
+  const std::uint64_t sa = a < 0 ? 1 : 0, sb = b < 0 ? 1 : 0;
+  return (static_cast<std::uint64_t>(op) << 58) | (sa << 57) | (sb << 56) | (ua << 28) | ub;
+}
+
+bool is_unary(Op op) {
+  return op == Op::neg || op == Op::sin || op == Op::cos || op == Op::sqrt || op == Op::exp || op == Op::log;
+}
+
+}  // namespace
+
+Tape*& Tape::active() {
+  thread_local Tape* tape = nullptr;
+  return tape;
+}
+
+int Tape::input(int index, double /*value*/) {
+  nodes_.push_back({Op::input, index, 0});
+  inputs_ = std::max(inputs_, index + 1);
+  return static_cast<int>(nodes_.size()) - 1;
+}
+
+int Tape::constant(double v) {
+  if (v == 0.0) v = 0.0;  // −0 and +0 are one constant
+  const std::uint64_t b = bits_of(v);
+  auto it = const_index_.find(b);
+  if (it != const_index_.end()) return it->second;
+  constants_.push_back(v);
+  const int ref = -static_cast<int>(constants_.size());
+  const_index_.emplace(b, ref);
+  return ref;
+}
+
+int Tape::record(Op op, int a, int b) {
+  if (nodes_.size() >= (1u << 27)) throw std::length_error("qsf::trace: program too large to record");
+  if (is_unary(op)) b = 0;
+  const std::uint64_t k = key_of(op, a, b);
+  auto it = cse_.find(k);
+  if (it != cse_.end()) return it->second;
+  nodes_.push_back({op, a, b});
+  const int ref = static_cast<int>(nodes_.size()) - 1;
+  cse_.emplace(k, ref);
+  return ref;
+}
+
+// ---- operations with constant folding ---------------------------------------------------
+
+namespace {
+
+Tape& tape() { return *Tape::active(); }
+Sym konst(double v) { return Sym(v); }
+bool is(const Sym& x, double c) { return x.is_constant() && x.v == c; }
+
+}  // namespace
+
+Sym operator+(const Sym& x, const Sym& y) {
+  if (x.is_constant() && y.is_constant()) return konst(x.v + y.v);
+  if (is(x, 0.0)) return y;
+  if (is(y, 0.0)) return x;
+  return {x.v + y.v, tape().record(Op::add, x.ref, y.ref)};
+}
+
+Sym operator-(const Sym& x, const Sym& y) {
+  if (x.is_constant() && y.is_constant()) return konst(x.v - y.v);
+  if (is(y, 0.0)) return x;
+  if (is(x, 0.0)) return -y;
+  if (x.ref == y.ref) return konst(0.0);
+  return {x.v - y.v, tape().record(Op::sub, x.ref, y.ref)};
+}
+
+Sym operator*(const Sym& x, const Sym& y) {
+  if (x.is_constant() && y.is_constant()) return konst(x.v * y.v);
+  if (is(x, 0.0) || is(y, 0.0)) return konst(0.0);
+  if (is(x, 1.0)) return y;
+  if (is(y, 1.0)) return x;
+  if (is(x, -1.0)) return -y;
+  if (is(y, -1.0)) return -x;
+  return {x.v * y.v, tape().record(Op::mul, x.ref, y.ref)};
+}
+
+Sym operator/(const Sym& x, const Sym& y) {
+  if (x.is_constant() && y.is_constant()) return konst(x.v / y.v);
+  if (is(x, 0.0) && !is(y, 0.0)) return konst(0.0);
+  if (is(y, 1.0)) return x;
+  return {x.v / y.v, tape().record(Op::div, x.ref, y.ref)};
+}
+
+Sym operator-(const Sym& x) {
+  if (x.is_constant()) return konst(-x.v);
+  const Node& n = tape().nodes()[static_cast<std::size_t>(x.ref)];
+  if (n.op == Op::neg) return {-x.v, n.a};
+  return {-x.v, tape().record(Op::neg, x.ref)};
+}
+
+Sym& Sym::operator+=(const Sym& o) { return *this = *this + o; }
+Sym& Sym::operator-=(const Sym& o) { return *this = *this - o; }
+Sym& Sym::operator*=(const Sym& o) { return *this = *this * o; }
+Sym& Sym::operator/=(const Sym& o) { return *this = *this / o; }
+
+#define QSF_SYM_UNARY(fn)                                          \
+  Sym fn(const Sym& x) {                                           \
+    if (x.is_constant()) return konst(std::fn(x.v));               \
+    return {std::fn(x.v), tape().record(Op::fn, x.ref)};           \
+  }
+QSF_SYM_UNARY(sin)
+QSF_SYM_UNARY(cos)
+QSF_SYM_UNARY(sqrt)
+QSF_SYM_UNARY(exp)
+QSF_SYM_UNARY(log)
+#undef QSF_SYM_UNARY
+
+Sym atan2(const Sym& y, const Sym& x) {
+  if (x.is_constant() && y.is_constant()) return konst(std::atan2(y.v, x.v));
+  return {std::atan2(y.v, x.v), tape().record(Op::atan2, y.ref, x.ref)};
+}
+
+// ---- emission ------------------------------------------------------------------------------
+
+namespace {
+
+/// Concatenation by append: GCC 12 at -O3 warns (-Wrestrict, a false positive) on "lit" + string.
+std::string cat(std::initializer_list<std::string_view> parts) {
+  std::string s;
+  for (std::string_view p : parts) s.append(p);
+  return s;
+}
+
+std::string literal(double v) {
+  if (!std::isfinite(v)) throw std::domain_error("qsf::trace: a non-finite constant in the recorded program");
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  std::string s(buf);
+  if (s.find_first_of(".e") == std::string::npos) s += ".0";
+  return v < 0 ? cat({"(", s, ")"}) : s;
+}
+
+}  // namespace
+
+Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const std::string& name) {
+  const auto& nodes = tp.nodes();
+  std::vector<char> live(nodes.size(), 0);
+  for (const Sym& o : outputs)
+    if (o.ref >= 0) live[static_cast<std::size_t>(o.ref)] = 1;
+  for (std::size_t i = nodes.size(); i-- > 0;) {
+    if (!live[i] || nodes[i].op == Op::input) continue;
+    const Node& n = nodes[i];
+    if (n.a >= 0) live[static_cast<std::size_t>(n.a)] = 1;
+    if (!is_unary(n.op) && n.b >= 0) live[static_cast<std::size_t>(n.b)] = 1;
+  }
+  Emitted e;
+  e.recorded = static_cast<int>(nodes.size());
+  std::vector<int> id(nodes.size(), -1);
+  auto operand = [&](int ref) {
+    return ref < 0 ? literal(tp.constant_value(ref)) : cat({"t", std::to_string(id[static_cast<std::size_t>(ref)])});
+  };
+  std::string body;
+  body.reserve(nodes.size() * 32);
+  int next = 0;
+  for (std::size_t i = 0; i < nodes.size(); ++i) {
+    if (!live[i]) continue;
+    const Node& n = nodes[i];
+    id[i] = next++;
+    std::string rhs;
+    switch (n.op) {
+      case Op::input: rhs = cat({"in[", std::to_string(n.a), "]"}); break;
+      case Op::add: rhs = cat({operand(n.a), " + ", operand(n.b)}); break;
+      case Op::sub: rhs = cat({operand(n.a), " - ", operand(n.b)}); break;
+      case Op::mul: rhs = cat({operand(n.a), " * ", operand(n.b)}); break;
+      case Op::div: rhs = cat({operand(n.a), " / ", operand(n.b)}); break;
+      case Op::neg: rhs = cat({"-", operand(n.a)}); break;
+      case Op::sin: rhs = cat({"sin(", operand(n.a), ")"}); break;
+      case Op::cos: rhs = cat({"cos(", operand(n.a), ")"}); break;
+      case Op::sqrt: rhs = cat({"sqrt(", operand(n.a), ")"}); break;
+      case Op::exp: rhs = cat({"exp(", operand(n.a), ")"}); break;
+      case Op::log: rhs = cat({"log(", operand(n.a), ")"}); break;
+      case Op::atan2: rhs = cat({"atan2(", operand(n.a), ", ", operand(n.b), ")"}); break;
+    }
+    if (n.op != Op::input) ++e.operations;
+    if (n.op >= Op::sin) ++e.transcendental;
+    body.append("  const double t").append(std::to_string(id[i])).append(" = ").append(rhs).append(";\n");
+  }
+  for (std::size_t k = 0; k < outputs.size(); ++k)
+    body.append("  out[").append(std::to_string(k)).append("] = ").append(operand(outputs[k].ref)).append(";\n");
+  e.code = cat({"static void ", name, "(const double* in, double* out) {\n", body, "}\n"});
+  return e;
+}
+
+}  // namespace qsf::trace
