@@ -5,6 +5,7 @@
 
 #include "domain/domain.hpp"
 #include "registry/registry.hpp"
+#include "registry/structure_cache.hpp"
 
 namespace domain {
 
@@ -26,21 +27,21 @@ using ModelProbe = Probe<Model, registry::ModelTrait<Model>::jet_order>;
 template <typename Model>
 SliceResult slice_for(const ModelOptions& mo, const SliceOptions& opt) {
   const Model model = make_model<Model>(mo);
-  const ModelProbe<Model> P(model, qsf::analyze(model));
+  const ModelProbe<Model> P(model, registry::cached_structure(model));
   return run_slice(P, opt);
 }
 
 template <typename Model>
 CheckResult check_for(const ModelOptions& mo, const CheckOptions& opt) {
   const Model model = make_model<Model>(mo);
-  const ModelProbe<Model> P(model, qsf::analyze(model));
+  const ModelProbe<Model> P(model, registry::cached_structure(model));
   return run_check(P, opt);
 }
 
 template <typename Model>
 nlohmann::json describe_for(const ModelOptions& mo) {
   const Model model = make_model<Model>(mo);
-  const ModelProbe<Model> P(model, qsf::analyze(model));
+  const ModelProbe<Model> P(model, registry::cached_structure(model));
   nlohmann::json j = describe(P);
   j["structure"] = structure_json(make_header(P, "describe"));
   return j;

@@ -10,6 +10,8 @@
 #include "registry/registry.hpp"
 #include "verify/scenario.hpp"
 
+#include "registry/compiled.hpp"
+
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -56,10 +58,16 @@ TEST(NoAlloc, CounterSeesAllocations) {
   delete v;
 }
 
-TEST(NoAlloc, SlsEvaluatorAllocatesNothing) {
+// Both engines: the generic Taylor-mode evaluator and the compiled program (registry/compiled.hpp).
+class NoAllocEngine : public ::testing::TestWithParam<bool> {};
+
+TEST_P(NoAllocEngine, SlsEvaluatorAllocatesNothing) {
   const models::SlungLoad model;
   const auto S = qsf::analyze(model);
-  const registry::Evaluator<models::SlungLoad> ev(model, S, gains_for(S, -1.5));
+  registry::Evaluator<models::SlungLoad> ev(model, S, gains_for(S, -1.5));
+  if (GetParam()) {
+    ASSERT_TRUE(registry::attach_compiled(ev));
+  }
   Eigen::Matrix<double, 16, 1> x = Eigen::Matrix<double, 16, 1>::Zero();
   x(0) = 0.3, x(2) = -9.7, x(3) = 0.1, x(4) = -0.05, x(5) = 0.02, x(11) = 0.1;
   registry::Evaluator<models::SlungLoad>::RefDerivs yd = registry::Evaluator<models::SlungLoad>::RefDerivs::Zero();
@@ -75,10 +83,13 @@ TEST(NoAlloc, SlsEvaluatorAllocatesNothing) {
   EXPECT_TRUE(std::isfinite(r.u(0)));
 }
 
-TEST(NoAlloc, CarEvaluatorAllocatesNothing) {
+TEST_P(NoAllocEngine, CarEvaluatorAllocatesNothing) {
   const models::KinematicCar model;
   const auto S = qsf::analyze(model);
-  const registry::Evaluator<models::KinematicCar> ev(model, S, gains_for(S, -0.5));
+  registry::Evaluator<models::KinematicCar> ev(model, S, gains_for(S, -0.5));
+  if (GetParam()) {
+    ASSERT_TRUE(registry::attach_compiled(ev));
+  }
   Eigen::Vector4d x(0.5, 0.5, 0.2, 0.1);
   registry::Evaluator<models::KinematicCar>::RefDerivs yd = registry::Evaluator<models::KinematicCar>::RefDerivs::Zero();
   yd(0, 1) = 1.0;
@@ -92,13 +103,16 @@ TEST(NoAlloc, CarEvaluatorAllocatesNothing) {
   EXPECT_EQ(g_allocations.load() - before, 0);
 }
 
-TEST(NoAlloc, ClosedLoopRightHandSideAllocatesNothing) {
+TEST_P(NoAllocEngine, ClosedLoopRightHandSideAllocatesNothing) {
   const verify::Scenario sc = verify::builtin_scenario("sls", "figure8");
   const models::SlungLoad model;
   const auto S = qsf::analyze(model);
   std::vector<Eigen::VectorXd> g;
   for (const auto& ch : sc.poles) g.push_back(qsf::chain_gains(ch));
-  const registry::Evaluator<models::SlungLoad> ev(model, S, g);
+  registry::Evaluator<models::SlungLoad> ev(model, S, g);
+  if (GetParam()) {
+    ASSERT_TRUE(registry::attach_compiled(ev));
+  }
   verify::QsfController<models::SlungLoad, registry::ModelTrait<models::SlungLoad>::jet_order> ctrl(ev, sc.reference);
   verify::Actuator<4> act;
   verify::ClosedLoopSystem<models::SlungLoad, registry::ModelTrait<models::SlungLoad>::jet_order> sys(
@@ -113,5 +127,8 @@ TEST(NoAlloc, ClosedLoopRightHandSideAllocatesNothing) {
   }
   EXPECT_EQ(g_allocations.load() - before, 0);
 }
+
+INSTANTIATE_TEST_SUITE_P(Engines, NoAllocEngine, ::testing::Values(false, true),
+                         [](const auto& info) { return info.param ? "compiled" : "reference"; });
 
 }  // namespace

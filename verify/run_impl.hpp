@@ -5,6 +5,7 @@
 
 #include "core/build_info.hpp"
 #include "registry/compiled.hpp"
+#include "registry/structure_cache.hpp"
 #include "qsf/gains.hpp"
 #include "qsf/qsfa.hpp"
 #include "verify/checks.hpp"
@@ -255,7 +256,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   run.params = plant.params();
   check_solver_overrides(opt);
 
-  const qsf::Structure S = qsf::analyze(controller_model);
+  const qsf::Structure S = registry::cached_structure(controller_model);
   if (!S.supported) throw InputError(sc.source + ": the QSF structure of this model/output is not supported: " + S.diagnostic);
   const std::vector<Eigen::VectorXd> gains = chain_gains_for(run, S, sc, opt, m);
   qsf::QsfEvaluator<Model, N> ev(controller_model, S, gains);
