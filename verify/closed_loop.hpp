@@ -45,6 +45,9 @@ class Actuator {
   }
 };
 
+/// Who asked for a QSF evaluation (solver statistics: where the evaluations per RHS go).
+enum class QsfCaller { rhs = 0, roots = 1, log = 2 };
+
 /// The exact QSF with reference derivatives from jets of the scenario's reference signals.
 template <typename Model, int N>
 class QsfController : public Controller<Model::n, Model::m> {
@@ -63,6 +66,7 @@ class QsfController : public Controller<Model::n, Model::m> {
     typename Evaluator::RefDerivs yd;
     reference(t, yd);
     ++evaluations_;
+    ++by_caller_[static_cast<int>(caller_)];
     ev_.evaluate(x, yd, r);
   }
   /// The QSF at (t, x) through the one-entry cache (used by the RHS, the roots and the log).
@@ -73,6 +77,10 @@ class QsfController : public Controller<Model::n, Model::m> {
   }
   /// QSF evaluations so far (cache hits not counted): the solver statistics report them.
   long evaluations() const { return evaluations_; }
+  /// … and how many of them each caller caused (cache misses attributed to the caller that missed).
+  long evaluations_by(QsfCaller c) const { return by_caller_[static_cast<int>(c)]; }
+  /// The caller the next evaluations are counted for.
+  void count_for(QsfCaller c) { caller_ = c; }
   /// CVODE evaluates the root functions at the end of a step and then the right-hand side at the
   /// same (t, x) to start the next one; a one-entry cache (exact equality) saves that repeat.
   void compute(double t, const Eigen::Matrix<double, Model::n, 1>& x, Eigen::Matrix<double, Model::m, 1>& u) override {
@@ -108,6 +116,8 @@ class QsfController : public Controller<Model::n, Model::m> {
 
  private:
   mutable long evaluations_ = 0;
+  mutable std::array<long, 3> by_caller_{};
+  QsfCaller caller_ = QsfCaller::log;
   Eigen::Matrix<double, Model::m, 1> row_scale_ = Eigen::Matrix<double, Model::m, 1>::Ones();
   double sigma_ref_ = 1.0;
   const Evaluator& ev_;
@@ -153,7 +163,9 @@ class ClosedLoopSystem : public OdeSystem {
   int rhs(double t, const double* y, double* ydot) override {
     const Eigen::Map<const VecN> x(y);
     VecM ucmd, u;
+    ctrl_.count_for(QsfCaller::rhs);
     ctrl_.compute(t, x, ucmd);
+    ctrl_.count_for(QsfCaller::log);
     act_.apply(t, ucmd, u);
     const VecN dx = models::rhs(plant_, VecN(x), u);
     for (int i = 0; i < n; ++i) ydot[i] = dx(i);
@@ -164,7 +176,9 @@ class ClosedLoopSystem : public OdeSystem {
   int roots(double t, const double* y, double* g) override {
     const Eigen::Map<const VecN> x(y);
     VecM ucmd, u;
+    ctrl_.count_for(QsfCaller::roots);
     ctrl_.compute(t, x, ucmd);
+    ctrl_.count_for(QsfCaller::log);
     act_.apply(t, ucmd, u);
     std::array<double, kMaxIndicators> vals{};
     Checks::indicator_values(plant_, x, u, ctrl_.sigma_rel(ctrl_.last()), vals.data());

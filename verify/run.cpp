@@ -53,7 +53,8 @@ nlohmann::json run_summary_json(const RunData& r) {
                  {"atol", r.solver.atol},           {"steps", r.solver.steps},
                  {"rhs_evals", r.solver.rhs_evals}, {"err_test_fails", r.solver.err_test_fails},
                  {"root_evals", r.solver.root_evals}, {"qsf_evals", r.solver.qsf_evals},
-                 {"qsf_engine", r.solver.qsf_engine}, {"wall_s", r.solver.wall_s}};
+                 {"qsf_evals_rhs", r.solver.qsf_evals_rhs}, {"qsf_evals_roots", r.solver.qsf_evals_roots},
+                 {"qsf_evals_log", r.solver.qsf_evals_log}, {"qsf_engine", r.solver.qsf_engine}, {"wall_s", r.solver.wall_s}};
   nlohmann::json checks = nlohmann::json::object();
   for (const auto& c : r.checks) {
     nlohmann::json cj = {{"value", c.value}, {"limit", c.limit}, {"relation", c.relation}, {"pass", c.pass}, {"detail", c.detail}};
@@ -100,6 +101,9 @@ void write_run_h5(const RunData& r, const std::string& path) {
   w.attr("/solver", "err_test_fails", r.solver.err_test_fails);
   w.attr("/solver", "root_evals", r.solver.root_evals);
   w.attr("/solver", "qsf_evals", r.solver.qsf_evals);
+  w.attr("/solver", "qsf_evals_rhs", r.solver.qsf_evals_rhs);
+  w.attr("/solver", "qsf_evals_roots", r.solver.qsf_evals_roots);
+  w.attr("/solver", "qsf_evals_log", r.solver.qsf_evals_log);
   w.attr("/solver", "qsf_engine", r.solver.qsf_engine);
   w.attr("/solver", "wall_s", r.solver.wall_s);
   w.dataset("/t", std::span<const double>(r.t));

@@ -37,6 +37,7 @@ struct SolverInfo {
   double rtol = 0, atol = 0;
   long steps = 0, rhs_evals = 0, err_test_fails = 0, nonlin_iters = 0, root_evals = 0;
   long qsf_evals = 0;  ///< QSF evaluations (RHS, roots and the log, cache hits excluded)
+  long qsf_evals_rhs = 0, qsf_evals_roots = 0, qsf_evals_log = 0;  ///< … by the caller that missed the cache
   std::string qsf_engine = "reference";  ///< "compiled" (generated program) or "reference" (generic)
   double wall_s = 0;
 };

@@ -289,6 +289,9 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   run.solver.nonlin_iters = st.nonlin_iters;
   run.solver.root_evals = st.root_evals;
   run.solver.qsf_evals = ctrl.evaluations();
+  run.solver.qsf_evals_rhs = ctrl.evaluations_by(QsfCaller::rhs);
+  run.solver.qsf_evals_roots = ctrl.evaluations_by(QsfCaller::roots);
+  run.solver.qsf_evals_log = ctrl.evaluations_by(QsfCaller::log);
   run.solver.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   run.t_end = rec.t.back();
   // Completed means: the time actually reached is the final time (not just "no stop reported").

@@ -98,10 +98,11 @@ void print_table(const verify::RunData& r, std::ostream& os) {
     os << line;
   }
   std::snprintf(line, sizeof line,
-                "  solver %s rtol %.1e atol %.1e: %ld steps, %ld RHS evaluations, %ld QSF evaluations (%.2f per RHS, %s), %.3f s wall\n",
+                "  solver %s rtol %.1e atol %.1e: %ld steps, %ld RHS evaluations, %ld QSF evaluations (%.2f per RHS, %s: %ld RHS, %ld root checks, %ld log samples), %.3f s wall\n",
                 r.solver.method.c_str(), r.solver.rtol, r.solver.atol, r.solver.steps, r.solver.rhs_evals, r.solver.qsf_evals,
                 r.solver.rhs_evals > 0 ? static_cast<double>(r.solver.qsf_evals) / static_cast<double>(r.solver.rhs_evals) : 0.0,
-                r.solver.qsf_engine.c_str(), r.solver.wall_s);
+                r.solver.qsf_engine.c_str(), r.solver.qsf_evals_rhs, r.solver.qsf_evals_roots, r.solver.qsf_evals_log,
+                r.solver.wall_s);
   os << line;
 }
 
