@@ -60,6 +60,8 @@ double default_limit(const std::string& model, const std::string& key) {
   if (key == "decay") return 0.05;  // relative deviation of the measured from the designed rate
   if (key == "tracking") return 1e-3;
   if (key == "energy") return 1e-6;
+  if (key == "tracking_rms") return 1.0;  // robustness runs, in the outputs' units (m, rad)
+  if (key == "degradation") return 0.05;  // max |y − y_ideal| [output units: m, rad]
   throw InputError("no default limit '" + key + "' for model " + model);
 }
 
@@ -269,12 +271,78 @@ void check_energy(RunData& run, const Scenario& sc, const std::vector<double>* e
 
 }  // namespace
 
+double tracking_rms(const RunData& run) {
+  const Eigen::Index N = run.y.rows();
+  if (N == 0) return 0.0;
+  double s = 0;
+  for (Eigen::Index k = 0; k < N; ++k) {
+    const double e = (run.y.row(k) - run.yd.row(k)).cwiseAbs().maxCoeff();
+    s += e * e;
+  }
+  return std::sqrt(s / static_cast<double>(N));
+}
+
+namespace {
+
+/// Robustness runs: the tracking error's RMS and maximum over the run (limit "tracking_rms",
+/// default 1 in the outputs' units).
+void check_tracking_rms(RunData& run, const Scenario& sc) {
+  double worst = 0, tw = 0;
+  for (Eigen::Index k = 0; k < run.y.rows(); ++k) {
+    const double e = (run.y.row(k) - run.yd.row(k)).cwiseAbs().maxCoeff();
+    if (e > worst) worst = e, tw = run.t[static_cast<std::size_t>(k)];
+  }
+  CheckResult c{"tracking_rms", tracking_rms(run), limit_of(sc, run, "tracking_rms"), "<=", false, "",
+                nlohmann::json::object()};
+  c.pass = c.value <= c.limit;
+  c.extra["max"] = worst;
+  c.extra["max_time"] = tw;
+  c.detail = "RMS over the run of max over outputs |y - y_d| (" + run.loop + "); max " + fmt(worst) + " at t = " +
+             fmt(tw) + " s";
+  run.checks.push_back(c);
+}
+
+}  // namespace
+
+void add_degradation_check(RunData& run, const RunData& ideal, const Scenario& sc) {
+  // Both runs are logged at the same sample times; compare the common prefix (one may stop early).
+  const Eigen::Index N = std::min(run.y.rows(), ideal.y.rows());
+  double dev = 0, tw = 0;
+  for (Eigen::Index k = 0; k < N; ++k) {
+    const double d = (run.y.row(k) - ideal.y.row(k)).cwiseAbs().maxCoeff();
+    if (d > dev) dev = d, tw = run.t[static_cast<std::size_t>(k)];
+  }
+  if (run.y.rows() != ideal.y.rows()) dev = std::numeric_limits<double>::infinity();
+  CheckResult c{"degradation", dev, limit_of(sc, run, "degradation"), "<=", false, "", nlohmann::json::object()};
+  c.pass = c.value <= c.limit;
+  const double rms = tracking_rms(run), base = tracking_rms(ideal);
+  c.extra["worst_time"] = tw;
+  c.extra["tracking_rms"] = rms;
+  c.extra["ideal_tracking_rms"] = base;
+  c.extra["ideal_final_tracking"] = ideal.y.rows() > 0
+                                        ? (ideal.y.bottomRows(1) - ideal.yd.bottomRows(1)).cwiseAbs().maxCoeff()
+                                        : 0.0;
+  c.detail = std::isfinite(dev)
+                 ? "max |y - y_ideal| = " + fmt(dev) + " at t = " + fmt(tw) + " s from the ideal loop (continuous, " +
+                       "nominal plant); tracking RMS " + fmt(rms) + " vs " + fmt(base)
+                 : "the run and the ideal loop did not both reach the final time (ideal: " +
+                       (ideal.completed ? std::string("completed") : ideal.stop_reason) + ")";
+  run.checks.push_back(c);
+  run.pass = true;
+  for (const auto& k : run.checks) run.pass = run.pass && k.pass;
+}
+
 void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>* energy) {
   run.checks.clear();
   check_completed(run, sc);
-  check_linearity(run, sc);
-  check_decay(run, sc);
+  // Exact linearization holds by construction only in the ideal loop; elsewhere it is not a
+  // property to check, and the tracking error and its degradation take its place.
+  if (run.ideal) {
+    check_linearity(run, sc);
+    check_decay(run, sc);
+  }
   check_tracking(run, sc);
+  if (!run.ideal) check_tracking_rms(run, sc);
   check_inputs(run, sc);
   check_margins(run);
   check_energy(run, sc, energy);

@@ -26,6 +26,12 @@ RowMatrix linear_prediction(const Eigen::MatrixXd& A, const Eigen::VectorXd& z0,
 /// Fill run.checks and run.pass from the sampled data. `energy` (E(t) − E(0)) is null when the
 /// model has no energy check.
 void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>* energy);
+/// Robustness runs (not run.ideal): `degradation` = max over the run of |y − y_ideal|, the
+/// departure from the ideal loop (continuous, nominal plant) of the same scenario (limit
+/// "degradation", default 0.05 in the outputs' units); recomputes run.pass.
+void add_degradation_check(RunData& run, const RunData& ideal, const Scenario& sc);
+/// RMS over the samples of max over the outputs |y − y_d|.
+double tracking_rms(const RunData& run);
 
 /// Default limits of the checks (overridable by a scenario's "limits").
 double default_limit(const std::string& model, const std::string& key);

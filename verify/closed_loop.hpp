@@ -70,9 +70,9 @@ class QsfController : public Controller<Model::n, Model::m> {
     ev_.evaluate(x, yd, r);
   }
   /// The QSF at (t, x) through the one-entry cache (used by the RHS, the roots and the log).
+  /// (A fresh evaluation at x also while holding: the log records z̃ of the state.)
   const typename Evaluator::Result& at(double t, const Eigen::Matrix<double, Model::n, 1>& x) {
-    Eigen::Matrix<double, Model::m, 1> u;
-    compute(t, x, u);
+    evaluate_cached(t, x);
     return last_;
   }
   /// QSF evaluations so far (cache hits not counted): the solver statistics report them.
@@ -84,6 +84,30 @@ class QsfController : public Controller<Model::n, Model::m> {
   /// CVODE evaluates the root functions at the end of a step and then the right-hand side at the
   /// same (t, x) to start the next one; a one-entry cache (exact equality) saves that repeat.
   void compute(double t, const Eigen::Matrix<double, Model::n, 1>& x, Eigen::Matrix<double, Model::m, 1>& u) override {
+    if (held_) {  // sampled-data controller: the input held since the last application instant
+      u = held_result_.u;
+      return;
+    }
+    evaluate_cached(t, x);
+    u = last_.u;
+  }
+  /// Sampled-data control (verify/run_impl.hpp integrate_sampled): from now on compute() returns
+  /// r.u and last() is r, whatever the state, until the next hold().
+  void hold(const typename Evaluator::Result& r) {
+    held_result_ = r;
+    held_ = true;
+  }
+  bool holding() const { return held_; }
+  /// The QSF result the loop applies now: the held one, or the last evaluation.
+  const typename Evaluator::Result& last() const { return held_ ? held_result_ : last_; }
+  const Evaluator& evaluator() const { return ev_; }
+  /// The input applied now for a QSF result r of the current state (the held one when holding).
+  const Eigen::Matrix<double, Model::m, 1>& applied(const typename Evaluator::Result& r) const {
+    return held_ ? held_result_.u : r.u;
+  }
+
+ private:
+  void evaluate_cached(double t, const Eigen::Matrix<double, Model::n, 1>& x) {
     if (!(has_last_ && t == last_t_ && x == last_x_)) {
       has_last_ = false;  // stays false if evaluate() throws
       evaluate(t, x, last_);
@@ -91,10 +115,9 @@ class QsfController : public Controller<Model::n, Model::m> {
       last_x_ = x;
       has_last_ = true;
     }
-    u = last_.u;
   }
-  const typename Evaluator::Result& last() const { return last_; }
-  const Evaluator& evaluator() const { return ev_; }
+
+ public:
 
   /// Fixes the scaling of σ_rel (registry::kSigmaRelDescription) from the evaluation at the
   /// start of the run: S = diag(1/‖row i of D°‖), σ_ref = σ_min(S D°).
@@ -122,8 +145,8 @@ class QsfController : public Controller<Model::n, Model::m> {
   double sigma_ref_ = 1.0;
   const Evaluator& ev_;
   std::vector<ReferenceSignal> ref_;
-  typename Evaluator::Result last_;
-  bool has_last_ = false;
+  typename Evaluator::Result last_, held_result_;
+  bool has_last_ = false, held_ = false;
   double last_t_ = 0;
   Eigen::Matrix<double, Model::n, 1> last_x_;
 };

@@ -27,6 +27,9 @@ std::string config_hash(const Scenario& sc, const RunOptions& opt) {
   if (opt.rtol) c["rtol"] = *opt.rtol;
   if (opt.atol) c["atol"] = *opt.atol;
   if (opt.method) c["method"] = *opt.method;
+  if (opt.control_rate) c["control_rate"] = *opt.control_rate;
+  if (opt.control_delay) c["control_delay"] = *opt.control_delay;
+  if (!opt.plant_params.empty()) c["plant_params"] = opt.plant_params;
   return core::fnv1a64_hex(c.dump());
 }
 
@@ -46,6 +49,11 @@ nlohmann::json run_summary_json(const RunData& r) {
   nlohmann::json p = nlohmann::json::object();
   for (const auto& [k, v] : r.params) p[k] = v;
   j["params"] = p;
+  nlohmann::json mismatch = nlohmann::json::object();
+  for (const auto& [k, v] : r.plant_params) mismatch[k] = v;
+  j["loop"] = {{"description", r.loop},       {"ideal", r.ideal},
+               {"control_rate", r.control_rate}, {"control_delay_periods", r.control_delay},
+               {"control_samples", r.control_samples}, {"plant_params", mismatch}};
   j["orders"] = r.orders;
   j["designed_rate"] = r.designed_rate;
   j["poles"] = poles_to_json(r.poles);
@@ -83,6 +91,11 @@ void write_run_h5(const RunData& r, const std::string& path) {
   w.attr("/", "n", static_cast<int>(r.x.cols()));  // state dimension: /x is N x n
   w.attr("/", "m", static_cast<int>(r.u.cols()));  // input = output dimension
   for (const auto& [k, v] : r.params) w.attr("/params", k, v);
+  w.attr("/loop", "description", r.loop);
+  w.attr("/loop", "ideal", r.ideal ? 1 : 0);
+  w.attr("/loop", "control_rate", r.control_rate);
+  w.attr("/loop", "control_delay_periods", r.control_delay);
+  for (const auto& [k, v] : r.plant_params) w.attr("/loop/plant_params", k, v);
   w.attr("/controller", "output", r.output);
   w.attr("/controller", "orders", std::span<const int>(r.orders));
   std::vector<double> pre, pim;

@@ -49,6 +49,11 @@ struct RunOptions {
   std::string poles_source = "--gains";  ///< where `poles` came from (the gains file), for messages
   std::map<std::string, double> params;  ///< --param overrides (after the scenario's)
   std::optional<std::string> output;     ///< --output override
+  /// --control-rate / --control-delay: override the scenario's sampled-data controller.
+  std::optional<double> control_rate, control_delay;
+  /// --plant-param NAME=VALUE or NAME=+P% / -P%: the plant only; the controller keeps the nominal
+  /// value (model mismatch). Applied after --param, in the order given.
+  std::vector<std::pair<std::string, std::string>> plant_params;
   /// For tests of the checks: a controller whose model parameters differ from the plant's.
   std::map<std::string, double> controller_params;
   bool progress = false;  ///< progress bar on stderr
@@ -77,6 +82,14 @@ struct RunData {
   std::vector<double> input_quantity;     ///< bound-checked models: the bounded quantity per sample
   std::map<std::string, std::vector<double>> margins;
   std::vector<double> energy_residual;  ///< SLS only
+
+  /// The loop: "continuous" (the ideal loop) or e.g. "ZOH 50 Hz, delay 1 period"; with model mismatch
+  /// ", plant m_L = 0.192 (controller 0.16)". linearity and decay are checked only in the ideal loop.
+  std::string loop = "continuous";
+  bool ideal = true;
+  double control_rate = 0, control_delay = 0;
+  std::vector<std::pair<std::string, double>> plant_params;  ///< plant values that differ from the controller's
+  long control_samples = 0;  ///< QSF evaluations of the sampled controller
 
   bool completed = false;    ///< reached the final time
   std::string stop_reason;   ///< why it stopped early (indicator, chart, singularity)

@@ -9,12 +9,16 @@
 #include "qsf/gains.hpp"
 #include "qsf/qsfa.hpp"
 #include "verify/checks.hpp"
+#include "verify/scenario.hpp"
 #include "verify/closed_loop.hpp"
 #include "verify/progress.hpp"
 #include "registry/registry.hpp"
 #include "verify/run.hpp"
 
 #include <algorithm>
+#include <cstdio>
+#include <deque>
+#include <limits>
 #include <chrono>
 #include <cmath>
 
@@ -30,6 +34,64 @@ Model apply_params(Model model, const std::map<std::string, double>& params, con
     }
   }
   return model;
+}
+
+/// --plant-param NAME=VALUE or NAME=+P% / NAME=-P% (relative to the value before): the plant
+/// only. Records the effective values in `applied`.
+template <typename Model>
+Model apply_plant_params(Model plant, const std::vector<std::pair<std::string, std::string>>& overrides,
+                         std::vector<std::pair<std::string, double>>& applied) {
+  for (const auto& [name, text] : overrides) {
+    const std::string where = "--plant-param " + name.substr(0, 40) + "=" + text.substr(0, 40);
+    double current = std::numeric_limits<double>::quiet_NaN();
+    for (const auto& [k, v] : plant.params())
+      if (k == name) current = v;
+    if (std::isnan(current)) {
+      std::string known;
+      for (const auto& [k, v] : plant.params()) known += (known.empty() ? "" : ", ") + k;
+      throw InputError(where + ": unknown parameter of model " + std::string(Model::name) + " (known: " + known + ")");
+    }
+    double value = 0;
+    try {
+      std::size_t used = 0;
+      const bool relative = !text.empty() && text.back() == '%';
+      const std::string number = relative ? text.substr(0, text.size() - 1) : text;
+      const double v = std::stod(number, &used);
+      if (used != number.size() || number.empty() || !std::isfinite(v)) throw std::invalid_argument("trailing");
+      if (relative && number[0] != '+' && number[0] != '-') throw std::invalid_argument("sign");
+      value = relative ? current * (1.0 + v / 100.0) : v;
+    } catch (const std::exception&) {
+      throw InputError(where + ": expected NAME=VALUE or NAME=+P% / NAME=-P% (a signed percentage of the nominal value)");
+    }
+    try {
+      plant = plant.with_param(name, value);
+    } catch (const models::ParamError& e) {
+      throw InputError(where + ": " + e.what());
+    }
+    applied.emplace_back(name, value);
+  }
+  return plant;
+}
+
+/// "continuous" or "ZOH 50 Hz, delay 1 period", then ", plant m_L = 0.192 (controller 0.16)" per
+/// parameter that differs.
+template <typename Model>
+std::string describe_loop(double rate, double delay, const std::vector<std::pair<std::string, double>>& mismatch,
+                          const Model& controller) {
+  char buf[160];
+  if (rate > 0)
+    std::snprintf(buf, sizeof buf, "ZOH %g Hz, delay %g period%s", rate, delay, delay == 1 ? "" : "s");
+  else
+    std::snprintf(buf, sizeof buf, "continuous");
+  std::string d = buf;
+  for (const auto& [k, v] : mismatch) {
+    double nominal = 0;
+    for (const auto& [ck, cv] : controller.params())
+      if (ck == k) nominal = cv;
+    std::snprintf(buf, sizeof buf, ", plant %s = %.6g (controller %.6g)", k.c_str(), v, nominal);
+    d += buf;
+  }
+  return d;
 }
 
 /// What the result files say about where a run came from (README "Provenance").
@@ -163,21 +225,22 @@ struct RunRecorder {
     Eigen::Matrix<double, n, 1> x;
     for (int i = 0; i < n; ++i) x(i) = yv[i];
     const auto& r = ctrl.at(tt, x);  // cached: a root located at this point was just evaluated
+    const Eigen::Matrix<double, m, 1> u = ctrl.applied(r);  // the held input of a sampled controller
     typename qsf::QsfEvaluator<Model, N>::RefDerivs yd;
     ctrl.reference(tt, yd);
     const auto y = plant.h(x);
     t.push_back(tt);
     for (int i = 0; i < n; ++i) xs.push_back(x(i));
-    for (int i = 0; i < m; ++i) us.push_back(r.u(i)), ys.push_back(y(i)), yds.push_back(yd(i, 0));
+    for (int i = 0; i < m; ++i) us.push_back(u(i)), ys.push_back(y(i)), yds.push_back(yd(i, 0));
     for (int i = 0; i < nz; ++i) zs.push_back(r.z(i));
     if constexpr (rotors) {
-      const Eigen::Vector4d rc = Trait::rotor_commands(r.u);
+      const Eigen::Vector4d rc = Trait::rotor_commands(u);
       for (int i = 0; i < 4; ++i) rot.push_back(rc(i));
     } else {
-      quantity.push_back(Trait::input_quantity(plant, x, r.u));
+      quantity.push_back(Trait::input_quantity(plant, x, u));
     }
     std::array<double, kMaxIndicators> vals{};
-    Trait::indicator_values(plant, x, r.u, ctrl.sigma_rel(r), vals.data());
+    Trait::indicator_values(plant, x, u, ctrl.sigma_rel(r), vals.data());
     for (std::size_t i = 0; i < indicators.size(); ++i) margins[indicators[i].name].push_back(vals[i]);
     E.push_back(Trait::energy(plant, x) - E0);
     W.push_back(yv[n]);
@@ -245,8 +308,103 @@ void integrate_samples(Cvode& cv, ClosedLoopSystem<Model, N>& sys, RunRecorder<M
   progress.finish();
 }
 
+/// Sampled-data controller (zero-order hold with delay): the QSF is evaluated at t_k = k / rate on
+/// x(t_k) and its input applied from a_k = t_k + delay / rate until a_{k+1}; before a_0 the input
+/// of x(0) is applied (as if the controller had run before t = 0). Between input changes CVODE
+/// integrates the plant with the held input and is re-initialised at each change (the input is
+/// discontinuous there; it is never interpolated). Log samples, control instants and application
+/// instants are visited in time order; at one instant: log, then sample, then apply.
+template <typename Model, int N>
+void integrate_sampled(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfController<Model, N>& ctrl,
+                       RunRecorder<Model, N>& rec, std::vector<double>& y, RunData& run, const Scenario& sc,
+                       double rate, double delay, Progress& progress) {
+  constexpr int n = Model::n;
+  using Result = typename qsf::QsfEvaluator<Model, N>::Result;
+  const double T = sc.duration, eps = 1e-12 * std::max(1.0, T);
+  const long nlog = static_cast<long>(std::ceil(T * sc.sample_rate - 1e-9)) + 1;
+  std::deque<std::pair<double, Result>> pending;  // (application time, QSF result)
+  long k = 0, j = 1;                              // next control sample, next log sample
+  auto sample_at = [&](double t) {
+    Eigen::Matrix<double, n, 1> x;
+    for (int i = 0; i < n; ++i) x(i) = y[static_cast<std::size_t>(i)];
+    Result r;
+    ctrl.count_for(QsfCaller::rhs);  // the evaluations that drive the plant (one per control sample)
+    ctrl.evaluate(t, x, r);
+    ctrl.count_for(QsfCaller::log);
+    ++run.control_samples;
+    pending.emplace_back((static_cast<double>(k) + delay) / rate, r);
+    ++k;
+  };
+  CvodeStats acc{};
+  auto add = [](CvodeStats& a, const CvodeStats& b) {
+    a.steps += b.steps, a.rhs_evals += b.rhs_evals, a.err_test_fails += b.err_test_fails;
+    a.nonlin_iters += b.nonlin_iters, a.root_evals += b.root_evals;
+  };
+  auto apply_due = [&](double t) {
+    bool changed = false;
+    while (!pending.empty() && pending.front().first <= t + eps) {
+      ctrl.hold(pending.front().second);
+      pending.pop_front();
+      changed = true;
+    }
+    if (changed && t < T - eps) {
+      add(acc, cv.stats());
+      cv.reinit(t, std::span<const double>(y.data(), y.size()));
+    }
+  };
+  sample_at(0.0);
+  ctrl.hold(pending.front().second);  // before the first application: the input of x(0)
+  apply_due(0.0);
+  run.completed = true;
+  double t = 0;
+  while (t < T - eps) {
+    const double t_log = j < nlog ? std::min(T, static_cast<double>(j) / sc.sample_rate) : T;
+    const double t_ctl = static_cast<double>(k) / rate;
+    const double t_app = pending.empty() ? T : pending.front().first;
+    const double tn = std::min({t_log, t_ctl, t_app, T});
+    try {
+      const StepResult res = cv.advance_to(tn, y.data());
+      if (res.root_found()) {
+        rec.record(res.t, y.data());
+        std::string which;
+        for (const auto& rc : res.roots) {
+          const std::string& name = run.indicators[static_cast<std::size_t>(sys.indicator_of_root(rc.index))].name;
+          if (which.find(name) == std::string::npos) which += (which.empty() ? "" : ", ") + name;
+        }
+        run.completed = false;
+        run.stop_reason = "domain indicator " + which + " fell below its threshold at t = " + std::to_string(res.t);
+        break;
+      }
+      t = tn;
+      if (std::abs(t - t_log) <= eps) {
+        rec.record(t, y.data());
+        ++j;
+      }
+      if (std::abs(t - t_ctl) <= eps && t < T - eps) sample_at(t);
+      apply_due(t);
+    } catch (const qsf::QsfError& e) {
+      run.completed = false;
+      run.stop_reason = std::string("QSF not evaluable: ") + e.what() + " near t = " + std::to_string(cv.t());
+      break;
+    } catch (const CvodeError& e) {
+      run.completed = false;
+      run.stop_reason = std::string("integration failed: ") + e.what() + " near t = " + std::to_string(cv.t());
+      break;
+    }
+    progress.update(t);
+  }
+  progress.finish();
+  add(acc, cv.stats());
+  run.solver.steps = acc.steps;
+  run.solver.rhs_evals = acc.rhs_evals;
+  run.solver.err_test_fails = acc.err_test_fails;
+  run.solver.nonlin_iters = acc.nonlin_iters;
+  run.solver.root_evals = acc.root_evals;
+}
+
 template <typename Model>
-RunData run_closed_loop(const Model& plant, const Model& controller_model, const Scenario& sc, const RunOptions& opt) {
+RunData run_closed_loop(const Model& plant, const Model& controller_model, const Scenario& sc, const RunOptions& opt,
+                        const std::vector<std::pair<std::string, double>>& mismatch) {
   constexpr int n = Model::n, m = Model::m;
   constexpr int N = registry::ModelTrait<Model>::jet_order;
   using Trait = registry::ModelTrait<Model>;
@@ -279,15 +437,29 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   y[n] = 0.0;
   Progress progress(opt.progress, Model::name + std::string("/") + sc.name, sc.duration);
   const auto wall0 = std::chrono::steady_clock::now();
-  rec.record(0.0, y.data());
+  const double rate = opt.control_rate.value_or(sc.control_rate), delay = opt.control_delay.value_or(sc.control_delay);
+  check_control(rate, delay, sc.duration, opt.control_rate ? "--control-rate" : sc.source + ": field 'control.rate'",
+                opt.control_delay ? "--control-delay" : sc.source + ": field 'control.delay'");
+  run.control_rate = rate;
+  run.control_delay = delay;
+  run.plant_params = mismatch;
+  run.ideal = rate == 0 && mismatch.empty();
   Cvode cv(sys, 0.0, y.data(), co);
-  integrate_samples(cv, sys, rec, y, run, sc, progress);
-  const auto st = cv.stats();
-  run.solver.steps = st.steps;
-  run.solver.rhs_evals = st.rhs_evals;
-  run.solver.err_test_fails = st.err_test_fails;
-  run.solver.nonlin_iters = st.nonlin_iters;
-  run.solver.root_evals = st.root_evals;
+  run.loop = describe_loop(rate, delay, mismatch, controller_model);
+  if (rate > 0) {
+    // The log's first sample after the input of x(0) is held (the same input as the ideal loop at t = 0).
+    rec.record(0.0, y.data());
+    integrate_sampled(cv, sys, ctrl, rec, y, run, sc, rate, delay, progress);
+  } else {
+    rec.record(0.0, y.data());
+    integrate_samples(cv, sys, rec, y, run, sc, progress);
+    const auto st = cv.stats();
+    run.solver.steps = st.steps;
+    run.solver.rhs_evals = st.rhs_evals;
+    run.solver.err_test_fails = st.err_test_fails;
+    run.solver.nonlin_iters = st.nonlin_iters;
+    run.solver.root_evals = st.root_evals;
+  }
   run.solver.qsf_evals = ctrl.evaluations();
   run.solver.qsf_evals_rhs = ctrl.evaluations_by(QsfCaller::rhs);
   run.solver.qsf_evals_roots = ctrl.evaluations_by(QsfCaller::roots);
@@ -320,8 +492,20 @@ RunData run_model(const Scenario& sc, const RunOptions& opt) {
     throw InputError(std::string(opt.output ? "--output" : sc.source + ": output") + ": " + e.what());
   }
   const Model controller = apply_params(plant, opt.controller_params, "controller params");
-  RunData run = run_closed_loop<Model>(plant, controller, sc, opt);
+  std::vector<std::pair<std::string, double>> mismatch;
+  plant = apply_plant_params(plant, opt.plant_params, mismatch);
+  RunData run = run_closed_loop<Model>(plant, controller, sc, opt, mismatch);
   run.output = Trait::output_name(plant);
+  if (!run.ideal) {
+    // The same scenario in the ideal loop (continuous, nominal plant): the yardstick of `degradation`.
+    RunOptions ideal_opt = opt;
+    ideal_opt.control_rate = 0.0;
+    ideal_opt.control_delay = 0.0;
+    ideal_opt.plant_params.clear();
+    ideal_opt.progress = false;
+    const RunData ideal = run_closed_loop<Model>(controller, controller, sc, ideal_opt, {});
+    add_degradation_check(run, ideal, sc);
+  }
   return run;
 }
 

@@ -136,7 +136,7 @@ ModelShape model_shape(const std::string& model) {
 
 /// Check limits: known keys for this model and their valid ranges (README "What each check means").
 void validate_limits(const Fields& F, const std::map<std::string, double>& limits, const ModelShape& shape) {
-  std::vector<std::string> known = {"linearity", "decay", "tracking"};
+  std::vector<std::string> known = {"linearity", "decay", "tracking", "tracking_rms", "degradation"};
   if (shape.has_energy) known.push_back("energy");
   const std::string input_key = shape.input_check.limit_key;
   known.push_back(input_key);
@@ -194,6 +194,17 @@ std::map<std::string, double> parse_number_map(const Fields& F, const json& j, c
 
 }  // namespace
 
+void check_control(double rate, double delay, double duration, const std::string& rate_where,
+                   const std::string& delay_where) {
+  if (!std::isfinite(rate) || (rate != 0 && !(rate * duration >= 1.0 && rate <= 1e5)))
+    throw InputError(rate_where + ": the control rate must be in [1/duration, 1e5] Hz (duration " + num(duration) +
+                     " s), got " + num(rate));
+  if (!(delay >= 0 && delay <= 100))
+    throw InputError(delay_where + ": the delay is in control periods, in [0, 100], got " + num(delay));
+  if (delay > 0 && rate == 0)
+    throw InputError(delay_where + ": a delay needs a control rate (control.rate in the scenario or --control-rate)");
+}
+
 Scenario parse_scenario(const std::string& text, const std::string& source) {
   const json j = parse_json(text, source);
   const Fields F(source);
@@ -203,7 +214,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   s.text = text;
   static const char* known[] = {"format", "name",     "description", "model",      "params",  "output",
                                 "x0",     "reference", "poles",      "duration",   "sample_rate",
-                                "tolerances", "method", "thresholds", "limits"};
+                                "tolerances", "method", "thresholds", "limits", "control"};
   for (auto it = j.begin(); it != j.end(); ++it) {
     bool ok = false;
     for (const char* k : known) ok = ok || it.key() == k;
@@ -247,6 +258,15 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
     F.fail(j.contains("sample_rate") ? "sample_rate" : "duration",
            "duration x sample_rate = " + num(samples) + " samples; must be between 1 and " +
                std::to_string(kMaxSamples));
+  if (j.contains("control")) {
+    const json& c = F.object(j["control"], "control");
+    for (auto it = c.begin(); it != c.end(); ++it)
+      if (it.key() != "rate" && it.key() != "delay") F.fail("control." + it.key(), "unknown field (known: rate, delay)");
+    if (c.contains("rate")) s.control_rate = F.positive(c["rate"], "control.rate");
+    if (c.contains("delay")) s.control_delay = F.number(c["delay"], "control.delay");
+    check_control(s.control_rate, s.control_delay, s.duration, source + ": field 'control.rate'",
+                  source + ": field 'control.delay'");
+  }
   if (j.contains("tolerances")) {
     const json& t = F.object(j["tolerances"], "tolerances");
     if (t.contains("rtol")) s.rtol = F.positive(t["rtol"], "tolerances.rtol");

@@ -68,6 +68,11 @@ struct Scenario {
   std::vector<std::vector<std::complex<double>>> poles;  ///< one chain per output
   double duration = 10;
   double sample_rate = 100;
+  /// Sampled-data controller ("control": {"rate": Hz, "delay": periods}); rate 0 = continuous.
+  /// The QSF is evaluated at t_k = k / rate on x(t_k) and its u held (zero-order hold) from
+  /// t_k + delay / rate to t_{k+1} + delay / rate (README "Robustness runs").
+  double control_rate = 0;
+  double control_delay = 0;
   double rtol = 1e-10, atol = 1e-12;
   std::string method = "adams";
   std::map<std::string, double> thresholds;  ///< domain-indicator thresholds (override defaults)
@@ -75,6 +80,11 @@ struct Scenario {
   std::string source;                        ///< file path or "builtin:<model>/<name>"
   std::string text;                          ///< the JSON exactly as given (provenance)
 };
+
+/// Bounds of the sampled-data controller: rate 0 (continuous) or in [1/duration, 1e5] Hz, delay in
+/// [0, 100] periods and only with a rate. Throws InputError naming rate_where / delay_where.
+void check_control(double rate, double delay, double duration, const std::string& rate_where,
+                   const std::string& delay_where);
 
 /// Parse a scenario from JSON text; `source` is used in error messages. Throws InputError.
 Scenario parse_scenario(const std::string& text, const std::string& source);

@@ -90,6 +90,7 @@ void print_table(const verify::RunData& r, std::ostream& os) {
   os << "\n" << r.model << "/" << r.scenario << " (output " << r.output << ", orders";
   for (int o : r.orders) os << " " << o;
   os << ")  " << (r.pass ? "PASS" : "FAIL") << "\n";
+  if (!r.ideal) os << "  loop: " << r.loop << " (robustness run: linearity and decay are not checked)\n";
   std::snprintf(line, sizeof line, "  %-10s %14s %4s %12s  %-4s  %s\n", "check", "value", "", "limit", "", "detail");
   os << line;
   for (const auto& c : r.checks) {
@@ -149,7 +150,8 @@ int main(int argc, char** argv) {
       "(qsfv-run/1) and .json per scenario. Exit 0: all checks pass; 1: a check failed; 2: bad input or\n"
       "usage (nothing written); 4: the results could not be written (disk full, read-only; nothing kept)."};
   std::string model;
-  std::vector<std::string> scenarios, params;
+  std::vector<std::string> scenarios, params, plant_params;
+  double control_rate = -1, control_delay = -1;
   std::string gains_file, out_dir = "qsfv-out", method, output;
   double rtol = 0, atol = 0;
   bool quiet = false, analyze = false, json = false, list = false, force = false;
@@ -172,6 +174,15 @@ int main(int argc, char** argv) {
   app.add_option("--out", out_dir, "output directory")->capture_default_str();
   app.add_option("--output", output, "the output to control (default: the model's first): " + output_choices());
   app.add_option("--param", params, "model parameter NAME=VALUE (repeatable), e.g. --param m_C=0");
+  app.add_option("--plant-param", plant_params,
+                 "plant-only parameter NAME=VALUE or NAME=+P% / NAME=-P% (repeatable): the controller keeps the\n"
+                 "nominal value (model mismatch), e.g. --plant-param m_L=+20%");
+  app.add_option("--control-rate", control_rate,
+                 "sampled-data controller: evaluate the QSF at this rate [Hz] and hold its input (zero-order\n"
+                 "hold); default: the scenario's control.rate, else continuous");
+  app.add_option("--control-delay", control_delay,
+                 "computational delay [control periods, may be fractional] between a sample and the input it\n"
+                 "produces; needs a control rate; default: the scenario's control.delay, else 0");
   app.add_flag("--quiet", quiet, "no table on stdout (the JSON summary is still written)");
   app.add_flag("--analyze", analyze, "print the QSFA structure analysis and exit");
   app.add_flag("--json", json, "with --analyze: print it as JSON");
@@ -229,6 +240,16 @@ int main(int argc, char** argv) {
     if (!method.empty()) opt.method = method;
     if (!output.empty()) opt.output = output;
     opt.params = pmap;
+    if (control_rate != -1) opt.control_rate = control_rate;
+    if (control_delay != -1) opt.control_delay = control_delay;
+    for (const auto& p : plant_params) {
+      const auto eq = p.find('=');
+      if (eq == std::string::npos || eq == 0 || eq + 1 == p.size())
+        throw InputError("--plant-param '" + p.substr(0, 60) + "': expected NAME=VALUE or NAME=+P%");
+      for (const auto& [k, v] : opt.plant_params)
+        if (k == p.substr(0, eq)) throw InputError("--plant-param " + k + " is given twice");
+      opt.plant_params.emplace_back(p.substr(0, eq), p.substr(eq + 1));
+    }
     opt.progress = !quiet;
     if (!gains_file.empty()) {
       const auto g = verify::load_gains_file(gains_file);

@@ -1,0 +1,164 @@
+// Robustness runs of verify (issue 14, first part): the sampled-data controller (zero-order hold
+// with delay) and plant/controller model mismatch.
+//
+//   ZohConvergesToContinuous   the departure from the ideal loop, max |y − y_ideal|, halves when
+//                              the control rate doubles (measured order 1 in 1/f_s)
+//   DelayDegrades              one period of delay at 50 Hz departs further than none
+//   OneQsfEvaluationPerSample  the controller's QSF evaluations = control samples; no root check
+//                              evaluates the QSF (the held input is used)
+//   MismatchIsRecorded         --plant-param m_L=+20%: plant 0.192, controller 0.16, linearity and
+//                              decay not checked, degradation measured; a planted limit fails it
+//   IdealRunUnchanged          without loop options the run is the ideal one (linearity checked)
+//   BadLoopOptions             bad rates, delays and plant parameters: InputError naming them
+#include "verify/run.hpp"
+#include "verify/scenario.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace {
+
+const verify::CheckResult& check(const verify::RunData& r, const std::string& name) {
+  for (const auto& c : r.checks)
+    if (c.name == name) return c;
+  throw std::runtime_error("no check " + name);
+}
+bool has_check(const verify::RunData& r, const std::string& name) {
+  for (const auto& c : r.checks)
+    if (c.name == name) return true;
+  return false;
+}
+
+verify::RunData sampled(const std::string& scenario, double rate, double delay) {
+  verify::RunOptions opt;
+  opt.control_rate = rate;
+  opt.control_delay = delay;
+  return verify::run_scenario(verify::builtin_scenario("sls", scenario), opt);
+}
+
+TEST(Sampled, ZohConvergesToContinuous) {
+  double prev = 0;
+  for (double f : {200.0, 400.0, 800.0}) {
+    const verify::RunData r = sampled("stabilize", f, 0.0);
+    ASSERT_TRUE(r.completed) << r.stop_reason;
+    const double dev = check(r, "degradation").value;
+    std::printf("ZOH %g Hz: max |y - y_ideal| = %.4g\n", f, dev);
+    if (prev > 0) {
+      const double order = std::log2(prev / dev);
+      EXPECT_GT(order, 0.7) << "at " << f << " Hz";
+      EXPECT_LT(order, 1.3) << "at " << f << " Hz";
+    }
+    prev = dev;
+  }
+}
+
+TEST(Sampled, DelayDegrades) {
+  const double d0 = check(sampled("stabilize", 50.0, 0.0), "degradation").value;
+  const double d1 = check(sampled("stabilize", 50.0, 1.0), "degradation").value;
+  std::printf("50 Hz: delay 0 -> %.4g, delay 1 -> %.4g\n", d0, d1);
+  EXPECT_GT(d1, 1.5 * d0);
+}
+
+TEST(Sampled, OneQsfEvaluationPerSample) {
+  const verify::RunData r = sampled("stabilize", 50.0, 1.0);
+  EXPECT_FALSE(r.ideal);
+  EXPECT_EQ(r.loop, "ZOH 50 Hz, delay 1 period");
+  EXPECT_EQ(r.control_samples, 750);  // 15 s × 50 Hz: t = 0, 0.02, …, 14.98
+  EXPECT_EQ(r.solver.qsf_evals_rhs, r.control_samples);
+  EXPECT_EQ(r.solver.qsf_evals_roots, 0);
+  EXPECT_FALSE(has_check(r, "linearity"));
+  EXPECT_FALSE(has_check(r, "decay"));
+  EXPECT_TRUE(has_check(r, "tracking_rms"));
+  // The logged input is the held one: piecewise constant over the 0.02 s periods (log at 100 Hz).
+  EXPECT_EQ(r.u.row(3), r.u.row(4));  // t = 0.03 and 0.04 s: both hold the sample of t = 0.02 s (delay 1)
+  EXPECT_NE(r.u.row(4), r.u.row(5));
+}
+
+TEST(Mismatch, IsRecordedAndMeasured) {
+  verify::Scenario sc = verify::builtin_scenario("sls", "stabilize");
+  verify::RunOptions opt;
+  opt.plant_params.emplace_back("m_L", "+20%");
+  const verify::RunData r = verify::run_scenario(sc, opt);
+  ASSERT_EQ(r.plant_params.size(), 1u);
+  EXPECT_DOUBLE_EQ(r.plant_params[0].second, 0.16 * 1.2);
+  EXPECT_FALSE(r.ideal);
+  EXPECT_NE(r.loop.find("plant m_L = 0.192 (controller 0.16)"), std::string::npos) << r.loop;
+  EXPECT_FALSE(has_check(r, "linearity"));
+  const double dev = check(r, "degradation").value;
+  // A heavier load than the controller assumes: the loop departs by centimetres (8.4 cm measured,
+  // above the default limit of 5 cm — a finding, not a defect of the check).
+  EXPECT_GT(dev, 0.01);
+  EXPECT_LT(dev, 0.5);
+  std::printf("m_L +20%%: max |y - y_ideal| = %.4g\n", dev);
+  // The same run against a limit above and below the measured departure: passes, then fails.
+  sc.limits["degradation"] = 2 * dev;
+  EXPECT_TRUE(check(verify::run_scenario(sc, opt), "degradation").pass);
+  sc.limits["degradation"] = dev / 2;
+  const verify::RunData bad = verify::run_scenario(sc, opt);
+  EXPECT_FALSE(check(bad, "degradation").pass);
+  EXPECT_FALSE(bad.pass);
+}
+
+TEST(Ideal, RunUnchanged) {
+  const verify::RunData r = verify::run_scenario(verify::builtin_scenario("sls", "stabilize"), {});
+  EXPECT_TRUE(r.ideal);
+  EXPECT_EQ(r.loop, "continuous");
+  EXPECT_TRUE(has_check(r, "linearity"));
+  EXPECT_FALSE(has_check(r, "degradation"));
+  EXPECT_TRUE(r.pass);
+}
+
+void expect_input_error(const verify::RunOptions& opt, const std::string& fragment) {
+  try {
+    (void)verify::run_scenario(verify::builtin_scenario("sls", "stabilize"), opt);
+    ADD_FAILURE() << "no error for " << fragment;
+  } catch (const verify::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+  }
+}
+
+TEST(BadLoopOptions, ExitTwoNamingTheOption) {
+  verify::RunOptions o;
+  o.control_rate = -5;
+  expect_input_error(o, "--control-rate");
+  o.control_rate = 1e6;
+  expect_input_error(o, "--control-rate");
+  o = {};
+  o.control_delay = 1;
+  expect_input_error(o, "a delay needs a control rate");
+  o.control_rate = 50;
+  o.control_delay = -1;
+  expect_input_error(o, "--control-delay");
+  o = {};
+  o.plant_params.emplace_back("m_X", "1");
+  expect_input_error(o, "unknown parameter of model sls (known: m_Q, m_L");
+  o = {};
+  o.plant_params.emplace_back("m_L", "20%");
+  expect_input_error(o, "signed percentage");
+  o = {};
+  o.plant_params.emplace_back("m_L", "-200%");
+  expect_input_error(o, "m_L");
+  o = {};
+  o.plant_params.emplace_back("m_L", "0.2x");
+  expect_input_error(o, "expected NAME=VALUE");
+}
+
+TEST(BadLoopOptions, ScenarioControlField) {
+  const std::string base = verify::builtin_scenario_text("sls", "stabilize");
+  auto with = [&](const std::string& control) {
+    std::string t = base;
+    t.insert(t.find('{') + 1, "\"control\": " + control + ",");
+    return t;
+  };
+  EXPECT_NO_THROW((void)verify::parse_scenario(with(R"({"rate": 50, "delay": 0.5})"), "x.json"));
+  EXPECT_THROW((void)verify::parse_scenario(with(R"({"rate": 50, "lag": 1})"), "x.json"), verify::InputError);
+  try {
+    (void)verify::parse_scenario(with(R"({"rate": -3})"), "x.json");
+    ADD_FAILURE();
+  } catch (const verify::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("x.json: field 'control.rate'"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
