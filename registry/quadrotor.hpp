@@ -68,6 +68,8 @@ struct ModelTrait<models::Quadrotor> {
 
   static constexpr InputCheckSpec input_check = rotorcraft::input_check;
   static Eigen::Vector4d rotor_commands(const U& u) { return rotorcraft::rotor_commands(u); }
+  /// The input the rotors deliver when PX4 clips the commands to [0, 1] (verify --actuator px4).
+  static Eigen::Vector4d clipped_input(const U& u, bool* clipped) { return rotorcraft::clipped_input(u, clipped); }
 
   // ---- domain ----------------------------------------------------------------------------------
   static std::vector<std::pair<std::string, std::string>> aliases() {

@@ -7,6 +7,7 @@
 #include "registry/trait.hpp"
 
 #include <Eigen/Core>
+#include <Eigen/LU>
 
 #include <string>
 #include <vector>
@@ -22,6 +23,20 @@ inline constexpr InputCheckSpec input_check{InputCheckKind::rotors, "rotor_margi
 inline Eigen::Vector4d rotor_commands(const Eigen::Vector4d& u) {
   static const models::RotorConfig rotors{};
   return rotors.px4_commands(u);
+}
+
+/// What the rotors deliver for controller output u through the PX4 chain (3.17)–(3.19) when PX4
+/// clips each command Ω̃² to [0, 1]: u itself (bit for bit) when no command leaves [0, 1],
+/// otherwise (K_P diag(1/S))⁻¹ clip(Ω̃²) — the wrench of the clipped commands in the controller's
+/// units. Sets *clipped to whether any command was clipped.
+inline Eigen::Vector4d clipped_input(const Eigen::Vector4d& u, bool* clipped = nullptr) {
+  static const models::RotorConfig rotors{};
+  static const Eigen::Matrix4d back = rotors.S.asDiagonal() * rotors.K_P.inverse();
+  const Eigen::Vector4d rc = rotors.px4_commands(u);
+  const bool inside = (rc.array() >= 0.0).all() && (rc.array() <= 1.0).all();
+  if (clipped) *clipped = !inside;
+  if (inside) return u;
+  return back * rc.cwiseMax(0.0).cwiseMin(1.0);
 }
 
 inline PlotLayout inputs_plot(const std::string& caption) {

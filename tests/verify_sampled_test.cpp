@@ -10,12 +10,17 @@
 //                              decay not checked, degradation measured; a planted limit fails it
 //   IdealRunUnchanged          without loop options the run is the ideal one (linearity checked)
 //   BadLoopOptions             bad rates, delays and plant parameters: InputError naming them
+//   ClippedMixer.*             --actuator px4: the delivered commands never leave [0, 1], the
+//                              input passes bit for bit while nothing clips (figure8 = the ideal
+//                              run exactly), saturation time per rotor where it clips
+#include "registry/rotorcraft.hpp"
 #include "verify/run.hpp"
 #include "verify/scenario.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 namespace {
 
@@ -158,6 +163,67 @@ TEST(BadLoopOptions, ScenarioControlField) {
     ADD_FAILURE();
   } catch (const verify::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("x.json: field 'control.rate'"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ClippedMixer, NeverOutsideAndIdentityInside) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> thrust(0, 45), torque(-0.4, 0.4);
+  int clipped = 0, inside = 0;
+  for (int k = 0; k < 20000; ++k) {
+    const Eigen::Vector4d u(thrust(rng), torque(rng), torque(rng), torque(rng));
+    bool was_clipped = false;
+    const Eigen::Vector4d a = registry::rotorcraft::clipped_input(u, &was_clipped);
+    const Eigen::Vector4d rc = registry::rotorcraft::rotor_commands(a);
+    EXPECT_GE(rc.minCoeff(), -1e-12);
+    EXPECT_LE(rc.maxCoeff(), 1 + 1e-12);
+    const Eigen::Vector4d rc_cmd = registry::rotorcraft::rotor_commands(u);
+    const bool in = rc_cmd.minCoeff() >= 0 && rc_cmd.maxCoeff() <= 1;
+    EXPECT_EQ(was_clipped, !in);
+    if (in) {
+      EXPECT_EQ(a, u);  // bit for bit
+    }
+    (in ? inside : clipped)++;
+  }
+  EXPECT_GT(clipped, 1000);
+  EXPECT_GT(inside, 1000);
+}
+
+TEST(ClippedMixer, Figure8IsTheIdealRunWhenNothingClips) {
+  verify::RunOptions opt;
+  opt.actuator = "px4";
+  const verify::Scenario sc = verify::builtin_scenario("sls", "figure8");
+  const verify::RunData r = verify::run_scenario(sc, opt), ideal = verify::run_scenario(sc, {});
+  EXPECT_FALSE(r.ideal);
+  EXPECT_NE(r.loop.find("PX4 mixer clipped"), std::string::npos);
+  EXPECT_EQ(r.y, ideal.y);  // commands stay in [0.76, 0.99]: the identity, bit for bit
+  EXPECT_EQ(check(r, "degradation").value, 0.0);
+}
+
+TEST(ClippedMixer, AggressiveRunSaturatesAndIsTimed) {
+  verify::RunOptions opt;
+  opt.actuator = "px4";
+  const verify::RunData r = verify::run_scenario(verify::builtin_scenario("sls", "stabilize-aggressive"), opt);
+  const auto sat = check(r, "inputs").extra["saturation_time_s"].get<std::vector<double>>();
+  ASSERT_EQ(sat.size(), 4u);
+  double total = 0;
+  for (double s : sat) total += s;
+  EXPECT_GT(total, 0.0);
+  EXPECT_FALSE(check(r, "inputs").pass);  // the controller still asks for the impossible
+  EXPECT_GT(check(r, "degradation").value, 1e-4);  // and the clipped loop departs from the ideal one
+  std::printf("stabilize-aggressive, px4: saturation %.3g %.3g %.3g %.3g s, degradation %.4g, %s\n", sat[0], sat[1],
+              sat[2], sat[3], check(r, "degradation").value, r.completed ? "completed" : r.stop_reason.c_str());
+}
+
+TEST(ClippedMixer, RefusedForModelsWithoutRotors) {
+  verify::RunOptions opt;
+  opt.actuator = "px4";
+  try {
+    (void)verify::run_scenario(verify::builtin_scenario("car", "thesis-circle"), opt);
+    ADD_FAILURE();
+  } catch (const verify::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("--actuator: 'px4' needs a rotor model; car has no rotors"), std::string::npos)
+        << e.what();
   }
 }
 

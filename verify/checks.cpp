@@ -205,6 +205,14 @@ void check_rotor_inputs(RunData& run, const Scenario& sc) {
                           ", outside [0, 1] by " + fmt(worst) + ")";
   c.extra["worst_time"] = tw;
   c.extra["worst_rotor"] = rotor + 1;
+  // Saturation time per rotor: the logged intervals whose start has the command outside [0, 1]
+  // (with --actuator px4 these are the times PX4 clipped it).
+  std::vector<double> outside(4, 0.0);
+  for (Eigen::Index k = 0; k + 1 < N; ++k)
+    for (int r = 0; r < 4; ++r)
+      if (!(run.rotor(k, r) >= 0.0 && run.rotor(k, r) <= 1.0))
+        outside[static_cast<std::size_t>(r)] += run.t[static_cast<std::size_t>(k + 1)] - run.t[static_cast<std::size_t>(k)];
+  c.extra["saturation_time_s"] = outside;
   run.checks.push_back(c);
 }
 

@@ -48,6 +48,23 @@ class Actuator {
 /// Who asked for a QSF evaluation (solver statistics: where the evaluations per RHS go).
 enum class QsfCaller { rhs = 0, roots = 1, log = 2 };
 
+/// The PX4 actuator path of a rotor model (verify --actuator px4): controller output → normalization
+/// → mixer → Ω̃² clipped to [0, 1] → the wrench of the clipped commands (3.17)–(3.19); the identity,
+/// bit for bit, while nothing clips. Counts the RHS evaluations that clipped.
+template <typename Model>
+class ClippedRotorActuator : public Actuator<Model::m> {
+ public:
+  void apply(double /*t*/, const Eigen::Matrix<double, Model::m, 1>& u_cmd, Eigen::Matrix<double, Model::m, 1>& u) override {
+    bool clipped = false;
+    u = registry::ModelTrait<Model>::clipped_input(u_cmd, &clipped);
+    if (clipped) ++clipped_calls_;
+  }
+  long clipped_calls() const { return clipped_calls_; }
+
+ private:
+  long clipped_calls_ = 0;
+};
+
 /// The exact QSF with reference derivatives from jets of the scenario's reference signals.
 template <typename Model, int N>
 class QsfController : public Controller<Model::n, Model::m> {

@@ -30,6 +30,7 @@ std::string config_hash(const Scenario& sc, const RunOptions& opt) {
   if (opt.control_rate) c["control_rate"] = *opt.control_rate;
   if (opt.control_delay) c["control_delay"] = *opt.control_delay;
   if (!opt.plant_params.empty()) c["plant_params"] = opt.plant_params;
+  if (opt.actuator) c["actuator"] = *opt.actuator;
   return core::fnv1a64_hex(c.dump());
 }
 
@@ -53,7 +54,8 @@ nlohmann::json run_summary_json(const RunData& r) {
   for (const auto& [k, v] : r.plant_params) mismatch[k] = v;
   j["loop"] = {{"description", r.loop},       {"ideal", r.ideal},
                {"control_rate", r.control_rate}, {"control_delay_periods", r.control_delay},
-               {"control_samples", r.control_samples}, {"plant_params", mismatch}};
+               {"control_samples", r.control_samples}, {"actuator", r.actuator},
+               {"plant_params", mismatch}};
   j["orders"] = r.orders;
   j["designed_rate"] = r.designed_rate;
   j["poles"] = poles_to_json(r.poles);
@@ -95,6 +97,7 @@ void write_run_h5(const RunData& r, const std::string& path) {
   w.attr("/loop", "ideal", r.ideal ? 1 : 0);
   w.attr("/loop", "control_rate", r.control_rate);
   w.attr("/loop", "control_delay_periods", r.control_delay);
+  w.attr("/loop", "actuator", r.actuator);
   for (const auto& [k, v] : r.plant_params) w.attr("/loop/plant_params", k, v);
   w.attr("/controller", "output", r.output);
   w.attr("/controller", "orders", std::span<const int>(r.orders));

@@ -54,6 +54,8 @@ struct RunOptions {
   /// --plant-param NAME=VALUE or NAME=+P% / -P%: the plant only; the controller keeps the nominal
   /// value (model mismatch). Applied after --param, in the order given.
   std::vector<std::pair<std::string, std::string>> plant_params;
+  /// --actuator ideal | px4 (rotor models: the PX4 mixer clipping the commands to [0, 1]).
+  std::optional<std::string> actuator;
   /// For tests of the checks: a controller whose model parameters differ from the plant's.
   std::map<std::string, double> controller_params;
   bool progress = false;  ///< progress bar on stderr
@@ -88,6 +90,7 @@ struct RunData {
   std::string loop = "continuous";
   bool ideal = true;
   double control_rate = 0, control_delay = 0;
+  std::string actuator = "ideal";  ///< "ideal" or "px4"
   std::vector<std::pair<std::string, double>> plant_params;  ///< plant values that differ from the controller's
   long control_samples = 0;  ///< QSF evaluations of the sampled controller
 

@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <deque>
+#include <memory>
 #include <limits>
 #include <chrono>
 #include <cmath>
@@ -92,6 +93,21 @@ std::string describe_loop(double rate, double delay, const std::vector<std::pair
     d += buf;
   }
   return d;
+}
+
+/// The actuator path: "ideal" (u applied as commanded) or "px4" (rotor models: the PX4 mixer with
+/// the commands clipped to [0, 1]).
+template <typename Model>
+std::unique_ptr<Actuator<Model::m>> make_actuator(const std::string& name, const std::string& where) {
+  using Trait = registry::ModelTrait<Model>;
+  if (name == "ideal") return std::make_unique<Actuator<Model::m>>();
+  if (name == "px4") {
+    if constexpr (requires(bool* b) { Trait::clipped_input(Eigen::Matrix<double, Model::m, 1>::Zero().eval(), b); })
+      return std::make_unique<ClippedRotorActuator<Model>>();
+    else
+      throw InputError(where + ": 'px4' needs a rotor model; " + std::string(Model::name) + " has no rotors");
+  }
+  throw InputError(where + ": unknown actuator '" + name.substr(0, 40) + "' (known: ideal, px4)");
 }
 
 /// What the result files say about where a run came from (README "Provenance").
@@ -421,9 +437,10 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   registry::attach_compiled(ev);
   run.solver.qsf_engine = registry::qsf_engine(ev);
   QsfController<Model, N> ctrl(ev, sc.reference);
-  Actuator<m> actuator;
+  run.actuator = opt.actuator.value_or(sc.actuator);
+  const std::unique_ptr<Actuator<m>> actuator = make_actuator<Model>(run.actuator, opt.actuator ? "--actuator" : sc.source + ": field 'actuator'");
   run.indicators = indicators_for<Model>(sc);
-  ClosedLoopSystem<Model, N> sys(plant, ctrl, actuator, run.indicators);
+  ClosedLoopSystem<Model, N> sys(plant, ctrl, *actuator, run.indicators);
   const Eigen::Matrix<double, n, 1> x0 = initial_state(plant, ctrl, run, sc);
   const CvodeOptions co = solver_options(run, sc, opt);
 
@@ -443,9 +460,10 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   run.control_rate = rate;
   run.control_delay = delay;
   run.plant_params = mismatch;
-  run.ideal = rate == 0 && mismatch.empty();
+  run.ideal = rate == 0 && mismatch.empty() && run.actuator == "ideal";
   Cvode cv(sys, 0.0, y.data(), co);
   run.loop = describe_loop(rate, delay, mismatch, controller_model);
+  if (run.actuator == "px4") run.loop += ", PX4 mixer clipped to [0, 1]";
   if (rate > 0) {
     // The log's first sample after the input of x(0) is held (the same input as the ideal loop at t = 0).
     rec.record(0.0, y.data());
@@ -502,6 +520,7 @@ RunData run_model(const Scenario& sc, const RunOptions& opt) {
     ideal_opt.control_rate = 0.0;
     ideal_opt.control_delay = 0.0;
     ideal_opt.plant_params.clear();
+    ideal_opt.actuator = std::string("ideal");
     ideal_opt.progress = false;
     const RunData ideal = run_closed_loop<Model>(controller, controller, sc, ideal_opt, {});
     add_degradation_check(run, ideal, sc);

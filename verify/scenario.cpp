@@ -214,7 +214,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   s.text = text;
   static const char* known[] = {"format", "name",     "description", "model",      "params",  "output",
                                 "x0",     "reference", "poles",      "duration",   "sample_rate",
-                                "tolerances", "method", "thresholds", "limits", "control"};
+                                "tolerances", "method", "thresholds", "limits", "control", "actuator"};
   for (auto it = j.begin(); it != j.end(); ++it) {
     bool ok = false;
     for (const char* k : known) ok = ok || it.key() == k;
@@ -266,6 +266,12 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
     if (c.contains("delay")) s.control_delay = F.number(c["delay"], "control.delay");
     check_control(s.control_rate, s.control_delay, s.duration, source + ": field 'control.rate'",
                   source + ": field 'control.delay'");
+  }
+  if (j.contains("actuator")) {
+    s.actuator = F.string(j["actuator"], "actuator");
+    if (s.actuator != "ideal" && s.actuator != "px4") F.fail("actuator", "unknown actuator '" + s.actuator.substr(0, 40) + "' (known: ideal, px4)");
+    if (s.actuator == "px4" && shape.input_check.kind != registry::InputCheckKind::rotors)
+      F.fail("actuator", "'px4' needs a rotor model; " + s.model + " has no rotors");
   }
   if (j.contains("tolerances")) {
     const json& t = F.object(j["tolerances"], "tolerances");

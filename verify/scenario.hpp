@@ -73,6 +73,7 @@ struct Scenario {
   /// t_k + delay / rate to t_{k+1} + delay / rate (README "Robustness runs").
   double control_rate = 0;
   double control_delay = 0;
+  std::string actuator = "ideal";  ///< "actuator": "ideal" | "px4" (rotor models: PX4 mixer, clipped)
   double rtol = 1e-10, atol = 1e-12;
   std::string method = "adams";
   std::map<std::string, double> thresholds;  ///< domain-indicator thresholds (override defaults)

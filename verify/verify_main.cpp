@@ -152,6 +152,7 @@ int main(int argc, char** argv) {
   std::string model;
   std::vector<std::string> scenarios, params, plant_params;
   double control_rate = -1, control_delay = -1;
+  std::string actuator;
   std::string gains_file, out_dir = "qsfv-out", method, output;
   double rtol = 0, atol = 0;
   bool quiet = false, analyze = false, json = false, list = false, force = false;
@@ -177,6 +178,10 @@ int main(int argc, char** argv) {
   app.add_option("--plant-param", plant_params,
                  "plant-only parameter NAME=VALUE or NAME=+P% / NAME=-P% (repeatable): the controller keeps the\n"
                  "nominal value (model mismatch), e.g. --plant-param m_L=+20%");
+  app.add_option("--actuator", actuator,
+                 "ideal | px4: px4 sends the controller output through the PX4 mixer and clips each rotor\n"
+                 "command to [0, 1] before the plant (rotor models; default: the scenario's, ideal)")
+      ->check(CLI::IsMember({"ideal", "px4"}));
   app.add_option("--control-rate", control_rate,
                  "sampled-data controller: evaluate the QSF at this rate [Hz] and hold its input (zero-order\n"
                  "hold); default: the scenario's control.rate, else continuous");
@@ -241,6 +246,7 @@ int main(int argc, char** argv) {
     if (!output.empty()) opt.output = output;
     opt.params = pmap;
     if (control_rate != -1) opt.control_rate = control_rate;
+    if (!actuator.empty()) opt.actuator = actuator;
     if (control_delay != -1) opt.control_delay = control_delay;
     for (const auto& p : plant_params) {
       const auto eq = p.find('=');
@@ -262,6 +268,9 @@ int main(int argc, char** argv) {
     opt.provenance["command_line"] = command_line(argc, argv);
     opt.provenance["param_overrides"] = nlohmann::json(pmap).dump();
     opt.provenance["output_override"] = output;
+    if (opt.control_rate) opt.provenance["control_rate_override"] = *opt.control_rate;
+    if (opt.control_delay) opt.provenance["control_delay_override"] = *opt.control_delay;
+    if (!opt.plant_params.empty()) opt.provenance["plant_param_overrides"] = nlohmann::json(opt.plant_params).dump();
 
     // --out is proven writable before any work; a failed invocation removes what it wrote.
     core::OutputDir out(out_dir);
@@ -269,7 +278,9 @@ int main(int argc, char** argv) {
     // name, <model>-<scenario>-<first 8 hex digits of its config_hash>, so it never replaces
     // the plain run; a file of the same name but another configuration (e.g. a user scenario
     // named like a built-in) is refused without --force.
-    const bool overridden = !gains_file.empty() || !pmap.empty() || !output.empty() || rtol > 0 || atol > 0 || !method.empty();
+    const bool overridden = !gains_file.empty() || !pmap.empty() || !output.empty() || rtol > 0 || atol > 0 ||
+                            !method.empty() || opt.control_rate || opt.control_delay || !opt.plant_params.empty() ||
+                            opt.actuator.has_value();
     auto stem_of = [&](const verify::Scenario& sc) {
       return sc.model + "-" + sc.name + (overridden ? "-" + verify::config_hash(sc, opt).substr(0, 8) : std::string());
     };
