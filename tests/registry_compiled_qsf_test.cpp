@@ -1,7 +1,7 @@
 // The compiled QSF (registry/compiled.hpp, qsf/codegen.hpp) against the generic Taylor-mode
 // evaluator it was generated from — the reference.
 //
-//   Agreement.<model>        ≥ 10⁴ seeded random states and 2·10³ states along a closed loop
+//   Agreement.EveryShippedModel   per model ≥ 10⁴ seeded random states and 2·10³ states along a closed loop
 //                            (RK4 of ẋ = f + G u_QSF from random starts): u, z̃, v₁, v₂, D° agree
 //                            to ≤ 1e−13 relative (|a − b|_∞ / max(1, |a|_∞)), and every state where
 //                            the reference throws (chart, singular D°) throws the same kind.
@@ -142,10 +142,16 @@ void expect_agreement(unsigned seed) {
               a.throws_agree, a.worst);
 }
 
-TEST(Agreement, Car) { expect_agreement<models::KinematicCar>(11); }
-TEST(Agreement, Pvtol) { expect_agreement<models::Pvtol>(12); }
-TEST(Agreement, Quadrotor) { expect_agreement<models::Quadrotor>(13); }
-TEST(Agreement, Sls) { expect_agreement<models::SlungLoad>(14); }
+// Every model of registry/models.cmake, so that a new model is held to its program without editing
+// this file.
+TEST(Agreement, EveryShippedModel) {
+  unsigned seed = 11;
+  for (const std::string& name : registry::model_names()) {
+    SCOPED_TRACE(name);
+    registry::visit_model(name, [&]<typename M>(std::type_identity<M>) { expect_agreement<M>(seed++); });
+  }
+  EXPECT_GE(registry::model_names().size(), 4u);  // at least the shipped car, pvtol, quadrotor, sls
+}
 
 // ---- planted defect: one output of the constrained stage off by 1e−9 --------------------------
 
