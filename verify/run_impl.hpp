@@ -281,6 +281,27 @@ struct RunRecorder {
   }
 };
 
+/// A root stopped the run: name the indicators (each once) and the time.
+template <typename Model, int N>
+void stop_at_root(RunData& run, const ClosedLoopSystem<Model, N>& sys, const StepResult& res) {
+  std::string which;
+  std::vector<int> seen;
+  for (const auto& rc : res.roots) {
+    const int i = sys.indicator_of_root(rc.index);
+    if (std::find(seen.begin(), seen.end(), i) != seen.end()) continue;
+    seen.push_back(i);
+    which += (which.empty() ? "" : ", ") + run.indicators[static_cast<std::size_t>(i)].name;
+  }
+  run.completed = false;
+  run.stop_reason = "domain indicator " + which + " fell below its threshold at t = " + std::to_string(res.t);
+}
+
+/// The QSF or the integrator gave up: the run stops there, saying why and when.
+inline void stop_on_error(RunData& run, const char* what, const std::exception& e, double t) {
+  run.completed = false;
+  run.stop_reason = std::string(what) + e.what() + " near t = " + std::to_string(t);
+}
+
 /// Integrate from y (= [x0, 0]) sample by sample to the final time, recording every sample and
 /// the point where an indicator root stops the run; sets completed / stop_reason.
 template <typename Model, int N>
@@ -297,26 +318,15 @@ void integrate_samples(Cvode& cv, ClosedLoopSystem<Model, N>& sys, RunRecorder<M
       const StepResult res = cv.advance_to(tout, y.data());
       if (res.root_found()) {
         rec.record(res.t, y.data());
-        std::string which;
-        std::vector<int> seen;
-        for (const auto& rc : res.roots) {
-          const int i = sys.indicator_of_root(rc.index);
-          if (std::find(seen.begin(), seen.end(), i) != seen.end()) continue;
-          seen.push_back(i);
-          which += (which.empty() ? "" : ", ") + run.indicators[static_cast<std::size_t>(i)].name;
-        }
-        run.completed = false;
-        run.stop_reason = "domain indicator " + which + " fell below its threshold at t = " + std::to_string(res.t);
+        stop_at_root(run, sys, res);
         break;
       }
       rec.record(tout, y.data());
     } catch (const qsf::QsfError& e) {
-      run.completed = false;
-      run.stop_reason = std::string("QSF not evaluable: ") + e.what() + " near t = " + std::to_string(cv.t());
+      stop_on_error(run, "QSF not evaluable: ", e, cv.t());
       break;
     } catch (const CvodeError& e) {
-      run.completed = false;
-      run.stop_reason = std::string("integration failed: ") + e.what() + " near t = " + std::to_string(cv.t());
+      stop_on_error(run, "integration failed: ", e, cv.t());
       break;
     }
     progress.update(tout);
@@ -382,13 +392,7 @@ void integrate_sampled(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfController
       const StepResult res = cv.advance_to(tn, y.data());
       if (res.root_found()) {
         rec.record(res.t, y.data());
-        std::string which;
-        for (const auto& rc : res.roots) {
-          const std::string& name = run.indicators[static_cast<std::size_t>(sys.indicator_of_root(rc.index))].name;
-          if (which.find(name) == std::string::npos) which += (which.empty() ? "" : ", ") + name;
-        }
-        run.completed = false;
-        run.stop_reason = "domain indicator " + which + " fell below its threshold at t = " + std::to_string(res.t);
+        stop_at_root(run, sys, res);
         break;
       }
       t = tn;
@@ -399,12 +403,10 @@ void integrate_sampled(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfController
       if (std::abs(t - t_ctl) <= eps && t < T - eps) sample_at(t);
       apply_due(t);
     } catch (const qsf::QsfError& e) {
-      run.completed = false;
-      run.stop_reason = std::string("QSF not evaluable: ") + e.what() + " near t = " + std::to_string(cv.t());
+      stop_on_error(run, "QSF not evaluable: ", e, cv.t());
       break;
     } catch (const CvodeError& e) {
-      run.completed = false;
-      run.stop_reason = std::string("integration failed: ") + e.what() + " near t = " + std::to_string(cv.t());
+      stop_on_error(run, "integration failed: ", e, cv.t());
       break;
     }
     progress.update(t);
