@@ -36,9 +36,8 @@ Tape*& Tape::active() {
   return tape;
 }
 
-int Tape::input(int index, double /*value*/) {
+int Tape::input(int index) {
   nodes_.push_back({Op::input, index, 0});
-  inputs_ = std::max(inputs_, index + 1);
   return static_cast<int>(nodes_.size()) - 1;
 }
 

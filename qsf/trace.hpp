@@ -39,16 +39,14 @@ struct Node {
 
 class Tape {
  public:
-  int input(int index, double value);
+  int input(int index);
   int constant(double v);
-  bool is_constant(int ref) const { return ref < 0; }
   double constant_value(int ref) const { return constants_[static_cast<std::size_t>(-ref - 1)]; }
   /// Records op(a, b) unless an identical operation exists; returns its ref.
   int record(Op op, int a, int b = 0);
 
   const std::vector<Node>& nodes() const { return nodes_; }
   const std::vector<double>& constants() const { return constants_; }
-  int inputs() const { return inputs_; }
 
   /// The tape that Sym operations record into (one per thread; set by Recording).
   static Tape*& active();
@@ -58,7 +56,6 @@ class Tape {
   std::vector<double> constants_;
   std::unordered_map<std::uint64_t, int> const_index_;
   std::unordered_map<std::uint64_t, int> cse_;
-  int inputs_ = 0;
 };
 
 /// Scope in which Sym operations record into `tape`.
@@ -80,7 +77,7 @@ struct Sym {
   Sym() : Sym(0.0) {}
   explicit Sym(double c) : v(c), ref(Tape::active()->constant(c)) {}
   Sym(double value, int r) : v(value), ref(r) {}
-  static Sym input(int index, double value) { return {value, Tape::active()->input(index, value)}; }
+  static Sym input(int index, double value) { return {value, Tape::active()->input(index)}; }
   bool is_constant() const { return ref < 0; }
 
   Sym& operator+=(const Sym& o);

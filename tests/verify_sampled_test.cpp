@@ -6,6 +6,7 @@
 //   DelayDegrades              one period of delay at 50 Hz departs further than none
 //   OneQsfEvaluationPerSample  the controller's QSF evaluations = control samples; no root check
 //                              evaluates the QSF (the held input is used)
+//   TrackingRmsAgainstItsLimit a limit above the measured RMS passes, one below fails
 //   MismatchIsRecorded         --plant-param m_L=+20%: plant 0.192, controller 0.16, linearity and
 //                              decay not checked, degradation measured; a planted limit fails it
 //   IdealRunUnchanged          without loop options the run is the ideal one (linearity checked)
@@ -78,6 +79,21 @@ TEST(Sampled, OneQsfEvaluationPerSample) {
   // The logged input is the held one: piecewise constant over the 0.02 s periods (log at 100 Hz).
   EXPECT_EQ(r.u.row(3), r.u.row(4));  // t = 0.03 and 0.04 s: both hold the sample of t = 0.02 s (delay 1)
   EXPECT_NE(r.u.row(4), r.u.row(5));
+}
+
+TEST(Sampled, TrackingRmsAgainstItsLimit) {
+  verify::Scenario sc = verify::builtin_scenario("sls", "stabilize");
+  verify::RunOptions opt;
+  opt.control_rate = 50.0;
+  const double rms = check(verify::run_scenario(sc, opt), "tracking_rms").value;
+  EXPECT_GT(rms, 0.01);  // the 15 s recovery from the initial offset dominates it
+  EXPECT_LT(rms, 1.0);
+  sc.limits["tracking_rms"] = 2 * rms;
+  EXPECT_TRUE(check(verify::run_scenario(sc, opt), "tracking_rms").pass);
+  sc.limits["tracking_rms"] = rms / 2;  // planted: a limit below the measured RMS
+  const verify::RunData bad = verify::run_scenario(sc, opt);
+  EXPECT_FALSE(check(bad, "tracking_rms").pass);
+  EXPECT_FALSE(bad.pass);
 }
 
 TEST(Mismatch, IsRecordedAndMeasured) {

@@ -279,62 +279,60 @@ void check_energy(RunData& run, const Scenario& sc, const std::vector<double>* e
 
 }  // namespace
 
-double tracking_rms(const RunData& run) {
-  const Eigen::Index N = run.y.rows();
-  if (N == 0) return 0.0;
-  double s = 0;
-  for (Eigen::Index k = 0; k < N; ++k) {
-    const double e = (run.y.row(k) - run.yd.row(k)).cwiseAbs().maxCoeff();
-    s += e * e;
-  }
-  return std::sqrt(s / static_cast<double>(N));
-}
-
 namespace {
 
-/// Robustness runs: the tracking error's RMS and maximum over the run (limit "tracking_rms",
-/// default 1 in the outputs' units).
-void check_tracking_rms(RunData& run, const Scenario& sc) {
-  double worst = 0, tw = 0;
-  for (Eigen::Index k = 0; k < run.y.rows(); ++k) {
+/// max over outputs |y − y_d| per sample: its RMS over the run, its maximum and when.
+struct TrackingStats {
+  double rms = 0, max = 0, t_max = 0;
+};
+TrackingStats tracking_stats(const RunData& run) {
+  TrackingStats s;
+  const Eigen::Index N = run.y.rows();
+  for (Eigen::Index k = 0; k < N; ++k) {
     const double e = (run.y.row(k) - run.yd.row(k)).cwiseAbs().maxCoeff();
-    if (e > worst) worst = e, tw = run.t[static_cast<std::size_t>(k)];
+    s.rms += e * e;
+    if (e > s.max) s.max = e, s.t_max = run.t[static_cast<std::size_t>(k)];
   }
-  CheckResult c{"tracking_rms", tracking_rms(run), limit_of(sc, run, "tracking_rms"), "<=", false, "",
-                nlohmann::json::object()};
+  if (N > 0) s.rms = std::sqrt(s.rms / static_cast<double>(N));
+  return s;
+}
+
+/// Robustness runs: the tracking error's RMS over the run (limit "tracking_rms", default 1 in the
+/// outputs' units), its maximum in the summary.
+void check_tracking_rms(RunData& run, const Scenario& sc) {
+  const TrackingStats s = tracking_stats(run);
+  CheckResult c{"tracking_rms", s.rms, limit_of(sc, run, "tracking_rms"), "<=", false, "", nlohmann::json::object()};
   c.pass = c.value <= c.limit;
-  c.extra["max"] = worst;
-  c.extra["max_time"] = tw;
-  c.detail = "RMS over the run of max over outputs |y - y_d| (" + run.loop + "); max " + fmt(worst) + " at t = " +
-             fmt(tw) + " s";
+  c.extra["max"] = s.max;
+  c.extra["max_time"] = s.t_max;
+  c.detail = "RMS over the run of max over outputs |y - y_d| (" + run.loop + "); max " + fmt(s.max) + " at t = " +
+             fmt(s.t_max) + " s";
   run.checks.push_back(c);
 }
 
 }  // namespace
 
 void add_degradation_check(RunData& run, const RunData& ideal, const Scenario& sc) {
-  // Both runs are logged at the same sample times; compare the common prefix (one may stop early).
+  // Both runs are logged at the same sample times; compare the common prefix. A run that stops
+  // before the ideal one (or the other way round) fails, whatever the departure up to there.
   const Eigen::Index N = std::min(run.y.rows(), ideal.y.rows());
   double dev = 0, tw = 0;
   for (Eigen::Index k = 0; k < N; ++k) {
     const double d = (run.y.row(k) - ideal.y.row(k)).cwiseAbs().maxCoeff();
     if (d > dev) dev = d, tw = run.t[static_cast<std::size_t>(k)];
   }
-  if (run.y.rows() != ideal.y.rows()) dev = std::numeric_limits<double>::infinity();
+  const bool same_length = run.y.rows() == ideal.y.rows();
   CheckResult c{"degradation", dev, limit_of(sc, run, "degradation"), "<=", false, "", nlohmann::json::object()};
-  c.pass = c.value <= c.limit;
-  const double rms = tracking_rms(run), base = tracking_rms(ideal);
+  c.pass = c.value <= c.limit && same_length;
+  const TrackingStats mine = tracking_stats(run), base = tracking_stats(ideal);
   c.extra["worst_time"] = tw;
-  c.extra["tracking_rms"] = rms;
-  c.extra["ideal_tracking_rms"] = base;
-  c.extra["ideal_final_tracking"] = ideal.y.rows() > 0
-                                        ? (ideal.y.bottomRows(1) - ideal.yd.bottomRows(1)).cwiseAbs().maxCoeff()
-                                        : 0.0;
-  c.detail = std::isfinite(dev)
-                 ? "max |y - y_ideal| = " + fmt(dev) + " at t = " + fmt(tw) + " s from the ideal loop (continuous, " +
-                       "nominal plant); tracking RMS " + fmt(rms) + " vs " + fmt(base)
-                 : "the run and the ideal loop did not both reach the final time (ideal: " +
-                       (ideal.completed ? std::string("completed") : ideal.stop_reason) + ")";
+  c.extra["tracking_rms"] = mine.rms;
+  c.extra["ideal_tracking_rms"] = base.rms;
+  c.detail = "max |y - y_ideal| = " + fmt(dev) + " at t = " + fmt(tw) + " s from the ideal loop (continuous, " +
+             "nominal plant); tracking RMS " + fmt(mine.rms) + " vs " + fmt(base.rms) +
+             (same_length ? std::string()
+                          : "; the two did not reach the same time (ideal: " +
+                                (ideal.completed ? std::string("completed") : ideal.stop_reason) + ")");
   run.checks.push_back(c);
   run.pass = true;
   for (const auto& k : run.checks) run.pass = run.pass && k.pass;

@@ -30,8 +30,6 @@ void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>*
 /// departure from the ideal loop (continuous, nominal plant) of the same scenario (limit
 /// "degradation", default 0.05 in the outputs' units); recomputes run.pass.
 void add_degradation_check(RunData& run, const RunData& ideal, const Scenario& sc);
-/// RMS over the samples of max over the outputs |y − y_d|.
-double tracking_rms(const RunData& run);
 
 /// Default limits of the checks (overridable by a scenario's "limits").
 double default_limit(const std::string& model, const std::string& key);

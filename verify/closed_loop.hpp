@@ -50,19 +50,13 @@ enum class QsfCaller { rhs = 0, roots = 1, log = 2 };
 
 /// The PX4 actuator path of a rotor model (verify --actuator px4): controller output → normalization
 /// → mixer → Ω̃² clipped to [0, 1] → the wrench of the clipped commands (3.17)–(3.19); the identity,
-/// bit for bit, while nothing clips. Counts the RHS evaluations that clipped.
+/// bit for bit, while nothing clips.
 template <typename Model>
 class ClippedRotorActuator : public Actuator<Model::m> {
  public:
   void apply(double /*t*/, const Eigen::Matrix<double, Model::m, 1>& u_cmd, Eigen::Matrix<double, Model::m, 1>& u) override {
-    bool clipped = false;
-    u = registry::ModelTrait<Model>::clipped_input(u_cmd, &clipped);
-    if (clipped) ++clipped_calls_;
+    u = registry::ModelTrait<Model>::clipped_input(u_cmd, nullptr);
   }
-  long clipped_calls() const { return clipped_calls_; }
-
- private:
-  long clipped_calls_ = 0;
 };
 
 /// The exact QSF with reference derivatives from jets of the scenario's reference signals.
@@ -79,33 +73,37 @@ class QsfController : public Controller<Model::n, Model::m> {
       for (int k = 0; k < Evaluator::kRefCols; ++k) yd(i, k) = d[k];
     }
   }
-  void evaluate(double t, const Eigen::Matrix<double, Model::n, 1>& x, typename Evaluator::Result& r) const {
+  /// One QSF evaluation, counted for `caller` in the solver statistics.
+  void evaluate(double t, const Eigen::Matrix<double, Model::n, 1>& x, typename Evaluator::Result& r,
+                QsfCaller caller = QsfCaller::log) const {
     typename Evaluator::RefDerivs yd;
     reference(t, yd);
     ++evaluations_;
-    ++by_caller_[static_cast<int>(caller_)];
+    ++by_caller_[static_cast<int>(caller)];
     ev_.evaluate(x, yd, r);
   }
-  /// The QSF at (t, x) through the one-entry cache (used by the RHS, the roots and the log).
-  /// (A fresh evaluation at x also while holding: the log records z̃ of the state.)
+  /// The QSF at (t, x) through the one-entry cache, for the log (also while holding: the log
+  /// records z̃ of the state).
   const typename Evaluator::Result& at(double t, const Eigen::Matrix<double, Model::n, 1>& x) {
-    evaluate_cached(t, x);
+    evaluate_cached(t, x, QsfCaller::log);
     return last_;
   }
   /// QSF evaluations so far (cache hits not counted): the solver statistics report them.
   long evaluations() const { return evaluations_; }
   /// … and how many of them each caller caused (cache misses attributed to the caller that missed).
   long evaluations_by(QsfCaller c) const { return by_caller_[static_cast<int>(c)]; }
-  /// The caller the next evaluations are counted for.
-  void count_for(QsfCaller c) { caller_ = c; }
-  /// CVODE evaluates the root functions at the end of a step and then the right-hand side at the
-  /// same (t, x) to start the next one; a one-entry cache (exact equality) saves that repeat.
+  /// The input for the right-hand side (counted as RHS evaluations).
   void compute(double t, const Eigen::Matrix<double, Model::n, 1>& x, Eigen::Matrix<double, Model::m, 1>& u) override {
-    if (held_) {  // sampled-data controller: the input held since the last application instant
+    input_for(t, x, u, QsfCaller::rhs);
+  }
+  /// The input now: the held one of a sampled-data controller, else the QSF at (t, x).
+  void input_for(double t, const Eigen::Matrix<double, Model::n, 1>& x, Eigen::Matrix<double, Model::m, 1>& u,
+                 QsfCaller caller) {
+    if (held_) {
       u = held_result_.u;
       return;
     }
-    evaluate_cached(t, x);
+    evaluate_cached(t, x, caller);
     u = last_.u;
   }
   /// Sampled-data control (verify/run_impl.hpp integrate_sampled): from now on compute() returns
@@ -114,7 +112,6 @@ class QsfController : public Controller<Model::n, Model::m> {
     held_result_ = r;
     held_ = true;
   }
-  bool holding() const { return held_; }
   /// The QSF result the loop applies now: the held one, or the last evaluation.
   const typename Evaluator::Result& last() const { return held_ ? held_result_ : last_; }
   const Evaluator& evaluator() const { return ev_; }
@@ -124,10 +121,12 @@ class QsfController : public Controller<Model::n, Model::m> {
   }
 
  private:
-  void evaluate_cached(double t, const Eigen::Matrix<double, Model::n, 1>& x) {
+  /// CVODE evaluates the root functions at the end of a step and the log samples at the same
+  /// (t, x); a one-entry cache (exact equality) saves the repeat.
+  void evaluate_cached(double t, const Eigen::Matrix<double, Model::n, 1>& x, QsfCaller caller) {
     if (!(has_last_ && t == last_t_ && x == last_x_)) {
       has_last_ = false;  // stays false if evaluate() throws
-      evaluate(t, x, last_);
+      evaluate(t, x, last_, caller);
       last_t_ = t;
       last_x_ = x;
       has_last_ = true;
@@ -157,7 +156,6 @@ class QsfController : public Controller<Model::n, Model::m> {
  private:
   mutable long evaluations_ = 0;
   mutable std::array<long, 3> by_caller_{};
-  QsfCaller caller_ = QsfCaller::log;
   Eigen::Matrix<double, Model::m, 1> row_scale_ = Eigen::Matrix<double, Model::m, 1>::Ones();
   double sigma_ref_ = 1.0;
   const Evaluator& ev_;
@@ -203,9 +201,7 @@ class ClosedLoopSystem : public OdeSystem {
   int rhs(double t, const double* y, double* ydot) override {
     const Eigen::Map<const VecN> x(y);
     VecM ucmd, u;
-    ctrl_.count_for(QsfCaller::rhs);
-    ctrl_.compute(t, x, ucmd);
-    ctrl_.count_for(QsfCaller::log);
+    ctrl_.input_for(t, x, ucmd, QsfCaller::rhs);
     act_.apply(t, ucmd, u);
     const VecN dx = models::rhs(plant_, VecN(x), u);
     for (int i = 0; i < n; ++i) ydot[i] = dx(i);
@@ -216,9 +212,7 @@ class ClosedLoopSystem : public OdeSystem {
   int roots(double t, const double* y, double* g) override {
     const Eigen::Map<const VecN> x(y);
     VecM ucmd, u;
-    ctrl_.count_for(QsfCaller::roots);
-    ctrl_.compute(t, x, ucmd);
-    ctrl_.count_for(QsfCaller::log);
+    ctrl_.input_for(t, x, ucmd, QsfCaller::roots);
     act_.apply(t, ucmd, u);
     std::array<double, kMaxIndicators> vals{};
     Checks::indicator_values(plant_, x, u, ctrl_.sigma_rel(ctrl_.last()), vals.data());

@@ -75,10 +75,10 @@ Model apply_plant_params(Model plant, const std::vector<std::pair<std::string, s
 }
 
 /// "continuous" or "ZOH 50 Hz, delay 1 period", then ", plant m_L = 0.192 (controller 0.16)" per
-/// parameter that differs.
+/// parameter that differs and ", PX4 mixer clipped to [0, 1]" for the px4 actuator.
 template <typename Model>
 std::string describe_loop(double rate, double delay, const std::vector<std::pair<std::string, double>>& mismatch,
-                          const Model& controller) {
+                          const std::string& actuator, const Model& controller) {
   char buf[160];
   if (rate > 0)
     std::snprintf(buf, sizeof buf, "ZOH %g Hz, delay %g period%s", rate, delay, delay == 1 ? "" : "s");
@@ -92,6 +92,7 @@ std::string describe_loop(double rate, double delay, const std::vector<std::pair
     std::snprintf(buf, sizeof buf, ", plant %s = %.6g (controller %.6g)", k.c_str(), v, nominal);
     d += buf;
   }
+  if (actuator == "px4") d += ", PX4 mixer clipped to [0, 1]";
   return d;
 }
 
@@ -281,6 +282,12 @@ struct RunRecorder {
   }
 };
 
+/// Integrator statistics summed over re-initialisations (Cvode::stats() restarts at reinit).
+inline void accumulate(CvodeStats& a, const CvodeStats& b) {
+  a.steps += b.steps, a.rhs_evals += b.rhs_evals, a.err_test_fails += b.err_test_fails;
+  a.nonlin_iters += b.nonlin_iters, a.root_evals += b.root_evals;
+}
+
 /// A root stopped the run: name the indicators (each once) and the time.
 template <typename Model, int N>
 void stop_at_root(RunData& run, const ClosedLoopSystem<Model, N>& sys, const StepResult& res) {
@@ -339,9 +346,10 @@ void integrate_samples(Cvode& cv, ClosedLoopSystem<Model, N>& sys, RunRecorder<M
 /// of x(0) is applied (as if the controller had run before t = 0). Between input changes CVODE
 /// integrates the plant with the held input and is re-initialised at each change (the input is
 /// discontinuous there; it is never interpolated). Log samples, control instants and application
-/// instants are visited in time order; at one instant: log, then sample, then apply.
+/// instants are visited in time order; at one instant: log, then sample, then apply. Returns the
+/// integrator statistics summed over the re-initialisations.
 template <typename Model, int N>
-void integrate_sampled(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfController<Model, N>& ctrl,
+CvodeStats integrate_sampled(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfController<Model, N>& ctrl,
                        RunRecorder<Model, N>& rec, std::vector<double>& y, RunData& run, const Scenario& sc,
                        double rate, double delay, Progress& progress) {
   constexpr int n = Model::n;
@@ -354,18 +362,12 @@ void integrate_sampled(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfController
     Eigen::Matrix<double, n, 1> x;
     for (int i = 0; i < n; ++i) x(i) = y[static_cast<std::size_t>(i)];
     Result r;
-    ctrl.count_for(QsfCaller::rhs);  // the evaluations that drive the plant (one per control sample)
-    ctrl.evaluate(t, x, r);
-    ctrl.count_for(QsfCaller::log);
+    ctrl.evaluate(t, x, r, QsfCaller::rhs);  // the evaluations that drive the plant: one per sample
     ++run.control_samples;
     pending.emplace_back((static_cast<double>(k) + delay) / rate, r);
     ++k;
   };
   CvodeStats acc{};
-  auto add = [](CvodeStats& a, const CvodeStats& b) {
-    a.steps += b.steps, a.rhs_evals += b.rhs_evals, a.err_test_fails += b.err_test_fails;
-    a.nonlin_iters += b.nonlin_iters, a.root_evals += b.root_evals;
-  };
   auto apply_due = [&](double t) {
     bool changed = false;
     while (!pending.empty() && pending.front().first <= t + eps) {
@@ -374,7 +376,7 @@ void integrate_sampled(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfController
       changed = true;
     }
     if (changed && t < T - eps) {
-      add(acc, cv.stats());
+      accumulate(acc, cv.stats());
       cv.reinit(t, std::span<const double>(y.data(), y.size()));
     }
   };
@@ -412,12 +414,8 @@ void integrate_sampled(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfController
     progress.update(t);
   }
   progress.finish();
-  add(acc, cv.stats());
-  run.solver.steps = acc.steps;
-  run.solver.rhs_evals = acc.rhs_evals;
-  run.solver.err_test_fails = acc.err_test_fails;
-  run.solver.nonlin_iters = acc.nonlin_iters;
-  run.solver.root_evals = acc.root_evals;
+  accumulate(acc, cv.stats());
+  return acc;
 }
 
 template <typename Model>
@@ -464,22 +462,20 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   run.plant_params = mismatch;
   run.ideal = rate == 0 && mismatch.empty() && run.actuator == "ideal";
   Cvode cv(sys, 0.0, y.data(), co);
-  run.loop = describe_loop(rate, delay, mismatch, controller_model);
-  if (run.actuator == "px4") run.loop += ", PX4 mixer clipped to [0, 1]";
+  run.loop = describe_loop(rate, delay, mismatch, run.actuator, controller_model);
+  rec.record(0.0, y.data());
+  CvodeStats st;
   if (rate > 0) {
-    // The log's first sample after the input of x(0) is held (the same input as the ideal loop at t = 0).
-    rec.record(0.0, y.data());
-    integrate_sampled(cv, sys, ctrl, rec, y, run, sc, rate, delay, progress);
+    st = integrate_sampled(cv, sys, ctrl, rec, y, run, sc, rate, delay, progress);
   } else {
-    rec.record(0.0, y.data());
     integrate_samples(cv, sys, rec, y, run, sc, progress);
-    const auto st = cv.stats();
-    run.solver.steps = st.steps;
-    run.solver.rhs_evals = st.rhs_evals;
-    run.solver.err_test_fails = st.err_test_fails;
-    run.solver.nonlin_iters = st.nonlin_iters;
-    run.solver.root_evals = st.root_evals;
+    st = cv.stats();
   }
+  run.solver.steps = st.steps;
+  run.solver.rhs_evals = st.rhs_evals;
+  run.solver.err_test_fails = st.err_test_fails;
+  run.solver.nonlin_iters = st.nonlin_iters;
+  run.solver.root_evals = st.root_evals;
   run.solver.qsf_evals = ctrl.evaluations();
   run.solver.qsf_evals_rhs = ctrl.evaluations_by(QsfCaller::rhs);
   run.solver.qsf_evals_roots = ctrl.evaluations_by(QsfCaller::roots);
