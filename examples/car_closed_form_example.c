@@ -7,16 +7,26 @@
  * in one term of (5.18), the kind of typo a hand port makes; verify rejects it, naming γ_φ and the
  * worst state.
  *
+ * Compiled with -DQSFV_FAULT=1…4 it fails from t = 2 s on, as flight code can: 1 writes through a
+ * null pointer (car_crash_faulty_example: only `--isolate` survives it), 2 never returns
+ * (car_hang_faulty_example: `--isolate` kills it after --isolate-timeout), 3 returns NaN
+ * (car_nan_faulty_example), 4 returns status 7 (car_status_faulty_example).
+ *
  * x = [y1, y2, θ, φ], u = [v, γ_φ], params = [l], gains = [k1 | k21, k22, k23] (chain 1 of order 1,
  * chain 2 of order 3; e^(r) = Σ g_k e^(k)), yd row-major 2 × nyd (derivatives 0 … 3 used).
  */
 #include "qsfv/external_controller.h"
 
 #include <math.h>
+#ifdef QSFV_FAULT
+#include <unistd.h>
+#endif
 
 static const qsfv_controller_info_t info = {QSFV_CONTROLLER_ABI, "car", "", 4, 2,
-#ifdef QSFV_PLANT_SIGN_ERROR
+#if defined(QSFV_PLANT_SIGN_ERROR)
                                             "car (5.17)-(5.18) by hand, with a sign error planted in (5.18)"
+#elif defined(QSFV_FAULT)
+                                            "car (5.17)-(5.18) by hand, failing from t = 2 s (planted fault)"
 #else
                                             "car (5.17)-(5.18) by hand"
 #endif
@@ -26,7 +36,23 @@ const qsfv_controller_info_t* qsfv_controller_info(void) { return &info; }
 
 int qsfv_controller_eval(double t, const double* x, int n, const double* yd, int nyd, const double* params, int np,
                          const double* gains, int ng, double* u, int m) {
+#ifdef QSFV_FAULT
+  if (t >= 2.0) {
+    if (QSFV_FAULT == 1) {
+      int* volatile nowhere = 0;
+      *nowhere = 1; /* the crash: a null pointer, as from a missing initialisation */
+    }
+    if (QSFV_FAULT == 2)
+      for (;;) sleep(1); /* the hang */
+    if (QSFV_FAULT == 3) {
+      u[0] = u[1] = NAN;
+      return 0;
+    }
+    if (QSFV_FAULT == 4) return 7;
+  }
+#else
   (void)t;
+#endif
   if (n != 4 || m != 2 || np != 1 || ng != 4 || nyd < 4) return 2;
   const double l = params[0], k1 = gains[0];
   const double* r1 = yd;        /* y_d,1 and its derivatives */

@@ -535,7 +535,8 @@ void add_agreement_check(RunData& run, const QsfController<Model, N>& ctrl, cons
     along.failure = e.what();
   }
   const double worst = std::max(along.worst, around.worst);
-  CheckResult c{"agreement", along.failure.empty() ? worst : 1e300, limit_of(sc, run, "agreement"), "<=", false, "",
+  // A failed call fails the check; its value stays the worst difference before the failure.
+  CheckResult c{"agreement", worst, limit_of(sc, run, "agreement"), "<=", false, "",
                 nlohmann::json::object()};
   c.pass = along.failure.empty() && c.value <= c.limit;
   const Agreement& w = along.worst >= around.worst ? along : around;

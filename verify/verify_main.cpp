@@ -377,6 +377,13 @@ int main(int argc, char** argv) {
                  "verify an external implementation: a shared library with the C ABI of qsfv/external_controller.h\n"
                  "drives the loop; adds the check `agreement` (its input against the exact QSF along the exact loop\n"
                  "and at 1000 states around it) and `degradation` against the exact loop (README \"External controllers\")");
+  verify::ExternalIsolation isolation;
+  app.add_flag("--isolate", isolation.isolate,
+               "with --controller: run the library in a child process, so that a crash, an exit or a hang in it is\n"
+               "reported (time, state, signal) instead of taking verify down; a new process serves the next call");
+  app.add_option("--isolate-timeout", isolation.call_timeout, "with --isolate: seconds one call may take before the child is killed")
+      ->check(CLI::Range(1e-3, 3600.0))
+      ->capture_default_str();
   CampaignArgs camp;
   app.add_option("--campaign", camp.file,
                  "run a campaign (qsfv-campaign-spec/1 FILE.json: N runs with drawn parameters, offsets, rates,\n"
@@ -455,6 +462,8 @@ int main(int argc, char** argv) {
     }
     if (camp.file.empty() && (camp.runs >= 0 || camp.seed >= 0 || camp.threads > 0 || camp.max_failing > 0))
       throw InputError("--runs, --seed, --threads and --max-failing need --campaign FILE");
+    if (controller.empty() && (isolation.isolate || app.count("--isolate-timeout")))
+      throw InputError("--isolate and --isolate-timeout need --controller LIB");
     if (camp.file.empty() && world.size > 1) throw InputError("mpirun: only --campaign runs across ranks");
     if (!camp.file.empty() && (!scenarios.empty() || !gains_file.empty() || analyze))
       throw InputError("--campaign: the campaign file names the scenario; --scenario/--gains/--analyze do not apply");
@@ -483,7 +492,7 @@ int main(int argc, char** argv) {
     }
     opt.progress = !quiet;
     if (!controller.empty()) {
-      opt.external = std::make_shared<const verify::ExternalLibrary>(controller);
+      opt.external = std::make_shared<const verify::ExternalLibrary>(controller, isolation);
       opt.provenance["controller"] = opt.external->describe();
     }
     if (!gains_file.empty()) {
