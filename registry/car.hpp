@@ -29,8 +29,17 @@ struct ModelTrait<models::KinematicCar> {
     return m;
   }
   static std::string output_name(const Model&) { return "flat"; }
-  static std::vector<std::string> state_names() { return {"y1", "y2", "theta", "phi"}; }
-  static std::vector<std::string> input_names() { return {"v", "gamma_phi"}; }
+  static std::vector<Coordinate> states() {
+    return {{"y1", "m", "rear-axle position, first plane axis"},
+            {"y2", "m", "rear-axle position, second plane axis"},
+            {"theta", "rad", "heading, from the y1 axis towards y2"},
+            {"phi", "rad", "steering angle (|phi| < pi/2; the inputs check bounds it)"}};
+  }
+  static std::vector<Coordinate> inputs() {
+    return {{"v", "m/s", "speed of the rear axle"}, {"gamma_phi", "rad/s", "steering rate d(phi)/dt"}};
+  }
+  static std::vector<std::string> state_names() { return names_of(states()); }
+  static std::vector<std::string> input_names() { return names_of(inputs()); }
   static std::vector<std::string> default_scenarios() { return {"thesis-circle"}; }
 
   // ---- verify ----------------------------------------------------------------------------------

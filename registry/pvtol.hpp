@@ -31,8 +31,19 @@ struct ModelTrait<models::Pvtol> {
     return m;
   }
   static std::string output_name(const Model&) { return "flat"; }
-  static std::vector<std::string> state_names() { return {"x", "z", "theta", "x_dot", "z_dot", "theta_dot"}; }
-  static std::vector<std::string> input_names() { return {"u1", "u2"}; }
+  static std::vector<Coordinate> states() {
+    return {{"x", "m", "horizontal position"},
+            {"z", "m", "height (z up, gravity -g along z)"},
+            {"theta", "rad", "roll angle"},
+            {"x_dot", "m/s", "horizontal velocity"},
+            {"z_dot", "m/s", "vertical velocity"},
+            {"theta_dot", "rad/s", "roll rate"}};
+  }
+  static std::vector<Coordinate> inputs() {
+    return {{"u1", "m/s^2", "specific thrust (unit mass)"}, {"u2", "rad/s^2", "angular acceleration (unit inertia)"}};
+  }
+  static std::vector<std::string> state_names() { return names_of(states()); }
+  static std::vector<std::string> input_names() { return names_of(inputs()); }
   static std::vector<std::string> default_scenarios() { return {"step", "circle"}; }
 
   // ---- verify ----------------------------------------------------------------------------------

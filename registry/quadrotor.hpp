@@ -31,10 +31,27 @@ struct ModelTrait<models::Quadrotor> {
     return m;
   }
   static std::string output_name(const Model&) { return "flat"; }
-  static std::vector<std::string> state_names() {
-    return {"px", "py", "pz", "phi", "theta", "psi", "vx", "vy", "vz", "omega1", "omega2", "omega3"};
+  static std::vector<Coordinate> states() {
+    return {{"px", "m", "position north"},
+            {"py", "m", "position east"},
+            {"pz", "m", "position down (NED: height is -pz)"},
+            {"phi", "rad", "roll (ZYX Euler angles, R = R3(psi) R2(theta) R1(phi))"},
+            {"theta", "rad", "pitch"},
+            {"psi", "rad", "yaw"},
+            {"vx", "m/s", "velocity north"},
+            {"vy", "m/s", "velocity east"},
+            {"vz", "m/s", "velocity down"},
+            {"omega1", "rad/s", "body rate about the body x axis"},
+            {"omega2", "rad/s", "body rate about the body y axis"},
+            {"omega3", "rad/s", "body rate about the body z axis"}};
   }
-  static std::vector<std::string> input_names() { return rotorcraft::input_names(); }
+  static std::vector<Coordinate> inputs() { return rotorcraft::inputs(); }
+  static std::vector<std::string> state_names() { return names_of(states()); }
+  static std::vector<std::string> input_names() { return names_of(inputs()); }
+  static std::vector<std::string> body_names() { return {"drone"}; }
+  static void body_positions(const Model&, const X& x, double* out) {
+    for (int i = 0; i < 3; ++i) out[i] = x(i);
+  }
   static std::vector<std::string> default_scenarios() { return {"stabilize", "figure8"}; }
 
   // ---- verify ----------------------------------------------------------------------------------

@@ -14,7 +14,13 @@
 
 namespace registry::rotorcraft {
 
-inline std::vector<std::string> input_names() { return {"thrust", "tau1", "tau2", "tau3"}; }
+/// The input [ū, τ] of the drone (thesis (3.16)).
+inline std::vector<Coordinate> inputs() {
+  return {{"thrust", "N", "collective thrust u-bar along -R n3"},
+          {"tau1", "N m", "body torque about the body x axis"},
+          {"tau2", "N m", "body torque about the body y axis"},
+          {"tau3", "N m", "body torque about the body z axis"}};
+}
 
 inline constexpr InputCheckSpec input_check{InputCheckKind::rotors, "rotor_margin", 0.0,
                                             "PX4 rotor commands outside [0, 1]", "rotor_headroom"};

@@ -36,11 +36,34 @@ struct ModelTrait<models::SlungLoad> {
     return m.with_output(models::sls_output_from_string(name));
   }
   static std::string output_name(const Model& model) { return models::to_string(model.output); }
-  static std::vector<std::string> state_names() {
-    return {"pL1", "pL2", "pL3", "alpha", "beta", "phi", "theta", "psi",
-            "vL1", "vL2", "vL3", "gamma_alpha", "gamma_beta", "omega1", "omega2", "omega3"};
+  static std::vector<Coordinate> states() {
+    return {{"pL1", "m", "load position north"},
+            {"pL2", "m", "load position east"},
+            {"pL3", "m", "load position down (NED: height is -pL3)"},
+            {"alpha", "rad", "rod angle about north: q = [sin b, -sin a cos b, cos a cos b] (q from drone to load)"},
+            {"beta", "rad", "rod angle about the rotated east axis (see alpha)"},
+            {"phi", "rad", "drone roll (ZYX Euler angles, R = R3(psi) R2(theta) R1(phi))"},
+            {"theta", "rad", "drone pitch"},
+            {"psi", "rad", "drone yaw"},
+            {"vL1", "m/s", "load velocity north"},
+            {"vL2", "m/s", "load velocity east"},
+            {"vL3", "m/s", "load velocity down"},
+            {"gamma_alpha", "rad/s", "rate of alpha, d(alpha)/dt"},
+            {"gamma_beta", "rad/s", "rate of beta, d(beta)/dt"},
+            {"omega1", "rad/s", "drone body rate about the body x axis"},
+            {"omega2", "rad/s", "drone body rate about the body y axis"},
+            {"omega3", "rad/s", "drone body rate about the body z axis"}};
   }
-  static std::vector<std::string> input_names() { return rotorcraft::input_names(); }
+  static std::vector<Coordinate> inputs() { return rotorcraft::inputs(); }
+  static std::vector<std::string> state_names() { return names_of(states()); }
+  static std::vector<std::string> input_names() { return names_of(inputs()); }
+  /// The drone p_Q = p_L − L q and the load p_L (report's 3-D path; the rod joins them).
+  static std::vector<std::string> body_names() { return {"drone", "load"}; }
+  static void body_positions(const Model& model, const X& x, double* out) {
+    const Eigen::Vector3d pL = x.head<3>();
+    const Eigen::Vector3d pQ = pL - model.L * Model::pendulum(x(3), x(4)).q;
+    for (int i = 0; i < 3; ++i) out[i] = pQ(i), out[3 + i] = pL(i);
+  }
   static std::vector<std::string> default_scenarios() { return {"stabilize", "figure8"}; }
 
   // ---- verify: indicators ---------------------------------------------------------------

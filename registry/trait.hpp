@@ -10,7 +10,8 @@
 //   frame                            the coordinate frame of x and y (written into result files)
 //   outputs(), with_output(m, name), output_name(m)
 //                                    the outputs offered (the first is the default) and how to pick one
-//   state_names(), input_names()     coordinate names (domain coordinates, messages)
+//   states(), inputs()               the coordinates: name, unit, meaning (result files, docs, figures);
+//                                    state_names(), input_names() are their names
 //   default_scenarios()              the built-in scenarios `verify --model NAME` runs
 //   indicators()                     domain indicators verify watches (IndicatorSpec, ≤ kMaxIndicators)
 //   indicator_values(m, x, u, σ_rel, out)   their values (≥ 0; verify stops when one falls below its threshold)
@@ -27,6 +28,8 @@
 //   tracking_plot(output), states_plot(), inputs_plot()   report's figure layouts (PlotLayout)
 //   aero_bodies(m, x), external_force_rate(m, x, F_drone, F_load)   optional: the bodies the air acts
 //                                    on and how external forces move the state (verify disturbances)
+//   body_names(), body_positions(m, x, out)   optional: points drawn in report's 3-D path (e.g. the
+//                                    drone and its load), 3 coordinates each in `frame`
 #pragma once
 
 #include <Eigen/Core>
@@ -41,6 +44,23 @@ namespace registry {
 
 template <typename Model>
 struct ModelTrait;
+
+/// One coordinate of the state or the input: its name (as in files and `--param`-style options),
+/// its unit ("rad", "m/s", "-" for dimensionless) and what it is, in words for the docs.
+struct Coordinate {
+  std::string name, unit, meaning;
+};
+
+inline std::vector<std::string> names_of(const std::vector<Coordinate>& cs) {
+  std::vector<std::string> out;
+  for (const auto& c : cs) out.push_back(c.name);
+  return out;
+}
+inline std::vector<std::string> units_of(const std::vector<Coordinate>& cs) {
+  std::vector<std::string> out;
+  for (const auto& c : cs) out.push_back(c.unit);
+  return out;
+}
 
 /// A domain indicator of the QSF (thesis §6.3) with its threshold: the run stops (and the
 /// `margins` check fails) when the indicator falls below it.
