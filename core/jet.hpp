@@ -10,7 +10,7 @@
 // the exact Taylor coefficients of the composite function (to rounding). qsfv uses this to
 // propagate the Taylor series of a closed-loop flow, ẋ = F(x):  x[k+1] = F(x)[k] / (k+1),
 // which yields Lie derivatives and output derivatives of any order without symbolic algebra
-// or finite differences (DESIGN.md, decision 2).
+// or finite differences (README "Architecture").
 //
 // Example — the first four derivatives of sin(exp(t)) at t = 0:
 //

@@ -25,6 +25,11 @@ namespace {
 
 using domain::InputError;
 
+/// The command that turns what was just written into a report (not with --quiet: stdout is JSON).
+void next_step(const std::string& out_dir, const std::string& stem, bool quiet) {
+  if (!quiet) std::cout << "next: report " << out_dir << "/" << stem << ".h5 --out " << out_dir << "/report   (Markdown/HTML with figures)\n";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -45,13 +50,14 @@ int main(int argc, char** argv) {
   auto* model_opt =
       app.add_option("--model", mo.model, registry::model_choices() + " (required for slice and check; trajectory takes it from the run file)")
           ->check(CLI::IsMember(registry::model_names()));
-  app.add_option("--output", mo.output, "the model's output (default: its first; see --list)");
-  app.add_option("--param", params, "model parameter NAME=VALUE (repeatable), e.g. --param m_C=0");
+  auto* output_opt = app.add_option("--output", mo.output, "the model's output (default: its first; see --list)");
+  auto* param_opt = app.add_option("--param", params, "model parameter NAME=VALUE (repeatable), e.g. --param m_C=0");
   app.add_option("--out", out_dir, "output directory")->capture_default_str();
-  app.add_option("--seed", seed, "random seed (check); results do not depend on the thread count")->capture_default_str();
-  app.add_option("--threads", threads, "OpenMP threads (default: OMP_NUM_THREADS or all cores)")
-      ->check(core::cli::count_in(1, 1024));
-  app.add_flag("--quiet", quiet, "print the JSON summary instead of the table");
+  auto* seed_opt =
+      app.add_option("--seed", seed, "random seed (check only); results do not depend on the thread count")->capture_default_str();
+  auto* threads_opt = app.add_option("--threads", threads, "OpenMP threads for slice and check (default: OMP_NUM_THREADS or all cores)")
+                          ->check(core::cli::count_in(1, 1024));
+  app.add_flag("--quiet", quiet, "print the JSON summary on stdout instead of the table and the progress line (files are written either way)");
   app.add_flag("--list", list, "list the model's coordinates, aliases, known conditions and QSFA structure (JSON) and exit");
 
   auto* slice = app.add_subcommand("slice", "N x N grid of sigma_rel(D°) over two coordinates; HDF5 + heat-map PNG");
@@ -110,7 +116,7 @@ int main(int argc, char** argv) {
   check->add_flag("--no-soundness", no_sound, "skip the soundness part");
   check->add_flag("--no-search", no_search, "skip the completeness search");
 
-  auto* traj = app.add_subcommand("trajectory", "margins of a verify run (qsfv-run/1) against every indicator");
+  auto* traj = app.add_subcommand("trajectory", "margins of a verify run (qsfv-run/2 or /1) against every indicator");
   std::string run_file;
   traj->add_option("file", run_file, "FILE.h5 written by verify")->required();
   traj->add_flag("--no-plot", no_plot, "no PNG");
@@ -129,6 +135,15 @@ int main(int argc, char** argv) {
 #endif
     if (!*traj && mo.model.empty())
       throw InputError("--model is required (known: " + registry::known_models() + ")");
+    if (!list && !*slice && !*check && !*traj)
+      throw InputError("give a subcommand: slice, check or trajectory (domain --help, domain slice --help)");
+    // An option the subcommand would ignore is an error, not a silent no-op.
+    if (*traj)
+      for (const auto* o : {model_opt, output_opt, param_opt, seed_opt, threads_opt})
+        if (o->count() > 0)
+          throw InputError(o->get_name() + ": trajectory takes the model, output and parameters from the run file (drop " +
+                           o->get_name() + ")");
+    if (*slice && seed_opt->count() > 0) throw InputError("--seed: only check draws random states; slice is a grid (drop --seed)");
     for (const auto& p : params) mo.params.push_back(domain::parse_assignment(p, "--param"));
     if (list) {
       std::cout << domain::describe_model(mo).dump(2) << "\n";
@@ -139,10 +154,6 @@ int main(int argc, char** argv) {
     core::OutputDir out(out_dir);
     if (*traj) {
       const auto r = domain::analyse_trajectory(run_file);
-      // An option the subcommand would ignore is an error, not a silent no-op.
-      if (model_opt->count() > 0 && r.header.model != mo.model)
-        throw InputError("--model " + mo.model + ": " + run_file + " is a run of model '" + r.header.model +
-                         "' (trajectory takes the model from the file; drop --model)");
       // The stem comes from the input's name: reduced to a safe file-name component.
       const std::string stem = domain::file_token(std::filesystem::path(run_file).stem().string()) + "-margins";
       out.expect_stem(stem);
@@ -154,6 +165,7 @@ int main(int argc, char** argv) {
                   << (j.contains("png") ? ",png" : "") << "}\n";
       if (j.contains("plot_error")) std::cerr << "domain: warning: " << j["plot_error"].get<std::string>() << "\n";
       out.commit();
+      next_step(out_dir, stem, quiet);
       return r.pass ? 0 : 1;
     }
     if (*check) {
@@ -173,9 +185,10 @@ int main(int argc, char** argv) {
       else
         std::cout << domain::check_table(r) << "\nwrote " << out_dir << "/" << stem << ".{h5,json}\n";
       out.commit();
+      next_step(out_dir, stem, quiet);
       return r.pass ? 0 : 1;
     }
-    // slice (also the default mode)
+    // slice
     if (!xr.empty()) so.xr = domain::parse_range(xr, "--x-range");
     if (!yr.empty()) so.yr = domain::parse_range(yr, "--y-range");
     for (const auto& s : sets) so.set.push_back(domain::parse_assignment(s, "--set"));
@@ -196,6 +209,7 @@ int main(int argc, char** argv) {
     }
     if (j.contains("plot_error")) std::cerr << "domain: warning: " << j["plot_error"].get<std::string>() << "\n";
     out.commit();
+    next_step(out_dir, stem, quiet);
     return 0;
   } catch (const InputError& e) {
     std::cerr << "domain: error: " << e.what() << "\n";

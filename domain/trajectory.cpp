@@ -22,8 +22,9 @@ TrajectoryResult analyse_trajectory(const std::string& path) {
   r.source = path;
   try {
     verify::h5::Reader f(path);
-    if (!f.has_attr("/", "format") || f.attr_string("/", "format") != "qsfv-run/1")
-      throw InputError(path + ": attribute /format: not a qsfv-run/1 file (written by verify)");
+    const std::string format = f.has_attr("/", "format") ? f.attr_string("/", "format") : "";
+    if (format != "qsfv-run/1" && format != "qsfv-run/2")  // /2 adds names, units, x0, bodies: same margins
+      throw InputError(path + ": attribute /format: not a qsfv-run/1 or /2 file (written by verify)");
     r.header.model = f.attr_string("/", "model");
     r.header.output = f.has_attr("/", "output") ? f.attr_string("/", "output") : "";
     r.scenario = f.has_attr("/", "scenario") ? f.attr_string("/", "scenario") : "";

@@ -1,4 +1,4 @@
-// domain/trajectory.hpp — `domain trajectory FILE.h5`: how close a `verify` run (qsfv-run/1)
+// domain/trajectory.hpp — `domain trajectory FILE.h5`: how close a `verify` run (qsfv-run/2)
 // comes to the QSF's singular domain. For every margin /margins/NAME with its threshold (attribute
 // threshold_NAME of /margins) the ratio value/threshold is formed over time; its minimum is the
 // closest approach to that indicator (below 1: the run crossed the threshold). The overall closest
@@ -33,7 +33,7 @@ struct TrajectoryResult {
   bool pass = false;               ///< every ratio ≥ 1
 };
 
-/// Read and analyse a run file. Throws InputError when the file is missing, not qsfv-run/1, or
+/// Read and analyse a run file. Throws InputError when the file is missing, not qsfv-run/2, or
 /// lacks /t, /x or margins.
 TrajectoryResult analyse_trajectory(const std::string& path);
 

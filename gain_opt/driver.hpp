@@ -45,7 +45,7 @@ struct Config {
   double global_fraction = 0.6;
   std::string out_dir = "qsfv-out/gain_opt";
   bool plot = true;                    ///< the convergence PNG (needs gnuplot)
-  bool progress = true;                ///< one status line per evaluation on stderr (if a terminal)
+  bool progress = true;                ///< progress on stderr: a bar on a terminal, else a line every ~5 s
 };
 
 struct Outcome {

@@ -11,6 +11,26 @@
 
 #include <iostream>
 
+namespace {
+
+/// A word as a POSIX shell reads it back: unchanged when plain, else single-quoted.
+std::string shell_word(const std::string& w) {
+  const bool plain = !w.empty() && w.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_+-./=:,") == std::string::npos;
+  if (plain) return w;
+  std::string q = "'";
+  for (const char c : w) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+/// The exact verify command that runs the optimized gains on the same scenarios.
+std::string next_step(const gain_opt::Config& cfg, const gain_opt::Outcome& o) {
+  std::string cmd = "next: verify --model " + cfg.model;
+  for (const auto& s : cfg.scenarios.empty() ? o.scenario_names : cfg.scenarios) cmd += " --scenario " + shell_word(s);
+  return cmd + " --gains " + shell_word(o.gains_path) + "   (the optimized poles in closed loop; then report)";
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{
       "qsfv gain_opt: choose the closed-loop poles of the QSF error chains with NLopt. Every candidate is\n"
@@ -70,7 +90,10 @@ int main(int argc, char** argv) {
   cfg.progress = !quiet;
   try {
     const gain_opt::Outcome o = gain_opt::run(cfg);
-    if (!quiet) gain_opt::print_summary(o, cfg.model, std::cout);
+    if (!quiet) {
+      gain_opt::print_summary(o, cfg.model, std::cout);
+      std::cout << next_step(cfg, o) << "\n";
+    }
     return o.result.feasible ? 0 : 1;
   } catch (const verify::InputError& e) {
     std::cerr << "gain_opt: error: " << e.what() << "\n";

@@ -38,9 +38,13 @@ struct ModelTrait<models::KinematicCar> {
   static std::vector<Coordinate> inputs() {
     return {{"v", "m/s", "speed of the rear axle"}, {"gamma_phi", "rad/s", "steering rate d(phi)/dt"}};
   }
+  static std::vector<Coordinate> output_coordinates(const Model&) {
+    return {{"y1", "m", "rear-axle position, first plane axis"}, {"y2", "m", "rear-axle position, second plane axis"}};
+  }
   static std::vector<std::string> state_names() { return names_of(states()); }
   static std::vector<std::string> input_names() { return names_of(inputs()); }
-  static std::vector<std::string> default_scenarios() { return {"thesis-circle"}; }
+  /// thesis-circle fails by design (δ1 crosses zero: the thesis's finding); circle-on-track passes.
+  static std::vector<std::string> default_scenarios() { return {"thesis-circle", "circle-on-track"}; }
 
   // ---- verify ----------------------------------------------------------------------------------
   static constexpr int indicator_count = 4;  ///< indicators().size(), sizes the fixed buffers

@@ -42,6 +42,10 @@ struct ModelTrait<models::Pvtol> {
   static std::vector<Coordinate> inputs() {
     return {{"u1", "m/s^2", "specific thrust (unit mass)"}, {"u2", "rad/s^2", "angular acceleration (unit inertia)"}};
   }
+  static std::vector<Coordinate> output_coordinates(const Model&) {
+    return {{"y1", "m", "centre of oscillation, horizontal: x - eps sin(theta)"},
+            {"y2", "m", "centre of oscillation, height: z + eps cos(theta)"}};
+  }
   static std::vector<std::string> state_names() { return names_of(states()); }
   static std::vector<std::string> input_names() { return names_of(inputs()); }
   static std::vector<std::string> default_scenarios() { return {"step", "circle"}; }

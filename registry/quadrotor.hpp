@@ -46,6 +46,9 @@ struct ModelTrait<models::Quadrotor> {
             {"omega3", "rad/s", "body rate about the body z axis"}};
   }
   static std::vector<Coordinate> inputs() { return rotorcraft::inputs(); }
+  static std::vector<Coordinate> output_coordinates(const Model&) {
+    return {{"px", "m", "position north"}, {"py", "m", "position east"}, {"pz", "m", "position down"}, {"psi", "rad", "yaw"}};
+  }
   static std::vector<std::string> state_names() { return names_of(states()); }
   static std::vector<std::string> input_names() { return names_of(inputs()); }
   static std::vector<std::string> body_names() { return {"drone"}; }

@@ -55,6 +55,12 @@ struct ModelTrait<models::SlungLoad> {
             {"omega3", "rad/s", "drone body rate about the body z axis"}};
   }
   static std::vector<Coordinate> inputs() { return rotorcraft::inputs(); }
+  /// centre: P = p_Q + l* q (centre of oscillation) and psi; load: p_L and psi.
+  static std::vector<Coordinate> output_coordinates(const Model& model) {
+    const bool load = output_name(model) == "load";
+    const std::string p = load ? "pL" : "P", what = load ? "load position " : "centre of oscillation ";
+    return {{p + "1", "m", what + "north"}, {p + "2", "m", what + "east"}, {p + "3", "m", what + "down"}, {"psi", "rad", "drone yaw"}};
+  }
   static std::vector<std::string> state_names() { return names_of(states()); }
   static std::vector<std::string> input_names() { return names_of(inputs()); }
   /// The drone p_Q = p_L − L q and the load p_L (report's 3-D path; the rod joins them).

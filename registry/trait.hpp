@@ -12,6 +12,7 @@
 //                                    the outputs offered (the first is the default) and how to pick one
 //   states(), inputs()               the coordinates: name, unit, meaning (result files, docs, figures);
 //                                    state_names(), input_names() are their names
+//   output_coordinates(m)            the same for the flat output y of the model's chosen output
 //   default_scenarios()              the built-in scenarios `verify --model NAME` runs
 //   indicators()                     domain indicators verify watches (IndicatorSpec, ≤ kMaxIndicators)
 //   indicator_values(m, x, u, σ_rel, out)   their values (≥ 0; verify stops when one falls below its threshold)

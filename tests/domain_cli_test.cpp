@@ -1,5 +1,6 @@
-// The `domain` command: exit codes (0 done, 1 check failed, 2 bad input), the files it writes, and
-// `trajectory` on a synthetic qsfv-run/1 file with known closest approaches.
+// The `domain` command: exit codes (0 done, 1 check failed, 2 bad input), the files it writes,
+// `trajectory` on a synthetic qsfv-run/1 file with known closest approaches, and options a
+// subcommand would ignore refused (exit 2, nothing written).
 #include "domain/trajectory.hpp"
 #include "domain/space.hpp"
 #include "verify/h5io.hpp"
@@ -9,6 +10,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <utility>
 #include <string>
 #include <sys/wait.h>
 
@@ -23,6 +27,16 @@ int run(const std::string& args) {
   const std::string cmd = domain_exe() + " " + args + " > /dev/null 2>&1";
   const int rc = std::system(cmd.c_str());
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+/// Exit code and stderr of `domain ARGS`.
+std::pair<int, std::string> run_err(const std::string& args, const std::string& dir) {
+  const std::string err = dir + "/stderr.txt";
+  const std::string cmd = domain_exe() + " " + args + " > /dev/null 2>'" + err + "'";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(err);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, text};
 }
 
 std::string tmp(const std::string& name) {
@@ -131,6 +145,25 @@ TEST(DomainTrajectory, ClosestApproachAndExitCode) {
   }
   EXPECT_THROW(domain::analyse_trajectory(d + "/other.h5"), domain::InputError);
   EXPECT_EQ(run("trajectory " + d + "/other.h5 --out " + d), 2);
+}
+
+TEST(DomainCli, IgnoredOptionsAreErrors) {
+  const std::string d = tmp("ignored");
+  write_run(d + "/run.h5", false);
+  auto refused = [&](const std::string& args, const std::string& why) {
+    const auto [rc, err] = run_err(args + " --out " + d + "/out", d);
+    EXPECT_EQ(rc, 2) << args;
+    EXPECT_NE(err.find(why), std::string::npos) << args << ": " << err;
+    EXPECT_FALSE(std::filesystem::exists(d + "/out")) << args << " wrote its output directory";
+  };
+  refused("--model car", "give a subcommand: slice, check or trajectory");
+  refused("--model car trajectory " + d + "/run.h5", "--model: trajectory takes the model, output and parameters from the run file");
+  refused("--param m_Q=2 trajectory " + d + "/run.h5", "--param: trajectory takes");
+  refused("--output load trajectory " + d + "/run.h5", "--output: trajectory takes");
+  refused("--seed 3 trajectory " + d + "/run.h5", "--seed: trajectory takes");
+  refused("--model car --seed 3 slice --resolution 4", "--seed: only check draws random states");
+  // The same without the ignored option runs (the refusal is about the option, not the file).
+  EXPECT_EQ(run("trajectory " + d + "/run.h5 --no-plot --out " + d + "/ok"), 0);
 }
 
 }  // namespace

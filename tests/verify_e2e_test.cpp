@@ -120,7 +120,7 @@ using qsfv_test::verify_exe;
 // The built-in set.
 
 TEST(VerifyBuiltins, DefaultSetsAreAsDocumented) {
-  EXPECT_EQ(verify::default_scenario_names("car"), (std::vector<std::string>{"thesis-circle"}));
+  EXPECT_EQ(verify::default_scenario_names("car"), (std::vector<std::string>{"thesis-circle", "circle-on-track"}));
   EXPECT_EQ(verify::default_scenario_names("sls"), (std::vector<std::string>{"stabilize", "figure8"}));
   const auto sls = verify::builtin_scenario_names("sls");
   EXPECT_NE(std::find(sls.begin(), sls.end(), "stabilize-aggressive"), sls.end());
@@ -364,7 +364,7 @@ TEST(VerifyFiles, Hdf5RunFileHasTheWholeSchema) {
   using Shape = std::vector<std::size_t>;
 
   // Root attributes.
-  EXPECT_EQ(h.attr_string("/", "format"), "qsfv-run/1");
+  EXPECT_EQ(h.attr_string("/", "format"), "qsfv-run/2");
   EXPECT_EQ(h.attr_string("/", "model"), "sls");
   EXPECT_EQ(h.attr_string("/", "scenario"), "stabilize");
   EXPECT_EQ(h.attr_string("/", "qsfv_version"), QSFV_VERSION);
@@ -530,7 +530,7 @@ TEST(VerifyExe, BareSlsRunPassesAndWritesBothRuns) {
     EXPECT_EQ(j.at("scenario"), s);
     EXPECT_LE(j.at("checks").at("linearity").at("value").get<double>(), 1e-7) << s;
     verify::h5::Reader h((dir.path() / "out" / ("sls-" + std::string(s) + ".h5")).string());
-    EXPECT_EQ(h.attr_string("/", "format"), "qsfv-run/1");
+    EXPECT_EQ(h.attr_string("/", "format"), "qsfv-run/2");
     EXPECT_EQ(h.attr_string("/", "scenario"), s);
     EXPECT_EQ(h.attr_int("/checks", "linearity_pass"), 1);
   }

@@ -175,7 +175,7 @@ TEST(VerifyInput, OtherBadFieldsAreNamed) {
     j[key] = v;
     return file_error(dir, "f.json", j);
   };
-  EXPECT_CONTAINS(with("x0", "abc"), "f.json: field 'x0': expected an array, got string");
+  EXPECT_CONTAINS(with("x0", "abc"), "f.json: field 'x0': expected 4 numbers or \"on_reference\", got \"abc\"");
   EXPECT_CONTAINS(with("x0", json::array({0.5, "a", 0, 0})), "field 'x0[1]': expected a number, got string");
   EXPECT_CONTAINS(with("bogus", 1), "field 'bogus': unknown field");
   EXPECT_CONTAINS(with("format", "qsfv-scenario/2"), "field 'format'");
@@ -286,7 +286,7 @@ TEST(VerifyExeInput, BadInputExitsTwoAndLeavesNothing) {
   expect_rejected(dir, "--model sls --scenario x0.json", "x0.json: field 'x0': expected 16 numbers");
 
   j = shipped("sls", "stabilize");
-  j["poles"][3] = {-2.0};
+  j["poles"]["centre"][3] = {-2.0};
   dir.write("chain.json", j);
   expect_rejected(dir, "--model sls --scenario chain.json", "chain.json: poles[3]: output 3 has order 2");
 

@@ -75,6 +75,8 @@ void apply_draw(const CampaignSpec& spec, RunSetup& s, const Draw& d) {
   } else if (x0) {
     const int i = state_index(v.substr(3), static_cast<int>(s.scenario.x0.size()));
     if (i < 0) bad_draw(spec, d, "no such state");
+    // The state is solved at run time; an offset would move only Newton's starting guess.
+    if (s.scenario.x0_on_reference) bad_draw(spec, d, "the scenario's x0 is \"on_reference\" (give x0 as numbers to vary it)");
     double& x = s.scenario.x0[static_cast<std::size_t>(i)];
     x = d.relative ? x * (1.0 + d.value) : x + d.value;
   } else if (v == "control.rate") {

@@ -1,4 +1,4 @@
-// verify/cvode.hpp — the one place qsfv calls SUNDIALS CVODE (DESIGN.md, decision 4).
+// verify/cvode.hpp — the one place qsfv calls SUNDIALS CVODE (README "Architecture").
 //
 // Integrates an ODE system  ẏ = F(t, y),  y(t0) = y0,  y ∈ ℝⁿ  with CVODE (serial N_Vector),
 // optionally stopping where one of the root functions g_i(t, y) crosses zero (used to stop a

@@ -1,4 +1,4 @@
-// verify/h5io.hpp — thin writer/reader for qsfv run files (DESIGN.md, "Run file schema").
+// verify/h5io.hpp — thin writer/reader for qsfv run files (README "File formats").
 //
 // A run file is an HDF5 file of groups ("/params", "/margins", …), attributes (strings,
 // doubles, integers, integer and double arrays) and datasets of doubles — 1-D (N) or 2-D
@@ -6,7 +6,7 @@
 // includes no HDF5 header.
 //
 //     verify::h5::Writer w("out/run.h5");            // builds the file in memory
-//     w.attr("/", "format", "qsfv-run/1");
+//     w.attr("/", "format", "qsfv-run/2");
 //     w.attr("/params", "l", 1.0);                    // creates /params
 //     w.attr("/controller", "orders", std::vector<int>{2, 2});
 //     w.dataset("/t", t);                             // std::vector<double>, 1-D

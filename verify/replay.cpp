@@ -135,7 +135,7 @@ ReplayResult replay_model(const Scenario& sc, const std::string& path, const Run
   run.model = Model::name;
   run.input_names = Trait::input_names();
   const qsf::Structure S = registry::cached_structure(model);
-  const auto gains = chain_gains_for(run, S, sc, opt, m);
+  const auto gains = chain_gains_for(run, S, sc, opt, m, Trait::output_name(model));
   qsf::QsfEvaluator<Model, N> ev(model, S, gains);
   registry::attach_compiled(ev);
   QsfController<Model, N> ctrl(ev, sc.reference);

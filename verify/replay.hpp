@@ -4,7 +4,7 @@
 // A log holds, per sample, the time, the state and the input the flying controller applied:
 //   CSV   a header line `t,<state names or x1..xn>,<input names or u1..um>` (the model's order,
 //         README "Models"), then one row of numbers per sample, t strictly increasing;
-//   HDF5  datasets /t (N), /x (N × n), /u (N × m) — e.g. a qsfv-run/1 file.
+//   HDF5  datasets /t (N), /x (N × n), /u (N × m) — e.g. a qsfv-run/2 file.
 // The scenario gives the reference, the poles and the controller's parameters. At every sample
 // the exact QSF is evaluated at the logged state; the report is how far the logged input is from
 // it (per input max/RMS absolute, max relative, the worst sample), the flat output's tracking error

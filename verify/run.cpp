@@ -70,6 +70,8 @@ nlohmann::json run_summary_json(const RunData& r) {
                {"control_samples", r.control_samples}, {"actuator", r.actuator},
                {"plant_params", mismatch}, {"rotor_lag_s", r.rotor_lag},
                {"disturbance", disturbance_json(r.disturbance)}};
+  j["x0"] = r.x0;
+  j["x0_on_reference"] = r.x0_on_reference;
   j["orders"] = r.orders;
   j["designed_rate"] = r.designed_rate;
   j["poles"] = poles_to_json(r.poles);
@@ -89,9 +91,79 @@ nlohmann::json run_summary_json(const RunData& r) {
   return j;
 }
 
+namespace {
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& e : v) s.append(s.empty() ? "" : ",").append(e);
+  return s;
+}
+
+/// `names` and `units` attributes of a dataset: one comma-separated entry per column.
+void label(h5::Writer& w, const std::string& path, const std::vector<std::string>& names,
+           const std::vector<std::string>& units) {
+  w.attr(path, "names", joined(names));
+  w.attr(path, "units", joined(units));
+}
+
+/// The column names of a per-output dataset: the output names with a suffix ("P1_d", "e_P1^(2)").
+std::vector<std::string> suffixed(const std::vector<registry::Coordinate>& cs, const std::string& pre, const std::string& post) {
+  std::vector<std::string> out;
+  for (const auto& c : cs) out.push_back(pre + c.name + post);
+  return out;
+}
+
+/// Units of the k-th time derivative of each coordinate ("m" → "m/s^2" for k = 2).
+std::vector<std::string> per_second(const std::vector<registry::Coordinate>& cs, int k) {
+  std::vector<std::string> out;
+  for (const auto& c : cs) {
+    if (k == 0) out.push_back(c.unit);
+    else out.push_back(c.unit + (k == 1 ? "/s" : "/s^" + std::to_string(k)));
+  }
+  return out;
+}
+
+/// Names and units of the datasets (qsfv-run/2): the model's coordinates on /x /u /y, the tracking
+/// errors z̃ chain by chain, the reference derivatives, the bodies.
+void label_datasets(h5::Writer& w, const RunData& r) {
+  using registry::names_of;
+  using registry::units_of;
+  label(w, "/t", {"t"}, {"s"});
+  label(w, "/x", names_of(r.states), units_of(r.states));
+  label(w, "/x0", names_of(r.states), units_of(r.states));
+  label(w, "/u", names_of(r.inputs), units_of(r.inputs));
+  label(w, "/y", names_of(r.outputs), units_of(r.outputs));
+  label(w, "/yd", suffixed(r.outputs, "", "_d"), units_of(r.outputs));
+  std::vector<std::string> zn, zu, dn, du;
+  for (std::size_t i = 0; i < r.outputs.size() && i < r.orders.size(); ++i)
+    for (int k = 0; k < r.orders[i]; ++k) {
+      zn.push_back("e_" + r.outputs[i].name + (k ? "^(" + std::to_string(k) + ")" : ""));
+      zu.push_back(per_second({r.outputs[i]}, k)[0]);
+    }
+  label(w, "/z", zn, zu);
+  label(w, "/z_lin", zn, zu);
+  const int C = r.outputs.empty() ? 0 : static_cast<int>(r.yd_derivatives.cols()) / static_cast<int>(r.outputs.size());
+  for (const auto& c : r.outputs)
+    for (int k = 0; k < C; ++k) {
+      dn.push_back(c.name + "_d^(" + std::to_string(k) + ")");
+      du.push_back(per_second({c}, k)[0]);
+    }
+  label(w, "/yd_derivatives", dn, du);
+  if (r.rotor.size() > 0) label(w, "/rotor", {"c1", "c2", "c3", "c4"}, {"-", "-", "-", "-"});
+  if (r.bodies.size() > 0) {
+    std::vector<std::string> bn, bu;
+    for (const auto& b : r.body_names)
+      for (const char* axis : {"_1", "_2", "_3"}) bn.push_back(b + axis), bu.push_back("m");
+    label(w, "/bodies", bn, bu);
+    w.attr("/bodies", "bodies", joined(r.body_names));
+  }
+}
+
+}  // namespace
+
 void write_run_h5(const RunData& r, const std::string& path) {
   h5::Writer w(path);
-  w.attr("/", "format", "qsfv-run/1");
+  w.attr("/", "format", "qsfv-run/2");
   w.attr("/", "model", r.model);
   w.attr("/", "scenario", r.scenario);
   w.attr("/", "qsfv_version", QSFV_VERSION);
@@ -103,6 +175,7 @@ void write_run_h5(const RunData& r, const std::string& path) {
   w.attr("/", "stop_reason", r.stop_reason);
   w.attr("/", "config_hash", r.config_hash);
   w.attr("/", "frame", r.frame);
+  w.attr("/", "x0_on_reference", r.x0_on_reference ? 1 : 0);
   for (auto it = r.provenance.begin(); it != r.provenance.end(); ++it)
     w.attr("/provenance", it.key(), it.value().is_string() ? it.value().get<std::string>() : it.value().dump());
   w.attr("/", "n", static_cast<int>(r.x.cols()));  // state dimension: /x is N x n
@@ -146,9 +219,17 @@ void write_run_h5(const RunData& r, const std::string& path) {
   w.dataset("/yd", r.yd);
   w.dataset("/z", r.z);
   w.dataset("/z_lin", r.z_lin);
+  w.dataset("/x0", std::span<const double>(r.x0));
+  w.dataset("/yd_derivatives", r.yd_derivatives);
   if (r.rotor.size() > 0) w.dataset("/rotor", r.rotor);
+  if (r.bodies.size() > 0) w.dataset("/bodies", r.bodies);
+  label_datasets(w, r);
   for (const auto& ind : r.indicators) {
     w.dataset("/margins/" + ind.name, std::span<const double>(r.margins.at(ind.name)));
+    w.attr("/margins/" + ind.name, "names", ind.name);
+    // The unit is the one the description gives in brackets ("ū [N]: …"); else dimensionless.
+    const auto lb = ind.description.find('['), rb = ind.description.find(']');
+    w.attr("/margins/" + ind.name, "units", lb < rb && rb != std::string::npos ? ind.description.substr(lb + 1, rb - lb - 1) : "-");
     w.attr("/margins", "threshold_" + ind.name, ind.threshold);
     w.attr("/margins", "description_" + ind.name, ind.description);
   }

@@ -2,7 +2,7 @@
 //
 // run_scenario() builds the model and the QSF from a Scenario, integrates the closed loop with
 // CVODE (verify/closed_loop.hpp), samples it, computes the checks (verify/checks.hpp) and returns
-// a RunData. write_run_h5 / run_summary_json write the `qsfv-run/1` file and the JSON summary.
+// a RunData. write_run_h5 / run_summary_json write the `qsfv-run/2` file and the JSON summary.
 #pragma once
 
 #include "registry/trait.hpp"
@@ -87,6 +87,12 @@ struct RunData {
 
   std::vector<double> t;
   RowMatrix x, u, y, yd, z, z_lin, rotor;
+  RowMatrix yd_derivatives;  ///< N × m·C: y_d,i^(k) at column i·C + k, what the controller used
+  std::vector<double> x0;    ///< the initial state (the scenario's, or computed "on_reference")
+  bool x0_on_reference = false;
+  RowMatrix bodies;          ///< N × 3B: positions of body_names (models with body_positions)
+  std::vector<std::string> body_names;
+  std::vector<registry::Coordinate> states, inputs, outputs;  ///< names, units, meanings of x, u, y
   std::vector<IndicatorSpec> indicators;
   std::string frame;                      ///< coordinate frame of x and y (the model's trait)
   registry::InputCheckSpec input_check;   ///< how the inputs check judges realizability (the model's trait)
@@ -132,7 +138,7 @@ RunData run_model(const Scenario& scenario, const RunOptions& options);
 nlohmann::json disturbance_json(const DisturbanceSpec& d);
 /// The JSON summary (README "verify summary").
 nlohmann::json run_summary_json(const RunData& run);
-/// Write the `qsfv-run/1` HDF5 file (temporary name, renamed when complete).
+/// Write the `qsfv-run/2` HDF5 file (temporary name, renamed when complete).
 void write_run_h5(const RunData& run, const std::string& path);
 
 }  // namespace verify

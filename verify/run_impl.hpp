@@ -177,11 +177,46 @@ inline void check_solver_overrides(const RunOptions& opt) {
 
 /// Chain gains from the poles (the gains file's or the scenario's; errors blame that source),
 /// and the closed-loop matrix, gain matrix and designed rate in `run`.
+/// The scenario's poles for `output` with chain orders `orders`: its "poles" object's entry for the
+/// output when the chain lengths fit; else another of its sets that fits (the orders can depend on
+/// the parameters: the SLS load output with m_C = 0 has the centre's orders), named in `note`;
+/// else the entry as given (chain_gains_for then names the mismatch). An array: as given.
+inline const std::vector<std::vector<std::complex<double>>>& scenario_poles(const Scenario& sc, const std::string& output,
+                                                                          const std::vector<int>& orders, std::string& note) {
+  if (sc.poles_by_output.empty()) return sc.poles;
+  auto fits = [&](const std::vector<std::vector<std::complex<double>>>& set) {
+    if (set.size() != orders.size()) return false;
+    for (std::size_t i = 0; i < set.size(); ++i)
+      if (static_cast<int>(set[i].size()) != orders[i]) return false;
+    return true;
+  };
+  const auto own = sc.poles_by_output.find(output);
+  if (own != sc.poles_by_output.end() && fits(own->second)) return own->second;
+  for (const auto& [name, set] : sc.poles_by_output)
+    if (fits(set)) {
+      note = "the scenario's '" + name + "' poles: their chain lengths fit output " + output + " here";
+      return set;
+    }
+  if (own != sc.poles_by_output.end()) return own->second;
+  std::string given;
+  for (const auto& [k, v] : sc.poles_by_output) given += (given.empty() ? "" : ", ") + k;
+  throw InputError(sc.source + ": poles: none for output '" + output + "' (the scenario gives them for " + given +
+                   "): add \"" + output + "\": [[…], …] to its \"poles\" object, or give --gains FILE");
+}
+
 inline std::vector<Eigen::VectorXd> chain_gains_for(RunData& run, const qsf::Structure& S, const Scenario& sc,
-                                                    const RunOptions& opt, int m) {
+                                                    const RunOptions& opt, int m, const std::string& output) {
   run.orders = S.orders;
-  run.poles = opt.poles ? *opt.poles : sc.poles;
+  std::string note;
+  run.poles = opt.poles ? *opt.poles : scenario_poles(sc, output, S.orders, note);
+  if (!note.empty()) run.provenance["poles_set"] = note;
   const std::string psrc = opt.poles ? opt.poles_source : sc.source;
+  // Poles written for another output of the model rarely fit this one's chain orders.
+  const std::string other_output =
+      !opt.poles && sc.poles_by_output.empty() && output != sc.output
+          ? std::string(" (the scenario's poles are for output '").append(sc.output).append("'; give them per output, \"poles\": {\"")
+                .append(sc.output).append("\": […], \"").append(output).append("\": […]}, or --gains FILE)")
+          : std::string();
   if (static_cast<int>(run.poles.size()) != m)
     throw InputError(psrc + ": poles: expected " + std::to_string(m) + " chains, got " + std::to_string(run.poles.size()));
   std::vector<Eigen::VectorXd> gains;
@@ -190,7 +225,7 @@ inline std::vector<Eigen::VectorXd> chain_gains_for(RunData& run, const qsf::Str
     if (static_cast<int>(run.poles[i].size()) != S.orders[i])
       throw InputError(psrc + ": poles[" + std::to_string(i) + "]: output " + std::to_string(i) + " has order " +
                        std::to_string(S.orders[i]) + " and needs that many poles, got " +
-                       std::to_string(run.poles[i].size()));
+                       std::to_string(run.poles[i].size()) + other_output);
     try {
       gains.push_back(qsf::chain_gains(run.poles[i]));
     } catch (const std::invalid_argument& e) {
@@ -222,13 +257,61 @@ std::vector<IndicatorSpec> indicators_for(const Scenario& sc) {
   return ind;
 }
 
-/// x0 from the scenario, inside the chart, the QSF evaluable there and every indicator above its
-/// threshold; fixes the σ_rel scaling from the evaluation at x0.
+/// "x0": "on_reference": the state with z̃(0, x) = 0, i.e. y and its derivatives up to each
+/// chain's order − 1 equal the reference's — the flat parametrization's state at t = 0, found by
+/// Newton's method on z̃ (central-difference Jacobian) from the guess. Needs a full linearization
+/// (Σ orders = n), where z̃ ↦ x is a local diffeomorphism.
+template <typename Model, int N>
+Eigen::Matrix<double, Model::n, 1> state_on_reference(const QsfController<Model, N>& ctrl, Eigen::Matrix<double, Model::n, 1> x,
+                                                      const Scenario& sc) {
+  constexpr int n = Model::n;
+  using X = Eigen::Matrix<double, n, 1>;
+  typename qsf::QsfEvaluator<Model, N>::Result r;
+  auto ztilde = [&](const X& xs) {
+    ctrl.evaluate(0.0, xs, r, QsfCaller::log);
+    if (r.nz != n)
+      throw InputError(sc.source + ": x0: \"on_reference\" needs a full linearization; the chain orders sum to " +
+                       std::to_string(r.nz) + " of n = " + std::to_string(n) + " (give x0 as numbers)");
+    return X(r.z.head(n));
+  };
+  try {
+    X z = ztilde(x);
+    for (int it = 0; it < 60 && z.cwiseAbs().maxCoeff() > 1e-12; ++it) {
+      Eigen::Matrix<double, n, n> J;
+      for (int j = 0; j < n; ++j) {
+        const double h = 1e-6 * std::max(1.0, std::abs(x(j)));
+        X xp = x, xm = x;
+        xp(j) += h;
+        xm(j) -= h;
+        J.col(j) = (ztilde(xp) - ztilde(xm)) / (2 * h);
+      }
+      const X step = J.colPivHouseholderQr().solve(-z);
+      double a = 1.0;  // backtracking: accept the first step that reduces |z̃|
+      for (; a > 1e-4; a *= 0.5) {
+        const X z_try = ztilde(x + a * step);
+        if (z_try.norm() < z.norm()) break;
+      }
+      x += a * step;
+      z = ztilde(x);
+    }
+    if (!(z.cwiseAbs().maxCoeff() <= 1e-9))
+      throw InputError(sc.source + ": x0: \"on_reference\": Newton's method did not reach the reference from the guess " +
+                       "(max |z~| = " + std::to_string(z.cwiseAbs().maxCoeff()) + "); give \"x0_guess\" closer to it");
+  } catch (const qsf::QsfError& e) {
+    throw InputError(sc.source + ": x0: \"on_reference\": the QSF is singular on the way from the guess (" + e.what() +
+                     "); give \"x0_guess\" closer to the reference");
+  }
+  return x;
+}
+
+/// x0 from the scenario (or on its reference), inside the chart, the QSF evaluable there and every
+/// indicator above its threshold; fixes the σ_rel scaling from the evaluation at x0.
 template <typename Model, int N>
 Eigen::Matrix<double, Model::n, 1> initial_state(const Model& plant, QsfController<Model, N>& ctrl,
                                                  const RunData& run, const Scenario& sc) {
   Eigen::Matrix<double, Model::n, 1> x0;
   for (int i = 0; i < Model::n; ++i) x0(i) = sc.x0[i];
+  if (sc.x0_on_reference) x0 = state_on_reference(ctrl, x0, sc);
   if (auto why = plant.chart_violation(x0)) throw InputError(sc.source + ": x0 outside the chart: " + *why);
   typename qsf::QsfEvaluator<Model, N>::Result r0;
   try {
@@ -275,7 +358,7 @@ struct RunRecorder {
   const std::vector<IndicatorSpec>& indicators;
   int nz;
   double E0;
-  std::vector<double> t, xs, us, ys, yds, zs, rot, quantity, E, W;
+  std::vector<double> t, xs, us, ys, yds, ydds, zs, rot, quantity, E, W, bodies;
   std::map<std::string, std::vector<double>> margins;
 
   /// One sample at time tt of the integrator state yv = [x, ∫power].
@@ -291,6 +374,13 @@ struct RunRecorder {
     t.push_back(tt);
     for (int i = 0; i < n; ++i) xs.push_back(x(i));
     for (int i = 0; i < m; ++i) us.push_back(u(i)), ys.push_back(y(i)), yds.push_back(yd(i, 0));
+    for (int i = 0; i < m; ++i)
+      for (int k = 0; k < yd.cols(); ++k) ydds.push_back(yd(i, k));
+    if constexpr (requires { Trait::body_positions(plant, x, nullptr); }) {
+      std::array<double, 3 * 8> p{};
+      Trait::body_positions(plant, x, p.data());
+      bodies.insert(bodies.end(), p.begin(), p.begin() + static_cast<long>(3 * Trait::body_names().size()));
+    }
     for (int i = 0; i < nz; ++i) zs.push_back(r.z(i));
     if constexpr (rotors) {
       const Eigen::Vector4d rc = Trait::rotor_commands(u);
@@ -313,6 +403,12 @@ struct RunRecorder {
     run.u = Eigen::Map<const RowMatrix>(us.data(), N_, m);
     run.y = Eigen::Map<const RowMatrix>(ys.data(), N_, m);
     run.yd = Eigen::Map<const RowMatrix>(yds.data(), N_, m);
+    const Eigen::Index C = static_cast<Eigen::Index>(ydds.size()) / std::max<Eigen::Index>(1, N_ * m);
+    run.yd_derivatives = Eigen::Map<const RowMatrix>(ydds.data(), N_, m * C);
+    if constexpr (requires { Trait::body_names(); }) {
+      run.body_names = Trait::body_names();
+      run.bodies = Eigen::Map<const RowMatrix>(bodies.data(), N_, static_cast<Eigen::Index>(bodies.size()) / N_);
+    }
     run.z = Eigen::Map<const RowMatrix>(zs.data(), N_, nz);
     if constexpr (rotors) run.rotor = Eigen::Map<const RowMatrix>(rot.data(), N_, 4);
     run.input_quantity = quantity;
@@ -574,7 +670,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
 
   const qsf::Structure S = registry::cached_structure(controller_model);
   if (!S.supported) throw InputError(sc.source + ": the QSF structure of this model/output is not supported: " + S.diagnostic);
-  const std::vector<Eigen::VectorXd> gains = chain_gains_for(run, S, sc, opt, m);
+  const std::vector<Eigen::VectorXd> gains = chain_gains_for(run, S, sc, opt, m, Trait::output_name(controller_model));
   qsf::QsfEvaluator<Model, N> ev(controller_model, S, gains);
   registry::attach_compiled(ev);
   run.solver.qsf_engine = registry::qsf_engine(ev);
@@ -615,6 +711,8 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
     throw InputError(sc.source + ": duration x sample_rate = " + std::to_string(grid) + " is outside [1, " +
                      std::to_string(kMaxSamples) + "]");
   RunRecorder<Model, N> rec(plant, ctrl, run.indicators, static_cast<int>(run.K.cols()), Trait::energy(plant, x0));
+  run.x0.assign(x0.data(), x0.data() + n);
+  run.x0_on_reference = sc.x0_on_reference;
   std::vector<double> y(n + 1);
   for (int i = 0; i < n; ++i) y[i] = x0(i);
   y[n] = 0.0;
@@ -655,6 +753,9 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   run.input_check = Trait::input_check;
   run.frame = Trait::frame;
   run.input_names = Trait::input_names();
+  run.states = Trait::states();
+  run.inputs = Trait::inputs();
+  run.outputs = Trait::output_coordinates(plant);
   compute_checks(run, sc, Trait::has_energy ? &rec.E : nullptr);
   if (external && opt.agreement_reference) add_agreement_check(run, ctrl, *opt.agreement_reference, sc);
   return run;

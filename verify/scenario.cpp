@@ -241,6 +241,62 @@ DisturbanceSpec parse_disturbance(const Fields& F, const json& j, int n, const s
 }
 }  // namespace
 
+const std::vector<std::string>& scenario_field_names() {
+  static const std::vector<std::string> names = {
+      "format", "name",     "description", "model", "params",  "output",   "x0",         "x0_guess",
+      "reference", "poles", "duration",    "sample_rate", "tolerances", "method", "thresholds", "limits",
+      "control", "actuator", "rotor_lag",  "disturbance"};
+  return names;
+}
+
+namespace {
+
+/// "x0": n numbers, or "on_reference" with an optional "x0_guess" (n numbers, default zeros).
+void parse_x0(const Fields& F, const json& j, Scenario& s, std::size_t n) {
+  const json& x0 = F.required(j, "x0", "");
+  auto count = [&](const std::vector<double>& v, const char* field) {
+    if (v.size() != n)
+      F.fail(field, "expected " + std::to_string(n) + " numbers for model " + s.model + ", got " + std::to_string(v.size()));
+  };
+  if (x0.is_string()) {
+    if (x0.get<std::string>() != "on_reference")
+      F.fail("x0", "expected " + std::to_string(n) + " numbers or \"on_reference\", got " + x0.dump().substr(0, 60));
+    s.x0_on_reference = true;
+    s.x0.assign(n, 0.0);
+    if (j.contains("x0_guess")) s.x0 = F.numbers(j["x0_guess"], "x0_guess");
+    count(s.x0, "x0_guess");
+    return;
+  }
+  if (j.contains("x0_guess")) F.fail("x0_guess", "only with \"x0\": \"on_reference\"");
+  s.x0 = F.numbers(x0, "x0");
+  count(s.x0, "x0");
+}
+
+/// "poles": one chain per output, or {"<output>": chains, …} naming the model's outputs; the
+/// scenario's own output must be among them.
+void parse_poles(const Fields& F, const json& j, Scenario& s, const ModelShape& shape, std::size_t m) {
+  auto chains = [&](const json& v, const std::string& path) {
+    auto p = F.poles(v, path);
+    if (p.size() != m)
+      F.fail(path, "expected one pole list per output (" + std::to_string(m) + "), got " + std::to_string(p.size()));
+    return p;
+  };
+  if (!j.is_object()) {
+    s.poles = chains(j, "poles");
+    return;
+  }
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    if (std::find(shape.outputs.begin(), shape.outputs.end(), it.key()) == shape.outputs.end())
+      F.fail("poles." + it.key().substr(0, 40), "not an output of model " + s.model + " (known: " + registry::outputs_text(s.model) + ")");
+    s.poles_by_output[it.key()] = chains(it.value(), "poles." + it.key());
+  }
+  const auto own = s.poles_by_output.find(s.output);
+  if (own == s.poles_by_output.end()) F.fail("poles", "no poles for the scenario's output '" + s.output + "'");
+  s.poles = own->second;
+}
+
+}  // namespace
+
 Scenario parse_scenario(const std::string& text, const std::string& source) {
   const json j = parse_json(text, source);
   const Fields F(source);
@@ -248,15 +304,9 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   Scenario s;
   s.source = source;
   s.text = text;
-  static const char* known[] = {"format", "name",     "description", "model",      "params",  "output",
-                                "x0",     "reference", "poles",      "duration",   "sample_rate",
-                                "tolerances", "method", "thresholds", "limits", "control", "actuator",
-                                "rotor_lag", "disturbance"};
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    bool ok = false;
-    for (const char* k : known) ok = ok || it.key() == k;
-    if (!ok) F.fail(it.key(), "unknown field");
-  }
+  const auto& known = scenario_field_names();
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (std::find(known.begin(), known.end(), it.key()) == known.end()) F.fail(it.key(), "unknown field");
   if (j.contains("format") && F.string(j["format"], "format") != "qsfv-scenario/1")
     F.fail("format", "expected \"qsfv-scenario/1\", got " + j["format"].dump());
   s.name = F.string(F.required(j, "name", ""), "name");
@@ -275,17 +325,13 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   if (std::find(shape.outputs.begin(), shape.outputs.end(), s.output) == shape.outputs.end())
     F.fail("output", "unknown output '" + s.output.substr(0, 60) + "' for model " + s.model + " (known: " +
                          registry::outputs_text(s.model) + ")");
-  s.x0 = F.numbers(F.required(j, "x0", ""), "x0");
   const std::size_t n = shape.n, m = shape.m;
-  if (s.x0.size() != n)
-    F.fail("x0", "expected " + std::to_string(n) + " numbers for model " + s.model + ", got " + std::to_string(s.x0.size()));
+  parse_x0(F, j, s, n);
   const json& ref = F.array(F.required(j, "reference", ""), "reference");
   if (ref.size() != m)
     F.fail("reference", "expected " + std::to_string(m) + " outputs for model " + s.model + ", got " + std::to_string(ref.size()));
   for (std::size_t i = 0; i < ref.size(); ++i) s.reference.push_back(parse_reference(F, ref[i], "reference[" + std::to_string(i) + "]"));
-  s.poles = F.poles(F.required(j, "poles", ""), "poles");
-  if (s.poles.size() != m)
-    F.fail("poles", "expected one pole list per output (" + std::to_string(m) + "), got " + std::to_string(s.poles.size()));
+  parse_poles(F, F.required(j, "poles", ""), s, shape, m);
   if (j.contains("duration")) s.duration = F.positive(j["duration"], "duration");
   if (j.contains("sample_rate")) s.sample_rate = F.positive(j["sample_rate"], "sample_rate");
   if (s.duration > kMaxDuration) F.fail("duration", "at most " + std::to_string(static_cast<long>(kMaxDuration)) + " s, got " + j["duration"].dump());

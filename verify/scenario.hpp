@@ -65,8 +65,14 @@ struct Scenario {
   std::map<std::string, double> params;    ///< overrides of the model defaults
   std::string output;                      ///< one of the model's outputs (default: its first)
   std::vector<double> x0;
+  /// "x0": "on_reference": start on the reference, x0 solved from y_d(0) and its derivatives
+  /// (z̃(0, x0) = 0, Newton from x0_guess or the zero state); x0 is then the guess.
+  bool x0_on_reference = false;
   std::vector<ReferenceSignal> reference;  ///< one per output
-  std::vector<std::vector<std::complex<double>>> poles;  ///< one chain per output
+  std::vector<std::vector<std::complex<double>>> poles;  ///< one chain per output (the scenario's output)
+  /// "poles": {"centre": [...], "load": [...]}: chain poles per output name (--output picks one);
+  /// `poles` is then the set of the scenario's own output.
+  std::map<std::string, std::vector<std::vector<std::complex<double>>>> poles_by_output;
   double duration = 10;
   double sample_rate = 100;
   /// Sampled-data controller ("control": {"rate": Hz, "delay": periods}); rate 0 = continuous.
@@ -99,6 +105,8 @@ void check_rotor_lag(double lag, const std::string& actuator, double rate, const
 /// `source` and the field limits.NAME.
 void check_limits(const std::string& model, const std::map<std::string, double>& limits, const std::string& source);
 
+/// The top-level fields a scenario may have (verify/scenarios/scenario.schema.json lists the same).
+const std::vector<std::string>& scenario_field_names();
 /// Parse a scenario from JSON text; `source` is used in error messages. Throws InputError.
 Scenario parse_scenario(const std::string& text, const std::string& source);
 /// Read a scenario file. Throws InputError (missing file, malformed JSON with line/column, bad field).

@@ -123,6 +123,27 @@ int analyze_and_print(const Model& model, bool json) {
 }
 
 /// "car: flat; sls: centre | load; …" for --help.
+/// `--list-states`: the model's coordinates with units and meanings, per output, and its domain
+/// indicators, as Markdown tables (the README's tables are this output).
+template <typename Model>
+void print_coordinates(std::ostream& os) {
+  using Trait = registry::ModelTrait<Model>;
+  auto table = [&](const char* title, const std::vector<registry::Coordinate>& cs, const char* sym) {
+    os << "**" << Model::name << " — " << title << "**\n\n| # | name | unit | meaning |\n|---|---|---|---|\n";
+    for (std::size_t i = 0; i < cs.size(); ++i)
+      os << "| " << sym << i + 1 << " | `" << cs[i].name << "` | " << cs[i].unit << " | " << cs[i].meaning << " |\n";
+    os << "\n";
+  };
+  os << "frame: " << Trait::frame << "\n\n";
+  table("state x", Trait::states(), "x");
+  table("input u", Trait::inputs(), "u");
+  for (const auto& o : Trait::outputs())
+    table(("output y (" + o + ")").c_str(), Trait::output_coordinates(Trait::with_output(Model{}, o)), "y");
+  os << "**" << Model::name << " — domain indicators** (the run stops when one falls below its threshold)\n\n"
+     << "| name | threshold | meaning |\n|---|---|---|\n";
+  for (const auto& i : Trait::indicators()) os << "| `" << i.name << "` | " << i.threshold << " | " << i.description << " |\n";
+}
+
 std::string output_choices() {
   std::string s;
   for (const auto& m : registry::model_names()) {
@@ -320,7 +341,7 @@ int main(int argc, char** argv) {
       "qsfv verify: integrate a QSF closed loop with CVODE and check exact linearization, decay, tracking,\n"
       "input realizability, domain margins and (where the model has one) the energy balance. Writes\n"
       "DIR/<model>-<scenario>.h5\n"
-      "(qsfv-run/1) and .json per scenario. Exit 0: all checks pass; 1: a check failed; 2: bad input or\n"
+      "(qsfv-run/2) and .json per scenario. Exit 0: all checks pass; 1: a check failed; 2: bad input or\n"
       "usage (nothing written); 4: the results could not be written (disk full, read-only; nothing kept)."};
   std::string model;
   std::vector<std::string> scenarios, params, plant_params;
@@ -337,9 +358,12 @@ int main(int argc, char** argv) {
     defaults += (defaults.empty() ? "" : "; ") + m;
     for (const auto& s : verify::default_scenario_names(m)) defaults += " " + s;
   }
-  bool list_models = false;
+  bool list_models = false, list_states = false;
   app.add_option("--model", model, registry::model_choices() + " (required)")->check(CLI::IsMember(registry::model_names()));
   app.add_flag("--list-models", list_models, "list the registered models (name and summary) and exit");
+  app.add_flag("--list-states", list_states,
+               "print the model's state, input and output coordinates (name, unit, meaning), its frame and its\n"
+               "domain indicators as Markdown tables, and exit");
   app.add_option("--scenario", scenarios, "built-in scenario name or FILE.json (repeatable; default: " + defaults + ")");
   app.add_option("--gains", gains_file, "poles file (qsfv-gains/1, as written by gain_opt) overriding the scenario's");
   app.add_option("--rtol", rtol, "CVODE relative tolerance in (0, 0.1] (default: scenario's, 1e-10)")
@@ -398,7 +422,7 @@ int main(int argc, char** argv) {
   app.add_option("--max-failing", camp.max_failing,
                  "with --campaign: exit 0 when at most this fraction of runs fails (default 0)")
       ->check(CLI::Range(0.0, 1.0));
-  app.add_flag("--quiet", quiet, "no table on stdout (the JSON summary is still written)");
+  app.add_flag("--quiet", quiet, "print the JSON summaries on stdout instead of the table and the progress line (files are written either way)");
   app.add_flag("--analyze", analyze, "print the QSFA structure analysis and exit");
   app.add_flag("--json", json, "with --analyze: print it as JSON");
   app.add_flag("--list", list, "list the built-in scenarios of the model and exit");
@@ -427,6 +451,10 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (model.empty()) throw InputError("--model is required (known: " + registry::known_models() + ")");
+    if (list_states) {
+      registry::visit_model(model, []<typename M>(std::type_identity<M>) { print_coordinates<M>(std::cout); });
+      return 0;
+    }
     if (!dump.empty()) {
       std::cout << verify::builtin_scenario_text(model, dump);
       return 0;

@@ -1,0 +1,77 @@
+// The ./qsfv wrapper as a user meets it (issue 16, "Paths and provenance"):
+//   HelpIsUsage          `qsfv`, `qsfv --help` print the usage (listing bench) and exit 0; an
+//                        unknown command exits 2
+//   RelativePathsMeanTheCallersDirectory
+//                        run from another directory, a relative --out and --scenario FILE are
+//                        the caller's: the files appear there and nothing in the repository
+#include "test_util.hpp"
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+using qsfv_test::slurp;
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+/// `bash <repo>/qsfv ARGS` in `cwd`, with the test's build directory (QSFV_BUILD_DIR) as QSFV_BUILD.
+Result qsfv(const std::string& args, const fs::path& cwd) {
+  const char* build = std::getenv("QSFV_BUILD_DIR");
+  const std::string out = (cwd / "q.out").string(), err = (cwd / "q.err").string();
+  const std::string cmd = "cd '" + cwd.string() + "' && QSFV_BUILD='" + std::string(build ? build : "build") + "' bash '" +
+                          std::string(QSFV_SOURCE_DIR) + "/qsfv' " + args + " >'" + out + "' 2>'" + err + "'";
+  const int st = std::system(cmd.c_str());
+  Result r{WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(out), slurp(err)};
+  fs::remove(out);
+  fs::remove(err);
+  return r;
+}
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::path(testing::TempDir()) / "qsfv_script_test" / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+TEST(QsfvScript, HelpIsUsage) {
+  const fs::path d = fresh_dir("help");
+  for (const char* args : {"", "--help", "-h", "help"}) {
+    const Result r = qsfv(args, d);
+    EXPECT_EQ(r.code, 0) << "qsfv " << args << ": " << r.err;
+    EXPECT_CONTAINS(r.out, "usage: qsfv COMMAND");
+    EXPECT_CONTAINS(r.out, "bench [BENCHMARK ARGS]");
+  }
+  const Result bad = qsfv("frobnicate", d);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_CONTAINS(bad.err, "unknown command 'frobnicate'");
+}
+
+TEST(QsfvScript, RelativePathsMeanTheCallersDirectory) {
+  REQUIRE_VERIFY_EXE();
+  const fs::path d = fresh_dir("relative");
+  const std::string name = "qsfv-script-test-" + std::to_string(::getpid());
+  std::string text = qsfv_test::slurp(std::string(QSFV_SOURCE_DIR) + "/verify/scenarios/car/circle-on-track.json");
+  const auto at = text.find("\"circle-on-track\"");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, 17, "\"" + name + "\"");
+  std::ofstream(d / "mine.json") << text;
+  const Result r = qsfv("verify --model car --scenario mine.json --out " + name + " --quiet", d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(d / name / ("car-" + name + ".h5")));
+  EXPECT_TRUE(fs::exists(d / name / ("car-" + name + ".json")));
+  EXPECT_FALSE(fs::exists(fs::path(QSFV_SOURCE_DIR) / name)) << "wrote into the repository";
+}
+
+}  // namespace
