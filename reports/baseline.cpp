@@ -166,6 +166,22 @@ bool fails(const std::vector<Comparison>& cmp) {
   });
 }
 
+Baseline restrict_to(const Baseline& baseline, const std::vector<std::string>& ids, std::vector<std::string>* skipped) {
+  Baseline out;
+  std::set<std::string> other;
+  for (const auto& [name, m] : baseline.metrics) {
+    const bool given = std::any_of(ids.begin(), ids.end(), [&](const std::string& id) {
+      return name.size() > id.size() && name.compare(0, id.size(), id) == 0 && name[id.size()] == '.';
+    });
+    if (given)
+      out.metrics[name] = m;
+    else
+      other.insert(name.substr(0, name.find('.')));
+  }
+  if (skipped) skipped->assign(other.begin(), other.end());
+  return out;
+}
+
 std::string regression_summary(const std::vector<Comparison>& cmp) {
   std::size_t n[4] = {0, 0, 0, 0};
   for (const auto& c : cmp) ++n[static_cast<int>(c.verdict)];
@@ -174,7 +190,7 @@ std::string regression_summary(const std::vector<Comparison>& cmp) {
          (fails(cmp) ? "FAIL" : "pass");
 }
 
-std::string regression_table_text(const std::vector<Comparison>& cmp) {
+std::string regression_table_text(const std::vector<Comparison>& cmp, bool only_not_ok) {
   std::size_t w = 6;
   for (const auto& c : cmp) w = std::max(w, c.metric.size());
   std::string out;
@@ -183,6 +199,7 @@ std::string regression_table_text(const std::vector<Comparison>& cmp) {
                 "difference", "tolerance", "verdict");
   out += line;
   for (const auto& c : cmp) {
+    if (only_not_ok && c.verdict == Verdict::ok) continue;
     const std::string b = c.baseline ? fmt_g(*c.baseline, 10) : "-";
     const std::string n = c.now ? fmt_g(*c.now, 10) : "-";
     const std::string d = (c.baseline && c.now) ? fmt_g(c.difference, 3) : "-";

@@ -133,9 +133,14 @@ std::vector<Comparison> compare(const Baseline& baseline, const Metrics& now);
 /// Whether the comparison fails CI (any regression or missing metric).
 bool fails(const std::vector<Comparison>& cmp);
 
+/// The baseline's metrics of the given ids only (a metric belongs to id X when its name starts
+/// with "X."): `report --check --only-given` checks the runs it was given and no others.
+/// `skipped` receives the other metrics' ids (their names up to the first '.'), each once.
+Baseline restrict_to(const Baseline& baseline, const std::vector<std::string>& ids, std::vector<std::string>* skipped);
+
 /// Aligned plain-text table (metric, baseline, now, difference, tolerance, verdict) and a
-/// one-line summary.
-std::string regression_table_text(const std::vector<Comparison>& cmp);
+/// one-line summary of all of `cmp`; with only_not_ok the rows that are ok are left out.
+std::string regression_table_text(const std::vector<Comparison>& cmp, bool only_not_ok = false);
 
 /// One-line summary, e.g. "21 metrics: 20 ok, 1 REGRESSION, 0 missing, 0 new".
 std::string regression_summary(const std::vector<Comparison>& cmp);

@@ -1,10 +1,13 @@
 #include "reports/figures.hpp"
 
+#include "reports/figure_parts.hpp"
 #include "reports/util.hpp"
 
 #include "core/files.hpp"
 #include "core/process.hpp"
 #include "registry/registry.hpp"
+
+#include <unsupported/Eigen/MatrixFunctions>
 
 #include <spawn.h>
 #include <sys/stat.h>
@@ -33,11 +36,8 @@ namespace reports {
 
 namespace fs = std::filesystem;
 
-namespace {
+namespace parts {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-/// Escapes gnuplot enhanced-text markup characters so that `s` prints literally.
 std::string esc(std::string_view s) {
   std::string out;
   for (const char c : s) {
@@ -47,6 +47,81 @@ std::string esc(std::string_view s) {
   return out;
 }
 
+std::vector<double> column(const RowMatrix& m, Eigen::Index j) {
+  std::vector<double> c(static_cast<std::size_t>(m.rows()));
+  for (Eigen::Index k = 0; k < m.rows(); ++k) c[static_cast<std::size_t>(k)] = m(k, j);
+  return c;
+}
+
+std::size_t add_column(Figure& f, std::string header, std::vector<double> values) {
+  f.headers.push_back(std::move(header));
+  f.data.push_back(std::move(values));
+  return f.data.size() - 1;
+}
+
+Figure time_figure(const RunFile& r, std::string name, std::string title, std::string caption) {
+  Figure f;
+  f.name = std::move(name);
+  f.title = std::move(title);
+  f.caption = std::move(caption);
+  add_column(f, "t", r.t);
+  return f;
+}
+
+
+
+std::string run_label(const RunFile& r) { return r.model + "/" + r.scenario; }
+
+std::string channel_style(std::size_t k, std::size_t samples) {
+  static const int dash[] = {1, 2, 4, 5, 3, 6};
+  static const int point[] = {0, 6, 4, 8, 2, 12};
+  const std::size_t i = k % 6;
+  std::string s = "lines lw 1.5 dt " + std::to_string(dash[i]);
+  if (i == 0) return s;
+  // Markers every ~1/12 of the run, shifted per curve so that coinciding curves show all shapes.
+  const std::size_t every = std::max<std::size_t>(1, samples / 12);
+  return "linespoints lw 1.5 dt " + std::to_string(dash[i]) + " pt " + std::to_string(point[i]) + " ps 0.9 pi " +
+         std::to_string(every);
+}
+
+void fit_yrange(const Figure& f, Panel& p, double pad) {
+  double lo = HUGE_VAL, hi = -HUGE_VAL;
+  auto take = [&](double v) {
+    if (std::isfinite(v) && (!p.logy || v > 0)) lo = std::min(lo, v), hi = std::max(hi, v);
+  };
+  for (const auto& se : p.series)
+    if (se.column < f.data.size())
+      for (const double v : f.data[se.column]) take(v);
+  for (const auto& r : p.refs) take(r.y);
+  if (!(hi >= lo)) return;
+  p.has_yrange = true;
+  if (p.logy) {
+    const double decades = std::max(std::log10(hi / lo), 1.0);
+    const double k = std::pow(10.0, pad * decades);
+    p.ymin = lo / k, p.ymax = hi * k;
+    return;
+  }
+  const double span = hi > lo ? hi - lo : std::max(std::abs(hi), 1.0);
+  p.ymin = lo - pad * span, p.ymax = hi + pad * span;
+}
+
+std::string numbered(std::string prefix, long long i) {
+  prefix += std::to_string(i);
+  return prefix;
+}
+
+std::string with_unit(const std::string& label, const std::string& unit) {
+  return unit.empty() ? label : label + " [" + unit + "]";
+}
+
+}  // namespace parts
+
+namespace {
+
+using namespace parts;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
 /// A gnuplot string literal (core::gnuplot_quote).
 std::string gp_quote(std::string_view s) { return core::gnuplot_quote(s); }
 
@@ -54,19 +129,6 @@ std::string num(double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.10g", v);
   return buf;
-}
-
-std::vector<double> column(const RowMatrix& m, Eigen::Index j) {
-  std::vector<double> c(static_cast<std::size_t>(m.rows()));
-  for (Eigen::Index k = 0; k < m.rows(); ++k) c[static_cast<std::size_t>(k)] = m(k, j);
-  return c;
-}
-
-/// Adds a data column and returns its index.
-std::size_t add_column(Figure& f, std::string header, std::vector<double> values) {
-  f.headers.push_back(std::move(header));
-  f.data.push_back(std::move(values));
-  return f.data.size() - 1;
 }
 
 struct Chan {
@@ -80,17 +142,10 @@ Panel channel_panel(Figure& f, const RowMatrix& src, const std::vector<Chan>& ch
   Panel p;
   p.title = std::move(title);
   p.ylabel = std::move(ylabel);
-  for (const auto& c : chans) p.series.push_back({add_column(f, c.header, column(src, c.col)), c.title, "lines lw 1.5"});
+  for (const auto& c : chans)
+    p.series.push_back({add_column(f, c.header, column(src, c.col)), c.title,
+                        channel_style(p.series.size(), static_cast<std::size_t>(src.rows()))});
   return p;
-}
-
-Figure time_figure(const RunFile& r, std::string name, std::string title, std::string caption) {
-  Figure f;
-  f.name = std::move(name);
-  f.title = std::move(title);
-  f.caption = std::move(caption);
-  add_column(f, "t", r.t);
-  return f;
 }
 
 enum class Plot { tracking, states, inputs };
@@ -111,12 +166,25 @@ std::optional<registry::PlotLayout> model_layout(const RunFile& r, Plot which) {
   });
 }
 
-std::string run_label(const RunFile& r) { return r.model + "/" + r.scenario; }
-
 const CheckRow* find_check(const RunFile& r, const std::string& name) {
   for (const auto& c : r.checks)
     if (c.name == name) return &c;
   return nullptr;
+}
+
+/// For a rotor model (input_check kind rotors): the collective thrust ū when every rotor
+/// command Ω̃² is at its maximum 1, i.e. 4 × the largest rotor thrust C_T C_Ω² (models/rotors.hpp)
+/// through the trait's delivered_input — what the `inputs` check's [0, 1] range allows at most.
+std::optional<double> max_collective_thrust(const std::string& model) {
+  if (!registry::is_model(model)) return std::nullopt;
+  return registry::visit_model(model, []<typename M>(std::type_identity<M>) -> std::optional<double> {
+    using T = registry::ModelTrait<M>;
+    if constexpr (T::input_check.kind == registry::InputCheckKind::rotors &&
+                  requires { T::delivered_input(Eigen::Vector4d::Ones()); })
+      return T::delivered_input(Eigen::Vector4d::Ones())(0);
+    else
+      return std::nullopt;
+  });
 }
 
 /// The figure of `src` in the model's layout, or one panel of all its columns named `sym`_i.
@@ -124,6 +192,7 @@ Figure layout_figure(const RunFile& r, const RowMatrix& src, Plot which, Figure 
                      const std::string& generic_title, const std::string& generic_ylabel, const std::string& generic_caption) {
   if (const auto L = model_layout(r, which)) {
     const CheckRow* inputs = find_check(r, "inputs");
+    const std::optional<double> max_thrust = max_collective_thrust(r.model);
     for (const auto& pp : L->panels) {
       std::vector<Chan> ch;
       for (const auto& c : pp.channels) ch.push_back({c.index, c.label, c.key});
@@ -132,9 +201,18 @@ Figure layout_figure(const RunFile& r, const RowMatrix& src, Plot which, Figure 
         p.refs.push_back({inputs->limit, "± limit = ±" + fmt_g(inputs->limit, 4), "lines dt 2 lw 1.5 lc rgb '#c00000'"});
         p.refs.push_back({-inputs->limit, "", "lines dt 2 lw 1.5 lc rgb '#c00000'"});
       }
+      const bool thrust_panel = which == Plot::inputs && max_thrust &&
+                                std::any_of(pp.channels.begin(), pp.channels.end(), [](const auto& c) { return c.index == 0; });
+      if (thrust_panel)
+        p.refs.push_back({*max_thrust, "max collective thrust " + esc(fmt_g(*max_thrust, 4)) + " N (all rotor commands 1)",
+                          "lines dt 2 lw 1.5 lc rgb '#c00000'"});
+      if (!p.refs.empty()) fit_yrange(f, p);
       f.panels.push_back(p);
     }
     f.caption = L->caption;
+    if (which == Plot::inputs && max_thrust)
+      f.caption += " Dashed: the largest collective thrust the four rotors give (every PX4 command at 1, " +
+                   fmt_g(*max_thrust, 4) + " N); above it a rotor saturates.";
     f.height = L->height;
     return f;
   }
@@ -188,84 +266,146 @@ Figure rotor_figure(const RunFile& r) {
   return f;
 }
 
-/// "[m/s²]" from a description "g − P̈3 [m/s²] (…)", or "".
-std::string units_in(const std::string& description) {
-  const auto a = description.find('[');
-  if (a == std::string::npos) return {};
-  const auto b = description.find(']', a);
-  if (b == std::string::npos) return {};
-  return description.substr(a, b - a + 1);
+std::vector<double> column_norms(const RowMatrix& m) {
+  std::vector<double> out(static_cast<std::size_t>(m.rows()));
+  for (Eigen::Index k = 0; k < m.rows(); ++k) out[static_cast<std::size_t>(k)] = m.row(k).norm();
+  return out;
+}
+
+/// A short human label for an indicator from its description: the text before the first ": "
+/// without a trailing parenthesis — "|cos φ| (roll chart …)" → "|cos φ|", "q·R n3: rod …" →
+/// "q·R n3", "ū [N]: zero thrust …" → "ū [N]". The name when there is no description.
+std::string indicator_label(const MarginSeries& m) {
+  std::string s = m.description.substr(0, m.description.find(": "));
+  if (const auto open = s.find(" ("); open != std::string::npos && open > 0) s = s.substr(0, open);
+  while (!s.empty() && s.back() == ' ') s.pop_back();
+  if (s.empty()) s = m.name;
+  if (!m.unit.empty() && m.unit != "-" && s.find('[') == std::string::npos) s += " [" + m.unit + "]";
+  return s;
+}
+
+/// The registry's description of indicator `name` of `model` ("" when unknown): for files
+/// written without description_NAME.
+std::string registry_description(const std::string& model, const std::string& name) {
+  if (!registry::is_model(model)) return {};
+  return registry::visit_model(model, [&]<typename M>(std::type_identity<M>) {
+    for (const auto& s : registry::ModelTrait<M>::indicators())
+      if (s.name == name) return s.description;
+    return std::string();
+  });
+}
+
+/// One panel per indicator: the series, its threshold dashed, both inside the frame.
+Panel margin_panel(Figure& f, MarginSeries m, const std::string& model) {
+  if (m.description.empty()) m.description = registry_description(model, m.name);
+  const std::string label = indicator_label(m);
+  Panel p;
+  p.title = esc(m.description.empty() ? m.name : m.description);
+  p.ylabel = esc(label);
+  p.series.push_back({add_column(f, m.name, m.values), esc(label), "lines lw 1.5"});
+  bool positive = true;
+  double lo = HUGE_VAL, hi = 0;
+  for (const double v : m.values) {
+    if (!std::isfinite(v)) continue;
+    if (v <= 0) positive = false;
+    lo = std::min(lo, v), hi = std::max(hi, v);
+  }
+  if (m.has_threshold) {
+    p.refs.push_back({m.threshold, "threshold " + esc(fmt_g(m.threshold, 4)), "lines dt 2 lw 1.5 lc rgb '#c00000'"});
+    if (m.threshold <= 0) positive = false;
+    else lo = std::min(lo, m.threshold), hi = std::max(hi, m.threshold);
+  }
+  p.logy = positive && lo > 0 && hi / lo > 100;
+  fit_yrange(f, p);
+  return p;
 }
 
 Figure margins_figure(const RunFile& r) {
   Figure f = time_figure(r, "margins", "Domain margins — " + run_label(r), "");
-  for (const auto& m : r.margins) {
-    Panel p;
-    p.title = esc(m.description.empty() ? m.name : m.description);
-    const std::string units = units_in(m.description);
-    p.ylabel = esc(m.name) + " " + (units.empty() ? "[-]" : esc(units));
-    p.series.push_back({add_column(f, m.name, m.values), esc(m.name), "lines lw 1.5"});
-    bool positive = true;
-    double lo = HUGE_VAL, hi = 0;
-    for (const double v : m.values) {
-      if (!std::isfinite(v)) continue;
-      if (v <= 0) positive = false;
-      lo = std::min(lo, v), hi = std::max(hi, v);
-    }
-    if (m.has_threshold) {
-      p.refs.push_back({m.threshold, "threshold " + esc(fmt_g(m.threshold, 4)), "lines dt 2 lw 1.5 lc rgb '#c00000'"});
-      if (m.threshold <= 0) positive = false;
-      else lo = std::min(lo, m.threshold), hi = std::max(hi, m.threshold);
-    }
-    p.logy = positive && lo > 0 && hi / lo > 100;
-    f.panels.push_back(p);
-  }
+  for (const auto& m : r.margins) f.panels.push_back(margin_panel(f, m, r.model));
   f.layout_cols = f.panels.size() > 3 ? 2 : 1;
   const int rows = static_cast<int>((f.panels.size() + static_cast<std::size_t>(f.layout_cols) - 1) /
                                     static_cast<std::size_t>(f.layout_cols));
   f.width = f.layout_cols == 2 ? 1200 : 1000;
   f.height = std::max(450, 270 * rows);
-  f.caption = "Domain indicators along the run with their thresholds (dashed); the run leaves the QSF domain when an "
-              "indicator falls below its threshold.";
+  f.key = f.layout_cols == 2 ? "" : "inside top right opaque box";
+  f.caption = "Domain indicators along the run, one panel each, with their thresholds (dashed, always inside the "
+              "frame); the run leaves the QSF domain when an indicator falls below its threshold.";
   return f;
+}
+
+/// ‖e^{A_cl (t_k − t_0)} z̃(t_0)‖ per sample: the designed closed loop from the logged initial
+/// error — the response whose poles the `decay` check identifies in z̃ and compares with the
+/// design (verify/decay.hpp). A matrix exponential per sample (no recurrence), so that the
+/// curve is exact to rounding even where it has decayed by many decades.
+std::vector<double> designed_response(const RunFile& r) {
+  const Eigen::MatrixXd A = r.Acl;
+  const Eigen::VectorXd z0 = r.z.row(0).transpose();
+  std::vector<double> out(r.t.size());
+  for (std::size_t k = 0; k < r.t.size(); ++k) out[k] = ((A * (r.t[k] - r.t[0])).exp() * z0).norm();
+  return out;
+}
+
+/// Where ‖z̃‖ stops being the dynamics: CVODE keeps each component's local error below
+/// rtol·|value| + atol, and z̃ is made of such values near ‖z̃(0)‖ at the start, so below
+/// rtol·‖z̃(0)‖ + atol the curve is integration error (the decay check's fit window ends
+/// above it, verify/decay.hpp).
+double error_floor(const RunFile& r) {
+  const double z0 = r.z.rows() > 0 ? r.z.row(0).norm() : 0.0;
+  return r.rtol * z0 + r.atol;
 }
 
 Figure decay_figure(const RunFile& r) {
   Figure f = time_figure(r, "decay", "Exponential decay of the error coordinates — " + run_label(r), "");
   const auto N = static_cast<std::size_t>(r.z.rows());
   auto pos = [](double v) { return std::isfinite(v) && v > 0 ? v : kNaN; };
-  std::vector<double> nz(N), nlin(N, kNaN), ndiff(N, kNaN), ndes(N, kNaN);
+  const bool have_acl = r.Acl.rows() == r.z.cols() && r.Acl.cols() == r.z.cols() && r.z.cols() > 0 && N > 0;
   const bool have_lin = r.z_lin.rows() == r.z.rows() && r.z_lin.cols() == r.z.cols() && r.z.cols() > 0;
-  const double z0 = N > 0 ? r.z.row(0).norm() : 0;
+  std::vector<double> nz(N), ndes = have_acl ? designed_response(r) : std::vector<double>{}, ndiff(N, kNaN);
+  double lin_mismatch = 0;  // how far /z_lin is from the recomputed design (caption)
   for (std::size_t k = 0; k < N; ++k) {
     const auto kk = static_cast<Eigen::Index>(k);
     nz[k] = pos(r.z.row(kk).norm());
-    if (have_lin) {
-      nlin[k] = pos(r.z_lin.row(kk).norm());
-      ndiff[k] = pos((r.z.row(kk) - r.z_lin.row(kk)).norm());
-    }
-    if (r.has_designed_rate && r.designed_rate > 0) ndes[k] = pos(z0 * std::exp(-r.designed_rate * (r.t[k] - r.t[0])));
+    if (have_lin) ndiff[k] = pos((r.z.row(kk) - r.z_lin.row(kk)).norm());
+    if (have_lin && have_acl)
+      lin_mismatch = std::max(lin_mismatch, std::abs(r.z_lin.row(kk).norm() - ndes[k]) / std::max(ndes[k], 1e-300));
   }
+  for (auto& v : ndes) v = pos(v);
   Panel p;
   p.title = "error coordinates z̃ of the linearized closed loop (2-norm)";
   p.ylabel = "‖·‖_2 [-]";
   p.logy = true;
   p.series.push_back({add_column(f, "norm_z", nz), "‖z̃(t)‖ (closed loop)", "lines lw 2"});
-  if (have_lin)
-    p.series.push_back({add_column(f, "norm_z_lin", nlin), "‖z_{lin}(t)‖ = ‖e^{A_{cl} t} z̃(0)‖", "lines lw 1.5 dt 4"});
-  if (r.has_designed_rate && r.designed_rate > 0)
-    p.series.push_back({add_column(f, "designed", ndes),
-                        "‖z̃(0)‖ e^{−λt}, λ = " + esc(fmt_g(r.designed_rate, 4)) + " s^{−1}",
+  if (have_acl)
+    p.series.push_back({add_column(f, "designed", ndes), "designed ‖e^{A_{cl} t} z̃(0)‖ (what the decay check compares with)",
+                        "lines lw 1.5 dt 2 lc rgb 'black'"});
+  else if (have_lin)
+    p.series.push_back({add_column(f, "norm_z_lin", column_norms(r.z_lin)), "‖z_{lin}(t)‖ (/z\\_lin)",
                         "lines lw 1.5 dt 2 lc rgb 'black'"});
   if (have_lin)
     p.series.push_back({add_column(f, "norm_z_minus_z_lin", ndiff), "‖z̃ − z_{lin}‖ (linearization error)",
                         "lines lw 1 lc rgb '#808080'"});
+  const double floor = error_floor(r);
+  const bool have_floor = floor > 0 && std::isfinite(floor);
+  if (have_floor) {
+    p.refs.push_back({floor, "integrator error floor rtol·‖z̃(0)‖ + atol = " + esc(fmt_g(floor, 3)),
+                      "lines dt 3 lw 1.5 lc rgb '#c00000'"});
+    fit_yrange(f, p, 0.03);
+    p.ymin = floor / 10;  // clip a decade below the floor: what lies further down is noise
+  }
   f.panels.push_back(p);
   f.height = 600;
   f.key = "inside bottom left Left reverse opaque box";
-  f.caption = "‖z̃‖ on a log axis against the designed decay ‖z̃(0)‖ e^{−λt} (λ = /controller designed_rate" +
-              (r.has_designed_rate ? " = " + fmt_g(r.designed_rate, 4) + " 1/s" : std::string(", not in the file")) +
-              ") and ‖z_lin‖ = ‖e^{A_cl t} z̃(0)‖; the grey curve is the deviation from the linear closed loop.";
+  std::string cap = "‖z̃‖ on a log axis against the designed response ‖e^{A_cl t} z̃(0)‖";
+  cap += have_acl ? " computed from /controller/Acl and the logged z̃(0) (for repeated poles it decays like "
+                    "t^{r−1} e^{−λt}, not e^{−λt})"
+                  : " (/z_lin; the file has no /controller/Acl)";
+  if (have_acl && have_lin) cap += "; /z_lin agrees with it to " + fmt_g(lin_mismatch, 2) + " (relative)";
+  cap += "; grey: the deviation from the linear closed loop";
+  if (have_floor)
+    cap += "; dashed red: the integrator's error floor rtol·‖z̃(0)‖ + atol (rtol " + fmt_g(r.rtol, 3) + ", atol " +
+           fmt_g(r.atol, 3) + "), the axis ends a decade below it";
+  f.caption = cap + ".";
   return f;
 }
 
@@ -274,6 +414,9 @@ Figure decay_figure(const RunFile& r) {
 std::vector<Figure> run_figures(const RunFile& r) {
   std::vector<Figure> out;
   out.push_back(tracking_figure(r));
+  out.push_back(outputs_figure(r));
+  if (auto f = path_figure(r)) out.push_back(std::move(*f));
+  if (auto f = path3d_figure(r)) out.push_back(std::move(*f));
   out.push_back(states_figure(r));
   out.push_back(inputs_figure(r));
   if (r.rotor.rows() > 0 && r.rotor.cols() > 0) out.push_back(rotor_figure(r));
@@ -298,8 +441,73 @@ Figure domain_figure(const DomainFile& d) {
   f.xlabel = d.xlabel;
   f.ylabel = d.ylabel;
   f.zlabel = d.zlabel;
+  for (const auto& c : d.curves) {
+    Overlay o{esc(c.name) + " = 0", {}};
+    for (Eigen::Index k = 0; k < c.segments.rows(); ++k)
+      o.segments.push_back({c.segments(k, 0), c.segments(k, 1), c.segments(k, 2), c.segments(k, 3)});
+    f.overlays.push_back(std::move(o));
+  }
+  if (!f.overlays.empty()) f.caption += " Lines: the singular curves (zero sets of the indicators, /curves).";
   f.width = 1000;
   f.height = 750;
+  return f;
+}
+
+/// A `domain trajectory` file: every indicator / its threshold along the run, 1 = threshold.
+Figure trajectory_figure(const DomainFile& d) {
+  Figure f;
+  f.name = "margins";
+  f.title = "Domain margins along the trajectory — " + d.id;
+  add_column(f, "t", d.t);
+  Panel p;
+  p.title = "indicator / threshold (below 1: inside the threshold band of a singular condition)";
+  p.ylabel = "margin / threshold [-]";
+  p.logy = true;
+  for (const auto& m : d.margins_rel) {
+    std::vector<double> v = m.values;
+    for (double& x : v) x = std::isfinite(x) && x > 0 ? x : kNaN;
+    p.series.push_back({add_column(f, m.name, v), esc(m.name), channel_style(p.series.size(), d.t.size())});
+  }
+  p.refs.push_back({1.0, "threshold (ratio 1)", "lines dt 2 lw 2 lc rgb '#c00000'"});
+  fit_yrange(f, p);
+  f.panels.push_back(p);
+  f.height = 550;
+  f.caption = "The margins of the trajectory (/margins_rel: each indicator divided by its threshold); the dashed "
+              "line is the threshold.";
+  return f;
+}
+
+/// A `domain check` file: σ_rel against the distance d to each condition along the measured
+/// approaches (log–log: the slope is the vanishing exponent the soundness verdict uses).
+std::optional<Figure> approach_figure(const DomainFile& d) {
+  Figure f;
+  f.name = "approach";
+  f.title = "Soundness: σ_rel on the approach to each condition — " + d.id;
+  f.xlabel = "distance d to the condition";
+  add_column(f, "index", {});
+  for (const auto& s : d.soundness) {
+    if (s.distance.empty() || s.sigma_rel.rows() == 0) continue;
+    Panel p;
+    p.title = esc(s.name) + " (" + (s.pass ? "sound" : "NOT sound") + ", exponent " + esc(fmt_g(s.exponent, 3)) + ")";
+    p.ylabel = "σ_{rel}";
+    p.logy = p.logx = true;
+    const std::size_t dc = add_column(f, s.name + "_d", s.distance);
+    const Eigen::Index shown = std::min<Eigen::Index>(s.sigma_rel.rows(), 6);
+    for (Eigen::Index k = 0; k < shown; ++k) {
+      const auto row = s.sigma_rel.row(k);
+      std::vector<double> v(row.data(), row.data() + row.size());
+      for (double& x : v) x = std::isfinite(x) && x > 0 ? x : kNaN;
+      p.series.push_back({add_column(f, s.name + "_sample" + std::to_string(k + 1), v), "sample " + std::to_string(k + 1),
+                          channel_style(static_cast<std::size_t>(k), s.distance.size()), dc});
+    }
+    f.panels.push_back(p);
+  }
+  if (f.panels.empty()) return std::nullopt;
+  f.layout_cols = f.panels.size() > 3 ? 2 : 1;
+  f.width = f.layout_cols == 2 ? 1200 : 1000;
+  f.height = std::max(450, 260 * static_cast<int>((f.panels.size() + 1) / static_cast<std::size_t>(f.layout_cols)));
+  f.caption = "σ_rel along the first samples' approaches to each condition (log–log): a rank condition is sound when σ_rel "
+              "vanishes like d^k with k ≥ the exponent threshold; the soundness table gives the fitted exponents.";
   return f;
 }
 
@@ -448,8 +656,11 @@ std::vector<Figure> campaign_figures(const CampaignFile& c) {
 std::vector<Figure> figures_for(const Input& in) {
   if (const auto* r = std::get_if<RunFile>(&in)) return run_figures(*r);
   if (const auto* d = std::get_if<DomainFile>(&in)) {
-    if (d->heatmap.empty()) return {};
-    return {domain_figure(*d)};
+    std::vector<Figure> figs;
+    if (!d->heatmap.empty()) figs.push_back(domain_figure(*d));
+    if (!d->margins_rel.empty()) figs.push_back(trajectory_figure(*d));
+    if (auto a = approach_figure(*d)) figs.push_back(std::move(*a));
+    return figs;
   }
   if (const auto* c = std::get_if<CampaignFile>(&in)) return campaign_figures(*c);
   return {gainopt_figure(std::get<GainoptFile>(in))};
@@ -479,12 +690,22 @@ std::string figure_data_text(const Figure& f) {
       }
       out += '\n';
     }
+    // Each singular curve is its own data set (`index k`), one block per straight piece.
+    for (const auto& o : f.overlays) {
+      out += "\n# " + o.title + "\n";
+      for (const auto& sg : o.segments) {
+        put(sg[0]), out += ' ', put(sg[1]), out += '\n';
+        put(sg[2]), out += ' ', put(sg[3]), out += "\n\n";
+      }
+      if (o.segments.empty()) out += "NaN NaN\n\n";
+    }
     return out;
   }
   out += "#";
   for (const auto& h : f.headers) out += " " + h;
   out += "\n";
-  const std::size_t N = f.data.empty() ? 0 : f.data[0].size();
+  std::size_t N = 0;  // columns may differ in length (e.g. per-condition approaches): NaN-padded
+  for (const auto& c : f.data) N = std::max(N, c.size());
   for (std::size_t k = 0; k < N; ++k) {
     for (std::size_t c = 0; c < f.data.size(); ++c) {
       if (c) out += ' ';
@@ -532,49 +753,128 @@ std::string preamble(const Figure& f, const std::string& source_file) {
 
 }  // namespace
 
+namespace {
+
+const char* const kOverlayStyles[] = {"lc rgb '#ff2020' dt 1", "lc rgb 'white' dt 2", "lc rgb '#ff9900' dt 4",
+                                      "lc rgb 'black' dt 1", "lc rgb '#ff66ff' dt 5", "lc rgb '#00e0ff' dt 3"};
+
+/// The heat map's plot command: the map (image, pm3d or points) and its singular curves.
+std::string heatmap_plot(const Figure& f, double xlo, double xhi, double ylo, double yhi) {
+  std::ostringstream s;
+  std::string curves;
+  for (std::size_t k = 0; k < f.overlays.size(); ++k)
+    curves += ", \\\n     data index " + std::to_string(k + 1) + " using 1:2" + (uniform(f.hx) && uniform(f.hy) ? "" : ":(0)") +
+              " with lines lw 2 " + kOverlayStyles[k % 6] + " title " + gp_quote(f.overlays[k].title);
+  if (!f.overlays.empty()) s << "set key outside bottom center horizontal\n";
+  if (uniform(f.hx) && uniform(f.hy)) {
+    // cell-centred image: one pixel per sample, NaN cells blank
+    const double dx = f.hx.size() > 1 ? (xhi - xlo) / static_cast<double>(f.hx.size() - 1) : 1.0;
+    const double dy = f.hy.size() > 1 ? (yhi - ylo) / static_cast<double>(f.hy.size() - 1) : 1.0;
+    s << "set xrange [" << num(xlo - dx / 2) << ":" << num(xhi + dx / 2) << "]\n"
+      << "set yrange [" << num(ylo - dy / 2) << ":" << num(yhi + dy / 2) << "]\n"
+      << "plot data index 0 using 1:2:3 with image notitle" << curves << "\n";
+  } else if (f.z.rows() >= 2 && f.z.cols() >= 2) {
+    s << "set view map\n"
+      << "set pm3d map corners2color c1\n"
+      << "splot data index 0 using 1:2:3 with pm3d notitle" << curves << "\n";
+  } else {
+    s << "plot data index 0 using 1:2:3 with points pt 5 ps 3 lc palette notitle\n";
+  }
+  return s.str();
+}
+
+std::string heatmap_script(const Figure& f) {
+  std::ostringstream s;
+  double xlo = HUGE_VAL, xhi = -HUGE_VAL, ylo = HUGE_VAL, yhi = -HUGE_VAL;
+  for (const double v : f.hx) xlo = std::min(xlo, v), xhi = std::max(xhi, v);
+  for (const double v : f.hy) ylo = std::min(ylo, v), yhi = std::max(yhi, v);
+  bool any = false;
+  for (Eigen::Index i = 0; i < f.z.rows(); ++i)
+    for (Eigen::Index j = 0; j < f.z.cols(); ++j) any = any || std::isfinite(f.z(i, j));
+  s << "set title " << gp_quote(esc(f.title)) << "\n"
+    << "set xlabel " << gp_quote(esc(f.xlabel)) << "\n"
+    << "set ylabel " << gp_quote(esc(f.ylabel)) << "\n"
+    << "set cblabel " << gp_quote(esc(f.zlabel)) << "\n"
+    << "set palette defined (0 '#440154', 0.25 '#3b528b', 0.5 '#21908d', 0.75 '#5dc963', 1 '#fde725')\n"
+    << "set tics out\n";
+  double zlo = HUGE_VAL, zhi = -HUGE_VAL;
+  for (Eigen::Index i = 0; i < f.z.rows(); ++i)
+    for (Eigen::Index j = 0; j < f.z.cols(); ++j)
+      if (std::isfinite(f.z(i, j))) zlo = std::min(zlo, f.z(i, j)), zhi = std::max(zhi, f.z(i, j));
+  if (zlo > 0 && zhi / zlo > 1e3) s << "set logscale cb\nset format cb '10^{%L}'\n";
+  if (xhi > xlo) s << "set xrange [" << num(xlo) << ":" << num(xhi) << "]\n";
+  if (yhi > ylo) s << "set yrange [" << num(ylo) << ":" << num(yhi) << "]\n";
+  if (!any)
+    s << "set label 1 'no finite values' at graph 0.5, graph 0.5 center\n"
+      << "plot 1 with lines lt -2 notitle\n";
+  else
+    s << heatmap_plot(f, xlo, xhi, ylo, yhi);
+  s << "unset output\n";
+  return s.str();
+}
+
+/// "data using X:Y" (3-D: "X:Y:Z") of a series.
+std::string series_using(const Panel& p, const Series& se) {
+  std::string u = "data using " + std::to_string(se.xcolumn + 1) + ":";
+  if (p.three_d) u += std::to_string(se.ycolumn + 1) + ":";
+  return u + std::to_string(se.column + 1);
+}
+
+/// Settings of a panel before its plot command, and what undoes them after it.
+std::pair<std::string, std::string> panel_settings(const Figure& f, const Panel& p) {
+  std::ostringstream on, off;
+  on << "set title " << gp_quote(p.title) << "\n"
+     << "set ylabel " << gp_quote(p.ylabel) << "\n";
+  if (!p.xlabel.empty()) on << "set xlabel " << gp_quote(p.xlabel) << "\n", off << "set xlabel " << gp_quote(esc(f.xlabel)) << "\n";
+  if (p.logy) on << "set logscale y\nset format y '10^{%L}'\n", off << "unset logscale y\nset format y '% h'\n";
+  if (p.logx) on << "set logscale x\nset format x '10^{%L}'\n", off << "unset logscale x\nset format x '% h'\n";
+  if (p.has_yrange) on << "set yrange [" << num(p.ymin) << ":" << num(p.ymax) << "]\n", off << "set autoscale y\n";
+  if (p.equal_axes) on << "set size ratio -1\n", off << "set size noratio\n";
+  if (p.three_d)
+    on << "set zlabel " << gp_quote(p.zlabel) << " rotate parallel\nset view 60, 30\nset view equal xy\nset xyplane 0\n"
+       << "set ticslevel 0\n",
+        off << "unset zlabel\nset view 60, 30\n";
+  if (p.band01)
+    on << "set object 1 rectangle from graph 0, first 0 to graph 1, first 1 behind fillcolor rgb '#e3f1e3' "
+          "fillstyle solid 1.0 noborder\n",
+        off << "unset object 1\n";
+  return {on.str(), off.str()};
+}
+
+std::string panel_script(const Figure& f, const Panel& p) {
+  std::ostringstream s;
+  const auto [on, off] = panel_settings(f, p);
+  s << on;
+  std::vector<std::string> items;
+  for (const auto& se : p.series) {
+    if (se.column >= f.data.size() || !drawable(f.data[se.column], p.logy)) continue;
+    items.push_back(series_using(p, se) + " with " + se.style + " title " + gp_quote(se.title));
+  }
+  const bool have_data = !items.empty();
+  for (const auto& r : p.refs) {
+    if ((p.logy && !(r.y > 0)) || p.three_d) continue;
+    items.push_back(num(r.y) + " with " + r.style + (r.title.empty() ? " notitle" : " title " + gp_quote(r.title)));
+  }
+  if (!have_data) {
+    s << "set label 1 'no finite data' at graph 0.5, graph 0.5 center\n";
+    if (p.logy) s << "unset logscale y\nset format y '% h'\n";
+    items.clear();
+    items.push_back("1 with lines lt -2 notitle");
+  }
+  s << (p.three_d && have_data ? "splot " : "plot ");
+  for (std::size_t k = 0; k < items.size(); ++k) s << (k ? ", \\\n     " : "") << items[k];
+  s << "\n";
+  if (!have_data) s << "unset label 1\n";
+  s << off;
+  return s.str();
+}
+
+}  // namespace
+
 std::string figure_script(const Figure& f, const std::string& source_file) {
   std::ostringstream s;
   s << preamble(f, source_file);
-  if (f.heatmap) {
-    double xlo = HUGE_VAL, xhi = -HUGE_VAL, ylo = HUGE_VAL, yhi = -HUGE_VAL;
-    for (const double v : f.hx) xlo = std::min(xlo, v), xhi = std::max(xhi, v);
-    for (const double v : f.hy) ylo = std::min(ylo, v), yhi = std::max(yhi, v);
-    bool any = false;
-    for (Eigen::Index i = 0; i < f.z.rows(); ++i)
-      for (Eigen::Index j = 0; j < f.z.cols(); ++j) any = any || std::isfinite(f.z(i, j));
-    s << "set title " << gp_quote(esc(f.title)) << "\n"
-      << "set xlabel " << gp_quote(esc(f.xlabel)) << "\n"
-      << "set ylabel " << gp_quote(esc(f.ylabel)) << "\n"
-      << "set cblabel " << gp_quote(esc(f.zlabel)) << "\n"
-      << "set palette defined (0 '#440154', 0.25 '#3b528b', 0.5 '#21908d', 0.75 '#5dc963', 1 '#fde725')\n"
-      << "set tics out\n";
-    double zlo = HUGE_VAL, zhi = -HUGE_VAL;
-    for (Eigen::Index i = 0; i < f.z.rows(); ++i)
-      for (Eigen::Index j = 0; j < f.z.cols(); ++j)
-        if (std::isfinite(f.z(i, j))) zlo = std::min(zlo, f.z(i, j)), zhi = std::max(zhi, f.z(i, j));
-    if (zlo > 0 && zhi / zlo > 1e3) s << "set logscale cb\nset format cb '10^{%L}'\n";
-    if (xhi > xlo) s << "set xrange [" << num(xlo) << ":" << num(xhi) << "]\n";
-    if (yhi > ylo) s << "set yrange [" << num(ylo) << ":" << num(yhi) << "]\n";
-    if (!any) {
-      s << "set label 1 'no finite values' at graph 0.5, graph 0.5 center\n"
-        << "plot 1 with lines lt -2 notitle\n";
-    } else if (uniform(f.hx) && uniform(f.hy)) {
-      // cell-centred image: one pixel per sample, NaN cells blank
-      const double dx = f.hx.size() > 1 ? (xhi - xlo) / static_cast<double>(f.hx.size() - 1) : 1.0;
-      const double dy = f.hy.size() > 1 ? (yhi - ylo) / static_cast<double>(f.hy.size() - 1) : 1.0;
-      s << "set xrange [" << num(xlo - dx / 2) << ":" << num(xhi + dx / 2) << "]\n"
-        << "set yrange [" << num(ylo - dy / 2) << ":" << num(yhi + dy / 2) << "]\n"
-        << "plot data using 1:2:3 with image notitle\n";
-    } else if (f.z.rows() >= 2 && f.z.cols() >= 2) {
-      s << "set view map\n"
-        << "set pm3d map corners2color c1\n"
-        << "splot data using 1:2:3 with pm3d notitle\n";
-    } else {
-      s << "plot data using 1:2:3 with points pt 5 ps 3 lc palette notitle\n";
-    }
-    s << "unset output\n";
-    return s.str();
-  }
+  if (f.heatmap) return s.str() + heatmap_script(f);
   const std::size_t np = f.panels.size();
   const int cols = std::max(1, f.layout_cols);
   const int rows = static_cast<int>((np + static_cast<std::size_t>(cols) - 1) / static_cast<std::size_t>(cols));
@@ -593,41 +893,7 @@ std::string figure_script(const Figure& f, const std::string& source_file) {
   else
     s << "set key outside top right horizontal Left reverse font ',9'\n";
   s << "set multiplot layout " << rows << "," << cols << " title " << gp_quote(esc(f.title)) << " font ',13'\n";
-  for (std::size_t i = 0; i < np; ++i) {
-    const Panel& p = f.panels[i];
-    s << "# panel " << i + 1 << "\n"
-      << "set title " << gp_quote(p.title) << "\n"
-      << "set ylabel " << gp_quote(p.ylabel) << "\n";
-    if (p.logy) s << "set logscale y\nset format y '10^{%L}'\n";
-    if (p.has_yrange) s << "set yrange [" << num(p.ymin) << ":" << num(p.ymax) << "]\n";
-    if (p.band01)
-      s << "set object 1 rectangle from graph 0, first 0 to graph 1, first 1 behind fillcolor rgb '#e3f1e3' "
-           "fillstyle solid 1.0 noborder\n";
-    std::vector<std::string> items;
-    for (const auto& se : p.series) {
-      if (se.column >= f.data.size() || !drawable(f.data[se.column], p.logy)) continue;
-      items.push_back("data using 1:" + std::to_string(se.column + 1) + " with " + se.style + " title " +
-                      gp_quote(se.title));
-    }
-    const bool have_data = !items.empty();
-    for (const auto& r : p.refs) {
-      if (p.logy && !(r.y > 0)) continue;
-      items.push_back(num(r.y) + " with " + r.style + (r.title.empty() ? " notitle" : " title " + gp_quote(r.title)));
-    }
-    if (!have_data) {
-      s << "set label 1 'no finite data' at graph 0.5, graph 0.5 center\n";
-      if (p.logy) s << "unset logscale y\nset format y '% h'\n";
-      items.clear();
-      items.push_back("1 with lines lt -2 notitle");
-    }
-    s << "plot ";
-    for (std::size_t k = 0; k < items.size(); ++k) s << (k ? ", \\\n     " : "") << items[k];
-    s << "\n";
-    if (!have_data) s << "unset label 1\n";
-    if (p.logy) s << "unset logscale y\nset format y '% h'\n";
-    if (p.has_yrange) s << "set autoscale y\n";
-    if (p.band01) s << "unset object 1\n";
-  }
+  for (std::size_t i = 0; i < np; ++i) s << "# panel " << i + 1 << "\n" << panel_script(f, f.panels[i]);
   s << "unset multiplot\n"
     << "unset output\n";
   return s.str();

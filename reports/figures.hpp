@@ -7,31 +7,46 @@
 // that directory (`gnuplot NAME.gp` writes NAME.png; `gnuplot -e "fmt='svg'" NAME.gp` the SVG).
 // When the report runs it, gnuplot writes NAME.png.tmp which is renamed when gnuplot succeeded.
 //
-// Figures of a run (`qsfv-run/1`; thesis figure numbers in the captions):
+// Figures of a run (`qsfv-run/1` and `/2`; thesis figure numbers in the captions):
 //   tracking  y − y_d per output (Fig. 5.2 / 7.4)
+//   outputs   y and y_d overlaid, one panel per output
+//   path      the horizontal path y against y_d (when y1, y2 are in metres): NED frames east
+//             across and north up, other frames y1 across and y2 up; equal axes
+//   path3d    the bodies' 3-D paths with the rod at 6 instants (when /bodies exists, or the
+//             registry computes it from /x), NED drawn with up = −down; y_d when y1..y3 are in m
 //   states    car: y1, y2, θ, φ (Fig. 5.3); SLS: p_L, α, β, η = (φ, θ, ψ) (Fig. 7.2 / 7.5)
-//   inputs    car: v, γ_φ (Fig. 5.4); SLS: ū, τ (Fig. 7.3 / 7.6)
+//   inputs    car: v, γ_φ (Fig. 5.4); SLS: ū, τ (Fig. 7.3 / 7.6); rotor models: the collective
+//             thrust at full rotor commands on the ū panel
 //   rotor     SLS (when /rotor exists): normalized rotor commands with the [0, 1] band
-//   margins   each /margins/NAME over time with its threshold (when /margins exists)
-//   decay     ‖z̃‖, ‖z_lin‖ = ‖e^{A_cl t} z̃(0)‖, ‖z̃ − z_lin‖ and ‖z̃(0)‖ e^{−λt} on a log axis
-//             (when /z exists; λ = /controller designed_rate)
-// A model other than car / sls gets the same figures with generic labels (x_i, u_i, e_i).
-// A domain file gets `heatmap`; a gain_opt file gets `convergence`.
+//   margins   one panel per /margins/NAME with its threshold inside the frame
+//   decay     ‖z̃‖ against the designed response ‖e^{A_cl t} z̃(0)‖ (from /controller/Acl: what
+//             the decay check compares with) and ‖z̃ − z_lin‖, on a log axis clipped a decade
+//             below the integrator's error floor rtol·‖z̃(0)‖ + atol (marked)
+// Curves of one panel get distinct dash and point types (α = β stays visible).
+// A model other than the registered ones gets the same figures with generic labels (x_i, u_i, e_i).
+// A domain slice gets `heatmap` (with its singular curves), a check `approach` (σ_rel against
+// the distance to each condition), a trajectory `margins` (indicator / threshold along the
+// run); a gain_opt file gets `convergence`.
 #pragma once
 
 #include "reports/inputs.hpp"
 
+#include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
 namespace reports {
 
-/// One plotted series: column `column` of the figure's data table against column 0.
+/// One plotted series: column `column` of the figure's data table against column `xcolumn`
+/// (3-D panels: against `xcolumn` and `ycolumn`, `column` is the height).
 struct Series {
   std::size_t column = 1;
   std::string title;  ///< legend entry, gnuplot enhanced text (e.g. "e_{1}")
   std::string style = "lines lw 1.5";
+  std::size_t xcolumn = 0;
+  std::size_t ycolumn = 0;  ///< 3-D panels only
 };
 
 /// A horizontal reference line (threshold, limit).
@@ -50,6 +65,16 @@ struct Panel {
   bool band01 = false;  ///< shade the admissible range [0, 1] (rotor commands)
   bool has_yrange = false;
   double ymin = 0, ymax = 0;
+  bool logx = false;
+  bool equal_axes = false;  ///< one unit is as long on x as on y (paths in metres)
+  bool three_d = false;     ///< splot of (xcolumn, ycolumn, column) per series
+  std::string xlabel, zlabel;  ///< "" = the figure's xlabel; zlabel for 3-D panels (enhanced text)
+};
+
+/// A singular curve drawn over a heat map: straight pieces (x0, y0, x1, y1).
+struct Overlay {
+  std::string title;  ///< legend (enhanced text)
+  std::vector<std::array<double, 4>> segments;
 };
 
 /// A figure: panels stacked (layout_cols = 1) or in a grid, over one data table.
@@ -70,6 +95,7 @@ struct Figure {
   RowMatrix z;                      ///< ny × nx
   std::vector<double> hx, hy;
   std::string ylabel, zlabel;       ///< heat map axis labels (plain text)
+  std::vector<Overlay> overlays;    ///< heat map: singular curves drawn over it
   /// Discrete abscissa (evaluations): half a step of room at both ends.
   bool points = false;
 };
@@ -78,6 +104,8 @@ struct Figure {
 std::vector<Figure> figures_for(const Input& in);
 std::vector<Figure> run_figures(const RunFile& run);
 Figure domain_figure(const DomainFile& d);
+Figure trajectory_figure(const DomainFile& d);
+std::optional<Figure> approach_figure(const DomainFile& d);
 Figure gainopt_figure(const GainoptFile& g);
 
 /// The data table as text (header line, then one row per sample; NaN as "NaN").

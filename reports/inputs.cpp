@@ -4,9 +4,12 @@
 
 #include "reports/util.hpp"
 
+#include "registry/registry.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 namespace reports {
 
@@ -110,9 +113,166 @@ long dim_attr(const Reader& r, const char* name) {
   return static_cast<long>(v);
 }
 
-RunFile load_run(const Reader& r) {
+
+/// "a,b,c" → {"a", "b", "c"} (spaces around the commas trimmed).
+std::vector<std::string> split_commas(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t a = 0;
+  while (true) {
+    const std::size_t b = s.find(',', a);
+    std::string item = s.substr(a, b == std::string::npos ? std::string::npos : b - a);
+    const auto first = item.find_first_not_of(' '), last = item.find_last_not_of(' ');
+    out.push_back(first == std::string::npos ? std::string() : item.substr(first, last - first + 1));
+    if (b == std::string::npos) return out;
+    a = b + 1;
+  }
+}
+
+/// The `names` / `units` attributes of a dataset (qsfv-run/2), one per column; nullopt when it
+/// has neither. A count that does not match the columns is a damaged file.
+std::optional<Columns> file_columns(const Reader& r, const std::string& ds, std::size_t cols) {
+  Columns c;
+  for (const char* attr : {"names", "units"}) {
+    if (!r.has_attr(ds, attr)) continue;
+    std::vector<std::string> v = split_commas(opt_string(r, ds, attr));
+    if (v.size() != cols)
+      throw InputError(r.path() + ": attribute '" + attr + "' of " + ds + " has " + std::to_string(v.size()) +
+                       " comma-separated entries for " + std::to_string(cols) + " columns");
+    (std::string_view(attr) == "names" ? c.names : c.units) = std::move(v);
+  }
+  if (c.names.empty() && c.units.empty()) return std::nullopt;
+  c.names.resize(cols);
+  c.units.resize(cols);
+  c.from_file = true;
+  return c;
+}
+
+/// /controller/K (m × nz) and /controller/Acl (nz × nz), when present: the designed loop the
+/// decay figure draws.
+void read_controller_matrices(const Reader& r, RunFile& f, long nz) {
+  if (r.is_dataset("/controller/Acl")) {
+    f.Acl = r.matrix("/controller/Acl");
+    if (f.Acl.rows() != f.Acl.cols() || (nz > 0 && f.Acl.rows() != nz))
+      throw InputError(f.path + ": dataset '/controller/Acl' is " + std::to_string(f.Acl.rows()) + " x " +
+                       std::to_string(f.Acl.cols()) + ", expected nz x nz with nz = sum(orders) = " + std::to_string(nz));
+    require_finite(r, "/controller/Acl", f.Acl.data(), static_cast<std::size_t>(f.Acl.size()),
+                   static_cast<std::size_t>(std::max<Eigen::Index>(1, f.Acl.cols())));
+  }
+  if (r.is_dataset("/controller/K")) f.K = r.matrix("/controller/K");
+}
+
+/// The qsfv-run/2 additions: /x0, /yd_derivatives and /bodies with its body names.
+void read_run2_datasets(const Reader& r, RunFile& f, std::size_t N) {
+  if (r.is_dataset("/x0")) {
+    f.x0 = vector_of(r, "/x0");
+    if (f.x0.size() != static_cast<std::size_t>(f.x.cols()))
+      throw InputError(f.path + ": dataset /x0 has " + std::to_string(f.x0.size()) + " values, /x has " +
+                       std::to_string(f.x.cols()) + " columns");
+  }
+  if (r.is_dataset("/yd_derivatives")) f.yd_derivatives = matrix_rows(r, "/yd_derivatives", N);
+  if (!r.is_dataset("/bodies")) return;
+  f.bodies = matrix_rows(r, "/bodies", N);
+  if (f.bodies.cols() == 0 || f.bodies.cols() % 3 != 0)
+    throw InputError(f.path + ": dataset /bodies has " + std::to_string(f.bodies.cols()) +
+                     " columns, expected 3 per body");
+  const std::size_t B = static_cast<std::size_t>(f.bodies.cols() / 3);
+  f.body_names = r.has_attr("/bodies", "bodies") ? split_commas(opt_string(r, "/bodies", "bodies")) : std::vector<std::string>{};
+  if (f.body_names.size() != B) {
+    if (r.has_attr("/bodies", "bodies"))
+      throw InputError(f.path + ": attribute 'bodies' of /bodies names " + std::to_string(f.body_names.size()) +
+                       " bodies for " + std::to_string(B) + " (3 columns each)");
+    f.body_names.clear();
+    for (std::size_t b = 0; b < B; ++b) f.body_names.push_back("body " + std::to_string(b + 1));
+  }
+  f.bodies_from_file = true;
+}
+
+/// "m" from "position error [m]" ("" when there is no bracket).
+std::string bracket_unit(const std::string& label) {
+  const auto a = label.rfind('[');
+  const auto b = label.find(']', a == std::string::npos ? 0 : a);
+  if (a == std::string::npos || b == std::string::npos) return {};
+  return label.substr(a + 1, b - a - 1);
+}
+
+Columns coordinate_columns(const std::vector<registry::Coordinate>& cs) {
+  return {registry::names_of(cs), registry::units_of(cs), false};
+}
+
+/// The model of a run with the file's parameters and output (what the registry computes with).
+template <typename M>
+M model_of(const RunFile& f) {
+  M model;
+  for (const auto& [k, v] : f.params) {
+    try {
+      model = model.with_param(k, v);
+    } catch (const std::exception&) {  // a parameter this build does not know: keep the default
+    }
+  }
+  try {
+    if (!f.output.empty()) model = registry::ModelTrait<M>::with_output(model, f.output);
+  } catch (const std::exception&) {
+  }
+  return model;
+}
+
+/// /bodies of a qsfv-run/1 file: the trait's body_positions() at every sample of /x.
+template <typename M>
+void registry_bodies(RunFile& f) {
+  using T = registry::ModelTrait<M>;
+  if constexpr (requires { T::body_names(); }) {
+    if (f.bodies_from_file || f.x.cols() != M::n) return;
+    const M model = model_of<M>(f);
+    f.body_names = T::body_names();
+    const auto B = static_cast<Eigen::Index>(f.body_names.size());
+    f.bodies.resize(f.x.rows(), 3 * B);
+    std::vector<double> out(static_cast<std::size_t>(3 * B));
+    for (Eigen::Index k = 0; k < f.x.rows(); ++k) {
+      const typename T::X x = f.x.row(k).transpose();
+      T::body_positions(model, x, out.data());
+      for (Eigen::Index j = 0; j < 3 * B; ++j) f.bodies(k, j) = out[static_cast<std::size_t>(j)];
+    }
+    Columns c;
+    for (const auto& b : f.body_names)
+      for (int i = 1; i <= 3; ++i) c.names.push_back(b + "_" + std::to_string(i)), c.units.push_back("m");
+    f.columns["/bodies"] = c;
+  }
+}
+
+/// Names and units the file does not carry (qsfv-run/1), from the registry: states() for /x,
+/// inputs() for /u, the tracking layout's axis units for /y and /yd; the bodies from /x.
+void registry_columns(RunFile& f) {
+  if (!registry::is_model(f.model)) return;
+  registry::visit_model(f.model, [&]<typename M>(std::type_identity<M>) {
+    using T = registry::ModelTrait<M>;
+    if (f.x.cols() == M::n && !f.columns["/x"].from_file) f.columns["/x"] = coordinate_columns(T::states());
+    if (f.u.cols() == M::m && !f.columns["/u"].from_file) f.columns["/u"] = coordinate_columns(T::inputs());
+    if (f.y.cols() == M::m) {
+      Columns y, yd;
+      for (Eigen::Index i = 0; i < f.y.cols(); ++i) {
+        std::string n = "y";  // appended, not "y" + …: GCC 12 sees a false -Wrestrict in the inlined operator+
+        n += std::to_string(i + 1);
+        y.names.push_back(n);
+        yd.names.push_back(n + "_d");
+      }
+      y.units.resize(y.names.size());
+      for (const auto& p : T::tracking_plot(f.output).panels)
+        for (const auto& c : p.channels)
+          if (c.index >= 0 && static_cast<std::size_t>(c.index) < y.units.size())
+            y.units[static_cast<std::size_t>(c.index)] = bracket_unit(p.ylabel);
+      yd.units = y.units;
+      if (!f.columns["/y"].from_file) f.columns["/y"] = y;
+      if (!f.columns["/yd"].from_file) f.columns["/yd"] = yd;
+    }
+    registry_bodies<M>(f);
+  });
+}
+
+RunFile load_run(const Reader& r, const std::string& format) {
   RunFile f;
   f.path = r.path();
+  f.format = format;
+  f.frame = opt_string(r, "/", "frame");
   f.model = opt_string(r, "/", "model");
   f.scenario = opt_string(r, "/", "scenario");
   if (f.model.empty()) throw InputError(f.path + ": root attribute 'model' is missing (required by qsfv-run/1)");
@@ -156,6 +316,14 @@ RunFile load_run(const Reader& r) {
   if (r.is_dataset("/z")) f.z = matrix_rows(r, "/z", N, f.orders.empty() ? -1 : nz);
   if (r.is_dataset("/z_lin")) f.z_lin = matrix_rows(r, "/z_lin", N, f.z.cols());
   if (r.is_dataset("/rotor")) f.rotor = matrix_rows(r, "/rotor", N, 4);
+  read_controller_matrices(r, f, nz);
+  read_run2_datasets(r, f, N);
+  for (const char* ds : {"/t", "/x", "/u", "/y", "/yd", "/z", "/z_lin", "/rotor", "/bodies", "/yd_derivatives"})
+    if (r.is_dataset(ds)) {
+      const std::vector<std::size_t> shape = r.shape(ds);
+      const std::size_t cols = shape.size() >= 2 ? shape[1] : 1;
+      if (auto c = file_columns(r, ds, cols)) f.columns[ds] = std::move(*c);
+    }
   if (r.is_group("/margins")) {
     for (const auto& n : r.children("/margins")) {
       const std::string p = "/margins/" + n;
@@ -167,13 +335,136 @@ RunFile load_run(const Reader& r) {
         throw InputError(f.path + ": dataset " + p + " has " + std::to_string(m.values.size()) +
                          " samples, but /t has " + std::to_string(N));
       m.description = opt_string(r, "/margins", "description_" + n);
+      if (auto c = file_columns(r, p, 1)) m.unit = c->units[0];
       if (r.has_attr("/margins", "threshold_" + n))
         m.has_threshold = true, m.threshold = r.attr_double("/margins", "threshold_" + n);
       f.margins.push_back(std::move(m));
     }
   }
   f.checks = read_checks(r);
+  registry_columns(f);
   return f;
+}
+
+double opt_double(const Reader& r, const std::string& obj, const std::string& name, double fallback = std::nan("")) {
+  if (!r.has_attr(obj, name)) return fallback;
+  try {
+    return r.attr_double(obj, name);
+  } catch (const verify::h5::Error&) {
+    return fallback;
+  }
+}
+
+/// /soundness/NAME of a `domain check` file: the verdict and the measured approach per condition.
+void read_soundness(const Reader& r, DomainFile& f) {
+  if (!r.is_group("/soundness")) return;
+  for (const auto& n : r.children("/soundness")) {
+    const std::string g = "/soundness/" + n;
+    SoundnessRow s;
+    s.name = n;
+    s.kind = opt_string(r, g, "kind");
+    s.detail = opt_string(r, g, "detail");
+    s.statement = opt_string(r, g, "statement");
+    s.pass = opt_double(r, g, "pass", 0) != 0;
+    s.samples = static_cast<long>(opt_double(r, g, "samples", 0));
+    s.on_singular = static_cast<long>(opt_double(r, g, "on_singular", 0));
+    s.off_regular = static_cast<long>(opt_double(r, g, "off_regular", 0));
+    s.exponent = opt_double(r, g, "exponent");
+    s.exponent_min = opt_double(r, g, "exponent_min");
+    s.on_sigma_max = opt_double(r, g, "on_sigma_max");
+    s.off_sigma_min = opt_double(r, g, "off_sigma_min");
+    if (r.is_dataset(g + "/distance") && r.is_dataset(g + "/sigma_rel")) {
+      s.distance = r.dataset(g + "/distance").data;
+      s.sigma_rel = r.matrix(g + "/sigma_rel");
+      if (static_cast<std::size_t>(s.sigma_rel.cols()) != s.distance.size())
+        throw InputError(f.path + ": " + g + "/sigma_rel has " + std::to_string(s.sigma_rel.cols()) + " columns for " +
+                         std::to_string(s.distance.size()) + " distances");
+    }
+    CheckRow c;
+    c.name = "soundness." + n;
+    c.value = s.exponent;
+    c.has_pass = true;
+    c.pass = s.pass;
+    c.detail = s.statement.empty() ? s.detail : s.statement;
+    f.checks.push_back(c);
+    f.soundness.push_back(std::move(s));
+  }
+  if (r.is_group("/search") && r.has_attr("/", "unlisted_singularity")) {
+    CheckRow c;
+    c.name = "completeness";
+    c.value = opt_double(r, "/search", "best_sigma_rel");
+    c.has_pass = true;
+    c.pass = opt_double(r, "/", "unlisted_singularity", 0) == 0;
+    c.detail = "smallest σ_rel the search found away from every listed condition" +
+               std::string(c.pass ? "" : " — an unlisted singularity");
+    f.checks.push_back(c);
+  }
+}
+
+/// /t and /margins_rel/NAME of a `domain trajectory` file (indicator / threshold along a run).
+void read_trajectory(const Reader& r, DomainFile& f) {
+  if (!r.is_dataset("/t") || !r.is_group("/margins_rel")) return;
+  f.t = vector_of(r, "/t");
+  for (const auto& n : r.children("/margins_rel")) {
+    const std::string p = "/margins_rel/" + n;
+    if (!r.is_dataset(p)) continue;
+    MarginSeries m;
+    m.name = n;
+    m.values = r.dataset(p).data;  // NaN where the QSF was undefined: drawn as a gap
+    if (m.values.size() != f.t.size())
+      throw InputError(f.path + ": " + p + " has " + std::to_string(m.values.size()) + " samples, /t has " +
+                       std::to_string(f.t.size()));
+    m.has_threshold = true;
+    m.threshold = 1.0;
+    m.description = opt_string(r, "/conditions", "description_" + n);
+    CheckRow c;
+    c.name = "margin." + n;
+    c.value = opt_double(r, "/margins_rel", "min_" + n);
+    c.has_limit = c.has_pass = true;
+    c.limit = 1.0;
+    c.pass = c.value >= 1.0;
+    c.detail = "min of " + n + " / threshold " + fmt_g(opt_double(r, "/margins_rel", "threshold_" + n), 4) + " at t = " +
+               fmt_g(opt_double(r, "/margins_rel", "t_min_" + n), 6) + " s";
+    f.checks.push_back(c);
+    f.margins_rel.push_back(std::move(m));
+  }
+}
+
+/// /curves/NAME of a slice: rows (x0, y0, x1, y1), pieces of the indicator's zero set.
+void read_curves(const Reader& r, DomainFile& f) {
+  if (!r.is_group("/curves")) return;
+  for (const auto& n : r.children("/curves")) {
+    const std::string p = "/curves/" + n;
+    if (!r.is_dataset(p)) continue;
+    SliceCurve c{n, r.matrix(p)};
+    if (c.segments.cols() != 4) throw InputError(f.path + ": " + p + " must have 4 columns (x0, y0, x1, y1)");
+    f.curves.push_back(std::move(c));
+  }
+}
+
+/// The unit of a domain coordinate (a state, an input, or an alias of one) from the registry.
+std::string coordinate_unit(const std::string& model, const std::string& name) {
+  if (!registry::is_model(model)) return {};
+  return registry::visit_model(model, [&]<typename M>(std::type_identity<M>) -> std::string {
+    using T = registry::ModelTrait<M>;
+    std::vector<registry::Coordinate> all = T::states();
+    for (const auto& c : T::inputs()) all.push_back(c);
+    auto find = [&](const std::string& n) -> std::optional<std::string> {
+      for (const auto& c : all)
+        if (c.name == n) return c.unit;
+      return std::nullopt;
+    };
+    if (auto u = find(name)) return *u;
+    for (const auto& [alias, canonical] : T::aliases())  // "u0" is the input "thrust"
+      if (canonical == name || alias == name)
+        if (auto u = find(alias == name ? canonical : alias)) return *u;
+    if (name.size() > 1 && name[0] == 'u') {  // u<i>: input i
+      const std::size_t i = static_cast<std::size_t>(std::atoi(name.c_str() + 1));
+      const auto in = T::inputs();
+      if (name.find_first_not_of("0123456789", 1) == std::string::npos && i < in.size()) return in[i].unit;
+    }
+    return {};
+  });
 }
 
 DomainFile load_domain(const Reader& r) {
@@ -181,9 +472,14 @@ DomainFile load_domain(const Reader& r) {
   f.path = r.path();
   f.id = fs::path(f.path).stem().string();
   f.attrs = root_attrs(r);
+  f.mode = opt_string(r, "/", "mode");
+  f.model = opt_string(r, "/", "model");
   f.checks = read_checks(r);
+  read_soundness(r, f);
+  read_trajectory(r, f);
+  read_curves(r, f);
   f.heatmap = opt_string(r, "/", "heatmap");
-  if (f.heatmap.empty()) return f;  // e.g. a trajectory file: reported without a heat map
+  if (f.heatmap.empty()) return f;  // a check or trajectory file: no heat map
   if (!r.is_dataset(f.heatmap))
     throw InputError(f.path + ": attribute 'heatmap' names '" + f.heatmap + "', which is not a dataset in the file");
   const verify::h5::Array a = r.dataset(f.heatmap);
@@ -211,6 +507,15 @@ DomainFile load_domain(const Reader& r) {
   const std::string rx = opt_string(r, "/", "x_label"), ry = opt_string(r, "/", "y_label");
   f.xlabel = have_x ? axis_label(r, "/axis_x", rx.empty() ? "x" : rx) : "column index";
   f.ylabel = have_y ? axis_label(r, "/axis_y", ry.empty() ? "y" : ry) : "row index";
+  // A slice names its axes by coordinate only: the unit comes from the registry's states().
+  auto add_unit = [&](std::string& label, const char* ds, const std::string& name, const char* canonical) {
+    if (label.find('[') != std::string::npos || !r.is_dataset(ds) || name.empty()) return;
+    std::string u = coordinate_unit(f.model, name);
+    if (u.empty()) u = coordinate_unit(f.model, opt_string(r, "/", canonical));
+    if (!u.empty()) label += " [" + u + "]";
+  };
+  add_unit(f.xlabel, "/axis_x", rx, "x");
+  add_unit(f.ylabel, "/axis_y", ry, "y");
   f.zlabel = axis_label(r, f.heatmap, fs::path(f.heatmap).filename().string());
   return f;
 }
@@ -335,15 +640,26 @@ Input load_input(const std::string& path) {
   const std::string format = file_format(path);
   const Reader r = open(path);
   try {
-    if (format == kRunFormat) return load_run(r);
+    if (format == kRunFormat || format == kRunFormat2) return load_run(r, format);
     if (format == kDomainFormat) return load_domain(r);
     if (format == kGainoptFormat) return load_gainopt(r);
     if (format == kCampaignFormat) return load_campaign(r);
   } catch (const verify::h5::Error& e) {
     throw InputError(path + ": " + e.what());
   }
-  throw InputError(path + ": unsupported format '" + format + "' (supported: " + kRunFormat + ", " + kDomainFormat +
+  throw InputError(path + ": unsupported format '" + format + "' (supported: " + kRunFormat + ", " + kRunFormat2 + ", " + kDomainFormat +
                    ", " + kGainoptFormat + ", " + kCampaignFormat + ")");
+}
+
+std::string RunFile::unit(const std::string& dataset, std::size_t col) const {
+  const auto it = columns.find(dataset);
+  return it != columns.end() && col < it->second.units.size() ? it->second.units[col] : std::string();
+}
+
+std::string RunFile::name(const std::string& dataset, std::size_t col, const std::string& fallback) const {
+  const auto it = columns.find(dataset);
+  if (it == columns.end() || col >= it->second.names.size() || it->second.names[col].empty()) return fallback;
+  return it->second.names[col];
 }
 
 const std::string& input_path(const Input& in) {

@@ -5,7 +5,15 @@
 // attribute `format`:
 //
 //   qsfv-run/1      a closed-loop verification run (DESIGN.md "Run file schema"): RunFile.
-//   qsfv-domain/1   a singular-domain map, read generically: the root attribute `heatmap`
+//   qsfv-run/2      the same datasets plus, per dataset, string attributes `names` and `units`
+//                   (comma-separated, one per column), /x0 (n), /yd_derivatives (N × m·C) and
+//                   /bodies (N × 3B, attrs bodies, names, units): RunFile. For /1 files the
+//                   names and units come from the registry (states(), inputs(), the tracking
+//                   layout's units) and the bodies from its body_positions(), when it has them.
+//   qsfv-domain/1   a `domain` file, by its root attribute `mode`: a slice (heat map, read
+//                   generically below, plus the singular curves /curves/NAME), a `check` (the
+//                   soundness rows /soundness/NAME and their approach paths) or a `trajectory`
+//                   (/t and /margins_rel/NAME). A heat map: the root attribute `heatmap`
 //                   names a 2-D dataset; optional 1-D datasets /axis_x (columns) and /axis_y
 //                   (rows) give its axes (a dataset stored as len(axis_x) × len(axis_y) is
 //                   recognised by the lengths and transposed), root attributes x_label and
@@ -23,6 +31,7 @@
 
 #include "verify/h5io.hpp"
 
+#include <map>
 #include <string>
 #include <variant>
 #include <vector>
@@ -32,6 +41,7 @@ namespace reports {
 using RowMatrix = verify::h5::RowMatrix;
 
 inline constexpr const char* kRunFormat = "qsfv-run/1";
+inline constexpr const char* kRunFormat2 = "qsfv-run/2";
 inline constexpr const char* kDomainFormat = "qsfv-domain/1";
 inline constexpr const char* kGainoptFormat = "qsfv-gainopt/1";
 inline constexpr const char* kCampaignFormat = "qsfv-campaign/1";
@@ -57,15 +67,25 @@ struct AttrText {
 struct MarginSeries {
   std::string name;
   std::string description;
+  std::string unit;  ///< the dataset's `units` attribute (qsfv-run/2), else ""
   bool has_threshold = false;
   double threshold = 0;
   std::vector<double> values;  ///< N samples, aligned with RunFile::t
 };
 
-/// A `qsfv-run/1` file.
+/// Per-column names and units of a dataset: the file's `names` / `units` attributes
+/// (qsfv-run/2), else the registry's (qsfv-run/1); empty entries when unknown.
+struct Columns {
+  std::vector<std::string> names, units;
+  bool from_file = false;
+};
+
+/// A `qsfv-run/1` or `qsfv-run/2` file.
 struct RunFile {
   std::string path;
+  std::string format;  ///< kRunFormat or kRunFormat2
   std::string model, scenario, output, qsfv_version, created, stop_reason;
+  std::string frame;   ///< root attribute `frame` ("NED (…)" for the rotorcraft), "" when absent
   bool has_pass = false, pass = false;
   bool has_completed = false, completed = false;
   std::vector<std::pair<std::string, double>> params;  ///< /params, in file order
@@ -82,22 +102,56 @@ struct RunFile {
   RowMatrix x, u, y, yd;         ///< N × n, N × m, N × m, N × m
   RowMatrix z, z_lin;            ///< N × nz (0 × 0 when absent)
   RowMatrix rotor;               ///< N × 4 (0 × 0 when absent)
+  RowMatrix K, Acl;              ///< /controller/K (m × nz), /controller/Acl (nz × nz); 0 × 0 when absent
+  std::vector<double> x0;        ///< /x0 (qsfv-run/2), else empty
+  RowMatrix yd_derivatives;      ///< /yd_derivatives, N × m·C (qsfv-run/2), else 0 × 0
+  RowMatrix bodies;              ///< N × 3B body positions in `frame` (0 × 0 when unknown)
+  std::vector<std::string> body_names;  ///< B names ("drone", "load")
+  bool bodies_from_file = false;        ///< /bodies (else computed with the registry from /x)
+  std::map<std::string, Columns> columns;  ///< "/x", "/u", "/y", "/yd", "/z", "/bodies", … → names, units
   std::vector<MarginSeries> margins;
   std::vector<CheckRow> checks;
 
   /// "<model>-<scenario>", the name `verify` gives the file and the prefix of its metrics.
   std::string id() const { return model + "-" + scenario; }
+  /// Unit of column `col` of `dataset` ("" when unknown).
+  std::string unit(const std::string& dataset, std::size_t col) const;
+  /// Name of column `col` of `dataset` (`fallback` when unknown).
+  std::string name(const std::string& dataset, std::size_t col, const std::string& fallback) const;
 };
 
-/// A `qsfv-domain/1` file (generic).
+/// One condition of a `domain check` file (/soundness/NAME attributes).
+struct SoundnessRow {
+  std::string name, kind, detail, statement;
+  bool pass = false;
+  long samples = 0, on_singular = 0, off_regular = 0;
+  double exponent = 0, exponent_min = 0, on_sigma_max = 0, off_sigma_min = 0;
+  std::vector<double> distance;  ///< K distances of the approach (empty when not measured)
+  RowMatrix sigma_rel;           ///< samples × K: σ_rel along each sample's approach
+};
+
+/// A singular curve of a slice: straight pieces (x0, y0, x1, y1) of an indicator's zero set.
+struct SliceCurve {
+  std::string name;
+  RowMatrix segments;  ///< S × 4
+};
+
+/// A `qsfv-domain/1` file.
 struct DomainFile {
   std::string path;
   std::string id;                  ///< the file name without extension
+  std::string mode, model;         ///< root attributes ("slice", "check", "trajectory"; "" when absent)
   std::vector<AttrText> attrs;     ///< root attributes
   std::string heatmap;             ///< dataset path named by the `heatmap` attribute ("" = none)
   RowMatrix map;                   ///< ny × nx (rows follow axis_y, columns axis_x)
   std::vector<double> axis_x, axis_y;  ///< nx and ny values (indices 0.. when absent)
   std::string xlabel, ylabel, zlabel;
+  std::vector<SliceCurve> curves;         ///< slice: /curves/NAME
+  std::vector<SoundnessRow> soundness;    ///< check: /soundness/NAME
+  std::vector<double> t;                  ///< trajectory: /t
+  std::vector<MarginSeries> margins_rel;  ///< trajectory: /margins_rel/NAME (value / threshold)
+  /// /checks rows; for check and trajectory files, one row per condition / indicator made
+  /// from the file (soundness.NAME: pass; margin.NAME: min value / threshold ≥ 1).
   std::vector<CheckRow> checks;
 };
 

@@ -92,6 +92,28 @@ Table checks_table(const std::vector<CheckRow>& checks) {
   return t;
 }
 
+/// "--only-given: 7 baseline runs not given were skipped (…)".
+std::string skipped_text(const std::vector<std::string>& skipped) {
+  std::string s = "--only-given: " + std::to_string(skipped.size()) + " baseline run" + (skipped.size() == 1 ? "" : "s") +
+                  " not given " + (skipped.size() == 1 ? "was" : "were") + " skipped";
+  if (skipped.empty()) return s;
+  s += " (";
+  for (std::size_t i = 0; i < skipped.size(); ++i) s += (i ? ", " : "") + skipped[i];
+  return s + ")";
+}
+
+Table soundness_table(const std::vector<SoundnessRow>& rows) {
+  Table t;
+  t.header = {"condition", "kind", "verdict", "samples", "on singular", "off regular", "exponent", "statement"};
+  t.align = "llcrrrrl";
+  for (const auto& s : rows)
+    t.rows.push_back({{code(s.name)}, plain(s.kind), s.pass ? plain("sound") : Text{bold("NOT sound")},
+                      plain(std::to_string(s.samples)), plain(std::to_string(s.on_singular)),
+                      plain(std::to_string(s.off_regular)), plain(fmt_g(s.exponent, 4)),
+                      plain(s.statement.empty() ? s.detail : s.statement)});
+  return t;
+}
+
 std::string verdict_of(const std::vector<CheckRow>& checks) {
   std::vector<std::string> failed;
   for (const auto& c : checks)
@@ -182,10 +204,12 @@ void run_section(Document& doc, const RunFile& r, const std::vector<RenderedFigu
 }
 
 void domain_section(Document& doc, const DomainFile& d, const std::vector<RenderedFigure>& figs, bool rendered) {
-  doc.heading(2, "Domain map " + d.id + (d.checks.empty() ? "" : " — " + verdict_of(d.checks)));
+  const std::string what = d.mode == "check" ? "Domain check " : d.mode == "trajectory" ? "Domain trajectory " : "Domain map ";
+  doc.heading(2, what + d.id + (d.checks.empty() ? "" : " — " + verdict_of(d.checks)));
   if (d.heatmap.empty())
     doc.list({{Span{"file: ", false, false, {}}, code(d.path)},
-              plain("no heat map: the file has no root attribute 'heatmap' naming a 2-D dataset")});
+              plain("mode " + (d.mode.empty() ? std::string("(none)") : d.mode) +
+                    "; no heat map: the file has no root attribute 'heatmap' naming a 2-D dataset")});
   else
     doc.list({{Span{"file: ", false, false, {}}, code(d.path)},
               {Span{"heat map: ", false, false, {}}, code(d.heatmap),
@@ -193,6 +217,10 @@ void domain_section(Document& doc, const DomainFile& d, const std::vector<Render
                         ", y: " + d.ylabel + ")",
                     false, false, {}}}});
   if (!d.attrs.empty()) doc.add_table(attrs_table(d.attrs));
+  if (!d.soundness.empty()) {
+    doc.heading(3, "Soundness per condition");
+    doc.add_table(soundness_table(d.soundness));
+  }
   if (!d.checks.empty()) {
     doc.heading(3, "Checks");
     doc.add_table(checks_table(d.checks));
@@ -337,11 +365,17 @@ int run(const Options& o, std::ostream& out, std::ostream& err) {
     if (o.check || o.update_baseline) metrics = collect_metrics(inputs);
     Baseline baseline;
     std::vector<Comparison> cmp;
+    std::vector<std::string> skipped;  // --only-given: baseline ids not among the inputs
     if (o.check) {
       std::error_code ec;
       if (!fs::exists(o.baseline, ec))
         throw InputError(o.baseline + ": baseline not found (create it with --update-baseline, or pass --baseline FILE)");
       baseline = load_baseline(o.baseline);
+      if (o.only_given) {
+        std::vector<std::string> ids;
+        for (const auto& in : inputs) ids.push_back(input_id(in));
+        baseline = restrict_to(baseline, ids, &skipped);
+      }
       cmp = compare(baseline, metrics);
     }
 
@@ -391,6 +425,7 @@ int run(const Options& o, std::ostream& out, std::ostream& err) {
       doc.heading(2, "Regression against the baseline");
       doc.paragraph({Span{"baseline: ", false, false, {}}, code(o.baseline), Span{". " + regression_summary(cmp) +
                          ". A metric holds when |now − baseline| ≤ abs_tol + rel_tol·|baseline|.", false, false, {}}});
+      if (o.only_given) doc.paragraph(plain(skipped_text(skipped)));
       doc.add_table(regression_table(cmp));
     }
     for (std::size_t i = 0; i < inputs.size(); ++i) {
@@ -418,7 +453,8 @@ int run(const Options& o, std::ostream& out, std::ostream& err) {
       out << "report: wrote baseline " << o.baseline << " (" << metrics.size() << " metrics)\n";
     }
     if (o.check) {
-      out << "\nregression against " << o.baseline << ":\n" << regression_table_text(cmp);
+      out << "\nregression against " << o.baseline << ":\n" << regression_table_text(cmp, o.quiet);
+      if (o.only_given) out << skipped_text(skipped) << "\n";
       return fails(cmp) ? 1 : 0;
     }
     return 0;

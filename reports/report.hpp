@@ -20,6 +20,8 @@
 // inside the runs, such as the car's by-design failures, do not change it: they are what the
 // report shows, and the baseline guards them); 1 with check: a regression or a missing metric;
 // 2 bad input or usage (unreadable file, unsupported format, malformed baseline, gnuplot error).
+// With only_given, the baseline's metrics of ids not among the inputs are skipped (and counted)
+// instead of failing as missing.
 #pragma once
 
 #include "reports/baseline.hpp"
@@ -36,14 +38,16 @@ namespace reports {
 std::string default_baseline_path();
 
 struct Options {
-  std::vector<std::string> inputs;    ///< HDF5 files (qsfv-run/1, qsfv-domain/1, qsfv-gainopt/1)
+  std::vector<std::string> inputs;    ///< HDF5 files (qsfv-run/1 and /2, qsfv-domain/1, qsfv-gainopt/1, qsfv-campaign/1)
   std::string out_dir = "reports/out";
   std::string baseline = default_baseline_path();
   bool check = false;                 ///< compare the metrics with the baseline
+  bool only_given = false;            ///< with check: compare only the baseline's metrics of the given files' ids
   bool update_baseline = false;       ///< rewrite the baseline from the inputs
   bool svg = false;                   ///< also render SVG figures
   std::string gnuplot = "gnuplot";    ///< executable; figures are skipped (with a note) if not found
   bool progress = false;              ///< progress on stderr while rendering
+  bool quiet = false;                 ///< with check: print only the metrics that are not ok (and the summary)
 };
 
 /// The metrics of the inputs (see reports/baseline.hpp for the names).

@@ -11,15 +11,26 @@
 //   * the Markdown is valid: every linked file exists, every table row has the header's columns;
 //     the HTML embeds one data-URI PNG per figure
 //   * CI: a check value moved beyond its tolerance makes `--check` exit 1 (small run files, and
-//     the real `verify` output when the executable is built)
+//     the real `verify` output when the executable is built); --only-given skips the baseline's
+//     other runs (and counts them); the baseline's runs are exactly what tests/regression.sh runs
+//   * figures' numbers: the designed decay of repeated poles against its closed form, the error
+//     floor, thresholds inside the frame, human indicator labels, the thrust limit of rotor
+//     models, distinct styles per channel, the horizontal and 3-D paths (NED and planar)
+//   * qsfv-run/1 and qsfv-run/2 both load (names/units from the file or the registry)
+//   * domain check / trajectory / slice files: soundness rows, margins, curves, axis units
 #include "reports/baseline.hpp"
 #include "reports/document.hpp"
 #include "reports/figures.hpp"
 #include "reports/inputs.hpp"
 #include "reports/report.hpp"
 #include "reports/util.hpp"
+#include "models/rotors.hpp"
+#include "registry/registry.hpp"
 #include "verify/campaign.hpp"
 #include "verify/h5io.hpp"
+#include "verify/scenario.hpp"
+
+#include "reports/figure_parts.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -28,6 +39,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <set>
+#include <tuple>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -489,10 +502,11 @@ TEST_F(ReportTest, FiguresForSmallRuns) {
   o.svg = true;
   ASSERT_EQ(run(o), 0) << err_.str();
   const fs::path out = file("out");
-  // SLS: tracking, states, inputs, rotor, margins, decay; car: no rotor.
+  // SLS: tracking, outputs, path, path3d (bodies from the registry), states, inputs, rotor,
+  // margins, decay; car: no rotor, no bodies.
   for (const auto& [id, names] : std::vector<std::pair<std::string, std::vector<std::string>>>{
-           {"sls-tiny", {"tracking", "states", "inputs", "rotor", "margins", "decay"}},
-           {"car-tiny", {"tracking", "states", "inputs", "margins", "decay"}}}) {
+           {"sls-tiny", {"tracking", "outputs", "path", "path3d", "states", "inputs", "rotor", "margins", "decay"}},
+           {"car-tiny", {"tracking", "outputs", "path", "states", "inputs", "margins", "decay"}}}) {
     EXPECT_EQ(files_with_ext(out / id, ".png").size(), names.size()) << id;
     EXPECT_EQ(files_with_ext(out / id, ".svg").size(), names.size()) << id;
     EXPECT_EQ(files_with_ext(out / id, ".gp").size(), names.size()) << id;
@@ -507,8 +521,8 @@ TEST_F(ReportTest, FiguresForSmallRuns) {
   }
   EXPECT_TRUE(files_with_ext(out, ".tmp").empty()) << "temporary files left behind";
   EXPECT_TRUE(files_with_ext(out, ".log").empty()) << "gnuplot logs are removed on success";
-  // Markdown: all links resolve; 11 figures × (png, gp, dat, svg).
-  EXPECT_EQ(expect_valid_markdown(out / "index.md"), 11u * 4u);
+  // Markdown: all links resolve; 16 figures × (png, gp, dat, svg).
+  EXPECT_EQ(expect_valid_markdown(out / "index.md"), 16u * 4u);
   const std::string md = slurp(out / "index.md");
   EXPECT_NE(md.find("| `linearity` | 2.7e-10 | 1e-06 | pass |"), std::string::npos) << md;
   EXPECT_NE(md.find("a \\| pipe"), std::string::npos) << "pipes in details are escaped";
@@ -518,7 +532,7 @@ TEST_F(ReportTest, FiguresForSmallRuns) {
   for (std::size_t p = html.find("data:image/png;base64,"); p != std::string::npos;
        p = html.find("data:image/png;base64,", p + 1))
     ++n;
-  EXPECT_EQ(n, 11u);
+  EXPECT_EQ(n, 16u);
   EXPECT_EQ(html.find("src=\"sls-tiny/"), std::string::npos) << "no external image references";
   EXPECT_NE(html.find("<td class=\"r\">2.7e-10</td>"), std::string::npos);
   // The scripts re-render standalone in their directory.
@@ -585,8 +599,8 @@ TEST_F(ReportTest, WithoutGnuplotTheReportSaysSoAndLinksStayValid) {
   ASSERT_EQ(run(o), 0) << err_.str();
   EXPECT_NE(err_.str().find("not found"), std::string::npos);
   EXPECT_TRUE(files_with_ext(file("out"), ".png").empty());
-  EXPECT_EQ(files_with_ext(file("out"), ".gp").size(), 6u);
-  EXPECT_EQ(expect_valid_markdown(fs::path(file("out")) / "index.md"), 6u * 2u);
+  EXPECT_EQ(files_with_ext(file("out"), ".gp").size(), 9u);
+  EXPECT_EQ(expect_valid_markdown(fs::path(file("out")) / "index.md"), 9u * 2u);
   EXPECT_NE(slurp(fs::path(file("out")) / "index.md").find("not rendered"), std::string::npos);
 }
 
@@ -817,4 +831,486 @@ TEST_F(ReportTest, CampaignWithMismatchedNamesIsRefused) {
   } catch (const reports::InputError& e) {
     EXPECT_NE(std::string(e.what()).find("'names' has 1 entries for 2"), std::string::npos) << e.what();
   }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Figures' numbers, qsfv-run/2, --only-given, domain files.
+
+namespace {
+
+/// The column of figure `f` with header `h` (empty when absent).
+std::vector<double> fig_column(const reports::Figure& f, const std::string& h) {
+  for (std::size_t i = 0; i < f.headers.size(); ++i)
+    if (f.headers[i] == h) return f.data[i];
+  return {};
+}
+
+const reports::Figure* find_figure(const std::vector<reports::Figure>& figs, const std::string& name) {
+  for (const auto& f : figs)
+    if (f.name == name) return &f;
+  return nullptr;
+}
+
+/// e(t), ė(t) of the chain s² + 2λs + λ² from (a, 0): a(1 + λt)e^{−λt}, −aλ²t e^{−λt}.
+std::pair<double, double> double_pole(double a, double lambda, double t) {
+  return {a * (1 + lambda * t) * std::exp(-lambda * t), -a * lambda * lambda * t * std::exp(-lambda * t)};
+}
+
+/// A car-shaped run (n 4, m 2) whose two chains have double poles −1.5 and −0.5 (orders 2, 2),
+/// z̃(0) = (1, 0, 0.5, 0), logged z̃ = the exact response.
+void write_double_pole_run(const std::string& path) {
+  const std::size_t N = 201;
+  std::vector<double> t(N);
+  verify::h5::RowMatrix x = verify::h5::RowMatrix::Zero(N, 4), u = verify::h5::RowMatrix::Ones(N, 2),
+                        y = verify::h5::RowMatrix::Zero(N, 2), z(N, 4);
+  for (std::size_t k = 0; k < N; ++k) {
+    t[k] = 0.05 * static_cast<double>(k);
+    const auto [e1, de1] = double_pole(1.0, 1.5, t[k]);
+    const auto [e2, de2] = double_pole(0.5, 0.5, t[k]);
+    const auto kk = static_cast<Eigen::Index>(k);
+    z(kk, 0) = e1, z(kk, 1) = de1, z(kk, 2) = e2, z(kk, 3) = de2;
+    y(kk, 0) = e1, y(kk, 1) = e2;
+  }
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(4, 4);
+  A << 0, 1, 0, 0, -2.25, -3, 0, 0, 0, 0, 0, 1, 0, 0, -0.25, -1;
+  verify::h5::Writer w(path);
+  w.attr("/", "format", "qsfv-run/1");
+  w.attr("/", "model", "car");
+  w.attr("/", "scenario", "double");
+  w.attr("/controller", "orders", std::vector<int>{2, 2});
+  w.attr("/controller", "poles", std::vector<double>{-1.5, -1.5, -0.5, -0.5});
+  w.attr("/controller", "poles_imag", std::vector<double>(4, 0.0));
+  w.attr("/controller", "designed_rate", 0.5);
+  w.dataset("/controller/Acl", A);
+  w.attr("/solver", "rtol", 1e-10);
+  w.attr("/solver", "atol", 1e-12);
+  w.dataset("/t", t);
+  w.dataset("/x", x);
+  w.dataset("/u", u);
+  w.dataset("/y", y);
+  w.dataset("/yd", verify::h5::RowMatrix(verify::h5::RowMatrix::Zero(N, 2)));
+  w.dataset("/z", z);
+  w.dataset("/z_lin", z);
+  w.commit();
+}
+
+reports::RunFile load_run_file(const std::string& path) { return std::get<reports::RunFile>(reports::load_input(path)); }
+
+/// A qsfv-run/2 file of the SLS (NED): the /1 datasets with names and units, /x0,
+/// /yd_derivatives and /bodies of the drone and the load.
+void write_run2(const std::string& path, const std::string& units_x = "") {
+  write_run(path, {});  // the /1 layout …
+  const reports::RunFile r1 = load_run_file(path);
+  const auto N = static_cast<Eigen::Index>(r1.t.size());
+  verify::h5::RowMatrix bodies(N, 6), yd_der(N, 8);
+  for (Eigen::Index k = 0; k < N; ++k) {
+    const double t = r1.t[static_cast<std::size_t>(k)];
+    bodies.row(k) << std::cos(t), std::sin(t), -2.0 - 0.1 * t, std::cos(t), std::sin(t), -1.0 - 0.1 * t;
+    for (Eigen::Index j = 0; j < 8; ++j) yd_der(k, j) = static_cast<double>(j) * t;
+  }
+  verify::h5::Writer w(path);  // … rewritten with the /2 additions
+  w.attr("/", "format", "qsfv-run/2");
+  w.attr("/", "model", "sls");
+  w.attr("/", "scenario", "tiny2");
+  w.attr("/", "frame", "NED (x north, y east, z down; gravity +g along z)");
+  w.attr("/", "output", "centre");
+  w.attr("/controller", "orders", std::vector<int>{6, 6, 2, 2});
+  w.attr("/solver", "rtol", 1e-10);
+  w.attr("/solver", "atol", 1e-12);
+  w.dataset("/t", r1.t);
+  w.attr("/t", "units", "s");
+  w.dataset("/x", r1.x);
+  std::string xn, xu;
+  for (int i = 0; i < 16; ++i) {
+    if (i) xn += ",", xu += ",";
+    xn += "s";
+    xn += std::to_string(i);
+    xu += "m";
+  }
+  w.attr("/x", "names", xn);
+  w.attr("/x", "units", units_x.empty() ? xu : units_x);
+  w.dataset("/x0", std::vector<double>(16, 0.25));
+  w.dataset("/u", r1.u);
+  w.attr("/u", "names", "thrust, tau1, tau2, tau3");
+  w.attr("/u", "units", "N, N m, N m, N m");
+  w.dataset("/y", r1.y);
+  w.attr("/y", "names", "P1,P2,P3,psi");
+  w.attr("/y", "units", "m,m,m,rad");
+  w.dataset("/yd", r1.yd);
+  w.attr("/yd", "names", "P1_d,P2_d,P3_d,psi_d");
+  w.attr("/yd", "units", "m,m,m,rad");
+  w.dataset("/z", r1.z);
+  w.dataset("/z_lin", r1.z_lin);
+  w.dataset("/yd_derivatives", yd_der);
+  w.dataset("/bodies", bodies);
+  w.attr("/bodies", "bodies", "drone,load");
+  w.attr("/bodies", "names", "drone_n,drone_e,drone_d,load_n,load_e,load_d");
+  w.attr("/bodies", "units", "m,m,m,m,m,m");
+  w.dataset("/margins/cos_phi", r1.margins[0].values);
+  w.attr("/margins", "threshold_cos_phi", 0.1);
+  w.attr("/margins/cos_phi", "units", "-");
+  w.commit();
+}
+
+}  // namespace
+
+TEST_F(ReportTest, DecayFigureDrawsTheDesignedResponseOfRepeatedPoles) {
+  write_double_pole_run(file("dp.h5"));
+  const reports::RunFile r = load_run_file(file("dp.h5"));
+  ASSERT_EQ(r.Acl.rows(), 4);
+  const auto figs = reports::run_figures(r);
+  const reports::Figure* f = find_figure(figs, "decay");
+  ASSERT_NE(f, nullptr);
+  const std::vector<double> t = fig_column(*f, "t"), des = fig_column(*f, "designed");
+  ASSERT_EQ(des.size(), t.size());
+  for (const std::size_t k : {std::size_t{40}, std::size_t{120}, std::size_t{200}}) {  // t = 2, 6, 10
+    const auto [e1, de1] = double_pole(1.0, 1.5, t[k]);
+    const auto [e2, de2] = double_pole(0.5, 0.5, t[k]);
+    const double exact = std::sqrt(e1 * e1 + de1 * de1 + e2 * e2 + de2 * de2);
+    EXPECT_NEAR(des[k] / exact, 1.0, 1e-9) << "t = " << t[k];
+  }
+  // The old curve ‖z̃(0)‖ e^{−λt} lies far below the true response at t = 10 (×2.9 here).
+  EXPECT_GT(des[200], 2.5 * std::hypot(1.0, 0.5) * std::exp(-0.5 * t[200]));
+  EXPECT_TRUE(fig_column(*f, "norm_z_lin").empty()) << "‖z_lin‖ coincides with the design: drawn once";
+  // The error floor rtol·‖z̃(0)‖ + atol is a labelled line and the axis ends a decade below it.
+  const reports::Panel& p = f->panels.at(0);
+  const double floor = 1e-10 * std::hypot(1.0, 0.5) + 1e-12;
+  ASSERT_EQ(p.refs.size(), 1u);
+  EXPECT_NEAR(p.refs[0].y, floor, 1e-25);
+  EXPECT_NE(p.refs[0].title.find("error floor"), std::string::npos);
+  ASSERT_TRUE(p.has_yrange);
+  EXPECT_NEAR(p.ymin, floor / 10, 1e-26);
+  EXPECT_NE(reports::figure_script(*f, "x").find("set yrange [" + reports::fmt_g(floor / 10, 10)), std::string::npos);
+}
+
+TEST_F(ReportTest, MarginPanelsShowTheirThresholdWithHumanLabels) {
+  write_run(file("sls.h5"), {});
+  reports::RunFile r = load_run_file(file("sls.h5"));
+  // A file without descriptions gets the registry's (q_dot_Rn3 is an SLS indicator).
+  r.margins.push_back({"q_dot_Rn3", "", "", true, 0.1, std::vector<double>(r.t.size(), 0.95)});
+  const auto figs = reports::run_figures(r);
+  const reports::Figure* f = find_figure(figs, "margins");
+  ASSERT_NE(f, nullptr);
+  ASSERT_EQ(f->panels.size(), 3u) << "one panel per indicator";
+  const std::vector<std::pair<double, std::string>> expect = {{0.1, "|cos φ|"}, {1e-9, "σ\\_min(D°) of the decoupling matrix"},
+                                                               {0.1, "q·R n3"}};
+  for (std::size_t i = 0; i < 3; ++i) {
+    const reports::Panel& p = f->panels[i];
+    ASSERT_EQ(p.refs.size(), 1u);
+    EXPECT_EQ(p.refs[0].y, expect[i].first);
+    EXPECT_EQ(p.ylabel, expect[i].second);
+    EXPECT_EQ(p.series.at(0).title, expect[i].second) << "the legend is the label, not the dataset name";
+    ASSERT_TRUE(p.has_yrange) << i;
+    EXPECT_LT(p.ymin, p.refs[0].y) << i;  // strictly inside, with room
+    EXPECT_GT(p.ymax, p.refs[0].y) << i;
+    for (const double v : f->data[p.series[0].column]) EXPECT_TRUE(v > p.ymin && v < p.ymax) << i << ": " << v;
+  }
+  EXPECT_TRUE(f->panels[1].logy) << "1e-9 against 1e-3: a log axis";
+  EXPECT_NE(f->panels[2].title.find("rod direction against the thrust axis"), std::string::npos) << f->panels[2].title;
+}
+
+TEST_F(ReportTest, RotorModelsShowTheMaximumCollectiveThrust) {
+  write_run(file("sls.h5"), {});
+  RunSpec car;
+  car.model = "car";
+  write_run(file("car.h5"), car);
+  const models::RotorConfig rc{};
+  const double max_thrust = 4 * rc.C_T * rc.C_Omega * rc.C_Omega;  // 4 rotors at full speed: 20 N
+  const auto figs = reports::run_figures(load_run_file(file("sls.h5")));
+  const reports::Figure* f = find_figure(figs, "inputs");
+  ASSERT_NE(f, nullptr);
+  const reports::Panel& thrust = f->panels.at(0);
+  ASSERT_EQ(thrust.refs.size(), 1u);
+  EXPECT_NEAR(thrust.refs[0].y, max_thrust, 1e-9 * max_thrust);
+  EXPECT_NEAR(max_thrust, 20.0, 1e-12);
+  EXPECT_TRUE(thrust.has_yrange && thrust.ymax > max_thrust && thrust.ymin < 0.8) << "the limit and the data in the frame";
+  EXPECT_TRUE(f->panels.at(1).refs.empty()) << "no limit on the torques";
+  for (const auto& p : find_figure(reports::run_figures(load_run_file(file("car.h5"))), "inputs")->panels)
+    EXPECT_TRUE(p.refs.empty()) << "the car is not a rotor model";
+}
+
+TEST_F(ReportTest, ChannelsOfAPanelHaveDistinctStyles) {
+  write_run(file("sls.h5"), {});
+  const auto figs = reports::run_figures(load_run_file(file("sls.h5")));
+  std::size_t multi = 0;
+  for (const char* name : {"states", "inputs", "tracking", "rotor"}) {
+    const reports::Figure* f = find_figure(figs, name);
+    ASSERT_NE(f, nullptr) << name;
+    for (const auto& p : f->panels) {
+      multi += p.series.size() > 1 ? 1 : 0;
+      for (std::size_t i = 0; i < p.series.size(); ++i)
+        for (std::size_t j = i + 1; j < p.series.size(); ++j)
+          EXPECT_NE(p.series[i].style, p.series[j].style) << name << ": " << p.title;
+    }
+  }
+  EXPECT_GE(multi, 5u);
+  // α and β are one panel: different dash types, and β carries markers.
+  const reports::Panel& ab = find_figure(figs, "states")->panels.at(1);
+  EXPECT_NE(ab.series.at(0).style.find("dt 1"), std::string::npos);
+  EXPECT_NE(ab.series.at(1).style.find("dt 2"), std::string::npos);
+  EXPECT_NE(ab.series.at(1).style.find(" pt "), std::string::npos);
+}
+
+TEST_F(ReportTest, ReadsRunFormat1And2) {
+  write_run(file("r1.h5"), {});
+  const reports::RunFile r1 = load_run_file(file("r1.h5"));
+  EXPECT_EQ(r1.format, "qsfv-run/1");
+  EXPECT_EQ(r1.name("/x", 0, "?"), "pL1") << "names of a /1 file from the registry's states()";
+  EXPECT_EQ(r1.unit("/x", 3), "rad");
+  EXPECT_EQ(r1.unit("/u", 0), "N");
+  EXPECT_EQ(r1.unit("/y", 0), "m") << "output units from the tracking layout";
+  EXPECT_EQ(r1.unit("/y", 3), "rad");
+  EXPECT_FALSE(r1.bodies_from_file);
+  ASSERT_EQ(r1.bodies.cols(), 6) << "drone and load from the registry's body_positions";
+  EXPECT_EQ(r1.body_names, (std::vector<std::string>{"drone", "load"}));
+  for (int i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(r1.bodies(5, 3 + i), r1.x(5, i)) << "the load is p_L";
+
+  write_run2(file("r2.h5"));
+  const reports::RunFile r2 = load_run_file(file("r2.h5"));
+  EXPECT_EQ(r2.format, "qsfv-run/2");
+  EXPECT_EQ(r2.name("/x", 2, "?"), "s2") << "the file's names win";
+  EXPECT_EQ(r2.name("/y", 3, "?"), "psi");
+  EXPECT_EQ(r2.unit("/u", 1), "N m");
+  EXPECT_EQ(r2.x0, std::vector<double>(16, 0.25));
+  EXPECT_EQ(r2.yd_derivatives.cols(), 8);
+  EXPECT_EQ(r2.yd_derivatives(3, 5), 5.0 * r2.t[3]);
+  EXPECT_TRUE(r2.bodies_from_file);
+  EXPECT_EQ(r2.body_names, (std::vector<std::string>{"drone", "load"}));
+  EXPECT_EQ(r2.margins.at(0).unit, "-");
+  EXPECT_NE(r2.frame.find("NED"), std::string::npos);
+  // Both render (no gnuplot needed for the scripts and data).
+  reports::Options o;
+  o.inputs = {file("r1.h5"), file("r2.h5")};
+  o.gnuplot = "/nonexistent";
+  ASSERT_EQ(run(o), 0) << err_.str();
+  // A units attribute that does not match the columns is a damaged file: exit 2 naming it.
+  write_run2(file("bad.h5"), "m,m");
+  o.inputs = {file("bad.h5")};
+  EXPECT_EQ(run(o), 2);
+  EXPECT_NE(err_.str().find("attribute 'units' of /x has 2 comma-separated entries for 16 columns"), std::string::npos)
+      << err_.str();
+}
+
+TEST_F(ReportTest, HorizontalAnd3DPaths) {
+  write_run2(file("r2.h5"));
+  const reports::RunFile r = load_run_file(file("r2.h5"));
+  const auto figs = reports::run_figures(r);
+  for (const char* n : {"outputs", "path", "path3d"}) ASSERT_NE(find_figure(figs, n), nullptr) << n;
+  // outputs: y over y_d per output, named and with units from the file.
+  const reports::Figure& out = *find_figure(figs, "outputs");
+  ASSERT_EQ(out.panels.size(), 4u);
+  EXPECT_EQ(out.panels[3].ylabel, "psi [rad]");
+  EXPECT_EQ(fig_column(out, "yd2")[7], r.yd(7, 1));
+  // NED: east (y2) across, north (y1) up, the reference overlaid, equal axes.
+  const reports::Figure& path = *find_figure(figs, "path");
+  EXPECT_EQ(path.data[0][7], r.y(7, 1));
+  EXPECT_EQ(fig_column(path, "y_up")[7], r.y(7, 0));
+  EXPECT_EQ(fig_column(path, "yd_across")[7], r.yd(7, 1));
+  EXPECT_TRUE(path.panels[0].equal_axes);
+  EXPECT_NE(path.xlabel.find("east"), std::string::npos);
+  // 3-D: (east, north, up = −down) per body, the rod joining drone and load at 6 instants.
+  const reports::Figure& p3 = *find_figure(figs, "path3d");
+  EXPECT_TRUE(p3.panels[0].three_d);
+  EXPECT_EQ(fig_column(p3, "load_x")[9], r.bodies(9, 4));
+  EXPECT_EQ(fig_column(p3, "load_y")[9], r.bodies(9, 3));
+  EXPECT_EQ(fig_column(p3, "load_z")[9], -r.bodies(9, 5));
+  const std::vector<double> rod = fig_column(p3, "rod_z");
+  const auto inst = reports::parts::rod_instants(r.t.size(), 6);
+  ASSERT_EQ(inst.size(), 6u);
+  EXPECT_EQ(inst.front(), 0u);
+  EXPECT_EQ(inst.back(), r.t.size() - 1);
+  for (std::size_t j = 0; j < 6; ++j) {
+    EXPECT_EQ(rod[3 * j], -r.bodies(static_cast<Eigen::Index>(inst[j]), 2)) << "drone end of rod " << j;
+    EXPECT_EQ(rod[3 * j + 1], -r.bodies(static_cast<Eigen::Index>(inst[j]), 5)) << "load end of rod " << j;
+    EXPECT_TRUE(std::isnan(rod[3 * j + 2])) << "pen lifted between rods";
+  }
+  EXPECT_FALSE(fig_column(p3, "yd_z").empty()) << "y1..y3 are positions: the reference path is drawn";
+  EXPECT_NE(reports::figure_script(p3, "x").find("splot "), std::string::npos);
+  // A planar frame (the car): y1 across, y2 up; no bodies, no 3-D path.
+  RunSpec car;
+  car.model = "car";
+  write_run(file("car.h5"), car);
+  const reports::RunFile c = load_run_file(file("car.h5"));
+  const auto cf = reports::run_figures(c);
+  ASSERT_NE(find_figure(cf, "path"), nullptr);
+  EXPECT_EQ(find_figure(cf, "path")->data[0][7], c.y(7, 0));
+  EXPECT_EQ(find_figure(cf, "path3d"), nullptr);
+  if (!have_gnuplot()) GTEST_FAIL() << "gnuplot not installed (apt-get install -y gnuplot-nox)";
+  reports::Options o;
+  o.inputs = {file("r2.h5"), file("car.h5")};
+  ASSERT_EQ(run(o), 0) << err_.str();
+  for (const char* n : {"outputs", "path", "path3d"}) EXPECT_GT(fs::file_size(fs::path(file("out")) / "sls-tiny2" / (std::string(n) + ".png")), 1000u);
+}
+
+TEST_F(ReportTest, OnlyGivenChecksOnlyTheGivenRuns) {
+  RunSpec a, b, c;
+  a.scenario = "tiny";
+  b.scenario = "tiny-x";  // its id starts with "sls-tiny": must not count as given
+  c.model = "car";
+  write_run(file("a.h5"), a);
+  write_run(file("b.h5"), b);
+  write_run(file("c.h5"), c);
+  reports::Options o;
+  o.inputs = {file("a.h5"), file("b.h5"), file("c.h5")};
+  o.baseline = file("baseline.json");
+  o.gnuplot = "/nonexistent";
+  o.update_baseline = true;
+  ASSERT_EQ(run(o), 0) << err_.str();
+  o.update_baseline = false;
+  o.check = true;
+  o.inputs = {file("a.h5")};
+  EXPECT_EQ(run(o), 1) << "without --only-given the other runs' metrics are missing";
+  EXPECT_NE(out_.str().find("sls-tiny-x.decay"), std::string::npos);
+  o.only_given = true;
+  EXPECT_EQ(run(o), 0) << out_.str();
+  EXPECT_NE(out_.str().find("14 metrics: 14 ok, 0 REGRESSION, 0 missing, 0 new"), std::string::npos) << out_.str();
+  EXPECT_NE(out_.str().find("2 baseline runs not given were skipped (car-tiny, sls-tiny-x)"), std::string::npos) << out_.str();
+  EXPECT_EQ(out_.str().find("sls-tiny-x.decay"), std::string::npos) << out_.str();
+  // A regression in the given run still fails.
+  RunSpec broken = a;
+  broken.linearity = 5e-7;
+  write_run(file("a.h5"), broken);
+  EXPECT_EQ(run(o), 1) << out_.str();
+  // --quiet lists only what is not ok, the summary still counts everything.
+  o.quiet = true;
+  EXPECT_EQ(run(o), 1);
+  EXPECT_NE(out_.str().find("sls-tiny.linearity "), std::string::npos) << out_.str();
+  EXPECT_EQ(out_.str().find("sls-tiny.decay "), std::string::npos) << out_.str();
+  EXPECT_NE(out_.str().find("14 metrics: 13 ok, 1 REGRESSION"), std::string::npos) << out_.str();
+}
+
+TEST(BaselineRuns, AreExactlyTheBuiltinScenariosThatRegressionShRuns) {
+  // tests/regression.sh runs `verify --model M --scenario S` for every model of --list-models and
+  // every scenario of --list (builtin_scenario_names); the baseline must hold those runs, no more.
+  const Baseline b = reports::load_baseline(reports::default_baseline_path());
+  std::set<std::string> in_baseline, produced;
+  std::vector<std::string> skipped;
+  reports::restrict_to(b, {}, &skipped);
+  in_baseline.insert(skipped.begin(), skipped.end());
+  for (const auto& m : registry::model_names())
+    for (const auto& s : verify::builtin_scenario_names(m)) produced.insert(m + "-" + s);
+  EXPECT_EQ(in_baseline, produced);
+  EXPECT_EQ(produced.size(), 8u);
+  const std::string sh = slurp(fs::path(QSFV_SOURCE_DIR) / "tests" / "regression.sh");
+  EXPECT_NE(sh.find("--list-models"), std::string::npos);
+  EXPECT_NE(sh.find("--list |"), std::string::npos);
+}
+
+namespace {
+
+/// A `domain check` file as domain/check.cpp writes it (two conditions, one approach each).
+void write_domain_check(const std::string& path) {
+  verify::h5::Writer w(path);
+  w.attr("/", "format", "qsfv-domain/1");
+  w.attr("/", "model", "sls");
+  w.attr("/", "mode", "check");
+  w.attr("/", "pass", 0);
+  w.attr("/", "unlisted_singularity", 0);
+  const std::vector<double> d = {1e-1, 1e-2, 1e-3, 1e-4};
+  for (const auto& [name, pass, k] : std::vector<std::tuple<std::string, int, double>>{{"cos_phi", 1, 1.0}, {"cos_beta", 0, 0.0}}) {
+    const std::string g = "/soundness/" + name;
+    w.attr(g, "kind", "rank");
+    w.attr(g, "pass", pass);
+    w.attr(g, "samples", 2);
+    w.attr(g, "on_singular", pass ? 2 : 0);
+    w.attr(g, "off_regular", 2);
+    w.attr(g, "exponent", k);
+    w.attr(g, "statement", name + (pass ? " is singular" : " is not singular"));
+    w.dataset(g + "/distance", d);
+    std::vector<double> sig;
+    for (int s = 0; s < 2; ++s)
+      for (const double x : d) sig.push_back((1 + 0.1 * s) * std::pow(x, k));
+    w.dataset(g + "/sigma_rel", 2, 4, sig);
+  }
+  w.attr("/search", "best_sigma_rel", 0.03);
+  w.dataset("/search/sigma_rel", std::vector<double>{0.03, 0.5});
+  w.commit();
+}
+
+void write_domain_trajectory(const std::string& path) {
+  verify::h5::Writer w(path);
+  w.attr("/", "format", "qsfv-domain/1");
+  w.attr("/", "model", "car");
+  w.attr("/", "mode", "trajectory");
+  w.attr("/", "pass", 0);
+  std::vector<double> t(50), a(50), b(50);
+  for (std::size_t k = 0; k < 50; ++k) t[k] = 0.1 * static_cast<double>(k), a[k] = 50 - static_cast<double>(k), b[k] = 5.0;
+  w.dataset("/t", t);
+  w.dataset("/margins_rel/cos_theta", a);
+  w.attr("/margins_rel", "threshold_cos_theta", 0.01);
+  w.attr("/margins_rel", "min_cos_theta", 1.0 - 0.5);
+  w.attr("/margins_rel", "t_min_cos_theta", 4.9);
+  w.dataset("/margins_rel/delta1", b);
+  w.attr("/margins_rel", "threshold_delta1", 1e-5);
+  w.attr("/margins_rel", "min_delta1", 5.0);
+  w.attr("/margins_rel", "t_min_delta1", 0.0);
+  w.commit();
+}
+
+void write_domain_slice(const std::string& path) {
+  write_domain(path);
+  const auto d = std::get<reports::DomainFile>(reports::load_input(path));
+  verify::h5::Writer w(path);
+  w.attr("/", "format", "qsfv-domain/1");
+  w.attr("/", "model", "sls");
+  w.attr("/", "mode", "slice");
+  w.attr("/", "heatmap", "sigma_rel");
+  w.attr("/", "x_label", "phi");
+  w.attr("/", "y_label", "thrust");
+  w.attr("/", "x", "phi");
+  w.attr("/", "y", "u0");
+  w.dataset("/sigma_rel", d.map);
+  w.dataset("/axis_x", d.axis_x);
+  w.dataset("/axis_y", d.axis_y);
+  w.dataset("/curves/cos_phi", 2, 4, std::vector<double>{0.5, 0, 0.5, 2, 0.5, 2, 0.6, 4});
+  w.commit();
+}
+
+}  // namespace
+
+TEST_F(ReportTest, DomainCheckTrajectoryAndSliceFiles) {
+  write_domain_check(file("check.h5"));
+  write_domain_trajectory(file("traj.h5"));
+  write_domain_slice(file("slice.h5"));
+  const auto c = std::get<reports::DomainFile>(reports::load_input(file("check.h5")));
+  ASSERT_EQ(c.soundness.size(), 2u);
+  EXPECT_EQ(c.soundness[0].name, "cos_phi");  // in the file's order
+  EXPECT_EQ(c.soundness[0].sigma_rel.rows(), 2);
+  ASSERT_EQ(c.checks.size(), 3u) << "soundness per condition + completeness";
+  EXPECT_EQ(c.checks[1].name, "soundness.cos_beta");
+  EXPECT_FALSE(c.checks[1].pass);
+  EXPECT_TRUE(c.checks[0].pass);
+  EXPECT_DOUBLE_EQ(c.checks[0].value, 1.0) << "the vanishing exponent";
+  EXPECT_EQ(c.checks[2].name, "completeness");
+  EXPECT_DOUBLE_EQ(c.checks[2].value, 0.03);
+  const auto t = std::get<reports::DomainFile>(reports::load_input(file("traj.h5")));
+  ASSERT_EQ(t.margins_rel.size(), 2u);
+  ASSERT_EQ(t.checks.size(), 2u);
+  EXPECT_EQ(t.checks[0].name, "margin.cos_theta");
+  EXPECT_FALSE(t.checks[0].pass) << "min ratio 0.5 < 1";
+  EXPECT_TRUE(t.checks[1].pass);
+  const reports::Figure tf = reports::trajectory_figure(t);
+  EXPECT_TRUE(tf.panels.at(0).has_yrange && tf.panels[0].ymin < 1 && tf.panels[0].ymax > 1);
+  const auto s = std::get<reports::DomainFile>(reports::load_input(file("slice.h5")));
+  EXPECT_EQ(s.xlabel, "phi [rad]") << "units from the registry's states()";
+  EXPECT_EQ(s.ylabel, "thrust [N]") << "an input's unit";
+  const reports::Figure hm = reports::domain_figure(s);
+  ASSERT_EQ(hm.overlays.size(), 1u);
+  ASSERT_EQ(hm.overlays[0].segments.size(), 2u);
+  EXPECT_EQ(hm.overlays[0].segments[1][3], 4.0);
+  EXPECT_NE(reports::figure_script(hm, "x").find("data index 1 using 1:2 with lines"), std::string::npos);
+  if (!have_gnuplot()) GTEST_FAIL() << "gnuplot not installed (apt-get install -y gnuplot-nox)";
+  reports::Options o;
+  o.inputs = {file("check.h5"), file("traj.h5"), file("slice.h5")};
+  ASSERT_EQ(run(o), 0) << err_.str();
+  const fs::path out = file("out");
+  EXPECT_GT(fs::file_size(out / "check" / "approach.png"), 1000u);
+  EXPECT_GT(fs::file_size(out / "traj" / "margins.png"), 1000u);
+  EXPECT_GT(fs::file_size(out / "slice" / "heatmap.png"), 1000u);
+  const std::string md = slurp(out / "index.md");
+  EXPECT_NE(md.find("Domain check check — FAIL: soundness.cos\\_beta"), std::string::npos) << md;
+  EXPECT_NE(md.find("| `cos_beta` | rank | **NOT sound** | 2 | 0 | 2 | 0 | cos\\_beta is not singular |"), std::string::npos) << md;
+  EXPECT_NE(md.find("Domain trajectory traj — FAIL: margin.cos\\_theta"), std::string::npos) << md;
+  EXPECT_NE(md.find("| check | domain | `" + file("check.h5") + "` | FAIL: soundness.cos\\_beta |"), std::string::npos) << md;
+  expect_valid_markdown(out / "index.md");
 }
