@@ -54,8 +54,8 @@ Figure outputs_figure(const RunFile& r);
 std::optional<Figure> path_figure(const RunFile& r);
 std::optional<Figure> path3d_figure(const RunFile& r);
 
-/// The instants (sample indices) at which the 3-D path draws the rod: `count` spread evenly
-/// from the first to the last sample (fewer when there are fewer samples).
+/// The instants (sample indices) at which the 3-D path draws the rod: the middles of `count`
+/// equal parts of the run (fewer when there are fewer samples).
 std::vector<std::size_t> rod_instants(std::size_t samples, std::size_t count);
 
 }  // namespace reports::parts

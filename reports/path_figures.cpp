@@ -65,8 +65,9 @@ std::vector<std::size_t> rod_instants(std::size_t samples, std::size_t count) {
   std::vector<std::size_t> out;
   if (samples == 0 || count == 0) return out;
   count = std::min(count, samples);
-  for (std::size_t j = 0; j < count; ++j)
-    out.push_back(count == 1 ? 0 : (j * (samples - 1) + (count - 1) / 2) / (count - 1));
+  // Mid-points of `count` equal parts, not the ends: a periodic reference (figure-eight) has
+  // the same pose at 0, T, 2T, …, and rods drawn there would coincide.
+  for (std::size_t j = 0; j < count; ++j) out.push_back(((2 * j + 1) * (samples - 1) + count) / (2 * count));
   return out;
 }
 

@@ -1117,8 +1117,9 @@ TEST_F(ReportTest, HorizontalAnd3DPaths) {
   const std::vector<double> rod = fig_column(p3, "rod_z");
   const auto inst = reports::parts::rod_instants(r.t.size(), 6);
   ASSERT_EQ(inst.size(), 6u);
-  EXPECT_EQ(inst.front(), 0u);
-  EXPECT_EQ(inst.back(), r.t.size() - 1);
+  EXPECT_EQ(inst.front(), (r.t.size() - 1 + 6) / 12) << "the middle of the first sixth";
+  for (std::size_t j = 1; j < 6; ++j) EXPECT_GT(inst[j], inst[j - 1]);
+  EXPECT_LT(inst.back(), r.t.size() - 1);
   for (std::size_t j = 0; j < 6; ++j) {
     EXPECT_EQ(rod[3 * j], -r.bodies(static_cast<Eigen::Index>(inst[j]), 2)) << "drone end of rod " << j;
     EXPECT_EQ(rod[3 * j + 1], -r.bodies(static_cast<Eigen::Index>(inst[j]), 5)) << "load end of rod " << j;
