@@ -128,10 +128,15 @@ int analyze_and_print(const Model& model, bool json) {
 template <typename Model>
 void print_coordinates(std::ostream& os) {
   using Trait = registry::ModelTrait<Model>;
+  auto cell = [](const std::string& text) {  // a '|' (as in |cos φ|) would end the table cell
+    std::string out;
+    for (const char c : text) out += c == '|' ? std::string("\\|") : std::string(1, c);
+    return out;
+  };
   auto table = [&](const char* title, const std::vector<registry::Coordinate>& cs, const char* sym) {
     os << "**" << Model::name << " — " << title << "**\n\n| # | name | unit | meaning |\n|---|---|---|---|\n";
     for (std::size_t i = 0; i < cs.size(); ++i)
-      os << "| " << sym << i + 1 << " | `" << cs[i].name << "` | " << cs[i].unit << " | " << cs[i].meaning << " |\n";
+      os << "| " << sym << i + 1 << " | `" << cs[i].name << "` | " << cs[i].unit << " | " << cell(cs[i].meaning) << " |\n";
     os << "\n";
   };
   os << "frame: " << Trait::frame << "\n\n";
@@ -141,7 +146,7 @@ void print_coordinates(std::ostream& os) {
     table(("output y (" + o + ")").c_str(), Trait::output_coordinates(Trait::with_output(Model{}, o)), "y");
   os << "**" << Model::name << " — domain indicators** (the run stops when one falls below its threshold)\n\n"
      << "| name | threshold | meaning |\n|---|---|---|\n";
-  for (const auto& i : Trait::indicators()) os << "| `" << i.name << "` | " << i.threshold << " | " << i.description << " |\n";
+  for (const auto& i : Trait::indicators()) os << "| `" << i.name << "` | " << i.threshold << " | " << cell(i.description) << " |\n";
 }
 
 std::string output_choices() {
