@@ -70,6 +70,7 @@ TEST(GainOptRuns, FailedRunsBecomeConstraintViolations) {
 gain_opt::Config car_config(const fs::path& out, unsigned seed, int evals) {
   gain_opt::Config c;
   c.model = "car";
+  c.scenarios = {"thesis-circle"};  // the scenario whose defaults violate φ_max (circle-on-track passes)
   c.algorithm = "isres+cobyla";
   c.max_evals = evals;
   c.seed = seed;

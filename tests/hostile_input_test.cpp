@@ -421,7 +421,7 @@ TEST(Concurrency, TwoWritersLeaveCompleteFiles) {
     for (const auto& r : res) EXPECT_EQ(r.code, 1) << r.err;  // the thesis circle fails tracking by design
     EXPECT_EQ(entries(out), (std::vector<std::string>{"car-cshort.h5", "car-cshort.json"})) << joined(entries(out));
     verify::h5::Reader h((out / "car-cshort.h5").string());
-    EXPECT_EQ(h.attr_string("/", "format"), "qsfv-run/1");
+    EXPECT_EQ(h.attr_string("/", "format"), "qsfv-run/2");
     EXPECT_EQ(h.dataset("/t").shape.at(0), 21u);
     EXPECT_EQ(json::parse(slurp(out / "car-cshort.json"))["format"], "qsfv-summary/1");
   }
@@ -489,7 +489,7 @@ TEST(Signals, SigtermDuringRunsLeavesNoTemporary) {
     for (const auto& e : entries(out)) {
       EXPECT_EQ(e.find(".tmp"), std::string::npos) << "after " << delay_ms << " ms: " << e;
       if (e == "sls-f8.h5") {
-        EXPECT_EQ(verify::h5::Reader((out / e).string()).attr_string("/", "format"), "qsfv-run/1");
+        EXPECT_EQ(verify::h5::Reader((out / e).string()).attr_string("/", "format"), "qsfv-run/2");
       }
     }
   }
@@ -547,12 +547,16 @@ TEST(IgnoredOption, TrajectoryRefusesAnotherModel) {
   const Result r = run("domain", {"--model", "sls", "--out", (sb.path() / "out").string(), "trajectory", run_file.string()},
                        sb.path(), 60);
   EXPECT_EQ(r.code, 2) << r.err;
-  EXPECT_NE(r.err.find("is a run of model 'car'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--model: trajectory takes the model, output and parameters from the run file"), std::string::npos) << r.err;
   EXPECT_TRUE(entries(sb.path() / "out").empty()) << joined(entries(sb.path() / "out"));
-  const Result ok = run("domain", {"--model", "car", "--out", (sb.path() / "out").string(), "trajectory", "--no-plot",
-                                   run_file.string()},
+  // Even the file's own model is refused: the option would do nothing.
+  const Result same = run("domain", {"--model", "car", "--out", (sb.path() / "out").string(), "trajectory", "--no-plot",
+                                     run_file.string()},
+                          sb.path(), 60);
+  EXPECT_EQ(same.code, 2) << same.err;
+  const Result ok = run("domain", {"--out", (sb.path() / "out").string(), "trajectory", "--no-plot", run_file.string()},
                         sb.path(), 60);
-  EXPECT_LE(ok.code, 1) << ok.err;  // the matching model is accepted
+  EXPECT_LE(ok.code, 1) << ok.err;  // without the option it runs
 }
 
 TEST(FailedReport, GnuplotFailureLeavesNoFigureFolder) {

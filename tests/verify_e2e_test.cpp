@@ -541,11 +541,15 @@ TEST(VerifyExe, CarFindingExitsOneAndStillWritesItsFiles) {
   const TempDir dir;
   const ExeResult res = run_verify("--model car --out out --quiet", dir.path());
   EXPECT_EQ(res.code, 1) << res.out << res.err;
-  EXPECT_EQ(files_in(dir.path() / "out"), (std::vector<std::string>{"car-thesis-circle.h5", "car-thesis-circle.json"}));
-  // --quiet prints the summaries as a JSON array instead of the table.
+  EXPECT_EQ(files_in(dir.path() / "out"), (std::vector<std::string>{"car-circle-on-track.h5", "car-circle-on-track.json",
+                                                                    "car-thesis-circle.h5", "car-thesis-circle.json"}));
+  // --quiet prints the summaries as a JSON array instead of the table: the failing thesis
+  // circle first, then the passing circle-on-track; one failing run makes the exit code 1.
   const auto all = nlohmann::json::parse(res.out);
   ASSERT_TRUE(all.is_array());
-  ASSERT_EQ(all.size(), 1u);
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[1].at("scenario"), "circle-on-track");
+  EXPECT_EQ(all[1].at("pass"), true);
   const auto file = nlohmann::json::parse(slurp((dir.path() / "out" / "car-thesis-circle.json").string()));
   EXPECT_EQ(all[0].at("checks").at("tracking").at("value"), file.at("checks").at("tracking").at("value"));
   EXPECT_EQ(file.at("pass"), false);
