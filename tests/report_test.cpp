@@ -1191,7 +1191,7 @@ TEST(BaselineRuns, AreExactlyTheBuiltinScenariosThatRegressionShRuns) {
   for (const auto& m : registry::model_names())
     for (const auto& s : verify::builtin_scenario_names(m)) produced.insert(m + "-" + s);
   EXPECT_EQ(in_baseline, produced);
-  EXPECT_EQ(produced.size(), 8u);
+  EXPECT_EQ(produced.size(), 9u);  // car 2, pvtol 2, quadrotor 2, sls 3
   const std::string sh = slurp(fs::path(QSFV_SOURCE_DIR) / "tests" / "regression.sh");
   EXPECT_NE(sh.find("--list-models"), std::string::npos);
   EXPECT_NE(sh.find("--list |"), std::string::npos);
