@@ -6,6 +6,7 @@
 #include "core/files.hpp"
 #include "core/process.hpp"
 #include "registry/registry.hpp"
+#include "verify/progress.hpp"
 
 #include <unsupported/Eigen/MatrixFunctions>
 
@@ -986,6 +987,8 @@ std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, c
   std::deque<std::pair<pid_t, std::size_t>> running;  // oldest first; we wait for our own children only
   std::size_t next = 0, done = 0;
   std::string failure;
+  // A bar on a terminal, else a line every ~5 s (CI logs), after the first ~2 s.
+  verify::Progress bar(progress, "report: figures", static_cast<double>(tasks.size()));
   auto finish = [&](std::size_t index, int status) {
     const Task& t = tasks[index];
     ++done;
@@ -1001,7 +1004,7 @@ std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, c
     }
     rename_file(t.tmp_out, t.final_out);
     fs::remove(t.log, ec);
-    if (progress) std::cerr << "\rreport: figures " << done << "/" << tasks.size() << std::flush;
+    bar.update(static_cast<double>(done));
   };
   while (next < tasks.size() || !running.empty()) {
     while (next < tasks.size() && running.size() < max_parallel && failure.empty()) {
@@ -1031,7 +1034,7 @@ std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, c
     running.pop_front();
     finish(index, status);
   }
-  if (progress) std::cerr << "\n";
+  bar.finish();
   if (!failure.empty()) {
     discard_figures(tasks, jobs);  // a failed report leaves no half-rendered figure folders
     throw std::runtime_error(failure);
