@@ -80,6 +80,15 @@ std::string describe_status(int status) {
   return "status " + std::to_string(status);
 }
 
+std::string shell_word(const std::string& word) {
+  const bool plain = !word.empty() && word.find_first_not_of(
+                                          "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-+=./:,@") == std::string::npos;
+  if (plain) return word;
+  std::string q = "'";
+  for (const char c : word) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
 std::string gnuplot_quote(std::string_view text) {
   // Double quotes: a single-quoted gnuplot string cannot hold two consecutive apostrophes (its ''
   // escape works once: 'x''''y' is a syntax error). Inside double quotes \ and " are escaped, and

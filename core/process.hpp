@@ -33,6 +33,10 @@ bool exited_ok(int status);
 /// "exit 3", "killed by signal 9", … for messages.
 std::string describe_status(int status);
 
+/// `word` as a POSIX shell reads it back: unchanged when it has only A-Z a-z 0-9 and _-+=./:,@,
+/// else single-quoted (a ' inside becomes '\''). For commands printed for the user to paste.
+std::string shell_word(const std::string& word);
+
 /// A gnuplot double-quoted string literal that gnuplot reads back as exactly `text`: backslash
 /// and double quote are backslash-escaped, a backquote (command substitution inside double quotes)
 /// becomes the octal escape 140, control characters become spaces (a newline would end the command).

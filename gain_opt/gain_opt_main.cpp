@@ -6,6 +6,7 @@
 
 #include "core/cli.hpp"
 #include "core/files.hpp"
+#include "core/process.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -13,20 +14,11 @@
 
 namespace {
 
-/// A word as a POSIX shell reads it back: unchanged when plain, else single-quoted.
-std::string shell_word(const std::string& w) {
-  const bool plain = !w.empty() && w.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_+-./=:,") == std::string::npos;
-  if (plain) return w;
-  std::string q = "'";
-  for (const char c : w) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
 /// The exact verify command that runs the optimized gains on the same scenarios.
 std::string next_step(const gain_opt::Config& cfg, const gain_opt::Outcome& o) {
   std::string cmd = "next: verify --model " + cfg.model;
-  for (const auto& s : cfg.scenarios.empty() ? o.scenario_names : cfg.scenarios) cmd += " --scenario " + shell_word(s);
-  return cmd + " --gains " + shell_word(o.gains_path) + "   (the optimized poles in closed loop; then report)";
+  for (const auto& s : cfg.scenarios.empty() ? o.scenario_names : cfg.scenarios) cmd += " --scenario " + core::shell_word(s);
+  return cmd + " --gains " + core::shell_word(o.gains_path) + "   (the optimized poles in closed loop; then report)";
 }
 
 }  // namespace

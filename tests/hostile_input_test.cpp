@@ -620,3 +620,16 @@ TEST(GnuplotQuote, RoundTripsHostileTextAndRunsNothing) {
   bad.close();
   EXPECT_NE(std::system(("cd " + dir + " && gnuplot bad.gp > bad.txt 2>&1").c_str()), 0);
 }
+
+namespace {
+
+// Commands printed for pasting (the provenance command line, gain_opt's next step) quote what a
+// shell would split or expand, and leave plain words alone.
+TEST(ShellWord, QuotesWhatAShellWouldExpand) {
+  EXPECT_EQ(core::shell_word("qsfv-out/gain_opt/sls-gains.json"), "qsfv-out/gain_opt/sls-gains.json");
+  EXPECT_EQ(core::shell_word("my dir/x.json"), "'my dir/x.json'");
+  EXPECT_EQ(core::shell_word("it's $(rm -rf)"), "'it'\\''s $(rm -rf)'");
+  EXPECT_EQ(core::shell_word(""), "''");
+}
+
+}  // namespace

@@ -113,14 +113,9 @@ std::vector<std::string> suffixed(const std::vector<registry::Coordinate>& cs, c
   return out;
 }
 
-/// Units of the k-th time derivative of each coordinate ("m" → "m/s^2" for k = 2).
-std::vector<std::string> per_second(const std::vector<registry::Coordinate>& cs, int k) {
-  std::vector<std::string> out;
-  for (const auto& c : cs) {
-    if (k == 0) out.push_back(c.unit);
-    else out.push_back(c.unit + (k == 1 ? "/s" : "/s^" + std::to_string(k)));
-  }
-  return out;
+/// The unit of the k-th time derivative of a quantity in `unit` ("m" → "m/s^2" for k = 2).
+std::string per_second(const std::string& unit, int k) {
+  return k == 0 ? unit : unit + (k == 1 ? "/s" : "/s^" + std::to_string(k));
 }
 
 /// Names and units of the datasets (qsfv-run/2): the model's coordinates on /x /u /y, the tracking
@@ -138,7 +133,7 @@ void label_datasets(h5::Writer& w, const RunData& r) {
   for (std::size_t i = 0; i < r.outputs.size() && i < r.orders.size(); ++i)
     for (int k = 0; k < r.orders[i]; ++k) {
       zn.push_back("e_" + r.outputs[i].name + (k ? "^(" + std::to_string(k) + ")" : ""));
-      zu.push_back(per_second({r.outputs[i]}, k)[0]);
+      zu.push_back(per_second(r.outputs[i].unit, k));
     }
   label(w, "/z", zn, zu);
   label(w, "/z_lin", zn, zu);
@@ -146,7 +141,7 @@ void label_datasets(h5::Writer& w, const RunData& r) {
   for (const auto& c : r.outputs)
     for (int k = 0; k < C; ++k) {
       dn.push_back(c.name + "_d^(" + std::to_string(k) + ")");
-      du.push_back(per_second({c}, k)[0]);
+      du.push_back(per_second(c.unit, k));
     }
   label(w, "/yd_derivatives", dn, du);
   if (r.rotor.size() > 0) label(w, "/rotor", {"c1", "c2", "c3", "c4"}, {"-", "-", "-", "-"});

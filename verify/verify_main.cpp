@@ -9,6 +9,7 @@
 #include "verify/structure_report.hpp"
 
 #include "core/cli.hpp"
+#include "core/process.hpp"
 #include "core/files.hpp"
 
 #include <CLI/CLI.hpp>
@@ -49,16 +50,7 @@ std::map<std::string, double> parse_params(const std::vector<std::string>& param
 /// The command line as one string, each argument shell-quoted where needed (provenance).
 std::string command_line(int argc, char** argv) {
   std::string s;
-  for (int i = 0; i < argc; ++i) {
-    std::string a = argv[i];
-    const bool plain = !a.empty() && a.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-+=./:,@") == std::string::npos;
-    if (!plain) {
-      std::string q = "'";
-      for (char c : a) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-      a = q + "'";
-    }
-    s += (i ? " " : "") + a;
-  }
+  for (int i = 0; i < argc; ++i) s.append(i ? " " : "").append(core::shell_word(argv[i]));
   return s;
 }
 
