@@ -324,6 +324,7 @@ Outcome run(const Config& cfg_in) {
   o.best_poles = P.parameterization().poles(o.result.u);
   o.best_values = P.parameterization().values(o.result.u);
   o.best_metrics = P.run_metrics().at(static_cast<std::size_t>(o.result.best_index));
+  o.verify_pass = verify_verdict(o.best_metrics, o.scenario_names, spec.max_failing, o.verify_failures);
   o.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   o.cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
 
@@ -390,6 +391,8 @@ Outcome run(const Config& cfg_in) {
       };
       s["defaults"] = side(o.default_poles, o.default_eval, o.default_metrics);
       s["best"] = side(o.best_poles, o.result.best, o.best_metrics);
+      s["verify_pass"] = o.verify_pass;  // the optimized design passes verify's checks (exit 0 needs it)
+      s["verify_failures"] = o.verify_failures;
       write_text_atomic(o.summary_path, s.dump(2) + "\n");
       written.push_back(o.summary_path);
     }
@@ -404,6 +407,26 @@ Outcome run(const Config& cfg_in) {
     if (o.plot_note.empty()) o.plot_path = base + "-convergence.png";
   }
   return o;
+}
+
+bool verify_verdict(const std::vector<std::vector<RunMetrics>>& runs, const std::vector<std::string>& scenario_names,
+                    double max_failing, std::string& failures) {
+  failures.clear();
+  for (std::size_t s = 0; s < runs.size(); ++s) {
+    std::vector<std::string> checks;
+    std::size_t failing = 0;
+    for (const RunMetrics& m : runs[s]) {
+      if (m.ok && m.verify_pass) continue;
+      ++failing;
+      for (const auto& c : m.ok ? m.failed_checks : std::vector<std::string>{"run failed"})
+        if (std::find(checks.begin(), checks.end(), c) == checks.end()) checks.push_back(c);
+    }
+    const double allowed = runs[s].size() > 1 ? max_failing * static_cast<double>(runs[s].size()) : 0.0;
+    if (static_cast<double>(failing) > allowed + 1e-9)
+      failures += (failures.empty() ? "" : "; ") + scenario_names[s] + ": " + join(checks) +
+                  (runs[s].size() > 1 ? " (" + std::to_string(failing) + " of " + std::to_string(runs[s].size()) + " plants)" : "");
+  }
+  return failures.empty();
 }
 
 void print_summary(const Outcome& o, const std::string& model, std::ostream& os) {
@@ -466,6 +489,9 @@ void print_summary(const Outcome& o, const std::string& model, std::ostream& os)
   if (!o.plot_note.empty()) os << "  (no plot: " << o.plot_note << ")\n";
   if (!o.result.feasible)
     os << "  NO FEASIBLE CANDIDATE FOUND: the gains file holds the least-violating one; see the constraints above.\n";
+  else if (!o.verify_pass)
+    os << "  THE OPTIMIZED DESIGN FAILS VERIFY'S CHECKS (" << o.verify_failures
+       << "): do not fly it; the gains file is written for inspection.\n";
 }
 
 }  // namespace gain_opt

@@ -62,7 +62,16 @@ struct Outcome {
   double cpu_s = 0;                    ///< process CPU time (all threads), for shared machines
   std::string gains_path, history_path, summary_path, plot_path;  ///< plot_path empty if not drawn
   std::string plot_note;               ///< why there is no plot
+  /// verify's verdict on the optimized design: every scenario passes verify's checks (with several
+  /// plants: in all but at most max_failing of them). Only such a design is handed over (exit 0).
+  bool verify_pass = false;
+  std::string verify_failures;         ///< "figure8: decay, inputs" when it does not
 };
+
+/// verify's verdict on the runs of one design ([scenario][plant]): each scenario's failing plants
+/// at most `max_failing` of them; `failures` names the scenarios and checks that fail.
+bool verify_verdict(const std::vector<std::vector<RunMetrics>>& runs, const std::vector<std::string>& scenario_names,
+                    double max_failing, std::string& failures);
 
 /// Run the job; writes the files and returns the outcome. Throws verify::InputError for bad input.
 Outcome run(const Config& config);

@@ -33,8 +33,9 @@ int main(int argc, char** argv) {
       "(e.g. the car's |phi|, constraints.input_bound).\n"
       "Writes DIR/<model>-gains.json (qsfv-gains/1, for `verify --gains`), <model>-history.h5\n"
       "(qsfv-gainopt/1), <model>-summary.json and <model>-convergence.png.\n"
-      "Exit 0: a feasible optimum was found; 1: no feasible candidate; 2: bad input; 4: the results could not\n"
-      "be written (disk full, read-only; nothing kept)."};
+      "Exit 0: a feasible optimum was found and it passes verify's checks on the scenarios; 1: no feasible\n"
+      "candidate, or the optimum fails a verify check (named); 2: bad input; 4: the results could not be\n"
+      "written (disk full, read-only; nothing kept)."};
   gain_opt::Config cfg;
   bool quiet = false, no_plot = false;
   app.add_option("--model", cfg.model, registry::model_choices())->required()->check(CLI::IsMember(registry::model_names()));
@@ -84,9 +85,11 @@ int main(int argc, char** argv) {
     const gain_opt::Outcome o = gain_opt::run(cfg);
     if (!quiet) {
       gain_opt::print_summary(o, cfg.model, std::cout);
-      std::cout << next_step(cfg, o) << "\n";
+      if (o.result.feasible && o.verify_pass) std::cout << next_step(cfg, o) << "\n";
     }
-    return o.result.feasible ? 0 : 1;
+    if (o.result.feasible && !o.verify_pass)
+      std::cerr << "gain_opt: the optimized design fails verify's checks (" << o.verify_failures << "); exit 1\n";
+    return o.result.feasible && o.verify_pass ? 0 : 1;
   } catch (const verify::InputError& e) {
     std::cerr << "gain_opt: error: " << e.what() << "\n";
     return 2;

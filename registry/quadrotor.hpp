@@ -55,6 +55,9 @@ struct ModelTrait<models::Quadrotor> {
   static void body_positions(const Model&, const X& x, double* out) {
     for (int i = 0; i < 3; ++i) out[i] = x(i);
   }
+  /// Altitude of the drone (NED: −z): below the scenario's ground_altitude the run stops.
+  static double lowest_altitude(const Model&, const X& x) { return -x(2); }
+
   static std::vector<std::string> default_scenarios() { return {"stabilize", "figure8"}; }
 
   // ---- verify ----------------------------------------------------------------------------------
@@ -96,8 +99,13 @@ struct ModelTrait<models::Quadrotor> {
 
   static constexpr InputCheckSpec input_check = rotorcraft::input_check;
   static Eigen::Vector4d rotor_commands(const U& u) { return rotorcraft::rotor_commands(u); }
-  /// The input the rotors deliver when PX4 clips the commands to [0, 1] (verify --actuator px4).
-  static Eigen::Vector4d clipped_input(const U& u, bool* clipped) { return rotorcraft::clipped_input(u, clipped); }
+  /// The input the rotors deliver through the allocation a (verify --actuator clip | px4).
+  static Eigen::Vector4d allocated_input(const U& u, const rotorcraft::RotorAllocation& a, bool* saturated) {
+    return rotorcraft::allocated_input(u, a, saturated);
+  }
+  static Eigen::Vector4d allocated_commands(const U& u, const rotorcraft::RotorAllocation& a) {
+    return rotorcraft::allocated_commands(u, a);
+  }
   static Eigen::Vector4d delivered_input(const Eigen::Vector4d& c) { return rotorcraft::delivered_input(c); }
 
   // ---- domain ----------------------------------------------------------------------------------

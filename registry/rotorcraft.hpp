@@ -3,6 +3,7 @@
 // commands' range, the inputs figure, and gain_opt's default pole box.
 #pragma once
 
+#include "models/px4_allocation.hpp"
 #include "models/rotors.hpp"
 #include "registry/trait.hpp"
 
@@ -38,16 +39,38 @@ inline Eigen::Vector4d delivered_input(const Eigen::Vector4d& commands) {
   return back * commands;
 }
 
-/// What the rotors deliver for controller output u through the PX4 chain (3.17)–(3.19) when PX4
-/// clips each command Ω̃² to [0, 1]: u itself (bit for bit) when no command leaves [0, 1],
-/// otherwise (K_P diag(1/S))⁻¹ clip(Ω̃²) — the wrench of the clipped commands in the controller's
-/// units. Sets *clipped to whether any command was clipped.
-inline Eigen::Vector4d clipped_input(const Eigen::Vector4d& u, bool* clipped = nullptr) {
+/// How the rotors realize [ū, τ] (verify --actuator): `clip` clips each normalized command Ω̃² to
+/// [0, 1] on its own (thesis (3.18)); `px4` is PX4's control allocation with sequential
+/// desaturation and its MC_AIRMODE (models/px4_allocation.hpp).
+struct RotorAllocation {
+  bool px4 = false;
+  models::Px4Airmode airmode = models::Px4Airmode::disabled;
+};
+
+/// The rotor commands Ω̃² the actuator sends for controller output u, each in [0, 1]; the plain
+/// mix K_P diag(1/S) u itself (bit for bit) when nothing saturates. *saturated: the allocation
+/// changed the commands (clip: a command left [0, 1]; px4: a desaturation or the final clip acted).
+inline Eigen::Vector4d allocated_commands(const Eigen::Vector4d& u, const RotorAllocation& a, bool* saturated = nullptr) {
+  static const models::RotorConfig rotors{};
+  if (a.px4) {
+    const models::Px4Allocation r = models::px4_sequential_desaturation(rotors.K_P, rotors.normalized_inputs(u), a.airmode);
+    if (saturated) *saturated = r.saturated;
+    return r.commands;
+  }
   const Eigen::Vector4d rc = rotor_commands(u);
   const bool inside = (rc.array() >= 0.0).all() && (rc.array() <= 1.0).all();
-  if (clipped) *clipped = !inside;
-  if (inside) return u;
-  return delivered_input(rc.cwiseMax(0.0).cwiseMin(1.0));
+  if (saturated) *saturated = !inside;
+  return inside ? rc : Eigen::Vector4d(rc.cwiseMax(0.0).cwiseMin(1.0));
+}
+
+/// What the rotors deliver for controller output u (3.17)–(3.19): u itself (bit for bit) when the
+/// allocation changes nothing, otherwise (K_P diag(1/S))⁻¹ of the allocated commands — the wrench
+/// in the controller's units. Sets *saturated as allocated_commands does.
+inline Eigen::Vector4d allocated_input(const Eigen::Vector4d& u, const RotorAllocation& a, bool* saturated = nullptr) {
+  bool sat = false;
+  const Eigen::Vector4d c = allocated_commands(u, a, &sat);
+  if (saturated) *saturated = sat;
+  return sat ? delivered_input(c) : u;
 }
 
 inline PlotLayout inputs_plot(const std::string& caption) {

@@ -70,6 +70,14 @@ struct ModelTrait<models::SlungLoad> {
     const Eigen::Vector3d pQ = pL - model.L * Model::pendulum(x(3), x(4)).q;
     for (int i = 0; i < 3; ++i) out[i] = pQ(i), out[3 + i] = pL(i);
   }
+  /// Altitude of the lowest body (NED: −z), drone or load: below the scenario's ground_altitude
+  /// the run stops (ground contact).
+  static double lowest_altitude(const Model& model, const X& x) {
+    double p[6];
+    body_positions(model, x, p);
+    return -std::max(p[2], p[5]);
+  }
+
   static std::vector<std::string> default_scenarios() { return {"stabilize", "figure8"}; }
 
   // ---- verify: indicators ---------------------------------------------------------------
@@ -136,8 +144,13 @@ struct ModelTrait<models::SlungLoad> {
 
   static constexpr InputCheckSpec input_check = rotorcraft::input_check;
   static Eigen::Vector4d rotor_commands(const U& u) { return rotorcraft::rotor_commands(u); }
-  /// The input the rotors deliver when PX4 clips the commands to [0, 1] (verify --actuator px4).
-  static Eigen::Vector4d clipped_input(const U& u, bool* clipped) { return rotorcraft::clipped_input(u, clipped); }
+  /// The input the rotors deliver through the allocation a (verify --actuator clip | px4).
+  static Eigen::Vector4d allocated_input(const U& u, const rotorcraft::RotorAllocation& a, bool* saturated) {
+    return rotorcraft::allocated_input(u, a, saturated);
+  }
+  static Eigen::Vector4d allocated_commands(const U& u, const rotorcraft::RotorAllocation& a) {
+    return rotorcraft::allocated_commands(u, a);
+  }
   static Eigen::Vector4d delivered_input(const Eigen::Vector4d& c) { return rotorcraft::delivered_input(c); }
 
   // ---- domain -------------------------------------------------------------------------------

@@ -21,7 +21,9 @@
 //   has_energy, energy(m, x), power(m, x, u)        energy balance (dE/dt = power) when the model has one
 //   input_check                      input realizability: rotors through the PX4 mixer, or a bound on a
 //                                    quantity (InputCheckSpec); rotor_commands(u) or input_quantity(m, x, u);
-//                                    rotor models also clipped_input(u, &clipped) (verify --actuator px4)
+//                                    rotor models also allocated_input(u, allocation, &saturated) and
+//                                    allocated_commands(u, allocation) (verify --actuator clip | px4),
+//                                    and lowest_altitude(m, x) (ground contact stops a run)
 //   conditions(m), condition_values(m, x, u, v1, out), place_on(probe, name, state, rng),
 //   aliases(), reference(), default_slice(), default_box()
 //                                    the singular conditions `domain` proves and how to reach them

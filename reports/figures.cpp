@@ -572,7 +572,7 @@ const std::vector<std::pair<std::string, std::string>>& campaign_plot_metrics() 
   static const std::vector<std::pair<std::string, std::string>> m = {
       {"degradation", "max |y − y_{ideal}| [m]"},
       {"tracking_rms", "RMS tracking error [m]"},
-      {"tracking", "final |y − y_d| [m]"},
+      {"tracking_final", "final |y − y_d| [m]"},
       {"completed", "time reached [s]"}};
   return m;
 }

@@ -186,7 +186,7 @@ std::vector<Row> rows() {
   json thr = short_car();
   thr["thresholds"] = {{"cos_phi", -1e9}};
   json lim = short_car();
-  lim["limits"] = {{"tracking", -1.0}};
+  lim["limits"] = {{"tracking_final", -1.0}};
   json limu = short_car();
   limu["limits"] = {{"frobnicate", 1.0}};
   json other = short_car();

@@ -1,21 +1,23 @@
-// tests/verify_decay_test.cpp — the `decay` check (issue 11, items 1 and 2).
+// tests/verify_decay_test.cpp — the `decay` check (issue 23, part A 1–2).
 //
-// decay identifies each error chain's dynamics from the logged z̃ (least-squares one-step map,
-// verify/decay.hpp) and compares them with the chain's reported poles; the worst chain decides.
-//   (a) Synthetic z̃(t_k) = e^{A t_k} z̃(0) (A the chain's companion matrix from the poles) for
-//       repeated, distinct real, complex-pair and mixed-multiplicity designs: the identified
-//       poles match, the deviation δ is at round-off level and the check passes. With
-//       integrator-level noise (1e−9) on a 6-fold pole the individual identified poles scatter
-//       by ≈ 7 % (a Jordan block: ε^{1/6}) while δ stays ≈ 7e−4 — why δ, not max |Δp|, decides.
-//   (b) Planted defect: data with every pole 10 % slower than the reported design gives
-//       δ = 0.1000 and FAILS (limit 0.05); a fast chain alone 10 % slow fails too, naming that
-//       chain (the old check compared only the slowest rates and passed it).
-//   (c) End to end (verify::run_scenario on sls/stabilize, 15 s, ≈ 0.3 s wall each, poles
-//       overridden as by --gains): repeated (δ 6.0e−5), spread (x, y at −1 … −3.5; 3.8e−8) and
-//       complex-pair (1.4e−9) poles pass decay, repeated poles also at rtol 1e−8 (7.6e−4); a run
-//       whose gains are 10 % slower than the design it reports fails with δ = 0.1001, and so
-//       does one misreporting only the fastest chain (yaw), named as the worst.
+// decay asks per chain (verify/decay.hpp): (a) are the poles of A_cl's block the claimed ones
+// (algebraic, cluster mean and second power sum), (b) does the logged ‖z̃_i‖ decay at the rate of
+// the claimed design's own envelope e^{A_claim t} z̃_i(0) over the same window?
+//   Synthetic  exact data of repeated, spread, complex and mixed designs: δ at round-off; the
+//              closed-loop poles of a 6-fold cluster scatter by ε^{1/6} while δ stays O(√ε).
+//   Planted    (1) gains 5 % slower than claimed (A_cl and the data slow, the claim not):
+//              δ_design = 0.05 exactly, FAIL; (2) A_cl right but the logged loop 5 % slower (a
+//              controller that is not the QSF it claims): only the rate sees it, a first-order
+//              chain reads exactly 0.05; (3) a window too short to measure fails.
+//   Sweep      sls/figure8 with both horizontal chains at six-fold −λ, λ = 1.00 … 5.00 in steps
+//              of 0.01 (the band λ ≈ 2.15–2.2 failed the old pole identification): every exact
+//              loop passes with δ ≤ 1e−4, and the same logs claimed 5 % faster (gains 5 % slower
+//              than claimed) fail; distinct and complex designs drawn in gain_opt's box on four
+//              models, started on and off the reference.
+//   Reference  runs that start on the reference (hover and cruise; quadrotor and SLS) pass decay
+//              and energy (nothing to decay; energy judged against |E|).
 #include "test_util.hpp"
+#include "core/random.hpp"
 #include "qsf/gains.hpp"
 #include "verify/checks.hpp"
 #include "verify/decay.hpp"
@@ -24,17 +26,16 @@
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
-#include <sys/wait.h>
-#include <unistd.h>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
 #include <complex>
+#include <mutex>
 #include <random>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace {
@@ -44,17 +45,22 @@ using qsfv_test::check;
 using cplx = std::complex<double>;
 using Poles = std::vector<cplx>;
 using verify::ChainDecay;
-using verify::CheckResult;
 using verify::RunData;
 
 const Poles kRepeated6(6, cplx(-1.5));
 const Poles kSpread6{-1, -1.5, -2, -2.5, -3, -3.5};
 const Poles kComplex6{{-1.3, 0.8}, {-1.3, -0.8}, {-1.5, 1.5}, {-1.5, -1.5}, {-2.0, 0.5}, {-2.0, -0.5}};
-const Poles kMixed6{-1, -1, {-2, 1}, {-2, -1}, -3, -3};  // a double real pole, a complex pair, another double
+const Poles kMixed6{-1, -1, {-2, 1}, {-2, -1}, -3, -3};
 
 Poles scaled(const Poles& p, double s) {
   Poles q;
   for (const auto& x : p) q.push_back(s * x);
+  return q;
+}
+
+std::vector<Poles> scaled(const std::vector<Poles>& p, double s) {
+  std::vector<Poles> q;
+  for (const auto& c : p) q.push_back(scaled(c, s));
   return q;
 }
 
@@ -65,28 +71,23 @@ std::vector<double> grid(double duration, double rate) {
   return t;
 }
 
-/// z̃(t_k) = e^{A t_k} z̃(0) for the chain with these poles, z̃(0) = [0.5, 0, …] (a set-point
-/// offset from rest), plus N(0, noise²) per entry (deterministic seed).
-Eigen::MatrixXd chain_data(const Poles& poles, const std::vector<double>& t, double noise = 0) {
-  const Eigen::MatrixXd A = qsf::closed_loop_matrix({qsf::chain_gains(poles)});
-  Eigen::VectorXd z0 = Eigen::VectorXd::Zero(A.rows());
+Eigen::MatrixXd companion(const Poles& p) { return qsf::closed_loop_matrix({qsf::chain_gains(p)}); }
+
+/// e^{A t_k} z̃(0) of the chain with these poles from z̃(0) = [0.5, 0, …, 0, 0.2].
+Eigen::MatrixXd response(const Poles& poles, const std::vector<double>& t) {
+  Eigen::VectorXd z0 = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(poles.size()));
   z0(0) = 0.5;
-  Eigen::MatrixXd z = verify::linear_prediction(A, z0, t);
-  std::mt19937 gen(11);
-  std::normal_distribution<double> d(0.0, 1.0);
-  if (noise > 0)
-    for (Eigen::Index k = 0; k < z.rows(); ++k)
-      for (Eigen::Index j = 0; j < z.cols(); ++j) z(k, j) += noise * d(gen);
-  return z;
+  z0(z0.size() - 1) += 0.2;
+  return verify::linear_prediction(companion(poles), z0, t);
 }
 
 std::string describe(const ChainDecay& c) {
   std::ostringstream os;
   os.precision(10);
-  os << "output " << c.output << " measured " << c.measured << " " << c.note << " deviation " << c.deviation
-     << " pole_deviation " << c.pole_deviation << " rate " << c.identified_rate << " / " << c.designed_rate << " window ["
-     << c.t_start << ", " << c.t_end << "] " << c.samples << " samples, lag " << c.lag << "\n";
-  for (std::size_t j = 0; j < c.identified.size(); ++j) os << "  " << c.designed[j] << " -> " << c.identified[j] << "\n";
+  os << "output " << c.output << " applicable " << c.applicable << " measured " << c.measured << " '" << c.note
+     << "' deviation " << c.deviation << " design " << c.design_deviation << " rate " << c.rate_deviation << " ("
+     << c.logged_rate << " vs " << c.claimed_rate << ") window [" << c.t_start << ", " << c.t_end << "] " << c.samples
+     << " samples, noise " << c.noise << " peak " << c.peak << "\n";
   return os.str();
 }
 
@@ -96,336 +97,297 @@ std::string describe(const RunData& r) {
   for (const auto& c : r.checks)
     os << "  " << c.name << " " << c.value << " " << c.relation << " " << c.limit << (c.pass ? " ok " : " FAIL ") << c.detail
        << "\n";
-  os << check(r, "decay").extra.dump(1) << "\n";
   return os.str();
 }
 
-/// A RunData holding only chains (for compute_checks on synthetic data): no model-specific checks.
-RunData synthetic_run(const std::vector<Poles>& actual, const std::vector<Poles>& reported, const std::vector<double>& t) {
-  RunData r;
-  r.model = "synthetic";
-  r.t = t;
-  r.t_end = t.back();
-  r.completed = true;
-  r.poles = reported;
-  int nz = 0;
-  for (const auto& p : actual) r.orders.push_back(static_cast<int>(p.size())), nz += static_cast<int>(p.size());
-  const auto N = static_cast<Eigen::Index>(t.size());
-  r.z = verify::RowMatrix::Zero(N, nz);
-  for (std::size_t i = 0, off = 0; i < actual.size(); off += actual[i].size(), ++i)
-    r.z.middleCols(static_cast<Eigen::Index>(off), static_cast<Eigen::Index>(actual[i].size())) = chain_data(actual[i], t);
-  r.z_lin = r.z;
-  r.y = r.yd = verify::RowMatrix::Zero(N, static_cast<Eigen::Index>(actual.size()));
-  return r;
-}
-
-verify::Scenario no_limits() {
-  verify::Scenario sc;
-  sc.duration = 0;  // compute_checks reads the scenario only for limits and the nominal final time
-  return sc;
-}
-
 // ---------------------------------------------------------------------------------------------
-// (a) synthetic chains
+// synthetic chains
 
 struct SynthCase {
   const char* name;
   Poles poles;
-  double max_deviation;       // δ on exact data (round-off level; measured values in comments)
-  double max_pole_deviation;  // max |Δp|/|p| (ε^{1/k} for a k-fold pole)
 };
 
 class DecaySynthetic : public ::testing::TestWithParam<SynthCase> {};
 
-TEST_P(DecaySynthetic, IdentifiesThePolesAndPasses) {
+TEST_P(DecaySynthetic, ExactDataPassesAtRoundOff) {
   const auto& p = GetParam();
-  const auto t = grid(15.0, 100.0);
-  const ChainDecay c = verify::identify_chain_decay(t, chain_data(p.poles, t), p.poles);
+  const auto t = grid(20.0, 100.0);
+  const Eigen::MatrixXd z = response(p.poles, t);
+  const ChainDecay c = verify::chain_decay(t, z, z, companion(p.poles), p.poles, 1.0);
   SCOPED_TRACE(describe(c));
+  EXPECT_TRUE(c.applicable);
   ASSERT_TRUE(c.measured);
-  EXPECT_EQ(c.order, 6);
-  EXPECT_LE(c.deviation, p.max_deviation);
-  EXPECT_LE(c.pole_deviation, p.max_pole_deviation);
-  EXPECT_LT(c.residual, 1e-12);  // the one-step map explains the data to round-off
+  EXPECT_LT(c.design_deviation, 1e-6);  // O(√ε) for the 6-fold cluster (measured 2e−8), ε for simple poles
+  EXPECT_LT(c.rate_deviation, 1e-12);   // the same curve on both sides
+  EXPECT_GT(c.samples, 500);
+  EXPECT_NEAR(c.claimed_rate, c.logged_rate, 1e-12 * c.claimed_rate);
   EXPECT_LE(c.deviation, verify::default_limit("sls", "decay") * 1e-4);
-  EXPECT_NEAR(c.identified_rate, c.designed_rate, 2e-2 * c.designed_rate);
-  // Conjugate-closed and Hurwitz.
-  for (const auto& q : c.identified) EXPECT_LT(q.real(), 0.0);
-  EXPECT_DOUBLE_EQ(c.t_start, 0.0);
-  EXPECT_GT(c.samples, 600);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Designs, DecaySynthetic,
-    ::testing::Values(SynthCase{"repeated", kRepeated6, 3e-6, 2e-2},   // δ 6.8e-7; |Δp| 7.9e-3 (ε^{1/6})
-                      SynthCase{"spread", kSpread6, 1e-9, 1e-9},       // 8.2e-11
-                      SynthCase{"complex", kComplex6, 1e-11, 1e-11},   // 5.1e-13
-                      SynthCase{"mixed", kMixed6, 3e-6, 3e-6}),        // 8.3e-7 (double poles: √ε)
-    [](const auto& info) { return std::string(info.param.name); });
+INSTANTIATE_TEST_SUITE_P(Designs, DecaySynthetic,
+                         ::testing::Values(SynthCase{"repeated", kRepeated6}, SynthCase{"spread", kSpread6},
+                                           SynthCase{"complex", kComplex6}, SynthCase{"mixed", kMixed6}),
+                         [](const auto& info) { return std::string(info.param.name); });
 
-TEST(DecaySynthetic, DistinctPolesAreRecoveredIndividually) {
-  const auto t = grid(15.0, 100.0);
-  for (const Poles& p : {kSpread6, kComplex6}) {
-    const ChainDecay c = verify::identify_chain_decay(t, chain_data(p, t), p);
-    SCOPED_TRACE(describe(c));
-    for (std::size_t j = 0; j < p.size(); ++j) EXPECT_LT(std::abs(c.identified[j] - p[j]), 1e-9 * std::abs(p[j]));
-  }
-  // The spread chain's slowest rate is 1 (the old fit read 0.72 on such a chain).
-  const ChainDecay s = verify::identify_chain_decay(t, chain_data(kSpread6, t), kSpread6);
-  EXPECT_NEAR(s.identified_rate, 1.0, 1e-10);
-  EXPECT_DOUBLE_EQ(s.designed_rate, 1.0);
-  const ChainDecay c = verify::identify_chain_decay(t, chain_data(kComplex6, t), kComplex6);
-  EXPECT_NEAR(c.identified_rate, 1.3, 1e-10);
-}
-
-TEST(DecaySynthetic, RepeatedPolesAreWellConditionedUnderIntegratorNoise) {
-  // Noise 1e-9 on every coordinate (z̃(0) = 0.5): the level of CVODE's global error at rtol 1e−10.
-  const auto t = grid(15.0, 100.0);
-  const ChainDecay c = verify::identify_chain_decay(t, chain_data(kRepeated6, t, 1e-9), kRepeated6);
-  SCOPED_TRACE(describe(c));
-  ASSERT_TRUE(c.measured);
-  // Individual poles of the 6-fold cluster scatter by ε^{1/6}: a check on them would fail a
-  // correct controller (measured 6.6e−2 > 0.05) …
-  EXPECT_GT(c.pole_deviation, 0.03);
-  // … while the cluster's mean and second power sum are O(ε), O(√ε): δ measured 6.7e−4.
-  EXPECT_LT(c.deviation, 2e-3);
-  const ChainDecay m = verify::identify_chain_decay(t, chain_data(kMixed6, t, 1e-9), kMixed6);
-  EXPECT_LT(m.deviation, 5e-3);  // measured 1.6e−3
+TEST(DecaySynthetic, RepeatedClosedLoopPolesScatterButTheDesignDeviationDoesNot) {
+  // eig of the 6-fold companion matrix: single eigenvalues off by ≈ ε^{1/6}, the cluster's mean
+  // and second power sum by ε: δ_design ≈ √ε.
+  const auto t = grid(20.0, 100.0);
+  const Eigen::MatrixXd z = response(kRepeated6, t);
+  const ChainDecay c = verify::chain_decay(t, z, z, companion(kRepeated6), kRepeated6, 1.0);
+  double worst = 0;
+  for (std::size_t j = 0; j < 6; ++j) worst = std::max(worst, std::abs(c.closed_loop[j] - kRepeated6[j]) / 1.5);
+  EXPECT_GT(worst, 1e-4);  // what a check on single poles would have read (measured 2.5e−3)
+  EXPECT_LT(c.design_deviation, 1e-6);
 }
 
 TEST(DecaySynthetic, ClusterDeviation) {
-  // Simple poles: the relative distance.
   EXPECT_NEAR(verify::cluster_deviation({-2.0}, {-1.8}), 0.1, 1e-15);
   EXPECT_NEAR(verify::cluster_deviation({{-1, 1}, {-1, -1}}, {{-1, 1.1}, {-1, -1.1}}), 0.1 / std::sqrt(2.0), 1e-15);
-  // A uniformly scaled cluster: exactly the scale error.
-  EXPECT_NEAR(verify::cluster_deviation(kRepeated6, scaled(kRepeated6, 0.9)), 0.1, 1e-14);
-  // One pole of a 6-fold cluster moved by x: bounded below by its own deviation x/|c|.
+  EXPECT_NEAR(verify::cluster_deviation(kRepeated6, scaled(kRepeated6, 0.95)), 0.05, 1e-14);
   Poles moved = kRepeated6;
-  moved[0] = -1.2;  // 20 % slower
-  const double d = verify::cluster_deviation(kRepeated6, moved);
-  EXPECT_GE(d, 0.2);
-  EXPECT_NEAR(d, (0.3 / 6 + 0.3 * std::sqrt(5.0 / 6.0)) / 1.5, 1e-14);  // 0.216
-  // A real split ±r of a double pole: √2 r/|c|.
+  moved[0] = -1.2;
+  EXPECT_NEAR(verify::cluster_deviation(kRepeated6, moved), (0.3 / 6 + 0.3 * std::sqrt(5.0 / 6.0)) / 1.5, 1e-14);
   EXPECT_NEAR(verify::cluster_deviation({-1.5, -1.5}, {-1.35, -1.65}), std::sqrt(2.0) * 0.1, 1e-14);
 }
 
-TEST(DecaySynthetic, NoInitialErrorAndShortWindows) {
-  const auto t = grid(5.0, 100.0);
-  const Eigen::MatrixXd zero = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(t.size()), 2);
-  const ChainDecay c = verify::identify_chain_decay(t, zero, {-1.5, -1.5});
+TEST(DecaySynthetic, NoErrorToDecayIsNotApplicableAndPasses) {
+  // A start on the reference: z̃ stays at the integrator's noise (here 1e−13 ± 1e−12).
+  const auto t = grid(10.0, 100.0);
+  Eigen::MatrixXd z = Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(t.size()), 2, 1e-13);
+  std::mt19937 gen(3);
+  std::normal_distribution<double> d(0.0, 1e-12);
+  Eigen::MatrixXd zl = z;
+  for (Eigen::Index k = 0; k < z.rows(); ++k) z(k, 0) += d(gen), z(k, 1) += d(gen);
+  const ChainDecay c = verify::chain_decay(t, z, zl, companion({-2, -2}), {-2, -2}, 1.0);
+  SCOPED_TRACE(describe(c));
+  EXPECT_FALSE(c.applicable);
   EXPECT_FALSE(c.measured);
-  EXPECT_EQ(c.note, "no initial error");
-  // Too few samples for an order-6 chain.
-  const auto t5 = grid(0.1, 100.0);  // 11 samples
-  const ChainDecay s = verify::identify_chain_decay(t5, chain_data(kSpread6, t5), kSpread6);
-  EXPECT_FALSE(s.measured);
-  EXPECT_NE(s.note.find("too few samples"), std::string::npos);
-  // A last sample at a shorter step (a duration off the sample grid) is dropped, not misread.
-  auto tl = grid(3.0, 100.0);
-  tl.push_back(tl.back() + 0.004);
-  const ChainDecay l = verify::identify_chain_decay(tl, chain_data(kComplex6, tl), kComplex6);
-  ASSERT_TRUE(l.measured);
-  EXPECT_EQ(l.samples, 301);
-  EXPECT_LT(l.deviation, 1e-9);
+  EXPECT_NE(c.note.find("no error to decay"), std::string::npos);
+  EXPECT_LT(c.deviation, 1e-7);  // the design alone: δ_design
 }
 
 // ---------------------------------------------------------------------------------------------
-// (b) planted defects on synthetic data, through compute_checks
+// planted defects
 
-TEST(DecayPlanted, GainsTenPercentSlowerThanReportedFail) {
-  const auto t = grid(15.0, 100.0);
+TEST(DecayPlanted, GainsFivePercentSlowerThanClaimedFail) {
+  // The controller runs every pole × 0.95 (A_cl and the log agree with each other: linearity
+  // passes) but claims the design: δ_design is exactly 0.05 for every shape.
+  const auto t = grid(20.0, 100.0);
   for (const Poles& p : {kRepeated6, kSpread6, kComplex6, kMixed6}) {
-    const ChainDecay c = verify::identify_chain_decay(t, chain_data(scaled(p, 0.9), t), p);
+    const Poles slow = scaled(p, 0.95);
+    const Eigen::MatrixXd z = response(slow, t);
+    const ChainDecay c = verify::chain_decay(t, z, z, companion(slow), p, 1.0);
     SCOPED_TRACE(describe(c));
-    EXPECT_NEAR(c.deviation, 0.1, 1e-5);
+    EXPECT_NEAR(c.design_deviation, 0.05, 1e-6);
+    EXPECT_GT(c.rate_deviation, 0.03);  // the log seen against the claimed envelope, too
+    EXPECT_GT(c.deviation, verify::default_limit("sls", "decay"));
   }
-  RunData r = synthetic_run({scaled(kSpread6, 0.9), scaled(kRepeated6, 0.9), {-1.35, -1.35}, {-1.8, -1.8}},
-                            {kSpread6, kRepeated6, {-1.5, -1.5}, {-2, -2}}, t);
-  verify::compute_checks(r, no_limits(), nullptr);
-  const auto& d = check(r, "decay");
-  SCOPED_TRACE(d.detail);
-  EXPECT_FALSE(d.pass);
-  EXPECT_FALSE(r.pass);
-  EXPECT_NEAR(d.value, 0.1, 1e-5);
-  EXPECT_EQ(d.limit, 0.05);
-  ASSERT_EQ(d.extra.at("chains").size(), 4u);
-  for (const auto& ch : d.extra.at("chains")) EXPECT_NEAR(ch.at("deviation").get<double>(), 0.1, 1e-5);
 }
 
-TEST(DecayPlanted, AFastChainThatIsTooSlowIsNotMasked) {
-  // Only the yaw chain (designed −2, −2; the fastest) runs 10 % slow. The slowest rate of the
-  // run (1.5, the x chain) is right, so comparing slowest rates — the old check — passed this.
-  const auto t = grid(15.0, 100.0);
-  RunData r = synthetic_run({kRepeated6, kRepeated6, {-1.5, -1.5}, {-1.8, -1.8}},
-                            {kRepeated6, kRepeated6, {-1.5, -1.5}, {-2, -2}}, t);
-  verify::compute_checks(r, no_limits(), nullptr);
-  const auto& d = check(r, "decay");
-  SCOPED_TRACE(d.extra.dump(1));
-  EXPECT_FALSE(d.pass);
-  EXPECT_NEAR(d.value, 0.1, 1e-6);
-  EXPECT_EQ(d.extra.at("worst_output").get<int>(), 3);
-  EXPECT_NEAR(d.extra.at("measured_rate").get<double>(), 1.8, 1e-6);
-  EXPECT_EQ(d.extra.at("designed_rate").get<double>(), 2.0);
-  EXPECT_NE(d.detail.find("output 3"), std::string::npos);
-  for (int i = 0; i < 3; ++i) EXPECT_LT(d.extra.at("chains")[static_cast<std::size_t>(i)].at("deviation").get<double>(), 1e-5);
+TEST(DecayPlanted, ALoopSlowerThanItsClosedLoopMatrixFailsOnTheRate) {
+  // A_cl is the claimed one, but the logged loop runs 5 % slower (an implementation that is not
+  // the QSF it claims to be). A first-order chain: ln‖z‖ is a line, the rate exactly 0.95.
+  const auto t = grid(20.0, 100.0);
+  const Poles p{-2.0};
+  const Eigen::MatrixXd z = response(scaled(p, 0.95), t), zl = response(p, t);
+  const ChainDecay c = verify::chain_decay(t, z, zl, companion(p), p, 1.0);
+  SCOPED_TRACE(describe(c));
+  EXPECT_LT(c.design_deviation, 1e-15);
+  ASSERT_TRUE(c.measured);
+  EXPECT_NEAR(c.rate_deviation, 0.05, 1e-9);
+  EXPECT_NEAR(c.logged_rate, 1.9, 1e-8);
+  EXPECT_NEAR(c.claimed_rate, 2.0, 1e-8);
+  for (const Poles& q : {kRepeated6, kSpread6, kComplex6, kMixed6}) {
+    const ChainDecay d = verify::chain_decay(t, response(scaled(q, 0.95), t), response(q, t), companion(q), q, 1.0);
+    SCOPED_TRACE(describe(d));
+    EXPECT_LT(d.design_deviation, 1e-6);
+    EXPECT_GT(d.rate_deviation, 0.03);
+    EXPECT_LT(d.rate_deviation, 0.07);
+  }
 }
 
-TEST(DecayPlanted, NoMeasurableChainFails) {
-  const auto t = grid(5.0, 100.0);
-  RunData r = synthetic_run({{-1.5, -1.5}}, {{-1.5, -1.5}}, t);
-  r.z.setZero();
-  r.z_lin.setZero();
-  verify::compute_checks(r, no_limits(), nullptr);
-  const auto& d = check(r, "decay");
-  EXPECT_FALSE(d.pass);
-  EXPECT_EQ(d.value, 1.0);
-  EXPECT_NE(d.detail.find("no decay could be measured"), std::string::npos);
-  EXPECT_EQ(d.extra.at("chains")[0].at("note").get<std::string>(), "no initial error");
-  EXPECT_TRUE(d.extra.at("measured_rate").is_null());
+TEST(DecayPlanted, AWindowTooShortToMeasureFails) {
+  const auto t = grid(0.05, 100.0);  // 6 samples
+  const Eigen::MatrixXd z = response(kSpread6, t);
+  const ChainDecay c = verify::chain_decay(t, z, z, companion(kSpread6), kSpread6, 1.0);
+  EXPECT_TRUE(c.applicable);
+  EXPECT_FALSE(c.measured);
+  EXPECT_EQ(c.rate_deviation, 1.0);
+  EXPECT_NE(c.note.find("not measurable"), std::string::npos);
 }
 
 // ---------------------------------------------------------------------------------------------
-// (c) end to end: sls/stabilize (15 s, orders [6, 6, 2, 2]; ≈ 0.3 s each) with the poles overridden
+// sweeps over designs, end to end
 
-verify::Scenario stabilize() { return verify::builtin_scenario("sls", "stabilize"); }
-
-RunData run_with(const std::vector<Poles>& poles) {
-  verify::RunOptions o;
-  o.poles = poles;
-  return verify::run_scenario(stabilize(), o);
+/// Runs fn(i) for i in [0, n) on two threads (the runs are independent; verify's campaigns do the same).
+template <typename F>
+void parallel_for(int n, F fn) {
+  std::atomic<int> next{0};
+  auto worker = [&] {
+    for (int i = next++; i < n; i = next++) fn(i);
+  };
+  std::thread a(worker), b(worker);
+  a.join(), b.join();
 }
 
-const std::vector<Poles> kSlsRepeated{kRepeated6, kRepeated6, {-1.5, -1.5}, {-2, -2}};
-const std::vector<Poles> kSlsSpread{kSpread6, kSpread6, {-1.5, -2}, {-2, -2.5}};
-const std::vector<Poles> kSlsComplex{kComplex6, kComplex6, {{-1.5, 0.5}, {-1.5, -0.5}}, {{-2, 1}, {-2, -1}}};
+/// The run's checks again with the claimed poles replaced (the log stays): "gains (1 − s) slower
+/// than claimed" when the claim is the run's poles / (1 − s).
+const verify::CheckResult& reclaimed_decay(RunData& r, const verify::Scenario& sc, const std::vector<Poles>& claim) {
+  r.poles = claim;
+  verify::compute_checks(r, sc, nullptr);
+  return check(r, "decay");
+}
 
-void expect_decay_passes(const RunData& r, double max_value) {
-  SCOPED_TRACE(describe(r));
-  EXPECT_TRUE(r.completed);
-  EXPECT_LE(check(r, "linearity").value, 1e-7);
-  const auto& d = check(r, "decay");
-  EXPECT_TRUE(d.pass);
-  EXPECT_LE(d.value, max_value);
-  ASSERT_EQ(d.extra.at("chains").size(), 4u);
-  for (const auto& ch : d.extra.at("chains")) {
-    EXPECT_TRUE(ch.at("measured").is_number());
-    EXPECT_EQ(ch.at("identified_poles").size(), ch.at("designed_poles").size());
-    EXPECT_GT(ch.at("window").at("samples").get<int>(), 100);
+TEST(DecaySweep, SixFoldPolesOnFigure8FromOneToFivePassAndFivePercentSlowerFail) {
+  const verify::Scenario sc = verify::builtin_scenario("sls", "figure8");
+  const int n = 401;
+  std::vector<double> value(n), slow_value(n);
+  std::vector<int> pass(n), slow_pass(n), linear(n);
+  parallel_for(n, [&](int i) {
+    const double lam = 1.0 + 0.01 * i;
+    const std::vector<Poles> poles{Poles(6, cplx(-lam)), Poles(6, cplx(-lam)), {-1, -1}, {-3, -3}};
+    verify::RunOptions o;
+    o.poles = poles;
+    RunData r = verify::run_scenario(sc, o);
+    value[i] = check(r, "decay").value;
+    pass[i] = check(r, "decay").pass && r.completed;
+    linear[i] = check(r, "linearity").pass;
+    const auto& s = reclaimed_decay(r, sc, scaled(poles, 1.0 / 0.95));
+    slow_value[i] = s.value;
+    slow_pass[i] = s.pass;
+  });
+  double worst = 0;
+  for (int i = 0; i < n; ++i) {
+    SCOPED_TRACE("lambda = " + std::to_string(1.0 + 0.01 * i));
+    EXPECT_TRUE(linear[i]);
+    EXPECT_TRUE(pass[i]) << value[i];
+    EXPECT_FALSE(slow_pass[i]) << slow_value[i];
+    EXPECT_NEAR(slow_value[i], 0.05, 1e-6);  // δ_design of a uniformly 5 %-slow design
+    worst = std::max(worst, value[i]);
   }
-  EXPECT_TRUE(d.extra.at("t_2pct").is_number());
+  EXPECT_LT(worst, 1e-4);  // measured 3.5e−6 (λ = 1 … 5)
+  RecordProperty("worst_exact_decay", std::to_string(worst));
 }
 
-TEST(DecayEndToEnd, RepeatedPolesPass) {
-  const RunData r = run_with(kSlsRepeated);
-  expect_decay_passes(r, 1e-3);  // measured 6.0e−5 (x, y: 6-fold −1.5; the cluster's mean and spread)
-  const auto& d = check(r, "decay");
-  EXPECT_NEAR(d.extra.at("measured_rate").get<double>(), 1.5, 1e-6);
-  EXPECT_EQ(d.extra.at("designed_rate").get<double>(), 1.5);
-  EXPECT_NEAR(d.extra.at("t_2pct").get<double>(), 8.64, 0.011);
-  // The individual identified poles of the 6-fold cluster scatter by ε^{1/6} (measured 2.2 %);
-  // the slowest of them alone would read ≈ 1.47.
-  const auto& x = d.extra.at("chains")[0];
-  EXPECT_GT(x.at("pole_deviation").get<double>(), 1e-3);
-  EXPECT_LT(x.at("pole_deviation").get<double>(), 0.05);
+/// A design drawn in gain_opt's box (|λ| ∈ [0.2, 4] or [0.2, 6] per chain, registry chain_bounds):
+/// shape 0 spread real, 1 complex pairs (and a real pole for odd orders), 2 repeated.
+Poles drawn_chain(core::RandomStream& rng, int order, double lo, double hi, int shape) {
+  Poles p;
+  auto draw = [&] { return lo + (hi - lo) * rng.uniform01(); };
+  if (shape == 2) return Poles(static_cast<std::size_t>(order), cplx(-draw()));
+  while (static_cast<int>(p.size()) < order) {
+    if (shape == 1 && order - static_cast<int>(p.size()) >= 2) {
+      const double mag = draw(), ang = 0.2 + 0.9 * rng.uniform01();  // damping cos(ang) ≥ 0.45
+      p.emplace_back(-mag * std::cos(ang), mag * std::sin(ang));
+      p.emplace_back(-mag * std::cos(ang), -mag * std::sin(ang));
+    } else {
+      p.emplace_back(-draw());
+    }
+  }
+  return p;
 }
 
-TEST(DecayEndToEnd, SpreadPolesPass) {
-  const RunData r = run_with(kSlsSpread);
-  expect_decay_passes(r, 1e-6);  // measured 3.8e−8 (the old fit: "0.72 vs 1.0", FAIL)
-  const auto& d = check(r, "decay");
-  EXPECT_NEAR(d.extra.at("measured_rate").get<double>(), 1.0, 1e-6);
-  EXPECT_EQ(d.extra.at("designed_rate").get<double>(), 1.0);
-  // Every identified pole of the x chain within 1e−6 of its design.
-  const auto& x = d.extra.at("chains")[0];
-  for (std::size_t j = 0; j < 6; ++j)
-    EXPECT_NEAR(x.at("identified_poles")[j].get<double>(), kSpread6[j].real(), 1e-6 * std::abs(kSpread6[j]));
+struct SweepModel {
+  const char* model;
+  const char* scenario;
+  bool on_reference;
+};
+
+TEST(DecaySweep, DrawnDesignsOnFourModelsOnAndOffTheReferencePass) {
+  const std::vector<SweepModel> cases{{"sls", "stabilize", false}, {"sls", "figure8", true},
+                                      {"quadrotor", "figure8", false}, {"quadrotor", "stabilize", true},
+                                      {"pvtol", "circle", false},      {"pvtol", "step", true},
+                                      {"car", "circle-on-track", false}};
+  const int per = 6;
+  const int n = static_cast<int>(cases.size()) * per;
+  std::vector<std::string> failures(static_cast<std::size_t>(n)), slow_passes(static_cast<std::size_t>(n));
+  std::vector<double> value(static_cast<std::size_t>(n));
+  parallel_for(n, [&](int i) {
+    const SweepModel& m = cases[static_cast<std::size_t>(i / per)];
+    verify::Scenario sc = verify::builtin_scenario(m.model, m.scenario);
+    if (m.on_reference) {
+      nlohmann::json j = nlohmann::json::parse(sc.text);
+      j["x0"] = "on_reference";
+      sc = verify::parse_scenario(j.dump(), "on_reference.json");
+    }
+    core::RandomStream rng(static_cast<std::uint64_t>(1000 + i));
+    std::vector<Poles> poles;
+    for (const auto& chain : sc.poles) {
+      const int order = static_cast<int>(chain.size());
+      const double hi = std::string(m.model) == "car" ? 0.05 : (order >= 4 ? 4.0 : 6.0);  // car: slow, see MODEL-NOTES
+      poles.push_back(drawn_chain(rng, order, std::string(m.model) == "car" ? 0.005 : 0.4, hi, i % 3));
+    }
+    verify::RunOptions o;
+    o.poles = poles;
+    RunData r = verify::run_scenario(sc, o);
+    const auto& d = check(r, "decay");
+    value[static_cast<std::size_t>(i)] = d.value;
+    std::ostringstream why;
+    why << m.model << "/" << m.scenario << (m.on_reference ? " on_reference" : "") << " design " << i << ": ";
+    if (!r.completed) return;  // a drawn design may leave the domain; decay is judged on what ran
+    if (!d.pass) failures[static_cast<std::size_t>(i)] = why.str() + describe(r);
+    if (reclaimed_decay(r, sc, scaled(poles, 1.0 / 0.95)).pass) slow_passes[static_cast<std::size_t>(i)] = why.str();
+  });
+  int completed = 0;
+  for (int i = 0; i < n; ++i) {
+    EXPECT_TRUE(failures[static_cast<std::size_t>(i)].empty()) << failures[static_cast<std::size_t>(i)];
+    EXPECT_TRUE(slow_passes[static_cast<std::size_t>(i)].empty()) << slow_passes[static_cast<std::size_t>(i)] << " passed 5 % slow";
+    completed += value[static_cast<std::size_t>(i)] < 1e-3 ? 1 : 0;
+  }
+  EXPECT_GE(completed, n / 2);
 }
 
-TEST(DecayEndToEnd, ComplexPolesPass) {
-  const RunData r = run_with(kSlsComplex);
-  expect_decay_passes(r, 1e-7);  // measured 1.4e−9 (the old fit: "0.58 vs 1.3", FAIL)
-  const auto& d = check(r, "decay");
-  EXPECT_NEAR(d.extra.at("measured_rate").get<double>(), 1.3, 1e-6);
-  const auto& x = d.extra.at("chains")[0].at("identified_poles");
-  EXPECT_NEAR(x[0][0].get<double>(), -1.3, 1e-6);
-  EXPECT_NEAR(std::abs(x[0][1].get<double>()), 0.8, 1e-6);
+// ---------------------------------------------------------------------------------------------
+// runs that start on the reference: nothing to decay, energy against |E|
+
+verify::Scenario reference_start(const std::string& model, const std::vector<nlohmann::json>& reference) {
+  nlohmann::json j = nlohmann::json::parse(verify::builtin_scenario(model, "stabilize").text);
+  j["name"] = "on-reference";
+  j["x0"] = "on_reference";
+  j["reference"] = reference;
+  j["duration"] = 10;
+  return verify::parse_scenario(j.dump(), "on-reference.json");
 }
 
-TEST(DecayEndToEnd, RepeatedPolesPassAtLooseTolerance) {
-  // rtol 1e−8: 100 × the integrator error. δ grows like √ε (measured 7.6e−4), far inside the
-  // limit, while the individual identified poles of the 6-fold clusters are off by 5.6 % — a
-  // check on those (or on the slowest single pole) would fail this correct controller.
-  verify::RunOptions o;
-  o.rtol = 1e-8;
-  o.atol = 1e-10;
-  const RunData r = verify::run_scenario(stabilize(), o);
-  SCOPED_TRACE(describe(r));
-  const auto& d = check(r, "decay");
-  EXPECT_TRUE(d.pass);
-  EXPECT_LT(d.value, 5e-3);
-  double worst_pole = 0;
-  for (const auto& ch : d.extra.at("chains")) worst_pole = std::max(worst_pole, ch.at("pole_deviation").get<double>());
-  EXPECT_GT(worst_pole, 0.02);
+TEST(DecayOnReference, HoverAndCruiseOnQuadrotorAndSlsPassDecayAndEnergy) {
+  using nlohmann::json;
+  const std::vector<json> hover{{{"setpoint", 0.0}}, {{"setpoint", 0.0}}, {{"setpoint", -10.0}}, {{"setpoint", 0.0}}};
+  const std::vector<json> cruise{{{"polynomial", {0.0, 0.5}}}, {{"setpoint", 0.0}}, {{"setpoint", -10.0}}, {{"setpoint", 0.0}}};
+  for (const char* model : {"quadrotor", "sls"})
+    for (const auto* ref : {&hover, &cruise}) {
+      const RunData r = verify::run_scenario(reference_start(model, *ref), verify::RunOptions{});
+      SCOPED_TRACE(std::string(model) + (ref == &hover ? " hover" : " cruise") + "\n" + describe(r));
+      ASSERT_TRUE(r.completed);
+      EXPECT_TRUE(r.x0_on_reference);
+      const auto& d = check(r, "decay");
+      EXPECT_TRUE(d.pass);
+      EXPECT_LT(d.value, 1e-6);  // δ_design alone
+      EXPECT_EQ(d.extra.at("chains_measured").get<int>(), 0);
+      EXPECT_NE(d.detail.find("checked algebraically"), std::string::npos);
+      const auto& e = check(r, "energy");
+      EXPECT_TRUE(e.pass);
+      EXPECT_LT(e.value, 1e-6);
+      // Nothing exchanged in a hover: the scale is 1e−6 |E|, |E| = Σ m g h ≈ 157 J (quadrotor at
+      // 10 m), 193 J (SLS: drone at 11 m, rod, load at 10 m).
+      if (ref == &hover) {
+        EXPECT_GT(e.extra.at("scale_J").get<double>(), 1.5e-4);
+        EXPECT_LT(e.extra.at("scale_J").get<double>(), 2.0e-4);
+      }
+      EXPECT_TRUE(r.pass);
+    }
 }
 
-TEST(DecayEndToEnd, GainsTenPercentSlowerThanReportedFail) {
-  // The controller runs every pole × 0.9 but reports the built-in design.
-  std::vector<Poles> slow;
-  for (const auto& p : kSlsRepeated) slow.push_back(scaled(p, 0.9));
-  RunData r = run_with(slow);
-  ASSERT_TRUE(r.completed);
-  ASSERT_TRUE(check(r, "decay").pass);  // consistent with what it runs
-  r.poles = kSlsRepeated;               // … the design it reports
-  verify::compute_checks(r, stabilize(), nullptr);
-  SCOPED_TRACE(describe(r));
-  const auto& d = check(r, "decay");
+TEST(DecayOnReference, AWrongDesignStillFailsOnTheReference) {
+  // Nothing to decay, but the controller runs gains 5 % slower than claimed: (a) sees it.
+  using nlohmann::json;
+  const std::vector<json> hover{{{"setpoint", 0.0}}, {{"setpoint", 0.0}}, {{"setpoint", -10.0}}, {{"setpoint", 0.0}}};
+  const verify::Scenario sc = reference_start("quadrotor", hover);
+  RunData r = verify::run_scenario(sc, verify::RunOptions{});
+  const auto& d = reclaimed_decay(r, sc, scaled(sc.poles, 1.0 / 0.95));
   EXPECT_FALSE(d.pass);
-  EXPECT_FALSE(r.pass);
-  EXPECT_NEAR(d.value, 0.1, 1e-3);  // measured 0.100066
-  EXPECT_NEAR(d.extra.at("measured_rate").get<double>(), 1.35, 1e-6);
-  EXPECT_EQ(d.extra.at("designed_rate").get<double>(), 1.5);
-  for (const auto& ch : d.extra.at("chains")) EXPECT_NEAR(ch.at("deviation").get<double>(), 0.1, 1e-3);
-  EXPECT_TRUE(check(r, "linearity").pass);  // linear, just not at the reported rate
-
-  // Only the yaw chain (the fastest, −2) misreported: the run's slowest rate is right, the
-  // check still fails, on output 3.
-  r.poles = {slow[0], slow[1], slow[2], kSlsRepeated[3]};
-  verify::compute_checks(r, stabilize(), nullptr);
-  const auto& y = check(r, "decay");
-  EXPECT_FALSE(y.pass);
-  EXPECT_NEAR(y.value, 0.1, 1e-4);
-  EXPECT_EQ(y.extra.at("worst_output").get<int>(), 3);
-  EXPECT_NEAR(y.extra.at("measured_rate").get<double>(), 1.8, 1e-6);
-}
-
-// Through the executable, as a user does it: `verify --gains FILE` with spread real poles and
-// with complex pairs (the shapes gain_opt's `spread` and `complex` modes write) passes decay
-// and every other check on sls/stabilize; the summary's decay value is the identified deviation.
-TEST(DecayCli, GainsFilesWithSpreadAndComplexPolesPass) {
-  const char* b = std::getenv("QSFV_BUILD_DIR");
-  ASSERT_NE(b, nullptr) << "run via ctest";
-  namespace fs = std::filesystem;
-  const fs::path dir = fs::temp_directory_path() / ("qsfv_decay_cli_" + std::to_string(::getpid()));
-  fs::create_directories(dir);
-  const nlohmann::json sp = {-1.0, -1.5, -2.0, -2.5, -3.0, -3.5};
-  const nlohmann::json cx = {{-1.3, 0.8}, {-1.3, -0.8}, {-1.5, 1.5}, {-1.5, -1.5}, {-1.8, 0.5}, {-1.8, -0.5}};
-  const std::vector<std::pair<std::string, nlohmann::json>> designs = {
-      {"spread", {sp, sp, {-1.5, -2.0}, {-2.0, -2.5}}},
-      {"complex", {cx, cx, {{-1.5, 0.5}, {-1.5, -0.5}}, {-2.0, -2.0}}}};
-  for (const auto& [name, poles] : designs) {
-    const fs::path g = dir / (name + ".json");
-    std::ofstream(g) << nlohmann::json{{"format", "qsfv-gains/1"}, {"model", "sls"}, {"poles", poles}}.dump();
-    const fs::path out = dir / ("out-" + name);
-    const std::string cmd = std::string(b) + "/verify --model sls --scenario stabilize --quiet --gains " + g.string() +
-                            " --out " + out.string() + " > " + (dir / "s.json").string() + " 2>&1";
-    const int rc = std::system(cmd.c_str());
-    EXPECT_EQ(WEXITSTATUS(rc), 0) << name;
-    std::ifstream in(dir / "s.json");
-    const nlohmann::json sum = nlohmann::json::parse(in)[0];
-    EXPECT_TRUE(sum["pass"].get<bool>()) << name;
-    EXPECT_LT(sum["checks"]["decay"]["value"].get<double>(), 1e-4) << name;  // measured 3.8e-8, 7.3e-6
-  }
-  fs::remove_all(dir);
+  EXPECT_NEAR(d.value, 0.05, 1e-6);
 }
 
 }  // namespace

@@ -96,7 +96,7 @@ TEST(Disturbance, Seeds) {
 TEST(RotorLag, ClosedFormAtOneTimeConstant) {
   using Act = verify::LaggedRotorActuator<models::SlungLoad>;
   using Trait = registry::ModelTrait<models::SlungLoad>;
-  Act act(0.05);
+  Act act(0.05, registry::rotorcraft::RotorAllocation{});
   const Eigen::Vector4d u1(14.0, 0.0, 0.0, 0.0), u2(16.0, 0.05, -0.05, 0.01);
   act.on_input_change(0.0, u1);
   act.on_input_change(1.0, u2);

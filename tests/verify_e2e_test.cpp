@@ -141,7 +141,7 @@ TEST(VerifyBuiltins, SlsStabilizePassesAllChecks) {
   EXPECT_TRUE(r.completed);
   EXPECT_EQ(r.t_end, 15.0);
   EXPECT_EQ(check_names(r),
-            (std::set<std::string>{"completed", "linearity", "decay", "tracking", "inputs", "margins", "energy"}));
+            (std::set<std::string>{"completed", "linearity", "decay", "tracking_final", "inputs", "margins", "energy"}));
   EXPECT_TRUE(failing(r).empty());
   EXPECT_TRUE(r.pass);
   EXPECT_LE(check(r, "linearity").value, 1e-7);
@@ -169,7 +169,7 @@ TEST(VerifyBuiltins, SlsFigure8PassesAllChecks) {
   EXPECT_TRUE(r.pass);
   EXPECT_LE(check(r, "linearity").value, 1e-7);
   EXPECT_LE(check(r, "energy").value, 1e-9);
-  EXPECT_LE(check(r, "tracking").value, 1e-6);
+  EXPECT_LE(check(r, "tracking_final").value, 1e-6);
   EXPECT_GE(r.rotor.minCoeff(), 0.0);
   EXPECT_LE(r.rotor.maxCoeff(), 1.0);
 }
@@ -184,11 +184,11 @@ TEST(VerifyBuiltins, CarThesisCircleFindingFailsTrackingAndInputs) {
   EXPECT_TRUE(r.completed);
   EXPECT_EQ(r.t_end, 400.0);
   EXPECT_EQ(r.orders, (std::vector<int>{1, 3}));
-  EXPECT_EQ(failing(r), (std::set<std::string>{"tracking", "inputs"}));
+  EXPECT_EQ(failing(r), (std::set<std::string>{"tracking_final", "inputs"}));
   EXPECT_FALSE(r.pass);
   EXPECT_LE(check(r, "linearity").value, 1e-7);
 
-  const auto& tr = check(r, "tracking");
+  const auto& tr = check(r, "tracking_final");
   EXPECT_NEAR(tr.value, 0.5 * std::exp(-0.005 * 400.0), 1e-6);  // 0.0676676…: exactly the designed decay
   EXPECT_NEAR(tr.extra.at("final")[0].get<double>(), 0.0676676, 1e-6);
   EXPECT_LT(tr.extra.at("final")[1].get<double>(), 0.01);
@@ -287,7 +287,7 @@ TEST(VerifyDomain, ThesisCircleWithFastY1PoleStopsOnSteeringBeforeDelta1) {
   EXPECT_FALSE(check(r, "completed").pass);
   EXPECT_EQ(check(r, "completed").detail, r.stop_reason);
   EXPECT_FALSE(check(r, "margins").pass);
-  EXPECT_FALSE(check(r, "tracking").pass);  // a run that stopped early never passes tracking
+  EXPECT_FALSE(check(r, "tracking_final").pass);  // a run that stopped early never passes tracking
   EXPECT_LE(check(r, "linearity").value, 1e-7);  // exact up to the stop
   EXPECT_FALSE(r.pass);
   // The summary says which, when and where.
@@ -461,7 +461,7 @@ TEST(VerifyFiles, Hdf5CarRunFileHasNoRotors) {
   EXPECT_EQ(h.attr_ints("/controller", "orders"), (std::vector<int>{1, 3}));
   EXPECT_EQ(h.attr_double("/params", "l"), 1.0);
   EXPECT_EQ(h.children("/margins"), (std::vector<std::string>{"cos_theta", "delta1", "cos_phi", "sigma_rel"}));
-  for (const char* c : {"completed", "linearity", "decay", "tracking", "inputs", "margins"})
+  for (const char* c : {"completed", "linearity", "decay", "tracking_final", "inputs", "margins"})
     EXPECT_TRUE(h.has_attr("/checks", std::string(c) + "_pass")) << c;
   EXPECT_FALSE(h.has_attr("/checks", "energy_value"));
 }
@@ -505,8 +505,8 @@ TEST(VerifyFiles, BdfMethodIsRecordedAndAgrees) {
   SCOPED_TRACE(describe(r));
   EXPECT_EQ(r.solver.method, "bdf");
   EXPECT_EQ(verify::run_summary_json(r).at("solver").at("method"), "bdf");
-  EXPECT_EQ(failing(r), (std::set<std::string>{"tracking", "inputs"}));
-  EXPECT_NEAR(check(r, "tracking").value, 0.5 * std::exp(-2.0), 1e-6);
+  EXPECT_EQ(failing(r), (std::set<std::string>{"tracking_final", "inputs"}));
+  EXPECT_NEAR(check(r, "tracking_final").value, 0.5 * std::exp(-2.0), 1e-6);
   EXPECT_LE(check(r, "linearity").value, 1e-6);
 }
 
@@ -521,7 +521,7 @@ TEST(VerifyExe, BareSlsRunPassesAndWritesBothRuns) {
   EXPECT_EQ(files_in(dir.path() / "out"), (std::vector<std::string>{"sls-figure8.h5", "sls-figure8.json",
                                                                      "sls-stabilize.h5", "sls-stabilize.json"}));
   // The human table names every check.
-  for (const char* c : {"linearity", "decay", "tracking", "inputs", "margins", "energy"})
+  for (const char* c : {"linearity", "decay", "tracking_final", "inputs", "margins", "energy"})
     EXPECT_NE(res.out.find(c), std::string::npos) << c;
   EXPECT_NE(res.out.find("all checks pass"), std::string::npos) << res.out;
   for (const char* s : {"stabilize", "figure8"}) {
@@ -551,12 +551,12 @@ TEST(VerifyExe, CarFindingExitsOneAndStillWritesItsFiles) {
   EXPECT_EQ(all[1].at("scenario"), "circle-on-track");
   EXPECT_EQ(all[1].at("pass"), true);
   const auto file = nlohmann::json::parse(slurp((dir.path() / "out" / "car-thesis-circle.json").string()));
-  EXPECT_EQ(all[0].at("checks").at("tracking").at("value"), file.at("checks").at("tracking").at("value"));
+  EXPECT_EQ(all[0].at("checks").at("tracking_final").at("value"), file.at("checks").at("tracking_final").at("value"));
   EXPECT_EQ(file.at("pass"), false);
-  EXPECT_EQ(file.at("checks").at("tracking").at("pass"), false);
+  EXPECT_EQ(file.at("checks").at("tracking_final").at("pass"), false);
   EXPECT_EQ(file.at("checks").at("inputs").at("pass"), false);
   EXPECT_EQ(file.at("checks").at("linearity").at("pass"), true);
-  EXPECT_NEAR(file.at("checks").at("tracking").at("value").get<double>(), 0.0676676, 1e-6);
+  EXPECT_NEAR(file.at("checks").at("tracking_final").at("value").get<double>(), 0.0676676, 1e-6);
 }
 
 TEST(VerifyExe, AggressiveScenarioFailsWithRotorInTheTable) {

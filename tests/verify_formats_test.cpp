@@ -126,7 +126,7 @@ TEST(ScenarioDocs, X0OnReferenceIsTheFlatState) {
   EXPECT_NEAR(r.x0[3], -std::numbers::pi / 4, 1e-8);
   EXPECT_TRUE(r.x0_on_reference);
   EXPECT_LT(r.z.row(0).cwiseAbs().maxCoeff(), 1e-9);
-  EXPECT_LT(check(r, "tracking").value, 1e-6);  // on the reference from t = 0 on
+  EXPECT_LT(check(r, "tracking_final").value, 1e-6);  // on the reference from t = 0 on
   // The SLS centre output linearizes fully: its flat state at hover is the hover state.
   const verify::RunData s = verify::run_scenario(on_reference("sls", "stabilize"), opt);
   EXPECT_LT(s.z.row(0).cwiseAbs().maxCoeff(), 1e-9);

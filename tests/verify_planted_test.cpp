@@ -113,14 +113,14 @@ TEST(PlantedSigmaRel, CarSteeredIntoTheSingularSetStopsOnSigmaRel) {
 TEST(PlantedTracking, HeavierLoadThanModelledMissesTheSetPoint) {
   const verify::Scenario sc = verify::builtin_scenario("sls", "stabilize");
   const RunData ok = verify::run_scenario(sc, {});
-  EXPECT_TRUE(check(ok, "tracking").pass);
-  EXPECT_LT(check(ok, "tracking").value, 1e-5);  // 5.2e-6: the error still decaying at t = 15 s
+  EXPECT_TRUE(check(ok, "tracking_final").pass);
+  EXPECT_LT(check(ok, "tracking_final").value, 1e-5);  // 5.2e-6: the error still decaying at t = 15 s
   verify::RunOptions wrong;
   wrong.params = {{"m_L", 0.16 * 1.2}};
   wrong.controller_params = {{"m_L", 0.16}};
   const RunData bad = verify::run_scenario(sc, wrong);
   ASSERT_TRUE(bad.completed) << bad.stop_reason;
-  const auto& tr = check(bad, "tracking");
+  const auto& tr = check(bad, "tracking_final");
   EXPECT_FALSE(tr.pass);
   EXPECT_GT(tr.value, 1e-2) << tr.detail;  // centimetres, not roundoff
 }

@@ -11,7 +11,7 @@
 //                              decay not checked, degradation measured; a planted limit fails it
 //   IdealRunUnchanged          without loop options the run is the ideal one (linearity checked)
 //   BadLoopOptions             bad rates, delays and plant parameters: InputError naming them
-//   ClippedMixer.*             --actuator px4: the delivered commands never leave [0, 1], the
+//   ClippedMixer.*             --actuator clip: the delivered commands never leave [0, 1], the
 //                              input passes bit for bit while nothing clips (figure8 = the ideal
 //                              run exactly), saturation time per rotor where it clips
 #include "registry/rotorcraft.hpp"
@@ -189,7 +189,7 @@ TEST(ClippedMixer, NeverOutsideAndIdentityInside) {
   for (int k = 0; k < 20000; ++k) {
     const Eigen::Vector4d u(thrust(rng), torque(rng), torque(rng), torque(rng));
     bool was_clipped = false;
-    const Eigen::Vector4d a = registry::rotorcraft::clipped_input(u, &was_clipped);
+    const Eigen::Vector4d a = registry::rotorcraft::allocated_input(u, {}, &was_clipped);
     const Eigen::Vector4d rc = registry::rotorcraft::rotor_commands(a);
     EXPECT_GE(rc.minCoeff(), -1e-12);
     EXPECT_LE(rc.maxCoeff(), 1 + 1e-12);
@@ -207,27 +207,29 @@ TEST(ClippedMixer, NeverOutsideAndIdentityInside) {
 
 TEST(ClippedMixer, Figure8IsTheIdealRunWhenNothingClips) {
   verify::RunOptions opt;
-  opt.actuator = "px4";
+  opt.actuator = "clip";
   const verify::Scenario sc = verify::builtin_scenario("sls", "figure8");
   const verify::RunData r = verify::run_scenario(sc, opt), ideal = verify::run_scenario(sc, {});
   EXPECT_FALSE(r.ideal);
-  EXPECT_NE(r.loop.find("PX4 mixer clipped"), std::string::npos);
+  EXPECT_NE(r.loop.find("rotor commands clipped to [0, 1]"), std::string::npos);
   EXPECT_EQ(r.y, ideal.y);  // commands stay in [0.76, 0.99]: the identity, bit for bit
   EXPECT_EQ(check(r, "degradation").value, 0.0);
 }
 
 TEST(ClippedMixer, AggressiveRunSaturatesAndIsTimed) {
   verify::RunOptions opt;
-  opt.actuator = "px4";
+  opt.actuator = "clip";
   const verify::RunData r = verify::run_scenario(verify::builtin_scenario("sls", "stabilize-aggressive"), opt);
-  const auto sat = check(r, "inputs").extra["saturation_time_s"].get<std::vector<double>>();
+  const auto sat = check(r, "saturation").extra["saturation_time_s"].get<std::vector<double>>();
   ASSERT_EQ(sat.size(), 4u);
   double total = 0;
   for (double s : sat) total += s;
   EXPECT_GT(total, 0.0);
-  EXPECT_FALSE(check(r, "inputs").pass);  // the controller still asks for the impossible
+  // Saturating is the actuator's job: the verdict is how long (a short burst at the start here).
+  EXPECT_GT(check(r, "saturation").value, 0.0);
+  EXPECT_NEAR(check(r, "saturation").extra["saturated_s"].get<double>(), check(r, "saturation").value * 10.0, 1e-9);
   EXPECT_GT(check(r, "degradation").value, 1e-4);  // and the clipped loop departs from the ideal one
-  std::printf("stabilize-aggressive, px4: saturation %.3g %.3g %.3g %.3g s, degradation %.4g, %s\n", sat[0], sat[1],
+  std::printf("stabilize-aggressive, clip: saturation %.3g %.3g %.3g %.3g s, degradation %.4g, %s\n", sat[0], sat[1],
               sat[2], sat[3], check(r, "degradation").value, r.completed ? "completed" : r.stop_reason.c_str());
 }
 

@@ -15,6 +15,7 @@
 #include <iostream>
 #include <limits>
 #include <map>
+#include <optional>
 #include <mutex>
 #include <tuple>
 
@@ -252,6 +253,7 @@ RunSetup setup_run(const CampaignSpec& spec, const Scenario& base, const RunOpti
   RunSetup s{base, base_opt, draw_run(spec, i), core::stream_seed(spec.seed, static_cast<std::uint64_t>(i), 1) >> 11};
   s.options.progress = false;
   if (!spec.actuator.empty()) s.options.actuator = spec.actuator;
+  if (spec.airmode) s.options.airmode = spec.airmode;
   for (const auto& [k, v] : spec.limits) s.scenario.limits[k] = v;
   // The run's own disturbance stream (53 bits: exact in the HDF5 table); a drawn seed overrides it.
   s.options.disturbance.emplace_back("seed", static_cast<double>(s.disturbance_seed));
@@ -332,9 +334,12 @@ std::vector<std::string> metric_names(const CampaignResult& r) {
   return names;
 }
 
-std::vector<double> metric_column(const CampaignResult& r, const std::string& name) {
+/// The metric over every run, or only those that completed (completed = true) or stopped early (false).
+std::vector<double> metric_column(const CampaignResult& r, const std::string& name,
+                                  std::optional<bool> completed = std::nullopt) {
   std::vector<double> col;
   for (const auto& run : r.runs) {
+    if (completed && run.completed != *completed) continue;
     double v = std::numeric_limits<double>::quiet_NaN();
     for (const auto& [k, x] : run.metrics)
       if (k == name) v = x;
@@ -376,12 +381,30 @@ json campaign_statistics(const CampaignResult& r) {
   j["failing_runs"] = failing;  // the first 1000 indices
   j["failing_count"] = nfail;
   j["not_completed"] = incomplete;
+  // Why runs stopped: a crash (ground contact, sustained full saturation) is not a domain exit.
+  json stops = {{"ground", 0}, {"saturated", 0}, {"domain", 0}, {"other", 0}};
+  for (const auto& run : r.runs) {
+    if (run.completed) continue;
+    const std::string& why = run.stop_reason;
+    const char* kind = why.rfind("ground:", 0) == 0      ? "ground"
+                       : why.rfind("saturated:", 0) == 0 ? "saturated"
+                       : why.rfind("domain indicator", 0) == 0 ? "domain"
+                                                                : "other";
+    stops[kind] = stops[kind].get<long>() + 1;
+  }
+  j["stops"] = stops;
+  j["crashes"] = stops["ground"].get<long>() + stops["saturated"].get<long>();
   json checks = json::object();
   for (const auto& [k, f] : check_fail) checks[k] = {{"failing", f}, {"failing_fraction", static_cast<double>(f) / n}};
   j["checks"] = checks;
-  json metrics = json::object();
-  for (const auto& name : metric_names(r)) metrics[name] = stats_json(metric_column(r, name));
+  // Completed and stopped runs apart: a stopped run's errors are those at its stop time.
+  json metrics = json::object(), stopped = json::object();
+  for (const auto& name : metric_names(r)) {
+    metrics[name] = stats_json(metric_column(r, name, true));
+    if (incomplete > 0) stopped[name] = stats_json(metric_column(r, name, false));
+  }
   j["metrics"] = metrics;
+  j["metrics_stopped"] = stopped;
   json vars = json::object();
   const auto vnames = variable_names(r);
   for (std::size_t v = 0; v < vnames.size(); ++v) {

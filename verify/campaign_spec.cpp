@@ -152,8 +152,8 @@ class Reader {
   CampaignSpec read(const ojson& root) {
     if (!root.is_object()) fail("top level", std::string("expected an object, got ") + echo(root));
     read_format(root);  // first: another format version may have other keys
-    allow_keys(root, "", {"format", "name", "description", "model", "scenario", "runs", "seed", "actuator", "fixed",
-                          "vary", "grid", "limits"},
+    allow_keys(root, "", {"format", "name", "description", "model", "scenario", "runs", "seed", "actuator", "airmode",
+                          "fixed", "vary", "grid", "limits"},
                "");
     CampaignSpec s;
     s.name = string_field(root, "name", true);
@@ -164,6 +164,13 @@ class Reader {
     s.model = non_empty(root, "model", true);
     s.scenario = non_empty(root, "scenario", true);
     s.actuator = non_empty(root, "actuator", false);
+    if (!s.actuator.empty() && s.actuator != "ideal" && s.actuator != "clip" && s.actuator != "px4")
+      fail("actuator", "unknown actuator " + quote(s.actuator) + " (known: ideal, clip, px4)");
+    if (const ojson* j = find(root, "airmode")) {
+      if (!j->is_number_integer() || j->get<long long>() < 0 || j->get<long long>() > 2)
+        fail("airmode", "PX4's airmode (MC_AIRMODE) is 0, 1 or 2, got " + echo(*j));
+      s.airmode = static_cast<int>(j->get<long long>());
+    }
     if (const ojson* j = find(root, "seed")) s.seed = seed(*j);
     if (const ojson* j = find(root, "fixed")) s.fixed = numbers_by_variable(*j, "fixed");
     if (const ojson* j = find(root, "vary")) s.vary = distributions(*j);

@@ -15,7 +15,8 @@
 //     "scenario": "figure8",                 // required: a built-in scenario name or a path to a .json
 //     "runs": 200,                           // integer in [1, 100000]; required unless "grid" is given
 //     "seed": 1,                             // optional unsigned integer, default 1
-//     "actuator": "px4",                     // optional, passed through
+//     "actuator": "px4",                     // optional, passed through: ideal | clip | px4
+//     "airmode": 0,                          // optional: PX4's MC_AIRMODE with px4
 //     "fixed": { "control.rate": 100, "control.delay": 1 },   // variable -> number, every run
 //     "vary": {                                               // variable -> distribution
 //       "plant.m_L":  {"dist": "uniform", "min": -0.2, "max": 0.2, "relative": true},
@@ -99,6 +100,7 @@ struct Distribution {
 struct CampaignSpec {
   std::string source, text;  // file path as given, and the JSON text exactly (provenance)
   std::string name, description, model, scenario, actuator;
+  std::optional<int> airmode;  ///< "airmode" (px4 actuator)
   long runs = 0;
   std::uint64_t seed = 1;
   std::vector<std::pair<std::string, double>> fixed;

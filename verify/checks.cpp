@@ -52,17 +52,22 @@ double limit_of(const Scenario& sc, const RunData& run, const std::string& key) 
   auto it = sc.limits.find(key);
   if (it != sc.limits.end()) return it->second;
   if (key == run.input_check.limit_key) return run.input_check.default_limit;
+  // A loop that is not exact by design (sampled, delayed, mismatched, disturbed, saturating) is
+  // not held to the exact loop's 1 mm at the end: the final error may be as large as the
+  // departure from the ideal loop that `degradation` tolerates.
+  if (key == "tracking_final" && !run.ideal) return default_limit(run.model, "degradation");
   return default_limit(run.model, key);
 }
 
 double default_limit(const std::string& model, const std::string& key) {
   if (key == "linearity") return 1e-6;
-  if (key == "decay") return 0.05;  // relative deviation of the measured from the designed rate
-  if (key == "tracking") return 1e-3;
+  if (key == "decay") return 0.01;  // relative: a loop 5 % slower than claimed reads 0.05, an exact one <= 2e-4
+  if (key == "tracking_final") return 1e-3;
   if (key == "energy") return 1e-6;
   if (key == "tracking_rms") return 1.0;  // robustness runs, in the outputs' units (m, rad)
   if (key == "degradation") return 0.05;  // max |y − y_ideal| [output units: m, rad]
   if (key == "agreement") return 1e-8;    // max relative |u_external − u_QSF|
+  if (key == "saturation") return 0.1;    // fraction of the run with the rotor allocation saturated
   throw InputError("no default limit '" + key + "' for model " + model);
 }
 
@@ -91,68 +96,104 @@ void check_linearity(RunData& run, const Scenario& sc) {
   run.checks.push_back(c);
 }
 
-// decay: per chain, the dynamics identified from the logged z̃ against the reported design
-// (verify/decay.hpp); the worst chain decides. And the time to 2 % of the initial error.
+// decay: per chain, (a) the closed-loop block's poles against the claimed design and (b) the
+// logged decay rate against the claimed envelope's (verify/decay.hpp); the worst chain decides.
+// And the time to 2 % of the initial error.
+/// The name of coordinate i (0-based), or prefix + (i + 1) when the model gives none.
+std::string coordinate_name(const std::vector<registry::Coordinate>& c, int i, const char* prefix) {
+  if (i >= 0 && static_cast<std::size_t>(i) < c.size()) return c[static_cast<std::size_t>(i)].name;
+  std::string s = prefix;  // (built by append: GCC 12 -Wrestrict false positive on "y" + to_string)
+  s.append(std::to_string(i + 1));
+  return s;
+}
+
+nlohmann::json chain_json(const ChainDecay& ch, const std::vector<registry::Coordinate>& outputs) {
+  auto poles_json = [](const std::vector<std::complex<double>>& p) { return poles_to_json({p})[0]; };
+  nlohmann::json j = {{"output", ch.output},
+                      {"output_name", coordinate_name(outputs, ch.output, "y")},
+                      {"order", ch.order},
+                      {"designed_poles", poles_json(ch.designed)},
+                      {"closed_loop_poles", poles_json(ch.closed_loop)},
+                      {"design_deviation", ch.design_deviation},
+                      {"slowest_pole", ch.slowest_pole},
+                      {"applicable", ch.applicable},
+                      {"deviation", ch.deviation},
+                      {"noise", ch.noise},
+                      {"peak", ch.peak}};
+  if (ch.measured) {
+    j["claimed_rate"] = ch.claimed_rate;
+    j["logged_rate"] = ch.logged_rate;
+    j["rate_deviation"] = ch.rate_deviation;
+    j["window"] = {{"t_start", ch.t_start}, {"t_end", ch.t_end}, {"samples", ch.samples}};
+  } else {
+    j["logged_rate"] = nullptr;
+  }
+  if (!ch.note.empty()) j["note"] = ch.note;
+  return j;
+}
+
+std::string output_name(const RunData& run, int i) { return coordinate_name(run.outputs, i, "y"); }
+
 void check_decay(RunData& run, const Scenario& sc) {
   const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
-  const std::vector<ChainDecay> chains = identify_decay(run.t, run.z, run.orders, run.poles);
+  const std::vector<ChainDecay> chains = decay_of_chains(run.t, run.z, run.z_lin, run.Acl, run.orders, run.poles);
   nlohmann::json per = nlohmann::json::array();
   const ChainDecay* worst = nullptr;
-  // One chain in the summary's "poles" form: a number, or [re, im].
-  auto poles_json = [](const std::vector<std::complex<double>>& p) { return poles_to_json({p})[0]; };
+  int measured = 0;
   for (const auto& ch : chains) {
-    nlohmann::json j = {{"output", ch.output},
-                        {"order", ch.order},
-                        {"designed_poles", poles_json(ch.designed)},
-                        {"designed", ch.designed_rate}};
-    if (ch.measured) {
-      j["identified_poles"] = poles_json(ch.identified);
-      j["measured"] = ch.identified_rate;
-      j["deviation"] = ch.deviation;
-      j["pole_deviation"] = ch.pole_deviation;
-      j["rate_deviation"] = ch.rate_deviation;
-      j["slowest_pole_rate"] = ch.slowest_pole_rate;
-      j["residual"] = ch.residual;
-      j["window"] = {{"t_start", ch.t_start}, {"t_end", ch.t_end}, {"samples", ch.samples}, {"lag", ch.lag}};
-      if (!ch.note.empty()) j["note"] = ch.note;
-      if (!worst || ch.deviation > worst->deviation) worst = &ch;
-    } else {
-      j["measured"] = nullptr;
-      j["note"] = ch.note;
-    }
-    per.push_back(j);
+    per.push_back(chain_json(ch, run.outputs));
+    if (!worst || ch.deviation > worst->deviation) worst = &ch;
+    measured += ch.measured ? 1 : 0;
   }
   double t2 = std::numeric_limits<double>::quiet_NaN();
-  const double e0 = run.z.row(0).norm();
+  const double e0 = N > 0 ? run.z.row(0).norm() : 0.0;
   for (Eigen::Index k = N - 1; k >= 0; --k) {
     if (run.z.row(k).norm() > 0.02 * e0) break;
-    t2 = run.t[k];
+    t2 = run.t[static_cast<std::size_t>(k)];
   }
-  CheckResult c{"decay", 0, limit_of(sc, run, "decay"), "<=", false, "", nlohmann::json::object()};
+  CheckResult c{"decay", worst ? worst->deviation : 0.0, limit_of(sc, run, "decay"), "<=", false, "",
+                nlohmann::json::object()};
+  c.pass = c.value <= c.limit;
   if (worst) {
-    c.value = worst->deviation;
-    c.pass = c.value <= c.limit;
-    c.detail = "worst chain: output " + std::to_string(worst->output) + ", identified poles deviate by " + fmt(c.value) +
-               " (relative) from the design; slowest rate " + fmt(worst->identified_rate) + " 1/s vs designed " +
-               fmt(worst->designed_rate) + " 1/s";
-  } else {
-    c.value = 1.0;
-    c.detail = "no decay could be measured (no chain has an initial error above the noise floor, or too few samples)";
+    const std::string name = output_name(run, worst->output);
+    const bool by_rate = worst->measured && worst->rate_deviation >= worst->design_deviation;
+    c.detail = "worst chain " + name + ": " +
+               (by_rate ? "logged decay rate " + fmt(worst->logged_rate) + " 1/s vs the claimed design's " +
+                              fmt(worst->claimed_rate) + " 1/s over t = " + fmt(worst->t_start) + " … " +
+                              fmt(worst->t_end) + " s"
+                        : "closed-loop poles deviate by " + fmt(worst->design_deviation) + " from the claimed ones" +
+                              (worst->note.empty() ? "" : " (" + worst->note + ")"));
+    c.extra["worst_output"] = worst->output;
+    c.extra["worst_output_name"] = name;
+    c.extra["logged_rate"] = worst->measured ? nlohmann::json(worst->logged_rate) : nlohmann::json(nullptr);
+    c.extra["claimed_rate"] = worst->measured ? nlohmann::json(worst->claimed_rate) : nlohmann::json(nullptr);
   }
-  c.extra["measured_rate"] = worst ? nlohmann::json(worst->identified_rate) : nlohmann::json(nullptr);
-  c.extra["designed_rate"] = worst ? nlohmann::json(worst->designed_rate) : nlohmann::json(nullptr);
-  c.extra["worst_output"] = worst ? nlohmann::json(worst->output) : nlohmann::json(nullptr);
-  c.extra["t_2pct"] = std::isfinite(t2) ? nlohmann::json(t2) : nullptr;
+  if (measured == 0 && !chains.empty())
+    c.detail += "; no chain has an error above the integrator's noise (a start on the reference): the design was "
+                "checked algebraically";
+  c.extra["chains_measured"] = measured;
+  c.extra["t_2pct"] = std::isfinite(t2) && e0 > 0 ? nlohmann::json(t2) : nullptr;
   c.extra["chains"] = per;
-  c.detail += std::isfinite(t2) ? "; 2 % of the initial error after " + fmt(t2) + " s" : "; 2 % not reached";
   run.checks.push_back(c);
 }
 
-// tracking
+// tracking_final: the final error decides; the transient after the designed settling time is
+// reported beside it (a loop that converges at the end may still wander on the way).
+/// When the designed response ‖e^{A_cl t} z̃(0)‖ (run.z_lin) last exceeds 2 % of its peak: the time
+/// after which the design says the error has settled (0 for a start on the reference).
+double designed_settling_time(const RunData& run) {
+  const Eigen::Index N = run.z_lin.rows();
+  double peak = 0;
+  for (Eigen::Index k = 0; k < N; ++k) peak = std::max(peak, run.z_lin.row(k).norm());
+  for (Eigen::Index k = N - 1; k >= 0; --k)
+    if (run.z_lin.row(k).norm() > 0.02 * peak) return run.t[static_cast<std::size_t>(std::min(k + 1, N - 1))];
+  return 0.0;
+}
+
 void check_tracking(RunData& run, const Scenario& sc) {
   const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
   const int m = static_cast<int>(run.orders.size());
-  CheckResult c{"tracking", 0, limit_of(sc, run, "tracking"), "<=", false, "", nlohmann::json::object()};
+  CheckResult c{"tracking_final", 0, limit_of(sc, run, "tracking_final"), "<=", false, "", nlohmann::json::object()};
   nlohmann::json fin = nlohmann::json::array(), rms = nlohmann::json::array();
   for (int i = 0; i < m; ++i) {
     double s = 0;
@@ -160,12 +201,29 @@ void check_tracking(RunData& run, const Scenario& sc) {
     const double f = std::abs(run.y(N - 1, i) - run.yd(N - 1, i));
     fin.push_back(f);
     rms.push_back(std::sqrt(s / static_cast<double>(N)));
-    c.value = std::max(c.value, f);
+    if (f > c.value || i == 0) c.value = std::max(c.value, f), c.extra["worst_output_name"] = output_name(run, i);
+  }
+  const double ts = designed_settling_time(run);
+  double tmax = 0, twhen = 0, tsq = 0, allmax = 0, allwhen = 0;
+  long count = 0;
+  for (Eigen::Index k = 0; k < N; ++k) {
+    const double e = (run.y.row(k) - run.yd.row(k)).cwiseAbs().maxCoeff();
+    if (e > allmax) allmax = e, allwhen = run.t[static_cast<std::size_t>(k)];
+    if (run.t[static_cast<std::size_t>(k)] < ts) continue;
+    tsq += e * e, ++count;
+    if (e > tmax) tmax = e, twhen = run.t[static_cast<std::size_t>(k)];
   }
   c.pass = c.value <= c.limit && run.completed;
   c.extra["final"] = fin;
   c.extra["rms"] = rms;
-  c.detail = "max over outputs of the final |y - y_d|";
+  c.extra["settling_time"] = ts;
+  c.extra["after_settling"] = {{"max", tmax}, {"t_max", twhen}, {"rms", count > 0 ? std::sqrt(tsq / static_cast<double>(count)) : 0.0}};
+  c.extra["max"] = allmax;
+  c.extra["t_max"] = allwhen;
+  c.detail = "final |y - y_d| of " + c.extra["worst_output_name"].get<std::string>() + "; after the designed settling time " +
+             fmt(ts) + " s max " + fmt(tmax) + " at t = " + fmt(twhen) + " s, RMS " +
+             fmt(c.extra["after_settling"]["rms"].get<double>()) + "; over the run max " + fmt(allmax) + " at t = " +
+             fmt(allwhen) + " s";
   run.checks.push_back(c);
 }
 
@@ -235,8 +293,48 @@ void check_bounded_inputs(RunData& run, const Scenario& sc) {
   run.checks.push_back(c);
 }
 
+/// Saturating rotor actuators (clip, px4): saturating is the actuator's job, so the verdict is how
+/// long it had to — the fraction of the run in which the allocation changed the commands (limit
+/// `limits.saturation`, 0.1) — with per rotor the time its command left [0, 1] and, per input, the
+/// share of the commanded wrench delivered while saturated: Σ u_applied,j u_j / Σ u_j² over those
+/// samples (1 all of it, 0 none, < 0 the opposite of the command).
+void check_saturation(RunData& run, const Scenario& sc) {
+  const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
+  CheckResult c{"saturation", 0, limit_of(sc, run, "saturation"), "<=", false, "", nlohmann::json::object()};
+  std::vector<double> per_rotor(4, 0.0);
+  Eigen::VectorXd dot = Eigen::VectorXd::Zero(run.u.cols()), sq = Eigen::VectorXd::Zero(run.u.cols());
+  double saturated = 0, first = -1;
+  for (Eigen::Index k = 0; k + 1 < N; ++k) {
+    const double dt = run.t[static_cast<std::size_t>(k + 1)] - run.t[static_cast<std::size_t>(k)];
+    for (int r = 0; r < 4; ++r)
+      if (!(run.rotor(k, r) >= 0.0 && run.rotor(k, r) <= 1.0)) per_rotor[static_cast<std::size_t>(r)] += dt;
+    if (run.u_applied.row(k) == run.u.row(k)) continue;  // the allocation is the identity while nothing saturates
+    saturated += dt;
+    if (first < 0) first = run.t[static_cast<std::size_t>(k)];
+    dot += run.u_applied.row(k).transpose().cwiseProduct(run.u.row(k).transpose());
+    sq += run.u.row(k).transpose().cwiseAbs2();
+  }
+  const double span = N > 1 ? run.t.back() - run.t.front() : 0.0;
+  c.value = span > 0 ? saturated / span : 0.0;
+  c.pass = c.value <= c.limit;
+  add_input_ranges(run, c);
+  c.extra["saturated_s"] = saturated;
+  c.extra["saturation_time_s"] = per_rotor;
+  nlohmann::json frac = nlohmann::json::object();
+  for (Eigen::Index i = 0; i < run.u.cols(); ++i)
+    frac[coordinate_name(run.inputs, static_cast<int>(i), "u")] = sq(i) > 0 ? nlohmann::json(dot(i) / sq(i)) : nlohmann::json(nullptr);
+  c.extra["delivered_fraction_while_saturated"] = frac;
+  c.detail = saturated > 0 ? "the " + run.actuator + " allocation saturated " + fmt(saturated) + " s of " + fmt(span) +
+                                 " s (first at t = " + fmt(first) + " s); delivered share of the commanded input then: " +
+                                 frac.dump()
+                           : "the " + run.actuator + " allocation never saturated";
+  run.checks.push_back(c);
+}
+
 void check_inputs(RunData& run, const Scenario& sc) {
-  if (run.input_check.kind == registry::InputCheckKind::rotors)
+  if (run.input_check.kind == registry::InputCheckKind::rotors && (run.actuator == "clip" || run.actuator == "px4"))
+    check_saturation(run, sc);
+  else if (run.input_check.kind == registry::InputCheckKind::rotors)
     check_rotor_inputs(run, sc);
   else
     check_bounded_inputs(run, sc);
@@ -260,22 +358,27 @@ void check_margins(RunData& run) {
   run.checks.push_back(c);
 }
 
-// energy
-void check_energy(RunData& run, const Scenario& sc, const std::vector<double>* energy) {
-  if (energy) {
-    double scale = 0, worst = 0, tw = 0;
-    for (std::size_t k = 0; k < run.t.size(); ++k) {
-      scale = std::max({scale, std::abs((*energy)[k]), std::abs((*energy)[k] - run.energy_residual[k])});
-    }
-    for (std::size_t k = 0; k < run.t.size(); ++k)
-      if (std::abs(run.energy_residual[k]) > worst) worst = std::abs(run.energy_residual[k]), tw = run.t[k];
-    CheckResult c{"energy", scale > 0 ? worst / scale : worst, limit_of(sc, run, "energy"), "<=", false, "",
-                  nlohmann::json::object()};
-    c.pass = c.value <= c.limit;
-    c.detail = "max |E(t) - E(0) - integral of power| relative to the energy exchanged (" + fmt(scale) + " J), at t = " +
-               fmt(tw) + " s";
-    run.checks.push_back(c);
+// energy: the balance E(t) − E(0) − ∫P dt against the energy exchanged — the larger of
+// |E(t) − E(0)| and the inputs' work |∫P dt| — or, when less than that is exchanged (a hover from
+// the reference exchanges nothing), 1e−6 of the total mechanical energy |E(t)| (kinetic + potential
+// about the frame's origin): a scale that exists in every run.
+inline constexpr double kEnergyTotalShare = 1e-6;
+void check_energy(RunData& run, const Scenario& sc, const std::vector<double>* energy, double energy0) {
+  if (!energy) return;
+  double scale = 0, worst = 0, tw = 0;
+  for (std::size_t k = 0; k < run.t.size(); ++k) {
+    const double dE = (*energy)[k], work = dE - run.energy_residual[k];
+    scale = std::max({scale, std::abs(dE), std::abs(work), kEnergyTotalShare * std::abs(energy0 + dE)});
+    if (std::abs(run.energy_residual[k]) > worst) worst = std::abs(run.energy_residual[k]), tw = run.t[k];
   }
+  CheckResult c{"energy", scale > 0 ? worst / scale : worst, limit_of(sc, run, "energy"), "<=", false, "",
+                nlohmann::json::object()};
+  c.pass = c.value <= c.limit;
+  c.extra["scale_J"] = scale;
+  c.extra["max_residual_J"] = worst;
+  c.detail = "max |E(t) - E(0) - integral of power| = " + fmt(worst) + " J at t = " + fmt(tw) +
+             " s, relative to the energy exchanged (or 1e-6 |E| when less is exchanged): " + fmt(scale) + " J";
+  run.checks.push_back(c);
 }
 
 }  // namespace
@@ -339,7 +442,7 @@ void add_degradation_check(RunData& run, const RunData& ideal, const Scenario& s
   for (const auto& k : run.checks) run.pass = run.pass && k.pass;
 }
 
-void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>* energy) {
+void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>* energy, double energy0) {
   run.checks.clear();
   check_completed(run, sc);
   // Exact linearization holds by construction only in the ideal loop; elsewhere it is not a
@@ -352,7 +455,7 @@ void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>*
   if (!run.ideal) check_tracking_rms(run, sc);
   check_inputs(run, sc);
   check_margins(run);
-  check_energy(run, sc, energy);
+  check_energy(run, sc, energy, energy0);
   run.pass = true;
   for (const auto& c : run.checks) run.pass = run.pass && c.pass;
 }

@@ -1,11 +1,10 @@
 // verify/checks.hpp — the checks of a verification run (README "What each check means").
 //
 //   linearity  max_t ‖z̃(t) − e^{A_cl t} z̃(0)‖∞ / max(1, ‖z̃(0)‖∞): the loop is exactly linear in z̃
-//   decay      per chain, the poles identified from the logged z̃ (least-squares one-step map
-//              z̃_{k+m} = Φ z̃_k, poles log eig(Φ)/H) against the chain's reported design; value
-//              = the worst chain's deviation δ (verify/decay.hpp: relative, well-conditioned for
-//              repeated poles, exactly 0.1 for a design 10 % slower than reported); also the
-//              time to 2 % of the initial error
+//   decay      per chain, (a) the poles of A_cl's block against the claimed design (algebraic,
+//              well-conditioned for repeated poles) and (b) the logged decay rate of ‖z̃_i‖ against
+//              the claimed design's own envelope e^{A t} z̃_i(0) on the same window
+//              (verify/decay.hpp); value = the worst chain's relative deviation; also t_2pct
 //   tracking   final and RMS output error per output
 //   inputs     SLS: ū, τ ranges and PX4 rotor commands Ω̃² inside [0, 1]; car: |v|, |γ_φ|, |φ|
 //   margins    minimum of every QSF domain indicator along the run vs its threshold
@@ -24,8 +23,9 @@ namespace verify {
 RowMatrix linear_prediction(const Eigen::MatrixXd& A, const Eigen::VectorXd& z0, const std::vector<double>& t);
 
 /// Fill run.checks and run.pass from the sampled data. `energy` (E(t) − E(0)) is null when the
-/// model has no energy check.
-void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>* energy);
+/// model has no energy check; `energy0` = E(0), the total mechanical energy at the start (kinetic
+/// + potential about the frame's origin), one of the scales the energy residual is judged against.
+void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>* energy, double energy0 = 0);
 /// Robustness runs (not run.ideal): `degradation` = max over the run of |y − y_ideal|, the
 /// departure from the ideal loop (continuous, nominal plant) of the same scenario (limit
 /// "degradation", default 0.05 in the outputs' units); recomputes run.pass.

@@ -11,6 +11,7 @@
 
 #include "qsf/evaluator.hpp"
 #include "verify/cvode.hpp"
+#include "registry/rotorcraft.hpp"
 #include "registry/trait.hpp"
 #include "verify/scenario.hpp"
 #include "verify/disturbance.hpp"
@@ -52,19 +53,24 @@ class Actuator {
 /// Who asked for a QSF evaluation (solver statistics: where the evaluations per RHS go).
 enum class QsfCaller { rhs = 0, roots = 1, log = 2 };
 
-/// The PX4 actuator path of a rotor model (verify --actuator px4): controller output → normalization
-/// → mixer → Ω̃² clipped to [0, 1] → the wrench of the clipped commands (3.17)–(3.19); the identity,
-/// bit for bit, while nothing clips.
+/// The rotor path of a rotor model (verify --actuator clip | px4): controller output →
+/// normalization → mixer → allocation (clip: each Ω̃² clipped to [0, 1], thesis (3.18); px4: PX4's
+/// sequential desaturation with airmode) → the wrench of the allocated commands (3.17)–(3.19);
+/// the identity, bit for bit, while the allocation changes nothing.
 template <typename Model>
-class ClippedRotorActuator : public Actuator<Model::m> {
+class RotorAllocationActuator : public Actuator<Model::m> {
  public:
+  explicit RotorAllocationActuator(registry::rotorcraft::RotorAllocation a) : a_(a) {}
   void apply(double /*t*/, const Eigen::Matrix<double, Model::m, 1>& u_cmd, Eigen::Matrix<double, Model::m, 1>& u) override {
-    u = registry::ModelTrait<Model>::clipped_input(u_cmd, nullptr);
+    u = registry::ModelTrait<Model>::allocated_input(u_cmd, a_, nullptr);
   }
+
+ private:
+  registry::rotorcraft::RotorAllocation a_;
 };
 
-/// The PX4 path with first-order rotor lag (verify --rotor-lag TAU, sampled control only): each
-/// clipped command Ω̃² is approached as c(t) = c_cmd + (c(t_a) − c_cmd) e^{−(t − t_a)/τ} after the
+/// The rotor path with first-order rotor lag (verify --rotor-lag TAU, sampled control only): each
+/// allocated command Ω̃² is approached as c(t) = c_cmd + (c(t_a) − c_cmd) e^{−(t − t_a)/τ} after the
 /// held command changes at t_a — the exact response of τ ċ = c_cmd − c to a held command, so no
 /// extra ODE state is needed. The rotors start at the first command (steady state before t = 0).
 /// c stays in [0, 1]: a convex combination of values in [0, 1].
@@ -73,9 +79,9 @@ class LaggedRotorActuator : public Actuator<Model::m> {
  public:
   using Trait = registry::ModelTrait<Model>;
   using U = Eigen::Matrix<double, Model::m, 1>;
-  explicit LaggedRotorActuator(double tau) : tau_(tau) {}
+  LaggedRotorActuator(double tau, registry::rotorcraft::RotorAllocation a) : tau_(tau), a_(a) {}
   void on_input_change(double t, const U& u_cmd) override {
-    const Eigen::Vector4d target = Trait::rotor_commands(u_cmd).cwiseMax(0.0).cwiseMin(1.0);
+    const Eigen::Vector4d target = Trait::allocated_commands(u_cmd, a_);
     c0_ = started_ ? commands_at(t) : target;
     c_cmd_ = target;
     t0_ = t;
@@ -89,6 +95,7 @@ class LaggedRotorActuator : public Actuator<Model::m> {
  private:
   Eigen::Vector4d commands_at(double t) const { return c_cmd_ + (c0_ - c_cmd_) * std::exp(-(t - t0_) / tau_); }
   double tau_, t0_ = 0;
+  registry::rotorcraft::RotorAllocation a_;
   Eigen::Vector4d c0_ = Eigen::Vector4d::Zero(), c_cmd_ = Eigen::Vector4d::Zero();
   bool started_ = false;
 };

@@ -1,42 +1,39 @@
-// verify/decay.hpp — the `decay` check: identify each error chain's linear dynamics from the
-// logged z̃ and compare them with the designed poles (issue 11).
+// verify/decay.hpp — the `decay` check: do the errors decay as the design claims? (issue 23)
 //
-// Per chain i (columns off … off+ρ−1 of run.z, ρ = the chain's order):
-//   1. Window.  The leading samples on the uniform grid t_k = t_0 + k h (a last sample at a
-//      shorter step, or a stop on a root, is dropped), up to the last sample whose ‖z̃_i‖ is
-//      ≥ kDecayFloor · max_k ‖z̃_i(t_k)‖. Below that floor the samples are CVODE's global error
-//      (≈ 1e−10 … 1e−9 of ‖z̃(0)‖ at the default rtol 1e−10, see `linearity`), not the dynamics;
-//      1e−7 keeps ≥ 2 decades between the last sample used and that noise.
-//   2. Fit.  z̃_{k+m} = Φ z̃_k in least squares over every pair of the window (columns
-//      equilibrated, column-pivoted QR), with the lag H = m h ≈ 1/max_j |p_des,j| (at most a
-//      third of the window): a lag much shorter than the fastest time constant divides the
-//      integrator's noise by a small |pH| (Φ ≈ I + AH); a much longer one lets the fast modes
-//      die within one lag. The identified continuous poles are log(μ_j)/H, μ_j = eig(Φ).
-//   3. Compare with the designed poles (run.poles[i]), matched one to one (minimum Σ|Δp|² over
-//      all assignments for ρ ≤ 8, greedy beyond). Designed poles closer than
-//      kDecayClusterTol · |p| are one cluster C of multiplicity k, mean c (repeated poles).
-//      The chain's deviation is the worst cluster's
-//          δ_C = ( |mean_C p_id − c| + √|Σ_C (p_id − mean_C p_id)² − Σ_C (p_des − c)²| ) / |c|
-//      (the last sum is 0 for exactly repeated poles). For a simple pole (k = 1) δ_C =
-//      |p_id − p_des| / |p_des|. For a repeated real pole whose identified poles are real it is
-//      ≥ max_C |p_id − c| / |c| (Cauchy–Schwarz): one pole of a 6-fold cluster 20 % off gives
-//      0.216. Yet it is well-conditioned:
-//      an O(ε) error of Φ moves a k-fold eigenvalue by O(ε^{1/k}) (a Jordan block), but the
-//      mean and the second power sum of the cluster by O(ε) (they are coefficients of the
-//      cluster's characteristic polynomial), so δ_C is O(√ε) where max |p_id − p_des| is
-//      O(ε^{1/k}). A design 10 % slower than reported (every pole × 0.9) gives exactly 0.1.
-//      What δ_C cannot see is a split of a k ≥ 3 cluster with vanishing first two power sums
-//      (poles c + r·(k-th roots of unity)) — indistinguishable from integrator noise unless
-//      r^k ≫ ε; `pole_deviation` (max over matched poles |p_id − p_des|/|p_des|) is reported
-//      for it.
-// The check's value is the largest δ over the measured chains (the worst chain fails the
-// check, however fast); chains with no initial error are reported and not counted. The
-// summary's measured_rate / designed_rate are those of that worst chain: the identified mean
-// of its slowest designed cluster against min −Re p_des.
-// Measured (tests/verify_decay_test.cpp, rtol 1e−10): sls/stabilize 6.0e−5 (6-fold −1.5; its
-// individual identified poles scatter by 2.2 %), the same with x, y at −1 … −3.5 3.8e−8, with
-// complex pairs 1.4e−9, sls/figure8 1.8e−4, car/thesis-circle 1.5e−4; rtol 1e−8 7.6e−4 (the
-// individual poles 5.6 % off); gains 10 % slower than reported 0.1001 (FAIL at the limit 0.05).
+// Two questions per error chain i (columns off … off+ρ−1 of z̃, ρ the chain's order), each with a
+// verdict that cannot depend on the multiplicity or the conditioning of the design:
+//
+//   (a) Design, algebraically. The closed-loop block A_i of A_cl (built from the gains the
+//       controller runs) has the poles the scenario / gains file claims. Its eigenvalues are
+//       matched to the claimed poles and compared cluster by cluster (designed poles closer
+//       than kDecayClusterTol · |p| form a cluster C of multiplicity k, mean c):
+//           δ_C = ( |mean_C μ − c| + √|Σ_C (μ − mean_C μ)² − Σ_C (p − c)²| ) / |c|
+//       The mean and the second power sum are coefficients of the cluster's characteristic
+//       polynomial, so a round-off ε in A_i moves them by O(ε) where a single eigenvalue of a
+//       k-fold pole moves by O(ε^{1/k}): δ_C is O(√ε) ≈ 1e−8 for every design, and exactly s for
+//       gains (1 − s) slower than claimed. No data is involved.
+//
+//   (b) Logged decay against the claimed envelope. The claimed design's own response
+//       ẑ_i(t) = e^{A_claim,i t} z̃_i(0) (A_claim,i the companion matrix of the claimed poles) and
+//       the logged z̃_i are both reduced to a rate: minus the least-squares slope of ln‖·‖ over
+//       the same window, from the peak of ‖ẑ_i‖ to its last sample above the floor
+//           F_i = max(kDecayFloor · peak, kDecayNoiseMargin · ε_i),
+//       ε_i = max_t ‖z̃_i − e^{A_cl t} z̃_i(0)‖. While ε_i is within linearity's own tolerance
+//       (kDecayLinearTol · max(1, ‖z̃(0)‖∞)) it is the integrator's error, and a chain whose peak
+//       is within 1/kDecayFloorCap of the floor has nothing measurable to decay (not applicable).
+//       Above that tolerance ε_i is a defect, not noise (`linearity` fails): the window is then
+//       [peak, kDecayFloorCap · peak] and the rate is measured all the same.
+//       The deviation is |r_logged − r_claimed| / r_claimed. Both rates
+//       come from the same window of the same kind of curve, so the t^{k−1} factor of a k-fold
+//       pole (which makes ‖ẑ‖ decay slower than e^{−λt} early on) cancels instead of being read
+//       as a slow pole; no pole is identified from data. In an exact loop the logged norm is off
+//       by at most ε_i / F_i ≤ 1/kDecayNoiseMargin = 1e−3 relative at the window's end, over a
+//       window of at least ln(1/kDecayFloorCap) = 6.9 in ln‖·‖: the rate error is ≤ 2e−4.
+//       A loop 5 % slower than claimed reads ≈ 0.05.
+//
+// A chain's deviation is max(δ_design, δ_rate); the check's value is the worst chain's, limit
+// 0.01 (`limits.decay`). A chain with nothing measurable to decay (a run that starts on the
+// reference) is decided by (a) alone: it passes when its design is right.
 #pragma once
 
 #include <Eigen/Core>
@@ -47,45 +44,53 @@
 
 namespace verify {
 
-inline constexpr double kDecayFloor = 1e-7;        ///< window ends below this × max ‖z̃_i‖
-inline constexpr double kDecayClusterTol = 1e-2;   ///< designed poles this close (relative) form a cluster
-inline constexpr double kDecayNoInitialError = 1e-10;  ///< ‖z̃_i(0)‖ ≤ this × ‖z̃(0)‖: not measured
+inline constexpr double kDecayClusterTol = 1e-2;       ///< designed poles this close (relative) form a cluster
+inline constexpr double kDecayFloor = 1e-7;            ///< window ends at most this × the peak below it
+inline constexpr double kDecayFloorCap = 1e-3;         ///< … and at least this × the peak
+inline constexpr double kDecayNoiseMargin = 1e3;       ///< floor ≥ this × the chain's integrator error
+inline constexpr double kDecayLinearTol = 1e-6;        ///< ε_i up to this × max(1, ‖z̃(0)‖∞) is noise (= linearity's limit)
+inline constexpr int kDecayMinSamples = 10;            ///< fewer samples in the window: not measurable (FAIL)
 
 struct ChainDecay {
   int output = 0;
   int order = 0;
-  bool measured = false;
-  std::string note;                                 ///< why not measured (empty when measured)
-  std::vector<std::complex<double>> designed;       ///< the reported design (run.poles[i])
-  std::vector<std::complex<double>> identified;     ///< identified[j] matched to designed[j]
-  double designed_rate = 0;    ///< min_j −Re p_des,j: the designed slowest rate
-  /// −Re of the mean of the identified poles matched to the slowest designed cluster (for a
-  /// simple slowest pole: that pole's rate). Its slowest member alone would scatter by ε^{1/k}
-  /// on a k-fold pole (≈ 2 % on sls/stabilize's 6-fold −1.5); see slowest_pole_rate.
-  double identified_rate = 0;
-  double slowest_pole_rate = 0;  ///< min_j −Re p_id,j (for humans; ill-conditioned on repeated poles)
-  double rate_deviation = 0;     ///< |identified_rate − designed_rate| / designed_rate
-  double pole_deviation = 0;   ///< max_j |p_id,j − p_des,j| / |p_des,j| (ill-conditioned for repeated poles)
-  double deviation = 0;        ///< max over clusters of δ_C (the check's value for this chain)
-  double residual = 0;         ///< ‖Z₁ − Φ Z₀‖_F / ‖Z₁ − Z₀‖_F of the fit
+  std::vector<std::complex<double>> designed;     ///< the claimed poles (scenario or gains file)
+  std::vector<std::complex<double>> closed_loop;  ///< eig of A_cl's block, matched to designed[j]
+  double design_deviation = 0;  ///< (a): δ of eig(A_i) from the claimed poles
+
+  bool applicable = false;  ///< (b) applies: the chain's error rises above the noise floor
+  bool measured = false;    ///< (b) was measured (applicable and a window of ≥ kDecayMinSamples)
+  std::string note;         ///< why (b) was not measured
+  double claimed_rate = 0;   ///< −slope of ln‖e^{A_claim t} z̃_i(0)‖ over the window [1/s]
+  double logged_rate = 0;    ///< −slope of ln‖z̃_i(t)‖ over the same window [1/s]
+  double rate_deviation = 0; ///< (b): |logged − claimed| / claimed
+  double slowest_pole = 0;   ///< min_j −Re p_j of the claimed poles [1/s] (for humans)
+  double noise = 0;          ///< ε_i: max ‖z̃_i − e^{A_cl t} z̃_i(0)‖
+  double peak = 0;           ///< max ‖e^{A_claim t} z̃_i(0)‖ over the run
   double t_start = 0, t_end = 0;  ///< the window
-  int samples = 0;             ///< samples in the window
-  double lag = 0;              ///< H = m h
+  int samples = 0;
+
+  double deviation = 0;  ///< max(design_deviation, rate_deviation): the chain's value
 };
 
-/// Identify one chain from its samples: `t` uniform (a last shorter step is dropped), `z` one
-/// row per sample (columns = the chain's coordinates), `designed` the chain's reported poles.
-ChainDecay identify_chain_decay(const std::vector<double>& t, const Eigen::MatrixXd& z,
-                                const std::vector<std::complex<double>>& designed, double floor = kDecayFloor);
+/// One chain: `t` sample times, `z` and `z_lin` (= e^{A_cl t} z̃(0)) one row per sample with the
+/// chain's columns, `A` the chain's block of A_cl, `designed` its claimed poles, `zscale` =
+/// max(1, ‖z̃(0)‖∞) of the whole run (linearity's scale).
+ChainDecay chain_decay(const std::vector<double>& t, const Eigen::MatrixXd& z, const Eigen::MatrixXd& z_lin,
+                       const Eigen::MatrixXd& A, const std::vector<std::complex<double>>& designed, double zscale);
 
-/// Every chain of a run: z has the chains' columns side by side (orders[i] each).
-std::vector<ChainDecay> identify_decay(const std::vector<double>& t, const Eigen::MatrixXd& z,
-                                       const std::vector<int>& orders,
-                                       const std::vector<std::vector<std::complex<double>>>& poles);
+/// Every chain of a run: z, z_lin and A_cl have the chains' columns side by side (orders[i] each).
+std::vector<ChainDecay> decay_of_chains(const std::vector<double>& t, const Eigen::MatrixXd& z,
+                                        const Eigen::MatrixXd& z_lin, const Eigen::MatrixXd& Acl,
+                                        const std::vector<int>& orders,
+                                        const std::vector<std::vector<std::complex<double>>>& poles);
 
-/// The deviation δ of identified poles from designed ones (matched in the same order), as
-/// described above; exposed for tests.
+/// δ of `actual` poles from `designed` ones (matched in the same order), as described above.
 double cluster_deviation(const std::vector<std::complex<double>>& designed,
-                         const std::vector<std::complex<double>>& identified);
+                         const std::vector<std::complex<double>>& actual);
+
+/// `actual` reordered so that out[j] is matched to designed[j] (least Σ |Δp|²).
+std::vector<std::complex<double>> match_poles(const std::vector<std::complex<double>>& designed,
+                                              const std::vector<std::complex<double>>& actual);
 
 }  // namespace verify

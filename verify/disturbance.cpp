@@ -1,5 +1,6 @@
 #include "verify/disturbance.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -25,6 +26,7 @@ constexpr FieldRange kFields[] = {
     {"wind_speed", 0, 50, "m/s"},   {"wind_direction", -360, 360, "deg"}, {"gust_w20", 0, 50, "m/s"},
     {"gust_altitude", 1, 300, "m"}, {"drag_drone", 0, 10, "kg/m"},        {"drag_load", 0, 10, "kg/m"},
     {"rotor_drag", 0, 100, "kg/s"}, {"noise_std", 0, 10, "state units"},  {"seed", 0, 9007199254740992.0, ""},
+    {"gusts", 0, 1, "(0 or 1)"},
 };
 
 }  // namespace
@@ -60,6 +62,10 @@ void set_disturbance_field(DisturbanceSpec& d, const std::string& name, double v
   if (name == "wind_speed") d.wind_speed = value;
   if (name == "wind_direction") d.wind_direction = value;
   if (name == "gust_w20") d.gust_w20 = value;
+  if (name == "gusts") {
+    if (value != 0 && value != 1) throw InputError(where + ": gusts must be 0 or 1, got " + num(value));
+    d.gusts = value;
+  }
   if (name == "gust_altitude") d.gust_altitude = value;
   if (name == "drag_drone") d.drag_drone = value;
   if (name == "drag_load") d.drag_load = value;
@@ -81,15 +87,27 @@ void check_noise_size(const DisturbanceSpec& d, int n, const std::string& where)
       throw InputError(where + ": noise_std: each value must be in [0, 10], got " + num(s));
 }
 
-WindField::WindField(const DisturbanceSpec& d, double duration) {
+double dryden_w20_from_wind(double wind_speed, double altitude_m) {
+  const double z0 = 0.15, h_ft = std::clamp(altitude_m / 0.3048, 10.0, 1000.0);
+  return wind_speed * std::log(20.0 / z0) / std::log(h_ft / z0);
+}
+
+double effective_w20(const DisturbanceSpec& d) {
+  if (d.gust_w20 > 0) return d.gust_w20;
+  return d.gusts == 1 ? dryden_w20_from_wind(d.wind_speed, d.gust_altitude) : 0.0;
+}
+
+WindField::WindField(const DisturbanceSpec& d, double duration, double airspeed) {
   const double chi = d.wind_direction * M_PI / 180.0;
   along_ = Eigen::Vector3d(std::cos(chi), std::sin(chi), 0.0);
   right_ = Eigen::Vector3d(-std::sin(chi), std::cos(chi), 0.0);
   mean_ = d.wind_speed * along_;
-  if (d.gust_w20 > 0) {
-    // Frozen turbulence advected by the mean wind past a hovering drone: V = mean wind speed,
-    // floored at 1 m/s so that calm air keeps a finite time scale (README "Robustness runs").
-    const DrydenParams p = dryden_low_altitude(d.gust_altitude, d.gust_w20, std::max(1.0, d.wind_speed));
+  const double w20 = effective_w20(d);
+  if (w20 > 0) {
+    // Frozen turbulence flown through at the airspeed (Taylor): the drone's speed relative to the
+    // mean wind, the mean wind speed for a hover; floored at 1 m/s (README "Robustness runs").
+    const double V = std::max(1.0, airspeed > 0 ? airspeed : d.wind_speed);
+    const DrydenParams p = dryden_low_altitude(d.gust_altitude, w20, V);
     // 100 Hz resolves the Dryden bandwidth V/L (< 1 rad/s at these heights); at most 10⁶ samples.
     gusts_ = GustSeries(p, std::max(0.01, duration / 1e6), duration, core::stream_seed(d.seed, 0, 1));
   }

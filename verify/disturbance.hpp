@@ -30,7 +30,8 @@ struct DisturbanceSpec {
   bool enabled = false;          ///< any disturbance configured (then drag acts even in calm air)
   double wind_speed = 0;         ///< mean horizontal wind [m/s]
   double wind_direction = 0;     ///< direction the wind blows towards [deg, clockwise from north]
-  double gust_w20 = 0;           ///< Dryden intensity: wind speed at 20 ft [m/s]; 0 = no gusts
+  double gust_w20 = 0;           ///< Dryden intensity: wind speed at 20 ft [m/s]; 0 = none (or from the wind, `gusts`)
+  double gusts = 0;              ///< 1: Dryden gusts with W20 from the mean wind (dryden_w20_from_wind) when gust_w20 is 0
   double gust_altitude = 10;     ///< height above ground for the Dryden scales [m]
   double drag_drone = 0.025;     ///< k_Q [kg/m] (½ ρ C_d A of a 1.6 kg quadrotor, C_d A ≈ 0.04 m²)
   double drag_load = 0.003;      ///< k_L [kg/m] (a small load, C_d A ≈ 0.005 m²)
@@ -50,10 +51,20 @@ void set_disturbance_field(DisturbanceSpec& d, const std::string& name, double v
 /// Check noise_std's length against the state dimension.
 void check_noise_size(const DisturbanceSpec& d, int n, const std::string& where);
 
-/// The wind field of a run: mean wind plus the seeded gust series over [0, duration].
+/// W20, the wind speed at 20 ft, from the mean wind W(h) at the gust altitude h by the logarithmic
+/// profile of MIL-F-8785C / MIL-HDBK-1797: W(h) = W20 ln(h/z0) / ln(20 ft/z0), z0 = 0.15 ft
+/// (h clamped to 10 … 1000 ft as the Dryden scales are).
+double dryden_w20_from_wind(double wind_speed, double altitude_m);
+/// The W20 of a run: gust_w20, else (gusts = 1) from the mean wind, else 0 (no gusts).
+double effective_w20(const DisturbanceSpec& d);
+
+/// The wind field of a run: mean wind plus the seeded gust series over [0, duration]. The frozen
+/// turbulence is flown through at `airspeed` [m/s] (the drone's speed relative to the mean wind;
+/// 0: a hovering drone, i.e. the mean wind speed), floored at 1 m/s so that calm hover keeps a
+/// finite time scale.
 class WindField {
  public:
-  WindField(const DisturbanceSpec& d, double duration);
+  WindField(const DisturbanceSpec& d, double duration, double airspeed = 0);
   /// w(t) in NED [m/s]. Does not allocate.
   Eigen::Vector3d at(double t) const;
   const GustSeries& gusts() const { return gusts_; }
@@ -69,7 +80,8 @@ class AeroDisturbance {
  public:
   using Trait = registry::ModelTrait<Model>;
   using X = Eigen::Matrix<double, Model::n, 1>;
-  AeroDisturbance(const DisturbanceSpec& d, double duration) : d_(d), wind_(d, duration) {}
+  AeroDisturbance(const DisturbanceSpec& d, double duration, double airspeed = 0)
+      : d_(d), wind_(d, duration, airspeed) {}
 
   /// ẋ += the state rate of the drag forces at (t, x); power += their power (energy balance).
   void add(const Model& plant, double t, const X& x, X& dx, double& power) const {

@@ -186,7 +186,7 @@ ReplayResult replay_model(const Scenario& sc, const std::string& path, const Run
   std::vector<double> rms;
   for (double s2 : agree.sum_sq) rms.push_back(std::sqrt(s2 / static_cast<double>(std::max(1L, agree.samples))));
   a.extra["rms_abs"] = rms;
-  CheckResult tr{"tracking", track_final, limit_of(limits, run, "tracking"), "<=", track_final <= limit_of(limits, run, "tracking"),
+  CheckResult tr{"tracking_final", track_final, limit_of(limits, run, "tracking_final"), "<=", track_final <= limit_of(limits, run, "tracking_final"),
                  "final max over outputs |y - y_d| along the log", nlohmann::json::object()};
   tr.extra["max"] = track_max, tr.extra["rms"] = std::sqrt(track_sq / static_cast<double>(res.samples));
   double worst_ratio = HUGE_VAL;

@@ -32,6 +32,7 @@ std::string config_hash(const Scenario& sc, const RunOptions& opt) {
   if (opt.control_delay) c["control_delay"] = *opt.control_delay;
   if (!opt.plant_params.empty()) c["plant_params"] = opt.plant_params;
   if (opt.actuator) c["actuator"] = *opt.actuator;
+  if (opt.airmode) c["airmode"] = *opt.airmode;
   if (opt.rotor_lag) c["rotor_lag"] = *opt.rotor_lag;
   if (opt.external) c["controller"] = opt.external->describe();
   if (!opt.disturbance.empty()) c["disturbance"] = opt.disturbance;
@@ -41,7 +42,8 @@ std::string config_hash(const Scenario& sc, const RunOptions& opt) {
 nlohmann::json disturbance_json(const DisturbanceSpec& d) {
   if (!d.enabled) return nlohmann::json::object();
   return {{"wind_speed_mps", d.wind_speed}, {"wind_direction_deg", d.wind_direction},
-          {"gust_w20_mps", d.gust_w20},     {"gust_altitude_m", d.gust_altitude},
+          {"gust_w20_mps", effective_w20(d)}, {"gusts_from_wind", d.gusts == 1 && d.gust_w20 == 0},
+          {"gust_altitude_m", d.gust_altitude},
           {"drag_drone_kg_per_m", d.drag_drone}, {"drag_load_kg_per_m", d.drag_load},
           {"rotor_drag_kg_per_s", d.rotor_drag}, {"noise_std", d.noise_std}, {"seed", d.seed}};
 }
@@ -67,9 +69,9 @@ nlohmann::json run_summary_json(const RunData& r) {
   for (const auto& [k, v] : r.plant_params) mismatch[k] = v;
   j["loop"] = {{"description", r.loop},       {"ideal", r.ideal},
                {"control_rate", r.control_rate}, {"control_delay_periods", r.control_delay},
-               {"control_samples", r.control_samples}, {"actuator", r.actuator},
+               {"control_samples", r.control_samples}, {"actuator", r.actuator}, {"airmode", r.airmode},
                {"plant_params", mismatch}, {"rotor_lag_s", r.rotor_lag},
-               {"disturbance", disturbance_json(r.disturbance)}};
+               {"disturbance", disturbance_json(r.disturbance)}, {"gust_airspeed_mps", r.gust_airspeed}};
   j["x0"] = r.x0;
   j["x0_on_reference"] = r.x0_on_reference;
   j["orders"] = r.orders;
@@ -181,6 +183,7 @@ void write_run_h5(const RunData& r, const std::string& path) {
   w.attr("/loop", "control_rate", r.control_rate);
   w.attr("/loop", "control_delay_periods", r.control_delay);
   w.attr("/loop", "actuator", r.actuator);
+  w.attr("/loop", "airmode", r.airmode);
   for (const auto& [k, v] : r.plant_params) w.attr("/loop/plant_params", k, v);
   w.attr("/loop", "rotor_lag_s", r.rotor_lag);
   if (r.disturbance.enabled) w.attr("/loop", "disturbance", disturbance_json(r.disturbance).dump());

@@ -55,8 +55,10 @@ struct RunOptions {
   /// --plant-param NAME=VALUE or NAME=+P% / -P%: the plant only; the controller keeps the nominal
   /// value (model mismatch). Applied after --param, in the order given.
   std::vector<std::pair<std::string, std::string>> plant_params;
-  /// --actuator ideal | px4 (rotor models: the PX4 mixer clipping the commands to [0, 1]).
+  /// --actuator ideal | clip | px4 (rotor models: per-rotor clipping, thesis (3.18), or PX4's
+  /// control allocation with sequential desaturation); --airmode 0 | 1 | 2 (px4: MC_AIRMODE).
   std::optional<std::string> actuator;
+  std::optional<int> airmode;
   /// --rotor-lag TAU [s]: first-order rotor lag of the px4 actuator (sampled control only).
   std::optional<double> rotor_lag;
   /// --wind, --wind-direction, --gusts, --noise, --disturbance NAME=VALUE: disturbance fields set
@@ -86,7 +88,8 @@ struct RunData {
   SolverInfo solver;
 
   std::vector<double> t;
-  RowMatrix x, u, y, yd, z, z_lin, rotor;
+  RowMatrix x, u, y, yd, z, z_lin, rotor;  ///< u: what the controller commands; rotor: its Ω̃² (rotor models)
+  RowMatrix u_applied;  ///< what the plant gets after the actuator (= u for the ideal one)
   RowMatrix yd_derivatives;  ///< N × m·C: y_d,i^(k) at column i·C + k, what the controller used
   std::vector<double> x0;    ///< the initial state (the scenario's, or computed "on_reference")
   bool x0_on_reference = false;
@@ -106,12 +109,14 @@ struct RunData {
   std::string loop = "continuous";
   bool ideal = true;
   double control_rate = 0, control_delay = 0;
-  std::string actuator = "ideal";  ///< "ideal" or "px4"
+  std::string actuator = "ideal";  ///< "ideal", "clip" or "px4"
+  int airmode = 0;                 ///< px4: MC_AIRMODE (0 disabled, 1 roll/pitch, 2 roll/pitch/yaw)
   std::vector<std::pair<std::string, double>> plant_params;  ///< plant values that differ from the controller's
   long control_samples = 0;  ///< QSF evaluations of the sampled controller
   std::string controller = "qsfv exact QSF";  ///< or the external library and its version
   double rotor_lag = 0;      ///< rotor time constant [s] (px4 actuator), 0 = none
   DisturbanceSpec disturbance;  ///< wind, gusts, drag, noise of the run (enabled = false: none)
+  double gust_airspeed = 0;     ///< the airspeed [m/s] the Dryden field is flown through (planned_airspeed)
 
   bool completed = false;    ///< reached the final time
   std::string stop_reason;   ///< why it stopped early (indicator, chart, singularity)

@@ -75,10 +75,10 @@ Model apply_plant_params(Model plant, const std::vector<std::pair<std::string, s
 }
 
 /// "continuous" or "ZOH 50 Hz, delay 1 period", then ", plant m_L = 0.192 (controller 0.16)" per
-/// parameter that differs and ", PX4 mixer clipped to [0, 1]" for the px4 actuator.
+/// parameter that differs and the rotor allocation of the clip / px4 actuators.
 template <typename Model>
 std::string describe_loop(double rate, double delay, const std::vector<std::pair<std::string, double>>& mismatch,
-                          const std::string& actuator, const Model& controller) {
+                          const std::string& actuator, int airmode, const Model& controller) {
   char buf[160];
   if (rate > 0)
     std::snprintf(buf, sizeof buf, "ZOH %g Hz, delay %g period%s", rate, delay, delay == 1 ? "" : "s");
@@ -92,7 +92,8 @@ std::string describe_loop(double rate, double delay, const std::vector<std::pair
     std::snprintf(buf, sizeof buf, ", plant %s = %.6g (controller %.6g)", k.c_str(), v, nominal);
     d += buf;
   }
-  if (actuator == "px4") d += ", PX4 mixer clipped to [0, 1]";
+  if (actuator == "clip") d += ", rotor commands clipped to [0, 1] (thesis 3.18)";
+  if (actuator == "px4") d += ", PX4 control allocation (sequential desaturation, airmode " + std::to_string(airmode) + ")";
   return d;
 }
 
@@ -107,8 +108,8 @@ inline std::string describe_disturbance(double rotor_lag, const DisturbanceSpec&
   if (d.aero()) {
     std::snprintf(buf, sizeof buf, ", wind %g m/s towards %g deg", d.wind_speed, d.wind_direction);
     s += buf;
-    if (d.gust_w20 > 0) {
-      std::snprintf(buf, sizeof buf, ", Dryden gusts W20 = %g m/s (seed %llu)", d.gust_w20,
+    if (effective_w20(d) > 0) {
+      std::snprintf(buf, sizeof buf, ", Dryden gusts W20 = %g m/s (seed %llu)", effective_w20(d),
                     static_cast<unsigned long long>(d.seed));
       s += buf;
     }
@@ -135,21 +136,48 @@ DisturbanceSpec effective_disturbance(const Scenario& sc, const RunOptions& opt,
   return d;
 }
 
-/// The actuator path: "ideal" (u applied as commanded) or "px4" (rotor models: the PX4 mixer with
-/// the commands clipped to [0, 1]).
+/// The actuator path: "ideal" (u applied as commanded), "clip" (rotor models: each rotor command
+/// clipped to [0, 1], thesis (3.18)) or "px4" (rotor models: PX4's control allocation with
+/// sequential desaturation and MC_AIRMODE = airmode).
 template <typename Model>
-std::unique_ptr<Actuator<Model::m>> make_actuator(const std::string& name, double rotor_lag, const std::string& where) {
+std::unique_ptr<Actuator<Model::m>> make_actuator(const std::string& name, int airmode, double rotor_lag,
+                                                  const std::string& where) {
   using Trait = registry::ModelTrait<Model>;
   if (name == "ideal") return std::make_unique<Actuator<Model::m>>();
-  if (name == "px4") {
-    if constexpr (requires(bool* b) { Trait::clipped_input(Eigen::Matrix<double, Model::m, 1>::Zero().eval(), b); }) {
-      if (rotor_lag > 0) return std::make_unique<LaggedRotorActuator<Model>>(rotor_lag);
-      return std::make_unique<ClippedRotorActuator<Model>>();
+  if (name == "px4" || name == "clip") {
+    if constexpr (requires(const registry::rotorcraft::RotorAllocation& a) {
+                    Trait::allocated_commands(Eigen::Matrix<double, Model::m, 1>::Zero().eval(), a);
+                  }) {
+      const registry::rotorcraft::RotorAllocation a{name == "px4", static_cast<models::Px4Airmode>(airmode)};
+      if (rotor_lag > 0) return std::make_unique<LaggedRotorActuator<Model>>(rotor_lag, a);
+      return std::make_unique<RotorAllocationActuator<Model>>(a);
+    } else {
+      throw InputError(where + ": '" + name + "' needs a rotor model; " + std::string(Model::name) + " has no rotors");
     }
-    else
-      throw InputError(where + ": 'px4' needs a rotor model; " + std::string(Model::name) + " has no rotors");
   }
-  throw InputError(where + ": unknown actuator '" + name.substr(0, 40) + "' (known: ideal, px4)");
+  throw InputError(where + ": unknown actuator '" + name.substr(0, 40) + "' (known: ideal, clip, px4)");
+}
+
+/// The airspeed the Dryden gusts are flown through at (Taylor's frozen field): the mean over the
+/// run of |ṗ_d(t) − w̄|, the speed the reference asks for relative to the mean wind (models with
+/// aero bodies have their position as the first three outputs, in the NED frame of the wind).
+inline double planned_airspeed(const Scenario& sc, const DisturbanceSpec& d) {
+  if (sc.reference.size() < 3) return 0.0;
+  const double chi = d.wind_direction * M_PI / 180.0;
+  const Eigen::Vector3d wbar = d.wind_speed * Eigen::Vector3d(std::cos(chi), std::sin(chi), 0.0);
+  constexpr int K = 200;
+  double sum = 0;
+  for (int k = 0; k <= K; ++k) {
+    const double t = sc.duration * k / K;
+    Eigen::Vector3d v;
+    for (int i = 0; i < 3; ++i) {
+      double dv[2];
+      sc.reference[static_cast<std::size_t>(i)].derivatives<1>(t, dv);
+      v(i) = dv[1];
+    }
+    sum += (v - wbar).norm();
+  }
+  return sum / (K + 1);
 }
 
 /// What the result files say about where a run came from (README "Provenance").
@@ -342,23 +370,64 @@ inline CvodeOptions solver_options(RunData& run, const Scenario& sc, const RunOp
   return co;
 }
 
-/// The sampled record of a run: one row per sample of state, input, output, reference, z̃,
-/// input-check quantity and indicators, and the energy balance terms.
+/// Stops a rotor model's run that has crashed (issue 23): a body below the ground, or every rotor
+/// command outside [0, 1] for longer than the scenario's full_saturation_limit. Judged at the log
+/// samples; `reason` is set once.
+template <typename Model>
+struct CrashMonitor {
+  using Trait = registry::ModelTrait<Model>;
+  double ground = 0, limit = 2.0;
+  double full_since = -1;  ///< start of the current stretch of full saturation, −1 when none
+  std::string reason;
+  void check(const Model& plant, double t, const Eigen::Matrix<double, Model::n, 1>& x, const Eigen::Vector4d* rc) {
+    if (!reason.empty()) return;
+    char buf[200];
+    if constexpr (requires { Trait::lowest_altitude(plant, x); }) {
+      const double alt = Trait::lowest_altitude(plant, x);
+      if (alt < ground) {
+        std::snprintf(buf, sizeof buf, "ground: a body reached altitude %.4g m, below the ground at %.4g m, at t = %.6g s",
+                      alt, ground, t);
+        reason = buf;
+        return;
+      }
+    }
+    if (!rc) return;
+    const bool full = ((rc->array() < 0.0) || (rc->array() > 1.0)).all();
+    if (!full) {
+      full_since = -1;
+      return;
+    }
+    if (full_since < 0) full_since = t;
+    if (t - full_since >= limit) {
+      std::snprintf(buf, sizeof buf,
+                    "saturated: every rotor command outside [0, 1] from t = %.6g s to %.6g s (limit %.4g s): no rotor can follow",
+                    full_since, t, limit);
+      reason = buf;
+    }
+  }
+};
+
+/// The sampled record of a run: one row per sample of state, commanded and applied input, output,
+/// reference, z̃, input-check quantity and indicators (of the applied input, as the root functions
+/// see them), and the energy balance terms.
 template <typename Model, int N>
 struct RunRecorder {
   static constexpr int n = Model::n, m = Model::m;
   using Trait = registry::ModelTrait<Model>;
   static constexpr bool rotors = Trait::input_check.kind == registry::InputCheckKind::rotors;
 
-  RunRecorder(const Model& p, QsfController<Model, N>& c, const std::vector<IndicatorSpec>& ind, int nz_, double E0_)
-      : plant(p), ctrl(c), indicators(ind), nz(nz_), E0(E0_) {}
+  RunRecorder(const Model& p, QsfController<Model, N>& c, Actuator<m>& a, const std::vector<IndicatorSpec>& ind, int nz_,
+              double E0_)
+      : plant(p), ctrl(c), act(a), indicators(ind), nz(nz_), E0(E0_) {}
 
   const Model& plant;
   QsfController<Model, N>& ctrl;
+  Actuator<m>& act;
   const std::vector<IndicatorSpec>& indicators;
   int nz;
   double E0;
-  std::vector<double> t, xs, us, ys, yds, ydds, zs, rot, quantity, E, W, bodies;
+  CrashMonitor<Model> crash;
+  std::vector<double> t, xs, us, uas, ys, yds, ydds, zs, rot, quantity, E, W, bodies;
   std::map<std::string, std::vector<double>> margins;
 
   /// One sample at time tt of the integrator state yv = [x, ∫power].
@@ -366,14 +435,15 @@ struct RunRecorder {
     Eigen::Matrix<double, n, 1> x;
     for (int i = 0; i < n; ++i) x(i) = yv[i];
     const auto& r = ctrl.at(tt, x);  // cached: a root located at this point was just evaluated
-    Eigen::Matrix<double, m, 1> u;    // what the loop applies: held, external or the QSF's
+    Eigen::Matrix<double, m, 1> u, ua;  // what the controller asks for (held, external or the QSF's), what the plant gets
     ctrl.input_for(tt, x, u, QsfCaller::log);
+    act.apply(tt, u, ua);
     typename qsf::QsfEvaluator<Model, N>::RefDerivs yd;
     ctrl.reference(tt, yd);
     const auto y = plant.h(x);
     t.push_back(tt);
     for (int i = 0; i < n; ++i) xs.push_back(x(i));
-    for (int i = 0; i < m; ++i) us.push_back(u(i)), ys.push_back(y(i)), yds.push_back(yd(i, 0));
+    for (int i = 0; i < m; ++i) us.push_back(u(i)), uas.push_back(ua(i)), ys.push_back(y(i)), yds.push_back(yd(i, 0));
     for (int i = 0; i < m; ++i)
       for (int k = 0; k < yd.cols(); ++k) ydds.push_back(yd(i, k));
     if constexpr (requires { Trait::body_positions(plant, x, nullptr); }) {
@@ -385,11 +455,13 @@ struct RunRecorder {
     if constexpr (rotors) {
       const Eigen::Vector4d rc = Trait::rotor_commands(u);
       for (int i = 0; i < 4; ++i) rot.push_back(rc(i));
+      crash.check(plant, tt, x, &rc);
     } else {
       quantity.push_back(Trait::input_quantity(plant, x, u));
+      crash.check(plant, tt, x, nullptr);
     }
     std::array<double, kMaxIndicators> vals{};
-    Trait::indicator_values(plant, x, u, ctrl.sigma_rel(r), vals.data());
+    Trait::indicator_values(plant, x, ua, ctrl.sigma_rel(r), vals.data());
     for (std::size_t i = 0; i < indicators.size(); ++i) margins[indicators[i].name].push_back(vals[i]);
     E.push_back(Trait::energy(plant, x) - E0);
     W.push_back(yv[n]);
@@ -401,6 +473,7 @@ struct RunRecorder {
     run.t = t;
     run.x = Eigen::Map<const RowMatrix>(xs.data(), N_, n);
     run.u = Eigen::Map<const RowMatrix>(us.data(), N_, m);
+    run.u_applied = Eigen::Map<const RowMatrix>(uas.data(), N_, m);
     run.y = Eigen::Map<const RowMatrix>(ys.data(), N_, m);
     run.yd = Eigen::Map<const RowMatrix>(yds.data(), N_, m);
     const Eigen::Index C = static_cast<Eigen::Index>(ydds.size()) / std::max<Eigen::Index>(1, N_ * m);
@@ -447,6 +520,15 @@ inline void stop_on_error(RunData& run, const char* what, const std::exception& 
   run.stop_reason = std::string(what) + e.what() + " near t = " + std::to_string(t);
 }
 
+/// The crash monitor stopped the run at the last sample (ground contact, sustained full saturation).
+template <typename Model, int N>
+bool crashed(RunData& run, const RunRecorder<Model, N>& rec) {
+  if (rec.crash.reason.empty()) return false;
+  run.completed = false;
+  run.stop_reason = rec.crash.reason;
+  return true;
+}
+
 /// Integrate from y (= [x0, 0]) sample by sample to the final time, recording every sample and
 /// the point where an indicator root stops the run; sets completed / stop_reason.
 template <typename Model, int N>
@@ -467,6 +549,7 @@ void integrate_samples(Cvode& cv, ClosedLoopSystem<Model, N>& sys, RunRecorder<M
         break;
       }
       rec.record(tout, y.data());
+      if (crashed(run, rec)) break;
     } catch (const qsf::QsfError& e) {
       stop_on_error(run, "QSF not evaluable: ", e, cv.t());
       break;
@@ -546,6 +629,7 @@ CvodeStats integrate_sampled(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfCont
       if (std::abs(t - t_log) <= eps) {
         rec.record(t, y.data());
         ++j;
+        if (crashed(run, rec)) break;
       }
       if (std::abs(t - t_ctl) <= eps && t < T - eps) sample_at(t);
       apply_due(t);
@@ -689,16 +773,19 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   check_control(rate, delay, sc.duration, opt.control_rate ? "--control-rate" : sc.source + ": field 'control.rate'",
                 opt.control_delay ? "--control-delay" : sc.source + ": field 'control.delay'");
   run.actuator = opt.actuator.value_or(sc.actuator);
+  run.airmode = opt.airmode.value_or(sc.airmode);
+  check_airmode(run.airmode, run.actuator, opt.airmode ? "--airmode" : sc.source + ": field 'airmode'");
   run.rotor_lag = opt.rotor_lag.value_or(sc.rotor_lag);
   check_rotor_lag(run.rotor_lag, run.actuator, rate, opt.rotor_lag ? "--rotor-lag" : sc.source + ": field 'rotor_lag'");
   const std::unique_ptr<Actuator<m>> actuator =
-      make_actuator<Model>(run.actuator, run.rotor_lag, opt.actuator ? "--actuator" : sc.source + ": field 'actuator'");
+      make_actuator<Model>(run.actuator, run.airmode, run.rotor_lag, opt.actuator ? "--actuator" : sc.source + ": field 'actuator'");
   run.indicators = indicators_for<Model>(sc);
   ClosedLoopSystem<Model, N> sys(plant, ctrl, *actuator, run.indicators);
   run.disturbance = effective_disturbance<Model>(sc, opt, rate);
   std::optional<AeroDisturbance<Model>> aero;
   if (run.disturbance.aero()) {
-    aero.emplace(run.disturbance, sc.duration);
+    if constexpr (HasAeroBodies<Model>) run.gust_airspeed = planned_airspeed(sc, run.disturbance);
+    aero.emplace(run.disturbance, sc.duration, run.gust_airspeed);
     sys.set_disturbance(&*aero);
   }
   std::optional<MeasurementNoise> noise;
@@ -710,7 +797,9 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   if (!(grid >= 1.0 && grid <= static_cast<double>(kMaxSamples)))
     throw InputError(sc.source + ": duration x sample_rate = " + std::to_string(grid) + " is outside [1, " +
                      std::to_string(kMaxSamples) + "]");
-  RunRecorder<Model, N> rec(plant, ctrl, run.indicators, static_cast<int>(run.K.cols()), Trait::energy(plant, x0));
+  RunRecorder<Model, N> rec(plant, ctrl, *actuator, run.indicators, static_cast<int>(run.K.cols()), Trait::energy(plant, x0));
+  rec.crash.ground = sc.ground_altitude;
+  rec.crash.limit = sc.full_saturation_limit;
   run.x0.assign(x0.data(), x0.data() + n);
   run.x0_on_reference = sc.x0_on_reference;
   std::vector<double> y(n + 1);
@@ -723,7 +812,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   run.plant_params = mismatch;
   run.ideal = rate == 0 && mismatch.empty() && run.actuator == "ideal" && !run.disturbance.enabled;
   Cvode cv(sys, 0.0, y.data(), co);
-  run.loop = describe_loop(rate, delay, mismatch, run.actuator, controller_model) +
+  run.loop = describe_loop(rate, delay, mismatch, run.actuator, run.airmode, controller_model) +
              describe_disturbance(run.rotor_lag, run.disturbance);
   rec.record(0.0, y.data());
   CvodeStats st;
@@ -756,7 +845,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   run.states = Trait::states();
   run.inputs = Trait::inputs();
   run.outputs = Trait::output_coordinates(plant);
-  compute_checks(run, sc, Trait::has_energy ? &rec.E : nullptr);
+  compute_checks(run, sc, Trait::has_energy ? &rec.E : nullptr, rec.E0);
   if (external && opt.agreement_reference) add_agreement_check(run, ctrl, *opt.agreement_reference, sc);
   return run;
 }

@@ -136,7 +136,7 @@ ModelShape model_shape(const std::string& model) {
 
 /// Check limits: known keys for this model and their valid ranges (README "What each check means").
 void validate_limits(const Fields& F, const std::map<std::string, double>& limits, const ModelShape& shape) {
-  std::vector<std::string> known = {"linearity", "decay", "tracking", "tracking_rms", "degradation", "agreement"};
+  std::vector<std::string> known = {"linearity", "decay", "tracking_final", "tracking_rms", "degradation", "agreement", "saturation"};
   if (shape.has_energy) known.push_back("energy");
   const std::string input_key = shape.input_check.limit_key;
   known.push_back(input_key);
@@ -216,7 +216,8 @@ void check_control(double rate, double delay, double duration, const std::string
 void check_rotor_lag(double lag, const std::string& actuator, double rate, const std::string& where) {
   if (!(std::isfinite(lag) && lag >= 0 && lag <= 1))
     throw InputError(where + ": the rotor time constant must be in [0, 1] s, got " + num(lag));
-  if (lag > 0 && actuator != "px4") throw InputError(where + ": a rotor lag needs the px4 actuator (--actuator px4)");
+  if (lag > 0 && actuator != "px4" && actuator != "clip")
+    throw InputError(where + ": a rotor lag needs a rotor actuator (--actuator px4 or clip)");
   if (lag > 0 && !(rate > 0))
     throw InputError(where + ": a rotor lag needs a sampled controller (control.rate or --control-rate)");
 }
@@ -241,11 +242,17 @@ DisturbanceSpec parse_disturbance(const Fields& F, const json& j, int n, const s
 }
 }  // namespace
 
+void check_airmode(int airmode, const std::string& actuator, const std::string& where) {
+  if (airmode < 0 || airmode > 2)
+    throw InputError(where + ": PX4's airmode (MC_AIRMODE) is 0, 1 or 2, got " + std::to_string(airmode));
+  if (airmode != 0 && actuator != "px4") throw InputError(where + ": an airmode needs the px4 actuator (--actuator px4)");
+}
+
 const std::vector<std::string>& scenario_field_names() {
   static const std::vector<std::string> names = {
       "format", "name",     "description", "model", "params",  "output",   "x0",         "x0_guess",
       "reference", "poles", "duration",    "sample_rate", "tolerances", "method", "thresholds", "limits",
-      "control", "actuator", "rotor_lag",  "disturbance"};
+      "control", "actuator", "airmode", "rotor_lag",  "disturbance", "ground_altitude", "full_saturation_limit"};
   return names;
 }
 
@@ -352,10 +359,23 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   }
   if (j.contains("actuator")) {
     s.actuator = F.string(j["actuator"], "actuator");
-    if (s.actuator != "ideal" && s.actuator != "px4") F.fail("actuator", "unknown actuator '" + s.actuator.substr(0, 40) + "' (known: ideal, px4)");
-    if (s.actuator == "px4" && shape.input_check.kind != registry::InputCheckKind::rotors)
-      F.fail("actuator", "'px4' needs a rotor model; " + s.model + " has no rotors");
+    if (s.actuator != "ideal" && s.actuator != "clip" && s.actuator != "px4")
+      F.fail("actuator", "unknown actuator '" + s.actuator.substr(0, 40) + "' (known: ideal, clip, px4)");
+    if (s.actuator != "ideal" && shape.input_check.kind != registry::InputCheckKind::rotors)
+      F.fail("actuator", "'" + s.actuator + "' needs a rotor model; " + s.model + " has no rotors");
   }
+  if (j.contains("airmode")) {
+    const double a = F.number(j["airmode"], "airmode");
+    if (!(a == 0 || a == 1 || a == 2)) F.fail("airmode", "PX4's airmode (MC_AIRMODE) is 0, 1 or 2, got " + num(a));
+    s.airmode = static_cast<int>(a);
+    check_airmode(s.airmode, s.actuator, source + ": field 'airmode'");
+  }
+  if (j.contains("ground_altitude")) {
+    s.ground_altitude = F.number(j["ground_altitude"], "ground_altitude");
+    if (!(std::abs(s.ground_altitude) <= 1e5)) F.fail("ground_altitude", "must be in [-1e5, 1e5] m, got " + num(s.ground_altitude));
+  }
+  if (j.contains("full_saturation_limit"))
+    s.full_saturation_limit = F.positive(j["full_saturation_limit"], "full_saturation_limit");
   if (j.contains("rotor_lag")) {
     s.rotor_lag = F.number(j["rotor_lag"], "rotor_lag");
     check_rotor_lag(s.rotor_lag, s.actuator, s.control_rate, source + ": field 'rotor_lag'");

@@ -80,7 +80,16 @@ struct Scenario {
   /// t_k + delay / rate to t_{k+1} + delay / rate (README "Robustness runs").
   double control_rate = 0;
   double control_delay = 0;
-  std::string actuator = "ideal";  ///< "actuator": "ideal" | "px4" (rotor models: PX4 mixer, clipped)
+  /// "actuator": "ideal" | "clip" (rotor models: each rotor command clipped to [0, 1], thesis (3.18))
+  /// | "px4" (PX4's control allocation: sequential desaturation, models/px4_allocation.hpp).
+  std::string actuator = "ideal";
+  int airmode = 0;  ///< "airmode": PX4's MC_AIRMODE 0 | 1 | 2 (px4 actuator only)
+  /// "ground_altitude" [m]: rotor models stop ("ground") when a body's altitude (NED: −z) falls
+  /// below it. Default 0: the frame's origin lies on the ground (the built-ins fly at 10 m).
+  double ground_altitude = 0;
+  /// "full_saturation_limit" [s]: rotor models stop ("saturated") when every rotor command the
+  /// controller asks for stays outside [0, 1] this long: no rotor can follow, the craft is lost.
+  double full_saturation_limit = 2.0;
   /// "rotor_lag": first-order time constant of the rotors [s] (px4 actuator, sampled control); 0 = none.
   double rotor_lag = 0;
   /// "disturbance": wind, Dryden gusts, drag, measurement noise (verify/disturbance.hpp).
@@ -98,7 +107,10 @@ struct Scenario {
 void check_control(double rate, double delay, double duration, const std::string& rate_where,
                    const std::string& delay_where);
 
-/// Bounds of the rotor lag: [0, 1] s, only with the px4 actuator and a sampled controller.
+/// PX4's airmode: 0, 1 or 2, and not 0 only with the px4 actuator. Throws InputError naming `where`.
+void check_airmode(int airmode, const std::string& actuator, const std::string& where);
+
+/// Bounds of the rotor lag: [0, 1] s, only with a rotor actuator (clip, px4) and a sampled controller.
 void check_rotor_lag(double lag, const std::string& actuator, double rate, const std::string& where);
 
 /// Check limit overrides (names known for the model, values in range). Throws InputError naming

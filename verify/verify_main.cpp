@@ -375,9 +375,13 @@ int main(int argc, char** argv) {
                  "plant-only parameter NAME=VALUE or NAME=+P% / NAME=-P% (repeatable): the controller keeps the\n"
                  "nominal value (model mismatch), e.g. --plant-param m_L=+20%");
   app.add_option("--actuator", actuator,
-                 "ideal | px4: px4 sends the controller output through the PX4 mixer and clips each rotor\n"
-                 "command to [0, 1] before the plant (rotor models; default: the scenario's, ideal)")
-      ->check(CLI::IsMember({"ideal", "px4"}));
+                 "ideal | clip | px4 (rotor models; default: the scenario's, ideal): clip sends the controller\n"
+                 "output through the PX4 mixer and clips each rotor command to [0, 1] (thesis 3.18); px4 is PX4's\n"
+                 "control allocation (sequential desaturation: thrust shifted, roll/pitch reduced, yaw last)")
+      ->check(CLI::IsMember({"ideal", "clip", "px4"}));
+  int airmode = -1;
+  app.add_option("--airmode", airmode, "PX4's MC_AIRMODE for --actuator px4: 0 disabled (default), 1 roll/pitch, 2 roll/pitch/yaw")
+      ->check(CLI::IsMember({0, 1, 2}));
   app.add_option("--control-rate", control_rate,
                  "sampled-data controller: evaluate the QSF at this rate [Hz] and hold its input (zero-order\n"
                  "hold); default: the scenario's control.rate, else continuous");
@@ -385,7 +389,7 @@ int main(int argc, char** argv) {
                  "computational delay [control periods, may be fractional] between a sample and the input it\n"
                  "produces; needs a control rate; default: the scenario's control.delay, else 0");
   app.add_option("--rotor-lag", rotor_lag,
-                 "first-order rotor time constant [s] of the px4 actuator (needs --actuator px4 and a control rate)");
+                 "first-order rotor time constant [s] of the rotors (needs --actuator px4 or clip and a control rate)");
   app.add_option("--wind", wind, "mean horizontal wind speed [m/s] (drag acts on the drone and the load; rotor models)");
   app.add_option("--wind-direction", wind_direction, "direction the wind blows towards [deg, clockwise from north], default 0");
   app.add_option("--gusts", gusts,
@@ -504,6 +508,7 @@ int main(int argc, char** argv) {
     opt.params = pmap;
     if (control_rate != -1) opt.control_rate = control_rate;
     if (!actuator.empty()) opt.actuator = actuator;
+    if (airmode != -1) opt.airmode = airmode;
     if (control_delay != -1) opt.control_delay = control_delay;
     if (rotor_lag != -1) opt.rotor_lag = rotor_lag;
     opt.disturbance = disturbance_overrides(wind, wind_direction, gusts, noise, disturbance);
@@ -536,6 +541,8 @@ int main(int argc, char** argv) {
     if (!opt.plant_params.empty()) opt.provenance["plant_param_overrides"] = nlohmann::json(opt.plant_params).dump();
     if (!opt.disturbance.empty()) opt.provenance["disturbance_overrides"] = nlohmann::json(opt.disturbance).dump();
     if (opt.rotor_lag) opt.provenance["rotor_lag_override"] = *opt.rotor_lag;
+    if (opt.actuator) opt.provenance["actuator_override"] = *opt.actuator;
+    if (opt.airmode) opt.provenance["airmode_override"] = *opt.airmode;
 
     if (!camp.file.empty()) return campaign_job(model, camp, opt, out_dir, quiet, world);
     if (!camp.replay_text.empty()) {
@@ -550,7 +557,8 @@ int main(int argc, char** argv) {
     // named like a built-in) is refused without --force.
     const bool overridden = !gains_file.empty() || !pmap.empty() || !output.empty() || rtol > 0 || atol > 0 ||
                             !method.empty() || opt.control_rate || opt.control_delay || !opt.plant_params.empty() ||
-                            opt.actuator.has_value() || opt.rotor_lag || !opt.disturbance.empty() || opt.external;
+                            opt.actuator.has_value() || opt.airmode || opt.rotor_lag || !opt.disturbance.empty() ||
+                            opt.external;
     auto stem_of = [&](const verify::Scenario& sc) {
       return sc.model + "-" + sc.name + (overridden ? "-" + verify::config_hash(sc, opt).substr(0, 8) : std::string());
     };
