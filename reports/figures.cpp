@@ -260,8 +260,9 @@ Figure rotor_figure(const RunFile& r) {
   p.refs.push_back({1.0, "", "lines dt 2 lw 1.5 lc rgb '#c00000'"});
   f.panels.push_back(p);
   const CheckRow* c = find_check(r, "inputs");
-  f.caption = "Normalized rotor commands; a command outside [0, 1] saturates" +
-              (c != nullptr ? std::string(" (inputs check: ") + (c->has_pass && !c->pass ? "FAIL" : "pass") + ")" : "") +
+  if (c == nullptr) c = find_check(r, "saturation");  // rotor actuators (clip, px4): saturating is their job
+  f.caption = "Normalized rotor commands the controller asks for; a command outside [0, 1] saturates" +
+              (c != nullptr ? " (" + c->name + " check: " + (c->has_pass && !c->pass ? "FAIL" : "pass") + ")" : "") +
               " (cf. thesis Fig. 7.3 / 7.6).";
   f.height = 500;
   return f;

@@ -264,7 +264,8 @@ Table campaign_metrics_table(const nlohmann::json& st) {
   t.header = {"metric", "mean", "p05", "p50", "p95", "max", "run of max", "missing"};
   t.align = "lrrrrrrr";
   if (!st.contains("metrics")) return t;
-  for (const char* name : {"degradation", "tracking_rms", "tracking_final", "completed", "inputs", "min_margin.cos_phi"}) {
+  for (const char* name :
+       {"degradation", "tracking_rms", "tracking_final", "completed", "inputs", "saturation", "min_margin.cos_phi"}) {
     if (!st["metrics"].contains(name)) continue;
     const auto& m = st["metrics"][name];
     auto num = [&](const char* k) { return m.contains(k) && m[k].is_number() ? fmt_g(m[k].get<double>(), 4) : std::string("-"); };

@@ -1,6 +1,7 @@
 // tests/gain_opt_runs_test.cpp — gain_opt with real CVODE runs: the constraints reject a
 // saturating SLS candidate, the car job end to end (files, history schema, the gains file
 // round-tripping into verify), the same seed giving the same result, and the CLI's exit codes.
+#include "test_util.hpp"
 #include "gain_opt/driver.hpp"
 #include "gain_opt/objective.hpp"
 #include "verify/h5io.hpp"
@@ -8,6 +9,7 @@
 #include "verify/scenario.hpp"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdlib>
 #include <sys/wait.h>
@@ -220,8 +222,21 @@ TEST(GainOptRuns, CommandLineExitCodes) {
   EXPECT_EQ(run("--model boat"), 2);
   EXPECT_EQ(run("--model car --scenario nowhere"), 2);
   EXPECT_EQ(run("--model car --objective " + (d / "missing.json").string()), 2);
-  EXPECT_EQ(run("--model car --algorithm cobyla --max-evals 30 --no-plot --quiet --out " + d.string()), 0);
-  EXPECT_TRUE(fs::exists(d / "car-gains.json"));
+  // The car's default scenarios include thesis-circle, whose final error cannot meet 1 mm in 400 s
+  // under the δ₁ limit (MODEL-NOTES): a feasible optimum, but verify rejects it — exit 1, named.
+  EXPECT_EQ(run("--model car --algorithm cobyla --max-evals 30 --no-plot --quiet --out " + d.string()), 1);
+  EXPECT_TRUE(fs::exists(d / "car-gains.json"));  // written for inspection
+  const std::string log = qsfv_test::slurp(d / "log");
+  EXPECT_NE(log.find("the optimized design fails verify's checks (thesis-circle: "), std::string::npos) << log;
+  EXPECT_NE(log.find("tracking_final"), std::string::npos) << log;
+  const nlohmann::json sum = nlohmann::json::parse(qsfv_test::slurp(d / "car-summary.json"));
+  EXPECT_FALSE(sum.at("verify_pass").get<bool>());
+  // On the scenario the car can fly, the optimum passes verify: exit 0 and the next-step line.
+  EXPECT_EQ(run("--model car --scenario circle-on-track --algorithm cobyla --max-evals 12 --no-plot --out " +
+                (d / "ok").string()),
+            0);
+  const std::string ok = qsfv_test::slurp(d / "log");
+  EXPECT_NE(ok.find("next: verify --model car --scenario circle-on-track --gains"), std::string::npos) << ok;
   // verify accepts the file (its tracking check fails for the car, see MODEL-NOTES: exit 1, not 2).
   const fs::path verify_exe = fs::path(bd) / "verify";
   if (fs::exists(verify_exe)) {

@@ -249,7 +249,7 @@ std::vector<Row> rows() {
       {"threshold_negative", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
        {{"s.json", thr.dump()}}, 2, "field 'thresholds.cos_phi'"},
       {"limit_negative", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
-       {{"s.json", lim.dump()}}, 2, "field 'limits.tracking'"},
+       {{"s.json", lim.dump()}}, 2, "field 'limits.tracking_final'"},
       {"limit_unknown", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
        {{"s.json", limu.dump()}}, 2, "unknown limit"},
       // 10. Messages that say what is wrong.

@@ -65,7 +65,9 @@ TEST(RotorActuators, ClipIsThePerRotorClip) {
     const Eigen::Vector4d expect = inside ? u : Eigen::Vector4d(back * c.cwiseMax(0.0).cwiseMin(1.0));
     clipped += inside ? 0 : 1;
     ASSERT_LE((r.u_applied.row(k).transpose() - expect).cwiseAbs().maxCoeff(), 1e-12 * (1 + u.norm())) << k;
-    if (inside) ASSERT_EQ(r.u_applied.row(k), r.u.row(k));
+    if (inside) {
+      ASSERT_EQ(r.u_applied.row(k), r.u.row(k));
+    }
   }
   EXPECT_GT(clipped, 0);  // the scenario saturates on purpose
 }
@@ -107,8 +109,8 @@ verify::Scenario quadrotor_descent(double ground, double limit) {
 }
 
 TEST(CrashStops, GroundContactStopsTheRun) {
-  // The exact loop descends as e(t) = 0.5 m · (1 + λt + (λt)²/2 + (λt)³/6) e^{−λt}, λ = 1.5, along
-  // z (four poles at −1.5). A ground at 10.3 m is reached when e = 0.3 m.
+  // The exact loop descends along z (an order-2 chain, poles −1.5, −1.5) from rest 0.5 m above the
+  // set point as e(t) = 0.5 m · (1 + λt) e^{−λt}, λ = 1.5: a ground at 10.3 m is reached at e = 0.3 m.
   const RunData r = verify::run_scenario(quadrotor_descent(10.3, 2.0), verify::RunOptions{});
   SCOPED_TRACE(describe(r));
   EXPECT_FALSE(r.completed);
@@ -117,7 +119,7 @@ TEST(CrashStops, GroundContactStopsTheRun) {
   double t = 0;  // the closed form's crossing
   for (double lt = 0;; t += 1e-4) {
     lt = 1.5 * t;
-    if (0.5 * (1 + lt + lt * lt / 2 + lt * lt * lt / 6) * std::exp(-lt) <= 0.3) break;
+    if (0.5 * (1 + lt) * std::exp(-lt) <= 0.3) break;
   }
   EXPECT_NEAR(r.t_end, t, 0.011);  // judged at the 100 Hz log samples
   // The same descent with the ground at 0 completes.

@@ -10,6 +10,10 @@
 //                          and the drag forces) still holds to its limit
 //   Seeds                  gusts and noise repeat with their seed and change with another
 //   RotorLag*              the lag's closed form at one time constant; a tiny lag is the clipped run
+//   GustAirspeed           the Dryden field is flown through at the planned airspeed: figure-8
+//                          in 1 m/s wind, mean |ṗ_d − w̄| by an independent quadrature; a hover
+//                          in calm air keeps the 1 m/s floor; the W20 of "gusts": 1 is MIL-F-8785C's
+//                          log profile (2 m/s at 10 m → 1.8163 m/s); the gusts then differ
 //   BadDisturbances        exit-2 errors naming the option or field
 #include "test_util.hpp"
 #include "registry/sls.hpp"
@@ -123,6 +127,50 @@ TEST(RotorLag, TinyLagIsTheClippedRun) {
   EXPECT_GT(d_slow, 1e-3);
 }
 
+TEST(Disturbance, GustAirspeedFollowsTheReference) {
+  // figure8: ṗ_d = [3π/4 cos(πt/4), 1.5π/2 cos(πt/2), 0.5π/4 cos(πt/4)]; wind 1 m/s towards north.
+  double sum = 0;
+  const int K = 200000;
+  for (int k = 0; k <= K; ++k) {
+    const double t = 40.0 * k / K, a = M_PI / 4;
+    const Eigen::Vector3d v(3 * a * std::cos(a * t) - 1.0, 1.5 * 2 * a * std::cos(2 * a * t), 0.5 * a * std::cos(a * t));
+    sum += v.norm() * (k == 0 || k == K ? 0.5 : 1.0);
+  }
+  const double mean = sum / K;  // trapezoid over [0, 40] / 40
+  verify::RunOptions o;
+  o.disturbance = {{"wind_speed", 1.0}, {"gust_w20", 1.0}, {"rotor_drag", 0.0}};
+  const verify::RunData r = run("sls", "figure8", o);
+  EXPECT_NEAR(r.gust_airspeed, mean, 2e-3 * mean);  // verify samples 201 instants
+  EXPECT_GT(r.gust_airspeed, 2.0);                  // not the mean wind (1 m/s) of a hover
+  EXPECT_NEAR(run_summary_json(r).at("loop").at("gust_airspeed_mps").get<double>(), r.gust_airspeed, 0);
+  // A hover in calm air: the reference does not move, the floor of 1 m/s applies in WindField.
+  verify::RunOptions h;
+  h.disturbance = {{"gust_w20", 1.0}};
+  EXPECT_NEAR(run("quadrotor", "stabilize", h).gust_airspeed, 0.0, 1e-12);
+}
+
+TEST(Disturbance, GustsFromTheMeanWindUseTheLogProfile) {
+  verify::DisturbanceSpec d;
+  verify::set_disturbance_field(d, "wind_speed", 2.0, "test");
+  verify::set_disturbance_field(d, "gusts", 1.0, "test");
+  // W(h) = W20 ln(h/z0) / ln(20 ft/z0), z0 = 0.15 ft, h = 10 m = 32.8084 ft.
+  const double expect = 2.0 * std::log(20.0 / 0.15) / std::log(10.0 / 0.3048 / 0.15);
+  EXPECT_NEAR(verify::effective_w20(d), expect, 1e-12);
+  EXPECT_NEAR(verify::effective_w20(d), 1.8163, 1e-4);
+  verify::set_disturbance_field(d, "gust_w20", 3.0, "test");  // an explicit W20 wins
+  EXPECT_EQ(verify::effective_w20(d), 3.0);
+  verify::DisturbanceSpec calm;
+  verify::set_disturbance_field(calm, "wind_speed", 2.0, "test");
+  EXPECT_EQ(verify::effective_w20(calm), 0.0);  // no gusts unless asked for
+  EXPECT_THROW(verify::set_disturbance_field(calm, "gusts", 0.5, "test"), verify::InputError);
+  // The gusts are on: the run departs from the same run without them.
+  verify::RunOptions with, without;
+  with.disturbance = {{"wind_speed", 2.0}, {"gusts", 1.0}};
+  without.disturbance = {{"wind_speed", 2.0}};
+  const verify::RunData a = run("quadrotor", "stabilize", with), b = run("quadrotor", "stabilize", without);
+  EXPECT_GT((a.y - b.y).cwiseAbs().maxCoeff(), 1e-4);
+}
+
 TEST(Disturbance, BadDisturbances) {
   auto fails = [](const std::string& model, const std::string& sc, verify::RunOptions opt, const std::string& what) {
     try {
@@ -147,7 +195,7 @@ TEST(Disturbance, BadDisturbances) {
   verify::RunOptions lag;
   lag.rotor_lag = 0.02;
   lag.control_rate = 100.0;
-  fails("sls", "stabilize", lag, "needs the px4 actuator");
+  fails("sls", "stabilize", lag, "needs a rotor actuator (--actuator px4 or clip)");
 }
 
 }  // namespace

@@ -84,7 +84,7 @@ void check_rate(ChainDecay& c, const std::vector<double>& t, const Eigen::Matrix
   }
   const bool noise_is_integrator = c.noise <= kDecayLinearTol * zscale;
   double floor = std::max(kDecayFloor * c.peak, kDecayNoiseMargin * c.noise);
-  if (noise_is_integrator && !(floor <= kDecayFloorCap * c.peak)) {
+  if (noise_is_integrator && !(floor < kDecayFloorCap * c.peak)) {  // (strict: an error that is exactly 0 too)
     c.note = "no error to decay: the error stays within 3 decades of the integrator's (peak " + std::to_string(c.peak) + ")";
     return;
   }

@@ -888,6 +888,7 @@ RunData run_model(const Scenario& sc, const RunOptions& opt) {
     ideal_opt.plant_params.clear();
     ideal_opt.actuator = std::string("ideal");
     ideal_opt.rotor_lag = 0.0;
+    ideal_opt.airmode.reset();
     ideal_opt.disturbance.clear();
     ideal_opt.progress = false;
     Scenario ideal_sc = sc;
