@@ -274,7 +274,7 @@ TEST(DecaySweep, SixFoldPolesOnFigure8FromOneToFivePassAndFivePercentSlowerFail)
     EXPECT_NEAR(slow_value[i], 0.05, 1e-5);  // the largest δ_design (√ε of a 6-fold pole: ≤ 1.4e−6 off); δ_rate reads 0.08–0.09
     worst = std::max(worst, value[i]);
   }
-  EXPECT_LT(worst, 1e-4);  // measured 3.5e−6 (λ = 1 … 5)
+  EXPECT_LT(worst, 1e-4);  // measured 1.3e−5 (λ = 1 … 5)
   RecordProperty("worst_exact_decay", std::to_string(worst));
 }
 
