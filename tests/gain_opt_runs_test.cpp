@@ -248,4 +248,21 @@ TEST(GainOptRuns, CommandLineExitCodes) {
   fs::remove_all(d);
 }
 
+
+// The README's line `./qsfv gain_opt --model sls && ./qsfv verify --model sls --gains
+// qsfv-out/gain_opt/sls-gains.json`, as printed, from a fresh directory (issue 23: the landed
+// decay check failed the design gain_opt hands over, near six-fold −2.18). ≈ 30 s on 2 cores.
+TEST(GainOptRuns, ReadmeLinePassesAsPrinted) {
+  const char* bd = std::getenv("QSFV_BUILD_DIR");
+  if (!bd || !fs::exists(fs::path(bd) / "gain_opt")) GTEST_FAIL() << "gain_opt executable not found (QSFV_BUILD_DIR)";
+  const fs::path d = temp_dir("readme");
+  const std::string b(bd);
+  const std::string cmd = "cd '" + d.string() + "' && '" + b + "/gain_opt' --model sls > go.log 2>&1 && '" + b +
+                          "/verify' --model sls --gains qsfv-out/gain_opt/sls-gains.json > v.log 2>&1";
+  const int rc = std::system(cmd.c_str());
+  EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << qsfv_test::slurp(d / "go.log") << qsfv_test::slurp(d / "v.log");
+  EXPECT_NE(qsfv_test::slurp(d / "v.log").find("all checks pass"), std::string::npos);
+  fs::remove_all(d);
+}
+
 }  // namespace

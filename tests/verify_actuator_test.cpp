@@ -1,8 +1,7 @@
 // tests/verify_actuator_test.cpp — the rotor actuators in the loop and the crash stops (issue 23,
 // part B 5–6, 8).
-//   ClipIsThePerRotorClip         --actuator clip gives the plant, at every logged sample, exactly
-//                                 the wrench of the per-rotor clipped commands (an independent
-//                                 3-line implementation of thesis (3.18)), bit for bit
+//   ClipIsThePerRotorClip         --actuator clip gives the plant, at every logged sample, the
+//                                 landed per-rotor clip (thesis (3.18), the old "px4") bit for bit
 //   Px4IsTheIdentityWhileNothingSaturates   sls/figure8 at 100 Hz through px4 (every airmode):
 //                                 the applied input equals the commanded one bit for bit
 //   Px4DeliversTheTorqueClipDoesNot  sls/stabilize-aggressive saturates at t = 0: while saturated
@@ -51,23 +50,26 @@ RunData run(const std::string& model, const std::string& scenario, const std::st
   return verify::run_scenario(verify::builtin_scenario(model, scenario), o);
 }
 
+/// The landed implementation of the clipped mixer (registry/rotorcraft.hpp before issue 23, the
+/// actuator then called "px4"), verbatim in its arithmetic: `clip` must be it bit for bit.
+Eigen::Vector4d landed_clipped_input(const Eigen::Vector4d& u) {
+  static const models::RotorConfig rotors{};
+  static const Eigen::Matrix4d back = rotors.S.asDiagonal() * rotors.K_P.inverse();
+  const Eigen::Vector4d rc = rotors.px4_commands(u);
+  const bool inside = (rc.array() >= 0.0).all() && (rc.array() <= 1.0).all();
+  if (inside) return u;
+  return back * rc.cwiseMax(0.0).cwiseMin(1.0);
+}
+
 TEST(RotorActuators, ClipIsThePerRotorClip) {
   const RunData r = run("sls", "stabilize-aggressive", "clip", 100);
   SCOPED_TRACE(describe(r));
-  const models::RotorConfig rc{};
-  const Eigen::Matrix4d mix = rc.K_P * rc.S.cwiseInverse().asDiagonal();
-  const Eigen::Matrix4d back = mix.inverse();
   long clipped = 0;
   for (Eigen::Index k = 0; k < r.u.rows(); ++k) {
     const Eigen::Vector4d u = r.u.row(k).transpose();
-    const Eigen::Vector4d c = mix * u;
-    const bool inside = c.minCoeff() >= 0 && c.maxCoeff() <= 1;
-    const Eigen::Vector4d expect = inside ? u : Eigen::Vector4d(back * c.cwiseMax(0.0).cwiseMin(1.0));
-    clipped += inside ? 0 : 1;
-    ASSERT_LE((r.u_applied.row(k).transpose() - expect).cwiseAbs().maxCoeff(), 1e-12 * (1 + u.norm())) << k;
-    if (inside) {
-      ASSERT_EQ(r.u_applied.row(k), r.u.row(k));
-    }
+    const Eigen::Vector4d expect = landed_clipped_input(u);
+    clipped += expect == u ? 0 : 1;
+    ASSERT_EQ(Eigen::Vector4d(r.u_applied.row(k).transpose()), expect) << "sample " << k;  // bit for bit
   }
   EXPECT_GT(clipped, 0);  // the scenario saturates on purpose
 }

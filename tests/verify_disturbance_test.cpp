@@ -149,6 +149,24 @@ TEST(Disturbance, GustAirspeedFollowsTheReference) {
   EXPECT_NEAR(run("quadrotor", "stabilize", h).gust_airspeed, 0.0, 1e-12);
 }
 
+TEST(Disturbance, GustTimeScalesFollowTheAirspeed) {
+  // The same seeded field flown through at 4 and 16 m/s: the u gust's correlation at a lag τ is
+  // e^{−V τ / L_u} (Dryden, frozen field), L_u = 67.1 m at 10 m. 10⁴ s of gusts, τ = 4.19 s.
+  verify::DisturbanceSpec d;
+  verify::set_disturbance_field(d, "gust_w20", 2.0, "test");
+  const double L_u = verify::dryden_low_altitude(10.0, 2.0, 1.0).L_u, tau = L_u / 16.0;
+  for (double V : {4.0, 16.0}) {
+    const verify::WindField w(d, 1e4, V);
+    const auto& g = w.gusts().samples();
+    const std::size_t lag = static_cast<std::size_t>(std::lround(tau / w.gusts().dt()));
+    double c0 = 0, c1 = 0, m = 0;
+    for (const auto& s : g) m += s(0);
+    m /= static_cast<double>(g.size());
+    for (std::size_t k = 0; k + lag < g.size(); ++k) c0 += (g[k](0) - m) * (g[k](0) - m), c1 += (g[k](0) - m) * (g[k + lag](0) - m);
+    EXPECT_NEAR(c1 / c0, std::exp(-V * tau / L_u), 0.1) << "V = " << V;  // 0.78 at 4 m/s, 0.37 at 16 m/s
+  }
+}
+
 TEST(Disturbance, GustsFromTheMeanWindUseTheLogProfile) {
   verify::DisturbanceSpec d;
   verify::set_disturbance_field(d, "wind_speed", 2.0, "test");
