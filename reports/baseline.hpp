@@ -39,14 +39,13 @@
 // different draw of the same size. Values at that noise level (linearity, energy, decay
 // deviation, a converged tracking error: 1e-13 … 1e-8) can therefore change by orders of
 // magnitude relative to themselves without anything being wrong, but not by more than about
-// 10 × the largest of them, 1000 × rtol. Some checks amplify that noise: `decay` is the deviation
-// of poles identified from z̃ (a least-squares one-step map) from the design, which for repeated
-// poles grows like √(noise) (cluster spread), and a 0.01 % change of rtol moves sls/figure8's from
-// 1.8e-4 to 3.0e-4 or 1.0e-4. A value two orders of magnitude below its limit is noise with
-// respect to what the check tests, so it may also move by 1e-2 of the limit (5e-4 for decay's
-// 0.05; 1e-5 for tracking's 1e-3; for linearity and energy this is ≤ 1000 · rtol) and stays
+// 10 × the largest of them, 1000 × rtol. Some checks amplify that noise: `decay`'s logged rate
+// is fitted down to 1000 × the integrator's error, so its deviation (1e−7 … 1e−5 on exact loops)
+// moves with the error's draw. A value two orders of magnitude below its limit is noise with
+// respect to what the check tests, so it may also move by 1e-2 of the limit (1e-4 for decay's
+// 0.01; 1e-5 for tracking_final's 1e-3; for linearity and energy this is ≤ 1000 · rtol) and stays
 // ≥ 50 × below the limit, while a real failure of the property moves it to the order of the
-// limit (gains 10 % slower than designed: decay 0.1).
+// limit (gains 5 % slower than claimed: decay 0.05).
 // Every real change still exceeds the floor: an inexact
 // linearization (≥ 1e-6, the linearity limit), a rotor command leaving [0, 1] by more than
 // 1e-7, a gain or parameter change (it moves margins, tracking RMS and input peaks by far more

@@ -267,6 +267,17 @@ std::vector<Row> rows() {
        {{"s.json", scenario_with("full_saturation_limit", -1)}}, 2, "field 'full_saturation_limit'"},
       {"gusts_half", "verify", {"--model", "sls", "--disturbance", "gusts=0.5", "--out", "{OUT}"}, {}, 2,
        "gusts must be 0 or 1, got 0.5"},
+      // Issue 24 (items 10, 16): NaN passed CLI11's range check; run time bounded by control samples.
+      {"max_failing_nan", "verify", {"--model", "sls", "--max-failing", "nan", "--out", "{OUT}"}, {}, 2, "'nan' is not finite"},
+      {"control_samples_1e10", "verify",
+       {"--model", "sls", "--scenario", "{S}/s.json", "--control-rate", "100000", "--out", "{OUT}"},
+       {{"s.json", [] {
+          json j = json::parse(verify::builtin_scenario_text("sls", "stabilize"));
+          j["duration"] = 1e5;
+          j["sample_rate"] = 1;
+          return j.dump();
+        }()}},
+       2, "--control-rate: rate x duration = 1e+10 control samples, more than 1e+07"},
       // 10. Messages that say what is wrong.
       {"rtol_not_a_number", "verify", {"--model", "car", "--rtol", "abc", "--out", "{OUT}"}, {}, 2, "'abc' is not a number",
        "17976931348623157"},

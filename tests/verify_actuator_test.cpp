@@ -118,6 +118,10 @@ TEST(CrashStops, GroundContactStopsTheRun) {
   EXPECT_FALSE(r.completed);
   EXPECT_EQ(r.stop_reason.rfind("ground:", 0), 0u) << r.stop_reason;
   EXPECT_FALSE(check(r, "completed").pass);
+  // The checks that fail because the run stopped say so (issue 24, item 22).
+  EXPECT_FALSE(check(r, "margins").pass);
+  EXPECT_EQ(check(r, "margins").detail.rfind("run incomplete (ground: ", 0), 0u) << check(r, "margins").detail;
+  EXPECT_EQ(check(r, "tracking_final").detail.rfind("run incomplete", 0), 0u);
   double t = 0;  // the closed form's crossing
   for (double lt = 0;; t += 1e-4) {
     lt = 1.5 * t;

@@ -220,7 +220,8 @@ void check_tracking(RunData& run, const Scenario& sc) {
   c.extra["after_settling"] = {{"max", tmax}, {"t_max", twhen}, {"rms", count > 0 ? std::sqrt(tsq / static_cast<double>(count)) : 0.0}};
   c.extra["max"] = allmax;
   c.extra["t_max"] = allwhen;
-  c.detail = "final |y - y_d| of " + c.extra["worst_output_name"].get<std::string>() + "; after the designed settling time " +
+  c.detail = (run.completed ? std::string() : "run incomplete, error at the stop time: ") + "final |y - y_d| of " +
+             c.extra["worst_output_name"].get<std::string>() + "; after the designed settling time " +
              fmt(ts) + " s max " + fmt(tmax) + " at t = " + fmt(twhen) + " s, RMS " +
              fmt(c.extra["after_settling"]["rms"].get<double>()) + "; over the run max " + fmt(allmax) + " at t = " +
              fmt(allwhen) + " s";
@@ -354,7 +355,8 @@ void check_margins(RunData& run) {
     if (!(mn > ind.threshold)) c.pass = false;
   }
   if (!run.completed) c.pass = false;
-  c.detail = "smallest (indicator minimum / threshold): " + worst;
+  c.detail = (run.completed ? std::string() : "run incomplete (" + run.stop_reason + "): the margins hold only up to there; ") +
+             "smallest (indicator minimum / threshold): " + worst;
   run.checks.push_back(c);
 }
 

@@ -207,6 +207,9 @@ void check_control(double rate, double delay, double duration, const std::string
   if (!std::isfinite(rate) || (rate != 0 && !(rate * duration >= 1.0 && rate <= 1e5)))
     throw InputError(rate_where + ": the control rate must be in [1/duration, 1e5] Hz (duration " + num(duration) +
                      " s), got " + num(rate));
+  if (rate * duration > static_cast<double>(kMaxControlSamples))
+    throw InputError(rate_where + ": rate x duration = " + num(rate * duration) + " control samples, more than " +
+                     num(static_cast<double>(kMaxControlSamples)) + " (a bounded run time)");
   if (!(delay >= 0 && delay <= 100))
     throw InputError(delay_where + ": the delay is in control periods, in [0, 100], got " + num(delay));
   if (delay > 0 && rate == 0)

@@ -55,6 +55,7 @@ struct ReferenceSignal {
 
 /// Bounds that keep a run's memory and time finite (README "Scenario files").
 inline constexpr long kMaxSamples = 200000;    ///< duration × sample_rate
+inline constexpr long kMaxControlSamples = 10000000;  ///< duration × control rate (≈ 20 min of QSF evaluations)
 inline constexpr double kMaxDuration = 1e5;    ///< s
 inline constexpr double kMaxPoleMagnitude = 1e6;  ///< 1/s (faster poles overflow the chain gains)
 

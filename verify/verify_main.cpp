@@ -422,7 +422,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 1024));
   app.add_option("--max-failing", camp.max_failing,
                  "with --campaign: exit 0 when at most this fraction of runs fails (default 0)")
-      ->check(CLI::Range(0.0, 1.0));
+      ->check(core::cli::finite_in(0.0, 1.0, /*lo_closed=*/true));  // NaN passes CLI::Range
   app.add_flag("--quiet", quiet, "print the JSON summaries on stdout instead of the table and the progress line (files are written either way)");
   app.add_flag("--analyze", analyze, "print the QSFA structure analysis and exit");
   app.add_flag("--json", json, "with --analyze: print it as JSON");
