@@ -1,5 +1,7 @@
 #include "gain_opt/objective.hpp"
 
+#include "core/json.hpp"
+
 #include "core/files.hpp"
 
 #include "registry/registry.hpp"
@@ -66,16 +68,7 @@ struct Fields {
   }
 };
 
-json parse_json_file(const std::string& path) {
-  const std::string text = core::read_input_file(path);
-  try {
-    return json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw InputError(path + ": malformed JSON: " + e.what());
-  } catch (const json::exception& e) {  // e.g. "number overflow parsing '1e400'"
-    throw InputError(path + ": unusable JSON: " + e.what());
-  }
-}
+json parse_json_file(const std::string& path) { return core::parse_json(core::read_input_file(path), path); }
 
 ChainSpec parse_chain(const Fields& F, const json& j, const std::string& path, ChainSpec c) {
   F.object(j, path);

@@ -1,5 +1,7 @@
 #include "reports/baseline.hpp"
 
+#include "core/json.hpp"
+
 #include "reports/util.hpp"
 
 #include <nlohmann/json.hpp>
@@ -32,18 +34,6 @@ double number_from(const json& j, const std::string& where) {
   throw InputError(where + ": expected a number (or \"nan\", \"inf\", \"-inf\"), got " + j.dump());
 }
 
-/// 1-based line and column of byte offset `pos` in `text`.
-std::pair<std::size_t, std::size_t> line_col(const std::string& text, std::size_t pos) {
-  std::size_t line = 1, col = 1;
-  for (std::size_t i = 0; i < pos && i < text.size(); ++i) {
-    if (text[i] == '\n')
-      ++line, col = 1;
-    else
-      ++col;
-  }
-  return {line, col};
-}
-
 }  // namespace
 
 BaselineMetric default_metric(double value, double rtol, bool exact, double limit) {
@@ -62,13 +52,7 @@ Baseline make_baseline(const Metrics& metrics) {
 }
 
 Baseline parse_baseline(const std::string& text, const std::string& where) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    const auto [line, col] = line_col(text, e.byte > 0 ? e.byte - 1 : 0);
-    throw InputError(where + ":" + std::to_string(line) + ":" + std::to_string(col) + ": JSON syntax error: " + e.what());
-  }
+  const json j = core::parse_json(text, where);
   if (!j.is_object()) throw InputError(where + ": expected a JSON object at the top level");
   if (!j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != kBaselineFormat)
     throw InputError(where + ": field 'format' must be \"" + std::string(kBaselineFormat) + "\"" +

@@ -192,6 +192,7 @@ std::vector<Row> rows() {
   json other = short_car();
   other["x0"] = {0.4, 0.5, 0.0, 0.0};
   const std::string overflow = "{\"format\": \"qsfv-scenario/1\", \"name\": \"x\", \"model\": \"car\", \"duration\": 1e999}";
+  const std::string deep = "{\"poles\": " + std::string(100000, '[') + std::string(100000, ']') + "}";
   return {
       // 5. Bounded sample count; no false "completed".
       {"duration_1e300", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
@@ -267,6 +268,14 @@ std::vector<Row> rows() {
        {{"s.json", scenario_with("full_saturation_limit", -1)}}, 2, "field 'full_saturation_limit'"},
       {"gusts_half", "verify", {"--model", "sls", "--disturbance", "gusts=0.5", "--out", "{OUT}"}, {}, 2,
        "gusts must be 0 or 1, got 0.5"},
+      // Issue 24 (item 1): 10⁵ nested brackets (200 KB) overflowed the stack when a message dumped
+      // them; the one JSON reader (core/json.hpp) refuses nesting deeper than 64 levels.
+      {"deep_json_scenario", "verify", {"--model", "car", "--scenario", "{S}/d.json", "--out", "{OUT}"},
+       {{"d.json", deep}}, 2, "d.json: nesting deeper than 64 levels"},
+      {"deep_json_gains", "verify", {"--model", "car", "--gains", "{S}/d.json", "--out", "{OUT}"},
+       {{"d.json", deep}}, 2, "d.json: nesting deeper than 64 levels"},
+      {"deep_json_objective", "gain_opt", {"--model", "car", "--objective", "{S}/d.json", "--out", "{OUT}"},
+       {{"d.json", deep}}, 2, "d.json: nesting deeper than 64 levels"},
       // Issue 24 (items 10, 16): NaN passed CLI11's range check; run time bounded by control samples.
       {"max_failing_nan", "verify", {"--model", "sls", "--max-failing", "nan", "--out", "{OUT}"}, {}, 2, "'nan' is not finite"},
       {"control_samples_1e10", "verify",

@@ -384,7 +384,11 @@ TEST(BaselineParse, ErrorsNameTheFileAndWhere) {
     }
     return "no error";
   };
-  EXPECT_NE(msg("{\n  \"format\": \"qsfv-baseline/1\",\n  \"metrics\": {,}\n}").find("b.json:3:"), std::string::npos);
+  const std::string syntax = msg("{\n  \"format\": \"qsfv-baseline/1\",\n  \"metrics\": {,}\n}");
+  EXPECT_NE(syntax.find("b.json: malformed JSON: "), std::string::npos) << syntax;
+  EXPECT_NE(syntax.find("at line 3, column"), std::string::npos) << syntax;
+  // 10⁵ nested brackets: refused while parsing (the one JSON reader, core/json.hpp), no stack overflow.
+  EXPECT_EQ(msg(std::string(100000, '[') + std::string(100000, ']')), "b.json: nesting deeper than 64 levels");
   EXPECT_NE(msg(R"({"format": "other/1", "metrics": {}})").find("'format'"), std::string::npos);
   EXPECT_NE(msg(R"({"format": "qsfv-baseline/1"})").find("'metrics'"), std::string::npos);
   EXPECT_NE(msg(R"({"format": "qsfv-baseline/1", "metrics": {"a": {"value": 1, "abs_tol": 0}}})").find("metrics.a.rel_tol"),

@@ -1,5 +1,7 @@
 #include "verify/scenario.hpp"
 
+#include "core/json.hpp"
+
 #include "core/clock.hpp"
 #include "core/files.hpp"
 #include "registry/registry.hpp"
@@ -107,16 +109,7 @@ class Fields {
   std::string source_;
 };
 
-json parse_json(const std::string& text, const std::string& source) {
-  try {
-    return json::parse(text);
-  } catch (const json::parse_error& e) {
-    // nlohmann reports "... at line L, column C: ..." in e.what().
-    throw InputError(source + ": malformed JSON: " + e.what());
-  } catch (const json::exception& e) {  // e.g. out_of_range 406 "number overflow parsing '1e999'"
-    throw InputError(source + ": unusable JSON: " + e.what());
-  }
-}
+json parse_json(const std::string& text, const std::string& source) { return core::parse_json(text, source); }
 
 std::string read_file(const std::string& path) { return core::read_input_file(path); }
 

@@ -1,0 +1,25 @@
+#include "core/json.hpp"
+
+#include "core/errors.hpp"
+
+namespace core {
+
+nlohmann::json parse_json(const std::string& text, const std::string& source) {
+  using json = nlohmann::json;
+  const json::parser_callback_t guard = [&](int depth, json::parse_event_t event, json&) {
+    if ((event == json::parse_event_t::object_start || event == json::parse_event_t::array_start) &&
+        depth >= kMaxJsonDepth)
+      throw InputError(source + ": nesting deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+    return true;
+  };
+  try {
+    return json::parse(text, guard);
+  } catch (const json::parse_error& e) {
+    // nlohmann reports "... at line L, column C: ..." in e.what().
+    throw InputError(source + ": malformed JSON: " + e.what());
+  } catch (const json::exception& e) {  // e.g. out_of_range 406 "number overflow parsing '1e999'"
+    throw InputError(source + ": unusable JSON: " + e.what());
+  }
+}
+
+}  // namespace core
