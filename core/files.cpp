@@ -131,6 +131,10 @@ void install_signal_cleanup() {
       sa.sa_flags = SA_RESETHAND;
       ::sigaction(sig, &sa, nullptr);
     }
+    // Over a file-size limit (ulimit -f, a quota) the kernel sends SIGXFSZ, whose default action
+    // kills the process with the temporary left behind; ignored, the write fails with EFBIG and
+    // the I/O error path (exit 4, temporaries removed) takes over.
+    ::signal(SIGXFSZ, SIG_IGN);
   });
 }
 

@@ -62,9 +62,10 @@ struct Result {
 };
 
 /// Runs build/<job> with `args` in `cwd`; kills it after `timeout_s`. `fsize` > 0 sets
-/// RLIMIT_FSIZE in the child (SIGXFSZ ignored, so writes past it fail with EFBIG).
+/// RLIMIT_FSIZE in the child (with `ignore_xfsz` SIGXFSZ is ignored before exec; without, the job
+/// must ignore it itself, as a user's shell under `ulimit -f` leaves it at its default).
 Result run(const std::string& job, const std::vector<std::string>& args, const fs::path& cwd, double timeout_s = 120,
-           long fsize = 0) {
+           long fsize = 0, bool ignore_xfsz = true) {
   const fs::path out = cwd / (".stdout." + job), err = cwd / (".stderr." + job);
   const std::string exe = fs::absolute(fs::path(build_dir()) / job).string();
   const pid_t pid = ::fork();
@@ -72,7 +73,7 @@ Result run(const std::string& job, const std::vector<std::string>& args, const f
     if (::chdir(cwd.c_str()) != 0) ::_exit(126);
     if (!std::freopen(out.c_str(), "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) ::_exit(126);
     if (fsize > 0) {
-      ::signal(SIGXFSZ, SIG_IGN);
+      if (ignore_xfsz) ::signal(SIGXFSZ, SIG_IGN);
       rlimit rl{static_cast<rlim_t>(fsize), static_cast<rlim_t>(fsize)};
       ::setrlimit(RLIMIT_FSIZE, &rl);
     }
@@ -431,6 +432,19 @@ TEST(FullDisk, VerifyDomainGainOptFailCleanly) {
     EXPECT_TRUE(entries(out(c.job)).empty()) << c.job << " left: " << joined(entries(out(c.job)));
   }
   if (tmpfs) ::umount(disk.c_str());
+}
+
+// Issue 24 (item 4): under `ulimit -f` SIGXFSZ's default action killed verify (exit 153) and left
+// its temporary behind; verify ignores it, so the write fails with EFBIG: exit 4, nothing left.
+TEST(FullDisk, FileSizeLimitWithTheDefaultSigxfszIsAnIoError) {
+  const Sandbox sb;
+  const fs::path s = sb.write("s.json", short_car());
+  const fs::path out = sb.path() / "lim";
+  const Result r = run("verify", {"--model", "car", "--scenario", s.string(), "--out", out.string()}, sb.path(), 120, 4096,
+                       /*ignore_xfsz=*/false);
+  EXPECT_EQ(r.code, 4) << r.err;
+  EXPECT_NE(r.err.find("cannot write"), std::string::npos) << r.err;
+  EXPECT_TRUE(entries(out.string()).empty()) << "left: " << joined(entries(out.string()));
 }
 
 // ---------------------------------------------------------------------------------------------
