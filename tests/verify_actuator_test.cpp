@@ -99,6 +99,13 @@ TEST(RotorActuators, Px4DeliversTheTorqueClipDoesNot) {
   }
   EXPECT_LT(fp.at("thrust").get<double>(), 1.0);  // … it gives up thrust instead
   EXPECT_LT(check(px4, "degradation").value, check(clip, "degradation").value);
+  // Horizontally (P1, P2) the PX4 loop stays with the ideal one (measured 0.0104 m) where clipping
+  // departs by 0.150 m; an independent re-implementation in the issue read 0.0086 vs 0.150.
+  for (const char* y : {"P1", "P2"}) {
+    EXPECT_LT(check(px4, "degradation").extra.at("per_output").at(y).get<double>(), 0.02) << y;
+    EXPECT_GT(check(clip, "degradation").extra.at("per_output").at(y).get<double>(), 0.1) << y;
+  }
+  EXPECT_LT(fc.at("tau3").get<double>(), 0.0);  // clipping delivered yaw torque opposite to the command
 }
 
 verify::Scenario quadrotor_descent(double ground, double limit) {

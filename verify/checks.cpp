@@ -423,15 +423,20 @@ void add_degradation_check(RunData& run, const RunData& ideal, const Scenario& s
   // before the ideal one (or the other way round) fails, whatever the departure up to there.
   const Eigen::Index N = std::min(run.y.rows(), ideal.y.rows());
   double dev = 0, tw = 0;
+  Eigen::VectorXd per = Eigen::VectorXd::Zero(run.y.cols());
   for (Eigen::Index k = 0; k < N; ++k) {
-    const double d = (run.y.row(k) - ideal.y.row(k)).cwiseAbs().maxCoeff();
-    if (d > dev) dev = d, tw = run.t[static_cast<std::size_t>(k)];
+    const Eigen::VectorXd d = (run.y.row(k) - ideal.y.row(k)).cwiseAbs().transpose();
+    per = per.cwiseMax(d);
+    if (d.maxCoeff() > dev) dev = d.maxCoeff(), tw = run.t[static_cast<std::size_t>(k)];
   }
   const bool same_length = run.y.rows() == ideal.y.rows();
   CheckResult c{"degradation", dev, limit_of(sc, run, "degradation"), "<=", false, "", nlohmann::json::object()};
   c.pass = c.value <= c.limit && same_length;
   const TrackingStats mine = tracking_stats(run), base = tracking_stats(ideal);
   c.extra["worst_time"] = tw;
+  nlohmann::json by_output = nlohmann::json::object();  // max |y_i − y_ideal,i| per output, by name
+  for (Eigen::Index i = 0; i < per.size(); ++i) by_output[coordinate_name(run.outputs, static_cast<int>(i), "y")] = per(i);
+  c.extra["per_output"] = by_output;
   c.extra["tracking_rms"] = mine.rms;
   c.extra["ideal_tracking_rms"] = base.rms;
   c.detail = "max |y - y_ideal| = " + fmt(dev) + " at t = " + fmt(tw) + " s from " + yardstick + "; tracking RMS " +
