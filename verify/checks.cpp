@@ -242,6 +242,16 @@ void add_input_ranges(const RunData& run, CheckResult& c) {
   }
 }
 
+/// Per rotor, the logged time its commanded Ω̃² was outside [0, 1] (intervals whose start is).
+std::vector<double> rotor_time_outside(const RunData& run) {
+  std::vector<double> outside(4, 0.0);
+  for (Eigen::Index k = 0; k + 1 < run.rotor.rows(); ++k)
+    for (int r = 0; r < 4; ++r)
+      if (!(run.rotor(k, r) >= 0.0 && run.rotor(k, r) <= 1.0))
+        outside[static_cast<std::size_t>(r)] += run.t[static_cast<std::size_t>(k + 1)] - run.t[static_cast<std::size_t>(k)];
+  return outside;
+}
+
 /// Rotor models: the PX4 rotor commands must lie in [0, 1] (limit: the tolerated excess).
 void check_rotor_inputs(RunData& run, const Scenario& sc) {
   const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
@@ -265,14 +275,7 @@ void check_rotor_inputs(RunData& run, const Scenario& sc) {
                           ", outside [0, 1] by " + fmt(worst) + ")";
   c.extra["worst_time"] = tw;
   c.extra["worst_rotor"] = rotor + 1;
-  // Saturation time per rotor: the logged intervals whose start has the command outside [0, 1]
-  // (with --actuator px4 these are the times PX4 clipped it).
-  std::vector<double> outside(4, 0.0);
-  for (Eigen::Index k = 0; k + 1 < N; ++k)
-    for (int r = 0; r < 4; ++r)
-      if (!(run.rotor(k, r) >= 0.0 && run.rotor(k, r) <= 1.0))
-        outside[static_cast<std::size_t>(r)] += run.t[static_cast<std::size_t>(k + 1)] - run.t[static_cast<std::size_t>(k)];
-  c.extra["saturation_time_s"] = outside;
+  c.extra["saturation_time_s"] = rotor_time_outside(run);
   run.checks.push_back(c);
 }
 
@@ -302,13 +305,10 @@ void check_bounded_inputs(RunData& run, const Scenario& sc) {
 void check_saturation(RunData& run, const Scenario& sc) {
   const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
   CheckResult c{"saturation", 0, limit_of(sc, run, "saturation"), "<=", false, "", nlohmann::json::object()};
-  std::vector<double> per_rotor(4, 0.0);
   Eigen::VectorXd dot = Eigen::VectorXd::Zero(run.u.cols()), sq = Eigen::VectorXd::Zero(run.u.cols());
   double saturated = 0, first = -1;
   for (Eigen::Index k = 0; k + 1 < N; ++k) {
     const double dt = run.t[static_cast<std::size_t>(k + 1)] - run.t[static_cast<std::size_t>(k)];
-    for (int r = 0; r < 4; ++r)
-      if (!(run.rotor(k, r) >= 0.0 && run.rotor(k, r) <= 1.0)) per_rotor[static_cast<std::size_t>(r)] += dt;
     if (run.u_applied.row(k) == run.u.row(k)) continue;  // the allocation is the identity while nothing saturates
     saturated += dt;
     if (first < 0) first = run.t[static_cast<std::size_t>(k)];
@@ -320,7 +320,7 @@ void check_saturation(RunData& run, const Scenario& sc) {
   c.pass = c.value <= c.limit;
   add_input_ranges(run, c);
   c.extra["saturated_s"] = saturated;
-  c.extra["saturation_time_s"] = per_rotor;
+  c.extra["saturation_time_s"] = rotor_time_outside(run);
   nlohmann::json frac = nlohmann::json::object();
   for (Eigen::Index i = 0; i < run.u.cols(); ++i)
     frac[coordinate_name(run.inputs, static_cast<int>(i), "u")] = sq(i) > 0 ? nlohmann::json(dot(i) / sq(i)) : nlohmann::json(nullptr);
