@@ -94,7 +94,7 @@ TEST(ScenarioDocs, SchemaDefaultsAreTheParsers) {
 }
 
 TEST(ScenarioDocs, ReadmeExampleRuns) {
-  const std::string readme = slurp(std::string(QSFV_SOURCE_DIR) + "/README.md");
+  const std::string readme = slurp(std::string(QSFV_SOURCE_DIR) + "/docs/formats.md");
   const auto anchor = readme.find("This example runs as");
   ASSERT_NE(anchor, std::string::npos);
   const auto a = readme.find("```json\n", anchor), b = readme.find("\n```", a + 8);

@@ -118,7 +118,7 @@ FlightLog load_flight_log(const std::string& path, const std::vector<std::string
   const std::string ext = std::filesystem::path(path).extension().string();
   if (ext == ".h5" || ext == ".hdf5") return load_h5(path, xs.size(), us.size());
   if (ext == ".csv") return load_csv(path, xs, us);
-  throw InputError(path + ": a log is .csv or .h5/.hdf5 (README \"Replaying a log\")");
+  throw InputError(path + ": a log is .csv or .h5/.hdf5 (docs/verify.md, \"Replaying a log\")");
 }
 
 namespace {

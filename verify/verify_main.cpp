@@ -396,12 +396,12 @@ int main(int argc, char** argv) {
                  "Dryden turbulence (MIL-F-8785C low altitude) with this wind speed at 20 ft, W20 [m/s]");
   app.add_option("--noise", noise, "measurement noise: standard deviation added to every state the sampled controller sees");
   app.add_option("--disturbance", disturbance,
-                 "disturbance field NAME=VALUE (repeatable): " + disturbance_field_list() + "\n(README \"Robustness runs\")");
+                 "disturbance field NAME=VALUE (repeatable): " + disturbance_field_list() + "\n(docs/verify.md, \"Robustness runs\")");
   std::string controller;
   app.add_option("--controller", controller,
                  "verify an external implementation: a shared library with the C ABI of qsfv/external_controller.h\n"
                  "drives the loop; adds the check `agreement` (its input against the exact QSF along the exact loop\n"
-                 "and at 1000 states around it) and `degradation` against the exact loop (README \"External controllers\")");
+                 "and at 1000 states around it) and `degradation` against the exact loop (docs/verify.md, \"External controllers\")");
   verify::ExternalIsolation isolation;
   app.add_flag("--isolate", isolation.isolate,
                "with --controller: run the library in a child process, so that a crash, an exit or a hang in it is\n"
@@ -412,12 +412,12 @@ int main(int argc, char** argv) {
   CampaignArgs camp;
   app.add_option("--campaign", camp.file,
                  "run a campaign (qsfv-campaign-spec/1 FILE.json: N runs with drawn parameters, offsets, rates,\n"
-                 "disturbances, or a grid); writes DIR/<name>.campaign.h5 and .campaign.json (README \"Campaigns\")");
+                 "disturbances, or a grid); writes DIR/<name>.campaign.h5 and .campaign.json (docs/verify.md, \"Campaigns\")");
   app.add_option("--runs", camp.runs, "with --campaign: number of runs (overrides the file)")->check(CLI::Range(1L, 100000L));
   app.add_option("--seed", camp.seed, "with --campaign: seed (overrides the file)")->check(CLI::Range(0LL, 9007199254740991LL));
   app.add_option("--replay", camp.replay_text,
                  "with --campaign: rerun run I alone and write its full qsfv-run file; without: a logged flight\n"
-                 "(LOG.csv or LOG.h5 of t, x, u) checked against the exact QSF of the scenario (README \"Replaying a log\")");
+                 "(LOG.csv or LOG.h5 of t, x, u) checked against the exact QSF of the scenario (docs/verify.md, \"Replaying a log\")");
   app.add_option("--threads", camp.threads, "with --campaign: OpenMP threads per process (default: all cores)")
       ->check(CLI::Range(1, 1024));
   app.add_option("--max-failing", camp.max_failing,
