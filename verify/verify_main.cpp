@@ -20,6 +20,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 
 namespace {
@@ -331,6 +332,286 @@ int campaign_job(const std::string& model, const CampaignArgs& a, const verify::
   return verify::ranks::broadcast(world, rc);
 }
 
+/// Every option of the command line, as given (sentinels mean "not given"; RunOptions holds the
+/// resolved optionals).
+struct CliArgs {
+  std::string model;
+  std::vector<std::string> scenarios, params, plant_params, disturbance;
+  double control_rate = -1, control_delay = -1, rotor_lag = -1;
+  double wind = -1, wind_direction = -1e9, gusts = -1, noise = -1;
+  std::string actuator, gains_file, out_dir = "qsfv-out", method, output, dump, controller;
+  int airmode = -1;
+  double rtol = 0, atol = 0;
+  bool quiet = false, analyze = false, json = false, list = false, force = false, list_models = false,
+       list_states = false;
+  verify::ExternalIsolation isolation;
+  CampaignArgs camp;
+};
+
+std::string default_scenarios_text() {
+  std::string defaults;
+  for (const auto& m : registry::model_names()) {
+    defaults += (defaults.empty() ? "" : "; ") + m;
+    for (const auto& s : verify::default_scenario_names(m)) defaults += " " + s;
+  }
+  return defaults;
+}
+
+/// The model, scenarios, solver, parameters and the informational flags.
+void add_run_options(CLI::App& app, CliArgs& a) {
+  app.add_option("--model", a.model, registry::model_choices() + " (required)")->check(CLI::IsMember(registry::model_names()));
+  app.add_flag("--list-models", a.list_models, "list the registered models (name and summary) and exit");
+  app.add_flag("--list-states", a.list_states,
+               "print the model's state, input and output coordinates (name, unit, meaning), its frame and its\n"
+               "domain indicators as Markdown tables, and exit");
+  app.add_option("--scenario", a.scenarios, "built-in scenario name or FILE.json (repeatable; default: " + default_scenarios_text() + ")");
+  app.add_option("--gains", a.gains_file, "poles file (qsfv-gains/1, as written by gain_opt) overriding the scenario's");
+  app.add_option("--rtol", a.rtol, "CVODE relative tolerance in (0, 0.1] (default: scenario's, 1e-10)")
+      ->check(core::cli::finite_in(0.0, 0.1));
+  app.add_option("--atol", a.atol, "CVODE absolute tolerance in (0, 1] (default: scenario's, 1e-12)")
+      ->check(core::cli::finite_in(0.0, 1.0));
+  app.add_option("--method", a.method, "adams | bdf (default: scenario's, adams)")->check(CLI::IsMember({"adams", "bdf"}));
+  app.add_option("--out", a.out_dir, "output directory")->capture_default_str();
+  app.add_option("--output", a.output, "the output to control (default: the model's first): " + output_choices());
+  app.add_option("--param", a.params, "model parameter NAME=VALUE (repeatable), e.g. --param m_C=0");
+  app.add_flag("--quiet", a.quiet, "print the JSON summaries on stdout instead of the table and the progress line (files are written either way)");
+  app.add_flag("--analyze", a.analyze, "print the QSFA structure analysis and exit");
+  app.add_flag("--json", a.json, "with --analyze: print it as JSON");
+  app.add_flag("--list", a.list, "list the built-in scenarios of the model and exit");
+  app.add_option("--dump-scenario", a.dump, "print the JSON of a built-in scenario (a starting point for your own) and exit");
+  app.add_flag("--force", a.force,
+               "overwrite result files written by a different configuration (scenario, gains, parameters, output)");
+}
+
+/// The loop that flies: sampled control, mismatch, actuators, disturbances (docs/verify.md, "Robustness runs").
+void add_robustness_options(CLI::App& app, CliArgs& a) {
+  app.add_option("--plant-param", a.plant_params,
+                 "plant-only parameter NAME=VALUE or NAME=+P% / NAME=-P% (repeatable): the controller keeps the\n"
+                 "nominal value (model mismatch), e.g. --plant-param m_L=+20%");
+  app.add_option("--actuator", a.actuator,
+                 "ideal | clip | px4 (rotor models; default: the scenario's, ideal): clip sends the controller\n"
+                 "output through the PX4 mixer and clips each rotor command to [0, 1] (thesis 3.18); px4 is PX4's\n"
+                 "control allocation (sequential desaturation: thrust shifted, roll/pitch reduced, yaw last)")
+      ->check(CLI::IsMember({"ideal", "clip", "px4"}));
+  app.add_option("--airmode", a.airmode, "PX4's MC_AIRMODE for --actuator px4: 0 disabled (default), 1 roll/pitch, 2 roll/pitch/yaw")
+      ->check(CLI::IsMember({0, 1, 2}));
+  app.add_option("--control-rate", a.control_rate,
+                 "sampled-data controller: evaluate the QSF at this rate [Hz] and hold its input (zero-order\n"
+                 "hold); default: the scenario's control.rate, else continuous");
+  app.add_option("--control-delay", a.control_delay,
+                 "computational delay [control periods, may be fractional] between a sample and the input it\n"
+                 "produces; needs a control rate; default: the scenario's control.delay, else 0");
+  app.add_option("--rotor-lag", a.rotor_lag,
+                 "first-order rotor time constant [s] of the rotors (needs --actuator px4 or clip and a control rate)");
+  app.add_option("--wind", a.wind, "mean horizontal wind speed [m/s] (drag acts on the drone and the load; rotor models)");
+  app.add_option("--wind-direction", a.wind_direction, "direction the wind blows towards [deg, clockwise from north], default 0");
+  app.add_option("--gusts", a.gusts, "Dryden turbulence (MIL-F-8785C low altitude) with this wind speed at 20 ft, W20 [m/s]");
+  app.add_option("--noise", a.noise, "measurement noise: standard deviation added to every state the sampled controller sees");
+  app.add_option("--disturbance", a.disturbance,
+                 "disturbance field NAME=VALUE (repeatable): " + disturbance_field_list() + "\n(docs/verify.md, \"Robustness runs\")");
+}
+
+/// External controllers, log replay and campaigns.
+void add_external_and_campaign_options(CLI::App& app, CliArgs& a) {
+  app.add_option("--controller", a.controller,
+                 "verify an external implementation: a shared library with the C ABI of qsfv/external_controller.h\n"
+                 "drives the loop; adds the check `agreement` (its input against the exact QSF along the exact loop\n"
+                 "and at 1000 states around it) and `degradation` against the exact loop (docs/verify.md, \"External controllers\")");
+  app.add_flag("--isolate", a.isolation.isolate,
+               "with --controller: run the library in a child process, so that a crash, an exit or a hang in it is\n"
+               "reported (time, state, signal) instead of taking verify down; a new process serves the next call");
+  app.add_option("--isolate-timeout", a.isolation.call_timeout, "with --isolate: seconds one call may take before the child is killed")
+      ->check(CLI::Range(1e-3, 3600.0))
+      ->capture_default_str();
+  app.add_option("--campaign", a.camp.file,
+                 "run a campaign (qsfv-campaign-spec/1 FILE.json: N runs with drawn parameters, offsets, rates,\n"
+                 "disturbances, or a grid); writes DIR/<name>.campaign.h5 and .campaign.json (docs/verify.md, \"Campaigns\")");
+  app.add_option("--runs", a.camp.runs, "with --campaign: number of runs (overrides the file)")->check(CLI::Range(1L, 100000L));
+  app.add_option("--seed", a.camp.seed, "with --campaign: seed (overrides the file)")->check(CLI::Range(0LL, 9007199254740991LL));
+  app.add_option("--replay", a.camp.replay_text,
+                 "with --campaign: rerun run I alone and write its full qsfv-run file; without: a logged flight\n"
+                 "(LOG.csv or LOG.h5 of t, x, u) checked against the exact QSF of the scenario (docs/verify.md, \"Replaying a log\")");
+  app.add_option("--threads", a.camp.threads, "with --campaign: OpenMP threads per process (default: all cores)")
+      ->check(CLI::Range(1, 1024));
+  app.add_option("--max-failing", a.camp.max_failing,
+                 "with --campaign: exit 0 when at most this fraction of runs fails (default 0)")
+      ->check(core::cli::finite_in(0.0, 1.0, /*lo_closed=*/true));  // NaN passes CLI::Range
+}
+
+/// --list-states, --dump-scenario, --list: print and return the exit code; nullopt otherwise.
+std::optional<int> listing_job(const CliArgs& a) {
+  if (a.list_states) {
+    registry::visit_model(a.model, []<typename M>(std::type_identity<M>) { print_coordinates<M>(std::cout); });
+    return 0;
+  }
+  if (!a.dump.empty()) {
+    std::cout << verify::builtin_scenario_text(a.model, a.dump);
+    return 0;
+  }
+  if (!a.list) return std::nullopt;
+  for (const auto& n : verify::builtin_scenario_names(a.model)) std::cout << n << "  " << verify::builtin_scenario(a.model, n).description << "\n";
+  return 0;
+}
+
+/// --analyze [--json]: the QSFA structure of the model with --param and --output.
+int analyze_job(const CliArgs& a, const std::map<std::string, double>& pmap) {
+  return registry::visit_model(a.model, [&]<typename M>(std::type_identity<M>) {
+    M m;
+    for (const auto& [k, v] : pmap) m = m.with_param(k, v);
+    if (!a.output.empty()) m = registry::ModelTrait<M>::with_output(m, a.output);
+    return analyze_and_print(m, a.json);
+  });
+}
+
+/// Options that only make sense together (exit 2 otherwise); parses --replay I with --campaign.
+void check_combinations(CliArgs& a, const CLI::App& app, const verify::ranks::World& world) {
+  CampaignArgs& camp = a.camp;
+  if (!camp.file.empty() && !camp.replay_text.empty()) {
+    std::size_t used = 0;
+    try {
+      camp.replay = std::stol(camp.replay_text, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != camp.replay_text.size() || camp.replay < 0)
+      throw InputError("--replay '" + camp.replay_text.substr(0, 40) + "': with --campaign, a run index (0, 1, …)");
+  }
+  if (camp.file.empty() && (camp.runs >= 0 || camp.seed >= 0 || camp.threads > 0 || camp.max_failing > 0))
+    throw InputError("--runs, --seed, --threads and --max-failing need --campaign FILE");
+  if (a.controller.empty() && (a.isolation.isolate || app.count("--isolate-timeout")))
+    throw InputError("--isolate and --isolate-timeout need --controller LIB");
+  if (camp.file.empty() && world.size > 1) throw InputError("mpirun: only --campaign runs across ranks");
+  if (!camp.file.empty() && (!a.scenarios.empty() || !a.gains_file.empty() || a.analyze))
+    throw InputError("--campaign: the campaign file names the scenario; --scenario/--gains/--analyze do not apply");
+}
+
+/// "--plant-param NAME=VALUE" into (name, text), each name once.
+std::vector<std::pair<std::string, std::string>> plant_overrides(const std::vector<std::string>& given) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& p : given) {
+    const auto eq = p.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == p.size())
+      throw InputError("--plant-param '" + p.substr(0, 60) + "': expected NAME=VALUE or NAME=+P%");
+    for (const auto& [k, v] : out)
+      if (k == p.substr(0, eq)) throw InputError("--plant-param " + k + " is given twice");
+    out.emplace_back(p.substr(0, eq), p.substr(eq + 1));
+  }
+  return out;
+}
+
+/// What every result file records of how it was asked for (docs/verify.md, "Provenance").
+void add_provenance(verify::RunOptions& opt, const CliArgs& a, const std::map<std::string, double>& pmap, int argc, char** argv) {
+  opt.provenance["command_line"] = command_line(argc, argv);
+  opt.provenance["param_overrides"] = nlohmann::json(pmap).dump();
+  opt.provenance["output_override"] = a.output;
+  if (opt.control_rate) opt.provenance["control_rate_override"] = *opt.control_rate;
+  if (opt.control_delay) opt.provenance["control_delay_override"] = *opt.control_delay;
+  if (!opt.plant_params.empty()) opt.provenance["plant_param_overrides"] = nlohmann::json(opt.plant_params).dump();
+  if (!opt.disturbance.empty()) opt.provenance["disturbance_overrides"] = nlohmann::json(opt.disturbance).dump();
+  if (opt.rotor_lag) opt.provenance["rotor_lag_override"] = *opt.rotor_lag;
+  if (opt.actuator) opt.provenance["actuator_override"] = *opt.actuator;
+  if (opt.airmode) opt.provenance["airmode_override"] = *opt.airmode;
+}
+
+/// The run options the command line asks for, resolved once.
+verify::RunOptions run_options(const CliArgs& a, const std::map<std::string, double>& pmap, int argc, char** argv) {
+  verify::RunOptions opt;
+  if (a.rtol > 0) opt.rtol = a.rtol;
+  if (a.atol > 0) opt.atol = a.atol;
+  if (!a.method.empty()) opt.method = a.method;
+  if (!a.output.empty()) opt.output = a.output;
+  opt.params = pmap;
+  if (a.control_rate != -1) opt.control_rate = a.control_rate;
+  if (!a.actuator.empty()) opt.actuator = a.actuator;
+  if (a.airmode != -1) opt.airmode = a.airmode;
+  if (a.control_delay != -1) opt.control_delay = a.control_delay;
+  if (a.rotor_lag != -1) opt.rotor_lag = a.rotor_lag;
+  opt.disturbance = disturbance_overrides(a.wind, a.wind_direction, a.gusts, a.noise, a.disturbance);
+  opt.plant_params = plant_overrides(a.plant_params);
+  opt.progress = !a.quiet;
+  if (!a.controller.empty()) {
+    opt.external = std::make_shared<const verify::ExternalLibrary>(a.controller, a.isolation);
+    opt.provenance["controller"] = opt.external->describe();
+  }
+  if (!a.gains_file.empty()) {
+    const auto g = verify::load_gains_file(a.gains_file);
+    if (g.model != a.model) throw InputError(a.gains_file + ": field 'model': gains are for '" + g.model + "', not '" + a.model + "'");
+    opt.poles = g.poles;
+    opt.poles_source = a.gains_file;
+    opt.provenance["gains_file"] = std::filesystem::absolute(a.gains_file).string();
+    opt.provenance["gains_json"] = core::read_input_file(a.gains_file);
+  }
+  add_provenance(opt, a, pmap, argc, argv);
+  return opt;
+}
+
+/// The scenarios through verify: run them all, then write DIR/<stem>.h5 + .json each, print.
+int scenarios_job(const CliArgs& a, const std::vector<verify::Scenario>& list_sc, const verify::RunOptions& opt,
+                  bool overridden) {
+  // --out is proven writable before any work; a failed invocation removes what it wrote.
+  core::OutputDir out(a.out_dir);
+  // A run with overrides gets its own file name, <model>-<scenario>-<first 8 hex digits of its
+  // config_hash>, so it never replaces the plain run; a file of the same name but another
+  // configuration (e.g. a user scenario named like a built-in) is refused without --force.
+  auto stem_of = [&](const verify::Scenario& sc) {
+    return sc.model + "-" + sc.name + (overridden ? "-" + verify::config_hash(sc, opt).substr(0, 8) : std::string());
+  };
+  if (!a.force)
+    for (const auto& sc : list_sc) refuse_foreign_overwrite(out.file(stem_of(sc) + ".h5"), verify::config_hash(sc, opt));
+  // Run everything first, so that bad input leaves no files behind.
+  std::vector<verify::RunData> runs;
+  for (const auto& sc : list_sc) runs.push_back(verify::run_scenario(sc, opt));
+  bool all = true;
+  std::string files;
+  nlohmann::json all_json = nlohmann::json::array();
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    files += " " + write_one_run(out, runs[i], stem_of(list_sc[i]));
+    if (a.quiet) all_json.push_back(verify::run_summary_json(runs[i]));
+    if (!a.quiet) print_table(runs[i], std::cout);
+    all = all && runs[i].pass;
+  }
+  if (!a.quiet)
+    std::cout << "\nwrote " << runs.size() << " run(s) to " << a.out_dir << "/  — " << (all ? "all checks pass" : "SOME CHECKS FAILED")
+              << "\nnext: report" << files << " --out " << (std::filesystem::path(a.out_dir) / "report").string()
+              << "   (Markdown/HTML with figures)\n";
+  if (a.quiet) std::cout << all_json.dump(2) << "\n";
+  out.commit();
+  return all ? core::kExitPass : core::kExitCheckFailed;
+}
+
+/// After parsing: the informational jobs, then a campaign, a log replay or the scenarios.
+int dispatch(CliArgs& a, const CLI::App& app, const verify::ranks::World& world, int argc, char** argv) {
+  if (a.list_models) {
+    for (const auto& m : registry::model_names())
+      std::cout << m << "  "
+                << registry::visit_model(m, []<typename M>(std::type_identity<M>) { return registry::ModelTrait<M>::summary; })
+                << "\n";
+    return 0;
+  }
+  if (a.model.empty()) throw InputError("--model is required (known: " + registry::known_models() + ")");
+  if (const auto rc = listing_job(a)) return *rc;
+  const std::map<std::string, double> pmap = parse_params(a.params);
+  if (!a.output.empty()) check_output(a.model, a.output);
+  if (a.json && !a.analyze) throw InputError("--json: only with --analyze (the run summary is always written as JSON)");
+  if (a.analyze) return analyze_job(a, pmap);
+  check_combinations(a, app, world);
+  if (a.scenarios.empty()) a.scenarios = verify::default_scenario_names(a.model);
+  std::vector<verify::Scenario> list_sc;
+  for (const auto& s : a.scenarios) list_sc.push_back(verify::resolve_scenario(a.model, s));
+  require_distinct_names(list_sc);
+  const verify::RunOptions opt = run_options(a, pmap, argc, argv);
+  if (!a.camp.file.empty()) return campaign_job(a.model, a.camp, opt, a.out_dir, a.quiet, world);
+  if (!a.camp.replay_text.empty()) {
+    if (list_sc.size() != 1) throw InputError("--replay LOG: give the one scenario whose reference the log flew (--scenario)");
+    return replay_job(list_sc.front(), a.camp.replay_text, opt, a.out_dir, a.quiet);
+  }
+  const bool overridden = !a.gains_file.empty() || !pmap.empty() || !a.output.empty() || a.rtol > 0 || a.atol > 0 ||
+                          !a.method.empty() || opt.control_rate || opt.control_delay || !opt.plant_params.empty() ||
+                          opt.actuator.has_value() || opt.airmode || opt.rotor_lag || !opt.disturbance.empty() ||
+                          opt.external;
+  return scenarios_job(a, list_sc, opt, overridden);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -340,96 +621,10 @@ int main(int argc, char** argv) {
       "DIR/<model>-<scenario>.h5\n"
       "(qsfv-run/2) and .json per scenario. Exit 0: all checks pass; 1: a check failed; 2: bad input or\n"
       "usage (nothing written); 4: the results could not be written (disk full, read-only; nothing kept)."};
-  std::string model;
-  std::vector<std::string> scenarios, params, plant_params;
-  double control_rate = -1, control_delay = -1, rotor_lag = -1;
-  double wind = -1, wind_direction = -1e9, gusts = -1, noise = -1;
-  std::vector<std::string> disturbance;
-  std::string actuator;
-  std::string gains_file, out_dir = "qsfv-out", method, output;
-  double rtol = 0, atol = 0;
-  bool quiet = false, analyze = false, json = false, list = false, force = false;
-  std::string dump;
-  std::string defaults;
-  for (const auto& m : registry::model_names()) {
-    defaults += (defaults.empty() ? "" : "; ") + m;
-    for (const auto& s : verify::default_scenario_names(m)) defaults += " " + s;
-  }
-  bool list_models = false, list_states = false;
-  app.add_option("--model", model, registry::model_choices() + " (required)")->check(CLI::IsMember(registry::model_names()));
-  app.add_flag("--list-models", list_models, "list the registered models (name and summary) and exit");
-  app.add_flag("--list-states", list_states,
-               "print the model's state, input and output coordinates (name, unit, meaning), its frame and its\n"
-               "domain indicators as Markdown tables, and exit");
-  app.add_option("--scenario", scenarios, "built-in scenario name or FILE.json (repeatable; default: " + defaults + ")");
-  app.add_option("--gains", gains_file, "poles file (qsfv-gains/1, as written by gain_opt) overriding the scenario's");
-  app.add_option("--rtol", rtol, "CVODE relative tolerance in (0, 0.1] (default: scenario's, 1e-10)")
-      ->check(core::cli::finite_in(0.0, 0.1));
-  app.add_option("--atol", atol, "CVODE absolute tolerance in (0, 1] (default: scenario's, 1e-12)")
-      ->check(core::cli::finite_in(0.0, 1.0));
-  app.add_option("--method", method, "adams | bdf (default: scenario's, adams)")->check(CLI::IsMember({"adams", "bdf"}));
-  app.add_option("--out", out_dir, "output directory")->capture_default_str();
-  app.add_option("--output", output, "the output to control (default: the model's first): " + output_choices());
-  app.add_option("--param", params, "model parameter NAME=VALUE (repeatable), e.g. --param m_C=0");
-  app.add_option("--plant-param", plant_params,
-                 "plant-only parameter NAME=VALUE or NAME=+P% / NAME=-P% (repeatable): the controller keeps the\n"
-                 "nominal value (model mismatch), e.g. --plant-param m_L=+20%");
-  app.add_option("--actuator", actuator,
-                 "ideal | clip | px4 (rotor models; default: the scenario's, ideal): clip sends the controller\n"
-                 "output through the PX4 mixer and clips each rotor command to [0, 1] (thesis 3.18); px4 is PX4's\n"
-                 "control allocation (sequential desaturation: thrust shifted, roll/pitch reduced, yaw last)")
-      ->check(CLI::IsMember({"ideal", "clip", "px4"}));
-  int airmode = -1;
-  app.add_option("--airmode", airmode, "PX4's MC_AIRMODE for --actuator px4: 0 disabled (default), 1 roll/pitch, 2 roll/pitch/yaw")
-      ->check(CLI::IsMember({0, 1, 2}));
-  app.add_option("--control-rate", control_rate,
-                 "sampled-data controller: evaluate the QSF at this rate [Hz] and hold its input (zero-order\n"
-                 "hold); default: the scenario's control.rate, else continuous");
-  app.add_option("--control-delay", control_delay,
-                 "computational delay [control periods, may be fractional] between a sample and the input it\n"
-                 "produces; needs a control rate; default: the scenario's control.delay, else 0");
-  app.add_option("--rotor-lag", rotor_lag,
-                 "first-order rotor time constant [s] of the rotors (needs --actuator px4 or clip and a control rate)");
-  app.add_option("--wind", wind, "mean horizontal wind speed [m/s] (drag acts on the drone and the load; rotor models)");
-  app.add_option("--wind-direction", wind_direction, "direction the wind blows towards [deg, clockwise from north], default 0");
-  app.add_option("--gusts", gusts,
-                 "Dryden turbulence (MIL-F-8785C low altitude) with this wind speed at 20 ft, W20 [m/s]");
-  app.add_option("--noise", noise, "measurement noise: standard deviation added to every state the sampled controller sees");
-  app.add_option("--disturbance", disturbance,
-                 "disturbance field NAME=VALUE (repeatable): " + disturbance_field_list() + "\n(docs/verify.md, \"Robustness runs\")");
-  std::string controller;
-  app.add_option("--controller", controller,
-                 "verify an external implementation: a shared library with the C ABI of qsfv/external_controller.h\n"
-                 "drives the loop; adds the check `agreement` (its input against the exact QSF along the exact loop\n"
-                 "and at 1000 states around it) and `degradation` against the exact loop (docs/verify.md, \"External controllers\")");
-  verify::ExternalIsolation isolation;
-  app.add_flag("--isolate", isolation.isolate,
-               "with --controller: run the library in a child process, so that a crash, an exit or a hang in it is\n"
-               "reported (time, state, signal) instead of taking verify down; a new process serves the next call");
-  app.add_option("--isolate-timeout", isolation.call_timeout, "with --isolate: seconds one call may take before the child is killed")
-      ->check(CLI::Range(1e-3, 3600.0))
-      ->capture_default_str();
-  CampaignArgs camp;
-  app.add_option("--campaign", camp.file,
-                 "run a campaign (qsfv-campaign-spec/1 FILE.json: N runs with drawn parameters, offsets, rates,\n"
-                 "disturbances, or a grid); writes DIR/<name>.campaign.h5 and .campaign.json (docs/verify.md, \"Campaigns\")");
-  app.add_option("--runs", camp.runs, "with --campaign: number of runs (overrides the file)")->check(CLI::Range(1L, 100000L));
-  app.add_option("--seed", camp.seed, "with --campaign: seed (overrides the file)")->check(CLI::Range(0LL, 9007199254740991LL));
-  app.add_option("--replay", camp.replay_text,
-                 "with --campaign: rerun run I alone and write its full qsfv-run file; without: a logged flight\n"
-                 "(LOG.csv or LOG.h5 of t, x, u) checked against the exact QSF of the scenario (docs/verify.md, \"Replaying a log\")");
-  app.add_option("--threads", camp.threads, "with --campaign: OpenMP threads per process (default: all cores)")
-      ->check(CLI::Range(1, 1024));
-  app.add_option("--max-failing", camp.max_failing,
-                 "with --campaign: exit 0 when at most this fraction of runs fails (default 0)")
-      ->check(core::cli::finite_in(0.0, 1.0, /*lo_closed=*/true));  // NaN passes CLI::Range
-  app.add_flag("--quiet", quiet, "print the JSON summaries on stdout instead of the table and the progress line (files are written either way)");
-  app.add_flag("--analyze", analyze, "print the QSFA structure analysis and exit");
-  app.add_flag("--json", json, "with --analyze: print it as JSON");
-  app.add_flag("--list", list, "list the built-in scenarios of the model and exit");
-  app.add_option("--dump-scenario", dump, "print the JSON of a built-in scenario (a starting point for your own) and exit");
-  app.add_flag("--force", force,
-               "overwrite result files written by a different configuration (scenario, gains, parameters, output)");
+  CliArgs a;
+  add_run_options(app, a);
+  add_robustness_options(app, a);
+  add_external_and_campaign_options(app, a);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -442,156 +637,8 @@ int main(int argc, char** argv) {
     const verify::ranks::World& w;
     ~Finalize() { verify::ranks::finalize(w); }
   } finalize{world};
-
   try {
-    if (list_models) {
-      for (const auto& m : registry::model_names())
-        std::cout << m << "  "
-                  << registry::visit_model(m, []<typename M>(std::type_identity<M>) { return registry::ModelTrait<M>::summary; })
-                  << "\n";
-      return 0;
-    }
-    if (model.empty()) throw InputError("--model is required (known: " + registry::known_models() + ")");
-    if (list_states) {
-      registry::visit_model(model, []<typename M>(std::type_identity<M>) { print_coordinates<M>(std::cout); });
-      return 0;
-    }
-    if (!dump.empty()) {
-      std::cout << verify::builtin_scenario_text(model, dump);
-      return 0;
-    }
-    if (list) {
-      for (const auto& n : verify::builtin_scenario_names(model)) {
-        const auto s = verify::builtin_scenario(model, n);
-        std::cout << n << "  " << s.description << "\n";
-      }
-      return 0;
-    }
-    const std::map<std::string, double> pmap = parse_params(params);
-    if (!output.empty()) check_output(model, output);
-    if (json && !analyze) throw InputError("--json: only with --analyze (the run summary is always written as JSON)");
-    if (analyze) {
-      return registry::visit_model(model, [&]<typename M>(std::type_identity<M>) {
-        M m;
-        for (const auto& [k, v] : pmap) m = m.with_param(k, v);
-        if (!output.empty()) m = registry::ModelTrait<M>::with_output(m, output);
-        return analyze_and_print(m, json);
-      });
-    }
-
-    if (!camp.file.empty() && !camp.replay_text.empty()) {
-      std::size_t used = 0;
-      try {
-        camp.replay = std::stol(camp.replay_text, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used == 0 || used != camp.replay_text.size() || camp.replay < 0)
-        throw InputError("--replay '" + camp.replay_text.substr(0, 40) + "': with --campaign, a run index (0, 1, …)");
-    }
-    if (camp.file.empty() && (camp.runs >= 0 || camp.seed >= 0 || camp.threads > 0 || camp.max_failing > 0))
-      throw InputError("--runs, --seed, --threads and --max-failing need --campaign FILE");
-    if (controller.empty() && (isolation.isolate || app.count("--isolate-timeout")))
-      throw InputError("--isolate and --isolate-timeout need --controller LIB");
-    if (camp.file.empty() && world.size > 1) throw InputError("mpirun: only --campaign runs across ranks");
-    if (!camp.file.empty() && (!scenarios.empty() || !gains_file.empty() || analyze))
-      throw InputError("--campaign: the campaign file names the scenario; --scenario/--gains/--analyze do not apply");
-    if (scenarios.empty()) scenarios = verify::default_scenario_names(model);
-    std::vector<verify::Scenario> list_sc;
-    for (const auto& s : scenarios) list_sc.push_back(verify::resolve_scenario(model, s));
-    require_distinct_names(list_sc);
-    verify::RunOptions opt;
-    if (rtol > 0) opt.rtol = rtol;
-    if (atol > 0) opt.atol = atol;
-    if (!method.empty()) opt.method = method;
-    if (!output.empty()) opt.output = output;
-    opt.params = pmap;
-    if (control_rate != -1) opt.control_rate = control_rate;
-    if (!actuator.empty()) opt.actuator = actuator;
-    if (airmode != -1) opt.airmode = airmode;
-    if (control_delay != -1) opt.control_delay = control_delay;
-    if (rotor_lag != -1) opt.rotor_lag = rotor_lag;
-    opt.disturbance = disturbance_overrides(wind, wind_direction, gusts, noise, disturbance);
-    for (const auto& p : plant_params) {
-      const auto eq = p.find('=');
-      if (eq == std::string::npos || eq == 0 || eq + 1 == p.size())
-        throw InputError("--plant-param '" + p.substr(0, 60) + "': expected NAME=VALUE or NAME=+P%");
-      for (const auto& [k, v] : opt.plant_params)
-        if (k == p.substr(0, eq)) throw InputError("--plant-param " + k + " is given twice");
-      opt.plant_params.emplace_back(p.substr(0, eq), p.substr(eq + 1));
-    }
-    opt.progress = !quiet;
-    if (!controller.empty()) {
-      opt.external = std::make_shared<const verify::ExternalLibrary>(controller, isolation);
-      opt.provenance["controller"] = opt.external->describe();
-    }
-    if (!gains_file.empty()) {
-      const auto g = verify::load_gains_file(gains_file);
-      if (g.model != model) throw InputError(gains_file + ": field 'model': gains are for '" + g.model + "', not '" + model + "'");
-      opt.poles = g.poles;
-      opt.poles_source = gains_file;
-      opt.provenance["gains_file"] = std::filesystem::absolute(gains_file).string();
-      opt.provenance["gains_json"] = core::read_input_file(gains_file);
-    }
-    opt.provenance["command_line"] = command_line(argc, argv);
-    opt.provenance["param_overrides"] = nlohmann::json(pmap).dump();
-    opt.provenance["output_override"] = output;
-    if (opt.control_rate) opt.provenance["control_rate_override"] = *opt.control_rate;
-    if (opt.control_delay) opt.provenance["control_delay_override"] = *opt.control_delay;
-    if (!opt.plant_params.empty()) opt.provenance["plant_param_overrides"] = nlohmann::json(opt.plant_params).dump();
-    if (!opt.disturbance.empty()) opt.provenance["disturbance_overrides"] = nlohmann::json(opt.disturbance).dump();
-    if (opt.rotor_lag) opt.provenance["rotor_lag_override"] = *opt.rotor_lag;
-    if (opt.actuator) opt.provenance["actuator_override"] = *opt.actuator;
-    if (opt.airmode) opt.provenance["airmode_override"] = *opt.airmode;
-
-    if (!camp.file.empty()) return campaign_job(model, camp, opt, out_dir, quiet, world);
-    if (!camp.replay_text.empty()) {
-      if (list_sc.size() != 1) throw InputError("--replay LOG: give the one scenario whose reference the log flew (--scenario)");
-      return replay_job(list_sc.front(), camp.replay_text, opt, out_dir, quiet);
-    }
-    // --out is proven writable before any work; a failed invocation removes what it wrote.
-    core::OutputDir out(out_dir);
-    // A run with overrides (gains, parameters, output, tolerances, method) gets its own file
-    // name, <model>-<scenario>-<first 8 hex digits of its config_hash>, so it never replaces
-    // the plain run; a file of the same name but another configuration (e.g. a user scenario
-    // named like a built-in) is refused without --force.
-    const bool overridden = !gains_file.empty() || !pmap.empty() || !output.empty() || rtol > 0 || atol > 0 ||
-                            !method.empty() || opt.control_rate || opt.control_delay || !opt.plant_params.empty() ||
-                            opt.actuator.has_value() || opt.airmode || opt.rotor_lag || !opt.disturbance.empty() ||
-                            opt.external;
-    auto stem_of = [&](const verify::Scenario& sc) {
-      return sc.model + "-" + sc.name + (overridden ? "-" + verify::config_hash(sc, opt).substr(0, 8) : std::string());
-    };
-    if (!force)
-      for (const auto& sc : list_sc) refuse_foreign_overwrite(out.file(stem_of(sc) + ".h5"), verify::config_hash(sc, opt));
-    // Run everything first, so that bad input leaves no files behind.
-    std::vector<verify::RunData> runs;
-    for (const auto& sc : list_sc) runs.push_back(verify::run_scenario(sc, opt));
-
-    bool all = true;
-    std::string files;
-    nlohmann::json all_json = nlohmann::json::array();
-    for (std::size_t i = 0; i < runs.size(); ++i) {
-      const verify::RunData& r = runs[i];
-      const std::string stem = stem_of(list_sc[i]);
-      const auto h5 = out.file(stem + ".h5"), js = out.file(stem + ".json");
-      verify::write_run_h5(r, h5.string());
-      out.wrote(h5);
-      const nlohmann::json j = verify::run_summary_json(r);
-      core::write_file_atomic(js, j.dump(2) + "\n");
-      out.wrote(js);
-      all_json.push_back(j);
-      files += " " + h5.string();
-      if (!quiet) print_table(r, std::cout);
-      all = all && r.pass;
-    }
-    if (!quiet)
-      std::cout << "\nwrote " << runs.size() << " run(s) to " << out_dir << "/  — " << (all ? "all checks pass" : "SOME CHECKS FAILED")
-                << "\nnext: report" << files << " --out " << (std::filesystem::path(out_dir) / "report").string()
-                << "   (Markdown/HTML with figures)\n";
-    if (quiet) std::cout << all_json.dump(2) << "\n";
-    out.commit();
-    return all ? core::kExitPass : core::kExitCheckFailed;
+    return dispatch(a, app, world, argc, argv);
   } catch (...) {
     return exit_code_of(std::current_exception(), world.rank == 0);  // under mpirun rank 0 speaks
   }
