@@ -300,6 +300,76 @@ void parse_poles(const Fields& F, const json& j, Scenario& s, const ModelShape& 
 
 }  // namespace
 
+namespace {
+
+/// duration and sample_rate, with the bounded sample count.
+void parse_timing(const Fields& F, const json& j, Scenario& s) {
+  if (j.contains("duration")) s.duration = F.positive(j["duration"], "duration");
+  if (j.contains("sample_rate")) s.sample_rate = F.positive(j["sample_rate"], "sample_rate");
+  if (s.duration > kMaxDuration) F.fail("duration", "at most " + std::to_string(static_cast<long>(kMaxDuration)) + " s, got " + j["duration"].dump());
+  // Bounded memory: every sample stores the state, input, output, z̃ and margins.
+  const double samples = s.duration * s.sample_rate;
+  if (!(samples >= 1.0) || samples > static_cast<double>(kMaxSamples))
+    F.fail(j.contains("sample_rate") ? "sample_rate" : "duration",
+           "duration x sample_rate = " + num(samples) + " samples; must be between 1 and " +
+               std::to_string(kMaxSamples));
+}
+
+/// The loop that flies: sampled control, actuator (airmode, crash limits, rotor lag), disturbance.
+void parse_loop(const Fields& F, const json& j, Scenario& s, const ModelShape& shape, const std::string& source) {
+  if (j.contains("control")) {
+    const json& c = F.object(j["control"], "control");
+    for (auto it = c.begin(); it != c.end(); ++it)
+      if (it.key() != "rate" && it.key() != "delay") F.fail("control." + it.key(), "unknown field (known: rate, delay)");
+    if (c.contains("rate")) s.control_rate = F.positive(c["rate"], "control.rate");
+    if (c.contains("delay")) s.control_delay = F.number(c["delay"], "control.delay");
+    check_control(s.control_rate, s.control_delay, s.duration, source + ": field 'control.rate'",
+                  source + ": field 'control.delay'");
+  }
+  if (j.contains("actuator")) {
+    s.actuator = F.string(j["actuator"], "actuator");
+    if (s.actuator != "ideal" && s.actuator != "clip" && s.actuator != "px4")
+      F.fail("actuator", "unknown actuator '" + s.actuator.substr(0, 40) + "' (known: ideal, clip, px4)");
+    if (s.actuator != "ideal" && shape.input_check.kind != registry::InputCheckKind::rotors)
+      F.fail("actuator", "'" + s.actuator + "' needs a rotor model; " + s.model + " has no rotors");
+  }
+  if (j.contains("airmode")) {
+    const double a = F.number(j["airmode"], "airmode");
+    if (!(a == 0 || a == 1 || a == 2)) F.fail("airmode", "PX4's airmode (MC_AIRMODE) is 0, 1 or 2, got " + num(a));
+    s.airmode = static_cast<int>(a);
+    check_airmode(s.airmode, s.actuator, source + ": field 'airmode'");
+  }
+  if (j.contains("ground_altitude")) {
+    s.ground_altitude = F.number(j["ground_altitude"], "ground_altitude");
+    if (!(std::abs(s.ground_altitude) <= 1e5)) F.fail("ground_altitude", "must be in [-1e5, 1e5] m, got " + num(s.ground_altitude));
+  }
+  if (j.contains("full_saturation_limit"))
+    s.full_saturation_limit = F.positive(j["full_saturation_limit"], "full_saturation_limit");
+  if (j.contains("rotor_lag")) {
+    s.rotor_lag = F.number(j["rotor_lag"], "rotor_lag");
+    check_rotor_lag(s.rotor_lag, s.actuator, s.control_rate, source + ": field 'rotor_lag'");
+  }
+  if (j.contains("disturbance")) s.disturbance = parse_disturbance(F, j["disturbance"], static_cast<int>(shape.n), source);
+}
+
+/// tolerances, method, thresholds and limits.
+void parse_solver_and_limits(const Fields& F, const json& j, Scenario& s, const ModelShape& shape) {
+  if (j.contains("tolerances")) {
+    const json& t = F.object(j["tolerances"], "tolerances");
+    if (t.contains("rtol")) s.rtol = F.positive(t["rtol"], "tolerances.rtol");
+    if (t.contains("atol")) s.atol = F.positive(t["atol"], "tolerances.atol");
+  }
+  if (j.contains("method")) s.method = F.string(j["method"], "method");
+  if (s.method != "adams" && s.method != "bdf") F.fail("method", "unknown method '" + s.method + "' (known: adams, bdf)");
+  if (j.contains("thresholds")) s.thresholds = parse_number_map(F, j["thresholds"], "thresholds");
+  for (const auto& [k, v] : s.thresholds)
+    if (!(v > 0)) F.fail("thresholds." + k, "a threshold is a positive distance from the singular set, got " + num(v));
+  if (j.contains("limits")) s.limits = parse_number_map(F, j["limits"], "limits");
+  validate_limits(F, s.limits, shape);
+}
+
+}  // namespace
+
 Scenario parse_scenario(const std::string& text, const std::string& source) {
   const json j = parse_json(text, source);
   const Fields F(source);
@@ -335,60 +405,9 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
     F.fail("reference", "expected " + std::to_string(m) + " outputs for model " + s.model + ", got " + std::to_string(ref.size()));
   for (std::size_t i = 0; i < ref.size(); ++i) s.reference.push_back(parse_reference(F, ref[i], "reference[" + std::to_string(i) + "]"));
   parse_poles(F, F.required(j, "poles", ""), s, shape, m);
-  if (j.contains("duration")) s.duration = F.positive(j["duration"], "duration");
-  if (j.contains("sample_rate")) s.sample_rate = F.positive(j["sample_rate"], "sample_rate");
-  if (s.duration > kMaxDuration) F.fail("duration", "at most " + std::to_string(static_cast<long>(kMaxDuration)) + " s, got " + j["duration"].dump());
-  // Bounded memory: every sample stores the state, input, output, z̃ and margins.
-  const double samples = s.duration * s.sample_rate;
-  if (!(samples >= 1.0) || samples > static_cast<double>(kMaxSamples))
-    F.fail(j.contains("sample_rate") ? "sample_rate" : "duration",
-           "duration x sample_rate = " + num(samples) + " samples; must be between 1 and " +
-               std::to_string(kMaxSamples));
-  if (j.contains("control")) {
-    const json& c = F.object(j["control"], "control");
-    for (auto it = c.begin(); it != c.end(); ++it)
-      if (it.key() != "rate" && it.key() != "delay") F.fail("control." + it.key(), "unknown field (known: rate, delay)");
-    if (c.contains("rate")) s.control_rate = F.positive(c["rate"], "control.rate");
-    if (c.contains("delay")) s.control_delay = F.number(c["delay"], "control.delay");
-    check_control(s.control_rate, s.control_delay, s.duration, source + ": field 'control.rate'",
-                  source + ": field 'control.delay'");
-  }
-  if (j.contains("actuator")) {
-    s.actuator = F.string(j["actuator"], "actuator");
-    if (s.actuator != "ideal" && s.actuator != "clip" && s.actuator != "px4")
-      F.fail("actuator", "unknown actuator '" + s.actuator.substr(0, 40) + "' (known: ideal, clip, px4)");
-    if (s.actuator != "ideal" && shape.input_check.kind != registry::InputCheckKind::rotors)
-      F.fail("actuator", "'" + s.actuator + "' needs a rotor model; " + s.model + " has no rotors");
-  }
-  if (j.contains("airmode")) {
-    const double a = F.number(j["airmode"], "airmode");
-    if (!(a == 0 || a == 1 || a == 2)) F.fail("airmode", "PX4's airmode (MC_AIRMODE) is 0, 1 or 2, got " + num(a));
-    s.airmode = static_cast<int>(a);
-    check_airmode(s.airmode, s.actuator, source + ": field 'airmode'");
-  }
-  if (j.contains("ground_altitude")) {
-    s.ground_altitude = F.number(j["ground_altitude"], "ground_altitude");
-    if (!(std::abs(s.ground_altitude) <= 1e5)) F.fail("ground_altitude", "must be in [-1e5, 1e5] m, got " + num(s.ground_altitude));
-  }
-  if (j.contains("full_saturation_limit"))
-    s.full_saturation_limit = F.positive(j["full_saturation_limit"], "full_saturation_limit");
-  if (j.contains("rotor_lag")) {
-    s.rotor_lag = F.number(j["rotor_lag"], "rotor_lag");
-    check_rotor_lag(s.rotor_lag, s.actuator, s.control_rate, source + ": field 'rotor_lag'");
-  }
-  if (j.contains("disturbance")) s.disturbance = parse_disturbance(F, j["disturbance"], static_cast<int>(n), source);
-  if (j.contains("tolerances")) {
-    const json& t = F.object(j["tolerances"], "tolerances");
-    if (t.contains("rtol")) s.rtol = F.positive(t["rtol"], "tolerances.rtol");
-    if (t.contains("atol")) s.atol = F.positive(t["atol"], "tolerances.atol");
-  }
-  if (j.contains("method")) s.method = F.string(j["method"], "method");
-  if (s.method != "adams" && s.method != "bdf") F.fail("method", "unknown method '" + s.method + "' (known: adams, bdf)");
-  if (j.contains("thresholds")) s.thresholds = parse_number_map(F, j["thresholds"], "thresholds");
-  for (const auto& [k, v] : s.thresholds)
-    if (!(v > 0)) F.fail("thresholds." + k, "a threshold is a positive distance from the singular set, got " + num(v));
-  if (j.contains("limits")) s.limits = parse_number_map(F, j["limits"], "limits");
-  validate_limits(F, s.limits, shape);
+  parse_timing(F, j, s);
+  parse_loop(F, j, s, shape, source);
+  parse_solver_and_limits(F, j, s, shape);
   return s;
 }
 
