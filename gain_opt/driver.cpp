@@ -247,7 +247,10 @@ std::string write_plot(const std::string& base, const Outcome& o, const std::str
 
 }  // namespace
 
-Outcome run(const Config& cfg_in) {
+namespace {
+
+/// The configuration with the model's defaults filled in; --out and --algorithm proven first.
+Config resolved_config(const Config& cfg_in) {
   Config cfg = cfg_in;
   registry::require_model(cfg.model, "--model");
   if (cfg.max_evals <= 0)
@@ -259,52 +262,51 @@ Outcome run(const Config& cfg_in) {
   } catch (const std::invalid_argument& e) {
     throw InputError(std::string("--algorithm: ") + e.what());
   }
-  const auto t0 = std::chrono::steady_clock::now();
-  const std::clock_t c0 = std::clock();
+  return cfg;
+}
+
+/// The scenarios (names made distinct for the labels) and the plants: a campaign's runs, the
+/// --perturb file's or none.
+std::vector<verify::Scenario> scenarios_and_plants(Config& cfg, std::vector<PlantVariant>& plants) {
   std::vector<verify::Scenario> scs;
-  std::vector<PlantVariant> campaign;
   if (!cfg.campaign_file.empty()) {
     if (!cfg.scenarios.empty() || !cfg.perturb_file.empty())
       throw InputError("--campaign: the campaign names the scenario and the plants; --scenario/--perturb do not apply");
     scs.emplace_back();
-    campaign = campaign_plants(cfg.campaign_file, cfg.model, scs.back());
+    plants = campaign_plants(cfg.campaign_file, cfg.model, scs.back());
+  } else if (!cfg.perturb_file.empty()) {
+    plants = load_perturb_file(cfg.perturb_file);
   }
-  if (cfg.scenarios.empty() && campaign.empty()) cfg.scenarios = verify::default_scenario_names(cfg.model);
+  if (cfg.scenarios.empty() && cfg.campaign_file.empty()) cfg.scenarios = verify::default_scenario_names(cfg.model);
   for (const auto& s : cfg.scenarios) scs.push_back(verify::resolve_scenario(cfg.model, s));
-  // Distinct names for the constraint and metric labels.
   for (std::size_t i = 0; i < scs.size(); ++i)
     for (std::size_t k = 0; k < i; ++k)
       if (scs[k].name == scs[i].name) {
         scs[i].name += "#";
         scs[i].name += std::to_string(i);
       }
-  ObjectiveSpec spec = cfg.objective_file.empty() ? ObjectiveSpec{} : load_objective_file(cfg.objective_file);
-  if (cfg.percentile) spec.percentile = *cfg.percentile;
-  if (cfg.max_failing) spec.max_failing = *cfg.max_failing;
-  std::vector<PlantVariant> pert = !campaign.empty()           ? std::move(campaign)
-                                   : cfg.perturb_file.empty() ? std::vector<PlantVariant>{}
-                                                              : load_perturb_file(cfg.perturb_file);
-  GainProblem P(scs, spec, pert);
+  return scs;
+}
 
-  Outcome o;
+/// Names of the problem and the defaults: every scenario with its own poles (they also set the
+/// normalization). A scenario that cannot run as given is bad input, not a bad candidate.
+void evaluate_defaults(Outcome& o, GainProblem& P) {
   for (const auto& s : P.scenarios()) o.scenario_names.push_back(s.name);
   for (const auto& p : P.plants()) o.plant_labels.push_back(p.label);
   o.default_poles = P.scenarios()[0].poles;
   o.constraint_names = P.constraint_names();
   for (const auto& pi : P.parameterization().params()) o.param_names.push_back(pi.name);
-
-  // The defaults: every scenario with its own poles; they also set the normalization.
   o.default_metrics = P.calibrate();
   o.default_eval = P.assess(o.default_metrics);
   o.default_objective = o.default_eval.objective;
   for (std::size_t s = 0; s < P.scenarios().size(); ++s) {
     const RunMetrics& m = o.default_metrics[s][0];
-    if (!m.ok) {
-      // The scenario cannot even run as given: that is a problem of the input, not of a candidate.
-      throw InputError(P.scenarios()[s].source + ": the scenario does not run with its own poles: " + m.error);
-    }
+    if (!m.ok) throw InputError(P.scenarios()[s].source + ": the scenario does not run with its own poles: " + m.error);
   }
+}
 
+/// NLopt over the parameterization; the best candidate, its runs and verify's verdict on them.
+void optimize(Outcome& o, GainProblem& P, const Config& cfg, const ObjectiveSpec& spec) {
   OptimizerSettings os;
   os.algorithm = cfg.algorithm;
   os.max_evals = cfg.max_evals;
@@ -325,77 +327,84 @@ Outcome run(const Config& cfg_in) {
   o.best_values = P.parameterization().values(o.result.u);
   o.best_metrics = P.run_metrics().at(static_cast<std::size_t>(o.result.best_index));
   o.verify_pass = verify_verdict(o.best_metrics, o.scenario_names, spec.max_failing, o.verify_failures);
-  o.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  o.cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+}
 
-  // Files.
+/// The qsfv-gains/1 text, checked to read back as the poles meant (what `verify --gains` sees).
+std::string gains_file_text(const Outcome& o, const GainProblem& P, const Config& cfg) {
+  json g;
+  g["format"] = "qsfv-gains/1";
+  g["model"] = cfg.model;
+  g["output"] = output_name(P);
+  g["poles"] = verify::poles_to_json(o.best_poles);
+  g["gain_opt"] = {{"scenarios", o.scenario_names}, {"plants", o.plant_labels}, {"objective", o.result.best.objective},
+                   {"feasible", o.result.feasible}, {"evals", o.result.history.size()}, {"algorithm", cfg.algorithm},
+                   {"seed", cfg.seed}, {"created", core::iso8601_now()}};
+  const std::string text = g.dump(2) + "\n";
+  const verify::GainsFile back = verify::parse_gains(text, o.gains_path);
+  if (back.poles != o.best_poles) throw std::runtime_error(o.gains_path + ": gains do not read back identically");
+  return text;
+}
+
+/// One side (defaults or best) of the summary: poles, objective, constraints, metrics per run.
+json summary_side(const Outcome& o, const Config& cfg, const Poles& poles, const Evaluation& e,
+                  const std::vector<std::vector<RunMetrics>>& m) {
+  json j;
+  j["poles"] = verify::poles_to_json(poles);
+  j["objective"] = e.objective;
+  json c = json::object();
+  for (std::size_t k = 0; k < o.constraint_names.size(); ++k) c[o.constraint_names[k]] = e.constraints[k];
+  j["constraints"] = c;
+  j["feasible"] = is_feasible(e, OptimizerSettings{}.feasibility_tol);
+  json per = json::object();
+  for (std::size_t sc = 0; sc < m.size(); ++sc) {
+    json pl = json::object();
+    for (std::size_t p = 0; p < m[sc].size(); ++p) pl[o.plant_labels[p]] = metrics_json(m[sc][p], cfg.model);
+    per[o.scenario_names[sc]] = pl;
+  }
+  j["metrics"] = per;
+  return j;
+}
+
+/// qsfv-gainopt-summary/1.
+json summary_json(const Outcome& o, const GainProblem& P, const Config& cfg) {
+  json s;
+  s["format"] = "qsfv-gainopt-summary/1";
+  s["model"] = cfg.model;
+  s["scenarios"] = o.scenario_names;
+  s["plants"] = o.plant_labels;
+  s["algorithm"] = cfg.algorithm;
+  s["seed"] = cfg.seed;
+  s["max_evals"] = cfg.max_evals;
+  s["evals"] = o.result.history.size();
+  s["wall_s"] = o.wall_s;
+  s["cpu_s"] = o.cpu_s;
+  s["feasible"] = o.result.feasible;
+  s["stages"] = o.result.stage_messages;
+  s["objective_settings"] = spec_json(P);
+  json params = json::object();
+  for (std::size_t j = 0; j < o.param_names.size(); ++j) params[o.param_names[j]] = o.best_values[j];
+  s["best_params"] = params;
+  s["defaults"] = summary_side(o, cfg, o.default_poles, o.default_eval, o.default_metrics);
+  s["best"] = summary_side(o, cfg, o.best_poles, o.result.best, o.best_metrics);
+  s["verify_pass"] = o.verify_pass;  // the optimized design passes verify's checks (exit 0 needs it)
+  s["verify_failures"] = o.verify_failures;
+  return s;
+}
+
+/// History, summary, then the gains file (which verify consumes) last; a failure removes what
+/// this run already wrote, so no result file of a failed run is left. Then the plot.
+void write_files(Outcome& o, const GainProblem& P, const Config& cfg) {
   const std::string base = cfg.out_dir + "/" + cfg.model;
   o.gains_path = base + "-gains.json";
   o.history_path = base + "-history.h5";
   o.summary_path = base + "-summary.json";
-  std::string gains_text;
-  {
-    json g;
-    g["format"] = "qsfv-gains/1";
-    g["model"] = cfg.model;
-    g["output"] = output_name(P);
-    g["poles"] = verify::poles_to_json(o.best_poles);
-    g["gain_opt"] = {{"scenarios", o.scenario_names}, {"plants", o.plant_labels}, {"objective", o.result.best.objective},
-                     {"feasible", o.result.feasible}, {"evals", o.result.history.size()}, {"algorithm", cfg.algorithm},
-                     {"seed", cfg.seed}, {"created", core::iso8601_now()}};
-    gains_text = g.dump(2) + "\n";
-    // The file must read back as the poles we mean (it is what `verify --gains` will see).
-    const verify::GainsFile back = verify::parse_gains(gains_text, o.gains_path);
-    if (back.poles != o.best_poles) throw std::runtime_error(o.gains_path + ": gains do not read back identically");
-  }
-  // Written last-to-be-used first; a failure removes what this run already wrote, so no result
-  // file of a failed run is left (the gains file, which verify consumes, comes last).
+  const std::string gains_text = gains_file_text(o, P, cfg);
   std::vector<std::string> written;
   try {
     write_history(o.history_path, P, cfg, o);
     written.push_back(o.history_path);
-    {
-      json s;
-      s["format"] = "qsfv-gainopt-summary/1";
-      s["model"] = cfg.model;
-      s["scenarios"] = o.scenario_names;
-      s["plants"] = o.plant_labels;
-      s["algorithm"] = cfg.algorithm;
-      s["seed"] = cfg.seed;
-      s["max_evals"] = cfg.max_evals;
-      s["evals"] = o.result.history.size();
-      s["wall_s"] = o.wall_s;
-      s["cpu_s"] = o.cpu_s;
-      s["feasible"] = o.result.feasible;
-      s["stages"] = o.result.stage_messages;
-      s["objective_settings"] = spec_json(P);
-      json params = json::object();
-      for (std::size_t j = 0; j < o.param_names.size(); ++j) params[o.param_names[j]] = o.best_values[j];
-      s["best_params"] = params;
-      auto side = [&](const Poles& poles, const Evaluation& e, const std::vector<std::vector<RunMetrics>>& m) {
-        json j;
-        j["poles"] = verify::poles_to_json(poles);
-        j["objective"] = e.objective;
-        json c = json::object();
-        for (std::size_t k = 0; k < o.constraint_names.size(); ++k) c[o.constraint_names[k]] = e.constraints[k];
-        j["constraints"] = c;
-        j["feasible"] = is_feasible(e, os.feasibility_tol);
-        json per = json::object();
-        for (std::size_t sc = 0; sc < m.size(); ++sc) {
-          json pl = json::object();
-          for (std::size_t p = 0; p < m[sc].size(); ++p) pl[o.plant_labels[p]] = metrics_json(m[sc][p], cfg.model);
-          per[o.scenario_names[sc]] = pl;
-        }
-        j["metrics"] = per;
-        return j;
-      };
-      s["defaults"] = side(o.default_poles, o.default_eval, o.default_metrics);
-      s["best"] = side(o.best_poles, o.result.best, o.best_metrics);
-      s["verify_pass"] = o.verify_pass;  // the optimized design passes verify's checks (exit 0 needs it)
-      s["verify_failures"] = o.verify_failures;
-      write_text_atomic(o.summary_path, s.dump(2) + "\n");
-      written.push_back(o.summary_path);
-    }
+    write_text_atomic(o.summary_path, summary_json(o, P, cfg).dump(2) + "\n");
+    written.push_back(o.summary_path);
     write_text_atomic(o.gains_path, gains_text);
   } catch (...) {
     for (const auto& f : written) ::unlink(f.c_str());
@@ -406,6 +415,26 @@ Outcome run(const Config& cfg_in) {
                              "gain_opt " + cfg.model + " (" + join(o.scenario_names, ", ") + "), " + cfg.algorithm);
     if (o.plot_note.empty()) o.plot_path = base + "-convergence.png";
   }
+}
+
+}  // namespace
+
+Outcome run(const Config& cfg_in) {
+  Config cfg = resolved_config(cfg_in);
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t c0 = std::clock();
+  std::vector<PlantVariant> plants;
+  const std::vector<verify::Scenario> scs = scenarios_and_plants(cfg, plants);
+  ObjectiveSpec spec = cfg.objective_file.empty() ? ObjectiveSpec{} : load_objective_file(cfg.objective_file);
+  if (cfg.percentile) spec.percentile = *cfg.percentile;
+  if (cfg.max_failing) spec.max_failing = *cfg.max_failing;
+  GainProblem P(scs, spec, plants);
+  Outcome o;
+  evaluate_defaults(o, P);
+  optimize(o, P, cfg, spec);
+  o.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  o.cpu_s = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+  write_files(o, P, cfg);
   return o;
 }
 
