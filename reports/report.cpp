@@ -353,112 +353,132 @@ Metrics collect_metrics(const std::vector<Input>& inputs) {
   return m;
 }
 
+namespace {
+
+/// --check: the baseline (restricted to the inputs with --only-given) against the metrics.
+struct Regression {
+  std::vector<Comparison> cmp;
+  std::vector<std::string> skipped;  ///< --only-given: baseline ids not among the inputs
+};
+Regression regression_of(const Options& o, const std::vector<Input>& inputs, const Metrics& metrics) {
+  Regression r;
+  std::error_code ec;
+  if (!fs::exists(o.baseline, ec))
+    throw InputError(o.baseline + ": baseline not found (create it with --update-baseline, or pass --baseline FILE)");
+  Baseline baseline = load_baseline(o.baseline);
+  if (o.only_given) {
+    std::vector<std::string> ids;
+    for (const auto& in : inputs) ids.push_back(input_id(in));
+    baseline = restrict_to(baseline, ids, &r.skipped);
+  }
+  r.cmp = compare(baseline, metrics);
+  return r;
+}
+
+/// Every input's figures, each input in a folder of its own (distinct safe names); `ranges`
+/// gets each input's [begin, end) in the result.
+std::vector<RenderedFigure> render_all(const std::vector<Input>& inputs, const fs::path& dir, const std::string& gnuplot,
+                                       const Options& o, std::vector<std::pair<std::size_t, std::size_t>>& ranges) {
+  std::vector<FigureJob> jobs;
+  std::set<std::string> dirs;
+  for (const auto& in : inputs) {
+    std::string name = safe_name(input_id(in));
+    for (int k = 2; dirs.count(name); ++k) name = safe_name(input_id(in)) + "-" + std::to_string(k);
+    dirs.insert(name);
+    const std::size_t begin = jobs.size();
+    for (auto& f : figures_for(in)) jobs.push_back({std::move(f), dir / name, name, input_path(in)});
+    ranges.emplace_back(begin, jobs.size());
+  }
+  return render_figures(jobs, gnuplot, o.svg, o.progress);
+}
+
+/// The report: the inputs table, the regression, then one section per input with its figures.
+Document report_document(const Options& o, const std::vector<Input>& inputs, const std::vector<RenderedFigure>& figs,
+                         const std::vector<std::pair<std::size_t, std::size_t>>& ranges, bool rendered,
+                         const Regression& reg) {
+  Document doc;
+  doc.title = "qsfv report";
+  doc.paragraph(plain("Generated " + iso_now() + " by qsfv report " + QSFV_VERSION + " from " +
+                      std::to_string(inputs.size()) + " file(s)."));
+  Table t;
+  t.header = {"input", "kind", "file", "result"};
+  t.align = "llll";
+  for (const auto& in : inputs)
+    t.rows.push_back({plain(input_id(in)), plain(input_kind(in)), {code(input_path(in))},
+                      plain(std::visit([](const auto& f) { return verdict_of(f.checks); }, in))});
+  doc.add_table(t);
+  if (!rendered)
+    doc.paragraph(plain("Figures were not rendered: gnuplot was not found. The data and gnuplot scripts are written; "
+                        "install gnuplot-nox and run the report again."));
+  if (o.check) {
+    doc.heading(2, "Regression against the baseline");
+    doc.paragraph({Span{"baseline: ", false, false, {}}, code(o.baseline), Span{". " + regression_summary(reg.cmp) +
+                       ". A metric holds when |now − baseline| ≤ abs_tol + rel_tol·|baseline|.", false, false, {}}});
+    if (o.only_given) doc.paragraph(plain(skipped_text(reg.skipped)));
+    doc.add_table(regression_table(reg.cmp));
+  }
+  for (std::size_t i = 0; i < inputs.size(); ++i) {
+    const std::vector<RenderedFigure> mine(figs.begin() + static_cast<std::ptrdiff_t>(ranges[i].first),
+                                           figs.begin() + static_cast<std::ptrdiff_t>(ranges[i].second));
+    if (const auto* r = std::get_if<RunFile>(&inputs[i]))
+      run_section(doc, *r, mine, rendered);
+    else if (const auto* d = std::get_if<DomainFile>(&inputs[i]))
+      domain_section(doc, *d, mine, rendered);
+    else if (const auto* c = std::get_if<CampaignFile>(&inputs[i]))
+      campaign_section(doc, *c, mine, rendered);
+    else
+      gainopt_section(doc, std::get<GainoptFile>(inputs[i]), mine, rendered);
+  }
+  return doc;
+}
+
+/// The steps of run(); exceptions go to run()'s exit codes.
+int run_report(const Options& o, std::ostream& out, std::ostream& err) {
+  if (o.inputs.empty()) throw InputError("report: no input files (give one or more FILE.h5)");
+  if (o.check && o.update_baseline)
+    throw InputError("report: --check and --update-baseline exclude each other (update, review the diff, then check)");
+  // 1. Read everything first: a bad input leaves nothing behind.
+  std::vector<Input> inputs;
+  for (const auto& p : o.inputs) inputs.push_back(load_input(p));
+  Metrics metrics;
+  if (o.check || o.update_baseline) metrics = collect_metrics(inputs);
+  const Regression reg = o.check ? regression_of(o, inputs, metrics) : Regression{};
+  // 2. Figures.
+  const fs::path dir = o.out_dir.empty() ? fs::path(".") : fs::path(o.out_dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw InputError(o.out_dir + ": cannot create the output directory: " + ec.message());
+  fs::remove(dir / "index.md", ec);
+  fs::remove(dir / "index.html", ec);
+  const std::string gnuplot = find_executable(o.gnuplot);
+  const bool rendered = !gnuplot.empty();
+  if (!rendered)
+    err << "report: warning: gnuplot '" << o.gnuplot
+        << "' not found — the report has no figures (install gnuplot-nox or pass --gnuplot PATH)\n";
+  std::vector<std::pair<std::size_t, std::size_t>> ranges;
+  const std::vector<RenderedFigure> figs = render_all(inputs, dir, gnuplot, o, ranges);
+  // 3. The document.
+  const Document doc = report_document(o, inputs, figs, ranges, rendered, reg);
+  write_file_atomic(dir / "index.html", doc.html(dir));
+  write_file_atomic(dir / "index.md", doc.markdown());
+  out << "report: wrote " << (dir / "index.md").string() << " and " << (dir / "index.html").string() << " ("
+      << inputs.size() << " input(s), " << figs.size() << " figure(s)" << (rendered ? "" : ", not rendered") << ")\n";
+  // 4. Baseline.
+  if (o.update_baseline) {
+    save_baseline(make_baseline(metrics), o.baseline);
+    out << "report: wrote baseline " << o.baseline << " (" << metrics.size() << " metrics)\n";
+  }
+  if (!o.check) return 0;
+  out << "\nregression against " << o.baseline << ":\n" << regression_table_text(reg.cmp, o.quiet);
+  if (o.only_given) out << skipped_text(reg.skipped) << "\n";
+  return fails(reg.cmp) ? 1 : 0;
+}
+
+}  // namespace
+
 int run(const Options& o, std::ostream& out, std::ostream& err) {
   try {
-    if (o.inputs.empty()) throw InputError("report: no input files (give one or more FILE.h5)");
-    if (o.check && o.update_baseline)
-      throw InputError("report: --check and --update-baseline exclude each other (update, review the diff, then check)");
-
-    // 1. Read everything first: a bad input leaves nothing behind.
-    std::vector<Input> inputs;
-    for (const auto& p : o.inputs) inputs.push_back(load_input(p));
-    Metrics metrics;
-    if (o.check || o.update_baseline) metrics = collect_metrics(inputs);
-    Baseline baseline;
-    std::vector<Comparison> cmp;
-    std::vector<std::string> skipped;  // --only-given: baseline ids not among the inputs
-    if (o.check) {
-      std::error_code ec;
-      if (!fs::exists(o.baseline, ec))
-        throw InputError(o.baseline + ": baseline not found (create it with --update-baseline, or pass --baseline FILE)");
-      baseline = load_baseline(o.baseline);
-      if (o.only_given) {
-        std::vector<std::string> ids;
-        for (const auto& in : inputs) ids.push_back(input_id(in));
-        baseline = restrict_to(baseline, ids, &skipped);
-      }
-      cmp = compare(baseline, metrics);
-    }
-
-    // 2. Figures.
-    const fs::path dir = o.out_dir.empty() ? fs::path(".") : fs::path(o.out_dir);
-    std::error_code ec;
-    fs::create_directories(dir, ec);
-    if (ec) throw InputError(o.out_dir + ": cannot create the output directory: " + ec.message());
-    fs::remove(dir / "index.md", ec);
-    fs::remove(dir / "index.html", ec);
-    const std::string gnuplot = find_executable(o.gnuplot);
-    const bool rendered = !gnuplot.empty();
-    if (!rendered)
-      err << "report: warning: gnuplot '" << o.gnuplot
-          << "' not found — the report has no figures (install gnuplot-nox or pass --gnuplot PATH)\n";
-    std::vector<FigureJob> jobs;
-    std::vector<std::pair<std::size_t, std::size_t>> ranges;  // per input: [begin, end) in jobs
-    std::set<std::string> dirs;
-    for (const auto& in : inputs) {
-      std::string name = safe_name(input_id(in));
-      for (int k = 2; dirs.count(name); ++k) name = safe_name(input_id(in)) + "-" + std::to_string(k);
-      dirs.insert(name);
-      const std::size_t begin = jobs.size();
-      for (auto& f : figures_for(in)) jobs.push_back({std::move(f), dir / name, name, input_path(in)});
-      ranges.emplace_back(begin, jobs.size());
-    }
-    const std::vector<RenderedFigure> figs = render_figures(jobs, gnuplot, o.svg, o.progress);
-
-    // 3. The document.
-    Document doc;
-    doc.title = "qsfv report";
-    doc.paragraph(plain("Generated " + iso_now() + " by qsfv report " + QSFV_VERSION + " from " +
-                        std::to_string(inputs.size()) + " file(s)."));
-    {
-      Table t;
-      t.header = {"input", "kind", "file", "result"};
-      t.align = "llll";
-      for (const auto& in : inputs)
-        t.rows.push_back({plain(input_id(in)), plain(input_kind(in)), {code(input_path(in))},
-                          plain(std::visit([](const auto& f) { return verdict_of(f.checks); }, in))});
-      doc.add_table(t);
-    }
-    if (!rendered)
-      doc.paragraph(plain("Figures were not rendered: gnuplot was not found. The data and gnuplot scripts are written; "
-                          "install gnuplot-nox and run the report again."));
-    if (o.check) {
-      doc.heading(2, "Regression against the baseline");
-      doc.paragraph({Span{"baseline: ", false, false, {}}, code(o.baseline), Span{". " + regression_summary(cmp) +
-                         ". A metric holds when |now − baseline| ≤ abs_tol + rel_tol·|baseline|.", false, false, {}}});
-      if (o.only_given) doc.paragraph(plain(skipped_text(skipped)));
-      doc.add_table(regression_table(cmp));
-    }
-    for (std::size_t i = 0; i < inputs.size(); ++i) {
-      const std::vector<RenderedFigure> mine(figs.begin() + static_cast<std::ptrdiff_t>(ranges[i].first),
-                                             figs.begin() + static_cast<std::ptrdiff_t>(ranges[i].second));
-      if (const auto* r = std::get_if<RunFile>(&inputs[i]))
-        run_section(doc, *r, mine, rendered);
-      else if (const auto* d = std::get_if<DomainFile>(&inputs[i]))
-        domain_section(doc, *d, mine, rendered);
-      else if (const auto* c = std::get_if<CampaignFile>(&inputs[i]))
-        campaign_section(doc, *c, mine, rendered);
-      else
-        gainopt_section(doc, std::get<GainoptFile>(inputs[i]), mine, rendered);
-    }
-    const std::string md = doc.markdown();
-    const std::string html = doc.html(dir);
-    write_file_atomic(dir / "index.html", html);
-    write_file_atomic(dir / "index.md", md);
-    out << "report: wrote " << (dir / "index.md").string() << " and " << (dir / "index.html").string() << " ("
-        << inputs.size() << " input(s), " << figs.size() << " figure(s)" << (rendered ? "" : ", not rendered") << ")\n";
-
-    // 4. Baseline.
-    if (o.update_baseline) {
-      save_baseline(make_baseline(metrics), o.baseline);
-      out << "report: wrote baseline " << o.baseline << " (" << metrics.size() << " metrics)\n";
-    }
-    if (o.check) {
-      out << "\nregression against " << o.baseline << ":\n" << regression_table_text(cmp, o.quiet);
-      if (o.only_given) out << skipped_text(skipped) << "\n";
-      return fails(cmp) ? 1 : 0;
-    }
-    return 0;
+    return run_report(o, out, err);
   } catch (const InputError& e) {
     err << "report: error: " << e.what() << "\n";
     return 2;
