@@ -25,68 +25,49 @@ nlohmann::json path_median(const SoundnessRow& s, const std::vector<double>& tab
 }
 }  // namespace
 
-nlohmann::json check_summary(const CheckResult& r) {
-  nlohmann::json j;
-  j["format"] = "qsfv-domain-summary/1";
-  j["mode"] = "check";
-  j["model"] = r.header.model;
-  j["output"] = r.header.output;
-  j["pass"] = r.pass;
-  j["structure"] = structure_json(r.header);
-  j["known"] = r.known;
-  j["eps"] = r.eps;
-  j["conditions"] = r.options.thesis_only ? "thesis" : "all";
-  nlohmann::json snd = nlohmann::json::object();
-  for (const auto& s : r.soundness)
-    snd[s.name] = {{"kind", s.kind},
-                   {"source", s.source},
-                   {"thesis", s.thesis},
-                   {"pass", s.pass},
-                   {"samples", s.samples},
-                   {"draws", s.draws},
-                   {"on_singular", s.on_singular},
-                   {"on_below_1e-10", s.on_strict},
-                   {"off_regular", s.off_regular},
-                   {"off_rejected_by_evaluator", s.off_refused},
-                   {"on_sigma_max", finite_or_null(s.on_max)},
-                   {"on_measured", s.on_measured},
-                   {"on_refused", s.on_refused},
-                   {"placed", s.placed},
-                   {"sound_samples", s.sound_samples},
-                   {"fitted_samples", s.fitted},
-                   {"exponent_median", finite_or_null(s.exponent)},
-                   {"exponent_min", finite_or_null(s.exponent_min)},
-                   {"cond_exponent_median", finite_or_null(s.cond_exponent)},
-                   {"cond_exponent_min", finite_or_null(s.cond_exponent_min)},
-                   {"input_exponent_median", finite_or_null(s.input_exponent)},
-                   {"fit_rms_decades", finite_or_null(s.fit_rms)},
-                   {"min_evaluable_distance", finite_or_null(s.min_distance)},
-                   {"min_evaluable_distance_best", finite_or_null(s.min_distance_best)},
-                   {"min_accepted_distance", finite_or_null(s.min_accepted)},
-                   {"min_resolved_distance", finite_or_null(s.min_resolved)},
-                   {"statement", s.statement},
-                   {"path_sigma_median", path_median(s, s.path_sigma)},
-                   {"path_cond_median", path_median(s, s.path_cond)},
-                   {"on_indicator_max", s.on_indicator},
-                   {"off_sigma_min", finite_or_null(s.off_min)},
-                   {"vanishing_order", finite_or_null(s.order)},
-                   {"approach_sigma_1e-6", finite_or_null(s.approach_sigma)},
-                   {"approach_cond_1e-6", finite_or_null(s.approach_cond)},
-                   {"detail", s.detail}};
-  j["soundness"] = snd;
-  j["soundness_pass"] = r.soundness_pass;
-  j["soundness_on_tol"] = r.options.on_tol;
-  j["soundness_off_tol"] = r.options.off_tol;
-  j["soundness_delta"] = r.options.delta;
-  j["soundness_path"] = {{"max", r.options.path_max},
-                         {"min", r.options.path_min},
-                         {"per_decade", r.options.path_per_decade},
-                         {"fit_decades", r.options.fit_decades},
-                         {"resolve_step", CheckOptions::kResolveStep},
-                         {"resolve_tol_decades", CheckOptions::kResolveTol},
-                         {"distances", r.soundness.empty() ? std::vector<double>{} : r.soundness.front().distance}};
-  j["soundness_exponent_min"] = r.options.exponent_min;
-  j["omitted"] = r.options.omit;
+namespace {
+
+/// One known condition's soundness record.
+nlohmann::json soundness_json(const SoundnessRow& s) {
+  return {{"kind", s.kind},
+          {"source", s.source},
+          {"thesis", s.thesis},
+          {"pass", s.pass},
+          {"samples", s.samples},
+          {"draws", s.draws},
+          {"on_singular", s.on_singular},
+          {"on_below_1e-10", s.on_strict},
+          {"off_regular", s.off_regular},
+          {"off_rejected_by_evaluator", s.off_refused},
+          {"on_sigma_max", finite_or_null(s.on_max)},
+          {"on_measured", s.on_measured},
+          {"on_refused", s.on_refused},
+          {"placed", s.placed},
+          {"sound_samples", s.sound_samples},
+          {"fitted_samples", s.fitted},
+          {"exponent_median", finite_or_null(s.exponent)},
+          {"exponent_min", finite_or_null(s.exponent_min)},
+          {"cond_exponent_median", finite_or_null(s.cond_exponent)},
+          {"cond_exponent_min", finite_or_null(s.cond_exponent_min)},
+          {"input_exponent_median", finite_or_null(s.input_exponent)},
+          {"fit_rms_decades", finite_or_null(s.fit_rms)},
+          {"min_evaluable_distance", finite_or_null(s.min_distance)},
+          {"min_evaluable_distance_best", finite_or_null(s.min_distance_best)},
+          {"min_accepted_distance", finite_or_null(s.min_accepted)},
+          {"min_resolved_distance", finite_or_null(s.min_resolved)},
+          {"statement", s.statement},
+          {"path_sigma_median", path_median(s, s.path_sigma)},
+          {"path_cond_median", path_median(s, s.path_cond)},
+          {"on_indicator_max", s.on_indicator},
+          {"off_sigma_min", finite_or_null(s.off_min)},
+          {"vanishing_order", finite_or_null(s.order)},
+          {"approach_sigma_1e-6", finite_or_null(s.approach_sigma)},
+          {"approach_cond_1e-6", finite_or_null(s.approach_cond)},
+          {"detail", s.detail}};
+}
+
+/// The completeness search: box, starts, evaluations, the best start and its witness.
+nlohmann::json completeness_json(const CheckResult& r) {
   nlohmann::json box = nlohmann::json::object();
   for (std::size_t i = 0; i < r.box.size(); ++i) box[r.box_names[i]] = {r.box[i].lo, r.box[i].hi};
   nlohmann::json comp;
@@ -129,7 +110,39 @@ nlohmann::json check_summary(const CheckResult& r) {
     for (const auto& a : s.active) ++active_count[a];
   comp["active_constraints_count"] = active_count;
   comp["wall_s"] = r.wall_search;
-  j["completeness"] = comp;
+  return comp;
+}
+
+}  // namespace
+
+nlohmann::json check_summary(const CheckResult& r) {
+  nlohmann::json j;
+  j["format"] = "qsfv-domain-summary/1";
+  j["mode"] = "check";
+  j["model"] = r.header.model;
+  j["output"] = r.header.output;
+  j["pass"] = r.pass;
+  j["structure"] = structure_json(r.header);
+  j["known"] = r.known;
+  j["eps"] = r.eps;
+  j["conditions"] = r.options.thesis_only ? "thesis" : "all";
+  nlohmann::json snd = nlohmann::json::object();
+  for (const auto& s : r.soundness) snd[s.name] = soundness_json(s);
+  j["soundness"] = snd;
+  j["soundness_pass"] = r.soundness_pass;
+  j["soundness_on_tol"] = r.options.on_tol;
+  j["soundness_off_tol"] = r.options.off_tol;
+  j["soundness_delta"] = r.options.delta;
+  j["soundness_path"] = {{"max", r.options.path_max},
+                         {"min", r.options.path_min},
+                         {"per_decade", r.options.path_per_decade},
+                         {"fit_decades", r.options.fit_decades},
+                         {"resolve_step", CheckOptions::kResolveStep},
+                         {"resolve_tol_decades", CheckOptions::kResolveTol},
+                         {"distances", r.soundness.empty() ? std::vector<double>{} : r.soundness.front().distance}};
+  j["soundness_exponent_min"] = r.options.exponent_min;
+  j["omitted"] = r.options.omit;
+  j["completeness"] = completeness_json(r);
   j["soundness_wall_s"] = r.wall_soundness;
   j["threads"] = r.threads;
   return j;

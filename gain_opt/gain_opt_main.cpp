@@ -21,23 +21,12 @@ std::string next_step(const gain_opt::Config& cfg, const gain_opt::Outcome& o) {
   return cmd + " --gains " + core::shell_word(o.gains_path) + "   (the optimized poles in closed loop; then report)";
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{
-      "qsfv gain_opt: choose the closed-loop poles of the QSF error chains with NLopt. Every candidate is\n"
-      "run through full CVODE closed loops (all scenarios, in parallel; --perturb adds perturbed plants and\n"
-      "optimizes the worst case). Objective: ISE + 2 % settling time + input activity, normalized by the\n"
-      "scenarios' default poles (weights in --objective). Constraints: completed runs, domain indicators\n"
-      "above their thresholds, rotor commands in [margin, 1 - margin] (rotorcraft) or the model's input bound\n"
-      "(e.g. the car's |phi|, constraints.input_bound).\n"
-      "Writes DIR/<model>-gains.json (qsfv-gains/1, for `verify --gains`), <model>-history.h5\n"
-      "(qsfv-gainopt/1), <model>-summary.json and <model>-convergence.png.\n"
-      "Exit 0: a feasible optimum was found and it passes verify's checks on the scenarios; 1: no feasible\n"
-      "candidate, or the optimum fails a verify check (named); 2: bad input; 4: the results could not be\n"
-      "written (disk full, read-only; nothing kept)."};
-  gain_opt::Config cfg;
+/// The command line into cfg; --quiet, --no-plot, --percentile, --max-failing into the flags.
+struct Flags {
   bool quiet = false, no_plot = false;
+  double percentile = -1, max_failing = -1;
+};
+void add_options(CLI::App& app, gain_opt::Config& cfg, Flags& f) {
   app.add_option("--model", cfg.model, registry::model_choices())->required()->check(CLI::IsMember(registry::model_names()));
   app.add_option("--scenario", cfg.scenarios, "built-in scenario name or FILE.json (repeatable; default: the model's built-ins)");
   app.add_option("--objective", cfg.objective_file,
@@ -60,16 +49,35 @@ int main(int argc, char** argv) {
                  "robust gains: optimize the worst run of a campaign (qsfv-campaign-spec/1, as for verify --campaign:\n"
                  "sampled control, clipped rotors, plant mismatch, wind) instead of the ideal loop; constraints hold\n"
                  "in every run. Keep it small: each candidate runs every campaign run");
-  double percentile = -1, max_failing = -1;
-  app.add_option("--percentile", percentile,
+  app.add_option("--percentile", f.percentile,
                  "with several plants (--campaign, --perturb): minimize this percentile of their objectives\n"
                  "(default 100: the worst plant)")
       ->check(core::cli::finite_in(0.0, 100.0));
-  app.add_option("--max-failing", max_failing,
+  app.add_option("--max-failing", f.max_failing,
                  "with several plants: the constraints may fail in at most this fraction of them (default 0)")
       ->check(core::cli::finite_in(0.0, 1.0, /*lo_closed=*/true));
-  app.add_flag("--no-plot", no_plot, "do not draw the convergence plot");
-  app.add_flag("--quiet", quiet, "no table on stdout and no progress line");
+  app.add_flag("--no-plot", f.no_plot, "do not draw the convergence plot");
+  app.add_flag("--quiet", f.quiet, "no table on stdout and no progress line");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "qsfv gain_opt: choose the closed-loop poles of the QSF error chains with NLopt. Every candidate is\n"
+      "run through full CVODE closed loops (all scenarios, in parallel; --perturb adds perturbed plants and\n"
+      "optimizes the worst case). Objective: ISE + 2 % settling time + input activity, normalized by the\n"
+      "scenarios' default poles (weights in --objective). Constraints: completed runs, domain indicators\n"
+      "above their thresholds, rotor commands in [margin, 1 - margin] (rotorcraft) or the model's input bound\n"
+      "(e.g. the car's |phi|, constraints.input_bound).\n"
+      "Writes DIR/<model>-gains.json (qsfv-gains/1, for `verify --gains`), <model>-history.h5\n"
+      "(qsfv-gainopt/1), <model>-summary.json and <model>-convergence.png.\n"
+      "Exit 0: a feasible optimum was found and it passes verify's checks on the scenarios; 1: no feasible\n"
+      "candidate, or the optimum fails a verify check (named); 2: bad input; 4: the results could not be\n"
+      "written (disk full, read-only; nothing kept)."};
+  gain_opt::Config cfg;
+  Flags flags;
+  add_options(app, cfg, flags);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -77,9 +85,10 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : 2;
   }
   core::install_signal_cleanup();
-  cfg.plot = !no_plot;
-  if (percentile >= 0) cfg.percentile = percentile;
-  if (max_failing >= 0) cfg.max_failing = max_failing;
+  const bool quiet = flags.quiet;  // (read after parsing)
+  cfg.plot = !flags.no_plot;
+  if (flags.percentile >= 0) cfg.percentile = flags.percentile;
+  if (flags.max_failing >= 0) cfg.max_failing = flags.max_failing;
   cfg.progress = !quiet;
   try {
     const gain_opt::Outcome o = gain_opt::run(cfg);
