@@ -17,13 +17,17 @@
 #include "test_util.hpp"
 #include "models/px4_allocation.hpp"
 #include "registry/rotorcraft.hpp"
+#include "verify/h5io.hpp"
 #include "verify/run.hpp"
 #include "verify/scenario.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 #include <string>
 
 namespace {
@@ -72,6 +76,16 @@ TEST(RotorActuators, ClipIsThePerRotorClip) {
     ASSERT_EQ(Eigen::Vector4d(r.u_applied.row(k).transpose()), expect) << "sample " << k;  // bit for bit
   }
   EXPECT_GT(clipped, 0);  // the scenario saturates on purpose
+  // The run file holds what the plant got, named, beside what the controller asked for.
+  const std::string path = (std::filesystem::temp_directory_path() / ("qsfv_clip_" + std::to_string(::getpid()) + ".h5")).string();
+  verify::write_run_h5(r, path);
+  const verify::h5::Reader h(path);
+  const auto ua = h.dataset("/u_applied");
+  ASSERT_EQ(ua.shape, (std::vector<std::size_t>{static_cast<std::size_t>(r.u.rows()), 4}));
+  for (Eigen::Index k = 0; k < r.u.rows(); ++k)
+    for (Eigen::Index i = 0; i < 4; ++i) ASSERT_EQ(ua.data[static_cast<std::size_t>(k * 4 + i)], r.u_applied(k, i));
+  EXPECT_EQ(h.attr_string("/u_applied", "names"), h.attr_string("/u", "names"));
+  std::filesystem::remove(path);
 }
 
 TEST(RotorActuators, Px4IsTheIdentityWhileNothingSaturates) {

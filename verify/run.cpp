@@ -129,6 +129,7 @@ void label_datasets(h5::Writer& w, const RunData& r) {
   label(w, "/x", names_of(r.states), units_of(r.states));
   label(w, "/x0", names_of(r.states), units_of(r.states));
   label(w, "/u", names_of(r.inputs), units_of(r.inputs));
+  if (!r.ideal && r.u_applied.size() > 0) label(w, "/u_applied", names_of(r.inputs), units_of(r.inputs));
   label(w, "/y", names_of(r.outputs), units_of(r.outputs));
   label(w, "/yd", suffixed(r.outputs, "", "_d"), units_of(r.outputs));
   std::vector<std::string> zn, zu, dn, du;
@@ -158,8 +159,10 @@ void label_datasets(h5::Writer& w, const RunData& r) {
 
 }  // namespace
 
-void write_run_h5(const RunData& r, const std::string& path) {
-  h5::Writer w(path);
+namespace {
+
+/// The root attributes: what the file is, the run's verdict, provenance, parameters.
+void write_root(h5::Writer& w, const RunData& r) {
   w.attr("/", "format", "qsfv-run/2");
   w.attr("/", "model", r.model);
   w.attr("/", "scenario", r.scenario);
@@ -178,6 +181,10 @@ void write_run_h5(const RunData& r, const std::string& path) {
   w.attr("/", "n", static_cast<int>(r.x.cols()));  // state dimension: /x is N x n
   w.attr("/", "m", static_cast<int>(r.u.cols()));  // input = output dimension
   for (const auto& [k, v] : r.params) w.attr("/params", k, v);
+}
+
+/// /loop: how the loop differs from the ideal one.
+void write_loop(h5::Writer& w, const RunData& r) {
   w.attr("/loop", "description", r.loop);
   w.attr("/loop", "ideal", r.ideal ? 1 : 0);
   w.attr("/loop", "control_rate", r.control_rate);
@@ -187,6 +194,10 @@ void write_run_h5(const RunData& r, const std::string& path) {
   for (const auto& [k, v] : r.plant_params) w.attr("/loop/plant_params", k, v);
   w.attr("/loop", "rotor_lag_s", r.rotor_lag);
   if (r.disturbance.enabled) w.attr("/loop", "disturbance", disturbance_json(r.disturbance).dump());
+}
+
+/// /controller: output, orders, poles, gains, A_cl.
+void write_controller(h5::Writer& w, const RunData& r) {
   w.attr("/controller", "output", r.output);
   w.attr("/controller", "orders", std::span<const int>(r.orders));
   std::vector<double> pre, pim;
@@ -197,6 +208,10 @@ void write_run_h5(const RunData& r, const std::string& path) {
   w.attr("/controller", "designed_rate", r.designed_rate);
   w.dataset("/controller/K", r.K);
   w.dataset("/controller/Acl", r.Acl);
+}
+
+/// /solver: CVODE's settings and statistics.
+void write_solver(h5::Writer& w, const RunData& r) {
   w.attr("/solver", "method", r.solver.method);
   w.attr("/solver", "rtol", r.solver.rtol);
   w.attr("/solver", "atol", r.solver.atol);
@@ -210,9 +225,14 @@ void write_run_h5(const RunData& r, const std::string& path) {
   w.attr("/solver", "qsf_evals_log", r.solver.qsf_evals_log);
   w.attr("/solver", "qsf_engine", r.solver.qsf_engine);
   w.attr("/solver", "wall_s", r.solver.wall_s);
+}
+
+/// The sampled series, labelled with names and units.
+void write_series(h5::Writer& w, const RunData& r) {
   w.dataset("/t", std::span<const double>(r.t));
   w.dataset("/x", r.x);
   w.dataset("/u", r.u);
+  if (!r.ideal && r.u_applied.size() > 0) w.dataset("/u_applied", r.u_applied);  // after the actuator
   w.dataset("/y", r.y);
   w.dataset("/yd", r.yd);
   w.dataset("/z", r.z);
@@ -222,6 +242,10 @@ void write_run_h5(const RunData& r, const std::string& path) {
   if (r.rotor.size() > 0) w.dataset("/rotor", r.rotor);
   if (r.bodies.size() > 0) w.dataset("/bodies", r.bodies);
   label_datasets(w, r);
+}
+
+/// /margins per indicator, /energy_residual, /checks.
+void write_margins_and_checks(h5::Writer& w, const RunData& r) {
   for (const auto& ind : r.indicators) {
     w.dataset("/margins/" + ind.name, std::span<const double>(r.margins.at(ind.name)));
     w.attr("/margins/" + ind.name, "names", ind.name);
@@ -238,6 +262,18 @@ void write_run_h5(const RunData& r, const std::string& path) {
     w.attr("/checks", c.name + "_pass", c.pass ? 1 : 0);
     w.attr("/checks", c.name + "_detail", c.detail);
   }
+}
+
+}  // namespace
+
+void write_run_h5(const RunData& r, const std::string& path) {
+  h5::Writer w(path);
+  write_root(w, r);
+  write_loop(w, r);
+  write_controller(w, r);
+  write_solver(w, r);
+  write_series(w, r);
+  write_margins_and_checks(w, r);
   w.commit();
 }
 
