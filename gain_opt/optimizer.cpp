@@ -233,6 +233,73 @@ AlgorithmChoice parse_algorithm(const std::string& s) {
   return a;
 }
 
+namespace {
+
+// Far more NLopt calls than distinct points are allowed; the session's budget stops the stage.
+constexpr int kNloptSlack = 1000000;
+
+/// The global stage (its share of the budget, or all of it without a local stage).
+std::string global_stage(Session& S, const AlgorithmChoice& alg, int dim, int nc, const OptimizerSettings& s,
+                         const std::vector<double>& x0, const std::vector<double>& ctol) {
+  const int budget = alg.local.empty() ? s.max_evals : std::max(1, static_cast<int>(std::floor(s.global_fraction * s.max_evals)));
+  S.set_stage("global", budget);
+  nlopt::srand(s.seed);
+  nlopt::opt opt(global_algorithm(alg.global), static_cast<unsigned>(dim));
+  opt.set_lower_bounds(std::vector<double>(dim, 0.0));
+  opt.set_upper_bounds(std::vector<double>(dim, 1.0));
+  const bool native = alg.global == "isres";
+  CallbackData cd{&S, !native};
+  opt.set_min_objective(objective_cb, &cd);
+  if (native && nc > 0) opt.add_inequality_mconstraint(constraints_cb, &cd, ctol);
+  // DIRECT counts its own evaluations; stochastic methods may revisit points (cache hits).
+  opt.set_maxeval(alg.global == "direct" ? std::max(1, budget - S.evals()) : kNloptSlack);
+  if (alg.global != "direct") {
+    int pop = s.population;
+    if (pop <= 0) pop = std::clamp(budget / 6, 10, 20 * (dim + 1));
+    opt.set_population(static_cast<unsigned>(pop));
+  }
+  opt.set_stopval(-std::numeric_limits<double>::infinity());
+  return run_stage(opt, S, x0, "global");
+}
+
+/// The local stage from the best point so far: COBYLA with the constraints, or the others inside
+/// AUGLAG.
+std::string local_stage(Session& S, const AlgorithmChoice& alg, int dim, int nc, const OptimizerSettings& s,
+                        const std::vector<double>& ctol) {
+  S.set_stage("local", s.max_evals);
+  nlopt::srand(s.seed);
+  std::vector<double> xs = S.history()[S.best_index()].u;
+  const std::vector<double> lb(dim, 0.0), ub(dim, 1.0);
+  const std::vector<double> dx(dim, alg.global.empty() ? s.local_step : 0.5 * s.local_step);
+  CallbackData cd{&S, false};
+  if (alg.local == "cobyla" || nc == 0) {
+    nlopt::opt opt(local_algorithm(alg.local), static_cast<unsigned>(dim));
+    opt.set_lower_bounds(lb);
+    opt.set_upper_bounds(ub);
+    opt.set_min_objective(objective_cb, &cd);
+    if (nc > 0) opt.add_inequality_mconstraint(constraints_cb, &cd, ctol);
+    opt.set_initial_step(dx);
+    opt.set_xtol_abs(s.xtol_abs);
+    opt.set_maxeval(kNloptSlack);
+    return run_stage(opt, S, xs, "local");
+  }
+  nlopt::opt outer(nlopt::AUGLAG, static_cast<unsigned>(dim));
+  nlopt::opt inner(local_algorithm(alg.local), static_cast<unsigned>(dim));
+  inner.set_xtol_abs(s.xtol_abs);
+  inner.set_ftol_rel(1e-10);
+  inner.set_initial_step(dx);
+  outer.set_lower_bounds(lb);
+  outer.set_upper_bounds(ub);
+  outer.set_min_objective(objective_cb, &cd);
+  outer.add_inequality_mconstraint(constraints_cb, &cd, ctol);
+  outer.set_xtol_abs(s.xtol_abs);
+  outer.set_maxeval(kNloptSlack);
+  outer.set_local_optimizer(inner);
+  return run_stage(outer, S, xs, "local") + " (AUGLAG around " + inner.get_algorithm_name() + ")";
+}
+
+}  // namespace
+
 OptimizerResult minimize(const EvalFn& f, int dim, int nc, const OptimizerSettings& s) {
   if (dim < 1) throw std::invalid_argument("minimize: no decision variables (every chain is fixed?)");
   if (nc < 0) throw std::invalid_argument("minimize: negative number of constraints");
@@ -243,73 +310,12 @@ OptimizerResult minimize(const EvalFn& f, int dim, int nc, const OptimizerSettin
   std::vector<double> x0 = s.x0.empty() ? std::vector<double>(dim, 0.5) : s.x0;
   if (static_cast<int>(x0.size()) != dim) throw std::invalid_argument("minimize: x0 has the wrong size");
   for (auto& v : x0) v = std::clamp(v, 0.0, 1.0);
-
   Session S(f, dim, nc, s);
   OptimizerResult R;
-  const std::vector<double> lb(dim, 0.0), ub(dim, 1.0), ctol(nc, std::max(1e-10, 0.1 * s.feasibility_tol));
-  // Far more NLopt calls than distinct points are allowed; the session's budget stops the stage.
-  const int slack = 1000000;
-
+  const std::vector<double> ctol(nc, std::max(1e-10, 0.1 * s.feasibility_tol));
   S.at(x0.data());  // the start point is always evaluated first
-
-  if (!alg.global.empty() && S.evals() < s.max_evals) {
-    const int budget = alg.local.empty() ? s.max_evals : std::max(1, static_cast<int>(std::floor(s.global_fraction * s.max_evals)));
-    S.set_stage("global", budget);
-    nlopt::srand(s.seed);
-    nlopt::opt opt(global_algorithm(alg.global), static_cast<unsigned>(dim));
-    opt.set_lower_bounds(lb);
-    opt.set_upper_bounds(ub);
-    const bool native = alg.global == "isres";
-    CallbackData cd{&S, !native};
-    opt.set_min_objective(objective_cb, &cd);
-    if (native && nc > 0) opt.add_inequality_mconstraint(constraints_cb, &cd, ctol);
-    // DIRECT counts its own evaluations; stochastic methods may revisit points (cache hits).
-    opt.set_maxeval(alg.global == "direct" ? std::max(1, budget - S.evals()) : slack);
-    if (alg.global != "direct") {
-      int pop = s.population;
-      if (pop <= 0) pop = std::clamp(budget / 6, 10, 20 * (dim + 1));
-      opt.set_population(static_cast<unsigned>(pop));
-    }
-    opt.set_stopval(-std::numeric_limits<double>::infinity());
-    R.stage_messages.push_back(run_stage(opt, S, x0, "global"));
-  }
-
-  if (!alg.local.empty() && S.evals() < s.max_evals) {
-    S.set_stage("local", s.max_evals);
-    nlopt::srand(s.seed);
-    const int bi = S.best_index();
-    std::vector<double> xs = S.history()[bi].u;
-    const double step = alg.global.empty() ? s.local_step : 0.5 * s.local_step;
-    const std::vector<double> dx(dim, step);
-    CallbackData cd{&S, false};
-    if (alg.local == "cobyla" || nc == 0) {
-      nlopt::opt opt(local_algorithm(alg.local), static_cast<unsigned>(dim));
-      opt.set_lower_bounds(lb);
-      opt.set_upper_bounds(ub);
-      opt.set_min_objective(objective_cb, &cd);
-      if (nc > 0) opt.add_inequality_mconstraint(constraints_cb, &cd, ctol);
-      opt.set_initial_step(dx);
-      opt.set_xtol_abs(s.xtol_abs);
-      opt.set_maxeval(slack);
-      R.stage_messages.push_back(run_stage(opt, S, xs, "local"));
-    } else {
-      nlopt::opt outer(nlopt::AUGLAG, static_cast<unsigned>(dim));
-      nlopt::opt inner(local_algorithm(alg.local), static_cast<unsigned>(dim));
-      inner.set_xtol_abs(s.xtol_abs);
-      inner.set_ftol_rel(1e-10);
-      inner.set_initial_step(dx);
-      outer.set_lower_bounds(lb);
-      outer.set_upper_bounds(ub);
-      outer.set_min_objective(objective_cb, &cd);
-      outer.add_inequality_mconstraint(constraints_cb, &cd, ctol);
-      outer.set_xtol_abs(s.xtol_abs);
-      outer.set_maxeval(slack);
-      outer.set_local_optimizer(inner);
-      R.stage_messages.push_back(run_stage(outer, S, xs, "local") + " (AUGLAG around " +
-                                 inner.get_algorithm_name() + ")");
-    }
-  }
-
+  if (!alg.global.empty() && S.evals() < s.max_evals) R.stage_messages.push_back(global_stage(S, alg, dim, nc, s, x0, ctol));
+  if (!alg.local.empty() && S.evals() < s.max_evals) R.stage_messages.push_back(local_stage(S, alg, dim, nc, s, ctol));
   R.best_index = S.best_index();
   R.history = std::move(S.history());
   const HistoryEntry& b = R.history[R.best_index];
