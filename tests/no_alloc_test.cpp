@@ -128,6 +128,38 @@ TEST_P(NoAllocEngine, ClosedLoopRightHandSideAllocatesNothing) {
   EXPECT_EQ(g_allocations.load() - before, 0);
 }
 
+// The rhs through PX4's allocation (issue 23) where it saturates (stabilize-aggressive at t = 0,
+// rotor 1 asked for 1.24): the desaturation runs on fixed-size vectors.
+TEST_P(NoAllocEngine, Px4AllocationInTheRightHandSideAllocatesNothing) {
+  using M = models::SlungLoad;
+  const verify::Scenario sc = verify::builtin_scenario("sls", "stabilize-aggressive");
+  const M model;
+  const auto S = qsf::analyze(model);
+  std::vector<Eigen::VectorXd> g;
+  for (const auto& ch : sc.poles) g.push_back(qsf::chain_gains(ch));
+  registry::Evaluator<M> ev(model, S, g);
+  if (GetParam()) {
+    ASSERT_TRUE(registry::attach_compiled(ev));
+  }
+  verify::QsfController<M, registry::ModelTrait<M>::jet_order> ctrl(ev, sc.reference);
+  verify::RotorAllocationActuator<M> act(registry::rotorcraft::RotorAllocation{true, models::Px4Airmode::roll_pitch_yaw});
+  verify::ClosedLoopSystem<M, registry::ModelTrait<M>::jet_order> sys(model, ctrl, act, registry::ModelTrait<M>::indicators());
+  std::vector<double> y(17, 0.0), dy(17), gr(16);
+  for (int i = 0; i < 16; ++i) y[i] = sc.x0[i];
+  Eigen::Vector4d u;
+  ctrl.input_for(0.0, Eigen::Map<const Eigen::Matrix<double, 16, 1>>(y.data()), u, verify::QsfCaller::rhs);
+  bool saturated = false;
+  (void)registry::rotorcraft::allocated_input(u, {true, models::Px4Airmode::roll_pitch_yaw}, &saturated);
+  ASSERT_TRUE(saturated);  // the allocation really desaturates here
+  sys.rhs(0.0, y.data(), dy.data());
+  const long before = g_allocations.load();
+  for (int i = 1; i < 20; ++i) {
+    sys.rhs(0.001 * i, y.data(), dy.data());
+    sys.roots(0.001 * i + 0.0005, y.data(), gr.data());
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+}
+
 INSTANTIATE_TEST_SUITE_P(Engines, NoAllocEngine, ::testing::Values(false, true),
                          [](const auto& info) { return info.param ? "compiled" : "reference"; });
 

@@ -100,6 +100,25 @@ TEST(RotorActuators, Px4IsTheIdentityWhileNothingSaturates) {
   }
 }
 
+// The saturation check can fail: the same saturating run, judged against a limit below the
+// fraction it measured, fails with the same value; the default limit (0.1) passes it.
+TEST(RotorActuators, SaturationCheckFailsAboveItsLimit) {
+  verify::Scenario sc = verify::builtin_scenario("sls", "stabilize-aggressive");
+  verify::RunOptions o;
+  o.actuator = "px4";
+  o.control_rate = 100;
+  const RunData ok = verify::run_scenario(sc, o);
+  const double value = check(ok, "saturation").value;
+  ASSERT_GT(value, 0.0);
+  EXPECT_TRUE(check(ok, "saturation").pass);
+  EXPECT_EQ(check(ok, "saturation").limit, 0.1);
+  sc.limits["saturation"] = 0.5 * value;
+  const RunData bad = verify::run_scenario(sc, o);
+  EXPECT_FALSE(check(bad, "saturation").pass);
+  EXPECT_EQ(check(bad, "saturation").value, value);
+  EXPECT_FALSE(bad.pass);
+}
+
 TEST(RotorActuators, Px4DeliversTheTorqueClipDoesNot) {
   const RunData clip = run("sls", "stabilize-aggressive", "clip", 100);
   const RunData px4 = run("sls", "stabilize-aggressive", "px4", 100);
