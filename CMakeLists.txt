@@ -125,7 +125,8 @@ foreach(name ${QSFV_MODEL_NAMES})
         "template qsf::Structure qsf::analyze<${T}>(const ${T}&, qsf::AnalysisOptions);\n")
     elseif(layer STREQUAL "verify")
       string(CONCAT body "#include \"verify/run_impl.hpp\"\n"
-        "template verify::RunData verify::run_model<${T}>(const verify::Scenario&, const verify::RunOptions&);\n")
+        "template verify::RunData verify::run_model<${T}>(const verify::Scenario&, const verify::RunOptions&);\n"
+        "template void verify::check_loop_models<${T}>(const verify::Scenario&, const verify::RunOptions&);\n")
     else()
       string(CONCAT body "#include \"domain/model_impl.hpp\"\n"
         "template domain::SliceResult domain::slice_for<${T}>(const domain::ModelOptions&, const domain::SliceOptions&);\n"

@@ -1,6 +1,9 @@
 #include "core/files.hpp"
 
+#include "core/process.hpp"
+
 #include <fcntl.h>
+#include <pthread.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -55,6 +58,7 @@ void free_slot(int i) {
 }
 
 extern "C" void remove_temporaries_and_die(int sig) {
+  kill_child_groups();
   for (auto& sl : g_slots)
     if (sl.state.load() == 2) ::unlink(sl.path);
   ::signal(sig, SIG_DFL);
@@ -108,14 +112,21 @@ void TempPath::release() noexcept {
   path_.clear();
 }
 
-void write_file_atomic(const fs::path& path, std::string_view content) {
-  TempPath tmp(path);
+namespace {
+/// `content` into the temporary `tmp` (created exclusively), flushed. @throws IoError naming `path`.
+void write_temporary(const TempPath& tmp, const fs::path& path, std::string_view content) {
   const int fd = ::open(tmp.path().c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (fd < 0) throw IoError("cannot write " + quoted(path) + ": " + errno_text(errno));
   int err = write_all(fd, content);
   if (err == 0 && ::fsync(fd) != 0 && errno != EINVAL) err = errno;  // EINVAL: e.g. /dev/shm-like files
   if (::close(fd) != 0 && err == 0) err = errno;
   if (err != 0) throw IoError("cannot write " + quoted(path) + ": " + errno_text(err));
+}
+}  // namespace
+
+void write_file_atomic(const fs::path& path, std::string_view content) {
+  TempPath tmp(path);
+  write_temporary(tmp, path, content);
   if (::rename(tmp.path().c_str(), path.c_str()) != 0)
     throw IoError("cannot write " + quoted(path) + ": rename failed: " + errno_text(errno));
   tmp.release();
@@ -158,6 +169,7 @@ OutputDir::OutputDir(const fs::path& dir, std::string_view option) : dir_(dir) {
 }
 
 OutputDir::~OutputDir() {
+  staged_.clear();  // removes the temporaries of a failed invocation
   if (committed_) return;
   for (const auto& f : written_) ::unlink(f.c_str());
   std::error_code ec;
@@ -172,16 +184,55 @@ OutputDir::~OutputDir() {
   if (created_ && fs::is_empty(dir_, ec)) fs::remove(dir_, ec);
 }
 
+void OutputDir::stage(const fs::path& file, std::string_view content) {
+  auto tmp = std::make_unique<TempPath>(file);
+  write_temporary(*tmp, file, content);
+  staged_.emplace_back(file, std::move(tmp));
+}
+
+void OutputDir::commit() {
+  sigset_t held, before;
+  sigemptyset(&held);
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&held, sig);
+  ::pthread_sigmask(SIG_BLOCK, &held, &before);
+  int err = 0;
+  std::string failed;
+  for (auto& [target, tmp] : staged_) {
+    if (::rename(tmp->path().c_str(), target.c_str()) != 0) {
+      err = errno, failed = target.string();
+      break;
+    }
+    tmp->release();
+  }
+  staged_.clear();  // what was not renamed is removed
+  committed_ = err == 0;
+  ::pthread_sigmask(SIG_SETMASK, &before, nullptr);
+  if (err != 0) throw IoError("cannot write '" + failed + "': rename failed: " + errno_text(err));
+}
+
 fs::path OutputDir::file(std::string_view name, std::string_view what) const {
   require_safe_name(name, what);
   return dir_ / std::string(name);
 }
 
+std::string not_a_regular_file(const fs::path& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    if (errno == ELOOP) return "is a symbolic link loop";
+    return "cannot open file: " + errno_text(errno);
+  }
+  if (S_ISREG(st.st_mode)) return "";
+  if (S_ISDIR(st.st_mode)) return "is a directory, not a file";
+  if (S_ISFIFO(st.st_mode)) return "is a FIFO, not a file";
+  if (S_ISCHR(st.st_mode) || S_ISBLK(st.st_mode)) return "is a device, not a file";
+  if (S_ISSOCK(st.st_mode)) return "is a socket, not a file";
+  return "is not a regular file";
+}
+
 std::string read_input_file(const fs::path& path, std::size_t max_bytes) {
   struct stat st {};
+  if (const std::string why = not_a_regular_file(path); !why.empty()) throw InputError(path.string() + ": " + why);
   if (::stat(path.c_str(), &st) != 0) throw InputError(path.string() + ": cannot open file: " + errno_text(errno));
-  if (S_ISDIR(st.st_mode)) throw InputError(path.string() + ": is a directory, not a file");
-  if (!S_ISREG(st.st_mode)) throw InputError(path.string() + ": is not a regular file (FIFO, device or socket)");
   if (static_cast<std::size_t>(st.st_size) > max_bytes)
     throw InputError(path.string() + ": file is larger than " + std::to_string(max_bytes >> 20) + " MiB");
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);

@@ -19,6 +19,7 @@
 
 #include <cstddef>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -77,18 +78,32 @@ class OutputDir {
   /// On failure, also remove the regular files `dir/stem.*` modified since construction (for
   /// writers that produce several files of one stem).
   void expect_stem(std::string stem) { stems_.push_back(std::move(stem)); }
-  void commit() noexcept { committed_ = true; }
+  /// Writes `content` now to a hidden temporary beside `file` (checked, flushed) and renames it
+  /// over `file` only at commit(): until then an earlier `file` stays as it was, so a failure or a
+  /// signal before the commit leaves the previous results in place and no temporary.
+  /// @throws IoError naming `file`.
+  void stage(const std::filesystem::path& file, std::string_view content);
+  /// Renames every staged file over its target, in order, with SIGINT/SIGTERM/SIGHUP held back
+  /// meanwhile (the new set is complete or the old one untouched), and keeps the files recorded
+  /// with wrote(). @throws IoError if a rename fails (the files renamed before it are complete).
+  void commit();
 
  private:
   std::filesystem::path dir_;
   bool created_ = false, committed_ = false;
   std::vector<std::filesystem::path> written_;
+  std::vector<std::pair<std::filesystem::path, std::unique_ptr<TempPath>>> staged_;
   std::vector<std::string> stems_;
   std::filesystem::file_time_type started_;
 };
 
 /// Default bound on an input file (scenario, gains, objective, baseline): 16 MiB.
 inline constexpr std::size_t kMaxInputBytes = std::size_t{16} << 20;
+
+/// "" when `path` is a regular file (after symbolic links), else what it is instead, for a
+/// message: "cannot open file: No such file or directory" (the system's reason), "is a directory,
+/// not a file", "is a symbolic link loop", "is a FIFO, not a file", "is a device, not a file", ….
+std::string not_a_regular_file(const std::filesystem::path& path);
 
 /// The content of a regular file of at most `max_bytes`. @throws InputError naming the path
 /// ("cannot open", "is a directory, not a file", "is not a regular file", "larger than …").

@@ -1,6 +1,7 @@
 #include "core/json.hpp"
 
 #include "core/errors.hpp"
+#include "core/text.hpp"
 
 namespace core {
 
@@ -16,9 +17,9 @@ nlohmann::json parse_json(const std::string& text, const std::string& source) {
     return json::parse(text, guard);
   } catch (const json::parse_error& e) {
     // nlohmann reports "... at line L, column C: ..." in e.what().
-    throw InputError(source + ": malformed JSON: " + e.what());
+    throw InputError(source + ": malformed JSON: " + json_error_message(e.what()));
   } catch (const json::exception& e) {  // e.g. out_of_range 406 "number overflow parsing '1e999'"
-    throw InputError(source + ": unusable JSON: " + e.what());
+    throw InputError(source + ": unusable JSON: " + json_error_message(e.what()));
   }
 }
 

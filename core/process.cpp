@@ -3,12 +3,18 @@
 #include "core/files.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <array>
+#include <atomic>
 #include <cerrno>
+#include <cstdio>
+#include <iostream>
+#include <streambuf>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -62,6 +68,75 @@ pid_t spawn_process(const std::vector<std::string>& argv_in, const fs::path& cwd
   posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) throw std::runtime_error("cannot start '" + exe + "': " + std::strerror(rc));
   return pid;
+}
+
+namespace {
+std::array<std::atomic<pid_t>, 64> g_child_groups{};
+
+/// std::cout's buffer once keep_stdout_for_results() moved it: writes to one descriptor.
+class FdBuf : public std::streambuf {
+ public:
+  explicit FdBuf(int fd) : fd_(fd) { setp(buf_, buf_ + sizeof buf_); }
+
+ protected:
+  int overflow(int c) override {
+    if (sync() != 0) return traits_type::eof();
+    if (c != traits_type::eof()) {
+      *pptr() = static_cast<char>(c);
+      pbump(1);
+    }
+    return traits_type::not_eof(c);
+  }
+  int sync() override {
+    const char* p = pbase();
+    while (p < pptr()) {
+      const ssize_t w = ::write(fd_, p, static_cast<std::size_t>(pptr() - p));
+      if (w < 0 && errno == EINTR) continue;
+      if (w <= 0) return -1;
+      p += w;
+    }
+    setp(buf_, buf_ + sizeof buf_);
+    return 0;
+  }
+
+ private:
+  int fd_;
+  char buf_[8192];
+};
+}  // namespace
+
+void register_child_group(pid_t pgid) noexcept {
+  for (auto& g : g_child_groups) {
+    pid_t free = 0;
+    if (g.compare_exchange_strong(free, pgid)) return;
+  }
+}
+
+void unregister_child_group(pid_t pgid) noexcept {
+  for (auto& g : g_child_groups) {
+    pid_t mine = pgid;
+    if (g.compare_exchange_strong(mine, 0)) return;
+  }
+}
+
+void kill_child_groups() noexcept {
+  for (auto& g : g_child_groups) {
+    const pid_t p = g.load();
+    if (p > 0) ::kill(-p, SIGKILL);
+  }
+}
+
+void keep_stdout_for_results() {
+  static bool done = false;
+  if (done) return;
+  std::cout.flush();
+  std::fflush(stdout);
+  const int results = ::fcntl(STDOUT_FILENO, F_DUPFD_CLOEXEC, 3);
+  if (results < 0 || ::dup2(STDERR_FILENO, STDOUT_FILENO) < 0)
+    throw std::runtime_error(std::string("cannot separate stdout from the controller library: ") + std::strerror(errno));
+  static FdBuf* buf = new FdBuf(results);  // never freed: std::cout flushes into it at exit
+  std::cout.rdbuf(buf);
+  done = true;
 }
 
 int wait_process(pid_t pid) {

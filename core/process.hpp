@@ -25,6 +25,18 @@ std::string find_executable(const std::string& name);
 pid_t spawn_process(const std::vector<std::string>& argv, const std::filesystem::path& cwd,
                     const std::filesystem::path& log);
 
+/// Process groups SIGKILLed when qsfv dies of SIGINT/SIGTERM/SIGHUP (install_signal_cleanup): the
+/// isolated controller's child and whatever it forked must not outlive verify. At most 64 at once.
+void register_child_group(pid_t pgid) noexcept;
+void unregister_child_group(pid_t pgid) noexcept;
+/// SIGKILL every registered group (async-signal-safe; called by the signal handler).
+void kill_child_groups() noexcept;
+
+/// From now on file descriptor 1 is stderr and std::cout writes to the original stdout: text that
+/// a loaded library prints (printf, puts, std::cout of its own) goes to stderr and can never mix
+/// with qsfv's results (e.g. `--quiet` JSON) on stdout. Idempotent.
+void keep_stdout_for_results();
+
 /// Waits for `pid` (retrying on EINTR); returns the raw wait status.
 int wait_process(pid_t pid);
 

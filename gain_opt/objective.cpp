@@ -417,6 +417,13 @@ std::vector<PlantVariant> campaign_plants(const std::string& path, const std::st
     p.label = "run " + std::to_string(i);
     p.matched = true;  // the campaign run carries its own plant parameters (controller nominal)
     p.campaign_run = verify::setup_run(spec, base, {}, i);
+    try {  // a non-physical drawn plant is bad input (exit 2, nothing written), not a failed candidate
+      verify::check_run_setup(p.campaign_run->scenario, p.campaign_run->options);
+    } catch (const models::ParamError& e) {
+      throw InputError(path + ": run " + std::to_string(i) + ": " + e.what());
+    } catch (const InputError& e) {
+      throw InputError(path + ": run " + std::to_string(i) + ": " + e.what());
+    }
     plants.push_back(std::move(p));
   }
   return plants;

@@ -942,6 +942,7 @@ std::string log_excerpt(const fs::path& log) {
   } catch (const std::exception&) {
     return "(no log)";
   }
+  if (text.find_first_not_of(" \n") == std::string::npos) return "(gnuplot printed nothing)";
   if (text.size() > 1500) text = text.substr(0, 1500) + "…";
   return text;
 }
@@ -957,8 +958,13 @@ std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, c
     const fs::path dir = fs::absolute(j.dir);
     fs::create_directories(dir);
     const std::string& n = j.figure.name;
-    write_file_atomic(dir / (n + ".dat"), figure_data_text(j.figure));
-    write_file_atomic(dir / (n + ".gp"), figure_script(j.figure, j.source_file));
+    try {
+      write_file_atomic(dir / (n + ".dat"), figure_data_text(j.figure));
+      write_file_atomic(dir / (n + ".gp"), figure_script(j.figure, j.source_file));
+    } catch (...) {  // e.g. the disk filled up: nothing of this report's figures stays
+      discard_figures(tasks, jobs);
+      throw;
+    }
     RenderedFigure r;
     r.name = n;
     r.title = j.figure.title;
@@ -999,8 +1005,8 @@ std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, c
     if (!ok) {
       fs::remove(t.tmp_out, ec);
       if (failure.empty())
-        failure = "report: gnuplot failed on " + t.script.string() + " (" + t.fmt + "); its output (" + t.log.string() +
-                  "):\n" + log_excerpt(t.log);
+        failure = "report: gnuplot failed on " + t.script.string() + " (" + t.fmt + ", " + core::describe_status(status) +
+                  "); its output:\n" + log_excerpt(t.log);  // the log goes with the figure folder
       return;
     }
     rename_file(t.tmp_out, t.final_out);
@@ -1038,6 +1044,11 @@ std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, c
   bar.finish();
   if (!failure.empty()) {
     discard_figures(tasks, jobs);  // a failed report leaves no half-rendered figure folders
+    std::error_code ec;
+    const auto space = fs::space(fs::absolute(jobs.front().dir).parent_path(), ec);
+    if (!ec && space.available < (std::uintmax_t{1} << 20))  // gnuplot's own writes hit a full disk
+      throw core::IoError("report: the disk is full (" + std::to_string(space.available >> 10) + " KiB free) while gnuplot " +
+                          "rendered the figures; nothing of the report was kept");
     throw std::runtime_error(failure);
   }
   return out;

@@ -553,6 +553,43 @@ std::vector<std::string> names_attr(const Reader& r, const std::string& object, 
   return v;
 }
 
+/// The fields of a campaign's statistics that the report reads, with the types it reads them as:
+/// a tampered file is refused naming the field, never read as the wrong type.
+void check_statistics(const nlohmann::json& st, const std::string& where) {
+  using nlohmann::json;
+  auto fail = [&](const std::string& field, const char* want) {
+    throw InputError(where + ": field '" + field + "': expected " + want);
+  };
+  auto number = [&](const json& o, const std::string& at, const char* key) {
+    if (o.contains(key) && !o[key].is_number() && !o[key].is_null()) fail(at + key, "a number");
+  };
+  if (!st.is_object()) fail("", "an object");
+  number(st, "", "failing_fraction");
+  for (const char* k : {"failing_count", "not_completed"})
+    if (st.contains(k) && !st[k].is_number_integer()) fail(k, "an integer");
+  if (st.contains("worst_run")) {
+    const json& w = st["worst_run"];
+    if (!w.is_object()) fail("worst_run", "an object");
+    if (w.contains("index") && !w["index"].is_number_integer()) fail("worst_run.index", "an integer");
+    if (w.contains("stop_reason") && !w["stop_reason"].is_string()) fail("worst_run.stop_reason", "a string");
+    if (w.contains("draws")) {
+      if (!w["draws"].is_object()) fail("worst_run.draws", "an object of numbers");
+      for (auto it = w["draws"].begin(); it != w["draws"].end(); ++it)
+        if (!it.value().is_number()) fail("worst_run.draws." + it.key().substr(0, 60), "a number");
+    }
+  }
+  for (const char* group : {"metrics", "checks"}) {
+    if (!st.contains(group)) continue;
+    if (!st[group].is_object()) fail(group, "an object");
+    for (auto it = st[group].begin(); it != st[group].end(); ++it) {
+      const std::string at = std::string(group) + "." + it.key().substr(0, 60) + ".";
+      if (!it.value().is_object()) fail(at.substr(0, at.size() - 1), "an object");
+      for (const char* k : {"mean", "p05", "p50", "p95", "max", "argmax", "missing", "failing_fraction"}) number(it.value(), at, k);
+      if (it.value().contains("failing") && !it.value()["failing"].is_number_integer()) fail(at + "failing", "an integer");
+    }
+  }
+}
+
 /// The failing fraction of each verify check, from the statistics, as check rows (limit 0).
 std::vector<CheckRow> campaign_checks(const CampaignFile& f) {
   std::vector<CheckRow> out;
@@ -562,6 +599,7 @@ std::vector<CheckRow> campaign_checks(const CampaignFile& f) {
   } catch (const std::exception&) {
     throw InputError(f.path + ": root attribute statistics_json is not JSON");
   }
+  check_statistics(st, f.path + ": root attribute statistics_json");
   if (!st.contains("checks") || !st["checks"].is_object()) return out;
   const double n = static_cast<double>(f.pass.size());
   for (auto it = st["checks"].begin(); it != st["checks"].end(); ++it) {

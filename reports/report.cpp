@@ -290,8 +290,9 @@ void campaign_section(Document& doc, const CampaignFile& c, const std::vector<Re
   if (st.contains("worst_run")) {
     const auto& w = st["worst_run"];
     std::string draws;
-    for (auto it = w["draws"].begin(); it != w["draws"].end(); ++it)
-      draws += (draws.empty() ? "" : ", ") + it.key() + " = " + fmt_g(it.value().get<double>(), 4);
+    if (w.contains("draws"))  // types checked when the file was read (reports/inputs.cpp check_statistics)
+      for (auto it = w["draws"].begin(); it != w["draws"].end(); ++it)
+        draws += (draws.empty() ? "" : ", ") + it.key() + " = " + fmt_g(it.value().get<double>(), 4);
     info.push_back(plain("worst run " + std::to_string(w.value("index", -1L)) + " (" + draws + ")" +
                          (w.value("stop_reason", std::string()).empty() ? "" : ": " + w["stop_reason"].get<std::string>()) +
                          " — its figures: the report of " + c.name + "-run" + std::to_string(w.value("index", -1L)) +
@@ -375,6 +376,20 @@ Regression regression_of(const Options& o, const std::vector<Input>& inputs, con
   return r;
 }
 
+/// Removes the files of rendered figures and their folders when empty again.
+void discard_rendered(const std::vector<RenderedFigure>& figs, const fs::path& dir) {
+  std::error_code ec;
+  std::set<fs::path> folders;
+  for (const auto& f : figs)
+    for (const std::string& rel : {f.script, f.data, f.png, f.svg})
+      if (!rel.empty()) {
+        fs::remove(dir / rel, ec);
+        folders.insert((dir / rel).parent_path());
+      }
+  for (const auto& d : folders)
+    if (d != dir && fs::is_empty(d, ec)) fs::remove(d, ec);
+}
+
 /// Every input's figures, each input in a folder of its own (distinct safe names); `ranges`
 /// gets each input's [begin, end) in the result.
 std::vector<RenderedFigure> render_all(const std::vector<Input>& inputs, const fs::path& dir, const std::string& gnuplot,
@@ -451,6 +466,9 @@ int run_report(const Options& o, std::ostream& out, std::ostream& err) {
   fs::remove(dir / "index.md", ec);
   fs::remove(dir / "index.html", ec);
   const std::string gnuplot = find_executable(o.gnuplot);
+  if (gnuplot.empty() && fs::exists(o.gnuplot, ec))  // there, but not a program: an error, not "not installed"
+    throw InputError("--gnuplot '" + o.gnuplot.substr(0, 200) + "': not an executable program" +
+                     (fs::is_directory(o.gnuplot, ec) ? " (a directory)" : ""));
   const bool rendered = !gnuplot.empty();
   if (!rendered)
     err << "report: warning: gnuplot '" << o.gnuplot
@@ -458,9 +476,15 @@ int run_report(const Options& o, std::ostream& out, std::ostream& err) {
   std::vector<std::pair<std::size_t, std::size_t>> ranges;
   const std::vector<RenderedFigure> figs = render_all(inputs, dir, gnuplot, o, ranges);
   // 3. The document.
-  const Document doc = report_document(o, inputs, figs, ranges, rendered, reg);
-  write_file_atomic(dir / "index.html", doc.html(dir));
-  write_file_atomic(dir / "index.md", doc.markdown());
+  try {
+    const Document doc = report_document(o, inputs, figs, ranges, rendered, reg);
+    write_file_atomic(dir / "index.html", doc.html(dir));
+    write_file_atomic(dir / "index.md", doc.markdown());
+  } catch (...) {  // no figure folder without its report
+    discard_rendered(figs, dir);
+    fs::remove(dir / "index.html", ec);
+    throw;
+  }
   out << "report: wrote " << (dir / "index.md").string() << " and " << (dir / "index.html").string() << " ("
       << inputs.size() << " input(s), " << figs.size() << " figure(s)" << (rendered ? "" : ", not rendered") << ")\n";
   // 4. Baseline.

@@ -37,6 +37,8 @@ namespace reports {
 /// tree this binary was built from (so it works from any directory).
 std::string default_baseline_path();
 
+inline constexpr const char* kDefaultGnuplot = "gnuplot";
+
 struct Options {
   std::vector<std::string> inputs;    ///< HDF5 files (qsfv-run/1 and /2, qsfv-domain/1, qsfv-gainopt/1, qsfv-campaign/1)
   std::string out_dir = "reports/out";
@@ -45,7 +47,7 @@ struct Options {
   bool only_given = false;            ///< with check: compare only the baseline's metrics of the given files' ids
   bool update_baseline = false;       ///< rewrite the baseline from the inputs
   bool svg = false;                   ///< also render SVG figures
-  std::string gnuplot = "gnuplot";    ///< executable; figures are skipped (with a note) if not found
+  std::string gnuplot = kDefaultGnuplot;  ///< executable; the default missing: figures skipped (with a note); another missing: exit 2
   bool progress = false;              ///< progress on stderr while rendering
   bool quiet = false;                 ///< with check: print only the metrics that are not ok (and the summary)
 };

@@ -41,3 +41,16 @@ set_tests_properties(layering_planted_violation_is_refused PROPERTIES
   PASS_REGULAR_EXPRESSION "models/planted.hpp includes qsf/ \\(models/ may include: core, models\\)")
 add_test(NAME layering_of_the_sources_holds
   COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_SOURCE_DIR} -P ${CMAKE_SOURCE_DIR}/cmake/CheckLayers.cmake)
+
+# Controller libraries that misbehave (tests/hostile_libs/hostile_controller.c), built for the
+# hostile-input suite: build/tests/libhostile_<name>.so.
+set(hostile_number 1)
+foreach(h exit0_eval exit1_eval exit0_ctor racy chatty forker status_t0 nan_t0 slow_ctor hang_t0)
+  add_library(hostile_${h} MODULE hostile_libs/hostile_controller.c)
+  target_compile_definitions(hostile_${h} PRIVATE QSFV_HOSTILE=${hostile_number})
+  target_include_directories(hostile_${h} PRIVATE ${CMAKE_SOURCE_DIR}/verify/include)
+  target_link_libraries(hostile_${h} PRIVATE m)
+  set_target_properties(hostile_${h} PROPERTIES PREFIX "lib" C_VISIBILITY_PRESET default)
+  add_dependencies(hostile_library_test hostile_${h})
+  math(EXPR hostile_number "${hostile_number} + 1")
+endforeach()

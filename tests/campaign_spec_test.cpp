@@ -131,9 +131,9 @@ TEST(CampaignParse, DefaultsAndOptionalFields) {
   EXPECT_TRUE(s.fixed.empty() && s.vary.empty() && s.grid.empty() && s.limits.empty());
   EXPECT_EQ(verify::grid_points(s), 1);
   // The largest seed and run count are accepted; a bracketed variable name too.
-  const CampaignSpec big = parse(campaign(R"("runs": 100000, "seed": 18446744073709551615, "fixed": {"x[2]": 3})"));
+  const CampaignSpec big = parse(campaign(R"("runs": 100000, "seed": 9223372036854775807, "fixed": {"x[2]": 3})"));
   EXPECT_EQ(big.runs, 100000);
-  EXPECT_EQ(big.seed, 18446744073709551615ull);
+  EXPECT_EQ(big.seed, 9223372036854775807ull);
   EXPECT_EQ(big.fixed[0].first, "x[2]");
 }
 
@@ -506,6 +506,8 @@ TEST(CampaignBadInput, EachNamesTheFileAndTheField) {
       {"vary not an object", campaign(R"("runs": 2, "vary": [1])"), "camp.json: vary: expected an object, got an array"},
       {"seed negative", campaign(R"("runs": 2, "seed": -1)"), "camp.json: seed: expected an unsigned integer, got -1"},
       {"seed fractional", campaign(R"("runs": 2, "seed": 1.5)"), "camp.json: seed: expected an unsigned integer, got 1.5"},
+      {"seed above 2^63 - 1", campaign(R"("runs": 2, "seed": 9223372036854775808)"),
+       "camp.json: seed: 9223372036854775808 is above the largest seed 9223372036854775807 (2^63 - 1)"},
       {"limit not a number", campaign(R"("runs": 2, "limits": {"tracking_rms": null})"),
        "camp.json: limits.tracking_rms: expected a number, got null"},
       {"duplicate key", campaign(R"("runs": 2, "runs": 3)"), "camp.json: top level: duplicate key \"runs\""},

@@ -7,6 +7,7 @@
 // Beside the table: no-shell paths (', ;, $(), spaces), a full disk (a small tmpfs when the
 // machine lets us mount one, else a file-size limit: the test prints which ran), concurrent
 // writers, SIGTERM/SIGINT while temporaries exist, and tampered run files given to `report`.
+#include "hostile_util.hpp"
 #include "test_util.hpp"
 #include "core/files.hpp"
 #include "core/process.hpp"
@@ -25,6 +26,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -33,125 +35,7 @@
 
 namespace {
 
-using qsfv_test::slurp;
-
-namespace fs = std::filesystem;
-using nlohmann::json;
-
-std::string build_dir() {
-  const char* b = std::getenv("QSFV_BUILD_DIR");
-  return b ? b : "build";
-}
-
-json shipped(const std::string& model, const std::string& name) {
-  return json::parse(slurp(std::string(QSFV_SOURCE_DIR) + "/verify/scenarios/" + model + "/" + name + ".json"));
-}
-
-/// A short car scenario that runs in milliseconds (the thesis circle, 2 s).
-json short_car() {
-  json j = shipped("car", "thesis-circle");
-  j["name"] = "cshort";
-  j["duration"] = 2;
-  return j;
-}
-
-struct Result {
-  int code = -1;        ///< exit status, or 128 + signal
-  bool timed_out = false;
-  std::string out, err;
-};
-
-/// Runs build/<job> with `args` in `cwd`; kills it after `timeout_s`. `fsize` > 0 sets
-/// RLIMIT_FSIZE in the child (with `ignore_xfsz` SIGXFSZ is ignored before exec; without, the job
-/// must ignore it itself, as a user's shell under `ulimit -f` leaves it at its default).
-Result run(const std::string& job, const std::vector<std::string>& args, const fs::path& cwd, double timeout_s = 120,
-           long fsize = 0, bool ignore_xfsz = true) {
-  const fs::path out = cwd / (".stdout." + job), err = cwd / (".stderr." + job);
-  const std::string exe = fs::absolute(fs::path(build_dir()) / job).string();
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    if (::chdir(cwd.c_str()) != 0) ::_exit(126);
-    if (!std::freopen(out.c_str(), "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) ::_exit(126);
-    if (fsize > 0) {
-      if (ignore_xfsz) ::signal(SIGXFSZ, SIG_IGN);
-      rlimit rl{static_cast<rlim_t>(fsize), static_cast<rlim_t>(fsize)};
-      ::setrlimit(RLIMIT_FSIZE, &rl);
-    }
-    std::vector<std::string> a = {exe};
-    a.insert(a.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (auto& s : a) argv.push_back(s.data());
-    argv.push_back(nullptr);
-    ::execv(exe.c_str(), argv.data());
-    ::_exit(127);
-  }
-  Result r;
-  const auto t0 = std::chrono::steady_clock::now();
-  int status = 0;
-  for (;;) {
-    const pid_t w = ::waitpid(pid, &status, WNOHANG);
-    if (w == pid) break;
-    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > timeout_s) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &status, 0);
-      r.timed_out = true;
-      break;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.out = slurp(out);
-  r.err = slurp(err);
-  fs::remove(out);
-  fs::remove(err);
-  return r;
-}
-
-/// Every entry below `dir` (recursively), as relative paths; empty if `dir` does not exist.
-std::vector<std::string> entries(const fs::path& dir) {
-  std::vector<std::string> v;
-  std::error_code ec;
-  if (!fs::exists(dir, ec)) return v;
-  for (const auto& e : fs::recursive_directory_iterator(dir)) v.push_back(fs::relative(e.path(), dir).string());
-  std::sort(v.begin(), v.end());
-  return v;
-}
-
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += x + " ";
-  return s;
-}
-
-/// A fresh directory per test.
-class Sandbox {
- public:
-  Sandbox() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    std::string n = std::string(info->test_suite_name()) + "_" + info->name();
-    for (char& c : n)
-      if (c == '/') c = '_';
-    path_ = fs::temp_directory_path() / ("qsfv_hostile_" + n + "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~Sandbox() {
-    std::error_code ec;
-    fs::permissions(path_, fs::perms::owner_all, fs::perm_options::add, ec);
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-  fs::path write(const std::string& name, const std::string& text) const {
-    const fs::path p = path_ / name;
-    fs::create_directories(p.parent_path());
-    std::ofstream(p) << text;
-    return p;
-  }
-  fs::path write(const std::string& name, const json& j) const { return write(name, j.dump(2)); }
-
- private:
-  fs::path path_;
-};
+using namespace qsfv_hostile;
 
 // ---------------------------------------------------------------------------------------------
 // The table.
@@ -299,7 +183,7 @@ std::vector<Row> rows() {
       {"resolution_100000", "domain", {"--model", "car", "--out", "{OUT}", "slice", "--resolution", "100000"}, {}, 2,
        "outside [2, 2000]"},
       {"scenario_is_a_fifo", "verify", {"--model", "car", "--scenario", "{S}/f.json", "--out", "{OUT}"},
-       {{"f.json", "@FIFO"}}, 2, "not a regular file"},
+       {{"f.json", "@FIFO"}}, 2, "f.json: is a FIFO, not a file"},
       // 12. Duplicates are errors.
       {"two_scenarios_one_name", "verify",
        {"--model", "car", "--scenario", "{S}/a.json", "--scenario", "{S}/b.json", "--out", "{OUT}"},
@@ -308,6 +192,42 @@ std::vector<Row> rows() {
        {{"s.json", car}}, 2, "--param l is given twice"},
       {"param_nan", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--param", "l=nan", "--out", "{OUT}"},
        {{"s.json", car}}, 2, "is not finite"},
+      // Issue 24, second sweep. 14: control characters never reach the terminal, a 10 MB token
+      // gives a short message.
+      {"scenario_name_with_escape", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
+       {{"s.json", scenario_with("name", "x\x1b[31mred\x07")}}, 2, "field 'name': 'x\\x1b[31mred\\x07' is not a safe file name",
+       "\x1b"},
+      {"scenario_10mb_token", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
+       {{"s.json", "{\"name\": " + std::string(10u << 20, '7') + "x}"}}, 2, "s.json: unusable JSON: ", "7777777777777777777777777777777777777777777777777777777777777777777777"},
+      {"csv_cell_with_bell", "verify", {"--model", "car", "--scenario", "thesis-circle", "--replay", "{S}/l.csv", "--out", "{OUT}"},
+       {{"l.csv", "t,x1,x2,x3,x4,u1,u2\n0,0,0,0,0,0,1\x07\n"}}, 2, "column 7: not a finite number: '1\\x07'", "\x07"},
+      // 13. A UTF-8 byte-order mark is read past; a 2-D /t is named.
+      {"csv_bom_then_bad_cell", "verify", {"--model", "car", "--scenario", "thesis-circle", "--replay", "{S}/l.csv", "--out", "{OUT}"},
+       {{"l.csv", "\xEF\xBB\xBFt,x1,x2,x3,x4,u1,u2\n0,0,0,0,0,0,zz\n"}}, 2, "line 2, column 7: not a finite number: 'zz'"},
+      // 15. --out is proven usable before a log is read.
+      {"replay_out_checked_first", "verify", {"--model", "car", "--scenario", "thesis-circle", "--replay", "{S}/l.csv", "--out", "/proc/nope"},
+       {{"l.csv", "not a log"}}, 2, "--out '/proc/nope'"},
+      // 10. A campaign's run-time errors name the campaign file and variable, never a flag.
+      {"campaign_nonphysical_plant", "verify", {"--model", "car", "--campaign", "{S}/c.json", "--out", "{OUT}"},
+       {{"c.json", R"({"format": "qsfv-campaign-spec/1", "name": "neg", "model": "car", "scenario": "thesis-circle", "runs": 2,
+                      "fixed": {"plant.l": -1.6}})"}}, 2, "c.json: plant.l (run 0): ", "--plant-param"},
+      {"campaign_unknown_scenario", "verify", {"--model", "car", "--campaign", "{S}/c.json", "--out", "{OUT}"},
+       {{"c.json", R"({"format": "qsfv-campaign-spec/1", "name": "neg", "model": "car", "scenario": "no-such", "runs": 2})"}}, 2,
+       "c.json: scenario: "},
+      // 9. gain_opt --campaign with a non-physical plant: exit 2, nothing written.
+      {"gain_opt_campaign_nonphysical_plant", "gain_opt", {"--model", "car", "--campaign", "{S}/c.json", "--out", "{OUT}"},
+       {{"c.json", R"({"format": "qsfv-campaign-spec/1", "name": "neg", "model": "car", "scenario": "thesis-circle", "runs": 2,
+                      "fixed": {"plant.l": -1.6}})"}}, 2, "c.json: run 0: "},
+      // Issue 25 (item 2): a negative value is a value, not "not given".
+      {"control_rate_minus_1", "verify", {"--model", "sls", "--control-rate", "-1", "--out", "{OUT}"}, {}, 2, "--control-rate"},
+      {"control_delay_minus_1", "verify", {"--model", "sls", "--control-rate", "50", "--control-delay", "-1", "--out", "{OUT}"}, {}, 2,
+       "--control-delay"},
+      {"rotor_lag_minus_1", "verify", {"--model", "sls", "--actuator", "clip", "--control-rate", "50", "--rotor-lag", "-1", "--out", "{OUT}"},
+       {}, 2, "--rotor-lag"},
+      {"wind_minus_1", "verify", {"--model", "sls", "--wind", "-1", "--out", "{OUT}"}, {}, 2, "--wind"},
+      {"gusts_minus_1", "verify", {"--model", "sls", "--gusts", "-1", "--out", "{OUT}"}, {}, 2, "--gusts"},
+      {"noise_minus_1", "verify", {"--model", "sls", "--control-rate", "50", "--noise", "-1", "--out", "{OUT}"}, {}, 2, "--noise"},
+      {"airmode_minus_1", "verify", {"--model", "sls", "--actuator", "px4", "--airmode", "-1", "--out", "{OUT}"}, {}, 2, "--airmode"},
       // Already handled before the sweep (kept so that they stay handled).
       {"unknown_model", "verify", {"--model", "boat", "--out", "{OUT}"}, {}, 2, "--model"},
       {"malformed_json", "verify", {"--model", "car", "--scenario", "{S}/m.json", "--out", "{OUT}"},
@@ -350,6 +270,7 @@ TEST_P(Hostile, ExitCodeMessageAndNothingLeft) {
     EXPECT_EQ(r.err.find(row.absent), std::string::npos) << r.err;
   }
   EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+  EXPECT_LT(r.err.size(), 4096u) << "an unbounded message";
   EXPECT_TRUE(entries(sb.path() / "out").empty()) << "left in --out: " << joined(entries(sb.path() / "out"));
 }
 
@@ -565,6 +486,129 @@ void replace_dataset(const fs::path& file, const std::string& name, hsize_t rows
   H5::DataSet ds = f.createDataSet(name, H5::PredType::IEEE_F64LE, space);
   std::vector<double> v(static_cast<std::size_t>(rows * (cols == 0 ? 1 : cols)), value);
   ds.write(v.data(), H5::PredType::NATIVE_DOUBLE);
+}
+
+/// Replaces dataset `name` by a chunked one that declares `rows` × `cols` values but stores none
+/// (a few KB on disk: HDF5 allocates chunks only when written).
+void declare_huge_dataset(const fs::path& file, const std::string& name, hsize_t rows, hsize_t cols) try {
+  H5::H5File f(file.string(), H5F_ACC_RDWR);
+  if (f.nameExists(name)) f.unlink(name);
+  const hsize_t dims[2] = {rows, cols}, chunk[2] = {std::min<hsize_t>(rows, 1024), cols == 0 ? 1 : cols};
+  H5::DataSpace space(cols == 0 ? 1 : 2, dims);
+  H5::DSetCreatPropList props;
+  props.setChunk(cols == 0 ? 1 : 2, chunk);
+  f.createDataSet(name, H5::PredType::IEEE_F64LE, space, props);
+} catch (const H5::Exception& e) {
+  FAIL() << "HDF5: " << e.getFuncName() << ": " << e.getDetailMsg();
+}
+
+// Issue 24 (item 7): a small file declaring 2^40 samples is refused before any allocation.
+TEST(TamperedRunFile, HugeDeclaredDatasetIsRefusedBeforeAllocating) {
+  const Sandbox sb;
+  const fs::path run_file = make_run(sb);
+  declare_huge_dataset(run_file, "/t", hsize_t{1} << 40, 0);
+  EXPECT_LT(fs::file_size(run_file), 1u << 20);
+  const Result rep = run("report", {run_file.string(), "--out", (sb.path() / "out").string()}, sb.path(), 60);
+  EXPECT_EQ(rep.code, 2) << rep.err;
+  EXPECT_CONTAINS(rep.err, run_file.string());
+  EXPECT_CONTAINS(rep.err, "dataset '/t' declares 1099511627776 values, more than the 67108864 qsfv reads");
+  EXPECT_TRUE(entries(sb.path() / "out").empty()) << joined(entries(sb.path() / "out"));
+  // The same file as a flight log for --replay: its shapes are checked first.
+  const Result rp = run("verify", {"--model", "car", "--scenario", (sb.path() / "s.json").string(), "--replay", run_file.string(),
+                                   "--out", (sb.path() / "out").string()},
+                        sb.path(), 60);
+  EXPECT_EQ(rp.code, 2) << rp.err;
+  EXPECT_CONTAINS(rp.err, "/t has 1099511627776 samples (1 to ");
+  declare_huge_dataset(run_file, "/t", 21, 2);  // 13: a 2-D /t
+  const Result two = run("verify", {"--model", "car", "--scenario", (sb.path() / "s.json").string(), "--replay",
+                                    run_file.string(), "--out", (sb.path() / "out").string()},
+                         sb.path(), 60);
+  EXPECT_EQ(two.code, 2) << two.err;
+  EXPECT_CONTAINS(two.err, "/t must be 1-D (N samples), it has rank 2");
+  EXPECT_TRUE(entries(sb.path() / "out").empty());
+}
+
+// Issue 24 (item 8): a campaign's statistics with a worst run without draws, or a field of the
+// wrong type, is refused naming the attribute and field; report never reads it as another type.
+TEST(TamperedCampaignFile, StatisticsFieldsAreTypeChecked) {
+  const Sandbox sb;
+  sb.write("s.json", short_car());
+  sb.write("c.json", json{{"format", "qsfv-campaign-spec/1"}, {"name", "tamper"}, {"model", "car"}, {"scenario", "s.json"},
+                          {"runs", 2}, {"vary", {{"x0.0", {{"dist", "uniform"}, {"min", -0.01}, {"max", 0.01}}}}}});
+  const Result c = run("verify", {"--model", "car", "--campaign", (sb.path() / "c.json").string(), "--threads", "1", "--out",
+                                  (sb.path() / "runs").string()},
+                       sb.path(), 120);
+  ASSERT_TRUE(c.code == 0 || c.code == 1) << c.err;
+  const fs::path file = sb.path() / "runs" / "tamper.campaign.h5";
+  json original;
+  {
+    const verify::h5::Reader r(file.string());
+    original = json::parse(r.attr_string("/", "statistics_json"));
+  }
+  auto with_statistics = [&](const std::function<void(json&)>& edit) {
+    json st = original;  // one edit at a time
+    edit(st);
+    H5::H5File f(file.string(), H5F_ACC_RDWR);
+    f.removeAttr("statistics_json");
+    const std::string text = st.dump();
+    H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
+    f.createAttribute("statistics_json", type, H5::DataSpace(H5S_SCALAR)).write(type, text);
+  };
+  const std::vector<std::pair<std::function<void(json&)>, std::string>> cases = {
+      {[](json& st) { st["worst_run"] = {{"index", 0}}; }, ""},  // no draws: fine, and no invalid read
+      {[](json& st) { st["worst_run"]["draws"] = {{"x0.0", "big"}}; }, "field 'worst_run.draws.x0.0': expected a number"},
+      {[](json& st) { st["failing_fraction"] = "half"; }, "field 'failing_fraction': expected a number"},
+      {[](json& st) { st["checks"] = {{"decay", {{"failing", 1.5}}}}; }, "field 'checks.decay.failing': expected an integer"},
+  };
+  for (const auto& [edit, fragment] : cases) {
+    SCOPED_TRACE(fragment);
+    with_statistics(edit);
+    const Result r = run("report", {file.string(), "--out", (sb.path() / "out").string()}, sb.path(), 120);
+    if (fragment.empty()) {
+      EXPECT_EQ(r.code, 0) << r.err;
+      fs::remove_all(sb.path() / "out");
+      continue;
+    }
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_CONTAINS(r.err, file.string() + ": root attribute statistics_json: " + fragment);
+    EXPECT_TRUE(entries(sb.path() / "out").empty()) << joined(entries(sb.path() / "out"));
+  }
+}
+
+// Issue 24 (item 11): the campaign seed is stored exactly (2^53 + 1 is not a double).
+TEST(CampaignSeed, IsStoredExactly) {
+  const Sandbox sb;
+  sb.write("s.json", short_car());
+  sb.write("c.json", json{{"format", "qsfv-campaign-spec/1"}, {"name", "seed"}, {"model", "car"}, {"scenario", "s.json"}, {"runs", 1},
+                          {"seed", 9007199254740993ull}, {"vary", {{"x0.0", {{"dist", "uniform"}, {"min", 0}, {"max", 0.01}}}}}});
+  const Result r = run("verify", {"--model", "car", "--campaign", (sb.path() / "c.json").string(), "--threads", "1", "--out",
+                                  (sb.path() / "out").string()},
+                       sb.path(), 120);
+  ASSERT_TRUE(r.code == 0 || r.code == 1) << r.err;
+  const verify::h5::Reader h(((sb.path() / "out") / "seed.campaign.h5").string());
+  EXPECT_EQ(h.attr_int("/", "seed"), 9007199254740993LL);
+  const Result big = run("verify", {"--model", "car", "--campaign", (sb.path() / "c.json").string(), "--seed",
+                                    "9223372036854775808", "--out", (sb.path() / "out2").string()},
+                         sb.path(), 30);
+  EXPECT_EQ(big.code, 2) << big.err;
+  EXPECT_CONTAINS(big.err, "--seed");
+}
+
+// Issue 24 (item 8): --gnuplot that is not a program is an error; a failing one is named with its output.
+TEST(FailedReport, GnuplotThatIsNotAProgramIsExitTwo) {
+  const Sandbox sb;
+  const fs::path run_file = make_run(sb);
+  const Result dir = run("report", {run_file.string(), "--gnuplot", "/tmp", "--out", (sb.path() / "out").string()}, sb.path(), 60);
+  EXPECT_EQ(dir.code, 2) << dir.err;
+  EXPECT_CONTAINS(dir.err, "--gnuplot '/tmp': not an executable program (a directory)");
+  EXPECT_TRUE(entries(sb.path() / "out").empty());
+  const Result f = run("report", {run_file.string(), "--gnuplot", "/bin/false", "--out", (sb.path() / "out").string()}, sb.path(), 60);
+  EXPECT_NE(f.code, 0) << f.err;
+  EXPECT_CONTAINS(f.err, "gnuplot failed on");
+  EXPECT_CONTAINS(f.err, "exit 1");
+  EXPECT_CONTAINS(f.err, "(gnuplot printed nothing)");
+  EXPECT_EQ(f.err.find(".log"), std::string::npos) << "cites a log that is removed: " << f.err;
+  EXPECT_TRUE(entries(sb.path() / "out").empty()) << joined(entries(sb.path() / "out"));
 }
 
 TEST(TamperedRunFile, WrongColumnCountIsRefused) {

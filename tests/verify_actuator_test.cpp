@@ -179,7 +179,7 @@ TEST(CrashStops, SustainedFullSaturationStops) {
   verify::RunOptions o;
   o.actuator = "px4";
   o.control_rate = 100;
-  o.plant_params = {{"mass", "+60%"}};
+  o.plant_params = {verify::parse_plant_override("mass=+60%")};
   const RunData r = verify::run_scenario(quadrotor_descent(-1e3, 1.0), o);
   SCOPED_TRACE(describe(r));
   EXPECT_FALSE(r.completed);

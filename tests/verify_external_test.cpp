@@ -72,7 +72,7 @@ TEST(External, SlsStaleGains) {
 }
 
 TEST(External, LoadErrors) {
-  EXPECT_CONTAINS(qsfv_test::input_error([] { verify::ExternalLibrary("/nonexistent/libx.so"); }), "no such file");
+  EXPECT_CONTAINS(qsfv_test::input_error([] { verify::ExternalLibrary("/nonexistent/libx.so"); }), "No such file");
   const std::string txt = (std::filesystem::temp_directory_path() / "qsfv-not-a-library.so").string();
   std::ofstream(txt) << "not ELF";
   EXPECT_CONTAINS(qsfv_test::input_error([&] { verify::ExternalLibrary{txt}; }), "cannot load it as a shared library");

@@ -14,6 +14,7 @@
 //   ClippedMixer.*             --actuator clip: the delivered commands never leave [0, 1], the
 //                              input passes bit for bit while nothing clips (figure8 = the ideal
 //                              run exactly), saturation time per rotor where it clips
+#include "test_util.hpp"
 #include "registry/rotorcraft.hpp"
 #include "verify/run.hpp"
 #include "verify/scenario.hpp"
@@ -99,7 +100,7 @@ TEST(Sampled, TrackingRmsAgainstItsLimit) {
 TEST(Mismatch, IsRecordedAndMeasured) {
   verify::Scenario sc = verify::builtin_scenario("sls", "stabilize");
   verify::RunOptions opt;
-  opt.plant_params.emplace_back("m_L", "+20%");
+  opt.plant_params.push_back(verify::parse_plant_override("m_L=+20%"));
   const verify::RunData r = verify::run_scenario(sc, opt);
   ASSERT_EQ(r.plant_params.size(), 1u);
   EXPECT_DOUBLE_EQ(r.plant_params[0].second, 0.16 * 1.2);
@@ -152,17 +153,14 @@ TEST(BadLoopOptions, ExitTwoNamingTheOption) {
   o.control_delay = -1;
   expect_input_error(o, "--control-delay");
   o = {};
-  o.plant_params.emplace_back("m_X", "1");
-  expect_input_error(o, "unknown parameter of model sls (known: m_Q, m_L");
+  o.plant_params.push_back(verify::parse_plant_override("m_X=1"));
+  expect_input_error(o, "--plant-param m_X=1: unknown parameter of model sls (known: m_Q, m_L");
   o = {};
-  o.plant_params.emplace_back("m_L", "20%");
-  expect_input_error(o, "signed percentage");
-  o = {};
-  o.plant_params.emplace_back("m_L", "-200%");
-  expect_input_error(o, "m_L");
-  o = {};
-  o.plant_params.emplace_back("m_L", "0.2x");
-  expect_input_error(o, "expected NAME=VALUE");
+  o.plant_params.push_back(verify::parse_plant_override("m_L=-200%"));
+  expect_input_error(o, "--plant-param m_L=-200%: ");
+  for (const char* text : {"m_L=20%", "m_L=0.2x", "m_L=", "=1", "m_L=+inf%", "m_L=nan"})
+    EXPECT_CONTAINS(qsfv_test::input_error([&] { (void)verify::parse_plant_override(text); }),
+                    std::string("--plant-param ") + text + ": expected NAME=VALUE or NAME=+P% / NAME=-P%");
 }
 
 TEST(BadLoopOptions, ScenarioControlField) {

@@ -1,5 +1,6 @@
 #include "verify/campaign.hpp"
 
+#include "core/files.hpp"
 #include "core/build_info.hpp"
 #include "core/clock.hpp"
 #include "core/random.hpp"
@@ -66,13 +67,13 @@ int state_index(const std::string& rest, int n) {
 }
 
 /// One draw into the run's scenario / options (the variables of campaign.hpp).
-void apply_draw(const CampaignSpec& spec, RunSetup& s, const Draw& d) {
+void apply_draw(const CampaignSpec& spec, RunSetup& s, const Draw& d, long run) {
   const std::string& v = d.variable;
   const bool plant = v.rfind("plant.", 0) == 0, x0 = v.rfind("x0.", 0) == 0;
   if (d.relative && !plant && !x0) bad_draw(spec, d, "\"relative\" applies to plant.* and x0.* only");
   if (plant) {
-    const std::string text = d.relative ? std::string(d.value >= 0 ? "+" : "") + num17(100.0 * d.value) + "%" : num17(d.value);
-    s.options.plant_params.emplace_back(v.substr(6), text);
+    // The drawn number itself (never text parsed back), named after the spec's variable.
+    s.options.plant_params.push_back({v.substr(6), d.value, d.relative, spec.source + ": " + v + " (run " + std::to_string(run) + ")"});
   } else if (x0) {
     const int i = state_index(v.substr(3), static_cast<int>(s.scenario.x0.size()));
     if (i < 0) bad_draw(spec, d, "no such state");
@@ -246,7 +247,11 @@ Scenario campaign_base_scenario(const CampaignSpec& spec) {
   const bool is_path = s.size() > 5 && s.substr(s.size() - 5) == ".json";
   if (is_path && std::filesystem::path(s).is_relative())
     s = (std::filesystem::path(spec.source).parent_path() / s).string();
-  return resolve_scenario(spec.model, s);
+  try {
+    return resolve_scenario(spec.model, s);
+  } catch (const InputError& e) {
+    throw InputError(spec.source + ": scenario: " + e.what());
+  }
 }
 
 RunSetup setup_run(const CampaignSpec& spec, const Scenario& base, const RunOptions& base_opt, long i) {
@@ -257,7 +262,7 @@ RunSetup setup_run(const CampaignSpec& spec, const Scenario& base, const RunOpti
   for (const auto& [k, v] : spec.limits) s.scenario.limits[k] = v;
   // The run's own disturbance stream (53 bits: exact in the HDF5 table); a drawn seed overrides it.
   s.options.disturbance.emplace_back("seed", static_cast<double>(s.disturbance_seed));
-  for (const Draw& d : s.draws) apply_draw(spec, s, d);
+  for (const Draw& d : s.draws) apply_draw(spec, s, d, i);
   json draws = json::object();
   for (const Draw& d : s.draws) draws[d.variable] = {{"value", d.value}, {"relative", d.relative}};
   s.options.provenance["campaign"] = json({{"name", spec.name}, {"source", spec.source}, {"run", i}, {"seed", spec.seed},
@@ -308,7 +313,10 @@ CampaignResult run_campaign(const CampaignSpec& spec, const Scenario& base, cons
     for (const auto& r : j.at("runs")) res.runs.push_back(run_from_json(r));
   }
   const int bad = ranks::broadcast(world, first_error.empty() ? 0 : 1);
-  if (bad) throw InputError(world.rank == 0 ? first_error : "a campaign run failed (rank 0 names it)");
+  if (bad) {
+    ranks::mark_failure_agreed();
+    throw InputError(world.rank == 0 ? first_error : "a campaign run failed (rank 0 names it)");
+  }
   std::sort(res.runs.begin(), res.runs.end(), [](const auto& a, const auto& b) { return a.index < b.index; });
   res.wall_s = clock.seconds();
   return res;
@@ -431,13 +439,17 @@ json campaign_statistics(const CampaignResult& r) {
 }
 
 void write_campaign_h5(const CampaignResult& r, const json& stats, const json& provenance, const std::string& path) {
+  core::write_file_atomic(path, campaign_h5_image(r, stats, provenance, path));
+}
+
+std::string campaign_h5_image(const CampaignResult& r, const json& stats, const json& provenance, const std::string& path) {
   h5::Writer w(path);
   w.attr("/", "format", "qsfv-campaign/1");
   w.attr("/", "name", r.spec.name);
   w.attr("/", "model", r.spec.model);
   w.attr("/", "scenario", r.spec.scenario);
   w.attr("/", "runs", static_cast<long>(r.runs.size()));
-  w.attr("/", "seed", static_cast<double>(r.spec.seed));
+  w.attr("/", "seed", static_cast<std::int64_t>(r.spec.seed));  // exact: seeds are capped at 2^63 - 1
   w.attr("/", "qsfv_version", QSFV_VERSION);
   w.attr("/", "git_describe", core::git_describe());
   w.attr("/", "created", iso8601_now());
@@ -487,7 +499,7 @@ void write_campaign_h5(const CampaignResult& r, const json& stats, const json& p
   json reasons = json::array();
   for (const auto& run : r.runs) reasons.push_back(run.stop_reason.substr(0, 200));
   w.attr("/runs", "stop_reasons", reasons.dump());
-  w.commit();
+  return w.image();
 }
 
 }  // namespace verify

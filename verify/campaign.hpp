@@ -92,5 +92,8 @@ long worst_run(const CampaignResult& result);
 /// Write the qsfv-campaign/1 file (temporary name, renamed when complete).
 void write_campaign_h5(const CampaignResult& result, const nlohmann::json& statistics, const nlohmann::json& provenance,
                        const std::string& path);
+/// The bytes write_campaign_h5 would write to `path` (for core::OutputDir::stage).
+std::string campaign_h5_image(const CampaignResult& result, const nlohmann::json& statistics, const nlohmann::json& provenance,
+                              const std::string& path);
 
 }  // namespace verify

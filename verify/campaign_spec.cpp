@@ -2,6 +2,7 @@
 #include "verify/campaign_spec.hpp"
 
 #include "core/random.hpp"
+#include "core/text.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -42,19 +43,6 @@ std::string echo(const ojson& j) {
   if (j.is_string()) return quote(j.get_ref<const std::string&>());
   if (j.is_primitive()) return j.dump();
   return std::string("an ") + j.type_name();
-}
-
-/// nlohmann's parse message ("... at line L, column C: ...; last read: 'TOKEN'") with the token
-/// cut short and made printable: the token can be most of the file.
-std::string parser_message(std::string m) {
-  const std::string marker = "last read: '";
-  const auto k = m.find(marker);
-  if (k != std::string::npos && m.size() > k + marker.size() + kEchoChars)
-    m = m.substr(0, k + marker.size() + kEchoChars) + "...'";
-  if (m.size() > 400) m = m.substr(0, 400) + "...";
-  for (char& c : m)
-    if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) c = '?';
-  return m;
 }
 
 bool is_variable_name(std::string_view s) {
@@ -138,9 +126,9 @@ ojson parse_json(const std::string& text, const std::string& source) {
   try {
     return ojson::parse(text, [&guard](int, ojson::parse_event_t e, ojson& parsed) { return guard(e, parsed); });
   } catch (const ojson::parse_error& e) {
-    throw InputError(source + ": malformed JSON: " + parser_message(e.what()));
+    throw InputError(source + ": malformed JSON: " + core::json_error_message(e.what(), kEchoChars));
   } catch (const ojson::exception& e) {  // e.g. out_of_range 406 "number overflow parsing '1e999'"
-    throw InputError(source + ": unusable JSON: " + parser_message(e.what()));
+    throw InputError(source + ": unusable JSON: " + core::json_error_message(e.what(), kEchoChars));
   }
 }
 
@@ -243,6 +231,8 @@ class Reader {
 
   std::uint64_t seed(const ojson& j) const {
     if (!j.is_number_unsigned()) fail("seed", "expected an unsigned integer, got " + echo(j));
+    // One cap with --seed: 2^63 − 1, stored exactly as a signed 64-bit HDF5 attribute.
+    if (j.get<std::uint64_t>() > kMaxSeed) fail("seed", echo(j) + " is above the largest seed 9223372036854775807 (2^63 - 1)");
     return j.get<std::uint64_t>();
   }
 

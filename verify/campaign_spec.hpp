@@ -14,7 +14,7 @@
 //     "model": "sls",                        // required, non-empty (the caller checks it is registered)
 //     "scenario": "figure8",                 // required: a built-in scenario name or a path to a .json
 //     "runs": 200,                           // integer in [1, 100000]; required unless "grid" is given
-//     "seed": 1,                             // optional unsigned integer, default 1
+//     "seed": 1,                             // optional unsigned integer ≤ 2^63 − 1, default 1
 //     "actuator": "px4",                     // optional, passed through: ideal | clip | px4
 //     "airmode": 0,                          // optional: PX4's MC_AIRMODE with px4
 //     "fixed": { "control.rate": 100, "control.delay": 1 },   // variable -> number, every run
@@ -73,6 +73,9 @@
 #include <vector>
 
 namespace verify {
+
+/// The largest campaign seed (file and --seed): 2^63 − 1, so that it is stored exactly.
+inline constexpr std::uint64_t kMaxSeed = 9223372036854775807ull;
 
 inline constexpr const char* kCampaignFormat = "qsfv-campaign-spec/1";
 inline constexpr long kMaxCampaignRuns = 100000;

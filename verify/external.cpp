@@ -1,5 +1,6 @@
 #include "verify/external.hpp"
 
+#include "core/files.hpp"
 #include "core/process.hpp"
 
 #include <dlfcn.h>
@@ -9,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -36,6 +38,84 @@ std::string at_text(double t, const double* x, int n) {
   char buf[48];
   std::snprintf(buf, sizeof buf, " at t = %.9g, x = ", t);
   return std::string(buf).append(state_text(x, n));
+}
+
+// ---- a library that ends the process: exit() in eval or in a constructor --------------------
+// Without --isolate the library runs in verify's process, so its exit() would end verify with the
+// library's status (exit(0): a "pass" with nothing written). While verify is inside the library an
+// atexit/at_quick_exit guard turns any such exit into exit 3 with a message. (_exit() and
+// signals cannot be intercepted in-process: --isolate covers those.)
+std::atomic<int> g_inside{0};
+std::atomic<double> g_inside_t{0.0};
+std::atomic<int> g_role{0};  // 0 verify, 1 the load probe, 2 the isolated child (its parent reports)
+char g_inside_what[320];     // "loading LIB" or "calling LIB", written before entering
+
+extern "C" void library_ended_the_process() {
+  if (g_inside.load() == 0 || g_role.load() == 2) return;
+  if (g_role.load() == 1) ::_exit(97);  // the probe: the parent names it
+  char msg[512];
+  const int len = std::snprintf(msg, sizeof msg,
+                                "verify: error: the controller library ended the process (exit() while %s, t = %.9g); "
+                                "no result was written. Run it with --isolate to have the run stop there with the reason.\n",
+                                g_inside_what, g_inside_t.load());
+  if (len > 0) (void)!::write(STDERR_FILENO, msg, static_cast<std::size_t>(std::min<int>(len, sizeof msg - 1)));
+  ::_exit(3);
+}
+
+/// Marks verify's thread as inside the library for the guard above.
+class InsideLibrary {
+ public:
+  InsideLibrary(const char* what, const std::string& path, double t) {
+    static std::once_flag once;
+    std::call_once(once, [] {
+      std::atexit(library_ended_the_process);
+      std::at_quick_exit(library_ended_the_process);
+    });
+    std::snprintf(g_inside_what, sizeof g_inside_what, "%s %.200s", what, path.c_str());
+    g_inside_t.store(t);
+    g_inside.fetch_add(1);
+  }
+  ~InsideLibrary() { g_inside.fetch_sub(1); }
+  InsideLibrary(const InsideLibrary&) = delete;
+  InsideLibrary& operator=(const InsideLibrary&) = delete;
+};
+
+constexpr double kLoadTimeout = 60.0;  // [s] loading a library (its constructors), with or without --isolate
+
+/// Loads the library in a throw-away child first, so that a file that crashes the dynamic loader
+/// (a truncated .so: SIGBUS inside dlopen), a constructor that crashes, exits or hangs, is named
+/// instead of taking verify down. "" when the child loaded it and called qsfv_controller_info.
+std::string probe_load(const std::string& file) {
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) return "";  // no probe possible: load it directly
+  if (pid == 0) {
+    g_role.store(1);
+    const InsideLibrary inside("loading", file, 0.0);
+    void* h = dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
+    void* info = h ? dlsym(h, "qsfv_controller_info") : nullptr;
+    if (info) reinterpret_cast<decltype(&qsfv_controller_info)>(info)();
+    ::_exit(0);  // a failed dlopen or missing symbol is reported by the real load
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(kLoadTimeout);
+  int status = 0;
+  while (::waitpid(pid, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > deadline) {
+      ::kill(pid, SIGKILL);
+      core::wait_process(pid);
+      return "did not finish loading within " + std::to_string(static_cast<int>(kLoadTimeout)) + " s (its constructors hang?)";
+    }
+    ::usleep(2000);
+  }
+  if (WIFSIGNALED(status)) {
+    const char* name = ::strsignal(WTERMSIG(status));
+    return "crashed while loading (signal " + std::to_string(WTERMSIG(status)) + ", " + (name ? name : "?") +
+           "): a truncated or corrupt library, or a constructor that crashes; nothing was loaded into verify";
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 97)
+    return "ended the process while loading (exit() in a constructor of the library)";
+  if (!core::exited_ok(status)) return "ended the process while loading (" + core::describe_status(status) + ")";
+  return "";
 }
 
 constexpr int kMaxDim = 16;  // the largest n, m and nyd the ABI carries (the SLS: n = 16)
@@ -202,6 +282,12 @@ class ExternalLibrary::Child {
       double out[kMaxDim];
       if (!recv_all(fd_, out, sizeof(double) * static_cast<std::size_t>(m), deadline, true, timed_out))
         return died(timed_out) + at_text(t, x, n);
+      for (int i = 0; i < m; ++i)
+        if (!std::isfinite(out[i])) {
+          char buf[80];
+          std::snprintf(buf, sizeof buf, "external controller (isolated) replied u[%d] = %g", i, out[i]);
+          return std::string(buf).append(at_text(t, x, n));
+        }
       for (int i = 0; i < m; ++i) u[i] = out[i];
       return "";
     }
@@ -235,9 +321,13 @@ class ExternalLibrary::Child {
       throw std::runtime_error(std::string("--isolate: fork: ") + std::strerror(errno));
     }
     if (pid == 0) {
+      ::setpgid(0, 0);  // its own group: whatever the library forks is killed with it
+      g_role.store(2);
       ::close(sv[0]);
       serve(path_, sv[1]);
     }
+    ::setpgid(pid, pid);  // both sides, whichever runs first (EACCES after exec is harmless here)
+    core::register_child_group(pid);
     ::close(sv[1]);
     pid_ = pid;
     fd_ = sv[0];
@@ -246,7 +336,9 @@ class ExternalLibrary::Child {
 
   void read_hello() {
     Hello h;
-    const auto deadline = deadline_now();
+    const auto deadline = std::chrono::steady_clock::now() +
+                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                              std::chrono::duration<double>(std::max(timeout_, kLoadTimeout)));
     bool timed_out = false;
     std::uint8_t kind = 255;
     std::int32_t d[3] = {};
@@ -258,7 +350,8 @@ class ExternalLibrary::Child {
       ok = read_string(h.error, deadline, timed_out);
     else
       ok = false;
-    if (!ok) h.error = "--controller " + path_.substr(0, 200) + ": " + died(timed_out) + " while loading the library";
+    if (!ok) h.error = "--controller " + path_.substr(0, 200) + ": " + died(timed_out, std::max(timeout_, kLoadTimeout)) +
+                       " while loading the library";
     h.abi = d[0];
     h.n = d[1];
     h.m = d[2];
@@ -266,9 +359,9 @@ class ExternalLibrary::Child {
   }
 
   /// The child is gone or stuck: kill it, collect it and say how it ended.
-  std::string died(bool timed_out) {
+  std::string died(bool timed_out, double limit = 0) {
     char buf[96];
-    std::snprintf(buf, sizeof buf, "did not return within %g s (killed)", timeout_);
+    std::snprintf(buf, sizeof buf, "did not return within %g s (killed)", limit > 0 ? limit : timeout_);
     const std::string how = stop(true);
     return "external controller (isolated) " + (timed_out ? std::string(buf) : how);
   }
@@ -277,8 +370,10 @@ class ExternalLibrary::Child {
     if (pid_ < 0) return "was not running";
     if (fd_ >= 0) ::close(fd_);
     fd_ = -1;
-    if (kill) ::kill(pid_, SIGKILL);
+    if (kill) ::kill(-pid_, SIGKILL);
     const int status = core::wait_process(pid_);
+    ::kill(-pid_, SIGKILL);  // what the library forked, still in the child's group
+    core::unregister_child_group(pid_);
     pid_ = -1;
     if (WIFSIGNALED(status)) {
       const char* name = ::strsignal(WTERMSIG(status));
@@ -298,8 +393,7 @@ class ExternalLibrary::Child {
 
 ExternalLibrary::ExternalLibrary(const std::string& path, ExternalIsolation iso) : path_(path) {
   const std::string where = "--controller " + path.substr(0, 200);
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw InputError(where + ": no such file");
+  if (const std::string why = core::not_a_regular_file(path); !why.empty()) throw InputError(where + ": " + why);
   if (!iso.isolate) {
     load_in_process();
     return;
@@ -320,6 +414,8 @@ void ExternalLibrary::load_in_process() {
   // A path without '/' would make dlopen search the library path: always name the file itself.
   std::error_code ec;
   const std::string file = std::filesystem::absolute(path_, ec).string();
+  if (const std::string why = probe_load(file); !why.empty()) throw InputError(where + ": " + why);
+  const InsideLibrary inside("loading", path_, 0.0);
   handle_ = dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (!handle_) throw InputError(where + ": cannot load it as a shared library: " + std::string(dlerror()));
   auto fail = [&](const std::string& why) {
@@ -369,10 +465,13 @@ void ExternalLibrary::eval(double t, const double* x, int n, const double* yd, i
                            const std::vector<double>& gains, double* u, int m) const {
   if (n > kMaxDim || m > kMaxDim || nyd > kMaxDim) throw ExternalError("external controller: sizes beyond the ABI's 16");
   std::string why;
+  // One call at a time, in-process too: a campaign's threads take turns, so the library need not
+  // be thread-safe (generated flight code rarely is: static work arrays).
+  const std::lock_guard<std::mutex> lock(call_mutex_);
   if (child_) {
-    const std::lock_guard<std::mutex> lock(child_mutex_);
     why = child_->call(t, x, n, yd, nyd, params, gains, u, m);
   } else {
+    const InsideLibrary inside("calling", path_, t);
     why = call_library(eval_, t, x, n, yd, nyd, params.data(), static_cast<int>(params.size()), gains.data(),
                        static_cast<int>(gains.size()), u, m);
   }

@@ -19,8 +19,11 @@ struct ExternalError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// How the library is run: in verify's process (fast; a crash in it takes verify down) or in a
-/// child process (`--isolate`: a crash, an exit or a hang is reported with the time and state).
+/// How the library is run: in verify's process (fast; a crash in it takes verify down, an exit()
+/// in it ends verify with exit 3 and a message) or in a child process (`--isolate`: a crash, an
+/// exit or a hang is reported with the time and state, the run's results are written). Either way
+/// it is first loaded once in a throw-away child (a truncated file or a crashing constructor is
+/// named, exit 2), loading may take up to 60 s, and calls are serialized (campaign threads).
 struct ExternalIsolation {
   bool isolate = false;
   double call_timeout = 10.0;  ///< [s] per call when isolated; the child is killed after it
@@ -59,7 +62,7 @@ class ExternalLibrary {
   qsfv_controller_info_t info_{};
   std::string model_, output_, version_;  // info_'s strings, owned (the child's are not ours)
   std::unique_ptr<Child> child_;
-  mutable std::mutex child_mutex_;  // one call at a time through the socket (campaign threads)
+  mutable std::mutex call_mutex_;  // one call at a time (campaign threads): no library need be thread-safe
 };
 
 }  // namespace verify

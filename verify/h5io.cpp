@@ -389,9 +389,14 @@ void Writer::dataset(std::string_view path, std::size_t rows, std::size_t cols,
 }
 
 void Writer::commit() {
+  const std::string bytes = image();
+  core::write_file_atomic(impl_->path, bytes);
+}
+
+std::string Writer::image() {
   detail::WriterState& s = *impl_;
   s.open_file("commit");
-  std::vector<char> image;
+  std::string image;
   guard(s.path, "building the file image", [&] {
     const hid_t id = s.file->getId();
     c_check(H5Fflush(id, H5F_SCOPE_GLOBAL), "H5Fflush");
@@ -403,7 +408,7 @@ void Writer::commit() {
   });
   s.file.reset();
   s.committed = true;  // the in-memory file is closed either way; a failed write leaves nothing
-  core::write_file_atomic(s.path, std::string_view(image.data(), image.size()));
+  return image;
 }
 
 // =============================================================================================
@@ -611,7 +616,7 @@ std::vector<std::size_t> Reader::shape(std::string_view dataset) const {
   });
 }
 
-Array Reader::dataset(std::string_view path) const {
+Array Reader::dataset(std::string_view path, std::size_t max_values) const {
   const std::string abs = normalize(path);
   return guard(impl_->path, "reading dataset " + quote(abs), [&] {
     H5::DataSet ds = impl_->open_dataset(abs);
@@ -625,6 +630,13 @@ Array Reader::dataset(std::string_view path) const {
     if (rank > 0) space.getSimpleExtentDims(dims.data());
     Array out;
     out.shape.assign(dims.begin(), dims.end());
+    const hssize_t points = space.getSimpleExtentNpoints();
+    if (points < 0 || static_cast<std::size_t>(points) > max_values) {
+      std::string shape;
+      for (const hsize_t d : dims) shape += (shape.empty() ? "" : " x ") + std::to_string(d);
+      fail(impl_->path, "dataset " + quote(abs) + " declares " + shape + " values, more than the " +
+                            std::to_string(max_values) + " qsfv reads");
+    }
     out.data.resize(static_cast<std::size_t>(space.getSimpleExtentNpoints()));
     if (!out.data.empty()) ds.read(out.data.data(), H5::PredType::NATIVE_DOUBLE);
     return out;

@@ -146,6 +146,9 @@ class Writer {
   /// throws. @throws Error if HDF5 fails, core::IoError if the disk write fails (nothing is
   /// left on disk then).
   void commit();
+  /// The finished file's bytes instead of writing them (e.g. to stage them with
+  /// core::OutputDir::stage); afterwards every write throws. @throws Error if HDF5 fails.
+  std::string image();
 
  private:
   void attr_integer(std::string_view object, std::string_view name, std::int64_t value);
@@ -192,8 +195,11 @@ class Reader {
   // Datasets of numbers (any floating or integer type, read as double).
   /// Shape, outermost first ({} for a scalar dataset).
   std::vector<std::size_t> shape(std::string_view dataset) const;
-  /// Shape and row-major data.
-  Array dataset(std::string_view path) const;
+  /// Shape and row-major data. A dataset that declares more than `max_values` values is refused
+  /// (Error naming it and its shape) before anything is allocated: a small crafted file can
+  /// declare 2^40 values.
+  Array dataset(std::string_view path, std::size_t max_values = kMaxDatasetValues) const;
+  static constexpr std::size_t kMaxDatasetValues = std::size_t{1} << 26;  ///< 512 MiB of doubles
   /// A 1-D (as N × 1) or 2-D dataset as a matrix; Error for higher rank.
   RowMatrix matrix(std::string_view path) const;
 

@@ -28,5 +28,14 @@ void finalize(const World& w);
 std::vector<std::string> gather(const World& w, const std::string& local);
 /// Rank 0's value on every rank.
 int broadcast(const World& w, int value);
+/// Ends every rank at once with exit status `code` (MPI_Abort): for an error that only this rank
+/// saw, while the others may be waiting in a collective call. No-op in a world of one.
+void abort_all(const World& w, int code);
+
+/// An error every rank raises together (after agreeing on it, e.g. by broadcast): the ranks then
+/// end normally with the same exit code and only rank 0 prints it. Any other error on a rank of
+/// an MPI job ends all ranks with abort_all.
+void mark_failure_agreed();
+bool failure_agreed();
 
 }  // namespace verify::ranks

@@ -1,10 +1,13 @@
 #include "verify/replay.hpp"
 
 #include "core/files.hpp"
+#include "core/text.hpp"
 #include "verify/h5io.hpp"
 #include "verify/run_impl.hpp"
 
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <sstream>
 
@@ -31,19 +34,30 @@ void check_header(const std::string& path, const std::vector<std::string>& h, co
   if (h.size() != want)
     throw InputError(path + ": line 1: expected " + std::to_string(want) + " columns (t, " + std::to_string(xs.size()) +
                      " states, " + std::to_string(us.size()) + " inputs), got " + std::to_string(h.size()));
-  if (h[0] != "t") throw InputError(path + ": line 1, column 1: expected 't', got '" + h[0].substr(0, 40) + "'");
+  if (h[0] != "t") throw InputError(path + ": line 1, column 1: expected 't', got " + core::printable(h[0]));
   for (std::size_t i = 0; i < xs.size() + us.size(); ++i) {
     const bool state = i < xs.size();
     const std::size_t j = state ? i : i - xs.size();
     const std::string name = state ? xs[j] : us[j], generic = std::string(state ? "x" : "u").append(std::to_string(j + 1));
     if (h[i + 1] != name && h[i + 1] != generic)
       throw InputError(path + ": line 1, column " + std::to_string(i + 2) + ": expected '" + name + "' or '" + generic +
-                       "', got '" + h[i + 1].substr(0, 40) + "'");
+                       "', got " + core::printable(h[i + 1]));
   }
 }
 
+/// A cell as a finite number; subnormals (1e-310) are numbers, underflow to 0 too.
+bool parse_number(const std::string& cell, double& v) {
+  if (cell.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  v = std::strtod(cell.c_str(), &end);
+  if (end != cell.c_str() + cell.size()) return false;
+  return std::isfinite(v) && !(errno == ERANGE && std::abs(v) > 1.0);  // ERANGE with |v| ≤ 1: underflow
+}
+
 FlightLog load_csv(const std::string& path, const std::vector<std::string>& xs, const std::vector<std::string>& us) {
-  const std::string text = core::read_input_file(path, std::size_t{256} << 20);
+  std::string text = core::read_input_file(path, std::size_t{256} << 20);
+  if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);  // a UTF-8 byte-order mark (spreadsheet exports)
   std::istringstream in(text);
   std::string line;
   if (!std::getline(in, line)) throw InputError(path + ": empty file (expected a header line)");
@@ -62,17 +76,11 @@ FlightLog load_csv(const std::string& path, const std::vector<std::string>& xs, 
                        " numbers, got " + std::to_string(cells.size()));
     for (std::size_t c = 0; c < cells.size(); ++c) {
       double v = 0;
-      std::size_t used = 0;
-      try {
-        v = std::stod(cells[c], &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used == 0 || used != cells[c].size() || !std::isfinite(v))
+      if (!parse_number(cells[c], v))
         throw InputError(path + ": line " + std::to_string(lineno) + ", column " + std::to_string(c + 1) +
-                         ": not a finite number: '" + cells[c].substr(0, 40) + "'");
+                         ": not a finite number: " + core::printable(cells[c]));
       if (c == 0 && !log.t.empty() && !(v > log.t.back()))
-        throw InputError(path + ": line " + std::to_string(lineno) + ": t = " + cells[c].substr(0, 40) +
+        throw InputError(path + ": line " + std::to_string(lineno) + ": t = " + core::printable(cells[c]) +
                          " does not increase");
       (c == 0 ? log.t : c <= n ? xv : uv).push_back(v);
     }
@@ -91,6 +99,15 @@ FlightLog load_h5(const std::string& path, std::size_t n, std::size_t m) {
     const h5::Reader r(path);
     for (const char* d : {"/t", "/x", "/u"})
       if (!r.is_dataset(d)) throw InputError(path + ": dataset " + std::string(d) + " is missing (a log needs /t, /x, /u)");
+    // Shapes first: nothing is allocated for a file that declares the wrong or a huge size.
+    const std::vector<std::size_t> st = r.shape("/t"), sx = r.shape("/x"), su = r.shape("/u");
+    if (st.size() != 1) throw InputError(path + ": /t must be 1-D (N samples), it has rank " + std::to_string(st.size()));
+    if (st[0] == 0 || st[0] > static_cast<std::size_t>(kMaxLogSamples))
+      throw InputError(path + ": /t has " + std::to_string(st[0]) + " samples (1 to " + std::to_string(kMaxLogSamples) + ")");
+    if (sx != std::vector<std::size_t>{st[0], n} || su != std::vector<std::size_t>{st[0], m})
+      throw InputError(path + ": /x must be " + std::to_string(st[0]) + " x " + std::to_string(n) + " and /u " +
+                       std::to_string(st[0]) + " x " + std::to_string(m) + " (" + std::to_string(n) + " states, " +
+                       std::to_string(m) + " inputs)");
     log.t = r.dataset("/t").data;
     log.x = r.matrix("/x");
     log.u = r.matrix("/u");
@@ -113,8 +130,7 @@ FlightLog load_h5(const std::string& path, std::size_t n, std::size_t m) {
 }  // namespace
 
 FlightLog load_flight_log(const std::string& path, const std::vector<std::string>& xs, const std::vector<std::string>& us) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw InputError(path + ": no such file");
+  if (const std::string why = core::not_a_regular_file(path); !why.empty()) throw InputError(path.substr(0, 200) + ": " + why);
   const std::string ext = std::filesystem::path(path).extension().string();
   if (ext == ".h5" || ext == ".hdf5") return load_h5(path, xs.size(), us.size());
   if (ext == ".csv") return load_csv(path, xs, us);

@@ -3,13 +3,39 @@
 #include "verify/external.hpp"
 #include "verify/h5io.hpp"
 
+#include "core/files.hpp"
 #include "core/hash.hpp"
 #include "registry/registry.hpp"
 
 #include <chrono>
+#include <cmath>
+#include <cstdlib>
 #include <ctime>
 
 namespace verify {
+
+PlantOverride parse_plant_override(const std::string& p) {
+  const std::string where = "--plant-param " + p.substr(0, 60);
+  const auto eq = p.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == p.size())
+    throw InputError(where + ": expected NAME=VALUE or NAME=+P% / NAME=-P% (a signed percentage of the nominal value)");
+  PlantOverride o{p.substr(0, eq), 0.0, false, where};
+  std::string number = p.substr(eq + 1);
+  o.relative = number.back() == '%';
+  if (o.relative) number.pop_back();
+  char* end = nullptr;
+  const double v = number.empty() ? 0.0 : std::strtod(number.c_str(), &end);
+  if (number.empty() || end != number.c_str() + number.size() || !std::isfinite(v) ||
+      (o.relative && number[0] != '+' && number[0] != '-'))
+    throw InputError(where + ": expected NAME=VALUE or NAME=+P% / NAME=-P% (a signed percentage of the nominal value)");
+  o.value = o.relative ? v / 100.0 : v;
+  return o;
+}
+
+void check_run_setup(const Scenario& sc, const RunOptions& opt) {
+  registry::visit_model(
+      sc.model, [&]<typename Model>(std::type_identity<Model>) { check_loop_models<Model>(sc, opt); }, sc.source + ": model");
+}
 
 RunData run_scenario(const Scenario& sc, const RunOptions& opt) {
   return registry::visit_model(
@@ -30,7 +56,7 @@ std::string config_hash(const Scenario& sc, const RunOptions& opt) {
   if (opt.method) c["method"] = *opt.method;
   if (opt.control_rate) c["control_rate"] = *opt.control_rate;
   if (opt.control_delay) c["control_delay"] = *opt.control_delay;
-  if (!opt.plant_params.empty()) c["plant_params"] = opt.plant_params;
+  for (const PlantOverride& o : opt.plant_params) c["plant_params"].push_back({o.name, o.value, o.relative});
   if (opt.actuator) c["actuator"] = *opt.actuator;
   if (opt.airmode) c["airmode"] = *opt.airmode;
   if (opt.rotor_lag) c["rotor_lag"] = *opt.rotor_lag;
@@ -266,7 +292,7 @@ void write_margins_and_checks(h5::Writer& w, const RunData& r) {
 
 }  // namespace
 
-void write_run_h5(const RunData& r, const std::string& path) {
+std::string run_h5_image(const RunData& r, const std::string& path) {
   h5::Writer w(path);
   write_root(w, r);
   write_loop(w, r);
@@ -274,7 +300,9 @@ void write_run_h5(const RunData& r, const std::string& path) {
   write_solver(w, r);
   write_series(w, r);
   write_margins_and_checks(w, r);
-  w.commit();
+  return w.image();
 }
+
+void write_run_h5(const RunData& r, const std::string& path) { core::write_file_atomic(path, run_h5_image(r, path)); }
 
 }  // namespace verify

@@ -43,6 +43,17 @@ struct SolverInfo {
   double wall_s = 0;
 };
 
+/// One plant value that differs from the controller's.
+struct PlantOverride {
+  std::string name;
+  double value = 0;       ///< the value; with `relative` the fraction of nominal (+0.2: 20 % above)
+  bool relative = false;
+  std::string source;     ///< for messages: "--plant-param m_L=+20%", "camp.json: vary.plant.m_L (run 3)"
+};
+
+/// "NAME=VALUE" or "NAME=+P%" / "NAME=-P%" (--plant-param). @throws InputError naming the option.
+PlantOverride parse_plant_override(const std::string& text);
+
 struct RunOptions {
   std::optional<double> rtol, atol;
   std::optional<std::string> method;
@@ -52,9 +63,9 @@ struct RunOptions {
   std::optional<std::string> output;     ///< --output override
   /// --control-rate / --control-delay: override the scenario's sampled-data controller.
   std::optional<double> control_rate, control_delay;
-  /// --plant-param NAME=VALUE or NAME=+P% / -P%: the plant only; the controller keeps the nominal
-  /// value (model mismatch). Applied after --param, in the order given.
-  std::vector<std::pair<std::string, std::string>> plant_params;
+  /// --plant-param NAME=VALUE or NAME=+P% / -P%, or a campaign's plant.* draw: the plant only; the
+  /// controller keeps the nominal value (model mismatch). Applied after --param, in order.
+  std::vector<PlantOverride> plant_params;
   /// --actuator ideal | clip | px4 (rotor models: per-rotor clipping, thesis (3.18), or PX4's
   /// control allocation with sequential desaturation); --airmode 0 | 1 | 2 (px4: MC_AIRMODE).
   std::optional<std::string> actuator;
@@ -138,6 +149,9 @@ RunData run_scenario(const Scenario& scenario, const RunOptions& options);
 /// The same for one registered model type (instantiated per model in generated/verify/model_<name>.cpp).
 template <typename Model>
 RunData run_model(const Scenario& scenario, const RunOptions& options);
+/// check_run_setup for one registered model type (instantiated beside run_model).
+template <typename Model>
+void check_loop_models(const Scenario& scenario, const RunOptions& options);
 
 /// A run's disturbance with units in the keys (summary `loop.disturbance`, HDF5 /loop attribute).
 nlohmann::json disturbance_json(const DisturbanceSpec& d);
@@ -145,5 +159,10 @@ nlohmann::json disturbance_json(const DisturbanceSpec& d);
 nlohmann::json run_summary_json(const RunData& run);
 /// Write the `qsfv-run/2` HDF5 file (temporary name, renamed when complete).
 void write_run_h5(const RunData& run, const std::string& path);
+/// The plant and controller models a run of `sc` with `opt` would build, without running it:
+/// @throws InputError / models::ParamError for a value that cannot be used (e.g. a negative mass).
+void check_run_setup(const Scenario& sc, const RunOptions& opt);
+/// The bytes write_run_h5 would write to `path` (for core::OutputDir::stage).
+std::string run_h5_image(const RunData& run, const std::string& path);
 
 }  // namespace verify

@@ -37,39 +37,27 @@ Model apply_params(Model model, const std::map<std::string, double>& params, con
   return model;
 }
 
-/// --plant-param NAME=VALUE or NAME=+P% / NAME=-P% (relative to the value before): the plant
-/// only. Records the effective values in `applied`.
+/// The plant with the overrides applied (relative ones to the nominal value); `applied` gets the
+/// absolute values. @throws InputError naming the override's source.
 template <typename Model>
-Model apply_plant_params(Model plant, const std::vector<std::pair<std::string, std::string>>& overrides,
+Model apply_plant_params(Model plant, const std::vector<PlantOverride>& overrides,
                          std::vector<std::pair<std::string, double>>& applied) {
-  for (const auto& [name, text] : overrides) {
-    const std::string where = "--plant-param " + name.substr(0, 40) + "=" + text.substr(0, 40);
+  for (const PlantOverride& o : overrides) {
     double current = std::numeric_limits<double>::quiet_NaN();
     for (const auto& [k, v] : plant.params())
-      if (k == name) current = v;
+      if (k == o.name) current = v;
     if (std::isnan(current)) {
       std::string known;
       for (const auto& [k, v] : plant.params()) known += (known.empty() ? "" : ", ") + k;
-      throw InputError(where + ": unknown parameter of model " + std::string(Model::name) + " (known: " + known + ")");
+      throw InputError(o.source + ": unknown parameter of model " + std::string(Model::name) + " (known: " + known + ")");
     }
-    double value = 0;
+    const double value = o.relative ? current * (1.0 + o.value) : o.value;
     try {
-      std::size_t used = 0;
-      const bool relative = !text.empty() && text.back() == '%';
-      const std::string number = relative ? text.substr(0, text.size() - 1) : text;
-      const double v = std::stod(number, &used);
-      if (used != number.size() || number.empty() || !std::isfinite(v)) throw std::invalid_argument("trailing");
-      if (relative && number[0] != '+' && number[0] != '-') throw std::invalid_argument("sign");
-      value = relative ? current * (1.0 + v / 100.0) : v;
-    } catch (const std::exception&) {
-      throw InputError(where + ": expected NAME=VALUE or NAME=+P% / NAME=-P% (a signed percentage of the nominal value)");
-    }
-    try {
-      plant = plant.with_param(name, value);
+      plant = plant.with_param(o.name, value);
     } catch (const models::ParamError& e) {
-      throw InputError(where + ": " + e.what());
+      throw InputError(o.source + ": " + e.what());
     }
-    applied.emplace_back(name, value);
+    applied.emplace_back(o.name, value);
   }
   return plant;
 }
@@ -740,6 +728,21 @@ void add_agreement_check(RunData& run, const QsfController<Model, N>& ctrl, cons
   for (const auto& k : run.checks) run.pass = run.pass && k.pass;
 }
 
+/// An external controller that fails at once (status, NaN, crash, hang at t = 0): its reason, and
+/// the controller detached so that sample 0 records the exact QSF's input; "" when it works.
+template <typename Model, int N>
+std::string external_fails_at_start(QsfController<Model, N>& ctrl, const Eigen::Matrix<double, Model::n, 1>& x0) {
+  if (!ctrl.has_external()) return "";
+  Eigen::Matrix<double, Model::m, 1> u0;
+  try {
+    ctrl.external_input(0.0, x0, u0);
+    return "";
+  } catch (const ExternalError& e) {
+    ctrl.set_external(nullptr);
+    return std::string(e.what()) + " (sample 0 records the exact QSF's input)";
+  }
+}
+
 template <typename Model>
 RunData run_closed_loop(const Model& plant, const Model& controller_model, const Scenario& sc, const RunOptions& opt,
                         const std::vector<std::pair<std::string, double>>& mismatch) {
@@ -814,9 +817,14 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   Cvode cv(sys, 0.0, y.data(), co);
   run.loop = describe_loop(rate, delay, mismatch, run.actuator, run.airmode, controller_model) +
              describe_disturbance(run.rotor_lag, run.disturbance);
+  const std::string failed_at_start = external_fails_at_start(ctrl, x0);
   rec.record(0.0, y.data());
+  if (external) ctrl.set_external(&*external);
   CvodeStats st;
-  if (rate > 0) {
+  if (!failed_at_start.empty()) {
+    run.completed = false;  // the run stops at t = 0 with the reason; checks and files as for any stop
+    run.stop_reason = failed_at_start;
+  } else if (rate > 0) {
     st = integrate_sampled(cv, sys, ctrl, rec, y, run, sc, rate, delay, noise ? &*noise : nullptr, progress);
   } else {
     integrate_samples(cv, sys, rec, y, run, sc, progress);
@@ -850,9 +858,16 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   return run;
 }
 
-/// Plant and controller model from the scenario and the overrides, then the closed loop.
 template <typename Model>
-RunData run_model(const Scenario& sc, const RunOptions& opt) {
+struct LoopModels {
+  Model plant, controller;
+  std::vector<std::pair<std::string, double>> mismatch;  ///< the plant's values that differ from the controller's
+};
+
+/// The plant and the controller's model from the scenario and the overrides. @throws InputError /
+/// models::ParamError naming the value that cannot be used (before any integration).
+template <typename Model>
+LoopModels<Model> loop_models(const Scenario& sc, const RunOptions& opt) {
   using Trait = registry::ModelTrait<Model>;
   Model plant = apply_params(Model{}, sc.params, sc.source + ": params");
   plant = apply_params(plant, opt.params, "--param");
@@ -865,6 +880,19 @@ RunData run_model(const Scenario& sc, const RunOptions& opt) {
   const Model controller = apply_params(plant, opt.controller_params, "controller params");
   std::vector<std::pair<std::string, double>> mismatch;
   plant = apply_plant_params(plant, opt.plant_params, mismatch);
+  return {plant, controller, mismatch};
+}
+
+template <typename Model>
+void check_loop_models(const Scenario& sc, const RunOptions& opt) {
+  (void)loop_models<Model>(sc, opt);
+}
+
+/// Plant and controller model from the scenario and the overrides, then the closed loop.
+template <typename Model>
+RunData run_model(const Scenario& sc, const RunOptions& opt) {
+  using Trait = registry::ModelTrait<Model>;
+  const auto [plant, controller, mismatch] = loop_models<Model>(sc, opt);
   if (opt.external) {
     // The same loop driven by qsfv's exact QSF: the yardstick of `agreement` and `degradation`.
     RunOptions exact_opt = opt;

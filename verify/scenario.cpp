@@ -1,5 +1,6 @@
 #include "verify/scenario.hpp"
 
+#include "core/text.hpp"
 #include "core/json.hpp"
 
 #include "core/clock.hpp"
@@ -42,7 +43,8 @@ class Fields {
   explicit Fields(std::string source) : source_(std::move(source)) {}
 
   [[noreturn]] void fail(const std::string& path, const std::string& what) const {
-    throw InputError(source_ + ": field '" + path + "': " + what);
+    // The field path can hold a user's key (an unknown field): printable and short.
+    throw InputError(source_ + ": field " + core::printable(path, 80) + ": " + what);
   }
   static std::string type_of(const json& j) { return j.type_name(); }
 
@@ -329,7 +331,7 @@ void parse_loop(const Fields& F, const json& j, Scenario& s, const ModelShape& s
   if (j.contains("actuator")) {
     s.actuator = F.string(j["actuator"], "actuator");
     if (s.actuator != "ideal" && s.actuator != "clip" && s.actuator != "px4")
-      F.fail("actuator", "unknown actuator '" + s.actuator.substr(0, 40) + "' (known: ideal, clip, px4)");
+      F.fail("actuator", "unknown actuator " + core::printable(s.actuator) + " (known: ideal, clip, px4)");
     if (s.actuator != "ideal" && shape.input_check.kind != registry::InputCheckKind::rotors)
       F.fail("actuator", "'" + s.actuator + "' needs a rotor model; " + s.model + " has no rotors");
   }
@@ -381,22 +383,22 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   for (auto it = j.begin(); it != j.end(); ++it)
     if (std::find(known.begin(), known.end(), it.key()) == known.end()) F.fail(it.key(), "unknown field");
   if (j.contains("format") && F.string(j["format"], "format") != "qsfv-scenario/1")
-    F.fail("format", "expected \"qsfv-scenario/1\", got " + j["format"].dump());
+    F.fail("format", "expected \"qsfv-scenario/1\", got " + j["format"].dump().substr(0, 60));  // dump() escapes control characters
   s.name = F.string(F.required(j, "name", ""), "name");
   // The name becomes part of the output file names: one safe component, never a path.
   if (!core::is_safe_name(s.name))
-    F.fail("name", "'" + s.name.substr(0, 60) + (s.name.size() > 60 ? "…" : "") +
-                       "' is not a safe file name (1-100 characters of A-Z a-z 0-9 . _ + -, not starting with . or -)");
+    F.fail("name", core::printable(s.name, 60) +
+                       " is not a safe file name (1-100 characters of A-Z a-z 0-9 . _ + -, not starting with . or -)");
   if (j.contains("description")) s.description = F.string(j["description"], "description");
   s.model = F.string(F.required(j, "model", ""), "model");
   if (!registry::is_model(s.model))
-    F.fail("model", "unknown model '" + s.model.substr(0, 60) + "' (known: " + registry::known_models() + ")");
+    F.fail("model", "unknown model " + core::printable(s.model, 60) + " (known: " + registry::known_models() + ")");
   const ModelShape shape = model_shape(s.model);
   if (j.contains("params")) s.params = parse_number_map(F, j["params"], "params");
   s.output = shape.outputs.front();
   if (j.contains("output")) s.output = F.string(j["output"], "output");
   if (std::find(shape.outputs.begin(), shape.outputs.end(), s.output) == shape.outputs.end())
-    F.fail("output", "unknown output '" + s.output.substr(0, 60) + "' for model " + s.model + " (known: " +
+    F.fail("output", "unknown output " + core::printable(s.output, 60) + " for model " + s.model + " (known: " +
                          registry::outputs_text(s.model) + ")");
   const std::size_t n = shape.n, m = shape.m;
   parse_x0(F, j, s, n);
@@ -460,7 +462,7 @@ GainsFile parse_gains(const std::string& text, const std::string& path) {
   const Fields F(path);
   F.object(j, "(top level)");
   if (j.contains("format") && F.string(j["format"], "format") != "qsfv-gains/1")
-    F.fail("format", "expected \"qsfv-gains/1\", got " + j["format"].dump());
+    F.fail("format", "expected \"qsfv-gains/1\", got " + j["format"].dump().substr(0, 60));  // dump() escapes control characters
   GainsFile g;
   g.model = F.string(F.required(j, "model", ""), "model");
   if (j.contains("output")) g.output = F.string(j["output"], "output");

@@ -172,18 +172,21 @@ std::string disturbance_field_list() {
 
 /// --wind / --wind-direction / --gusts / --noise, then each --disturbance NAME=VALUE, as disturbance
 /// fields (validated when the run applies them; a field given twice is an error).
-std::vector<std::pair<std::string, double>> disturbance_overrides(double wind, double direction, double gusts,
-                                                                  double noise, const std::vector<std::string>& fields) {
+std::vector<std::pair<std::string, double>> disturbance_overrides(std::optional<double> wind, std::optional<double> direction,
+                                                                  std::optional<double> gusts, std::optional<double> noise,
+                                                                  const std::vector<std::string>& fields) {
   std::vector<std::pair<std::string, double>> d;
   auto add = [&](const std::string& k, double v, const std::string& where) {
     for (const auto& [name, value] : d)
       if (name == k) throw InputError(where + ": disturbance field " + k + " is given twice");
+    verify::DisturbanceSpec scratch;
+    verify::set_disturbance_field(scratch, k, v, where);  // its range, named after the option given
     d.emplace_back(k, v);
   };
-  if (wind != -1) add("wind_speed", wind, "--wind");
-  if (direction != -1e9) add("wind_direction", direction, "--wind-direction");
-  if (gusts != -1) add("gust_w20", gusts, "--gusts");
-  if (noise != -1) add("noise_std", noise, "--noise");
+  if (wind) add("wind_speed", *wind, "--wind");
+  if (direction) add("wind_direction", *direction, "--wind-direction");
+  if (gusts) add("gust_w20", *gusts, "--gusts");
+  if (noise) add("noise_std", *noise, "--noise");
   for (const auto& f : fields) {
     const auto eq = f.find('=');
     const std::string where = "--disturbance '" + f.substr(0, 60) + "'";
@@ -204,10 +207,8 @@ std::vector<std::pair<std::string, double>> disturbance_overrides(double wind, d
 /// Write one run (the replayed worst run, or --replay i) as DIR/<stem>.h5 + .json.
 std::string write_one_run(core::OutputDir& out, const verify::RunData& r, const std::string& stem) {
   const auto h5 = out.file(stem + ".h5"), js = out.file(stem + ".json");
-  verify::write_run_h5(r, h5.string());
-  out.wrote(h5);
-  core::write_file_atomic(js, verify::run_summary_json(r).dump(2) + "\n");
-  out.wrote(js);
+  out.stage(h5, verify::run_h5_image(r, h5.string()));
+  out.stage(js, verify::run_summary_json(r).dump(2) + "\n");
   return h5.string();
 }
 
@@ -215,7 +216,7 @@ struct CampaignArgs {
   std::string file;
   long runs = -1, replay = -1;
   std::string replay_text;  ///< --replay: a run index with --campaign, else a log file
-  long long seed = -1;
+  std::optional<std::uint64_t> seed;
   int threads = 0;
   double max_failing = 0;
 };
@@ -242,13 +243,12 @@ int exit_code_of(const std::exception_ptr& ep, bool print) {
 /// verify --replay LOG: the logged inputs against the exact QSF (README "Replaying a log").
 int replay_job(const verify::Scenario& sc, const std::string& log, const verify::RunOptions& opt, const std::string& out_dir,
                bool quiet) {
+  core::OutputDir out(out_dir);  // proven writable before the work
   const verify::ReplayResult r = verify::replay_log(sc, log, opt);
-  core::OutputDir out(out_dir);
   std::string stem = std::filesystem::path(log).stem().string();
   if (!core::is_safe_name(stem)) stem = "log";
   const auto js = out.file(sc.model + "-replay-" + stem + ".json");
-  core::write_file_atomic(js, r.summary.dump(2) + "\n");
-  out.wrote(js);
+  out.stage(js, r.summary.dump(2) + "\n");
   out.commit();
   if (quiet) {
     std::cout << r.summary.dump(2) << "\n";
@@ -273,10 +273,8 @@ int write_campaign(const verify::CampaignSpec& spec, const verify::CampaignResul
   try {
     const nlohmann::json stats = verify::campaign_statistics(res);
     const auto h5 = out.file(spec.name + ".campaign.h5"), js = out.file(spec.name + ".campaign.json");
-    verify::write_campaign_h5(res, stats, opt.provenance, h5.string());
-    out.wrote(h5);
-    core::write_file_atomic(js, stats.dump(2) + "\n");
-    out.wrote(js);
+    out.stage(h5, verify::campaign_h5_image(res, stats, opt.provenance, h5.string()));
+    out.stage(js, stats.dump(2) + "\n");
     std::string worst_file;
     const long w = verify::worst_run(res);
     if (w >= 0) {  // the worst run replayed alone: its full qsfv-run file, for report
@@ -305,7 +303,7 @@ int campaign_job(const std::string& model, const CampaignArgs& a, const verify::
                  const std::string& out_dir, bool quiet, const verify::ranks::World& world) {
   verify::CampaignSpec spec = verify::load_campaign_for(a.file, model);
   verify::apply_overrides(spec, a.runs >= 0 ? std::optional<long>(a.runs) : std::nullopt,
-                          a.seed >= 0 ? std::optional<std::uint64_t>(static_cast<std::uint64_t>(a.seed)) : std::nullopt);
+                          a.seed);
   const verify::Scenario base = verify::campaign_base_scenario(spec);
   std::map<std::string, double> limits(spec.limits.begin(), spec.limits.end());
   verify::check_limits(model, limits, a.file);
@@ -313,9 +311,9 @@ int campaign_job(const std::string& model, const CampaignArgs& a, const verify::
     if (a.replay >= spec.runs)
       throw InputError("--replay " + std::to_string(a.replay) + ": the campaign has runs 0 … " + std::to_string(spec.runs - 1));
     if (world.size > 1) throw InputError("--replay: one run, no mpirun needed");
+    core::OutputDir out(out_dir);  // proven writable before the work
     const verify::RunSetup s = verify::setup_run(spec, base, opt, a.replay);
     verify::RunData r = verify::run_scenario(s.scenario, s.options);
-    core::OutputDir out(out_dir);
     const std::string h5 = write_one_run(out, r, spec.name + "-run" + std::to_string(a.replay));
     out.commit();
     if (!quiet) print_table(r, std::cout);
@@ -323,8 +321,24 @@ int campaign_job(const std::string& model, const CampaignArgs& a, const verify::
               << "\nnext: report " << h5 << " --out " << (std::filesystem::path(out_dir) / "report").string() << "\n";
     return r.pass ? core::kExitPass : core::kExitCheckFailed;
   }
+  // Every run's plant and controller are built before any work: a value a run cannot use is bad
+  // input naming the file, the variable and the first such run (exit 2, nothing written).
+  for (long i = 0; i < spec.runs; ++i) {
+    const verify::RunSetup s = verify::setup_run(spec, base, opt, i);
+    verify::check_run_setup(s.scenario, s.options);
+  }
   std::optional<core::OutputDir> out;
-  if (world.rank == 0) out.emplace(out_dir);  // proven writable before the runs
+  std::exception_ptr refused;
+  if (world.rank == 0) try {
+      out.emplace(out_dir);  // proven writable before the runs
+    } catch (...) {
+      refused = std::current_exception();
+    }
+  if (verify::ranks::broadcast(world, refused ? 1 : 0)) {  // every rank stops, none waits for rank 0
+    verify::ranks::mark_failure_agreed();
+    if (refused) std::rethrow_exception(refused);
+    throw InputError("--out: refused on rank 0 (rank 0 names the reason)");
+  }
   const verify::CampaignResult res = verify::run_campaign(spec, base, opt, world, a.threads, {true, 5.0});
   // Rank 0 writes; every rank then exits with rank 0's code (mpirun reports the first non-zero).
   int rc = core::kExitPass;
@@ -332,15 +346,15 @@ int campaign_job(const std::string& model, const CampaignArgs& a, const verify::
   return verify::ranks::broadcast(world, rc);
 }
 
-/// Every option of the command line, as given (sentinels mean "not given"; RunOptions holds the
+/// Every option of the command line, as given (an empty optional: not given; RunOptions holds the
 /// resolved optionals).
 struct CliArgs {
   std::string model;
   std::vector<std::string> scenarios, params, plant_params, disturbance;
-  double control_rate = -1, control_delay = -1, rotor_lag = -1;
-  double wind = -1, wind_direction = -1e9, gusts = -1, noise = -1;
+  // Not given = empty (a given -1 is a value, and refused where it makes no sense).
+  std::optional<double> control_rate, control_delay, rotor_lag, wind, wind_direction, gusts, noise;
   std::string actuator, gains_file, out_dir = "qsfv-out", method, output, dump, controller;
-  int airmode = -1;
+  std::optional<int> airmode;
   double rtol = 0, atol = 0;
   bool quiet = false, analyze = false, json = false, list = false, force = false, list_models = false,
        list_states = false;
@@ -420,14 +434,15 @@ void add_external_and_campaign_options(CLI::App& app, CliArgs& a) {
   app.add_flag("--isolate", a.isolation.isolate,
                "with --controller: run the library in a child process, so that a crash, an exit or a hang in it is\n"
                "reported (time, state, signal) instead of taking verify down; a new process serves the next call");
-  app.add_option("--isolate-timeout", a.isolation.call_timeout, "with --isolate: seconds one call may take before the child is killed")
+  app.add_option("--isolate-timeout", a.isolation.call_timeout, "with --isolate: seconds one call may take before the child is killed\n"
+                 "(loading the library may take up to 60 s, or this, whichever is longer)")
       ->check(CLI::Range(1e-3, 3600.0))
       ->capture_default_str();
   app.add_option("--campaign", a.camp.file,
                  "run a campaign (qsfv-campaign-spec/1 FILE.json: N runs with drawn parameters, offsets, rates,\n"
                  "disturbances, or a grid); writes DIR/<name>.campaign.h5 and .campaign.json (docs/verify.md, \"Campaigns\")");
   app.add_option("--runs", a.camp.runs, "with --campaign: number of runs (overrides the file)")->check(CLI::Range(1L, 100000L));
-  app.add_option("--seed", a.camp.seed, "with --campaign: seed (overrides the file)")->check(CLI::Range(0LL, 9007199254740991LL));
+  app.add_option("--seed", a.camp.seed, "with --campaign: seed (overrides the file)")->check(CLI::Range(std::uint64_t{0}, verify::kMaxSeed));
   app.add_option("--replay", a.camp.replay_text,
                  "with --campaign: rerun run I alone and write its full qsfv-run file; without: a logged flight\n"
                  "(LOG.csv or LOG.h5 of t, x, u) checked against the exact QSF of the scenario (docs/verify.md, \"Replaying a log\")");
@@ -476,7 +491,7 @@ void check_combinations(CliArgs& a, const CLI::App& app, const verify::ranks::Wo
     if (used == 0 || used != camp.replay_text.size() || camp.replay < 0)
       throw InputError("--replay '" + camp.replay_text.substr(0, 40) + "': with --campaign, a run index (0, 1, …)");
   }
-  if (camp.file.empty() && (camp.runs >= 0 || camp.seed >= 0 || camp.threads > 0 || camp.max_failing > 0))
+  if (camp.file.empty() && (camp.runs >= 0 || camp.seed || camp.threads > 0 || camp.max_failing > 0))
     throw InputError("--runs, --seed, --threads and --max-failing need --campaign FILE");
   if (a.controller.empty() && (a.isolation.isolate || app.count("--isolate-timeout")))
     throw InputError("--isolate and --isolate-timeout need --controller LIB");
@@ -485,16 +500,14 @@ void check_combinations(CliArgs& a, const CLI::App& app, const verify::ranks::Wo
     throw InputError("--campaign: the campaign file names the scenario; --scenario/--gains/--analyze do not apply");
 }
 
-/// "--plant-param NAME=VALUE" into (name, text), each name once.
-std::vector<std::pair<std::string, std::string>> plant_overrides(const std::vector<std::string>& given) {
-  std::vector<std::pair<std::string, std::string>> out;
+/// The --plant-param values, each name once.
+std::vector<verify::PlantOverride> plant_overrides(const std::vector<std::string>& given) {
+  std::vector<verify::PlantOverride> out;
   for (const auto& p : given) {
-    const auto eq = p.find('=');
-    if (eq == std::string::npos || eq == 0 || eq + 1 == p.size())
-      throw InputError("--plant-param '" + p.substr(0, 60) + "': expected NAME=VALUE or NAME=+P%");
-    for (const auto& [k, v] : out)
-      if (k == p.substr(0, eq)) throw InputError("--plant-param " + k + " is given twice");
-    out.emplace_back(p.substr(0, eq), p.substr(eq + 1));
+    verify::PlantOverride o = verify::parse_plant_override(p);
+    for (const auto& k : out)
+      if (k.name == o.name) throw InputError("--plant-param " + k.name + " is given twice");
+    out.push_back(std::move(o));
   }
   return out;
 }
@@ -506,7 +519,7 @@ void add_provenance(verify::RunOptions& opt, const CliArgs& a, const std::map<st
   opt.provenance["output_override"] = a.output;
   if (opt.control_rate) opt.provenance["control_rate_override"] = *opt.control_rate;
   if (opt.control_delay) opt.provenance["control_delay_override"] = *opt.control_delay;
-  if (!opt.plant_params.empty()) opt.provenance["plant_param_overrides"] = nlohmann::json(opt.plant_params).dump();
+  if (!opt.plant_params.empty()) opt.provenance["plant_param_overrides"] = nlohmann::json(a.plant_params).dump();
   if (!opt.disturbance.empty()) opt.provenance["disturbance_overrides"] = nlohmann::json(opt.disturbance).dump();
   if (opt.rotor_lag) opt.provenance["rotor_lag_override"] = *opt.rotor_lag;
   if (opt.actuator) opt.provenance["actuator_override"] = *opt.actuator;
@@ -521,15 +534,16 @@ verify::RunOptions run_options(const CliArgs& a, const std::map<std::string, dou
   if (!a.method.empty()) opt.method = a.method;
   if (!a.output.empty()) opt.output = a.output;
   opt.params = pmap;
-  if (a.control_rate != -1) opt.control_rate = a.control_rate;
+  opt.control_rate = a.control_rate;
   if (!a.actuator.empty()) opt.actuator = a.actuator;
-  if (a.airmode != -1) opt.airmode = a.airmode;
-  if (a.control_delay != -1) opt.control_delay = a.control_delay;
-  if (a.rotor_lag != -1) opt.rotor_lag = a.rotor_lag;
+  opt.airmode = a.airmode;
+  opt.control_delay = a.control_delay;
+  opt.rotor_lag = a.rotor_lag;
   opt.disturbance = disturbance_overrides(a.wind, a.wind_direction, a.gusts, a.noise, a.disturbance);
   opt.plant_params = plant_overrides(a.plant_params);
   opt.progress = !a.quiet;
   if (!a.controller.empty()) {
+    core::keep_stdout_for_results();  // what the library prints goes to stderr, never into results on stdout
     opt.external = std::make_shared<const verify::ExternalLibrary>(a.controller, a.isolation);
     opt.provenance["controller"] = opt.external->describe();
   }
@@ -570,12 +584,12 @@ int scenarios_job(const CliArgs& a, const std::vector<verify::Scenario>& list_sc
     if (!a.quiet) print_table(runs[i], std::cout);
     all = all && runs[i].pass;
   }
+  out.commit();  // every file of this invocation at once, or none (the previous ones stay)
   if (!a.quiet)
     std::cout << "\nwrote " << runs.size() << " run(s) to " << a.out_dir << "/  — " << (all ? "all checks pass" : "SOME CHECKS FAILED")
               << "\nnext: report" << files << " --out " << (std::filesystem::path(a.out_dir) / "report").string()
               << "   (Markdown/HTML with figures)\n";
   if (a.quiet) std::cout << all_json.dump(2) << "\n";
-  out.commit();
   return all ? core::kExitPass : core::kExitCheckFailed;
 }
 
@@ -640,6 +654,11 @@ int main(int argc, char** argv) {
   try {
     return dispatch(a, app, world, argc, argv);
   } catch (...) {
-    return exit_code_of(std::current_exception(), world.rank == 0);  // under mpirun rank 0 speaks
+    // Under mpirun an agreed error is printed by rank 0 and ends every rank with its code; any
+    // other error is printed by the rank that saw it and ends all ranks (none may wait forever).
+    const bool agreed = world.size == 1 || verify::ranks::failure_agreed();
+    const int code = exit_code_of(std::current_exception(), world.rank == 0 || !agreed);
+    if (!agreed) verify::ranks::abort_all(world, code);
+    return code;
   }
 }

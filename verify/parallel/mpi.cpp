@@ -65,4 +65,14 @@ int broadcast(const World& w, int value) {
   return value;
 }
 
+void abort_all(const World& w, int code) {
+  if (w.mpi && w.size > 1) MPI_Abort(MPI_COMM_WORLD, code);
+}
+
+namespace {
+bool g_failure_agreed = false;  // set on the main thread before an agreed throw
+}  // namespace
+void mark_failure_agreed() { g_failure_agreed = true; }
+bool failure_agreed() { return g_failure_agreed; }
+
 }  // namespace verify::ranks

@@ -1,0 +1,52 @@
+// core/text.hpp — text from the user, made safe to echo in a message.
+#pragma once
+
+#include <cstdio>
+#include <string>
+#include <string_view>
+
+namespace core {
+
+/// `text` single-quoted for a message: control characters (ESC, BEL, NUL, …) and DEL as \xHH, so
+/// nothing from an input file reaches the terminal as a control sequence, and cut after
+/// `max_chars` bytes with "…" (a 10 MB token gives a short message).
+inline std::string printable(std::string_view text, std::size_t max_chars = 40) {
+  std::string out = "'";
+  for (std::size_t i = 0; i < text.size() && i < max_chars; ++i) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c < 0x20 || c == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      out += buf;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  out += text.size() > max_chars ? "…'" : "'";
+  return out;
+}
+
+/// nlohmann's parse message ("… at line L, column C: …; last read: 'TOKEN'") with the token cut
+/// after `max_token` bytes, the whole after 400, and every byte outside printable ASCII as '?':
+/// the token can be most of a 10 MB file, and it may hold control characters.
+inline std::string json_error_message(const std::string& what, std::size_t max_token = 60) {
+  std::string m;  // every single-quoted token ("last read: '…'", "parsing '…'") cut after max_token
+  bool quoted = false;
+  std::size_t run = 0;
+  for (std::size_t i = 0; i < what.size() && m.size() < 400; ++i) {
+    const char c = what[i];
+    if (c == '\'') {
+      quoted = !quoted, run = 0;
+    } else if (quoted && ++run > max_token) {
+      if (run == max_token + 1) m += "...";
+      continue;
+    }
+    m += c;
+  }
+  if (m.size() >= 400) m += "...";
+  for (char& c : m)
+    if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) c = '?';
+  return m;
+}
+
+}  // namespace core
