@@ -1,4 +1,4 @@
-// bench/campaign_bench.cpp — campaign throughput (issue 14): the shipped SLS figure-8 campaign
+// bench/campaign_bench.cpp — campaign throughput: the shipped SLS figure-8 campaign
 // (verify/campaigns/sls-figure8-robust.json: 100 Hz ZOH, one sample of delay, PX4 clipped mixer,
 // m_L ± 20 %, L ± 5 %, wind, Dryden gusts, drag), its first 16 runs per iteration, on 1 and 2
 // OpenMP threads. Counter runs_per_s (wall); the ratio of the two is the thread speed-up.

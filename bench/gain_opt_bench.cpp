@@ -1,4 +1,4 @@
-// bench/gain_opt_bench.cpp — cost of one gain_opt candidate (issue 13: ≥ 10 candidates/s for the
+// bench/gain_opt_bench.cpp — cost of one gain_opt candidate (target: ≥ 10 candidates/s for the
 // SLS on 2 cores).
 //
 //   BM_SlsCandidate   GainProblem::evaluate at seeded points of the unit box, the SLS's default

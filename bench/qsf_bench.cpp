@@ -1,7 +1,7 @@
 // bench/qsf_bench.cpp — cost of one exact QSF evaluation against one plant right-hand side.
 //
 //   BM_SlsEvaluate            QsfEvaluator<SlungLoad, 6>::evaluate with the compiled program (the
-//                             default; centre output, [6,6,2,2]) — target ≤ 3 µs (issue 13)
+//                             default; centre output, [6,6,2,2]) — target ≤ 3 µs
 //   BM_SlsEvaluateReference   the same through the generic Taylor-mode evaluator (the reference)
 //   BM_SlsRhs                 models::rhs(SlungLoad, x, u) in double
 //   BM_CarEvaluate            QsfEvaluator<KinematicCar, 3>::evaluate, compiled ([1,3]) — target ≤ 0.2 µs

@@ -1,5 +1,4 @@
-// bench/verify_bench.cpp — whole verification runs through verify::run_scenario (issue 4,
-// "Performance"): structure analysis, gains, the CVODE integration with root functions, dense
+// bench/verify_bench.cpp — whole verification runs through verify::run_scenario (docs/performance.md): structure analysis, gains, the CVODE integration with root functions, dense
 // sampling at the scenario rate (one QSF evaluation per sample), and all checks (including
 // e^{A_cl t} per sample). No files are written.
 //

@@ -34,7 +34,7 @@ std::string quoted(const fs::path& p) {
 // are copied into fixed buffers so the handler touches no heap and calls only unlink().
 struct Slot {
   std::atomic<int> state{0};
-  char path[4096];
+  char path[1024];  // longer paths are not registered (then not removed on a signal)
 };
 std::array<Slot, TempPath::kMaxTempPaths> g_slots;
 
@@ -57,7 +57,17 @@ void free_slot(int i) {
   if (i >= 0) g_slots[static_cast<std::size_t>(i)].state.store(0);
 }
 
+// While OutputDir::commit() renames (the calling thread holds the signals back, but another
+// thread — an idle OpenMP worker — may receive one), the handler only records the signal;
+// commit() raises it again when the set is complete.
+std::atomic<int> g_committing{0};
+std::atomic<int> g_deferred_signal{0};
+
 extern "C" void remove_temporaries_and_die(int sig) {
+  if (g_committing.load() != 0) {
+    g_deferred_signal.store(sig);
+    return;
+  }
   kill_child_groups();
   for (auto& sl : g_slots)
     if (sl.state.load() == 2) ::unlink(sl.path);
@@ -146,6 +156,9 @@ void install_signal_cleanup() {
     // kills the process with the temporary left behind; ignored, the write fails with EFBIG and
     // the I/O error path (exit 4, temporaries removed) takes over.
     ::signal(SIGXFSZ, SIG_IGN);
+    // Inherited as ignored, SIGCHLD would make waitpid() fail with ECHILD (children reaped by
+    // the kernel): the isolated controller and the load probe need their exit status.
+    ::signal(SIGCHLD, SIG_DFL);
   });
 }
 
@@ -195,19 +208,25 @@ void OutputDir::commit() {
   sigemptyset(&held);
   for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&held, sig);
   ::pthread_sigmask(SIG_BLOCK, &held, &before);
+  g_committing.store(1);
   int err = 0;
-  std::string failed;
+  std::string failed, replaced;
   for (auto& [target, tmp] : staged_) {
     if (::rename(tmp->path().c_str(), target.c_str()) != 0) {
       err = errno, failed = target.string();
       break;
     }
+    replaced += (replaced.empty() ? "" : ", ") + target.filename().string();
     tmp->release();
   }
   staged_.clear();  // what was not renamed is removed
   committed_ = err == 0;
+  g_committing.store(0);
   ::pthread_sigmask(SIG_SETMASK, &before, nullptr);
-  if (err != 0) throw IoError("cannot write '" + failed + "': rename failed: " + errno_text(err));
+  if (const int sig = g_deferred_signal.exchange(0); sig != 0) ::raise(sig);  // after the set is complete
+  if (err != 0)
+    throw IoError("cannot write '" + failed + "': rename failed: " + errno_text(err) +
+                  (replaced.empty() ? std::string() : "; " + std::string(OutputDir::kReplacedBeforeFailure) + ": " + replaced));
 }
 
 fs::path OutputDir::file(std::string_view name, std::string_view what) const {

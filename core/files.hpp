@@ -33,7 +33,7 @@ std::filesystem::path unique_temp_path(const std::filesystem::path& target);
 /// object dies unless release()d (after a successful rename). At most kMaxTempPaths at once.
 class TempPath {
  public:
-  static constexpr int kMaxTempPaths = 64;
+  static constexpr int kMaxTempPaths = 512;  // staged files of one invocation (2 per scenario) and more
   explicit TempPath(const std::filesystem::path& target);
   ~TempPath();
   TempPath(const TempPath&) = delete;
@@ -83,6 +83,9 @@ class OutputDir {
   /// signal before the commit leaves the previous results in place and no temporary.
   /// @throws IoError naming `file`.
   void stage(const std::filesystem::path& file, std::string_view content);
+  /// The words commit()'s IoError uses when some files were already renamed (for callers that
+  /// would otherwise say "nothing was kept").
+  static constexpr const char* kReplacedBeforeFailure = "replaced before the failure (complete new files)";
   /// Renames every staged file over its target, in order, with SIGINT/SIGTERM/SIGHUP held back
   /// meanwhile (the new set is complete or the old one untouched), and keeps the files recorded
   /// with wrote(). @throws IoError if a rename fails (the files renamed before it are complete).

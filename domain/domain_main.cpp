@@ -1,7 +1,7 @@
 // domain — map the QSF's singular domain, prove the known singular sets, search for unknown ones
 // (domain/README.md).
 //
-//   domain --model car|sls [--output centre|load] [--param K=V] [--out DIR] slice|check|trajectory …
+//   domain --model MODEL [--output OUTPUT] [--param K=V] [--out DIR] slice|check|trajectory …  (models: --help)
 // Exit 0: done / all checks hold; 1: a check failed (check: a known condition is not singular or
 // an unlisted singularity was found; trajectory: a margin fell below its threshold); 2: bad input;
 // 4: the results could not be written.

@@ -142,7 +142,6 @@ class Probe {
   const Model& model() const { return model_; }
   const qsf::Structure& structure() const { return S_; }
   const qsf::Elimination<m>& elimination() const { return E_; }
-  int v1_orders() const { return ku_; }
   const std::vector<Coordinate>& coordinates() const { return coords_; }
   const std::vector<std::pair<std::string, std::string>>& aliases() const { return aliases_; }
   const std::vector<ConditionSpec>& conditions() const { return conds_; }

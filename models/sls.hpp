@@ -278,10 +278,6 @@ struct SlungLoad {
 
   // ---- derived quantities used by checks and tests ---------------------------------
   template <typename T>
-  Vec<T, 3> drone_position(const Vec<T, n>& x) const {
-    return x.template head<3>() - L * pendulum(x(3), x(4)).q;
-  }
-  template <typename T>
   Vec<T, 3> drone_velocity(const Vec<T, n>& x) const {
     const Pendulum<T> P = pendulum(x(3), x(4));
     return x.template segment<3>(8) - L * rod_rate(P, x(11), x(12));

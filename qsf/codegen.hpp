@@ -1,4 +1,4 @@
-// qsf/codegen.hpp — generate the compiled QSF program of a model (issue 13).
+// qsf/codegen.hpp — generate the compiled QSF program of a model.
 //
 // Runs the evaluator's two flow stages once on recorded scalars (qsf/trace.hpp) and writes
 // them as straight-line C functions plus the qsf::CompiledStages descriptor that ties them to

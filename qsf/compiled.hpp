@@ -1,4 +1,4 @@
-// qsf/compiled.hpp — a QSF program generated in the build (issue 13), as the evaluator sees it.
+// qsf/compiled.hpp — a QSF program generated in the build, as the evaluator sees it.
 //
 // The evaluator's two expensive stages — the drift/probe flows (D̃ and the independent rows'
 // derivatives) and the constrained flows (the dependent rows, D⟨1⟩, u(0)) — recorded once per

@@ -18,6 +18,7 @@
 // condition — it never returns NaN or Inf.
 #pragma once
 
+#include "qsf/singular_values.hpp"
 #include "qsf/compiled.hpp"
 #include "qsf/flow.hpp"
 #include "qsf/qsfa.hpp"
@@ -267,7 +268,8 @@ class QsfEvaluator {
       for (int k = 0; k < r; ++k) z(k) = dv.y(a, k) * factorial(k) - yd(i, k);
       out.z.segment(zoff[i], r) = z.head(r);
       for (int k = 0; k <= N; ++k) {
-        const double ez = K_.row(i).head(r).dot(z.head(r));  // e^(r) = K z̃ along the closed loop
+        double ez = 0;  // e^(r) = K z̃ along the closed loop (a plain loop: GCC cannot bound r for a vectorized dot)
+        for (int c = 0; c < r; ++c) ez += K_(i, c) * z(c);
         out.v1(a, k) = yd(i, r + k) + ez;
         v1n(a, k) = out.v1(a, k) / factorial(k);
         // ż̃ = A z̃ (companion): shift, last entry e^(r)
@@ -327,19 +329,18 @@ class QsfEvaluator {
     }
     for (int a = 0; a < ndep_; ++a)
       for (int f = 0; f < E_.nfree; ++f) out.D(E_.s0 + a, E_.s0 + f) = B(a, f);
-    const Eigen::JacobiSVD<models::Mat<double, m, m>> svd(out.D);
-    const auto& sv = svd.singularValues();
-    out.sigma_min = sv(m - 1);
-    out.condition = sv(m - 1) > 0 ? sv(0) / sv(m - 1) : std::numeric_limits<double>::infinity();
-    if (!(sv(m - 1) > kSingularTol * sv(0))) {
+    const SingularExtremes sv = singular_extremes<m>(out.D);
+    out.sigma_min = sv.min;
+    out.condition = sv.min > 0 ? sv.max / sv.min : std::numeric_limits<double>::infinity();
+    if (!(sv.min > kSingularTol * sv.max)) {
       if (!throw_on_singular) {
         mark_singular(out);
-        out.sigma_min = sv(m - 1);
+        out.sigma_min = sv.min;
         return;
       }
       throw QsfError(QsfError::Kind::singular_decoupling,
                      "decoupling matrix D° singular to working precision (sigma_min/sigma_max = " +
-                         std::to_string(sv(0) > 0 ? sv(m - 1) / sv(0) : 0.0) + ")");
+                         std::to_string(sv.max > 0 ? sv.min / sv.max : 0.0) + ")");
     }
 
     // 5. Free inputs and u(0).

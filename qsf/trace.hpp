@@ -1,4 +1,4 @@
-// qsf/trace.hpp — recording the QSF as a straight-line program (issue 13: the compiled QSF).
+// qsf/trace.hpp — recording the QSF as a straight-line program (the compiled QSF).
 //
 // The generic evaluator (qsf/evaluator.hpp) runs on jets of doubles. Run on jets of `Sym`
 // instead, the same code records every scalar operation it performs in a `Tape`: a DAG of

@@ -1,4 +1,4 @@
-// registry/compiled.hpp — the compiled QSF programs of the shipped models (issue 13).
+// registry/compiled.hpp — the compiled QSF programs of the shipped models.
 //
 // For every model in registry/models.cmake the build runs qsfv_codegen_<name>, which records the
 // QSF flow stages of the model with its default parameters and default output

@@ -564,7 +564,7 @@ void check_statistics(const nlohmann::json& st, const std::string& where) {
     if (o.contains(key) && !o[key].is_number() && !o[key].is_null()) fail(at + key, "a number");
   };
   if (!st.is_object()) fail("", "an object");
-  number(st, "", "failing_fraction");
+  if (st.contains("failing_fraction") && !st["failing_fraction"].is_number()) fail("failing_fraction", "a number");
   for (const char* k : {"failing_count", "not_completed"})
     if (st.contains(k) && !st[k].is_number_integer()) fail(k, "an integer");
   if (st.contains("worst_run")) {

@@ -1,10 +1,10 @@
 // reports/inputs.hpp — the files a report is made of, read into memory.
 //
-// The report reads files only (DESIGN.md: "reports reads files only"); the one piece of
+// The report reads files only (the layering: reports/ reads result files, never runs a job); the one piece of
 // `verify` it uses is the HDF5 reader (verify/h5io.hpp). Each file is dispatched on its root
 // attribute `format`:
 //
-//   qsfv-run/1      a closed-loop verification run (DESIGN.md "Run file schema"): RunFile.
+//   qsfv-run/1      a closed-loop verification run (docs/formats.md "Run files"): RunFile.
 //   qsfv-run/2      the same datasets plus, per dataset, string attributes `names` and `units`
 //                   (comma-separated, one per column), /x0 (n), /yd_derivatives (N × m·C) and
 //                   /bodies (N × 3B, attrs bodies, names, units): RunFile. For /1 files the

@@ -463,12 +463,13 @@ int run_report(const Options& o, std::ostream& out, std::ostream& err) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw InputError(o.out_dir + ": cannot create the output directory: " + ec.message());
-  fs::remove(dir / "index.md", ec);
-  fs::remove(dir / "index.html", ec);
   const std::string gnuplot = find_executable(o.gnuplot);
-  if (gnuplot.empty() && fs::exists(o.gnuplot, ec))  // there, but not a program: an error, not "not installed"
+  // A path that is there but not a program is an error, not "gnuplot is not installed".
+  if (gnuplot.empty() && o.gnuplot.find('/') != std::string::npos && fs::exists(o.gnuplot, ec))
     throw InputError("--gnuplot '" + o.gnuplot.substr(0, 200) + "': not an executable program" +
                      (fs::is_directory(o.gnuplot, ec) ? " (a directory)" : ""));
+  fs::remove(dir / "index.md", ec);
+  fs::remove(dir / "index.html", ec);
   const bool rendered = !gnuplot.empty();
   if (!rendered)
     err << "report: warning: gnuplot '" << o.gnuplot

@@ -18,9 +18,9 @@ namespace reports {
 /// The `report` command exits with status 2 on it.
 using core::InputError;
 
-/// Writes `content` to `path + ".tmp"` and renames it over `path` (atomic on POSIX), so a
-/// reader never sees a half-written file. Creates missing parent directories.
-/// @throws std::runtime_error naming the path when writing or renaming fails.
+/// core::write_file_atomic (a unique hidden temporary beside `path`, renamed over it) after
+/// creating missing parent directories. @throws core::IoError naming the path (std::runtime_error
+/// when a parent directory cannot be created).
 void write_file_atomic(const std::filesystem::path& path, std::string_view content);
 
 /// The whole content of a file. @throws InputError naming the path if it cannot be read.

@@ -250,8 +250,8 @@ TEST(GainOptRuns, CommandLineExitCodes) {
 
 
 // The README's line `./qsfv gain_opt --model sls && ./qsfv verify --model sls --gains
-// qsfv-out/gain_opt/sls-gains.json`, as printed, from a fresh directory (issue 23: the landed
-// decay check failed the design gain_opt hands over, near six-fold −2.18). ≈ 30 s on 2 cores.
+// qsfv-out/gain_opt/sls-gains.json`, as printed, from a fresh directory (a decay
+// check that failed the design gain_opt hands over, near six-fold −2.18, is caught here). ≈ 30 s on 2 cores.
 TEST(GainOptRuns, ReadmeLinePassesAsPrinted) {
   const char* bd = std::getenv("QSFV_BUILD_DIR");
   if (!bd || !fs::exists(fs::path(bd) / "gain_opt")) GTEST_FAIL() << "gain_opt executable not found (QSFV_BUILD_DIR)";

@@ -1,4 +1,4 @@
-// tests/hostile_input_test.cpp — the hostile-input and fault sweep, kept as a table (issue 10).
+// tests/hostile_input_test.cpp — the hostile-input and fault sweep, kept as a table.
 //
 // Each row runs one built executable ($QSFV_BUILD_DIR/{verify,domain,gain_opt,report}) in a
 // fresh directory with a deadline (a hang is a failure) and asserts: the exit code, a fragment
@@ -138,7 +138,7 @@ std::vector<Row> rows() {
        {{"s.json", lim.dump()}}, 2, "field 'limits.tracking_final'"},
       {"limit_unknown", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
        {{"s.json", limu.dump()}}, 2, "unknown limit"},
-      // Issue 23: the new fields and options, bad values named.
+      // the new fields and options, bad values named.
       {"actuator_px4_on_car", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
        {{"s.json", scenario_with("actuator", "px4")}}, 2, "'px4' needs a rotor model; car has no rotors"},
       {"airmode_3", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
@@ -153,7 +153,7 @@ std::vector<Row> rows() {
        {{"s.json", scenario_with("full_saturation_limit", -1)}}, 2, "field 'full_saturation_limit'"},
       {"gusts_half", "verify", {"--model", "sls", "--disturbance", "gusts=0.5", "--out", "{OUT}"}, {}, 2,
        "gusts must be 0 or 1, got 0.5"},
-      // Issue 24 (item 1): 10⁵ nested brackets (200 KB) overflowed the stack when a message dumped
+      // 10⁵ nested brackets (200 KB) overflowed the stack when a message dumped
       // them; the one JSON reader (core/json.hpp) refuses nesting deeper than 64 levels.
       {"deep_json_scenario", "verify", {"--model", "car", "--scenario", "{S}/d.json", "--out", "{OUT}"},
        {{"d.json", deep}}, 2, "d.json: nesting deeper than 64 levels"},
@@ -161,7 +161,7 @@ std::vector<Row> rows() {
        {{"d.json", deep}}, 2, "d.json: nesting deeper than 64 levels"},
       {"deep_json_objective", "gain_opt", {"--model", "car", "--objective", "{S}/d.json", "--out", "{OUT}"},
        {{"d.json", deep}}, 2, "d.json: nesting deeper than 64 levels"},
-      // Issue 24 (items 10, 16): NaN passed CLI11's range check; run time bounded by control samples.
+      // NaN passed CLI11's range check; run time bounded by control samples.
       {"max_failing_nan", "verify", {"--model", "sls", "--max-failing", "nan", "--out", "{OUT}"}, {}, 2, "'nan' is not finite"},
       {"control_samples_1e10", "verify",
        {"--model", "sls", "--scenario", "{S}/s.json", "--control-rate", "100000", "--out", "{OUT}"},
@@ -192,8 +192,7 @@ std::vector<Row> rows() {
        {{"s.json", car}}, 2, "--param l is given twice"},
       {"param_nan", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--param", "l=nan", "--out", "{OUT}"},
        {{"s.json", car}}, 2, "is not finite"},
-      // Issue 24, second sweep. 14: control characters never reach the terminal, a 10 MB token
-      // gives a short message.
+      // Control characters never reach the terminal; a 10 MB token gives a short message.
       {"scenario_name_with_escape", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
        {{"s.json", scenario_with("name", "x\x1b[31mred\x07")}}, 2, "field 'name': 'x\\x1b[31mred\\x07' is not a safe file name",
        "\x1b"},
@@ -218,7 +217,7 @@ std::vector<Row> rows() {
       {"gain_opt_campaign_nonphysical_plant", "gain_opt", {"--model", "car", "--campaign", "{S}/c.json", "--out", "{OUT}"},
        {{"c.json", R"({"format": "qsfv-campaign-spec/1", "name": "neg", "model": "car", "scenario": "thesis-circle", "runs": 2,
                       "fixed": {"plant.l": -1.6}})"}}, 2, "c.json: run 0: "},
-      // Issue 25 (item 2): a negative value is a value, not "not given".
+      // A negative value is a value, not "not given".
       {"control_rate_minus_1", "verify", {"--model", "sls", "--control-rate", "-1", "--out", "{OUT}"}, {}, 2, "--control-rate"},
       {"control_delay_minus_1", "verify", {"--model", "sls", "--control-rate", "50", "--control-delay", "-1", "--out", "{OUT}"}, {}, 2,
        "--control-delay"},
@@ -355,7 +354,7 @@ TEST(FullDisk, VerifyDomainGainOptFailCleanly) {
   if (tmpfs) ::umount(disk.c_str());
 }
 
-// Issue 24 (item 4): under `ulimit -f` SIGXFSZ's default action killed verify (exit 153) and left
+// under `ulimit -f` SIGXFSZ's default action killed verify (exit 153) and left
 // its temporary behind; verify ignores it, so the write fails with EFBIG: exit 4, nothing left.
 TEST(FullDisk, FileSizeLimitWithTheDefaultSigxfszIsAnIoError) {
   const Sandbox sb;
@@ -502,7 +501,7 @@ void declare_huge_dataset(const fs::path& file, const std::string& name, hsize_t
   FAIL() << "HDF5: " << e.getFuncName() << ": " << e.getDetailMsg();
 }
 
-// Issue 24 (item 7): a small file declaring 2^40 samples is refused before any allocation.
+// a small file declaring 2^40 samples is refused before any allocation.
 TEST(TamperedRunFile, HugeDeclaredDatasetIsRefusedBeforeAllocating) {
   const Sandbox sb;
   const fs::path run_file = make_run(sb);
@@ -528,7 +527,7 @@ TEST(TamperedRunFile, HugeDeclaredDatasetIsRefusedBeforeAllocating) {
   EXPECT_TRUE(entries(sb.path() / "out").empty());
 }
 
-// Issue 24 (item 8): a campaign's statistics with a worst run without draws, or a field of the
+// a campaign's statistics with a worst run without draws, or a field of the
 // wrong type, is refused naming the attribute and field; report never reads it as another type.
 TEST(TamperedCampaignFile, StatisticsFieldsAreTypeChecked) {
   const Sandbox sb;
@@ -575,7 +574,7 @@ TEST(TamperedCampaignFile, StatisticsFieldsAreTypeChecked) {
   }
 }
 
-// Issue 24 (item 11): the campaign seed is stored exactly (2^53 + 1 is not a double).
+// the campaign seed is stored exactly (2^53 + 1 is not a double).
 TEST(CampaignSeed, IsStoredExactly) {
   const Sandbox sb;
   sb.write("s.json", short_car());
@@ -594,7 +593,7 @@ TEST(CampaignSeed, IsStoredExactly) {
   EXPECT_CONTAINS(big.err, "--seed");
 }
 
-// Issue 24 (item 8): --gnuplot that is not a program is an error; a failing one is named with its output.
+// --gnuplot that is not a program is an error; a failing one is named with its output.
 TEST(FailedReport, GnuplotThatIsNotAProgramIsExitTwo) {
   const Sandbox sb;
   const fs::path run_file = make_run(sb);

@@ -128,7 +128,7 @@ TEST_P(NoAllocEngine, ClosedLoopRightHandSideAllocatesNothing) {
   EXPECT_EQ(g_allocations.load() - before, 0);
 }
 
-// The rhs through PX4's allocation (issue 23) where it saturates (stabilize-aggressive at t = 0,
+// The rhs through PX4's allocation where it saturates (stabilize-aggressive at t = 0,
 // rotor 1 asked for 1.24): the desaturation runs on fixed-size vectors.
 TEST_P(NoAllocEngine, Px4AllocationInTheRightHandSideAllocatesNothing) {
   using M = models::SlungLoad;

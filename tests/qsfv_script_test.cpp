@@ -1,4 +1,4 @@
-// The ./qsfv wrapper as a user meets it (issue 16, "Paths and provenance"):
+// The ./qsfv wrapper as a user meets it ("Paths and provenance"):
 //   HelpIsUsage          `qsfv`, `qsfv --help` print the usage (listing bench) and exit 0; an
 //                        unknown command exits 2
 //   RelativePathsMeanTheCallersDirectory

@@ -1,5 +1,4 @@
-// tests/verify_actuator_test.cpp — the rotor actuators in the loop and the crash stops (issue 23,
-// part B 5–6, 8).
+// tests/verify_actuator_test.cpp — the rotor actuators in the loop and the crash stops.
 //   ClipIsThePerRotorClip         --actuator clip gives the plant, at every logged sample, the
 //                                 landed per-rotor clip (thesis (3.18), the old "px4") bit for bit
 //   Px4IsTheIdentityWhileNothingSaturates   sls/figure8 at 100 Hz through px4 (every airmode):
@@ -54,7 +53,7 @@ RunData run(const std::string& model, const std::string& scenario, const std::st
   return verify::run_scenario(verify::builtin_scenario(model, scenario), o);
 }
 
-/// The landed implementation of the clipped mixer (registry/rotorcraft.hpp before issue 23, the
+/// The landed implementation of the clipped mixer (registry/rotorcraft.hpp before PX4's allocation was modelled, the
 /// actuator then called "px4"), verbatim in its arithmetic: `clip` must be it bit for bit.
 Eigen::Vector4d landed_clipped_input(const Eigen::Vector4d& u) {
   static const models::RotorConfig rotors{};
@@ -158,7 +157,7 @@ TEST(CrashStops, GroundContactStopsTheRun) {
   EXPECT_FALSE(r.completed);
   EXPECT_EQ(r.stop_reason.rfind("ground:", 0), 0u) << r.stop_reason;
   EXPECT_FALSE(check(r, "completed").pass);
-  // The checks that fail because the run stopped say so (issue 24, item 22).
+  // The checks that fail because the run stopped say so.
   EXPECT_FALSE(check(r, "margins").pass);
   EXPECT_EQ(check(r, "margins").detail.rfind("run incomplete (ground: ", 0), 0u) << check(r, "margins").detail;
   EXPECT_EQ(check(r, "tracking_final").detail.rfind("run incomplete", 0), 0u);

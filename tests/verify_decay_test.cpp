@@ -1,4 +1,4 @@
-// tests/verify_decay_test.cpp — the `decay` check (issue 23, part A 1–2).
+// tests/verify_decay_test.cpp — the `decay` check.
 //
 // decay asks per chain (verify/decay.hpp): (a) are the poles of A_cl's block the claimed ones
 // (algebraic, cluster mean and second power sum), (b) does the logged ‖z̃_i‖ decay at the rate of

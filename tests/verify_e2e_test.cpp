@@ -1,4 +1,4 @@
-// tests/verify_e2e_test.cpp — the `verify` job end to end (issue 4, "Tests").
+// tests/verify_e2e_test.cpp — the `verify` job end to end.
 //
 // Through the library (verify::run_scenario):
 //   * the default built-in set: sls/stabilize and sls/figure8 pass every check (linearity ≤ 1e−7,

@@ -1,5 +1,5 @@
 // verify with the compiled QSF against verify with the generic evaluator (QSFV_QSF=reference), and
-// the solver statistics that say where the QSF evaluations go (issue 13).
+// the solver statistics that say where the QSF evaluations go.
 //
 //   SameRunBothEngines.<scenario>   every check value, the stop time and the integrator statistics
 //                                   are identical (the compiled program rounds like the generic one)

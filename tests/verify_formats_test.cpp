@@ -1,4 +1,4 @@
-// Self-describing inputs and outputs (issue 16):
+// Self-describing inputs and outputs:
 //   SchemaListsTheParsersFields   verify/scenarios/scenario.schema.json names exactly the fields the
 //                                 parser accepts, and its required list is what the parser requires
 //                                 (a schema missing a field, planted, is caught by the same compare)

@@ -1,5 +1,5 @@
-// tests/verify_input_test.cpp — bad input to `verify` (issue 4, "Tests": bad input → exit 2,
-// message says what and where, nothing left behind), and `verify --analyze --json`.
+// tests/verify_input_test.cpp — bad input to `verify` (exit 2, a message that says what and where,
+// nothing left behind), and `verify --analyze --json`.
 //
 // Through the library: unknown model or scenario, malformed JSON (line and column), missing
 // fields, wrong array lengths (x0, reference, poles), non-positive tolerances, an initial state
@@ -9,6 +9,7 @@
 // prints the QSFA structure (car orders [1,3]; SLS [6,6,2,2]; SLS load output: zero dynamics of
 // dimension 4; load output with m_C = 0: [6,6,2,2] again).
 #include "test_util.hpp"
+#include "registry/registry.hpp"
 #include "verify/run.hpp"
 #include "verify/scenario.hpp"
 
@@ -88,7 +89,7 @@ TEST(VerifyInput, UnknownModel) {
   json j = shipped("car", "thesis-circle");
   j["model"] = "boat";
   const std::string msg = file_error(dir, "boat.json", j);
-  EXPECT_CONTAINS(msg, dir.path().string() + "/boat.json: field 'model': unknown model 'boat' (known: car, pvtol, quadrotor, sls)");
+  EXPECT_CONTAINS(msg, dir.path().string() + "/boat.json: field 'model': unknown model 'boat' (known: " + registry::known_models() + ")");
 
   verify::Scenario sc = verify::builtin_scenario("car", "thesis-circle");
   sc.model = "boat";

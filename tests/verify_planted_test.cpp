@@ -1,4 +1,4 @@
-// tests/verify_planted_test.cpp — every check of `verify` can fail (issue 11): beside a run where
+// tests/verify_planted_test.cpp — every check of `verify` can fail: beside a run where
 // the check passes, a run with one named, minimal planted defect where it must fail, asserting
 // the check's value.
 //

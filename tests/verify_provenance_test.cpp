@@ -1,5 +1,5 @@
 // tests/verify_provenance_test.cpp — result files say what produced them, and are never
-// silently replaced by another configuration (issue 16, "Paths and provenance").
+// silently replaced by another configuration.
 //
 //   * every run file records the command line, the scenario JSON as given, the gains file path
 //     and content, the parameter overrides, the qsfv version and git describe, and a config_hash;

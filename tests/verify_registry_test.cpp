@@ -5,7 +5,14 @@
 #include "registry/registry.hpp"
 #include "verify/scenario.hpp"
 
+#include "test_util.hpp"
+
 #include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 
 #include <algorithm>
 #include <set>
@@ -61,11 +68,43 @@ void check_all(registry::ModelList<Ms...>) {
   (check_trait<Ms>(), ...);
 }
 
+/// The number of models registry/models.cmake lists (qsfv_model(NAME …) lines).
+std::size_t models_cmake_entries() {
+  std::ifstream in(std::string(QSFV_SOURCE_DIR) + "/registry/models.cmake");
+  std::string line;
+  std::size_t k = 0;
+  while (std::getline(in, line))
+    if (line.rfind("qsfv_model(", 0) == 0) ++k;
+  return k;
+}
+
+// An edit of a built-in scenario must rebuild what embeds it: the configure step reads the files,
+// so each must be an input of the configure step (CMAKE_CONFIGURE_DEPENDS) in the build files.
+TEST(Registry, EditingABuiltInScenarioRebuilds) {
+  const char* dir = std::getenv("QSFV_BUILD_DIR");
+  const std::string ninja = qsfv_test::slurp(std::string(dir ? dir : "build") + "/build.ninja");
+  ASSERT_FALSE(ninja.empty()) << "build.ninja not found (a Ninja build is what .ci/run and ./qsfv use)";
+  const auto rerun = ninja.find("build build.ninja");
+  ASSERT_NE(rerun, std::string::npos);
+  const std::string inputs = ninja.substr(rerun, ninja.find("\n\n", rerun) - rerun);
+  int n = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(std::string(QSFV_SOURCE_DIR) + "/verify/scenarios"))
+    if (e.path().extension() == ".json" && e.path().parent_path().filename() != "scenarios") {
+      ++n;
+      EXPECT_NE(inputs.find(e.path().string()), std::string::npos) << e.path() << " is not an input of the configure step";
+    }
+  EXPECT_GT(n, 8);
+}
+
 TEST(Registry, EveryTraitIsConsistent) { check_all(registry::ShippedModels{}); }
 
 TEST(Registry, NamesAreSortedAndVisitReachesEach) {
+  // Derived from registry/models.cmake, so that adding a model changes nothing here.
   const auto names = registry::model_names();
-  EXPECT_EQ(names, (std::vector<std::string>{"car", "pvtol", "quadrotor", "sls"}));
+  EXPECT_TRUE(std::is_sorted(names.begin(), names.end()));
+  EXPECT_EQ(names.size(), models_cmake_entries());
+  for (const char* shipped : {"car", "pvtol", "quadrotor", "sls"})
+    EXPECT_NE(std::find(names.begin(), names.end(), shipped), names.end()) << shipped;
   for (const auto& n : names) {
     const int dims = registry::visit_model(n, []<typename M>(std::type_identity<M>) { return M::n * 100 + M::m; });
     const std::string name = registry::visit_model(n, []<typename M>(std::type_identity<M>) { return std::string(M::name); });
@@ -81,7 +120,7 @@ TEST(Registry, UnknownModelIsInputErrorListingTheKnown) {
     registry::visit_model("plane", []<typename M>(std::type_identity<M>) { return 0; });
     FAIL() << "no error";
   } catch (const core::InputError& e) {
-    EXPECT_STREQ(e.what(), "--model: unknown model 'plane' (known: car, pvtol, quadrotor, sls)");
+    EXPECT_EQ(std::string(e.what()), "--model: unknown model 'plane' (known: " + registry::known_models() + ")");
   }
   EXPECT_FALSE(registry::is_model("Car"));
   EXPECT_EQ(registry::outputs_text("sls"), "centre, load");

@@ -1,4 +1,4 @@
-// Robustness runs of verify (issue 14, first part): the sampled-data controller (zero-order hold
+// Robustness runs of verify: the sampled-data controller (zero-order hold
 // with delay) and plant/controller model mismatch.
 //
 //   ZohConvergesToContinuous   the departure from the ideal loop, max |y − y_ideal|, halves when

@@ -3,12 +3,13 @@
 //   ẋ = f_plant(x) + G_plant(x) u_applied,   u_applied = actuator(t, u_cmd),   u_cmd = controller(t, x)
 //   Ẇ = P(x, u_applied)      (power quadrature for the energy check, when the model has one)
 //
-// The controller and the actuator are small interfaces so that a sampled-data controller, a
-// mixer with rotor saturation, a perturbed plant (plant parameters ≠ controller parameters) or an
-// external controller can drive the same simulation without touching the integrator. The default
-// is the continuous ideal loop: the exact QSF and an identity actuator.
+// One controller, QsfController: the exact QSF, held (zero-order hold) in sampled loops, or an
+// external library's input behind the C ABI. The actuator is an interface (identity, per-rotor
+// clip, PX4's allocation, rotor lag), and the plant's parameters may differ from the
+// controller's. The default is the continuous ideal loop: the exact QSF and the identity.
 #pragma once
 
+#include "qsf/singular_values.hpp"
 #include "qsf/evaluator.hpp"
 #include "verify/cvode.hpp"
 #include "registry/rotorcraft.hpp"
@@ -29,14 +30,6 @@ using registry::IndicatorSpec;
 
 /// Upper bound on a model's indicator count (buffers on the stack in the root functions).
 inline constexpr std::size_t kMaxIndicators = registry::kMaxIndicators;
-
-/// u_cmd = controller(t, x). Must not allocate in compute().
-template <int n, int m>
-class Controller {
- public:
-  virtual ~Controller() = default;
-  virtual void compute(double t, const Eigen::Matrix<double, n, 1>& x, Eigen::Matrix<double, m, 1>& u) = 0;
-};
 
 /// u_applied = actuator(t, u_cmd). The identity unless replaced.
 template <int m>
@@ -122,7 +115,7 @@ class ExternalInput {
 
 /// The exact QSF with reference derivatives from jets of the scenario's reference signals.
 template <typename Model, int N>
-class QsfController : public Controller<Model::n, Model::m> {
+class QsfController {
  public:
   using Evaluator = qsf::QsfEvaluator<Model, N>;
   QsfController(const Evaluator& ev, std::vector<ReferenceSignal> ref) : ev_(ev), ref_(std::move(ref)) {}
@@ -154,7 +147,7 @@ class QsfController : public Controller<Model::n, Model::m> {
   /// … and how many of them each caller caused (cache misses attributed to the caller that missed).
   long evaluations_by(QsfCaller c) const { return by_caller_[static_cast<int>(c)]; }
   /// The input for the right-hand side (counted as RHS evaluations).
-  void compute(double t, const Eigen::Matrix<double, Model::n, 1>& x, Eigen::Matrix<double, Model::m, 1>& u) override {
+  void compute(double t, const Eigen::Matrix<double, Model::n, 1>& x, Eigen::Matrix<double, Model::m, 1>& u) {
     input_for(t, x, u, QsfCaller::rhs);
   }
   /// The input now: the held one of a sampled-data controller, else the QSF at (t, x).
@@ -222,8 +215,7 @@ class QsfController : public Controller<Model::n, Model::m> {
   /// σ_min(S D°) / σ_ref for an evaluation (fixed-size SVD: no allocation).
   double sigma_rel(const typename Evaluator::Result& r) const {
     const Eigen::Matrix<double, Model::m, Model::m> SD = row_scale_.asDiagonal() * r.D;
-    const Eigen::JacobiSVD<Eigen::Matrix<double, Model::m, Model::m>> svd(SD);
-    return svd.singularValues()(Model::m - 1) / sigma_ref_;
+    return qsf::singular_extremes<Model::m>(SD).min / sigma_ref_;
   }
 
  private:

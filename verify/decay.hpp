@@ -1,4 +1,4 @@
-// verify/decay.hpp — the `decay` check: do the errors decay as the design claims? (issue 23)
+// verify/decay.hpp — the `decay` check: do the errors decay as the design claims?
 //
 // Two questions per error chain i (columns off … off+ρ−1 of z̃, ρ the chain's order), each with a
 // verdict that cannot depend on the multiplicity or the conditioning of the design:

@@ -2,6 +2,7 @@
 
 #include "core/files.hpp"
 #include "core/process.hpp"
+#include "registry/registry.hpp"
 
 #include <dlfcn.h>
 #include <poll.h>
@@ -17,6 +18,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <iostream>
 
 namespace verify {
 
@@ -86,6 +88,7 @@ constexpr double kLoadTimeout = 60.0;  // [s] loading a library (its constructor
 /// (a truncated .so: SIGBUS inside dlopen), a constructor that crashes, exits or hangs, is named
 /// instead of taking verify down. "" when the child loaded it and called qsfv_controller_info.
 std::string probe_load(const std::string& file) {
+  std::cout.flush();  // nothing buffered twice (std::cout may have its own buffer, core::keep_stdout_for_results)
   std::fflush(nullptr);
   const pid_t pid = ::fork();
   if (pid < 0) return "";  // no probe possible: load it directly
@@ -99,7 +102,10 @@ std::string probe_load(const std::string& file) {
   }
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(kLoadTimeout);
   int status = 0;
-  while (::waitpid(pid, &status, WNOHANG) == 0) {
+  for (;;) {
+    const pid_t w = ::waitpid(pid, &status, WNOHANG);
+    if (w == pid) break;
+    if (w < 0 && errno != EINTR) return "";  // cannot observe the probe: load directly
     if (std::chrono::steady_clock::now() > deadline) {
       ::kill(pid, SIGKILL);
       core::wait_process(pid);
@@ -118,7 +124,7 @@ std::string probe_load(const std::string& file) {
   return "";
 }
 
-constexpr int kMaxDim = 16;  // the largest n, m and nyd the ABI carries (the SLS: n = 16)
+constexpr int kMaxDim = registry::kMaxModelDimension;  // the largest n, m and nyd of any registered model
 
 /// One call into the library: "" on success (u written), else why it failed, with t and x.
 std::string call_library(decltype(&qsfv_controller_eval) eval, double t, const double* x, int n, const double* yd,
@@ -249,7 +255,12 @@ bool recv_all(int fd, void* dst, std::size_t len, std::chrono::steady_clock::tim
 class ExternalLibrary::Child {
  public:
   Child(const std::string& path, double timeout) : path_(path), timeout_(timeout) { start(); }
-  ~Child() { stop(false); }
+  ~Child() {
+    try {
+      stop(false);
+    } catch (...) {  // waitpid failed: nothing more to do for a destructor
+    }
+  }
   Child(const Child&) = delete;
   Child& operator=(const Child&) = delete;
 
@@ -313,6 +324,7 @@ class ExternalLibrary::Child {
     int sv[2];
     if (::socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0)
       throw std::runtime_error(std::string("--isolate: socketpair: ") + std::strerror(errno));
+    std::cout.flush();
     std::fflush(nullptr);  // nothing buffered twice
     const pid_t pid = ::fork();
     if (pid < 0) {
@@ -444,7 +456,9 @@ void ExternalLibrary::take_info(const qsfv_controller_info_t& info) {
 }
 
 ExternalLibrary::~ExternalLibrary() {
-  if (handle_) dlclose(handle_);
+  if (!handle_) return;
+  const InsideLibrary inside("unloading", path_, 0.0);  // an exit() in its destructors is caught too
+  dlclose(handle_);
 }
 
 std::string ExternalLibrary::describe() const {
@@ -463,7 +477,7 @@ void ExternalLibrary::check(const std::string& model, const std::string& output,
 
 void ExternalLibrary::eval(double t, const double* x, int n, const double* yd, int nyd, const std::vector<double>& params,
                            const std::vector<double>& gains, double* u, int m) const {
-  if (n > kMaxDim || m > kMaxDim || nyd > kMaxDim) throw ExternalError("external controller: sizes beyond the ABI's 16");
+  if (n > kMaxDim || m > kMaxDim || nyd > kMaxDim) throw ExternalError("external controller: sizes beyond the largest registered model's " + std::to_string(kMaxDim));
   std::string why;
   // One call at a time, in-process too: a campaign's threads take turns, so the library need not
   // be thread-safe (generated flight code rarely is: static work arrays).

@@ -630,8 +630,9 @@ Array Reader::dataset(std::string_view path, std::size_t max_values) const {
     if (rank > 0) space.getSimpleExtentDims(dims.data());
     Array out;
     out.shape.assign(dims.begin(), dims.end());
-    const hssize_t points = space.getSimpleExtentNpoints();
-    if (points < 0 || static_cast<std::size_t>(points) > max_values) {
+    std::size_t points = 1;  // the product of the extents, saturating (a crafted file may overflow it)
+    for (const hsize_t d : dims) points = (d != 0 && points > max_values / d + 1) ? max_values + 1 : points * d;
+    if (points > max_values) {
       std::string shape;
       for (const hsize_t d : dims) shape += (shape.empty() ? "" : " x ") + std::to_string(d);
       fail(impl_->path, "dataset " + quote(abs) + " declares " + shape + " values, more than the " +

@@ -358,7 +358,7 @@ inline CvodeOptions solver_options(RunData& run, const Scenario& sc, const RunOp
   return co;
 }
 
-/// Stops a rotor model's run that has crashed (issue 23): a body below the ground, or every rotor
+/// Stops a rotor model's run that has crashed: a body below the ground, or every rotor
 /// command outside [0, 1] for longer than the scenario's full_saturation_limit. Judged at the log
 /// samples; `reason` is set once.
 template <typename Model>
@@ -668,7 +668,8 @@ struct Agreement {
 /// state's range along the run, random times). Relative differences are per input, against
 /// max(|u_QSF|, 1e−6 × the input's range along the run). A failing call fails the check.
 template <typename Model, int N>
-void add_agreement_check(RunData& run, const QsfController<Model, N>& ctrl, const RunData& exact, const Scenario& sc) {
+void add_agreement_check(RunData& run, const QsfController<Model, N>& ctrl, const RunData& exact, const Scenario& sc,
+                         const std::string& failed_at_start) {
   constexpr int n = Model::n, m = Model::m;
   using X = Eigen::Matrix<double, n, 1>;
   using U = Eigen::Matrix<double, m, 1>;
@@ -681,6 +682,8 @@ void add_agreement_check(RunData& run, const QsfController<Model, N>& ctrl, cons
     a.add(t, x.data(), n, ue.data(), uq.data(), scale);
   };
   try {
+    // A library that failed its first call is not called again (a hang would cost another timeout).
+    if (!failed_at_start.empty()) throw ExternalError(failed_at_start);
     for (Eigen::Index k = 0; k < exact.x.rows(); ++k)
       compare(along, exact.t[static_cast<std::size_t>(k)], exact.x.row(k).transpose(), exact.u.row(k).transpose());
     core::RandomStream rng(1);
@@ -854,7 +857,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   run.inputs = Trait::inputs();
   run.outputs = Trait::output_coordinates(plant);
   compute_checks(run, sc, Trait::has_energy ? &rec.E : nullptr, rec.E0);
-  if (external && opt.agreement_reference) add_agreement_check(run, ctrl, *opt.agreement_reference, sc);
+  if (external && opt.agreement_reference) add_agreement_check(run, ctrl, *opt.agreement_reference, sc, failed_at_start);
   return run;
 }
 

@@ -34,6 +34,7 @@ nlohmann::json structure_json(const qsf::Structure& S) {
   j["full_linearization"] = S.full_linearization;
   j["zero_dynamics_dim"] = S.zero_dynamics_dim;
   j["supported"] = S.supported;
+  if (S.supported) j["required_jet_order"] = S.required_jet_order();
   j["diagnostic"] = S.diagnostic;
   j["generic_points"] = S.generic_points;
   return j;
@@ -77,7 +78,10 @@ void print_structure(const qsf::Structure& S, std::ostream& os) {
       os << "NOT a full linearization: zero dynamics of dimension " << S.zero_dynamics_dim << "\n";
   }
   if (!S.diagnostic.empty()) os << "  diagnostic: " << S.diagnostic << "\n";
-  os << "  evaluator: " << (S.supported ? "supported" : "not supported") << "\n";
+  os << "  evaluator: " << (S.supported ? "supported" : "not supported");
+  if (S.supported)
+    os << "; jets of order " << S.required_jet_order() << " needed (a new model's trait: jet_order = this)";
+  os << "\n";
 }
 
 }  // namespace verify

@@ -232,7 +232,8 @@ int exit_code_of(const std::exception_ptr& ep, bool print) {
   } catch (const models::ParamError& e) {
     msg << "verify: error: " << e.what(), code = core::kExitInput;
   } catch (const core::IoError& e) {
-    msg << "verify: error: " << e.what() << " (no result file of this invocation was kept)", code = core::kExitIo;
+    const bool partly = std::string(e.what()).find(core::OutputDir::kReplacedBeforeFailure) != std::string::npos;
+    msg << "verify: error: " << e.what() << (partly ? "" : " (no result file of this invocation was kept)"), code = core::kExitIo;
   } catch (const std::exception& e) {
     msg << "verify: internal error: " << e.what();
   }
