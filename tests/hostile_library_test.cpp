@@ -106,7 +106,9 @@ TEST(LibraryFile, TruncatedLibraryIsExitTwoWithoutIsolate) {
                          sb.path(), 60);
     EXPECT_EQ(r.code, 2) << r.err;
     EXPECT_CONTAINS(r.err, "--controller " + cut.string() + ": ");
+    // A SIGBUS in the load probe, or under AddressSanitizer its report and exit 1: either way named.
     EXPECT_TRUE(r.err.find("crashed while loading") != std::string::npos ||
+                r.err.find("ended the process while loading (exit 1)") != std::string::npos ||
                 r.err.find("cannot load it as a shared library") != std::string::npos)
         << r.err;
     EXPECT_TRUE(entries(sb.path() / "out").empty());
@@ -313,6 +315,7 @@ TEST(MpiRanks, UnusableOutEndsBothRanksWithExitTwo) {
   ::setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
   ::setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
   ::setenv("OMPI_MCA_rmaps_base_oversubscribe", "1", 1);
+  ::setenv("ASAN_OPTIONS", "detect_leaks=0", 1);  // sanitized builds: Open MPI's own allocations at exit are not ours
   const auto t0 = std::chrono::steady_clock::now();
   const Result r = run_exe(mpirun, "mpirun",
                            {"--oversubscribe", "-n", "2", fs::absolute(fs::path(build_dir()) / "verify").string(), "--model", "car",
