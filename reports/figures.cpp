@@ -949,10 +949,12 @@ std::string log_excerpt(const fs::path& log) {
 
 }  // namespace
 
-std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, const std::string& gnuplot, bool svg,
-                                           bool progress) {
+namespace {
+
+/// Writes every job's data and script; returns the figures as the document links them and, in
+/// `tasks`, one gnuplot run per figure and format. A failed write leaves none of them.
+std::vector<RenderedFigure> write_figure_sources(const std::vector<FigureJob>& jobs, bool svg, std::vector<Task>& tasks) {
   std::vector<RenderedFigure> out;
-  std::vector<Task> tasks;
   for (std::size_t i = 0; i < jobs.size(); ++i) {
     const FigureJob& j = jobs[i];
     const fs::path dir = fs::absolute(j.dir);
@@ -965,31 +967,24 @@ std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, c
       discard_figures(tasks, jobs);
       throw;
     }
-    RenderedFigure r;
-    r.name = n;
-    r.title = j.figure.title;
-    r.caption = j.figure.caption;
     const std::string rel = j.rel_dir.empty() ? "" : j.rel_dir + "/";
-    r.script = rel + n + ".gp";
-    r.data = rel + n + ".dat";
-    r.png = rel + n + ".png";
+    RenderedFigure r{.name = n, .title = j.figure.title, .caption = j.figure.caption, .png = rel + n + ".png", .svg = "",
+                     .script = rel + n + ".gp", .data = rel + n + ".dat"};
     if (svg) r.svg = rel + n + ".svg";
     out.push_back(r);
     for (const char* fmt : {"png", "svg"}) {
       if (std::string_view(fmt) == "svg" && !svg) continue;
-      Task t;
-      t.job = i;
-      t.fmt = fmt;
-      t.dir = dir;
-      t.script = dir / (n + ".gp");
-      t.final_out = dir / (n + "." + fmt);
-      t.tmp_out = core::unique_temp_path(t.final_out);
-      t.log = dir / (n + "." + fmt + ".log");
-      tasks.push_back(t);
+      const fs::path final_out = dir / (n + "." + fmt);
+      tasks.push_back({i, fmt, dir, dir / (n + ".gp"), core::unique_temp_path(final_out), final_out, dir / (n + "." + fmt + ".log")});
     }
   }
-  if (gnuplot.empty()) return out;
+  return out;
+}
 
+/// Runs gnuplot on every task, a few at a time; "" when every figure rendered, else the first
+/// failure with gnuplot's output. Rendered figures are renamed into place as they finish.
+std::string run_gnuplot_tasks(const std::vector<Task>& tasks, const std::vector<FigureJob>& jobs, const std::string& gnuplot,
+                              bool progress) {
   const std::size_t max_parallel = std::min(8u, std::max(4u, std::thread::hardware_concurrency()));
   std::deque<std::pair<pid_t, std::size_t>> running;  // oldest first; we wait for our own children only
   std::size_t next = 0, done = 0;
@@ -1042,16 +1037,25 @@ std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, c
     finish(index, status);
   }
   bar.finish();
-  if (!failure.empty()) {
-    discard_figures(tasks, jobs);  // a failed report leaves no half-rendered figure folders
-    std::error_code ec;
-    const auto space = fs::space(fs::absolute(jobs.front().dir).parent_path(), ec);
-    if (!ec && space.available < (std::uintmax_t{1} << 20))  // gnuplot's own writes hit a full disk
-      throw core::IoError("report: the disk is full (" + std::to_string(space.available >> 10) + " KiB free) while gnuplot " +
-                          "rendered the figures; nothing of the report was kept");
-    throw std::runtime_error(failure);
-  }
-  return out;
+  return failure;
+}
+
+}  // namespace
+
+std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, const std::string& gnuplot, bool svg,
+                                           bool progress) {
+  std::vector<Task> tasks;
+  std::vector<RenderedFigure> out = write_figure_sources(jobs, svg, tasks);
+  if (gnuplot.empty()) return out;
+  const std::string failure = run_gnuplot_tasks(tasks, jobs, gnuplot, progress);
+  if (failure.empty()) return out;
+  discard_figures(tasks, jobs);  // a failed report leaves no half-rendered figure folders
+  std::error_code ec;
+  const auto space = fs::space(fs::absolute(jobs.front().dir).parent_path(), ec);
+  if (!ec && space.available < (std::uintmax_t{1} << 20))  // gnuplot's own writes hit a full disk
+    throw core::IoError("report: the disk is full (" + std::to_string(space.available >> 10) + " KiB free) while gnuplot " +
+                        "rendered the figures; nothing of the report was kept");
+  throw std::runtime_error(failure);
 }
 
 }  // namespace reports
