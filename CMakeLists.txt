@@ -35,21 +35,20 @@ add_custom_target(qsfv_layers
 # ---------------------------------------------------------------------------
 # The bottom layer every folder may use: errors and exit codes, atomic files and signal
 # cleanup, starting programs without a shell, the clock. It depends on nothing of ours.
-file(GLOB QSFV_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp)
-add_library(qsfv_core STATIC ${QSFV_CORE_SOURCES})
+# Also the result files (core/h5io: HDF5 behind a small API) and progress lines every job shares.
+add_library(qsfv_core STATIC core/files.cpp core/h5io.cpp core/json.cpp core/process.cpp)
 target_compile_features(qsfv_core PUBLIC cxx_std_20)
 target_include_directories(qsfv_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(qsfv_core PRIVATE qsfv_warnings)
+target_link_libraries(qsfv_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE qsfv_warnings hdf5::hdf5_cpp hdf5::hdf5)
 add_dependencies(qsfv_core qsfv_layers)
 
 # ---------------------------------------------------------------------------
 # One library per folder; dependencies point one way, the link graph and qsfv_layers enforce them:
-#   core <- models (header-only) <- qsf <- registry <- verify <- {domain, gain_opt, reports}.
+#   core <- models (header-only) <- qsf <- registry <- {verify <- gain_opt, domain, reports}.
 # `verify` links only qsfv_verify, so building it compiles no domain, gain_opt or reports code.
-function(qsfv_folder_library name dir)
-  file(GLOB srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*.cpp)
-  list(FILTER srcs EXCLUDE REGEX ".*_main\\.cpp$")
-  add_library(${name} STATIC ${srcs})
+# Sources are listed (no globs): a new file is a visible edit here.
+function(qsfv_folder_library name)
+  add_library(${name} STATIC ${ARGN})
   target_link_libraries(${name} PRIVATE qsfv_warnings)
 endfunction()
 
@@ -89,7 +88,7 @@ add_dependencies(qsfv_core qsfv_build_info)
 target_compile_definitions(qsfv_core PUBLIC QSFV_VERSION="${PROJECT_VERSION}"
   QSFV_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
-qsfv_folder_library(qsfv_qsf qsf)
+qsfv_folder_library(qsfv_qsf qsf/gains.cpp qsf/structure.cpp qsf/trace.cpp)
 target_link_libraries(qsfv_qsf PUBLIC qsfv_core Eigen3::Eigen)
 
 # ---------------------------------------------------------------------------
@@ -128,7 +127,7 @@ foreach(name ${QSFV_MODEL_NAMES})
         "template class qsf::QsfEvaluator<${T}, registry::ModelTrait<${T}>::jet_order>;\n"
         "template qsf::Structure qsf::analyze<${T}>(const ${T}&, qsf::AnalysisOptions);\n")
     elseif(layer STREQUAL "verify")
-      string(CONCAT body "#include \"verify/run_impl.hpp\"\n"
+      string(CONCAT body "#include \"verify/run/run_impl.hpp\"\n"
         "template verify::RunData verify::run_model<${T}>(const verify::Scenario&, const verify::RunOptions&);\n"
         "template void verify::check_loop_models<${T}>(const verify::Scenario&, const verify::RunOptions&);\n")
     else()
@@ -193,55 +192,65 @@ list(APPEND QSFV_MODEL_TUS_registry ${QSFV_GEN}/registry/compiled_table.cpp)
 file(CONFIGURE OUTPUT ${QSFV_GEN}/registry/shipped.hpp CONTENT
   "${qsfv_inc}\nnamespace registry {\nusing ShippedModels = ModelList<${qsfv_types}>;\n}  // namespace registry\n\n${qsfv_extern}" @ONLY)
 
-qsfv_folder_library(qsfv_registry registry)
-target_sources(qsfv_registry PRIVATE ${QSFV_MODEL_TUS_registry})
+qsfv_folder_library(qsfv_registry ${QSFV_MODEL_TUS_registry})
 target_include_directories(qsfv_registry PUBLIC ${QSFV_GEN})
 target_link_libraries(qsfv_registry PUBLIC qsfv_qsf)
 
 # Position-independent, so that example controllers (shared libraries) can link the QSF engine.
 set_target_properties(qsfv_core qsfv_qsf qsfv_registry PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-qsfv_folder_library(qsfv_verify verify)
-target_sources(qsfv_verify PRIVATE ${QSFV_MODEL_TUS_verify})
+# The verify job in rooms, bottom to top (cmake/CheckLayers.cmake enforces the order):
+#   robust, external <- config <- loop <- checks <- run <- {campaign, replay} <- verify_main.
+qsfv_folder_library(qsfv_verify
+  verify/robust/disturbance.cpp verify/robust/turbulence.cpp
+  verify/external/external.cpp
+  verify/config/scenario.cpp
+  verify/loop/cvode.cpp verify/loop/recorder.cpp
+  verify/checks/agreement.cpp verify/checks/checks.cpp verify/checks/decay.cpp
+  verify/run/run.cpp verify/run/setup.cpp
+  verify/campaign/campaign.cpp verify/campaign/campaign_spec.cpp
+  verify/replay/replay.cpp
+  verify/structure_report.cpp
+  ${QSFV_MODEL_TUS_verify})
 target_include_directories(qsfv_verify PRIVATE ${QSFV_GEN})
-target_link_libraries(qsfv_verify
-  PUBLIC qsfv_registry nlohmann_json::nlohmann_json
-         SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense
-         hdf5::hdf5_cpp hdf5::hdf5)
+# No public header of verify exposes SUNDIALS, HDF5, MPI, OpenMP or dlopen: they stay private.
+target_link_libraries(qsfv_verify PUBLIC qsfv_registry nlohmann_json::nlohmann_json
+  PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense ${CMAKE_DL_LIBS})
 
-# External controllers are loaded with dlopen (verify/external.cpp); their C header is installed.
-target_link_libraries(qsfv_verify PUBLIC ${CMAKE_DL_LIBS})
+# External controllers are loaded with dlopen (verify/external/external.cpp); their C header is installed.
 install(FILES verify/include/qsfv/external_controller.h DESTINATION include/qsfv)
 
-# The campaign's processes (verify/ranks.hpp): MPI ranks when MPI is found, else a world of one.
+# The campaign's processes (verify/campaign/ranks.hpp): MPI ranks when MPI is found, else a world of one.
 if(QSFV_MPI)
   find_package(MPI COMPONENTS C)
 endif()
 if(QSFV_MPI AND MPI_C_FOUND)
-  target_sources(qsfv_verify PRIVATE verify/parallel/mpi.cpp)
-  target_link_libraries(qsfv_verify PUBLIC MPI::MPI_C)
+  target_sources(qsfv_verify PRIVATE verify/campaign/ranks_mpi.cpp)
+  target_link_libraries(qsfv_verify PRIVATE MPI::MPI_C)
   message(STATUS "qsfv: campaigns across MPI ranks (${MPI_C_LIBRARY_VERSION_STRING})")
 else()
-  target_sources(qsfv_verify PRIVATE verify/parallel/serial.cpp)
+  target_sources(qsfv_verify PRIVATE verify/campaign/ranks_serial.cpp)
   message(STATUS "qsfv: built without MPI (campaigns use one process)")
 endif()
 if(OpenMP_CXX_FOUND)
-  target_link_libraries(qsfv_verify PUBLIC OpenMP::OpenMP_CXX)
+  target_link_libraries(qsfv_verify PRIVATE OpenMP::OpenMP_CXX)
 endif()
 
-qsfv_folder_library(qsfv_domain domain)
-target_sources(qsfv_domain PRIVATE ${QSFV_MODEL_TUS_domain})
-target_link_libraries(qsfv_domain PUBLIC qsfv_verify NLopt::nlopt_cxx)
+# domain and reports need nothing of the verify job (result files and progress are core's).
+qsfv_folder_library(qsfv_domain domain/check.cpp domain/domain.cpp domain/output.cpp domain/slice.cpp
+  domain/space.cpp domain/trajectory.cpp ${QSFV_MODEL_TUS_domain})
+target_link_libraries(qsfv_domain PUBLIC qsfv_registry NLopt::nlopt_cxx)
 
-qsfv_folder_library(qsfv_gain_opt gain_opt)
+qsfv_folder_library(qsfv_gain_opt gain_opt/driver.cpp gain_opt/objective.cpp gain_opt/optimizer.cpp gain_opt/poles.cpp)
 target_link_libraries(qsfv_gain_opt PUBLIC qsfv_verify NLopt::nlopt_cxx)
 
-qsfv_folder_library(qsfv_reports reports)
-target_link_libraries(qsfv_reports PUBLIC qsfv_verify)
+qsfv_folder_library(qsfv_reports reports/baseline.cpp reports/document.cpp reports/figures.cpp reports/inputs.cpp
+  reports/path_figures.cpp reports/report.cpp reports/util.cpp)
+target_link_libraries(qsfv_reports PUBLIC qsfv_registry)
 
 if(OpenMP_CXX_FOUND)
-  target_link_libraries(qsfv_domain PUBLIC OpenMP::OpenMP_CXX)
-  target_link_libraries(qsfv_gain_opt PUBLIC OpenMP::OpenMP_CXX)
+  target_link_libraries(qsfv_domain PUBLIC OpenMP::OpenMP_CXX)  # #pragma omp in domain/check.hpp, slice.hpp
+  target_link_libraries(qsfv_gain_opt PRIVATE OpenMP::OpenMP_CXX)
 endif()
 
 

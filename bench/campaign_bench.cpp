@@ -4,8 +4,8 @@
 // OpenMP threads. Counter runs_per_s (wall); the ratio of the two is the thread speed-up.
 // Each run includes its ideal twin (the yardstick of `degradation`). Files are not written.
 // Run in Release:  campaign_bench --benchmark_min_time=1 --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
-#include "verify/campaign.hpp"
-#include "verify/scenario.hpp"
+#include "verify/campaign/campaign.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <benchmark/benchmark.h>
 

@@ -7,7 +7,7 @@
 //                     (wall) and cpu_s_per_candidate (process CPU, all threads).
 // Run in Release:  gain_opt_bench --benchmark_min_time=5 --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 #include "gain_opt/objective.hpp"
-#include "verify/scenario.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <benchmark/benchmark.h>
 

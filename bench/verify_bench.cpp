@@ -11,8 +11,8 @@
 // the sampling), us_per_rhs = loop_s / rhs_evals. The benchmark's own time is the whole run.
 // Run in Release:
 //   verify_bench --benchmark_min_time=1 --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
-#include "verify/run.hpp"
-#include "verify/scenario.hpp"
+#include "verify/run/run.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <benchmark/benchmark.h>
 

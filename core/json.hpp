@@ -3,7 +3,7 @@
 // nlohmann's parser is iterative, but a parsed value is destroyed, copied and dumped (error
 // messages echo it) recursively: a 200 KB file of 10⁵ nested brackets overflowed the stack. The
 // reader refuses nesting deeper than kMaxJsonDepth while parsing, before any such value exists
-// (the campaign parser has the same guard, with its key checks, in verify/campaign_spec.cpp).
+// (the campaign parser has the same guard, with its key checks, in verify/campaign/campaign_spec.cpp).
 #pragma once
 
 #include <nlohmann/json.hpp>

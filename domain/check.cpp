@@ -1,6 +1,6 @@
 #include "domain/check.hpp"
 
-#include "verify/h5io.hpp"
+#include "core/h5io.hpp"
 
 #include <cstdio>
 #include <filesystem>
@@ -149,7 +149,7 @@ nlohmann::json check_summary(const CheckResult& r) {
 }
 
 void write_check_h5(const CheckResult& r, const std::string& path) {
-  verify::h5::Writer w(path);
+  core::h5::Writer w(path);
   write_header(w, r.header);
   w.attr("/", "pass", r.pass ? 1 : 0);
   w.attr("/", "unlisted_singularity", r.unlisted ? 1 : 0);

@@ -37,7 +37,7 @@
 
 #include "domain/output.hpp"
 #include "domain/probe.hpp"
-#include "verify/progress.hpp"
+#include "core/progress.hpp"
 
 #include <nlopt.hpp>
 
@@ -780,7 +780,7 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
   if (opt.completeness) {
     const std::size_t d = pb.box.size();
     res.starts.assign(static_cast<std::size_t>(opt.starts), {});
-    verify::Progress progress(opt.progress, std::string("domain check ") + Model::name, opt.starts);
+    core::Progress progress(opt.progress, std::string("domain check ") + Model::name, opt.starts);
     long finished = 0;
 #pragma omp parallel for schedule(dynamic, 1)
     for (int s = 0; s < opt.starts; ++s) {

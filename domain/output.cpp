@@ -2,7 +2,7 @@
 
 #include "core/clock.hpp"
 #include "core/files.hpp"
-#include "verify/h5io.hpp"
+#include "core/h5io.hpp"
 
 #include <cstdio>
 #include <cstdlib>
@@ -12,7 +12,7 @@
 
 namespace domain {
 
-void write_header(verify::h5::Writer& w, const Header& h) {
+void write_header(core::h5::Writer& w, const Header& h) {
   w.attr("/", "format", "qsfv-domain/1");
   w.attr("/", "model", h.model);
   w.attr("/", "output", h.output);

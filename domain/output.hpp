@@ -8,7 +8,7 @@
 #include <utility>
 #include <vector>
 
-namespace verify::h5 {
+namespace core::h5 {
 class Writer;
 }
 
@@ -37,7 +37,7 @@ nlohmann::json structure_json(const Header& h);
 
 /// Root attributes format = "qsfv-domain/1", model, output, mode, qsfv_version, created;
 /// /params, /conditions and (when known) /structure.
-void write_header(verify::h5::Writer& w, const Header& h);
+void write_header(core::h5::Writer& w, const Header& h);
 
 /// Write `j` to `path` atomically (core::write_file_atomic). @throws core::IoError.
 void write_json(const std::string& path, const nlohmann::json& j);

@@ -2,7 +2,7 @@
 
 #include "core/files.hpp"
 #include "core/process.hpp"
-#include "verify/h5io.hpp"
+#include "core/h5io.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -15,7 +15,7 @@
 namespace domain {
 
 void write_slice_h5(const SliceResult& r, const std::string& path) {
-  verify::h5::Writer w(path);
+  core::h5::Writer w(path);
   write_header(w, r.header);
   w.attr("/", "heatmap", "sigma_rel");
   w.attr("/", "x", r.x_canonical);

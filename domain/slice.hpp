@@ -8,7 +8,7 @@
 
 #include "domain/output.hpp"
 #include "domain/probe.hpp"
-#include "verify/progress.hpp"
+#include "core/progress.hpp"
 
 #include <chrono>
 #include <limits>
@@ -211,7 +211,7 @@ SliceResult run_slice(const Probe<Model, N>& P, const SliceOptions& opt) {
     return s;
   };
 
-  verify::Progress progress(opt.progress, std::string("domain slice ") + Model::name, static_cast<double>(res.ny));
+  core::Progress progress(opt.progress, std::string("domain slice ") + Model::name, static_cast<double>(res.ny));
   const auto t0 = std::chrono::steady_clock::now();
   long rows_done = 0;
   res.threads = 1;

@@ -14,7 +14,7 @@
 #pragma once
 
 #include "registry/trait.hpp"
-#include "verify/scenario.hpp"  // verify::InputError (exit 2)
+#include "core/errors.hpp"  // core::InputError (exit 2)
 
 #include <string>
 #include <utility>
@@ -22,7 +22,7 @@
 
 namespace domain {
 
-using verify::InputError;
+using core::InputError;
 
 enum class CoordKind { state = 0, v1 = 1, input = 2 };
 

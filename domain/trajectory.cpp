@@ -4,7 +4,7 @@
 #include "domain/traits.hpp"
 #include "core/files.hpp"
 #include "core/process.hpp"
-#include "verify/h5io.hpp"
+#include "core/h5io.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -21,7 +21,7 @@ TrajectoryResult analyse_trajectory(const std::string& path) {
   TrajectoryResult r;
   r.source = path;
   try {
-    verify::h5::Reader f(path);
+    core::h5::Reader f(path);
     const std::string format = f.has_attr("/", "format") ? f.attr_string("/", "format") : "";
     if (format != "qsfv-run/1" && format != "qsfv-run/2")  // /2 adds names, units, x0, bodies: same margins
       throw InputError(path + ": attribute /format: not a qsfv-run/1 or /2 file (written by verify)");
@@ -52,7 +52,7 @@ TrajectoryResult analyse_trajectory(const std::string& path) {
       if (!(m.threshold > 0)) throw InputError(path + ": threshold_" + name + " must be positive");
       r.margins.push_back(std::move(m));
     }
-  } catch (const verify::h5::Error& e) {
+  } catch (const core::h5::Error& e) {
     throw InputError(e.what());
   }
   if (r.margins.empty()) throw InputError(path + ": /margins has no indicators");
@@ -129,7 +129,7 @@ nlohmann::json write_trajectory(const TrajectoryResult& r, const std::string& di
   std::filesystem::create_directories(dir);
   const std::string base = dir + "/" + stem;
   {
-    verify::h5::Writer w(base + ".h5");
+    core::h5::Writer w(base + ".h5");
     write_header(w, r.header);
     w.attr("/", "source", r.source);
     w.attr("/", "scenario", r.scenario);

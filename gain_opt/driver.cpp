@@ -4,8 +4,8 @@
 #include "core/files.hpp"
 #include "core/process.hpp"
 #include "registry/registry.hpp"
-#include "verify/h5io.hpp"
-#include "verify/progress.hpp"
+#include "core/h5io.hpp"
+#include "core/progress.hpp"
 
 #include <unistd.h>
 
@@ -152,7 +152,7 @@ void write_history(const std::string& path, const GainProblem& P, const Config& 
   const std::size_t E = H.size(), p = static_cast<std::size_t>(P.parameterization().dimension());
   const auto cnames = P.constraint_names();
   const auto mnames = P.metric_names();
-  verify::h5::Writer w(path);
+  core::h5::Writer w(path);
   w.attr("/", "format", "qsfv-gainopt/1");
   w.attr("/", "model", P.model());
   w.attr("/", "output", output_name(P));
@@ -169,7 +169,7 @@ void write_history(const std::string& path, const GainProblem& P, const Config& 
   w.attr("/", "qsfv_version", QSFV_VERSION);
   w.attr("/", "created", core::iso8601_now());
   w.attr("/", "objective", spec_json(P).dump());
-  verify::h5::RowMatrix params(E, p), u(E, p), cons(E, cnames.size()), met(E, mnames.size());
+  core::h5::RowMatrix params(E, p), u(E, p), cons(E, cnames.size()), met(E, mnames.size());
   std::vector<double> obj(E), feas(E), stage(E);
   const auto& rows = P.metric_rows();
   for (std::size_t i = 0; i < E; ++i) {
@@ -314,7 +314,7 @@ void optimize(Outcome& o, GainProblem& P, const Config& cfg, const ObjectiveSpec
   os.global_fraction = cfg.global_fraction;
   os.x0 = P.start();
   os.failure_objective = spec.failure_objective * 2.0 * static_cast<double>(P.scenarios().size());
-  verify::Progress progress(cfg.progress, "gain_opt " + cfg.model, cfg.max_evals);
+  core::Progress progress(cfg.progress, "gain_opt " + cfg.model, cfg.max_evals);
   int count = 0;
   const EvalFn f = [&](const std::vector<double>& u) {
     Evaluation e = P.evaluate(u);

@@ -29,9 +29,9 @@
 
 #include "gain_opt/optimizer.hpp"
 #include "gain_opt/poles.hpp"
-#include "verify/campaign.hpp"
-#include "verify/run.hpp"
-#include "verify/scenario.hpp"
+#include "verify/campaign/campaign.hpp"
+#include "verify/run/run.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <nlohmann/json.hpp>
 

@@ -6,7 +6,7 @@
 #include "core/files.hpp"
 #include "core/process.hpp"
 #include "registry/registry.hpp"
-#include "verify/progress.hpp"
+#include "core/progress.hpp"
 
 #include <unsupported/Eigen/MatrixFunctions>
 
@@ -338,7 +338,7 @@ Figure margins_figure(const RunFile& r) {
 
 /// ‖e^{A_cl (t_k − t_0)} z̃(t_0)‖ per sample: the designed closed loop from the logged initial
 /// error — the response whose poles the `decay` check identifies in z̃ and compares with the
-/// design (verify/decay.hpp). A matrix exponential per sample (no recurrence), so that the
+/// design (verify/checks/decay.hpp). A matrix exponential per sample (no recurrence), so that the
 /// curve is exact to rounding even where it has decayed by many decades.
 std::vector<double> designed_response(const RunFile& r) {
   const Eigen::MatrixXd A = r.Acl;
@@ -351,7 +351,7 @@ std::vector<double> designed_response(const RunFile& r) {
 /// Where ‖z̃‖ stops being the dynamics: CVODE keeps each component's local error below
 /// rtol·|value| + atol, and z̃ is made of such values near ‖z̃(0)‖ at the start, so below
 /// rtol·‖z̃(0)‖ + atol the curve is integration error (the decay check's fit window ends
-/// above it, verify/decay.hpp).
+/// above it, verify/checks/decay.hpp).
 double error_floor(const RunFile& r) {
   const double z0 = r.z.rows() > 0 ? r.z.row(0).norm() : 0.0;
   return r.rtol * z0 + r.atol;
@@ -990,7 +990,7 @@ std::string run_gnuplot_tasks(const std::vector<Task>& tasks, const std::vector<
   std::size_t next = 0, done = 0;
   std::string failure;
   // A bar on a terminal, else a line every ~5 s (CI logs), after the first ~2 s.
-  verify::Progress bar(progress, "report: figures", static_cast<double>(tasks.size()));
+  core::Progress bar(progress, "report: figures", static_cast<double>(tasks.size()));
   auto finish = [&](std::size_t index, int status) {
     const Task& t = tasks[index];
     ++done;

@@ -14,7 +14,7 @@
 namespace reports {
 
 namespace fs = std::filesystem;
-using verify::h5::Reader;
+using core::h5::Reader;
 
 namespace {
 
@@ -28,7 +28,7 @@ Reader open(const std::string& path) {
   if (!fs::is_regular_file(path, ec)) throw InputError(path + ": not a regular file");
   try {
     return Reader(path);
-  } catch (const verify::h5::Error& e) {
+  } catch (const core::h5::Error& e) {
     throw InputError(path + ": cannot be read as HDF5 (" + e.what() + ")");
   }
 }
@@ -38,7 +38,7 @@ std::string opt_string(const Reader& r, std::string_view obj, std::string_view n
   if (!r.exists(obj) || !r.has_attr(obj, name)) return {};
   try {
     return r.attr_string(obj, name);
-  } catch (const verify::h5::Error&) {
+  } catch (const core::h5::Error&) {
     return {};
   }
 }
@@ -47,14 +47,14 @@ std::string opt_string(const Reader& r, std::string_view obj, std::string_view n
 std::string attr_text(const Reader& r, std::string_view obj, std::string_view name) {
   try {
     return r.attr_string(obj, name);
-  } catch (const verify::h5::Error&) {
+  } catch (const core::h5::Error&) {
   }
   try {
     const std::vector<double> v = r.attr_doubles(obj, name);
     std::string s;
     for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + fmt_g(v[i], 8);
     return v.size() == 1 ? s : "[" + s + "]";
-  } catch (const verify::h5::Error&) {
+  } catch (const core::h5::Error&) {
   }
   return "(unreadable)";
 }
@@ -85,7 +85,7 @@ void require_finite(const Reader& r, const std::string& path, const double* v, s
 /// A dataset as a finite matrix with exactly `rows` rows (and `cols` columns when cols ≥ 0).
 RowMatrix matrix_rows(const Reader& r, const std::string& path, std::size_t rows, long cols = -1) {
   if (!r.is_dataset(path)) throw InputError(r.path() + ": dataset " + path + " is missing (required by " + kRunFormat + ")");
-  const verify::h5::Array a = r.dataset(path);
+  const core::h5::Array a = r.dataset(path);
   if (a.rank() != 2)
     throw InputError(r.path() + ": dataset '" + path + "' must be 2-D (samples x columns), has rank " + std::to_string(a.rank()));
   RowMatrix m = r.matrix(path);
@@ -98,7 +98,7 @@ RowMatrix matrix_rows(const Reader& r, const std::string& path, std::size_t rows
 }
 
 std::vector<double> vector_of(const Reader& r, const std::string& path) {
-  const verify::h5::Array a = r.dataset(path);
+  const core::h5::Array a = r.dataset(path);
   if (a.rank() != 1) throw InputError(r.path() + ": dataset " + path + " must be 1-D, has rank " + std::to_string(a.rank()));
   require_finite(r, path, a.data.data(), a.data.size(), 1);
   return a.data;
@@ -350,7 +350,7 @@ double opt_double(const Reader& r, const std::string& obj, const std::string& na
   if (!r.has_attr(obj, name)) return fallback;
   try {
     return r.attr_double(obj, name);
-  } catch (const verify::h5::Error&) {
+  } catch (const core::h5::Error&) {
     return fallback;
   }
 }
@@ -482,7 +482,7 @@ DomainFile load_domain(const Reader& r) {
   if (f.heatmap.empty()) return f;  // a check or trajectory file: no heat map
   if (!r.is_dataset(f.heatmap))
     throw InputError(f.path + ": attribute 'heatmap' names '" + f.heatmap + "', which is not a dataset in the file");
-  const verify::h5::Array a = r.dataset(f.heatmap);
+  const core::h5::Array a = r.dataset(f.heatmap);
   if (a.rank() != 2)
     throw InputError(f.path + ": heat-map dataset " + f.heatmap + " must be 2-D, has rank " + std::to_string(a.rank()));
   f.map = r.matrix(f.heatmap);
@@ -669,7 +669,7 @@ std::string file_format(const std::string& path) {
                      kRunFormat + ", " + kDomainFormat + ", " + kGainoptFormat + ")");
   try {
     return r.attr_string("/", "format");
-  } catch (const verify::h5::Error&) {
+  } catch (const core::h5::Error&) {
     throw InputError(path + ": the root attribute 'format' is not a string — not a qsfv result file");
   }
 }
@@ -682,7 +682,7 @@ Input load_input(const std::string& path) {
     if (format == kDomainFormat) return load_domain(r);
     if (format == kGainoptFormat) return load_gainopt(r);
     if (format == kCampaignFormat) return load_campaign(r);
-  } catch (const verify::h5::Error& e) {
+  } catch (const core::h5::Error& e) {
     throw InputError(path + ": " + e.what());
   }
   throw InputError(path + ": unsupported format '" + format + "' (supported: " + kRunFormat + ", " + kRunFormat2 + ", " + kDomainFormat +

@@ -1,7 +1,7 @@
 // reports/inputs.hpp — the files a report is made of, read into memory.
 //
 // The report reads files only (the layering: reports/ reads result files, never runs a job); the one piece of
-// `verify` it uses is the HDF5 reader (verify/h5io.hpp). Each file is dispatched on its root
+// `verify` it uses is the HDF5 reader (core/h5io.hpp). Each file is dispatched on its root
 // attribute `format`:
 //
 //   qsfv-run/1      a closed-loop verification run (docs/formats.md "Run files"): RunFile.
@@ -29,7 +29,7 @@
 // group with NAME_value / NAME_limit / NAME_pass / NAME_detail attributes is read as in a run.
 #pragma once
 
-#include "verify/h5io.hpp"
+#include "core/h5io.hpp"
 
 #include <map>
 #include <string>
@@ -38,7 +38,7 @@
 
 namespace reports {
 
-using RowMatrix = verify::h5::RowMatrix;
+using RowMatrix = core::h5::RowMatrix;
 
 inline constexpr const char* kRunFormat = "qsfv-run/1";
 inline constexpr const char* kRunFormat2 = "qsfv-run/2";
@@ -190,7 +190,7 @@ std::string file_format(const std::string& path);
 Input load_input(const std::string& path);
 
 /// The /checks rows of an open file (empty when there is no /checks group).
-std::vector<CheckRow> read_checks(const verify::h5::Reader& r);
+std::vector<CheckRow> read_checks(const core::h5::Reader& r);
 
 /// Path of an input, and a display kind ("run", "domain", "gainopt").
 const std::string& input_path(const Input& in);

@@ -49,6 +49,6 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : 2;
   }
   core::install_signal_cleanup();
-  o.progress = !o.quiet;  // verify::Progress: a bar on a terminal, else a line every ~5 s
+  o.progress = !o.quiet;  // core::Progress: a bar on a terminal, else a line every ~5 s
   return reports::run(o, std::cout, std::cerr);
 }

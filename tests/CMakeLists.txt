@@ -18,6 +18,9 @@ function(qsfv_add_test name)
     set(lib qsfv_verify)
   endif()
   target_link_libraries(${name} PRIVATE ${lib} GTest::gtest_main qsfv_warnings)
+  if(name MATCHES "^(domain|report)_")
+    target_link_libraries(${name} PRIVATE qsfv_verify)  # their inputs are verify runs (tests/test_util.hpp)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "QSFV_BUILD_DIR=${CMAKE_BINARY_DIR}")
 endfunction()
@@ -28,17 +31,24 @@ foreach(f ${QSFV_TEST_FILES})
   qsfv_add_test(${name})
 endforeach()
 
+# The hostile-input suite writes damaged HDF5 files itself.
+target_link_libraries(hostile_input_test PRIVATE hdf5::hdf5_cpp hdf5::hdf5)
+
 # Every built-in scenario through verify, then report --check against the committed baseline.
 add_test(NAME regression_builtin_scenarios
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/regression.sh $<TARGET_FILE:verify> $<TARGET_FILE:report>
           ${CMAKE_BINARY_DIR}/regression-report)
 set_tests_properties(regression_builtin_scenarios PROPERTIES TIMEOUT 600)
 
-# The layering check must see a planted violation (tests/layering_planted/models includes qsf/).
+# The layering check must see a planted violation (tests/layering_planted/models includes qsf/, verify/loop includes verify/run).
 add_test(NAME layering_planted_violation_is_refused
   COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering_planted -P ${CMAKE_SOURCE_DIR}/cmake/CheckLayers.cmake)
 set_tests_properties(layering_planted_violation_is_refused PROPERTIES
   PASS_REGULAR_EXPRESSION "models/planted.hpp includes qsf/ \\(models/ may include: core, models\\)")
+add_test(NAME layering_planted_room_violation_is_refused
+  COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/layering_planted -P ${CMAKE_SOURCE_DIR}/cmake/CheckLayers.cmake)
+set_tests_properties(layering_planted_room_violation_is_refused PROPERTIES
+  PASS_REGULAR_EXPRESSION "verify/loop/planted.hpp includes verify/run/ \\(verify/loop/ may include: core, models, qsf, registry, verify/robust")
 add_test(NAME layering_of_the_sources_holds
   COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_SOURCE_DIR} -P ${CMAKE_SOURCE_DIR}/cmake/CheckLayers.cmake)
 

@@ -1,8 +1,8 @@
-// tests/campaign_spec_test.cpp — campaign files (verify/campaign_spec.hpp): parsing to exact
+// tests/campaign_spec_test.cpp — campaign files (verify/campaign/campaign_spec.hpp): parsing to exact
 // values, deterministic per-run draws, the distributions' moments over 2e5 runs (with planted
 // defects that must fail the same assertions), the grid's mixed-radix order, summarize() against
 // hand-computed statistics, and bad or hostile files → core::InputError naming file and field.
-#include "verify/campaign_spec.hpp"
+#include "verify/campaign/campaign_spec.hpp"
 
 #include "core/random.hpp"
 

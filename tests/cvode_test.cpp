@@ -1,4 +1,4 @@
-// tests/cvode_test.cpp — the CVODE wrapper (verify/cvode.hpp) against closed-form solutions.
+// tests/cvode_test.cpp — the CVODE wrapper (verify/loop/cvode.hpp) against closed-form solutions.
 //
 //   * y' = −2y:                 y = e^{−2t} on [0, 2] at rtol 1e−10: relative error < 1e−9 (Adams),
 //                               < 1e−8 (BDF); error shrinks with the tolerance
@@ -7,7 +7,7 @@
 //   * failures: RHS returning −1, returning +1 forever, throwing; bad inputs; too much work —
 //     each a clear exception naming the CVODE function and flag, never a crash or stderr noise
 //   * statistics positive and mutually consistent; move and reinit keep working.
-#include "verify/cvode.hpp"
+#include "verify/loop/cvode.hpp"
 
 #include <gtest/gtest.h>
 
@@ -92,7 +92,7 @@ struct ThrowingRoot final : verify::OdeSystem {
   }
 };
 
-// The example at the top of verify/cvode.hpp, verbatim (documentation that cannot rot).
+// The example at the top of verify/loop/cvode.hpp, verbatim (documentation that cannot rot).
 TEST(Cvode, HeaderExample) {
   struct Decay final : verify::OdeSystem {
     int dim() const override { return 1; }

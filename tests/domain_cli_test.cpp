@@ -3,7 +3,7 @@
 // subcommand would ignore refused (exit 2, nothing written).
 #include "domain/trajectory.hpp"
 #include "domain/space.hpp"
-#include "verify/h5io.hpp"
+#include "core/h5io.hpp"
 
 #include <gtest/gtest.h>
 
@@ -49,7 +49,7 @@ std::string tmp(const std::string& name) {
 /// A run file: t ∈ [0, 10], cos_phi = 1 − 0.05 t (crosses its threshold 0.1 at t = 18, i.e. never),
 /// thrust = 5 + 4 cos(t) (closest 1 at t = π), and optionally a margin that dips below threshold.
 void write_run(const std::string& path, bool dip) {
-  verify::h5::Writer w(path);
+  core::h5::Writer w(path);
   w.attr("/", "format", "qsfv-run/1");
   w.attr("/", "model", "sls");
   w.attr("/", "scenario", "synthetic");
@@ -123,7 +123,7 @@ TEST(DomainTrajectory, ClosestApproachAndExitCode) {
   EXPECT_NEAR(r.margins[0].min_ratio, 5.0, 1e-12);  // cos_phi: 0.5 / 0.1 at t = 10
   EXPECT_EQ(r.margins[r.closest].name, "cos_phi");
   EXPECT_EQ(run("trajectory " + d + "/run.h5 --no-plot --out " + d), 0);
-  verify::h5::Reader f(d + "/run-margins.h5");
+  core::h5::Reader f(d + "/run-margins.h5");
   EXPECT_EQ(f.attr_string("/", "format"), "qsfv-domain/1");
   EXPECT_EQ(f.attr_string("/", "mode"), "trajectory");
   EXPECT_EQ(f.attr_string("/closest", "indicator"), "cos_phi");
@@ -139,7 +139,7 @@ TEST(DomainTrajectory, ClosestApproachAndExitCode) {
 
   // Not a run file.
   {
-    verify::h5::Writer w(d + "/other.h5");
+    core::h5::Writer w(d + "/other.h5");
     w.attr("/", "format", "something-else/1");
     w.commit();
   }

@@ -8,7 +8,7 @@
 // Car (l = 1), (5.17)–(5.18): D° = diag(cos θ, δ1² / (cos²φ cos³θ)); D_ref = I at θ = φ = 0,
 //   δ1 = 1, so σ_rel = min(|cos θ|, δ1² / |cos²φ cos³θ|).
 #include "domain/domain.hpp"
-#include "verify/h5io.hpp"
+#include "core/h5io.hpp"
 
 #include <gtest/gtest.h>
 
@@ -47,7 +47,7 @@ TEST(DomainSlice, SlsDefaultSliceShapesAndFile) {
   const std::string dir = testing::TempDir() + "/domain_slice_test";
   std::filesystem::remove_all(dir);
   const auto j = domain::write_slice(r, dir, "s", /*plot=*/true);
-  verify::h5::Reader f(dir + "/s.h5");
+  core::h5::Reader f(dir + "/s.h5");
   EXPECT_EQ(f.attr_string("/", "format"), "qsfv-domain/1");
   EXPECT_EQ(f.attr_string("/", "model"), "sls");
   EXPECT_EQ(f.attr_string("/", "output"), "centre");

@@ -8,7 +8,7 @@
 //   BadCombinations                   --campaign with --scenario, or for another model: exit 2
 #include "gain_opt/driver.hpp"
 #include "gain_opt/objective.hpp"
-#include "verify/campaign.hpp"
+#include "verify/campaign/campaign.hpp"
 
 #include <gtest/gtest.h>
 

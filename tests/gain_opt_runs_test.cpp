@@ -4,9 +4,9 @@
 #include "test_util.hpp"
 #include "gain_opt/driver.hpp"
 #include "gain_opt/objective.hpp"
-#include "verify/h5io.hpp"
-#include "verify/run.hpp"
-#include "verify/scenario.hpp"
+#include "core/h5io.hpp"
+#include "verify/run/run.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -108,7 +108,7 @@ TEST(GainOptRuns, CarEndToEndAndGainsRoundTripIntoVerify) {
   EXPECT_LT(std::abs(g.poles[0][0].real()) * 0.5, 1.0 / 300.0);  // the δ1 condition of MODEL-NOTES
 
   // History schema qsfv-gainopt/1.
-  const verify::h5::Reader h(o.history_path);
+  const core::h5::Reader h(o.history_path);
   EXPECT_EQ(h.attr_string("/", "format"), "qsfv-gainopt/1");
   EXPECT_EQ(h.attr_string("/", "model"), "car");
   const auto params = h.dataset("/history/params");

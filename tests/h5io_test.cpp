@@ -1,11 +1,11 @@
-// tests/h5io_test.cpp — the run-file writer/reader (verify/h5io.hpp).
+// tests/h5io_test.cpp — the run-file writer/reader (core/h5io.hpp).
 //
 //   * round trip of every kind: string/double/int/bool attributes, int and double arrays,
 //     on the root, on new nested groups and on a dataset; 1-D, 2-D (buffer, row- and
 //     column-major Eigen) and empty datasets; creation order of attributes and children
 //   * the temporary file: the final name appears only on commit(), nothing is left without it
 //   * errors name the file and the object (missing file, object, attribute, wrong kind)
-#include "verify/h5io.hpp"
+#include "core/h5io.hpp"
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -23,9 +23,9 @@
 namespace {
 
 namespace fs = std::filesystem;
-using verify::h5::Error;
-using verify::h5::Reader;
-using verify::h5::Writer;
+using core::h5::Error;
+using core::h5::Reader;
+using core::h5::Writer;
 
 /// A fresh directory per test under the system temp directory, removed afterwards.
 class H5Test : public ::testing::Test {
@@ -52,7 +52,7 @@ class H5Test : public ::testing::Test {
     } catch (const Error& e) {
       return e.what();
     }
-    ADD_FAILURE() << "expected verify::h5::Error";
+    ADD_FAILURE() << "expected core::h5::Error";
     return {};
   }
 
@@ -60,7 +60,7 @@ class H5Test : public ::testing::Test {
   fs::path cwd_;
 };
 
-// The example at the top of verify/h5io.hpp, verbatim (documentation that cannot rot).
+// The example at the top of core/h5io.hpp, verbatim (documentation that cannot rot).
 TEST_F(H5Test, HeaderExample) {
   fs::create_directories(dir_ / "out");
   fs::current_path(dir_);  // the example uses a relative path; TearDown restores the cwd
@@ -68,7 +68,7 @@ TEST_F(H5Test, HeaderExample) {
   const std::vector<double> t{0, 1, 2}, x_rowmajor{1, 2, 3, 4, 5, 6};
   const Eigen::MatrixXd K = Eigen::MatrixXd::Identity(2, 4);
   {
-    verify::h5::Writer w("out/run.h5");            // builds the file in memory
+    core::h5::Writer w("out/run.h5");            // builds the file in memory
     w.attr("/", "format", "qsfv-run/1");
     w.attr("/params", "l", 1.0);                    // creates /params
     w.attr("/controller", "orders", std::vector<int>{2, 2});
@@ -77,9 +77,9 @@ TEST_F(H5Test, HeaderExample) {
     w.dataset("/controller/K", K);                  // any Eigen matrix, 2-D
     w.commit();                                     // writes out/run.h5 atomically
   }
-  verify::h5::Reader r("out/run.h5");
+  core::h5::Reader r("out/run.h5");
   std::string format = r.attr_string("/", "format");
-  verify::h5::Array x = r.dataset("/x");          // x.shape = {N, n}, x.data row-major
+  core::h5::Array x = r.dataset("/x");          // x.shape = {N, n}, x.data row-major
 
   EXPECT_EQ(format, "qsfv-run/1");
   EXPECT_EQ(x.shape, (std::vector<std::size_t>{N, n}));

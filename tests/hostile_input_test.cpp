@@ -11,7 +11,7 @@
 #include "test_util.hpp"
 #include "core/files.hpp"
 #include "core/process.hpp"
-#include "verify/h5io.hpp"
+#include "core/h5io.hpp"
 
 #include <H5Cpp.h>
 #include <gtest/gtest.h>
@@ -389,7 +389,7 @@ TEST(Concurrency, TwoWritersLeaveCompleteFiles) {
     for (auto& t : th) t.join();
     for (const auto& r : res) EXPECT_EQ(r.code, 1) << r.err;  // the thesis circle fails tracking by design
     EXPECT_EQ(entries(out), (std::vector<std::string>{"car-cshort.h5", "car-cshort.json"})) << joined(entries(out));
-    verify::h5::Reader h((out / "car-cshort.h5").string());
+    core::h5::Reader h((out / "car-cshort.h5").string());
     EXPECT_EQ(h.attr_string("/", "format"), "qsfv-run/2");
     EXPECT_EQ(h.dataset("/t").shape.at(0), 21u);
     EXPECT_EQ(json::parse(slurp(out / "car-cshort.json"))["format"], "qsfv-summary/1");
@@ -458,7 +458,7 @@ TEST(Signals, SigtermDuringRunsLeavesNoTemporary) {
     for (const auto& e : entries(out)) {
       EXPECT_EQ(e.find(".tmp"), std::string::npos) << "after " << delay_ms << " ms: " << e;
       if (e == "sls-f8.h5") {
-        EXPECT_EQ(verify::h5::Reader((out / e).string()).attr_string("/", "format"), "qsfv-run/2");
+        EXPECT_EQ(core::h5::Reader((out / e).string()).attr_string("/", "format"), "qsfv-run/2");
       }
     }
   }
@@ -541,7 +541,7 @@ TEST(TamperedCampaignFile, StatisticsFieldsAreTypeChecked) {
   const fs::path file = sb.path() / "runs" / "tamper.campaign.h5";
   json original;
   {
-    const verify::h5::Reader r(file.string());
+    const core::h5::Reader r(file.string());
     original = json::parse(r.attr_string("/", "statistics_json"));
   }
   auto with_statistics = [&](const std::function<void(json&)>& edit) {
@@ -584,7 +584,7 @@ TEST(CampaignSeed, IsStoredExactly) {
                                   (sb.path() / "out").string()},
                        sb.path(), 120);
   ASSERT_TRUE(r.code == 0 || r.code == 1) << r.err;
-  const verify::h5::Reader h(((sb.path() / "out") / "seed.campaign.h5").string());
+  const core::h5::Reader h(((sb.path() / "out") / "seed.campaign.h5").string());
   EXPECT_EQ(h.attr_int("/", "seed"), 9007199254740993LL);
   const Result big = run("verify", {"--model", "car", "--campaign", (sb.path() / "c.json").string(), "--seed",
                                     "9223372036854775808", "--out", (sb.path() / "out2").string()},
@@ -676,7 +676,7 @@ TEST(Completed, FinalTimeIsAlwaysASample) {
   EXPECT_DOUBLE_EQ(sum["t_end"].get<double>(), 0.5);
   EXPECT_DOUBLE_EQ(sum["checks"]["completed"]["value"].get<double>(), 0.5);
   EXPECT_TRUE(sum["checks"]["completed"]["pass"].get<bool>());
-  verify::h5::Reader h((sb.path() / "out" / "car-cshort.h5").string());
+  core::h5::Reader h((sb.path() / "out" / "car-cshort.h5").string());
   EXPECT_EQ(h.dataset("/t").data, (std::vector<double>{0.0, 1.0 / 3.0, 0.5}));
 }
 

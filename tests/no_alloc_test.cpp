@@ -6,9 +6,9 @@
 #endif
 
 #include "qsf/gains.hpp"
-#include "verify/closed_loop.hpp"
+#include "verify/loop/closed_loop.hpp"
 #include "registry/registry.hpp"
-#include "verify/scenario.hpp"
+#include "verify/config/scenario.hpp"
 
 #include "registry/compiled.hpp"
 

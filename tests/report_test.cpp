@@ -5,7 +5,7 @@
 //     rule (noise passes, a real change fails); baseline JSON round trip and its error messages
 //   * inputs: format rejection (unknown format, no format, not HDF5, missing file) naming the
 //     file and the format, exit 2 and nothing written; inconsistent datasets
-//   * figures for a small run written here with verify::h5::Writer following the qsfv-run/1
+//   * figures for a small run written here with core::h5::Writer following the qsfv-run/1
 //     schema: the files exist, are non-empty PNG/SVG, and their count is right (SLS 6, car 5),
 //     domain heat map and gain_opt convergence plot
 //   * the Markdown is valid: every linked file exists, every table row has the header's columns;
@@ -26,9 +26,9 @@
 #include "reports/util.hpp"
 #include "models/rotors.hpp"
 #include "registry/registry.hpp"
-#include "verify/campaign.hpp"
-#include "verify/h5io.hpp"
-#include "verify/scenario.hpp"
+#include "verify/campaign/campaign.hpp"
+#include "core/h5io.hpp"
+#include "verify/config/scenario.hpp"
 
 #include "reports/figure_parts.hpp"
 
@@ -67,13 +67,13 @@ struct RunSpec {
   std::size_t N = 41;
 };
 
-/// A small but complete qsfv-run/1 file (the layout of verify/run.cpp write_run_h5).
+/// A small but complete qsfv-run/1 file (the layout of verify/run/run.cpp write_run_h5).
 void write_run(const std::string& path, const RunSpec& s) {
   const bool sls = s.model == "sls";
   const std::size_t n = sls ? 16 : 4, m = sls ? 4 : 2, nz = sls ? 16 : 4, N = s.N;
   std::vector<double> t(N);
   for (std::size_t k = 0; k < N; ++k) t[k] = 0.25 * static_cast<double>(k);
-  verify::h5::RowMatrix x(N, n), u(N, m), y(N, m), yd(N, m), z(N, nz), zl(N, nz), rotor(N, 4);
+  core::h5::RowMatrix x(N, n), u(N, m), y(N, m), yd(N, m), z(N, nz), zl(N, nz), rotor(N, 4);
   for (std::size_t k = 0; k < N; ++k) {
     const auto kk = static_cast<Eigen::Index>(k);
     for (Eigen::Index j = 0; j < static_cast<Eigen::Index>(n); ++j) x(kk, j) = 0.1 * std::sin(t[k] + static_cast<double>(j));
@@ -88,7 +88,7 @@ void write_run(const std::string& path, const RunSpec& s) {
     }
     for (Eigen::Index j = 0; j < 4; ++j) rotor(kk, j) = 0.5 + 0.2 * std::sin(t[k] + static_cast<double>(j));
   }
-  verify::h5::Writer w(path);
+  core::h5::Writer w(path);
   w.attr("/", "format", "qsfv-run/1");
   w.attr("/", "model", s.model);
   w.attr("/", "scenario", s.scenario);
@@ -147,7 +147,7 @@ void write_domain(const std::string& path) {
   for (std::size_t i = 0; i < ny; ++i) ay[i] = 0.5 * static_cast<double>(i);
   for (std::size_t i = 0; i < ny; ++i)
     for (std::size_t j = 0; j < nx; ++j) map[i * nx + j] = (i == 3 && j == 4) ? std::nan("") : ax[j] * ax[j] + ay[i];
-  verify::h5::Writer w(path);
+  core::h5::Writer w(path);
   w.attr("/", "format", "qsfv-domain/1");
   w.attr("/", "model", "sls");
   w.attr("/", "heatmap", "/slice/cos_phi");
@@ -163,7 +163,7 @@ void write_domain(const std::string& path) {
 void write_gainopt(const std::string& path) {
   std::vector<double> obj(30);
   for (std::size_t i = 0; i < obj.size(); ++i) obj[i] = 10.0 * std::exp(-0.2 * static_cast<double>(i)) + 0.5 * ((i * 7) % 3);
-  verify::h5::Writer w(path);
+  core::h5::Writer w(path);
   w.attr("/", "format", "qsfv-gainopt/1");
   w.attr("/", "algorithm", "LN_COBYLA");
   w.dataset("/history/objective", obj);
@@ -174,7 +174,7 @@ void write_gainopt(const std::string& path) {
 }
 
 void write_format(const std::string& path, const std::string& format) {
-  verify::h5::Writer w(path);
+  core::h5::Writer w(path);
   if (!format.empty()) w.attr("/", "format", format);
   w.dataset("/t", std::vector<double>{0, 1});
   w.commit();
@@ -462,7 +462,7 @@ TEST_F(ReportTest, RejectsFilesWithoutFormatNotHdf5OrMissing) {
 
 TEST_F(ReportTest, InconsistentRunIsRejected) {
   {
-    verify::h5::Writer w(file("bad.h5"));
+    core::h5::Writer w(file("bad.h5"));
     w.attr("/", "format", "qsfv-run/1");
     w.attr("/", "model", "car");
     w.attr("/", "scenario", "bad");
@@ -572,7 +572,7 @@ TEST_F(ReportTest, DomainHeatMapAndGainoptConvergence) {
 
 TEST_F(ReportTest, DomainFileWithoutOrWithBrokenHeatmap) {
   {
-    verify::h5::Writer w(file("traj.h5"));  // like `domain trajectory`: no heat map
+    core::h5::Writer w(file("traj.h5"));  // like `domain trajectory`: no heat map
     w.attr("/", "format", "qsfv-domain/1");
     w.attr("/", "mode", "trajectory");
     w.dataset("/t", std::vector<double>{0, 1, 2});
@@ -585,7 +585,7 @@ TEST_F(ReportTest, DomainFileWithoutOrWithBrokenHeatmap) {
   EXPECT_NE(slurp(fs::path(file("out")) / "index.md").find("no heat map"), std::string::npos);
   EXPECT_TRUE(files_with_ext(file("out"), ".gp").empty());
   {
-    verify::h5::Writer w(file("broken.h5"));
+    core::h5::Writer w(file("broken.h5"));
     w.attr("/", "format", "qsfv-domain/1");
     w.attr("/", "heatmap", "/nowhere");
     w.commit();
@@ -822,7 +822,7 @@ TEST_F(ReportTest, ReadsCampaignFileAndRendersItsPage) {
 
 TEST_F(ReportTest, CampaignWithMismatchedNamesIsRefused) {
   {
-    verify::h5::Writer w(file("bad.h5"));
+    core::h5::Writer w(file("bad.h5"));
     w.attr("/", "format", "qsfv-campaign/1");
     w.dataset("/runs/pass", std::vector<double>{1, 0, 1});
     w.dataset("/runs/metrics", 2, 3, std::vector<double>{1, 2, 3, 4, 5, 6});
@@ -865,8 +865,8 @@ std::pair<double, double> double_pole(double a, double lambda, double t) {
 void write_double_pole_run(const std::string& path) {
   const std::size_t N = 201;
   std::vector<double> t(N);
-  verify::h5::RowMatrix x = verify::h5::RowMatrix::Zero(N, 4), u = verify::h5::RowMatrix::Ones(N, 2),
-                        y = verify::h5::RowMatrix::Zero(N, 2), z(N, 4);
+  core::h5::RowMatrix x = core::h5::RowMatrix::Zero(N, 4), u = core::h5::RowMatrix::Ones(N, 2),
+                        y = core::h5::RowMatrix::Zero(N, 2), z(N, 4);
   for (std::size_t k = 0; k < N; ++k) {
     t[k] = 0.05 * static_cast<double>(k);
     const auto [e1, de1] = double_pole(1.0, 1.5, t[k]);
@@ -877,7 +877,7 @@ void write_double_pole_run(const std::string& path) {
   }
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(4, 4);
   A << 0, 1, 0, 0, -2.25, -3, 0, 0, 0, 0, 0, 1, 0, 0, -0.25, -1;
-  verify::h5::Writer w(path);
+  core::h5::Writer w(path);
   w.attr("/", "format", "qsfv-run/1");
   w.attr("/", "model", "car");
   w.attr("/", "scenario", "double");
@@ -892,7 +892,7 @@ void write_double_pole_run(const std::string& path) {
   w.dataset("/x", x);
   w.dataset("/u", u);
   w.dataset("/y", y);
-  w.dataset("/yd", verify::h5::RowMatrix(verify::h5::RowMatrix::Zero(N, 2)));
+  w.dataset("/yd", core::h5::RowMatrix(core::h5::RowMatrix::Zero(N, 2)));
   w.dataset("/z", z);
   w.dataset("/z_lin", z);
   w.commit();
@@ -906,13 +906,13 @@ void write_run2(const std::string& path, const std::string& units_x = "") {
   write_run(path, {});  // the /1 layout …
   const reports::RunFile r1 = load_run_file(path);
   const auto N = static_cast<Eigen::Index>(r1.t.size());
-  verify::h5::RowMatrix bodies(N, 6), yd_der(N, 8);
+  core::h5::RowMatrix bodies(N, 6), yd_der(N, 8);
   for (Eigen::Index k = 0; k < N; ++k) {
     const double t = r1.t[static_cast<std::size_t>(k)];
     bodies.row(k) << std::cos(t), std::sin(t), -2.0 - 0.1 * t, std::cos(t), std::sin(t), -1.0 - 0.1 * t;
     for (Eigen::Index j = 0; j < 8; ++j) yd_der(k, j) = static_cast<double>(j) * t;
   }
-  verify::h5::Writer w(path);  // … rewritten with the /2 additions
+  core::h5::Writer w(path);  // … rewritten with the /2 additions
   w.attr("/", "format", "qsfv-run/2");
   w.attr("/", "model", "sls");
   w.attr("/", "scenario", "tiny2");
@@ -1205,7 +1205,7 @@ namespace {
 
 /// A `domain check` file as domain/check.cpp writes it (two conditions, one approach each).
 void write_domain_check(const std::string& path) {
-  verify::h5::Writer w(path);
+  core::h5::Writer w(path);
   w.attr("/", "format", "qsfv-domain/1");
   w.attr("/", "model", "sls");
   w.attr("/", "mode", "check");
@@ -1233,7 +1233,7 @@ void write_domain_check(const std::string& path) {
 }
 
 void write_domain_trajectory(const std::string& path) {
-  verify::h5::Writer w(path);
+  core::h5::Writer w(path);
   w.attr("/", "format", "qsfv-domain/1");
   w.attr("/", "model", "car");
   w.attr("/", "mode", "trajectory");
@@ -1255,7 +1255,7 @@ void write_domain_trajectory(const std::string& path) {
 void write_domain_slice(const std::string& path) {
   write_domain(path);
   const auto d = std::get<reports::DomainFile>(reports::load_input(path));
-  verify::h5::Writer w(path);
+  core::h5::Writer w(path);
   w.attr("/", "format", "qsfv-domain/1");
   w.attr("/", "model", "sls");
   w.attr("/", "mode", "slice");

@@ -1,7 +1,7 @@
 // tests/test_util.hpp — small helpers shared by the test files (one definition each).
 #pragma once
 
-#include "verify/run.hpp"
+#include "verify/run/run.hpp"
 
 #include <gtest/gtest.h>
 

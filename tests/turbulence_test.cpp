@@ -1,4 +1,4 @@
-// tests/turbulence_test.cpp — Dryden turbulence (verify/turbulence.hpp) against closed forms.
+// tests/turbulence_test.cpp — Dryden turbulence (verify/robust/turbulence.hpp) against closed forms.
 //
 // Closed forms (MIL-F-8785C §3.7; T = L / V, one-sided spectra in ω = V Ω,
 // R(τ) = ∫₀^∞ Φ(ω) cos ωτ dω, with ∫₀^∞ cos ωτ / (1 + T²ω²) dω = (π / 2T) e^{−τ/T} and
@@ -31,7 +31,7 @@
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 #endif
 
-#include "verify/turbulence.hpp"
+#include "verify/robust/turbulence.hpp"
 
 #include "core/random.hpp"
 

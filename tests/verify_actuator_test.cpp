@@ -16,9 +16,9 @@
 #include "test_util.hpp"
 #include "models/px4_allocation.hpp"
 #include "registry/rotorcraft.hpp"
-#include "verify/h5io.hpp"
-#include "verify/run.hpp"
-#include "verify/scenario.hpp"
+#include "core/h5io.hpp"
+#include "verify/run/run.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -78,7 +78,7 @@ TEST(RotorActuators, ClipIsThePerRotorClip) {
   // The run file holds what the plant got, named, beside what the controller asked for.
   const std::string path = (std::filesystem::temp_directory_path() / ("qsfv_clip_" + std::to_string(::getpid()) + ".h5")).string();
   verify::write_run_h5(r, path);
-  const verify::h5::Reader h(path);
+  const core::h5::Reader h(path);
   const auto ua = h.dataset("/u_applied");
   ASSERT_EQ(ua.shape, (std::vector<std::size_t>{static_cast<std::size_t>(r.u.rows()), 4}));
   for (Eigen::Index k = 0; k < r.u.rows(); ++k)

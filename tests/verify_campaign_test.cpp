@@ -1,4 +1,4 @@
-// Campaigns (verify/campaign.hpp): deterministic in (seed, i), whatever the threads or ranks;
+// Campaigns (verify/campaign/campaign.hpp): deterministic in (seed, i), whatever the threads or ranks;
 // a replayed run is the campaign's run; bad files exit 2 naming the field.
 //   ThreadsGiveTheSameCampaign   1 and 2 OpenMP threads: identical statistics and per-run metrics
 //   ReplayIsTheCampaignRun       setup_run(i) alone reproduces run i's metrics bit for bit
@@ -8,9 +8,9 @@
 //   Exe.*                        through the binary: bad files exit 2 naming the field, 2 MPI ranks
 //                                (mpirun --oversubscribe) write the single-process statistics
 #include "test_util.hpp"
-#include "verify/campaign.hpp"
-#include "verify/ranks.hpp"
-#include "verify/scenario.hpp"
+#include "verify/campaign/campaign.hpp"
+#include "verify/campaign/ranks.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,11 +1,11 @@
-// tests/verify_checks_test.cpp — pieces of verify/checks.cpp against independent truths.
+// tests/verify_checks_test.cpp — pieces of verify/checks/checks.cpp against independent truths.
 //
 //   linear_prediction  the recurrence z(t_{k+1}) = e^{A h} z(t_k) against e^{A t_k} z0 computed
 //                      per sample (scaling and squaring), for the SLS design (16 × 16, repeated
 //                      poles: a Jordan structure) over 40 s at 100 Hz with a shorter last step,
 //                      and against the closed form of a scalar chain.
 #include "qsf/gains.hpp"
-#include "verify/checks.hpp"
+#include "verify/checks/checks.hpp"
 
 #include <unsupported/Eigen/MatrixFunctions>
 

@@ -1,6 +1,6 @@
 // tests/verify_decay_test.cpp — the `decay` check.
 //
-// decay asks per chain (verify/decay.hpp): (a) are the poles of A_cl's block the claimed ones
+// decay asks per chain (verify/checks/decay.hpp): (a) are the poles of A_cl's block the claimed ones
 // (algebraic, cluster mean and second power sum), (b) does the logged ‖z̃_i‖ decay at the rate of
 // the claimed design's own envelope e^{A_claim t} z̃_i(0) over the same window?
 //   Synthetic  exact data of repeated, spread, complex and mixed designs: δ at round-off; the
@@ -19,10 +19,10 @@
 #include "test_util.hpp"
 #include "core/random.hpp"
 #include "qsf/gains.hpp"
-#include "verify/checks.hpp"
-#include "verify/decay.hpp"
-#include "verify/run.hpp"
-#include "verify/scenario.hpp"
+#include "verify/checks/checks.hpp"
+#include "verify/checks/decay.hpp"
+#include "verify/run/run.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>

@@ -1,4 +1,4 @@
-// Disturbances in verify's closed loop (verify/disturbance.hpp) and the rotor lag, against
+// Disturbances in verify's closed loop (verify/robust/disturbance.hpp) and the rotor lag, against
 // closed forms and the runs they must reproduce:
 //   WindSteadyState        quadrotor hovering in a constant wind: the QSF trusts its drag-free
 //                          model, so at rest z̃ = (e, 0, −F/m, 0) and v = −K z̃ = 0 give the offset
@@ -17,9 +17,9 @@
 //   BadDisturbances        exit-2 errors naming the option or field
 #include "test_util.hpp"
 #include "registry/sls.hpp"
-#include "verify/closed_loop.hpp"
-#include "verify/run.hpp"
-#include "verify/scenario.hpp"
+#include "verify/loop/closed_loop.hpp"
+#include "verify/run/run.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <gtest/gtest.h>
 

@@ -17,9 +17,9 @@
 //   * `verify --model sls` exits 0 and writes both runs; `verify --model car` exits 1 (the
 //     finding) and writes its files; no temporary files are left.
 #include "test_util.hpp"
-#include "verify/h5io.hpp"
-#include "verify/run.hpp"
-#include "verify/scenario.hpp"
+#include "core/h5io.hpp"
+#include "verify/run/run.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -358,7 +358,7 @@ TEST(VerifyFiles, Hdf5RunFileHasTheWholeSchema) {
   verify::write_run_h5(r, path);
   EXPECT_EQ(files_in(dir.path()), (std::vector<std::string>{"sls-stabilize.h5"}));  // no .tmp left
 
-  verify::h5::Reader h(path);
+  core::h5::Reader h(path);
   const std::size_t N = r.t.size(), n = 16, m = 4, nz = 16;
   ASSERT_EQ(N, 51u);
   using Shape = std::vector<std::size_t>;
@@ -447,7 +447,7 @@ TEST(VerifyFiles, Hdf5CarRunFileHasNoRotors) {
   const TempDir dir;
   const std::string path = dir / "car.h5";
   verify::write_run_h5(r, path);
-  verify::h5::Reader h(path);
+  core::h5::Reader h(path);
   using Shape = std::vector<std::size_t>;
   const std::size_t N = r.t.size();
   EXPECT_EQ(N, 101u);
@@ -529,7 +529,7 @@ TEST(VerifyExe, BareSlsRunPassesAndWritesBothRuns) {
     EXPECT_EQ(j.at("pass"), true) << s;
     EXPECT_EQ(j.at("scenario"), s);
     EXPECT_LE(j.at("checks").at("linearity").at("value").get<double>(), 1e-7) << s;
-    verify::h5::Reader h((dir.path() / "out" / ("sls-" + std::string(s) + ".h5")).string());
+    core::h5::Reader h((dir.path() / "out" / ("sls-" + std::string(s) + ".h5")).string());
     EXPECT_EQ(h.attr_string("/", "format"), "qsfv-run/2");
     EXPECT_EQ(h.attr_string("/", "scenario"), s);
     EXPECT_EQ(h.attr_int("/checks", "linearity_pass"), 1);

@@ -7,8 +7,8 @@
 //                                   exceeds the integrator's RHS evaluations; the log count never
 //                                   exceeds the samples
 //   ParameterOverrideRunsReference  with --param the program does not match: the generic engine runs
-#include "verify/run.hpp"
-#include "verify/scenario.hpp"
+#include "verify/run/run.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <gtest/gtest.h>
 

@@ -13,9 +13,9 @@
 //                           numbers; a null-pointer write and a hang from t = 2 s stop the run at
 //                           t = 2 with the reason instead of killing (or freezing) verify
 #include "test_util.hpp"
-#include "verify/external.hpp"
-#include "verify/run.hpp"
-#include "verify/scenario.hpp"
+#include "verify/external/external.hpp"
+#include "verify/run/run.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <gtest/gtest.h>
 

@@ -14,9 +14,9 @@
 //                                 derivatives the controller used; the drone–load distance in
 //                                 /bodies is the rod length L at every sample
 #include "test_util.hpp"
-#include "verify/h5io.hpp"
-#include "verify/run.hpp"
-#include "verify/scenario.hpp"
+#include "core/h5io.hpp"
+#include "verify/run/run.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -190,7 +190,7 @@ TEST(RunFile, RunFileV2IsSelfDescribing) {
   fs::create_directories(dir);
   const std::string file = (dir / "sls.h5").string();
   verify::write_run_h5(r, file);
-  verify::h5::Reader h(file);
+  core::h5::Reader h(file);
   EXPECT_EQ(h.attr_string("/", "format"), "qsfv-run/2");
   EXPECT_EQ(h.attr_string("/x", "names"),
             "pL1,pL2,pL3,alpha,beta,phi,theta,psi,vL1,vL2,vL3,gamma_alpha,gamma_beta,omega1,omega2,omega3");
@@ -211,7 +211,7 @@ TEST(RunFile, RunFileV2IsSelfDescribing) {
   ASSERT_EQ(x0.size(), 16u);
   for (std::size_t i = 0; i < 16; ++i) EXPECT_EQ(x0[i], r.x(0, static_cast<Eigen::Index>(i)));
   // The reference derivatives: column 0 of each output block is /yd; the set point's rates are 0.
-  const verify::h5::RowMatrix ydd = h.matrix("/yd_derivatives"), yd = h.matrix("/yd");
+  const core::h5::RowMatrix ydd = h.matrix("/yd_derivatives"), yd = h.matrix("/yd");
   const Eigen::Index C = ydd.cols() / 4;
   EXPECT_GE(C, 7);  // the centre chains are of order 6: y_d up to the 6th derivative
   for (Eigen::Index i = 0; i < 4; ++i) {
@@ -222,7 +222,7 @@ TEST(RunFile, RunFileV2IsSelfDescribing) {
   // Bodies: the rod keeps the drone at distance L = 1 m from the load (a constraint of the model,
   // not of the file writer), and the load column is /x's p_L.
   EXPECT_EQ(h.attr_string("/bodies", "bodies"), "drone,load");
-  const verify::h5::RowMatrix b = h.matrix("/bodies");
+  const core::h5::RowMatrix b = h.matrix("/bodies");
   ASSERT_EQ(b.cols(), 6);
   double worst = 0;
   for (Eigen::Index k = 0; k < b.rows(); ++k) {

@@ -10,8 +10,8 @@
 // dimension 4; load output with m_C = 0: [6,6,2,2] again).
 #include "test_util.hpp"
 #include "registry/registry.hpp"
-#include "verify/run.hpp"
-#include "verify/scenario.hpp"
+#include "verify/run/run.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>

@@ -16,9 +16,9 @@
 // are planted in verify_e2e_test; `decay` in verify_decay_test.
 #include "test_util.hpp"
 #include "models/sls.hpp"
-#include "verify/checks.hpp"
-#include "verify/run.hpp"
-#include "verify/scenario.hpp"
+#include "verify/checks/checks.hpp"
+#include "verify/run/run.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,7 +1,7 @@
-// verify/progress.hpp, the progress of long work in every job (verify, domain, gain_opt, report):
+// core/progress.hpp, the progress of long work in every job (verify, domain, gain_opt, report):
 // when stderr is not a terminal (CI logs, pipes) it prints plain lines, none in the first ~2 s,
 // then at most one per ~5 s; disabled (--quiet) it prints nothing.
-#include "verify/progress.hpp"
+#include "core/progress.hpp"
 
 #include <gtest/gtest.h>
 
@@ -54,7 +54,7 @@ class CapturedStderr {
 
 TEST(Progress, PlainLinesWhenNotATerminal) {
   CapturedStderr cap;
-  verify::Progress on(true, "job", 10.0), off(false, "quiet", 10.0);
+  core::Progress on(true, "job", 10.0), off(false, "quiet", 10.0);
   on.update(1);  // within the first 2 s: silent
   std::this_thread::sleep_for(std::chrono::milliseconds(2100));
   on.update(5);  // a line

@@ -10,7 +10,7 @@
 //   * --dump-scenario prints a built-in's JSON; run from a file it is the same configuration
 //     (same hash), so it may overwrite the built-in's result.
 #include "test_util.hpp"
-#include "verify/h5io.hpp"
+#include "core/h5io.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -76,7 +76,7 @@ TEST_F(Provenance, RunFilesRecordWhatProducedThem) {
   ASSERT_EQ(hash.size(), 16u);
   const fs::path h5 = dir_ / "out" / ("car-cshort-" + hash.substr(0, 8) + ".h5");
   ASSERT_TRUE(fs::exists(h5)) << "a run with overrides gets its own name";
-  const verify::h5::Reader r(h5.string());
+  const core::h5::Reader r(h5.string());
   EXPECT_EQ(r.attr_string("/", "config_hash"), hash);
   EXPECT_EQ(r.attr_string("/provenance", "scenario_json"), slurp(sc));
   EXPECT_EQ(r.attr_string("/provenance", "scenario_source"), sc.string());
@@ -110,9 +110,9 @@ TEST_F(Provenance, ScenarioNamedLikeABuiltinIsRefusedWithoutForce) {
   EXPECT_EQ(verify("--model car --scenario " + other.string() + o), 2);
   EXPECT_NE(err().find("car-cshort.h5 exists and was written by a different configuration"), std::string::npos) << err();
   EXPECT_NE(err().find("--force"), std::string::npos);
-  EXPECT_EQ(verify::h5::Reader((dir_ / "out" / "car-cshort.h5").string()).attr_double("/params", "l"), 1.0);
+  EXPECT_EQ(core::h5::Reader((dir_ / "out" / "car-cshort.h5").string()).attr_double("/params", "l"), 1.0);
   EXPECT_EQ(verify("--model car --scenario " + other.string() + " --force" + o), 1) << err();
-  EXPECT_EQ(verify::h5::Reader((dir_ / "out" / "car-cshort.h5").string()).attr_double("/params", "l"), 1.3);
+  EXPECT_EQ(core::h5::Reader((dir_ / "out" / "car-cshort.h5").string()).attr_double("/params", "l"), 1.3);
 }
 
 TEST_F(Provenance, DumpedBuiltinIsTheSameConfiguration) {
@@ -123,9 +123,9 @@ TEST_F(Provenance, DumpedBuiltinIsTheSameConfiguration) {
   std::ofstream(f) << text;
   const std::string o = " --out " + (dir_ / "out").string() + " --quiet";
   ASSERT_EQ(verify("--model car" + o), 1) << err();
-  const std::string h1 = verify::h5::Reader((dir_ / "out" / "car-thesis-circle.h5").string()).attr_string("/", "config_hash");
+  const std::string h1 = core::h5::Reader((dir_ / "out" / "car-thesis-circle.h5").string()).attr_string("/", "config_hash");
   EXPECT_EQ(verify("--model car --scenario " + f.string() + o), 1) << "not refused: same configuration; " << err();
-  EXPECT_EQ(verify::h5::Reader((dir_ / "out" / "car-thesis-circle.h5").string()).attr_string("/", "config_hash"), h1);
+  EXPECT_EQ(core::h5::Reader((dir_ / "out" / "car-thesis-circle.h5").string()).attr_string("/", "config_hash"), h1);
   EXPECT_EQ(verify("--model car --dump-scenario nope"), 2);
   EXPECT_NE(err().find("unknown scenario 'nope'"), std::string::npos) << err();
 }

@@ -3,7 +3,7 @@
 // scenarios built in and passing the parser), visit_model reaches each by name, and unknown
 // names are refused with the list of known models.
 #include "registry/registry.hpp"
-#include "verify/scenario.hpp"
+#include "verify/config/scenario.hpp"
 
 #include "test_util.hpp"
 

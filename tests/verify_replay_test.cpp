@@ -7,9 +7,9 @@
 //   ExactRunReplaysClean         a log of qsfv's own exact loop agrees to rounding (CSV and HDF5)
 //   BadLogs                      header, numbers, time order, size: exit-2 errors naming line and column
 #include "test_util.hpp"
-#include "verify/external.hpp"
-#include "verify/replay.hpp"
-#include "verify/scenario.hpp"
+#include "verify/external/external.hpp"
+#include "verify/replay/replay.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <gtest/gtest.h>
 

@@ -16,8 +16,8 @@
 //                              run exactly), saturation time per rotor where it clips
 #include "test_util.hpp"
 #include "registry/rotorcraft.hpp"
-#include "verify/run.hpp"
-#include "verify/scenario.hpp"
+#include "verify/run/run.hpp"
+#include "verify/config/scenario.hpp"
 
 #include <gtest/gtest.h>
 

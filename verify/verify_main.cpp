@@ -1,11 +1,11 @@
 // verify — CVODE closed-loop verification of a QSF controller (README "verify").
 #include "registry/registry.hpp"
-#include "verify/campaign.hpp"
-#include "verify/external.hpp"
-#include "verify/h5io.hpp"
-#include "verify/ranks.hpp"
-#include "verify/replay.hpp"
-#include "verify/run.hpp"
+#include "verify/campaign/campaign.hpp"
+#include "verify/external/external.hpp"
+#include "core/h5io.hpp"
+#include "verify/campaign/ranks.hpp"
+#include "verify/replay/replay.hpp"
+#include "verify/run/run.hpp"
 #include "verify/structure_report.hpp"
 
 #include "core/cli.hpp"
@@ -61,7 +61,7 @@ void refuse_foreign_overwrite(const std::filesystem::path& h5, const std::string
   if (!std::filesystem::exists(h5, ec)) return;
   std::string theirs;
   try {
-    const verify::h5::Reader r(h5.string());
+    const core::h5::Reader r(h5.string());
     if (r.has_attr("/", "config_hash")) theirs = r.attr_string("/", "config_hash");
   } catch (const std::exception&) {
     theirs = "(unreadable)";

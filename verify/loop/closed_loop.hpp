@@ -1,0 +1,312 @@
+// verify/loop/closed_loop.hpp — the closed loop plant + controller + actuator as a CVODE system.
+//
+//   ẋ = f_plant(x) + G_plant(x) u_applied,   u_applied = actuator(t, u_cmd),   u_cmd = controller(t, x)
+//   Ẇ = P(x, u_applied)      (power quadrature for the energy check, when the model has one)
+//
+// One controller, QsfController: the exact QSF, held (zero-order hold) in sampled loops, or an
+// external library's input behind the C ABI. The actuator is an interface (identity, per-rotor
+// clip, PX4's allocation, rotor lag), and the plant's parameters may differ from the
+// controller's. The default is the continuous ideal loop: the exact QSF and the identity.
+#pragma once
+
+#include "qsf/singular_values.hpp"
+#include "qsf/evaluator.hpp"
+#include "verify/loop/cvode.hpp"
+#include "registry/rotorcraft.hpp"
+#include "registry/trait.hpp"
+#include "verify/config/scenario.hpp"
+#include "verify/robust/disturbance.hpp"
+#include "verify/external/external.hpp"
+
+#include <Eigen/SVD>
+
+#include <array>
+#include <memory>
+#include <vector>
+
+namespace verify {
+
+using registry::IndicatorSpec;
+
+/// Upper bound on a model's indicator count (buffers on the stack in the root functions).
+inline constexpr std::size_t kMaxIndicators = registry::kMaxIndicators;
+
+/// u_applied = actuator(t, u_cmd). The identity unless replaced.
+template <int m>
+class Actuator {
+ public:
+  virtual ~Actuator() = default;
+  virtual void apply(double /*t*/, const Eigen::Matrix<double, m, 1>& u_cmd, Eigen::Matrix<double, m, 1>& u) {
+    u = u_cmd;
+  }
+  /// A sampled-data controller changed its held command at time t (actuators with state latch it).
+  virtual void on_input_change(double /*t*/, const Eigen::Matrix<double, m, 1>& /*u_cmd*/) {}
+};
+
+/// Who asked for a QSF evaluation (solver statistics: where the evaluations per RHS go).
+enum class QsfCaller { rhs = 0, roots = 1, log = 2 };
+
+/// The rotor path of a rotor model (verify --actuator clip | px4): controller output →
+/// normalization → mixer → allocation (clip: each Ω̃² clipped to [0, 1], thesis (3.18); px4: PX4's
+/// sequential desaturation with airmode) → the wrench of the allocated commands (3.17)–(3.19);
+/// the identity, bit for bit, while the allocation changes nothing.
+template <typename Model>
+class RotorAllocationActuator : public Actuator<Model::m> {
+ public:
+  explicit RotorAllocationActuator(registry::rotorcraft::RotorAllocation a) : a_(a) {}
+  void apply(double /*t*/, const Eigen::Matrix<double, Model::m, 1>& u_cmd, Eigen::Matrix<double, Model::m, 1>& u) override {
+    u = registry::ModelTrait<Model>::allocated_input(u_cmd, a_, nullptr);
+  }
+
+ private:
+  registry::rotorcraft::RotorAllocation a_;
+};
+
+/// The rotor path with first-order rotor lag (verify --rotor-lag TAU, sampled control only): each
+/// allocated command Ω̃² is approached as c(t) = c_cmd + (c(t_a) − c_cmd) e^{−(t − t_a)/τ} after the
+/// held command changes at t_a — the exact response of τ ċ = c_cmd − c to a held command, so no
+/// extra ODE state is needed. The rotors start at the first command (steady state before t = 0).
+/// c stays in [0, 1]: a convex combination of values in [0, 1].
+template <typename Model>
+class LaggedRotorActuator : public Actuator<Model::m> {
+ public:
+  using Trait = registry::ModelTrait<Model>;
+  using U = Eigen::Matrix<double, Model::m, 1>;
+  LaggedRotorActuator(double tau, registry::rotorcraft::RotorAllocation a) : tau_(tau), a_(a) {}
+  void on_input_change(double t, const U& u_cmd) override {
+    const Eigen::Vector4d target = Trait::allocated_commands(u_cmd, a_);
+    c0_ = started_ ? commands_at(t) : target;
+    c_cmd_ = target;
+    t0_ = t;
+    started_ = true;
+  }
+  void apply(double t, const U& u_cmd, U& u) override {
+    if (!started_) on_input_change(t, u_cmd);
+    u = Trait::delivered_input(commands_at(t));
+  }
+
+ private:
+  Eigen::Vector4d commands_at(double t) const { return c_cmd_ + (c0_ - c_cmd_) * std::exp(-(t - t0_) / tau_); }
+  double tau_, t0_ = 0;
+  registry::rotorcraft::RotorAllocation a_;
+  Eigen::Vector4d c0_ = Eigen::Vector4d::Zero(), c_cmd_ = Eigen::Vector4d::Zero();
+  bool started_ = false;
+};
+
+/// An external implementation of the controller driving the loop (verify --controller): u from
+/// the library at (t, x, y_d and its derivatives) with the controller's parameters and chain gains.
+class ExternalInput {
+ public:
+  ExternalInput(const ExternalLibrary& lib, std::vector<double> params, std::vector<double> gains)
+      : lib_(lib), params_(std::move(params)), gains_(std::move(gains)) {}
+  template <int n, int m, int C>
+  void compute(double t, const Eigen::Matrix<double, n, 1>& x, const Eigen::Matrix<double, m, C>& yd,
+               Eigen::Matrix<double, m, 1>& u) const {
+    std::array<double, static_cast<std::size_t>(m * C)> ydr;  // row-major m × C (the ABI's layout)
+    for (int i = 0; i < m; ++i)
+      for (int k = 0; k < C; ++k) ydr[static_cast<std::size_t>(i * C + k)] = yd(i, k);
+    lib_.eval(t, x.data(), n, ydr.data(), C, params_, gains_, u.data(), m);
+  }
+
+ private:
+  const ExternalLibrary& lib_;
+  std::vector<double> params_, gains_;
+};
+
+/// The exact QSF with reference derivatives from jets of the scenario's reference signals.
+template <typename Model, int N>
+class QsfController {
+ public:
+  using Evaluator = qsf::QsfEvaluator<Model, N>;
+  QsfController(const Evaluator& ev, std::vector<ReferenceSignal> ref) : ev_(ev), ref_(std::move(ref)) {}
+
+  void reference(double t, typename Evaluator::RefDerivs& yd) const {
+    double d[Evaluator::kRefCols];
+    for (int i = 0; i < Model::m; ++i) {
+      ref_[i].template derivatives<Evaluator::kRefCols - 1>(t, d);
+      for (int k = 0; k < Evaluator::kRefCols; ++k) yd(i, k) = d[k];
+    }
+  }
+  /// One QSF evaluation, counted for `caller` in the solver statistics.
+  void evaluate(double t, const Eigen::Matrix<double, Model::n, 1>& x, typename Evaluator::Result& r,
+                QsfCaller caller = QsfCaller::log) const {
+    typename Evaluator::RefDerivs yd;
+    reference(t, yd);
+    ++evaluations_;
+    ++by_caller_[static_cast<int>(caller)];
+    ev_.evaluate(x, yd, r);
+  }
+  /// The QSF at (t, x) through the one-entry cache, for the log (also while holding: the log
+  /// records z̃ of the state).
+  const typename Evaluator::Result& at(double t, const Eigen::Matrix<double, Model::n, 1>& x) {
+    evaluate_cached(t, x, QsfCaller::log);
+    return last_;
+  }
+  /// QSF evaluations so far (cache hits not counted): the solver statistics report them.
+  long evaluations() const { return evaluations_; }
+  /// … and how many of them each caller caused (cache misses attributed to the caller that missed).
+  long evaluations_by(QsfCaller c) const { return by_caller_[static_cast<int>(c)]; }
+  /// The input for the right-hand side (counted as RHS evaluations).
+  void compute(double t, const Eigen::Matrix<double, Model::n, 1>& x, Eigen::Matrix<double, Model::m, 1>& u) {
+    input_for(t, x, u, QsfCaller::rhs);
+  }
+  /// The input now: the held one of a sampled-data controller, else the QSF at (t, x).
+  void input_for(double t, const Eigen::Matrix<double, Model::n, 1>& x, Eigen::Matrix<double, Model::m, 1>& u,
+                 QsfCaller caller) {
+    if (held_) {
+      u = held_result_.u;
+      return;
+    }
+    evaluate_cached(t, x, caller);  // the exact QSF: z̃ and the indicators, also with an external u
+    if (external_)
+      external_input(t, x, u);
+    else
+      u = last_.u;
+  }
+  /// Drive the loop with an external implementation (nullptr: the exact QSF).
+  void set_external(const ExternalInput* e) { external_ = e; }
+  bool has_external() const { return external_ != nullptr; }
+  /// The external implementation's input at (t, x).
+  void external_input(double t, const Eigen::Matrix<double, Model::n, 1>& x, Eigen::Matrix<double, Model::m, 1>& u) const {
+    typename Evaluator::RefDerivs yd;
+    reference(t, yd);
+    external_->compute(t, x, yd, u);
+  }
+  /// Sampled-data control (verify/run/run_impl.hpp integrate_sampled): from now on compute() returns
+  /// r.u and last() is r, whatever the state, until the next hold().
+  void hold(const typename Evaluator::Result& r) {
+    held_result_ = r;
+    held_ = true;
+  }
+  /// The QSF result the loop applies now: the held one, or the last evaluation.
+  const typename Evaluator::Result& last() const { return held_ ? held_result_ : last_; }
+  const Evaluator& evaluator() const { return ev_; }
+  /// The input applied now for a QSF result r of the current state (the held one when holding).
+  const Eigen::Matrix<double, Model::m, 1>& applied(const typename Evaluator::Result& r) const {
+    return held_ ? held_result_.u : r.u;
+  }
+
+ private:
+  /// CVODE evaluates the root functions at the end of a step and the log samples at the same
+  /// (t, x); a one-entry cache (exact equality) saves the repeat.
+  void evaluate_cached(double t, const Eigen::Matrix<double, Model::n, 1>& x, QsfCaller caller) {
+    if (!(has_last_ && t == last_t_ && x == last_x_)) {
+      has_last_ = false;  // stays false if evaluate() throws
+      evaluate(t, x, last_, caller);
+      last_t_ = t;
+      last_x_ = x;
+      has_last_ = true;
+    }
+  }
+
+ public:
+
+  /// Fixes the scaling of σ_rel (registry::kSigmaRelDescription) from the evaluation at the
+  /// start of the run: S = diag(1/‖row i of D°‖), σ_ref = σ_min(S D°).
+  void calibrate_sigma(const typename Evaluator::Result& r0) {
+    for (int i = 0; i < Model::m; ++i) {
+      const double nr = r0.D.row(i).norm();
+      row_scale_(i) = nr > 0 ? 1.0 / nr : 1.0;
+    }
+    sigma_ref_ = 1.0;
+    sigma_ref_ = sigma_rel(r0);
+    if (!(sigma_ref_ > 0)) sigma_ref_ = 1.0;
+  }
+  /// σ_min(S D°) / σ_ref for an evaluation (fixed-size SVD: no allocation).
+  double sigma_rel(const typename Evaluator::Result& r) const {
+    const Eigen::Matrix<double, Model::m, Model::m> SD = row_scale_.asDiagonal() * r.D;
+    return qsf::singular_extremes<Model::m>(SD).min / sigma_ref_;
+  }
+
+ private:
+  const ExternalInput* external_ = nullptr;
+  mutable long evaluations_ = 0;
+  mutable std::array<long, 3> by_caller_{};
+  Eigen::Matrix<double, Model::m, 1> row_scale_ = Eigen::Matrix<double, Model::m, 1>::Ones();
+  double sigma_ref_ = 1.0;
+  const Evaluator& ev_;
+  std::vector<ReferenceSignal> ref_;
+  typename Evaluator::Result last_, held_result_;
+  bool has_last_ = false, held_ = false;
+  double last_t_ = 0;
+  Eigen::Matrix<double, Model::n, 1> last_x_;
+};
+
+/// The ODE: state [x, W]; root functions g_i = indicator_i − threshold_i, and for each indicator
+/// that is |s| of a signed s (ModelTrait::abs_indicators) also s − threshold (falling) and
+/// s + threshold (rising): |s| − threshold alone misses a crossing of s through 0 inside one step.
+template <typename Model, int N>
+class ClosedLoopSystem : public OdeSystem {
+ public:
+  static constexpr int n = Model::n, m = Model::m;
+  using Checks = registry::ModelTrait<Model>;
+  static_assert(Checks::indicator_count <= registry::kMaxIndicators, "indicator buffers too small for this model");
+  static constexpr std::size_t kAbs = Checks::abs_indicators.size();
+  using VecN = Eigen::Matrix<double, n, 1>;
+  using VecM = Eigen::Matrix<double, m, 1>;
+
+  ClosedLoopSystem(const Model& plant, QsfController<Model, N>& ctrl, Actuator<m>& act,
+                   std::vector<IndicatorSpec> indicators)
+      : plant_(plant), ctrl_(ctrl), act_(act), ind_(std::move(indicators)) {
+    if (ind_.size() > kMaxIndicators) throw std::invalid_argument("ClosedLoopSystem: more than kMaxIndicators indicators");
+  }
+
+  int dim() const override { return n + 1; }
+  int num_roots() const override { return static_cast<int>(ind_.size() + 2 * kAbs); }
+  // Only falling below a threshold stops; s + threshold rises into the band (−threshold, threshold).
+  int root_direction(int i) const override {
+    const int k = static_cast<int>(ind_.size());
+    return i < k || (i - k) % 2 == 0 ? -1 : +1;
+  }
+  /// The indicator (index into indicators()) that root function i watches.
+  int indicator_of_root(int i) const {
+    const int k = static_cast<int>(ind_.size());
+    return i < k ? i : Checks::abs_indicators[static_cast<std::size_t>((i - k) / 2)];
+  }
+
+  int rhs(double t, const double* y, double* ydot) override {
+    const Eigen::Map<const VecN> x(y);
+    VecM ucmd, u;
+    ctrl_.input_for(t, x, ucmd, QsfCaller::rhs);
+    act_.apply(t, ucmd, u);
+    VecN dx = models::rhs(plant_, VecN(x), u);
+    double power = Checks::has_energy ? Checks::power(plant_, x, u) : 0.0;
+    if constexpr (HasAeroBodies<Model>)
+      if (aero_) aero_->add(plant_, t, VecN(x), dx, power);
+    for (int i = 0; i < n; ++i) ydot[i] = dx(i);
+    ydot[n] = power;
+    return 0;
+  }
+
+  int roots(double t, const double* y, double* g) override {
+    const Eigen::Map<const VecN> x(y);
+    VecM ucmd, u;
+    ctrl_.input_for(t, x, ucmd, QsfCaller::roots);
+    act_.apply(t, ucmd, u);
+    std::array<double, kMaxIndicators> vals{};
+    Checks::indicator_values(plant_, x, u, ctrl_.sigma_rel(ctrl_.last()), vals.data());
+    for (std::size_t i = 0; i < ind_.size(); ++i) g[i] = vals[i] - ind_[i].threshold;
+    double s[kAbs > 0 ? kAbs : 1] = {};
+    Checks::abs_indicator_signed(plant_, x, u, s);
+    for (std::size_t j = 0; j < kAbs; ++j) {
+      const double thr = ind_[static_cast<std::size_t>(Checks::abs_indicators[j])].threshold;
+      g[ind_.size() + 2 * j] = s[j] - thr;
+      g[ind_.size() + 2 * j + 1] = s[j] + thr;
+    }
+    return 0;
+  }
+
+  const std::vector<IndicatorSpec>& indicators() const { return ind_; }
+  Actuator<m>& actuator() { return act_; }
+  /// Wind and drag on the plant (nullptr: still air, no drag).
+  void set_disturbance(const AeroDisturbance<Model>* aero) { aero_ = aero; }
+
+ private:
+  const AeroDisturbance<Model>* aero_ = nullptr;
+  const Model& plant_;
+  QsfController<Model, N>& ctrl_;
+  Actuator<m>& act_;
+  std::vector<IndicatorSpec> ind_;
+};
+
+}  // namespace verify

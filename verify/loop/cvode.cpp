@@ -1,0 +1,445 @@
+// verify/loop/cvode.cpp — RAII wrapper around SUNDIALS CVODE; see cvode.hpp for the contract.
+//
+// Set-up follows the fixed order of the SUNDIALS examples (cvRoberts_dns.c):
+//   SUNContext → N_Vector y → CVodeCreate → error handler, user data → CVodeInit →
+//   tolerances and limits → roots → (dense SUNMatrix + dense SUNLinearSolver | fixed-point
+//   SUNNonlinearSolver) → integration loop (advance_to) → statistics.
+// Teardown (CvodeState::~CvodeState) runs in the reverse order. Every call is checked; the
+// exception names the function and the flag.
+//
+// SUNDIALS 6.4 vs 7.x differences handled here (guarded on SUNDIALS_VERSION_MAJOR):
+//   * SUNContext_Create takes a `void*` communicator (NULL) in 6.x, a SUNComm
+//     (SUN_COMM_NULL) in 7.x.
+//   * Error messages: 6.x delivers them per integrator through CVodeSetErrHandlerFn (errors
+//     and warnings, code CV_WARNING); 7.x removed that function — errors go to the context's
+//     handler stack (SUNContext_ClearErrHandlers + SUNContext_PushErrHandler) and warnings to
+//     the SUNLogger.
+// Quirk common to both: CVodeGetReturnFlagName / CVodeGetLinReturnFlagName return a string
+// allocated with malloc that the caller must free.
+//
+// Quirk of 6.x (fixed in 7.x): SUNNonlinSolSolve_FixedPoint `break`s out of its loop when the
+// system function fails and then reports SUN_NLS_CONV_RECVR, so an *unrecoverable* RHS failure
+// (negative return) inside the Adams corrector is treated as a recoverable convergence
+// failure: CVODE shrinks the step and retries, creeping up to the failure point until it
+// runs out of steps (CV_TOO_MUCH_WORK after up to max_steps steps). We therefore make RHS
+// failure sticky: after the OdeSystem returns < 0 or throws, every further RHS call in that
+// advance_to fails at once without calling the OdeSystem, CVODE gives up within maxncf (10)
+// attempts, and advance_to reports CV_RHSFUNC_FAIL (or rethrows) whatever flag CVODE returned.
+#include "verify/loop/cvode.hpp"
+
+#include <cvode/cvode.h>
+#include <cvode/cvode_ls.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sundials/sundials_types.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+#include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <exception>
+#include <sstream>
+#include <utility>
+
+#ifndef SUNDIALS_VERSION_MAJOR
+#error "sundials_config.h did not define SUNDIALS_VERSION_MAJOR"
+#endif
+#if SUNDIALS_VERSION_MAJOR < 6
+#error "qsfv needs SUNDIALS >= 6 (SUNContext)"
+#endif
+
+namespace verify {
+
+namespace {
+
+constexpr std::size_t max_warnings = 100;
+
+// Copies and frees a flag name returned by CVodeGet*ReturnFlagName (malloc'd by SUNDIALS).
+std::string take_flag_name(char* name) {
+  std::string s = name != nullptr ? name : "UNKNOWN_FLAG";
+  std::free(name);  // NOLINT(cppcoreguidelines-no-malloc): SUNDIALS allocated it with malloc
+  return s;
+}
+
+std::string cvode_flag_name(int flag) { return take_flag_name(CVodeGetReturnFlagName(flag)); }
+std::string cvls_flag_name(int flag) { return take_flag_name(CVodeGetLinReturnFlagName(flag)); }
+
+}  // namespace
+
+CvodeError::CvodeError(std::string function, int flag, std::string flag_name, std::string detail)
+    : std::runtime_error([&] {
+        std::ostringstream os;
+        os << function << " failed: " << flag_name << " (" << flag << ")";
+        if (!detail.empty()) os << ": " << detail;
+        return os.str();
+      }()),
+      function_(std::move(function)),
+      flag_(flag),
+      flag_name_(std::move(flag_name)),
+      detail_(std::move(detail)) {}
+
+namespace detail {
+
+/// Everything one integration owns. Lives on the heap so its address — given to CVODE as user
+/// data and error-handler data — survives moves of the Cvode.
+struct CvodeState {
+  OdeSystem* system = nullptr;
+  CvodeOptions opts;
+  int n = 0;       // state dimension
+  int nroots = 0;  // number of root functions
+
+  // SUNDIALS objects, in order of creation (destroyed in reverse by ~CvodeState).
+  SUNContext ctx = nullptr;
+  N_Vector y = nullptr;            // initial state, then CVODE's output vector
+  SUNMatrix A = nullptr;           // dense Jacobian (Newton only)
+  SUNLinearSolver LS = nullptr;    // dense LU (Newton only)
+  SUNNonlinearSolver NLS = nullptr;  // fixed point (Adams default); Newton uses CVODE's own
+  void* mem = nullptr;             // CVODE memory
+
+  double t = 0;                     // time of the solution in y
+  std::vector<int> rootsfound;      // CVodeGetRootInfo workspace, size nroots
+  std::exception_ptr pending;       // exception thrown by the OdeSystem during CVode()
+  bool rhs_failed = false;          // the RHS failed unrecoverably in this CVode() call
+  double rhs_fail_t = 0;            // ... at this time
+  int rhs_fail_code = 0;            // ... with this return value (-1 if it threw)
+  std::string message;              // last error message CVODE reported
+  std::vector<std::string> warnings;
+  long roots_found = 0;
+  double wall_s = 0;
+
+  CvodeState() = default;
+  CvodeState(const CvodeState&) = delete;
+  CvodeState& operator=(const CvodeState&) = delete;
+
+  ~CvodeState() {
+    // CVodeFree first: it detaches (but does not free) the user-supplied NLS and LS.
+    if (mem != nullptr) CVodeFree(&mem);
+    if (NLS != nullptr) SUNNonlinSolFree(NLS);
+    if (LS != nullptr) SUNLinSolFree(LS);
+    if (A != nullptr) SUNMatDestroy(A);
+    if (y != nullptr) N_VDestroy(y);
+    if (ctx != nullptr) SUNContext_Free(&ctx);
+  }
+
+  bool uses_newton() const { return LS != nullptr; }
+
+  [[noreturn]] void fail(const char* function, int flag, std::string flag_name) {
+    throw CvodeError(function, flag, std::move(flag_name), std::exchange(message, {}));
+  }
+  /// CVODE functions: success is CV_SUCCESS (0) or a positive informational return.
+  void check(int flag, const char* function) {
+    if (flag < 0) fail(function, flag, cvode_flag_name(flag));
+  }
+  /// CVLS functions (cvode_ls.h): CVLS_SUCCESS or a negative CVLS_* flag.
+  void check_ls(int flag, const char* function) {
+    if (flag != CVLS_SUCCESS) fail(function, flag, cvls_flag_name(flag));
+  }
+  /// SUNContext functions: 0 on success (an int in 6.x, a SUNErrCode in 7.x).
+  void check_sun(int code, const char* function) {
+    if (code != 0) fail(function, code, "SUNDIALS error code");
+  }
+  /// Constructors returning NULL on failure (allocation, or CVODE rejected an argument).
+  template <typename P>
+  P check_ptr(P p, const char* function) {
+    if (p == nullptr) fail(function, 0, "NULL");
+    return p;
+  }
+};
+
+}  // namespace detail
+
+namespace {
+
+using detail::CvodeState;
+
+// Callbacks handed to C. They never let a C++ exception escape into CVODE: the exception is stored and
+// rethrown by advance_to after CVode() returns.
+
+int qsfv_cvode_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void* user_data) {
+  auto* s = static_cast<CvodeState*>(user_data);
+  if (s->rhs_failed) return -1;  // sticky failure, see the 6.x fixed-point quirk above
+  int ret = 0;
+  try {
+    ret = s->system->rhs(t, N_VGetArrayPointer(y), N_VGetArrayPointer(ydot));
+  } catch (...) {
+    s->pending = std::current_exception();
+    ret = -1;
+  }
+  if (ret < 0) {
+    s->rhs_failed = true;
+    s->rhs_fail_t = t;
+    s->rhs_fail_code = ret;
+  }
+  return ret;
+}
+
+int qsfv_cvode_roots(sunrealtype t, N_Vector y, sunrealtype* g, void* user_data) {
+  auto* s = static_cast<CvodeState*>(user_data);
+  try {
+    return s->system->roots(t, N_VGetArrayPointer(y), g);
+  } catch (...) {
+    s->pending = std::current_exception();
+    return -1;
+  }
+}
+
+#if SUNDIALS_VERSION_MAJOR >= 7
+// 7.x: context-wide error handler; warnings go to the SUNLogger instead.
+void qsfv_cvode_error(int /*line*/, const char* function, const char* /*file*/, const char* msg,
+                      SUNErrCode /*code*/, void* data, SUNContext /*ctx*/) {
+  auto* s = static_cast<CvodeState*>(data);
+  try {
+    s->message = std::string(function != nullptr ? function : "?") + ": " +
+                 (msg != nullptr ? msg : "");
+  } catch (...) {  // out of memory while recording a message: drop it
+  }
+}
+#else
+// 6.x: per-integrator handler for errors and warnings (code CV_WARNING).
+void qsfv_cvode_error(int code, const char* /*module*/, const char* function, char* msg,
+                      void* data) {
+  auto* s = static_cast<CvodeState*>(data);
+  try {
+    std::string text = std::string(function != nullptr ? function : "?") + ": " +
+                       (msg != nullptr ? msg : "");
+    if (code == CV_WARNING) {
+      if (s->warnings.size() < max_warnings) s->warnings.push_back(std::move(text));
+    } else {
+      s->message = std::move(text);
+    }
+  } catch (...) {  // out of memory while recording a message: drop it
+  }
+}
+#endif
+
+void copy_in(std::span<const double> from, N_Vector to) {
+  std::copy(from.begin(), from.end(), N_VGetArrayPointer(to));
+}
+
+void check_initial(const CvodeState& s, double t0, std::span<const double> y0, const char* who) {
+  if (y0.size() != static_cast<std::size_t>(s.n)) {
+    throw std::invalid_argument(std::string("verify::Cvode::") + who + ": y0 has " +
+                                std::to_string(y0.size()) + " values, OdeSystem::dim() is " +
+                                std::to_string(s.n));
+  }
+  if (!std::isfinite(t0)) {
+    throw std::invalid_argument(std::string("verify::Cvode::") + who + ": t0 is not finite");
+  }
+}
+
+}  // namespace
+
+Cvode::Cvode(OdeSystem& system, double t0, const double* y0, const CvodeOptions& options)
+    : Cvode(system, t0,
+            std::span<const double>(y0, y0 != nullptr ? static_cast<std::size_t>(
+                                                            std::max(system.dim(), 0))
+                                                      : 0),
+            options) {}
+
+Cvode::Cvode(OdeSystem& system, double t0, std::span<const double> y0,
+             const CvodeOptions& options)
+    : impl_(std::make_unique<CvodeState>()) {
+  // If anything below throws, impl_ is destroyed and frees what was created so far.
+  CvodeState& s = *impl_;
+  s.system = &system;
+  s.opts = options;
+  s.n = system.dim();
+  s.nroots = system.num_roots();
+  if (s.n <= 0) {
+    throw std::invalid_argument("verify::Cvode: OdeSystem::dim() must be positive, got " +
+                                std::to_string(s.n));
+  }
+  if (s.nroots < 0) {
+    throw std::invalid_argument("verify::Cvode: OdeSystem::num_roots() must be >= 0, got " +
+                                std::to_string(s.nroots));
+  }
+  check_initial(s, t0, y0, "Cvode");
+
+  // 1. Context.
+#if SUNDIALS_VERSION_MAJOR >= 7
+  s.check_sun(SUNContext_Create(SUN_COMM_NULL, &s.ctx), "SUNContext_Create");
+  s.check_sun(SUNContext_ClearErrHandlers(s.ctx), "SUNContext_ClearErrHandlers");
+  s.check_sun(SUNContext_PushErrHandler(s.ctx, qsfv_cvode_error, &s),
+              "SUNContext_PushErrHandler");
+#else
+  s.check_sun(SUNContext_Create(nullptr, &s.ctx), "SUNContext_Create");
+#endif
+
+  // 2. State vector, holding y0.
+  s.y = s.check_ptr(N_VNew_Serial(static_cast<sunindextype>(s.n), s.ctx), "N_VNew_Serial");
+  copy_in(y0, s.y);
+
+  // 3. Integrator memory; capture its messages before anything can fail.
+  const int lmm = options.method == Method::bdf ? CV_BDF : CV_ADAMS;
+  s.mem = s.check_ptr(CVodeCreate(lmm, s.ctx), "CVodeCreate");
+#if SUNDIALS_VERSION_MAJOR < 7
+  s.check(CVodeSetErrHandlerFn(s.mem, qsfv_cvode_error, &s), "CVodeSetErrHandlerFn");
+#endif
+  s.check(CVodeSetUserData(s.mem, &s), "CVodeSetUserData");
+  s.check(CVodeInit(s.mem, qsfv_cvode_rhs, t0, s.y), "CVodeInit");
+
+  // 4. Tolerances and limits.
+  s.check(CVodeSStolerances(s.mem, options.rtol, options.atol), "CVodeSStolerances");
+  s.check(CVodeSetMaxNumSteps(s.mem, options.max_steps), "CVodeSetMaxNumSteps");
+  s.check(CVodeSetMaxStep(s.mem, options.max_step), "CVodeSetMaxStep");  // 0 = unlimited
+  if (std::isfinite(options.stop_time)) {
+    s.check(CVodeSetStopTime(s.mem, options.stop_time), "CVodeSetStopTime");
+  }
+
+  // 5. Root functions.
+  if (s.nroots > 0) {
+    s.check(CVodeRootInit(s.mem, s.nroots, qsfv_cvode_roots), "CVodeRootInit");
+    std::vector<int> directions(static_cast<std::size_t>(s.nroots));
+    for (int i = 0; i < s.nroots; ++i) {
+      directions[static_cast<std::size_t>(i)] = system.root_direction(i);
+    }
+    s.check(CVodeSetRootDirection(s.mem, directions.data()), "CVodeSetRootDirection");
+    s.rootsfound.assign(static_cast<std::size_t>(s.nroots), 0);
+  }
+
+  // 6. Corrector solver. Fixed point for Adams (non-stiff; see cvode.hpp), Newton with a
+  //    dense Jacobian and dense LU for BDF. CVodeInit already attached a Newton solver owned
+  //    by CVODE; it only needs the linear solver.
+  const bool newton = options.nonlinear == NonlinearSolver::newton ||
+                      (options.nonlinear == NonlinearSolver::automatic &&
+                       options.method == Method::bdf);
+  if (newton) {
+    const auto n = static_cast<sunindextype>(s.n);
+    s.A = s.check_ptr(SUNDenseMatrix(n, n, s.ctx), "SUNDenseMatrix");
+    s.LS = s.check_ptr(SUNLinSol_Dense(s.y, s.A, s.ctx), "SUNLinSol_Dense");
+    s.check_ls(CVodeSetLinearSolver(s.mem, s.LS, s.A), "CVodeSetLinearSolver");
+  } else {
+    s.NLS = s.check_ptr(SUNNonlinSol_FixedPoint(s.y, 0, s.ctx), "SUNNonlinSol_FixedPoint");
+    s.check(CVodeSetNonlinearSolver(s.mem, s.NLS), "CVodeSetNonlinearSolver");
+  }
+
+  s.t = t0;
+}
+
+Cvode::~Cvode() = default;
+Cvode::Cvode(Cvode&&) noexcept = default;
+Cvode& Cvode::operator=(Cvode&&) noexcept = default;
+
+StepResult Cvode::advance_to(double tout, std::span<double> y_out) {
+  if (y_out.size() != static_cast<std::size_t>(impl_->n)) {
+    throw std::invalid_argument("verify::Cvode::advance_to: y_out has " +
+                                std::to_string(y_out.size()) + " values, dim() is " +
+                                std::to_string(impl_->n));
+  }
+  return advance_to(tout, y_out.data());
+}
+
+StepResult Cvode::advance_to(double tout, double* y_out) {
+  CvodeState& s = *impl_;
+  if (!std::isfinite(tout)) {
+    throw std::invalid_argument("verify::Cvode::advance_to: tout is not finite");
+  }
+  if (std::isfinite(s.opts.stop_time)) {
+    // Reject tout beyond the stop time, seen from the current time (either direction).
+    const double to_stop = s.opts.stop_time - s.t;
+    const double to_out = tout - s.t;
+    if (to_stop * to_out >= 0 && std::abs(to_out) > std::abs(to_stop)) {
+      std::ostringstream os;
+      os.precision(17);
+      os << "verify::Cvode::advance_to: tout = " << tout << " lies beyond stop_time = "
+         << s.opts.stop_time;
+      throw std::invalid_argument(os.str());
+    }
+  }
+
+  StepResult result;
+  if (tout != s.t) {
+    s.pending = nullptr;
+    s.rhs_failed = false;
+    s.message.clear();
+    sunrealtype tret = s.t;
+    const auto start = std::chrono::steady_clock::now();
+    const int flag = CVode(s.mem, tout, s.y, &tret, CV_NORMAL);
+    s.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    s.t = tret;  // on failure, y holds the solution at the last successful step, at tret
+
+    if (s.pending) std::rethrow_exception(std::exchange(s.pending, nullptr));
+    if (flag < 0 && s.rhs_failed) {
+      // Report the RHS failure itself, whichever flag CVODE turned it into.
+      std::ostringstream os;
+      os.precision(17);
+      os << "OdeSystem::rhs returned " << s.rhs_fail_code << " (unrecoverable) at t = "
+         << s.rhs_fail_t;
+      if (flag != CV_RHSFUNC_FAIL) os << "; CVODE reported " << cvode_flag_name(flag);
+      if (!s.message.empty()) os << "; " << s.message;
+      s.message = os.str();
+      s.fail("CVode", CV_RHSFUNC_FAIL, cvode_flag_name(CV_RHSFUNC_FAIL));
+    }
+    s.check(flag, "CVode");
+
+    if (flag == CV_ROOT_RETURN) {
+      s.check(CVodeGetRootInfo(s.mem, s.rootsfound.data()), "CVodeGetRootInfo");
+      result.status = StepStatus::root_found;
+      for (int i = 0; i < s.nroots; ++i) {
+        const int dir = s.rootsfound[static_cast<std::size_t>(i)];
+        if (dir != 0) result.roots.push_back({i, dir});
+      }
+      ++s.roots_found;
+    }
+  }
+  result.t = s.t;
+  if (y_out != nullptr) {
+    const double* y = N_VGetArrayPointer(s.y);
+    std::copy(y, y + s.n, y_out);
+  }
+  return result;
+}
+
+void Cvode::reinit(double t0, std::span<const double> y0) {
+  CvodeState& s = *impl_;
+  check_initial(s, t0, y0, "reinit");
+  copy_in(y0, s.y);
+  s.message.clear();
+  s.check(CVodeReInit(s.mem, t0, s.y), "CVodeReInit");
+  if (std::isfinite(s.opts.stop_time)) {
+    s.check(CVodeSetStopTime(s.mem, s.opts.stop_time), "CVodeSetStopTime");
+  }
+  s.t = t0;
+  s.pending = nullptr;
+  s.rhs_failed = false;
+  s.warnings.clear();
+  s.roots_found = 0;
+  s.wall_s = 0;
+}
+
+int Cvode::dim() const noexcept { return impl_->n; }
+double Cvode::t() const noexcept { return impl_->t; }
+std::span<const double> Cvode::y() const noexcept {
+  return {N_VGetArrayPointer(impl_->y), static_cast<std::size_t>(impl_->n)};
+}
+const CvodeOptions& Cvode::options() const noexcept { return impl_->opts; }
+const std::vector<std::string>& Cvode::warnings() const noexcept { return impl_->warnings; }
+
+CvodeStats Cvode::stats() const {
+  CvodeState& s = *impl_;
+  CvodeStats st;
+  s.check(CVodeGetNumSteps(s.mem, &st.steps), "CVodeGetNumSteps");
+  s.check(CVodeGetNumRhsEvals(s.mem, &st.rhs_evals), "CVodeGetNumRhsEvals");
+  s.check(CVodeGetNumLinSolvSetups(s.mem, &st.lin_setups), "CVodeGetNumLinSolvSetups");
+  s.check(CVodeGetNumErrTestFails(s.mem, &st.err_test_fails), "CVodeGetNumErrTestFails");
+  s.check(CVodeGetNonlinSolvStats(s.mem, &st.nonlin_iters, &st.nonlin_conv_fails),
+          "CVodeGetNonlinSolvStats");
+  if (s.uses_newton()) {
+    s.check_ls(CVodeGetNumJacEvals(s.mem, &st.jac_evals), "CVodeGetNumJacEvals");
+    s.check_ls(CVodeGetNumLinRhsEvals(s.mem, &st.lin_rhs_evals), "CVodeGetNumLinRhsEvals");
+  }
+  if (s.nroots > 0) s.check(CVodeGetNumGEvals(s.mem, &st.root_evals), "CVodeGetNumGEvals");
+  s.check(CVodeGetLastOrder(s.mem, &st.last_order), "CVodeGetLastOrder");
+  sunrealtype h = 0;
+  s.check(CVodeGetLastStep(s.mem, &h), "CVodeGetLastStep");
+  st.last_step = h;
+  st.roots_found = s.roots_found;
+  st.t = s.t;
+  st.wall_s = s.wall_s;
+  return st;
+}
+
+}  // namespace verify

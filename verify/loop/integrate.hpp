@@ -1,0 +1,145 @@
+// verify/loop/integrate.hpp — the two loops in time: the continuous one (the QSF evaluated inside the ODE
+// right-hand side) and the sampled one (zero-order hold with delay, CVODE re-initialised at every
+// input change). Both record every log sample and stop at an indicator root, a QSF or integrator
+// failure or a crash, saying why and when.
+#pragma once
+
+#include "core/progress.hpp"
+#include "verify/config/scenario.hpp"
+#include "verify/loop/closed_loop.hpp"
+#include "verify/loop/cvode.hpp"
+#include "verify/loop/recorder.hpp"
+#include "verify/loop/run_data.hpp"
+#include "verify/robust/disturbance.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <span>
+#include <utility>
+#include <vector>
+
+namespace verify {
+
+/// Integrate from y (= [x0, 0]) sample by sample to the final time, recording every sample and
+/// the point where an indicator root stops the run; sets completed / stop_reason.
+template <typename Model, int N>
+void integrate_continuous_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, RunRecorder<Model, N>& rec, std::vector<double>& y,
+                       RunData& run, const Scenario& sc, core::Progress& progress) {
+  // t_k = k / rate, and the final time is always a sample (the last step may be shorter). The
+  // scenario parser bounds duration × rate (kMaxSamples).
+  const double grid = sc.duration * sc.sample_rate;
+  const long nsamp = static_cast<long>(std::ceil(grid - 1e-9)) + 1;
+  run.completed = true;
+  for (long k = 1; k < nsamp; ++k) {
+    const double tout = std::min(sc.duration, static_cast<double>(k) / sc.sample_rate);
+    try {
+      const StepResult res = cv.advance_to(tout, y.data());
+      if (res.root_found()) {
+        rec.record(res.t, y.data());
+        stop_at_root(run, sys, res);
+        break;
+      }
+      rec.record(tout, y.data());
+      if (crashed(run, rec)) break;
+    } catch (const qsf::QsfError& e) {
+      stop_on_error(run, "QSF not evaluable: ", e, cv.t());
+      break;
+    } catch (const ExternalError& e) {
+      stop_on_error(run, "", e, cv.t());
+      break;
+    } catch (const CvodeError& e) {
+      stop_on_error(run, "integration failed: ", e, cv.t());
+      break;
+    }
+    progress.update(tout);
+  }
+  progress.finish();
+}
+
+/// Sampled-data controller (zero-order hold with delay): the QSF is evaluated at t_k = k / rate on
+/// x(t_k) and its input applied from a_k = t_k + delay / rate until a_{k+1}; before a_0 the input
+/// of x(0) is applied (as if the controller had run before t = 0). Between input changes CVODE
+/// integrates the plant with the held input and is re-initialised at each change (the input is
+/// discontinuous there; it is never interpolated). Log samples, control instants and application
+/// instants are visited in time order; at one instant: log, then sample, then apply. Returns the
+/// integrator statistics summed over the re-initialisations.
+template <typename Model, int N>
+CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfController<Model, N>& ctrl,
+                       RunRecorder<Model, N>& rec, std::vector<double>& y, RunData& run, const Scenario& sc,
+                       double rate, double delay, MeasurementNoise* noise, core::Progress& progress) {
+  constexpr int n = Model::n;
+  using Result = typename qsf::QsfEvaluator<Model, N>::Result;
+  const double T = sc.duration, eps = 1e-12 * std::max(1.0, T);
+  const long nlog = static_cast<long>(std::ceil(T * sc.sample_rate - 1e-9)) + 1;
+  std::deque<std::pair<double, Result>> pending;  // (application time, QSF result)
+  long k = 0, j = 1;                              // next control sample, next log sample
+  auto sample_at = [&](double t) {
+    Eigen::Matrix<double, n, 1> x;
+    for (int i = 0; i < n; ++i) x(i) = y[static_cast<std::size_t>(i)];
+    if (noise) noise->corrupt(x.data(), n);  // the controller sees a noisy state
+    Result r;
+    ctrl.evaluate(t, x, r, QsfCaller::rhs);  // the evaluations that drive the plant: one per sample
+    if (ctrl.has_external()) ctrl.external_input(t, x, r.u);
+    ++run.control_samples;
+    pending.emplace_back((static_cast<double>(k) + delay) / rate, r);
+    ++k;
+  };
+  CvodeStats acc{};
+  auto apply_due = [&](double t) {
+    bool changed = false;
+    while (!pending.empty() && pending.front().first <= t + eps) {
+      ctrl.hold(pending.front().second);
+      sys.actuator().on_input_change(t, pending.front().second.u);
+      pending.pop_front();
+      changed = true;
+    }
+    if (changed && t < T - eps) {
+      accumulate(acc, cv.stats());
+      cv.reinit(t, std::span<const double>(y.data(), y.size()));
+    }
+  };
+  sample_at(0.0);
+  ctrl.hold(pending.front().second);  // before the first application: the input of x(0)
+  sys.actuator().on_input_change(0.0, pending.front().second.u);
+  apply_due(0.0);
+  run.completed = true;
+  double t = 0;
+  while (t < T - eps) {
+    const double t_log = j < nlog ? std::min(T, static_cast<double>(j) / sc.sample_rate) : T;
+    const double t_ctl = static_cast<double>(k) / rate;
+    const double t_app = pending.empty() ? T : pending.front().first;
+    const double tn = std::min({t_log, t_ctl, t_app, T});
+    try {
+      const StepResult res = cv.advance_to(tn, y.data());
+      if (res.root_found()) {
+        rec.record(res.t, y.data());
+        stop_at_root(run, sys, res);
+        break;
+      }
+      t = tn;
+      if (std::abs(t - t_log) <= eps) {
+        rec.record(t, y.data());
+        ++j;
+        if (crashed(run, rec)) break;
+      }
+      if (std::abs(t - t_ctl) <= eps && t < T - eps) sample_at(t);
+      apply_due(t);
+    } catch (const qsf::QsfError& e) {
+      stop_on_error(run, "QSF not evaluable: ", e, cv.t());
+      break;
+    } catch (const ExternalError& e) {
+      stop_on_error(run, "", e, cv.t());
+      break;
+    } catch (const CvodeError& e) {
+      stop_on_error(run, "integration failed: ", e, cv.t());
+      break;
+    }
+    progress.update(t);
+  }
+  progress.finish();
+  accumulate(acc, cv.stats());
+  return acc;
+}
+
+}  // namespace verify
