@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <string>
 #include <string_view>
+#include <vector>
+#include <cmath>
 
 namespace core {
 
@@ -47,6 +49,26 @@ inline std::string json_error_message(const std::string& what, std::size_t max_t
   for (char& c : m)
     if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) >= 0x7f) c = '?';
   return m;
+}
+
+/// v with `digits` significant digits (printf %g); "nan", "inf", "-inf" spelled out. The one
+/// number formatter of messages, tables and figure labels.
+inline std::string fmt_g(double v, int digits = 6) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  return buf;
+}
+
+/// The strings of `v` with `sep` between them.
+inline std::string join(const std::vector<std::string>& v, std::string_view sep = ", ") {
+  std::string s;
+  for (const auto& x : v) {
+    if (!s.empty()) s += sep;
+    s += x;
+  }
+  return s;
 }
 
 }  // namespace core

@@ -1,4 +1,5 @@
 #include "gain_opt/driver.hpp"
+#include "core/text.hpp"
 
 #include "core/clock.hpp"
 #include "core/files.hpp"
@@ -31,12 +32,7 @@ namespace {
 
 
 
-std::string fmt(double v, int prec = 4) {
-  if (std::isnan(v)) return "n/a";
-  std::ostringstream os;
-  os << std::setprecision(prec) << v;
-  return os.str();
-}
+std::string fmt(double v, int prec = 4) { return std::isnan(v) ? "n/a" : core::fmt_g(v, prec); }
 
 /// "-1.5×6" for repeated poles, "-0.3±0.4i" for pairs.
 std::string chain_string(const ChainPoles& c) {
@@ -138,15 +134,6 @@ json spec_json(const GainProblem& P) {
 /// The output the gains are for, as `verify` names it (the scenario parser resolves the default).
 std::string output_name(const GainProblem& P) { return P.scenarios()[0].output; }
 
-std::string join(const std::vector<std::string>& v, const char* sep = ",") {
-  std::string s;
-  for (const auto& x : v) {
-    if (!s.empty()) s += sep;
-    s += x;
-  }
-  return s;
-}
-
 void write_history(const std::string& path, const GainProblem& P, const Config& cfg, const Outcome& o) {
   const auto& H = o.result.history;
   const std::size_t E = H.size(), p = static_cast<std::size_t>(P.parameterization().dimension());
@@ -156,8 +143,8 @@ void write_history(const std::string& path, const GainProblem& P, const Config& 
   w.attr("/", "format", "qsfv-gainopt/1");
   w.attr("/", "model", P.model());
   w.attr("/", "output", output_name(P));
-  w.attr("/", "scenarios", join(o.scenario_names));
-  w.attr("/", "perturbations", join(o.plant_labels, ";"));
+  w.attr("/", "scenarios", core::join(o.scenario_names, ","));
+  w.attr("/", "perturbations", core::join(o.plant_labels, ";"));
   w.attr("/", "algorithm", cfg.algorithm);
   w.attr("/", "seed", static_cast<std::int64_t>(cfg.seed));
   w.attr("/", "max_evals", cfg.max_evals);
@@ -185,15 +172,15 @@ void write_history(const std::string& path, const GainProblem& P, const Config& 
   std::vector<std::string> pnames;
   for (const auto& pi : P.parameterization().params()) pnames.push_back(pi.name);
   w.dataset("/history/params", params);
-  w.attr("/history/params", "names", join(pnames));
+  w.attr("/history/params", "names", core::join(pnames, ","));
   w.dataset("/history/u", u);
   w.dataset("/history/objective", std::span<const double>(obj));
   w.dataset("/history/constraints", cons);
-  w.attr("/history/constraints", "names", join(cnames));
+  w.attr("/history/constraints", "names", core::join(cnames, ","));
   w.dataset("/history/feasible", std::span<const double>(feas));
   w.dataset("/history/stage", std::span<const double>(stage));
   w.dataset("/history/metrics", met);
-  w.attr("/history/metrics", "names", join(mnames));
+  w.attr("/history/metrics", "names", core::join(mnames, ","));
   w.attr("/best", "index", o.result.best_index);
   w.attr("/best", "objective", o.result.best.objective);
   w.attr("/best", "feasible", o.result.feasible ? 1 : 0);
@@ -412,7 +399,7 @@ void write_files(Outcome& o, const GainProblem& P, const Config& cfg) {
   }
   if (cfg.plot) {
     o.plot_note = write_plot(base + "-convergence", o,
-                             "gain_opt " + cfg.model + " (" + join(o.scenario_names, ", ") + "), " + cfg.algorithm);
+                             "gain_opt " + cfg.model + " (" + core::join(o.scenario_names, ", ") + "), " + cfg.algorithm);
     if (o.plot_note.empty()) o.plot_path = base + "-convergence.png";
   }
 }
@@ -452,7 +439,7 @@ bool verify_verdict(const std::vector<std::vector<RunMetrics>>& runs, const std:
     }
     const double allowed = runs[s].size() > 1 ? max_failing * static_cast<double>(runs[s].size()) : 0.0;
     if (static_cast<double>(failing) > allowed + 1e-9)
-      failures += (failures.empty() ? "" : "; ") + scenario_names[s] + ": " + join(checks) +
+      failures += (failures.empty() ? "" : "; ") + scenario_names[s] + ": " + core::join(checks, ",") +
                   (runs[s].size() > 1 ? " (" + std::to_string(failing) + " of " + std::to_string(runs[s].size()) + " plants)" : "");
   }
   return failures.empty();
@@ -496,7 +483,7 @@ void print_summary(const Outcome& o, const std::string& model, std::ostream& os)
   auto status = [](const RunMetrics& m) {
     if (!m.ok) return std::string("FAILED");
     if (!m.completed) return std::string("STOPPED at ") + fmt(m.t_end, 4);
-    return m.verify_pass ? std::string("PASS") : "FAIL (" + join(m.failed_checks) + ")";
+    return m.verify_pass ? std::string("PASS") : "FAIL (" + core::join(m.failed_checks, ",") + ")";
   };
   for (std::size_t s = 0; s < o.scenario_names.size(); ++s) {
     for (std::size_t p = 0; p < o.plant_labels.size(); ++p) {

@@ -126,12 +126,6 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 /// A gnuplot string literal (core::gnuplot_quote).
 std::string gp_quote(std::string_view s) { return core::gnuplot_quote(s); }
 
-std::string num(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.10g", v);
-  return buf;
-}
-
 struct Chan {
   Eigen::Index col;
   std::string title;   ///< enhanced text
@@ -772,8 +766,8 @@ std::string heatmap_plot(const Figure& f, double xlo, double xhi, double ylo, do
     // cell-centred image: one pixel per sample, NaN cells blank
     const double dx = f.hx.size() > 1 ? (xhi - xlo) / static_cast<double>(f.hx.size() - 1) : 1.0;
     const double dy = f.hy.size() > 1 ? (yhi - ylo) / static_cast<double>(f.hy.size() - 1) : 1.0;
-    s << "set xrange [" << num(xlo - dx / 2) << ":" << num(xhi + dx / 2) << "]\n"
-      << "set yrange [" << num(ylo - dy / 2) << ":" << num(yhi + dy / 2) << "]\n"
+    s << "set xrange [" << core::fmt_g(xlo - dx / 2, 10) << ":" << core::fmt_g(xhi + dx / 2, 10) << "]\n"
+      << "set yrange [" << core::fmt_g(ylo - dy / 2, 10) << ":" << core::fmt_g(yhi + dy / 2, 10) << "]\n"
       << "plot data index 0 using 1:2:3 with image notitle" << curves << "\n";
   } else if (f.z.rows() >= 2 && f.z.cols() >= 2) {
     s << "set view map\n"
@@ -804,8 +798,8 @@ std::string heatmap_script(const Figure& f) {
     for (Eigen::Index j = 0; j < f.z.cols(); ++j)
       if (std::isfinite(f.z(i, j))) zlo = std::min(zlo, f.z(i, j)), zhi = std::max(zhi, f.z(i, j));
   if (zlo > 0 && zhi / zlo > 1e3) s << "set logscale cb\nset format cb '10^{%L}'\n";
-  if (xhi > xlo) s << "set xrange [" << num(xlo) << ":" << num(xhi) << "]\n";
-  if (yhi > ylo) s << "set yrange [" << num(ylo) << ":" << num(yhi) << "]\n";
+  if (xhi > xlo) s << "set xrange [" << core::fmt_g(xlo, 10) << ":" << core::fmt_g(xhi, 10) << "]\n";
+  if (yhi > ylo) s << "set yrange [" << core::fmt_g(ylo, 10) << ":" << core::fmt_g(yhi, 10) << "]\n";
   if (!any)
     s << "set label 1 'no finite values' at graph 0.5, graph 0.5 center\n"
       << "plot 1 with lines lt -2 notitle\n";
@@ -830,7 +824,7 @@ std::pair<std::string, std::string> panel_settings(const Figure& f, const Panel&
   if (!p.xlabel.empty()) on << "set xlabel " << gp_quote(p.xlabel) << "\n", off << "set xlabel " << gp_quote(esc(f.xlabel)) << "\n";
   if (p.logy) on << "set logscale y\nset format y '10^{%L}'\n", off << "unset logscale y\nset format y '% h'\n";
   if (p.logx) on << "set logscale x\nset format x '10^{%L}'\n", off << "unset logscale x\nset format x '% h'\n";
-  if (p.has_yrange) on << "set yrange [" << num(p.ymin) << ":" << num(p.ymax) << "]\n", off << "set autoscale y\n";
+  if (p.has_yrange) on << "set yrange [" << core::fmt_g(p.ymin, 10) << ":" << core::fmt_g(p.ymax, 10) << "]\n", off << "set autoscale y\n";
   if (p.equal_axes) on << "set size ratio -1\n", off << "set size noratio\n";
   if (p.three_d)
     on << "set zlabel " << gp_quote(p.zlabel) << " rotate parallel\nset view 60, 30\nset view equal xy\nset xyplane 0\n"
@@ -855,7 +849,7 @@ std::string panel_script(const Figure& f, const Panel& p) {
   const bool have_data = !items.empty();
   for (const auto& r : p.refs) {
     if ((p.logy && !(r.y > 0)) || p.three_d) continue;
-    items.push_back(num(r.y) + " with " + r.style + (r.title.empty() ? " notitle" : " title " + gp_quote(r.title)));
+    items.push_back(core::fmt_g(r.y, 10) + " with " + r.style + (r.title.empty() ? " notitle" : " title " + gp_quote(r.title)));
   }
   if (!have_data) {
     s << "set label 1 'no finite data' at graph 0.5, graph 0.5 center\n";

@@ -35,14 +35,6 @@ void write_file_atomic(const fs::path& path, std::string_view content) {
 
 std::string read_file(const fs::path& path) { return core::read_input_file(path, std::size_t{256} << 20); }
 
-std::string fmt_g(double v, int digits) {
-  if (std::isnan(v)) return "nan";
-  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  return buf;
-}
-
 std::string base64(std::string_view bytes) {
   static constexpr char tbl[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
   std::string out;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "core/errors.hpp"
+#include "core/text.hpp"
 
 #include <cstdint>
 #include <filesystem>
@@ -29,8 +30,7 @@ std::string read_file(const std::filesystem::path& path);
 /// Renames `from` over `to`. @throws std::runtime_error naming both on failure.
 void rename_file(const std::filesystem::path& from, const std::filesystem::path& to);
 
-/// printf-style "%.{digits}g" ("nan", "inf", "-inf" for non-finite values).
-std::string fmt_g(double v, int digits = 6);
+using core::fmt_g;  // core/text.hpp
 
 /// Standard base64 (RFC 4648, with padding) of a byte string.
 std::string base64(std::string_view bytes);

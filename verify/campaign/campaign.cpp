@@ -1,4 +1,5 @@
 #include "verify/campaign/campaign.hpp"
+#include "core/text.hpp"
 
 #include "core/files.hpp"
 #include "core/build_info.hpp"
@@ -47,12 +48,6 @@ ModelVariables model_variables(const std::string& model) {
     v.n = M::n;
     return v;
   });
-}
-
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
-  return s;
 }
 
 /// x0.I → I, or −1.
@@ -218,7 +213,7 @@ VariableCheck campaign_variables(const std::string& model) {
   return [mv, model](const std::string& v) -> std::optional<std::string> {
     if (v.rfind("plant.", 0) == 0) {
       if (std::find(mv.params.begin(), mv.params.end(), v.substr(6)) != mv.params.end()) return std::nullopt;
-      return "unknown parameter of model " + model + " (known: " + joined(mv.params) + ")";
+      return "unknown parameter of model " + model + " (known: " + core::join(mv.params) + ")";
     }
     if (v.rfind("x0.", 0) == 0) {
       if (state_index(v.substr(3), mv.n) >= 0) return std::nullopt;
@@ -228,7 +223,7 @@ VariableCheck campaign_variables(const std::string& model) {
     if (v.rfind("disturbance.", 0) == 0) {
       const auto& f = disturbance_fields();
       if (std::find(f.begin(), f.end(), v.substr(12)) != f.end()) return std::nullopt;
-      return "unknown disturbance field (known: " + joined(f) + ")";
+      return "unknown disturbance field (known: " + core::join(f) + ")";
     }
     return std::string("unknown variable (known: plant.<parameter>, x0.<index>, control.rate, control.delay, "
                        "rotor_lag, disturbance.<field>)");

@@ -1,4 +1,5 @@
 #include "verify/checks/checks.hpp"
+#include "core/text.hpp"
 
 #include "verify/checks/decay.hpp"
 
@@ -39,13 +40,6 @@ RowMatrix linear_prediction(const Eigen::MatrixXd& A, const Eigen::VectorXd& z0,
 
 namespace {
 
-std::string fmt(double v) {
-  std::ostringstream os;
-  os.precision(6);
-  os << v;
-  return os.str();
-}
-
 }  // namespace
 
 double limit_of(const Scenario& sc, const RunData& run, const std::string& key) {
@@ -76,7 +70,7 @@ namespace {
 // completion
 void check_completed(RunData& run, const Scenario& sc) {
   CheckResult c{"completed", run.t_end, sc.duration, ">=", run.completed, "", nlohmann::json::object()};
-  c.detail = run.completed ? "reached t = " + fmt(run.t_end) + " s" : run.stop_reason;
+  c.detail = run.completed ? "reached t = " + core::fmt_g(run.t_end) + " s" : run.stop_reason;
   run.checks.push_back(c);
 }
 
@@ -92,7 +86,7 @@ void check_linearity(RunData& run, const Scenario& sc) {
   const double v = worst / std::max(1.0, z0);
   CheckResult c{"linearity", v, limit_of(sc, run, "linearity"), "<=", false, "", nlohmann::json::object()};
   c.pass = v <= c.limit;
-  c.detail = "max |z - exp(Acl t) z0|_inf / max(1, |z0|_inf) at t = " + fmt(tw) + " s";
+  c.detail = "max |z - exp(Acl t) z0|_inf / max(1, |z0|_inf) at t = " + core::fmt_g(tw) + " s";
   run.checks.push_back(c);
 }
 
@@ -158,10 +152,10 @@ void check_decay(RunData& run, const Scenario& sc) {
     const std::string name = output_name(run, worst->output);
     const bool by_rate = worst->measured && worst->rate_deviation >= worst->design_deviation;
     c.detail = "worst chain " + name + ": " +
-               (by_rate ? "logged decay rate " + fmt(worst->logged_rate) + " 1/s vs the claimed design's " +
-                              fmt(worst->claimed_rate) + " 1/s over t = " + fmt(worst->t_start) + " … " +
-                              fmt(worst->t_end) + " s"
-                        : "closed-loop poles deviate by " + fmt(worst->design_deviation) + " from the claimed ones" +
+               (by_rate ? "logged decay rate " + core::fmt_g(worst->logged_rate) + " 1/s vs the claimed design's " +
+                              core::fmt_g(worst->claimed_rate) + " 1/s over t = " + core::fmt_g(worst->t_start) + " … " +
+                              core::fmt_g(worst->t_end) + " s"
+                        : "closed-loop poles deviate by " + core::fmt_g(worst->design_deviation) + " from the claimed ones" +
                               (worst->note.empty() ? "" : " (" + worst->note + ")"));
     c.extra["worst_output"] = worst->output;
     c.extra["worst_output_name"] = name;
@@ -222,9 +216,9 @@ void check_tracking(RunData& run, const Scenario& sc) {
   c.extra["t_max"] = allwhen;
   c.detail = (run.completed ? std::string() : "run incomplete, error at the stop time: ") + "final |y - y_d| of " +
              c.extra["worst_output_name"].get<std::string>() + "; after the designed settling time " +
-             fmt(ts) + " s max " + fmt(tmax) + " at t = " + fmt(twhen) + " s, RMS " +
-             fmt(c.extra["after_settling"]["rms"].get<double>()) + "; over the run max " + fmt(allmax) + " at t = " +
-             fmt(allwhen) + " s";
+             core::fmt_g(ts) + " s max " + core::fmt_g(tmax) + " at t = " + core::fmt_g(twhen) + " s, RMS " +
+             core::fmt_g(c.extra["after_settling"]["rms"].get<double>()) + "; over the run max " + core::fmt_g(allmax) + " at t = " +
+             core::fmt_g(allwhen) + " s";
   run.checks.push_back(c);
 }
 
@@ -269,10 +263,10 @@ void check_rotor_inputs(RunData& run, const Scenario& sc) {
   add_input_ranges(run, c);
   c.extra["rotor_min"] = run.rotor.minCoeff();
   c.extra["rotor_max"] = run.rotor.maxCoeff();
-  c.detail = c.pass ? "PX4 rotor commands within [0, 1] (min " + fmt(run.rotor.minCoeff()) + ", max " +
-                          fmt(run.rotor.maxCoeff()) + ")"
-                    : "rotor " + std::to_string(rotor + 1) + " saturates at t = " + fmt(tw) + " s (command " + fmt(cw) +
-                          ", outside [0, 1] by " + fmt(worst) + ")";
+  c.detail = c.pass ? "PX4 rotor commands within [0, 1] (min " + core::fmt_g(run.rotor.minCoeff()) + ", max " +
+                          core::fmt_g(run.rotor.maxCoeff()) + ")"
+                    : "rotor " + std::to_string(rotor + 1) + " saturates at t = " + core::fmt_g(tw) + " s (command " + core::fmt_g(cw) +
+                          ", outside [0, 1] by " + core::fmt_g(worst) + ")";
   c.extra["worst_time"] = tw;
   c.extra["worst_rotor"] = rotor + 1;
   c.extra["saturation_time_s"] = rotor_time_outside(run);
@@ -292,8 +286,8 @@ void check_bounded_inputs(RunData& run, const Scenario& sc) {
   c.extra["worst_time"] = tw;
   std::string ranges;
   for (const auto& n : run.input_names)
-    ranges += (ranges.empty() ? "" : ", ") + n + " in [" + fmt(c.extra[n + "_min"]) + ", " + fmt(c.extra[n + "_max"]) + "]";
-  c.detail = std::string(run.input_check.quantity) + ", largest at t = " + fmt(tw) + " s (" + ranges + ")";
+    ranges += (ranges.empty() ? "" : ", ") + n + " in [" + core::fmt_g(c.extra[n + "_min"]) + ", " + core::fmt_g(c.extra[n + "_max"]) + "]";
+  c.detail = std::string(run.input_check.quantity) + ", largest at t = " + core::fmt_g(tw) + " s (" + ranges + ")";
   run.checks.push_back(c);
 }
 
@@ -325,8 +319,8 @@ void check_saturation(RunData& run, const Scenario& sc) {
   for (Eigen::Index i = 0; i < run.u.cols(); ++i)
     frac[coordinate_name(run.inputs, static_cast<int>(i), "u")] = sq(i) > 0 ? nlohmann::json(dot(i) / sq(i)) : nlohmann::json(nullptr);
   c.extra["delivered_fraction_while_saturated"] = frac;
-  c.detail = saturated > 0 ? "the " + run.actuator + " allocation saturated " + fmt(saturated) + " s of " + fmt(span) +
-                                 " s (first at t = " + fmt(first) + " s); delivered share of the commanded input then: " +
+  c.detail = saturated > 0 ? "the " + run.actuator + " allocation saturated " + core::fmt_g(saturated) + " s of " + core::fmt_g(span) +
+                                 " s (first at t = " + core::fmt_g(first) + " s); delivered share of the commanded input then: " +
                                  frac.dump()
                            : "the " + run.actuator + " allocation never saturated";
   run.checks.push_back(c);
@@ -351,7 +345,7 @@ void check_margins(RunData& run) {
     const double mn = *it, tm = run.t[static_cast<std::size_t>(it - v.begin())];
     c.extra[ind.name] = {{"min", mn}, {"t", tm}, {"threshold", ind.threshold}};
     const double ratio = mn / ind.threshold;
-    if (ratio < c.value) c.value = ratio, worst = ind.name + " min " + fmt(mn) + " at t = " + fmt(tm) + " s";
+    if (ratio < c.value) c.value = ratio, worst = ind.name + " min " + core::fmt_g(mn) + " at t = " + core::fmt_g(tm) + " s";
     if (!(mn > ind.threshold)) c.pass = false;
   }
   if (!run.completed) c.pass = false;
@@ -378,8 +372,8 @@ void check_energy(RunData& run, const Scenario& sc, const std::vector<double>* e
   c.pass = c.value <= c.limit;
   c.extra["scale_J"] = scale;
   c.extra["max_residual_J"] = worst;
-  c.detail = "max |E(t) - E(0) - integral of power| = " + fmt(worst) + " J at t = " + fmt(tw) +
-             " s, relative to the energy exchanged (or 1e-6 |E| when less is exchanged): " + fmt(scale) + " J";
+  c.detail = "max |E(t) - E(0) - integral of power| = " + core::fmt_g(worst) + " J at t = " + core::fmt_g(tw) +
+             " s, relative to the energy exchanged (or 1e-6 |E| when less is exchanged): " + core::fmt_g(scale) + " J";
   run.checks.push_back(c);
 }
 
@@ -411,8 +405,8 @@ void check_tracking_rms(RunData& run, const Scenario& sc) {
   c.pass = c.value <= c.limit;
   c.extra["max"] = s.max;
   c.extra["max_time"] = s.t_max;
-  c.detail = "RMS over the run of max over outputs |y - y_d| (" + run.loop + "); max " + fmt(s.max) + " at t = " +
-             fmt(s.t_max) + " s";
+  c.detail = "RMS over the run of max over outputs |y - y_d| (" + run.loop + "); max " + core::fmt_g(s.max) + " at t = " +
+             core::fmt_g(s.t_max) + " s";
   run.checks.push_back(c);
 }
 
@@ -439,8 +433,8 @@ void add_degradation_check(RunData& run, const RunData& ideal, const Scenario& s
   c.extra["per_output"] = by_output;
   c.extra["tracking_rms"] = mine.rms;
   c.extra["ideal_tracking_rms"] = base.rms;
-  c.detail = "max |y - y_ideal| = " + fmt(dev) + " at t = " + fmt(tw) + " s from " + yardstick + "; tracking RMS " +
-             fmt(mine.rms) + " vs " + fmt(base.rms) +
+  c.detail = "max |y - y_ideal| = " + core::fmt_g(dev) + " at t = " + core::fmt_g(tw) + " s from " + yardstick + "; tracking RMS " +
+             core::fmt_g(mine.rms) + " vs " + core::fmt_g(base.rms) +
              (same_length ? std::string()
                           : "; the two did not reach the same time (ideal: " +
                                 (ideal.completed ? std::string("completed") : ideal.stop_reason) + ")");

@@ -30,12 +30,6 @@ const Builtin kBuiltins[] = {
 
 using nlohmann::json;
 
-/// A number for a message: %.6g, never hundreds of digits.
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
 
 /// Field access with errors that name the source and the field path.
 class Fields {
@@ -143,7 +137,7 @@ void validate_limits(const Fields& F, const std::map<std::string, double>& limit
     if (std::find(known.begin(), known.end(), k) == known.end())
       F.fail("limits." + k, "unknown limit for this model (known: " + list + ")");
     const bool zero_ok = k == input_key && may_be_zero;
-    if (zero_ok ? v < 0 : !(v > 0)) F.fail("limits." + k, std::string("must be ") + (zero_ok ? ">= 0" : "> 0") + ", got " + num(v));
+    if (zero_ok ? v < 0 : !(v > 0)) F.fail("limits." + k, std::string("must be ") + (zero_ok ? ">= 0" : "> 0") + ", got " + core::fmt_g(v));
   }
 }
 
@@ -200,20 +194,20 @@ std::map<std::string, double> parse_number_map(const Fields& F, const json& j, c
 void check_control(double rate, double delay, double duration, const std::string& rate_where,
                    const std::string& delay_where) {
   if (!std::isfinite(rate) || (rate != 0 && !(rate * duration >= 1.0 && rate <= 1e5)))
-    throw InputError(rate_where + ": the control rate must be in [1/duration, 1e5] Hz (duration " + num(duration) +
-                     " s), got " + num(rate));
+    throw InputError(rate_where + ": the control rate must be in [1/duration, 1e5] Hz (duration " + core::fmt_g(duration) +
+                     " s), got " + core::fmt_g(rate));
   if (rate * duration > static_cast<double>(kMaxControlSamples))
-    throw InputError(rate_where + ": rate x duration = " + num(rate * duration) + " control samples, more than " +
-                     num(static_cast<double>(kMaxControlSamples)) + " (a bounded run time)");
+    throw InputError(rate_where + ": rate x duration = " + core::fmt_g(rate * duration) + " control samples, more than " +
+                     core::fmt_g(static_cast<double>(kMaxControlSamples)) + " (a bounded run time)");
   if (!(delay >= 0 && delay <= 100))
-    throw InputError(delay_where + ": the delay is in control periods, in [0, 100], got " + num(delay));
+    throw InputError(delay_where + ": the delay is in control periods, in [0, 100], got " + core::fmt_g(delay));
   if (delay > 0 && rate == 0)
     throw InputError(delay_where + ": a delay needs a control rate (control.rate in the scenario or --control-rate)");
 }
 
 void check_rotor_lag(double lag, const std::string& actuator, double rate, const std::string& where) {
   if (!(std::isfinite(lag) && lag >= 0 && lag <= 1))
-    throw InputError(where + ": the rotor time constant must be in [0, 1] s, got " + num(lag));
+    throw InputError(where + ": the rotor time constant must be in [0, 1] s, got " + core::fmt_g(lag));
   if (lag > 0 && actuator != "px4" && actuator != "clip")
     throw InputError(where + ": a rotor lag needs a rotor actuator (--actuator px4 or clip)");
   if (lag > 0 && !(rate > 0))
@@ -313,7 +307,7 @@ void parse_timing(const Fields& F, const json& j, Scenario& s) {
   const double samples = s.duration * s.sample_rate;
   if (!(samples >= 1.0) || samples > static_cast<double>(kMaxSamples))
     F.fail(j.contains("sample_rate") ? "sample_rate" : "duration",
-           "duration x sample_rate = " + num(samples) + " samples; must be between 1 and " +
+           "duration x sample_rate = " + core::fmt_g(samples) + " samples; must be between 1 and " +
                std::to_string(kMaxSamples));
 }
 
@@ -337,13 +331,13 @@ void parse_loop(const Fields& F, const json& j, Scenario& s, const ModelShape& s
   }
   if (j.contains("airmode")) {
     const double a = F.number(j["airmode"], "airmode");
-    if (!(a == 0 || a == 1 || a == 2)) F.fail("airmode", "PX4's airmode (MC_AIRMODE) is 0, 1 or 2, got " + num(a));
+    if (!(a == 0 || a == 1 || a == 2)) F.fail("airmode", "PX4's airmode (MC_AIRMODE) is 0, 1 or 2, got " + core::fmt_g(a));
     s.airmode = static_cast<int>(a);
     check_airmode(s.airmode, s.actuator, source + ": field 'airmode'");
   }
   if (j.contains("ground_altitude")) {
     s.ground_altitude = F.number(j["ground_altitude"], "ground_altitude");
-    if (!(std::abs(s.ground_altitude) <= 1e5)) F.fail("ground_altitude", "must be in [-1e5, 1e5] m, got " + num(s.ground_altitude));
+    if (!(std::abs(s.ground_altitude) <= 1e5)) F.fail("ground_altitude", "must be in [-1e5, 1e5] m, got " + core::fmt_g(s.ground_altitude));
   }
   if (j.contains("full_saturation_limit"))
     s.full_saturation_limit = F.positive(j["full_saturation_limit"], "full_saturation_limit");
@@ -365,7 +359,7 @@ void parse_solver_and_limits(const Fields& F, const json& j, Scenario& s, const 
   if (s.method != "adams" && s.method != "bdf") F.fail("method", "unknown method '" + s.method + "' (known: adams, bdf)");
   if (j.contains("thresholds")) s.thresholds = parse_number_map(F, j["thresholds"], "thresholds");
   for (const auto& [k, v] : s.thresholds)
-    if (!(v > 0)) F.fail("thresholds." + k, "a threshold is a positive distance from the singular set, got " + num(v));
+    if (!(v > 0)) F.fail("thresholds." + k, "a threshold is a positive distance from the singular set, got " + core::fmt_g(v));
   if (j.contains("limits")) s.limits = parse_number_map(F, j["limits"], "limits");
   validate_limits(F, s.limits, shape);
 }

@@ -1,4 +1,5 @@
 #include "verify/robust/disturbance.hpp"
+#include "core/text.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,12 +10,6 @@ namespace verify {
 using core::InputError;
 
 namespace {
-
-std::string num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
 
 /// Range of one field: [lo, hi] and its unit (README "Robustness runs").
 struct FieldRange {
@@ -56,14 +51,14 @@ void set_disturbance_field(DisturbanceSpec& d, const std::string& name, double v
     throw InputError(where + ": unknown disturbance field '" + name.substr(0, 40) + "' (known: " + known + ")");
   }
   if (!std::isfinite(value) || value < f->lo || value > f->hi)
-    throw InputError(where + ": " + name + " must be in [" + num(f->lo) + ", " + num(f->hi) + "] " + f->unit +
-                     ", got " + num(value));
+    throw InputError(where + ": " + name + " must be in [" + core::fmt_g(f->lo) + ", " + core::fmt_g(f->hi) + "] " + f->unit +
+                     ", got " + core::fmt_g(value));
   if (name != "seed") d.enabled = true;  // a seed alone configures nothing
   if (name == "wind_speed") d.wind_speed = value;
   if (name == "wind_direction") d.wind_direction = value;
   if (name == "gust_w20") d.gust_w20 = value;
   if (name == "gusts") {
-    if (value != 0 && value != 1) throw InputError(where + ": gusts must be 0 or 1, got " + num(value));
+    if (value != 0 && value != 1) throw InputError(where + ": gusts must be 0 or 1, got " + core::fmt_g(value));
     d.gusts = value;
   }
   if (name == "gust_altitude") d.gust_altitude = value;
@@ -72,7 +67,7 @@ void set_disturbance_field(DisturbanceSpec& d, const std::string& name, double v
   if (name == "rotor_drag") d.rotor_drag = value;
   if (name == "noise_std") d.noise_std.assign(1, value);
   if (name == "seed") {
-    if (value != std::floor(value)) throw InputError(where + ": seed must be an integer, got " + num(value));
+    if (value != std::floor(value)) throw InputError(where + ": seed must be an integer, got " + core::fmt_g(value));
     d.seed = static_cast<std::uint64_t>(value);
   }
 }
@@ -84,7 +79,7 @@ void check_noise_size(const DisturbanceSpec& d, int n, const std::string& where)
                      std::to_string(k));
   for (double s : d.noise_std)
     if (!(std::isfinite(s) && s >= 0 && s <= 10))
-      throw InputError(where + ": noise_std: each value must be in [0, 10], got " + num(s));
+      throw InputError(where + ": noise_std: each value must be in [0, 10], got " + core::fmt_g(s));
 }
 
 double dryden_w20_from_wind(double wind_speed, double altitude_m) {

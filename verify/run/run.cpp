@@ -1,4 +1,5 @@
 #include "verify/run/run.hpp"
+#include "core/text.hpp"
 
 #include "verify/external/external.hpp"
 #include "core/h5io.hpp"
@@ -121,17 +122,11 @@ nlohmann::json run_summary_json(const RunData& r) {
 
 namespace {
 
-std::string joined(const std::vector<std::string>& v) {
-  std::string s;
-  for (const auto& e : v) s.append(s.empty() ? "" : ",").append(e);
-  return s;
-}
-
 /// `names` and `units` attributes of a dataset: one comma-separated entry per column.
 void label(core::h5::Writer& w, const std::string& path, const std::vector<std::string>& names,
            const std::vector<std::string>& units) {
-  w.attr(path, "names", joined(names));
-  w.attr(path, "units", joined(units));
+  w.attr(path, "names", core::join(names, ","));
+  w.attr(path, "units", core::join(units, ","));
 }
 
 /// The column names of a per-output dataset: the output names with a suffix ("P1_d", "e_P1^(2)").
@@ -179,7 +174,7 @@ void label_datasets(core::h5::Writer& w, const RunData& r) {
     for (const auto& b : r.body_names)
       for (const char* axis : {"_1", "_2", "_3"}) bn.push_back(b + axis), bu.push_back("m");
     label(w, "/bodies", bn, bu);
-    w.attr("/bodies", "bodies", joined(r.body_names));
+    w.attr("/bodies", "bodies", core::join(r.body_names, ","));
   }
 }
 
