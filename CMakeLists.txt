@@ -36,7 +36,7 @@ add_custom_target(qsfv_layers
 # The bottom layer every folder may use: errors and exit codes, atomic files and signal
 # cleanup, starting programs without a shell, the clock. It depends on nothing of ours.
 # Also the result files (core/h5io: HDF5 behind a small API) and progress lines every job shares.
-add_library(qsfv_core STATIC core/files.cpp core/h5io.cpp core/json.cpp core/process.cpp)
+add_library(qsfv_core STATIC core/errors.cpp core/files.cpp core/h5io.cpp core/json.cpp core/process.cpp)
 target_compile_features(qsfv_core PUBLIC cxx_std_20)
 target_include_directories(qsfv_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(qsfv_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE qsfv_warnings hdf5::hdf5_cpp hdf5::hdf5)

@@ -237,14 +237,7 @@ int main(int argc, char** argv) {
   core::install_signal_cleanup();
   try {
     return dispatch(a);
-  } catch (const InputError& e) {
-    std::cerr << "domain: error: " << e.what() << "\n";
-    return 2;
-  } catch (const core::IoError& e) {
-    std::cerr << "domain: error: " << e.what() << " (no result file of this invocation was kept)\n";
-    return core::kExitIo;
-  } catch (const std::exception& e) {
-    std::cerr << "domain: internal error: " << e.what() << "\n";
-    return 3;
+  } catch (...) {
+    return core::exit_code_of("domain", std::current_exception());
   }
 }

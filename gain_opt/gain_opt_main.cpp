@@ -99,17 +99,7 @@ int main(int argc, char** argv) {
     if (o.result.feasible && !o.verify_pass)
       std::cerr << "gain_opt: the optimized design fails verify's checks (" << o.verify_failures << "); exit 1\n";
     return o.result.feasible && o.verify_pass ? 0 : 1;
-  } catch (const verify::InputError& e) {
-    std::cerr << "gain_opt: error: " << e.what() << "\n";
-    return 2;
-  } catch (const models::ParamError& e) {
-    std::cerr << "gain_opt: error: " << e.what() << "\n";
-    return 2;
-  } catch (const core::IoError& e) {
-    std::cerr << "gain_opt: error: " << e.what() << " (no result file of this invocation was kept)\n";
-    return core::kExitIo;
-  } catch (const std::exception& e) {
-    std::cerr << "gain_opt: internal error: " << e.what() << "\n";
-    return 3;
+  } catch (...) {
+    return core::exit_code_of("gain_opt", std::current_exception());
   }
 }

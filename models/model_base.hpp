@@ -9,6 +9,8 @@
 // Nothing here knows about a particular model; the QSF engine is written against this.
 #pragma once
 
+#include "core/errors.hpp"
+
 #include <Eigen/Core>
 
 #include <cmath>
@@ -29,9 +31,10 @@ using Mat = Eigen::Matrix<T, R, C>;
 /// A named parameter value, in the order a model documents them.
 using ParamList = std::vector<std::pair<std::string, double>>;
 
-/// Thrown for an invalid or unknown parameter; the message names the parameter.
-struct ParamError : std::invalid_argument {
-  using std::invalid_argument::invalid_argument;
+/// Thrown for an invalid or unknown parameter; the message names the parameter. Bad input: a job
+/// maps it to exit 2 like every core::InputError.
+struct ParamError : core::InputError {
+  using core::InputError::InputError;
 };
 
 /// Checks lo < v <= hi (lo <= v if `lo_closed`), finite; the message names the model, the

@@ -3,6 +3,7 @@
 #include "reports/figure_parts.hpp"
 #include "reports/util.hpp"
 
+#include "core/errors.hpp"
 #include "core/files.hpp"
 #include "core/process.hpp"
 #include "registry/registry.hpp"
@@ -994,7 +995,7 @@ std::string run_gnuplot_tasks(const std::vector<Task>& tasks, const std::vector<
     if (!ok) {
       fs::remove(t.tmp_out, ec);
       if (failure.empty())
-        failure = "report: gnuplot failed on " + t.script.string() + " (" + t.fmt + ", " + core::describe_status(status) +
+        failure = "gnuplot failed on " + t.script.string() + " (" + t.fmt + ", " + core::describe_status(status) +
                   "); its output:\n" + log_excerpt(t.log);  // the log goes with the figure folder
       return;
     }
@@ -1049,7 +1050,7 @@ std::vector<RenderedFigure> render_figures(const std::vector<FigureJob>& jobs, c
   if (!ec && space.available < (std::uintmax_t{1} << 20))  // gnuplot's own writes hit a full disk
     throw core::IoError("report: the disk is full (" + std::to_string(space.available >> 10) + " KiB free) while gnuplot " +
                         "rendered the figures; nothing of the report was kept");
-  throw std::runtime_error(failure);
+  throw core::InputError(failure);  // the gnuplot given (--gnuplot) cannot render: fix it or use --no-plot
 }
 
 }  // namespace reports

@@ -2,6 +2,7 @@
 
 #include "core/clock.hpp"
 #include "core/errors.hpp"
+#include "core/h5io.hpp"
 
 #include "reports/document.hpp"
 #include "reports/figures.hpp"
@@ -504,15 +505,10 @@ int run_report(const Options& o, std::ostream& out, std::ostream& err) {
 int run(const Options& o, std::ostream& out, std::ostream& err) {
   try {
     return run_report(o, out, err);
-  } catch (const InputError& e) {
-    err << "report: error: " << e.what() << "\n";
-    return 2;
-  } catch (const core::IoError& e) {
-    err << "report: error: " << e.what() << "\n";
-    return core::kExitIo;
-  } catch (const std::exception& e) {
-    err << "report: error: " << e.what() << "\n";
-    return 2;
+  } catch (const core::h5::Error& e) {  // a file report cannot read as HDF5: bad input
+    return core::exit_code_of("report", std::make_exception_ptr(InputError(e.what())), true, &err);
+  } catch (...) {
+    return core::exit_code_of("report", std::current_exception(), true, &err);
   }
 }
 

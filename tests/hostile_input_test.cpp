@@ -161,6 +161,14 @@ std::vector<Row> rows() {
        {{"d.json", deep}}, 2, "d.json: nesting deeper than 64 levels"},
       {"deep_json_objective", "gain_opt", {"--model", "car", "--objective", "{S}/d.json", "--out", "{OUT}"},
        {{"d.json", deep}}, 2, "d.json: nesting deeper than 64 levels"},
+      // One policy for every JSON input (core/json.hpp): a duplicate key is refused, never "the last wins".
+      {"duplicate_key_scenario", "verify", {"--model", "car", "--scenario", "{S}/d.json", "--out", "{OUT}"},
+       {{"d.json", R"({"format": "qsfv-scenario/1", "model": "car", "duration": 5, "duration": 6})"}}, 2,
+       "d.json: top level: duplicate key \"duration\""},
+      {"duplicate_key_gains", "verify", {"--model", "car", "--gains", "{S}/g.json", "--out", "{OUT}"},
+       {{"g.json", R"({"poles": [[-1, -1], [-1]], "poles": [[-2, -2], [-2]]})"}}, 2, "g.json: top level: duplicate key \"poles\""},
+      {"duplicate_key_objective", "gain_opt", {"--model", "car", "--objective", "{S}/o.json", "--out", "{OUT}"},
+       {{"o.json", R"({"chains": [{"mode": "repeated", "mode": "spread"}]})"}}, 2, "o.json: chains: duplicate key \"mode\""},
       // NaN passed CLI11's range check; run time bounded by control samples.
       {"max_failing_nan", "verify", {"--model", "sls", "--max-failing", "nan", "--out", "{OUT}"}, {}, 2, "'nan' is not finite"},
       {"control_samples_1e10", "verify",

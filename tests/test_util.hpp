@@ -4,6 +4,7 @@
 #include "verify/run/run.hpp"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdlib>
 #include <filesystem>
@@ -11,8 +12,10 @@
 #include <functional>
 #include <sstream>
 #include <string>
+#include <system_error>
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 namespace qsfv_test {
 
@@ -33,8 +36,39 @@ inline const verify::CheckResult& check(const verify::RunData& r, const std::str
   return none;
 }
 
+/// A fresh directory per test ("qsfv_<test name>_<pid>" under the temporary directory), removed
+/// afterwards: `path()` (also `.p`), `d / "name"` a path inside it as a string, `write(name, text)`.
+class TempDir {
+ public:
+  TempDir() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    p = std::filesystem::temp_directory_path() /
+        ("qsfv_" + std::string(info ? info->name() : "test") + "_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(p);
+    std::filesystem::create_directories(p);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(p, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return p; }
+  std::string operator/(const std::string& name) const { return (p / name).string(); }
+  /// Writes `text` to `name` inside the directory; returns its path.
+  std::string write(const std::string& name, const std::string& text) const {
+    const std::string f = (p / name).string();
+    std::ofstream(f) << text;
+    return f;
+  }
+  std::string write(const std::string& name, const char* text) const { return write(name, std::string(text)); }
+  /// A JSON document, indented.
+  std::string write(const std::string& name, const nlohmann::json& j) const { return write(name, j.dump(2)); }
+  std::filesystem::path p;
+};
+
 /// $QSFV_BUILD_DIR/verify, or "" when not run under CTest.
-std::string verify_exe() {
+inline std::string verify_exe() {
   const char* dir = std::getenv("QSFV_BUILD_DIR");
   if (!dir) return {};
   const std::string exe = std::string(dir) + "/verify";
@@ -47,7 +81,7 @@ struct ExeResult {
 };
 
 /// Runs `verify ARGS` in `cwd`, capturing stdout and stderr.
-ExeResult run_verify(const std::string& args, const std::filesystem::path& cwd) {
+inline ExeResult run_verify(const std::string& args, const std::filesystem::path& cwd) {
   const std::string exe = verify_exe();
   const std::string out = (cwd / "stdout.txt").string(), err = (cwd / "stderr.txt").string();
   const std::string cmd = "cd '" + cwd.string() + "' && '" + exe + "' " + args + " >'" + out + "' 2>'" + err + "'";

@@ -141,12 +141,7 @@ TEST(Campaign, BadDrawIsAnInputError) {
 
 // --- through the binary --------------------------------------------------------------------
 
-struct TempDir {
-  fs::path p = fs::temp_directory_path() / ("qsfv-campaign-" + std::to_string(::getpid()) + "-" +
-                                             ::testing::UnitTest::GetInstance()->current_test_info()->name());
-  TempDir() { fs::create_directories(p); }
-  ~TempDir() { fs::remove_all(p); }
-};
+using qsfv_test::TempDir;
 
 void write(const fs::path& f, const std::string& s) { std::ofstream(f) << s; }
 

@@ -83,26 +83,7 @@ RunData run_builtin(const std::string& model, const std::string& name, const Run
   return verify::run_scenario(verify::builtin_scenario(model, name), opt);
 }
 
-/// A fresh directory per test, removed afterwards.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("qsfv_e2e_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
+using qsfv_test::TempDir;
 
 std::vector<std::string> files_in(const fs::path& dir) {
   std::vector<std::string> v;

@@ -44,32 +44,7 @@ json shipped(const std::string& model, const std::string& name) {
 /// what() of the InputError `f` throws (a test failure if it throws nothing or something else).
 using qsfv_test::input_error;
 
-/// A fresh directory per test, removed afterwards.
-class TempDir {
- public:
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("qsfv_input_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::remove_all(path_);
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  const fs::path& path() const { return path_; }
-  std::string write(const std::string& name, const std::string& text) const {
-    const std::string p = (path_ / name).string();
-    std::ofstream(p) << text;
-    return p;
-  }
-  std::string write(const std::string& name, const json& j) const { return write(name, j.dump(2)); }
-  std::string write(const std::string& name, const char* text) const { return write(name, std::string(text)); }
-
- private:
-  fs::path path_;
-};
+using qsfv_test::TempDir;
 
 /// Library: load `text` as file `name` and run it; returns the InputError message.
 std::string file_error(const TempDir& dir, const std::string& name, const std::string& text) {

@@ -221,26 +221,6 @@ struct CampaignArgs {
   double max_failing = 0;
 };
 
-/// The exit code of an exception (README "Exit codes") and its message on stderr when `print`.
-int exit_code_of(const std::exception_ptr& ep, bool print) {
-  std::ostringstream msg;
-  int code = core::kExitInternal;
-  try {
-    std::rethrow_exception(ep);
-  } catch (const InputError& e) {
-    msg << "verify: error: " << e.what(), code = core::kExitInput;
-  } catch (const models::ParamError& e) {
-    msg << "verify: error: " << e.what(), code = core::kExitInput;
-  } catch (const core::IoError& e) {
-    const bool partly = std::string(e.what()).find(core::OutputDir::kReplacedBeforeFailure) != std::string::npos;
-    msg << "verify: error: " << e.what() << (partly ? "" : " (no result file of this invocation was kept)"), code = core::kExitIo;
-  } catch (const std::exception& e) {
-    msg << "verify: internal error: " << e.what();
-  }
-  if (print) std::cerr << msg.str() << "\n";
-  return code;
-}
-
 /// verify --replay LOG: the logged inputs against the exact QSF (README "Replaying a log").
 int replay_job(const verify::Scenario& sc, const std::string& log, const verify::RunOptions& opt, const std::string& out_dir,
                bool quiet) {
@@ -295,7 +275,7 @@ int write_campaign(const verify::CampaignSpec& spec, const verify::CampaignResul
                 << " --campaign " << a.file << " --replay " << w << "   (rerun it alone)\n";
     return ff <= a.max_failing ? core::kExitPass : core::kExitCheckFailed;
   } catch (...) {
-    return exit_code_of(std::current_exception(), true);
+    return core::exit_code_of("verify", std::current_exception(), true);
   }
 }
 
@@ -658,7 +638,7 @@ int main(int argc, char** argv) {
     // Under mpirun an agreed error is printed by rank 0 and ends every rank with its code; any
     // other error is printed by the rank that saw it and ends all ranks (none may wait forever).
     const bool agreed = world.size == 1 || verify::ranks::failure_agreed();
-    const int code = exit_code_of(std::current_exception(), world.rank == 0 || !agreed);
+    const int code = core::exit_code_of("verify", std::current_exception(), world.rank == 0 || !agreed);
     if (!agreed) verify::ranks::abort_all(world, code);
     return code;
   }

@@ -1,6 +1,7 @@
 // verify/campaign/campaign_spec.cpp — see campaign_spec.hpp for the file format and the conventions.
 #include "verify/campaign/campaign_spec.hpp"
 
+#include "core/json.hpp"
 #include "core/random.hpp"
 #include "core/text.hpp"
 
@@ -63,73 +64,9 @@ bool is_campaign_name(std::string_view s) {
   });
 }
 
-/// Parse-time guard (nlohmann parser callback): nesting depth, keys per object and duplicate
-/// keys. ordered_json inserts keys by linear search, so an object with 10^5 keys would take
-/// minutes; duplicates would silently keep the last value.
-class KeyGuard {
- public:
-  explicit KeyGuard(const std::string& source) : source_(source) {}
-
-  bool operator()(ojson::parse_event_t event, const ojson& parsed) {
-    using E = ojson::parse_event_t;
-    switch (event) {
-      case E::object_start:
-      case E::array_start:
-        if (frames_.size() >= kMaxCampaignDepth)
-          throw InputError(source_ + ": nesting deeper than " + std::to_string(kMaxCampaignDepth) + " levels");
-        frames_.push_back({});
-        break;
-      case E::object_end:
-      case E::array_end:
-        frames_.pop_back();
-        break;
-      case E::key:
-        add_key(parsed.get_ref<const std::string&>());
-        break;
-      case E::value:
-        break;
-    }
-    return true;
-  }
-
- private:
-  struct Frame {
-    std::set<std::string> keys;
-    std::string last;
-  };
-
-  void add_key(const std::string& key) {
-    Frame& f = frames_.back();
-    if (f.keys.size() >= kMaxCampaignObjectKeys)
-      throw InputError(source_ + ": " + where() + ": more than " + std::to_string(kMaxCampaignObjectKeys) + " keys");
-    if (!f.keys.insert(key).second) throw InputError(source_ + ": " + where() + ": duplicate key " + quote(key));
-    f.last = key;
-  }
-
-  /// The dotted path of the innermost open object (its enclosing keys).
-  std::string where() const {
-    std::string path;
-    for (std::size_t k = 0; k + 1 < frames_.size() && k < 4; ++k) {
-      if (frames_[k].last.empty()) continue;
-      path += (path.empty() ? "" : ".") + frames_[k].last.substr(0, kEchoChars);
-    }
-    return path.empty() ? "top level" : path;
-  }
-
-  const std::string& source_;
-  std::vector<Frame> frames_;
-};
-
 ojson parse_json(const std::string& text, const std::string& source) {
   if (text.size() > kMaxCampaignBytes) throw InputError(source + ": larger than 1 MiB");
-  KeyGuard guard(source);
-  try {
-    return ojson::parse(text, [&guard](int, ojson::parse_event_t e, ojson& parsed) { return guard(e, parsed); });
-  } catch (const ojson::parse_error& e) {
-    throw InputError(source + ": malformed JSON: " + core::json_error_message(e.what(), kEchoChars));
-  } catch (const ojson::exception& e) {  // e.g. out_of_range 406 "number overflow parsing '1e999'"
-    throw InputError(source + ": unusable JSON: " + core::json_error_message(e.what(), kEchoChars));
-  }
+  return core::parse_ordered_json(text, source, {kMaxCampaignDepth, kMaxCampaignObjectKeys, kEchoChars});
 }
 
 /// Reads one campaign document into a CampaignSpec; every error names source and field path.

@@ -184,6 +184,8 @@ double designed_settling_time(const RunData& run) {
   return 0.0;
 }
 
+}  // namespace
+
 void check_tracking(RunData& run, const Scenario& sc) {
   const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
   const int m = static_cast<int>(run.orders.size());
@@ -221,6 +223,8 @@ void check_tracking(RunData& run, const Scenario& sc) {
              core::fmt_g(allwhen) + " s";
   run.checks.push_back(c);
 }
+
+namespace {
 
 // inputs
 /// Per input: its range over the run, as <name>_min / <name>_max (the model's input names).
@@ -335,7 +339,8 @@ void check_inputs(RunData& run, const Scenario& sc) {
     check_bounded_inputs(run, sc);
 }
 
-// margins
+}  // namespace
+
 void check_margins(RunData& run) {
   CheckResult c{"margins", std::numeric_limits<double>::infinity(), 1.0, ">=", true, "", nlohmann::json::object()};
   std::string worst;
@@ -353,6 +358,8 @@ void check_margins(RunData& run) {
              "smallest (indicator minimum / threshold): " + worst;
   run.checks.push_back(c);
 }
+
+namespace {
 
 // energy: the balance E(t) − E(0) − ∫P dt against the energy exchanged — the larger of
 // |E(t) − E(0)| and the inputs' work |∫P dt| — or, when less than that is exchanged (a hover from

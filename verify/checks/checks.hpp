@@ -33,6 +33,13 @@ void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>*
 void add_degradation_check(RunData& run, const RunData& ideal, const Scenario& sc,
                            const std::string& yardstick = "the ideal loop (continuous, nominal plant)");
 
+/// `tracking_final`: per output the final |y − y_d| (value: the worst), RMS, the error after the
+/// designed settling time and over the run; fails an incomplete run. Also replay's, on a log.
+void check_tracking(RunData& run, const Scenario& sc);
+/// `margins`: the smallest (indicator minimum / threshold) along run.margins; fails an incomplete
+/// run. Also replay's, on a log.
+void check_margins(RunData& run);
+
 /// The limit of check `key` in a run: the scenario's override, else the default.
 double limit_of(const Scenario& sc, const RunData& run, const std::string& key);
 /// Default limits of the checks (overridable by a scenario's "limits").

@@ -21,11 +21,38 @@
 
 namespace verify {
 
+/// One step of a loop, `step()` (false: the run stopped there, at a root or a crash); a QSF,
+/// external-controller or integrator failure inside it also stops the run, saying why and when.
+/// Returns whether the loop goes on.
+template <typename Step>
+bool step_or_stop(RunData& run, const Cvode& cv, Step&& step) {
+  try {
+    return step();
+  } catch (const qsf::QsfError& e) {
+    stop_on_error(run, "QSF not evaluable: ", e, cv.t());
+  } catch (const ExternalError& e) {
+    stop_on_error(run, "", e, cv.t());
+  } catch (const CvodeError& e) {
+    stop_on_error(run, "integration failed: ", e, cv.t());
+  }
+  return false;
+}
+
+/// A root found by the last advance stops the run there (recorded, the indicators named).
+template <typename Model, int N>
+bool stopped_at_root(RunData& run, const ClosedLoopSystem<Model, N>& sys, RunRecorder<Model, N>& rec, const StepResult& res,
+                     std::vector<double>& y) {
+  if (!res.root_found()) return false;
+  rec.record(res.t, y.data());
+  stop_at_root(run, sys, res);
+  return true;
+}
+
 /// Integrate from y (= [x0, 0]) sample by sample to the final time, recording every sample and
 /// the point where an indicator root stops the run; sets completed / stop_reason.
 template <typename Model, int N>
 void integrate_continuous_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, RunRecorder<Model, N>& rec, std::vector<double>& y,
-                       RunData& run, const Scenario& sc, core::Progress& progress) {
+                               RunData& run, const Scenario& sc, core::Progress& progress) {
   // t_k = k / rate, and the final time is always a sample (the last step may be shorter). The
   // scenario parser bounds duration × rate (kMaxSamples).
   const double grid = sc.duration * sc.sample_rate;
@@ -33,25 +60,12 @@ void integrate_continuous_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, RunRe
   run.completed = true;
   for (long k = 1; k < nsamp; ++k) {
     const double tout = std::min(sc.duration, static_cast<double>(k) / sc.sample_rate);
-    try {
-      const StepResult res = cv.advance_to(tout, y.data());
-      if (res.root_found()) {
-        rec.record(res.t, y.data());
-        stop_at_root(run, sys, res);
-        break;
-      }
+    const bool goes_on = step_or_stop(run, cv, [&] {
+      if (stopped_at_root(run, sys, rec, cv.advance_to(tout, y.data()), y)) return false;
       rec.record(tout, y.data());
-      if (crashed(run, rec)) break;
-    } catch (const qsf::QsfError& e) {
-      stop_on_error(run, "QSF not evaluable: ", e, cv.t());
-      break;
-    } catch (const ExternalError& e) {
-      stop_on_error(run, "", e, cv.t());
-      break;
-    } catch (const CvodeError& e) {
-      stop_on_error(run, "integration failed: ", e, cv.t());
-      break;
-    }
+      return !crashed(run, rec);
+    });
+    if (!goes_on) break;
     progress.update(tout);
   }
   progress.finish();
@@ -66,8 +80,8 @@ void integrate_continuous_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, RunRe
 /// integrator statistics summed over the re-initialisations.
 template <typename Model, int N>
 CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfController<Model, N>& ctrl,
-                       RunRecorder<Model, N>& rec, std::vector<double>& y, RunData& run, const Scenario& sc,
-                       double rate, double delay, MeasurementNoise* noise, core::Progress& progress) {
+                                  RunRecorder<Model, N>& rec, std::vector<double>& y, RunData& run, const Scenario& sc,
+                                  double rate, double delay, MeasurementNoise* noise, core::Progress& progress) {
   constexpr int n = Model::n;
   using Result = typename qsf::QsfEvaluator<Model, N>::Result;
   const double T = sc.duration, eps = 1e-12 * std::max(1.0, T);
@@ -110,31 +124,19 @@ CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, Qs
     const double t_ctl = static_cast<double>(k) / rate;
     const double t_app = pending.empty() ? T : pending.front().first;
     const double tn = std::min({t_log, t_ctl, t_app, T});
-    try {
-      const StepResult res = cv.advance_to(tn, y.data());
-      if (res.root_found()) {
-        rec.record(res.t, y.data());
-        stop_at_root(run, sys, res);
-        break;
-      }
+    const bool goes_on = step_or_stop(run, cv, [&] {
+      if (stopped_at_root(run, sys, rec, cv.advance_to(tn, y.data()), y)) return false;
       t = tn;
       if (std::abs(t - t_log) <= eps) {
         rec.record(t, y.data());
         ++j;
-        if (crashed(run, rec)) break;
+        if (crashed(run, rec)) return false;
       }
       if (std::abs(t - t_ctl) <= eps && t < T - eps) sample_at(t);
       apply_due(t);
-    } catch (const qsf::QsfError& e) {
-      stop_on_error(run, "QSF not evaluable: ", e, cv.t());
-      break;
-    } catch (const ExternalError& e) {
-      stop_on_error(run, "", e, cv.t());
-      break;
-    } catch (const CvodeError& e) {
-      stop_on_error(run, "integration failed: ", e, cv.t());
-      break;
-    }
+      return true;
+    });
+    if (!goes_on) break;
     progress.update(t);
   }
   progress.finish();

@@ -144,25 +144,17 @@ FlightLog load_flight_log(const std::string& path, const std::vector<std::string
 
 namespace {
 
-/// What a pass over the log gathers: the agreement of the logged input with the QSF's, the
-/// output error, each indicator's minimum, the samples where the QSF is not evaluable.
-struct ReplayTrace {
-  Agreement agree;
-  std::vector<double> ind_min;
-  double track_max = 0, track_sq = 0, track_final = 0;
-  long not_evaluable = 0;
-};
-
-/// The replay's checks (agreement, tracking_final, margins) and its JSON summary from the trace.
-ReplayResult judge_replay(const ReplayTrace& tr, const Scenario& sc, const RunData& run, const std::vector<IndicatorSpec>& ind,
-                          const std::string& path, long samples, const RunOptions& opt) {
+/// The replay's checks — agreement with the logged input (as verify --controller's), and
+/// tracking_final and margins as verify computes them (verify/checks/) on `run`, which holds the
+/// log's times, outputs, references and indicator values — and its JSON summary.
+ReplayResult judge_replay(const Agreement& agree, RunData& run, const Scenario& sc, const std::string& path, long not_evaluable,
+                          const RunOptions& opt) {
   ReplayResult res;
   res.model = run.model;
   res.scenario = sc.name;
   res.log = path;
-  res.samples = samples;
-  res.not_evaluable = tr.not_evaluable;
-  const Agreement& agree = tr.agree;
+  res.samples = static_cast<long>(run.t.size());
+  res.not_evaluable = not_evaluable;
   CheckResult a{"agreement", agree.samples ? agree.worst : 1e300, limit_of(sc, run, "agreement"), "<=", false, "", nlohmann::json::object()};
   a.pass = agree.samples > 0 && res.not_evaluable == 0 && a.value <= a.limit;
   const std::string input = agree.samples ? run.input_names[static_cast<std::size_t>(agree.worst_input)] : "-";
@@ -173,23 +165,12 @@ ReplayResult judge_replay(const ReplayTrace& tr, const Scenario& sc, const RunDa
   a.extra["max_abs"] = agree.max_abs, a.extra["max_rel"] = agree.max_rel, a.extra["worst_input"] = agree.worst_input;
   a.extra["worst_time"] = agree.worst_t;
   a.extra["rms_abs"] = agree.rms_abs();
-  const double track_limit = limit_of(sc, run, "tracking_final");
-  CheckResult track{"tracking_final", tr.track_final, track_limit, "<=", tr.track_final <= track_limit,
-                    "final max over outputs |y - y_d| along the log", nlohmann::json::object()};
-  track.extra["max"] = tr.track_max, track.extra["rms"] = std::sqrt(tr.track_sq / static_cast<double>(std::max(1L, samples)));
-  double worst_ratio = HUGE_VAL;
-  std::string worst_ind;
-  CheckResult mg{"margins", 0, 1.0, ">=", false, "", nlohmann::json::object()};
-  for (std::size_t i = 0; i < ind.size(); ++i) {
-    const double ratio = tr.ind_min[i] / ind[i].threshold;
-    mg.extra[ind[i].name] = tr.ind_min[i];
-    if (ratio < worst_ratio) worst_ratio = ratio, worst_ind = ind[i].name;
-  }
-  mg.value = std::isfinite(worst_ratio) ? worst_ratio : 0.0;
-  mg.pass = mg.value >= 1.0;
-  mg.detail = "smallest (indicator minimum / threshold) along the log: " + worst_ind;
-  res.checks = {a, track, mg};
-  res.pass = a.pass && track.pass && mg.pass;
+  run.checks = {a};
+  check_tracking(run, sc);
+  check_margins(run);
+  res.checks = run.checks;
+  res.pass = true;
+  for (const auto& c : res.checks) res.pass = res.pass && c.pass;
   nlohmann::json checks = nlohmann::json::object();
   for (const auto& c : res.checks) {
     nlohmann::json cj = {{"value", c.value}, {"limit", c.limit}, {"relation", c.relation}, {"pass", c.pass}, {"detail", c.detail}};
@@ -223,31 +204,39 @@ ReplayResult replay_model(const Scenario& sc, const std::string& path, const Run
   const std::vector<IndicatorSpec> ind = indicators_for<Model>(sc);
   std::vector<double> scale(m);
   for (int i = 0; i < m; ++i) scale[static_cast<std::size_t>(i)] = std::max(1e-300, 1e-6 * log.u.col(i).cwiseAbs().maxCoeff());
-  ReplayTrace tr;
-  tr.ind_min.assign(ind.size(), HUGE_VAL);
+  const Eigen::Index K = log.x.rows();
+  run.t = log.t;
+  run.y.resize(K, m);
+  run.yd.resize(K, m);
+  run.indicators = ind;
+  run.outputs = Trait::output_coordinates(model);
+  run.completed = true;
+  for (const auto& i : ind) run.margins[i.name].assign(static_cast<std::size_t>(K), 0.0);
+  Agreement agree;
+  long not_evaluable = 0;
   bool calibrated = false;
   typename qsf::QsfEvaluator<Model, N>::Result r;
-  for (Eigen::Index k = 0; k < log.x.rows(); ++k) {
+  for (Eigen::Index k = 0; k < K; ++k) {
     const double t = log.t[static_cast<std::size_t>(k)];
     const Eigen::Matrix<double, n, 1> x = log.x.row(k).transpose();
     const Eigen::Matrix<double, m, 1> u = log.u.row(k).transpose();
     typename qsf::QsfEvaluator<Model, N>::RefDerivs yd;
     ctrl.reference(t, yd);
-    const double e = (model.h(x) - yd.col(0)).cwiseAbs().maxCoeff();
-    tr.track_max = std::max(tr.track_max, e), tr.track_sq += e * e, tr.track_final = e;
+    run.y.row(k) = model.h(x).transpose();
+    run.yd.row(k) = yd.col(0).transpose();
     try {
       ctrl.evaluate(t, x, r, QsfCaller::log);
     } catch (const qsf::QsfError&) {
-      ++tr.not_evaluable;
+      ++not_evaluable;  // its margins stay 0: the log left the QSF's domain there
       continue;
     }
     if (!calibrated) ctrl.calibrate_sigma(r), calibrated = true;
-    tr.agree.add(t, x.data(), n, u.data(), r.u.data(), scale);
+    agree.add(t, x.data(), n, u.data(), r.u.data(), scale);
     std::array<double, kMaxIndicators> vals{};
     Trait::indicator_values(model, x, u, ctrl.sigma_rel(r), vals.data());
-    for (std::size_t i = 0; i < ind.size(); ++i) tr.ind_min[i] = std::min(tr.ind_min[i], vals[i]);
+    for (std::size_t i = 0; i < ind.size(); ++i) run.margins[ind[i].name][static_cast<std::size_t>(k)] = vals[i];
   }
-  return judge_replay(tr, sc, run, ind, path, static_cast<long>(log.t.size()), opt);
+  return judge_replay(agree, run, sc, path, not_evaluable, opt);
 }
 
 }  // namespace
