@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/json.hpp"
 #include "reports/util.hpp"
 
 #include "registry/registry.hpp"
@@ -543,7 +544,7 @@ GainoptFile load_gainopt(const Reader& r) {
 std::vector<std::string> names_attr(const Reader& r, const std::string& object, std::size_t expect) {
   std::vector<std::string> v;
   try {
-    v = nlohmann::json::parse(r.attr_string(object, "names")).get<std::vector<std::string>>();
+    v = core::parse_json(r.attr_string(object, "names"), r.path() + ": " + object + ": attribute names").get<std::vector<std::string>>();
   } catch (const std::exception&) {
     throw InputError(r.path() + ": " + object + ": attribute 'names' must be a JSON array of strings");
   }
@@ -593,12 +594,8 @@ void check_statistics(const nlohmann::json& st, const std::string& where) {
 /// The failing fraction of each verify check, from the statistics, as check rows (limit 0).
 std::vector<CheckRow> campaign_checks(const CampaignFile& f) {
   std::vector<CheckRow> out;
-  nlohmann::json st;
-  try {
-    st = nlohmann::json::parse(f.statistics_json);
-  } catch (const std::exception&) {
-    throw InputError(f.path + ": root attribute statistics_json is not JSON");
-  }
+  // Malformed, too deep or with a duplicate key: an InputError naming the file and the attribute.
+  const nlohmann::json st = core::parse_json(f.statistics_json, f.path + ": root attribute statistics_json");
   check_statistics(st, f.path + ": root attribute statistics_json");
   if (!st.contains("checks") || !st["checks"].is_object()) return out;
   const double n = static_cast<double>(f.pass.size());

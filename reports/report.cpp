@@ -2,6 +2,7 @@
 
 #include "core/clock.hpp"
 #include "core/errors.hpp"
+#include "core/json.hpp"
 #include "core/h5io.hpp"
 
 #include "reports/document.hpp"
@@ -280,7 +281,7 @@ void campaign_section(Document& doc, const CampaignFile& c, const std::vector<Re
   doc.heading(2, "Campaign " + c.name + " — " + c.model + "/" + c.scenario);
   nlohmann::json st = nlohmann::json::object();
   try {
-    st = nlohmann::json::parse(c.statistics_json);
+    st = core::parse_json(c.statistics_json, c.path + ": statistics_json");
   } catch (const std::exception&) {
   }
   std::vector<Text> info{{Span{"file: ", false, false, {}}, code(c.path)}};

@@ -561,6 +561,17 @@ TEST(TamperedCampaignFile, StatisticsFieldsAreTypeChecked) {
     H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
     f.createAttribute("statistics_json", type, H5::DataSpace(H5S_SCALAR)).write(type, text);
   };
+  {  // nested 10^5 deep: refused by the one JSON reader before any value is built (no stack overflow)
+    H5::H5File f(file.string(), H5F_ACC_RDWR);
+    f.removeAttr("statistics_json");
+    const std::string text = "{\"checks\": " + std::string(100000, '[') + std::string(100000, ']') + "}";
+    H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
+    f.createAttribute("statistics_json", type, H5::DataSpace(H5S_SCALAR)).write(type, text);
+  }
+  const Result deep = run("report", {file.string(), "--out", (sb.path() / "out").string()}, sb.path(), 120);
+  EXPECT_EQ(deep.code, 2) << deep.err;
+  EXPECT_CONTAINS(deep.err, file.string() + ": root attribute statistics_json: nesting deeper than 64 levels");
+  EXPECT_TRUE(entries(sb.path() / "out").empty()) << joined(entries(sb.path() / "out"));
   const std::vector<std::pair<std::function<void(json&)>, std::string>> cases = {
       {[](json& st) { st["worst_run"] = {{"index", 0}}; }, ""},  // no draws: fine, and no invalid read
       {[](json& st) { st["worst_run"]["draws"] = {{"x0.0", "big"}}; }, "field 'worst_run.draws.x0.0': expected a number"},

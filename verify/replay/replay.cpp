@@ -177,7 +177,7 @@ ReplayResult judge_replay(const Agreement& agree, RunData& run, const Scenario& 
     for (auto it = c.extra.begin(); it != c.extra.end(); ++it) cj[it.key()] = it.value();
     checks[c.name] = cj;
   }
-  res.summary = {{"format", "qsfv-replay/1"}, {"model", res.model}, {"scenario", res.scenario}, {"log", path},
+  res.summary = {{"format", "qsfv-replay/2"}, {"model", res.model}, {"scenario", res.scenario}, {"log", path},
                  {"samples", res.samples}, {"not_evaluable", res.not_evaluable}, {"pass", res.pass}, {"checks", checks},
                  {"provenance", opt.provenance}};
   return res;
