@@ -98,6 +98,30 @@ TEST(Replay, ExactRunReplaysClean) {
   fs::remove(h5);
 }
 
+// Planted defect: one sample of an exact log moved to φ = π/2, where the car's QSF is singular
+// (tan φ). That sample has no margin: `margins` fails with 0 there, while the clean log passes it.
+TEST(Replay, ASampleOutsideTheDomainFailsMargins) {
+  const auto sc = verify::builtin_scenario("car", "thesis-circle");
+  verify::RunData exact = verify::run_scenario(sc, {});
+  const auto margins_of = [&](const verify::RunData& run, const std::string& name) {
+    const fs::path csv = temp(name);
+    std::ofstream(csv) << csv_of(run, 10);
+    const auto r = verify::replay_log(sc, csv.string(), {});
+    fs::remove(csv);
+    return std::make_pair(r.not_evaluable, r.checks.at(2));
+  };
+  const auto [clean_ne, clean] = margins_of(exact, "clean.csv");
+  EXPECT_EQ(clean_ne, 0);
+  EXPECT_EQ(clean.name, "margins");
+  EXPECT_TRUE(clean.pass) << clean.detail;
+  EXPECT_GT(clean.value, 1.0);
+  exact.x(200, 3) = M_PI / 2;  // phi
+  const auto [bad_ne, bad] = margins_of(exact, "bad.csv");
+  EXPECT_EQ(bad_ne, 1);
+  EXPECT_FALSE(bad.pass) << bad.detail;
+  EXPECT_EQ(bad.value, 0.0);
+}
+
 TEST(Replay, BadLogs) {
   const auto sc = verify::builtin_scenario("car", "thesis-circle");
   auto bad = [&](const std::string& text) {
