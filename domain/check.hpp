@@ -46,6 +46,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -489,14 +490,8 @@ void run_nlopt(nlopt::algorithm alg, const Problem<Model, N>& pb, StartContext<M
   }
 }
 
-}  // namespace detail
-
-template <typename Model, int N>
-CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
-  using ProbeT = Probe<Model, N>;
-  using State = typename ProbeT::State;
-  CheckResult res;
-  res.options = opt;
+/// The option values run_check needs (exit 2 naming the option otherwise).
+inline void check_options(const CheckOptions& opt) {
   if (opt.samples < 1) throw InputError("--samples must be ≥ 1");
   if (opt.starts < 1) throw InputError("--starts must be ≥ 1");
   if (opt.global_evals < 1 || opt.local_evals < 1) throw InputError("--global-evals and --local-evals must be ≥ 1");
@@ -506,12 +501,14 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
       std::log10(opt.path_max / opt.path_min) * opt.path_per_decade < CheckOptions::kMinFitPoints - 1)
     throw InputError("soundness path: need path_max > path_min > 0 spanning at least " +
                      std::to_string(CheckOptions::kMinFitPoints) + " distances");
+}
+
+/// The conditions the check uses (all, or the thesis's, minus --omit), with their ε.
+template <typename Model, int N>
+void select_conditions(const Probe<Model, N>& P, const CheckOptions& opt, Problem<Model, N>& pb, CheckResult& res) {
   const auto& conds = P.conditions();
   for (const auto& o : opt.omit)
     if (P.condition_index(o) < 0) throw InputError("omit: no known condition '" + o + "'");
-
-  detail::Problem<Model, N> pb;
-  pb.P = &P;
   for (std::size_t c = 0; c < conds.size(); ++c) {
     if (opt.thesis_only && !conds[c].thesis) continue;
     if (std::find(opt.omit.begin(), opt.omit.end(), conds[c].name) != opt.omit.end()) continue;
@@ -520,19 +517,19 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
     res.known.push_back(conds[c].name);
     res.eps.push_back(conds[c].eps * opt.eps_scale);
   }
+}
 
-  // Fixed pins.
+/// The searched coordinates: the model's default box (coordinates that exist for this
+/// structure) with the user's --box entries replacing default ones they clash with; --set
+/// coordinates are pinned in pb.base and not searched.
+template <typename Model, int N>
+std::vector<std::pair<const Coordinate*, Range>> search_box(const Probe<Model, N>& P, const CheckOptions& opt,
+                                                            Problem<Model, N>& pb) {
   std::vector<Pin> fixed;
   std::vector<std::string> what;
-  for (const auto& [name, v] : opt.set) {
-    fixed.push_back({&P.find(name), v});
-    what.push_back("--set");
-  }
+  for (const auto& [name, v] : opt.set) fixed.push_back({&P.find(name), v}), what.push_back("--set");
   pb.base = P.reference();
-  P.apply(pb.base, ProbeT::order_pins(fixed));
-
-  // Box: the model's default (coordinates that exist for this structure), the user's entries
-  // replace default ones they clash with; --set coordinates are not searched.
+  P.apply(pb.base, Probe<Model, N>::order_pins(fixed));
   std::vector<std::pair<const Coordinate*, Range>> user, box;
   for (const auto& [name, r] : opt.box) {
     const Coordinate* c = &P.find(name);
@@ -564,288 +561,322 @@ CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
     if (!drop) box.push_back({c, r});
   }
   for (const auto& u : user) box.push_back(u);
-  {
-    std::vector<Pin> all = fixed;
-    std::vector<std::string> w = what;
-    for (const auto& b : box) all.push_back({b.first, 0}), w.push_back("--box");
-    P.validate_pins(all, w);
-  }
+  for (const auto& b : box) fixed.push_back({b.first, 0}), what.push_back("--box");
+  P.validate_pins(fixed, what);
   if (box.empty()) throw InputError("check: the search box is empty");
-  for (std::size_t i = 0; i < box.size(); ++i) {
-    res.box_names.push_back(box[i].first->name);
-    res.box.push_back(box[i].second);
-    pb.box.push_back(box[i].second);
-  }
-  // Box pins in application order (states, v1, inputs), each remembering its z component.
+  return box;
+}
+
+/// pb.box and pb.pins from the box: pins in application order (states, v1, inputs), each
+/// remembering its z component.
+template <typename Model, int N>
+void set_box(Problem<Model, N>& pb, const std::vector<std::pair<const Coordinate*, Range>>& box, CheckResult& res) {
+  for (const auto& [c, r] : box) res.box_names.push_back(c->name), res.box.push_back(r), pb.box.push_back(r);
   std::vector<std::size_t> order(box.size());
   for (std::size_t i = 0; i < box.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(),
-                   [&](std::size_t a, std::size_t b) { return box[a].first->kind < box[b].first->kind; });
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return box[a].first->kind < box[b].first->kind; });
   for (std::size_t i : order) {
     pb.pins.push_back({box[i].first, 0.0});
     pb.slot.push_back(static_cast<int>(i));
   }
+}
 
+/// A random feasible state on condition c (the other known conditions at least ε away), placed
+/// by the trait; nullopt after 20 000 draws.
+template <typename Model, int N>
+std::optional<typename Probe<Model, N>::State> place_sample(const Problem<Model, N>& pb, int c, bool rank,
+                                                            std::mt19937_64& rng, long& draws) {
+  const auto& P = *pb.P;
+  const ConditionSpec& cs = P.conditions()[static_cast<std::size_t>(c)];
+  for (int tries = 0; tries < 20000; ++tries) {
+    ++draws;
+    const auto z = pb.random_point(rng);
+    auto s = pb.state(z.data());
+    ModelTraits<Model>::place_on(P, cs.name, s, rng);
+    double ind[Probe<Model, N>::kMaxConditions];
+    P.indicators(s, ind);
+    if (pb.feasibility(ind, c) >= 1.0 && !(rank && P.model().chart_violation(s.x))) return s;
+  }
+  return std::nullopt;
+}
+
+/// One soundness sample of condition c: on the condition, δ off it, and the approach path
+/// (whose σ_rel and cond are written to path_sigma / path_cond, K values each).
+template <typename Model, int N>
+SampleMeasure measure_sample(const Problem<Model, N>& pb, int c, const CheckOptions& opt, const std::vector<double>& dist,
+                             std::size_t index, double* path_sigma, double* path_cond) {
+  const auto& P = *pb.P;
+  const ConditionSpec& cs = P.conditions()[static_cast<std::size_t>(c)];
+  const bool rank = cs.kind == ConditionKind::rank;
+  SampleMeasure me;
+  std::mt19937_64 rng(mix_seed(opt.seed, 1000 + static_cast<std::uint64_t>(c), index));
+  const auto placed = place_sample(pb, c, rank, rng, me.draws);
+  me.placed = placed.has_value();
+  if (!placed) return me;
+  const auto& s = *placed;
+  const Coordinate& pert = choose_perturbation(P, s, c, cs.perturb);
+  // Exactly on the condition: measured when the evaluator forms D°, otherwise "refused".
+  const auto on = P.evaluate(s);
+  me.on_ind = std::abs(on.ind[static_cast<std::size_t>(c)]);
+  me.on_measured = on.formed;
+  me.on_refused = !on.formed;
+  if (on.formed) me.on_sigma = on.sigma;
+  me.on_tol = me.on_measured && me.on_sigma <= opt.on_tol;
+  me.on_ok = rank ? (me.on_refused || me.on_tol) : on.status == kChart;
+  me.on_strict = rank && me.on_measured && me.on_sigma <= CheckOptions::kStrictOnTol;
+  auto moved = [&](double d) {
+    auto t = s;
+    P.set(t, pert, P.get(s, pert) + d);
+    return P.evaluate(t);
+  };
+  const auto off = moved(opt.delta);
+  me.off_sigma = off.formed ? off.sigma : SampleMeasure::nan;
+  me.off_ok = off.formed && (off.status == kRegular || off.status == kSingular) && off.sigma > opt.off_tol;
+  me.off_refused = off.status == kSingular;
+  const auto off10 = moved(opt.delta / 10);
+  if (off.formed && off10.formed) me.order = std::log10(off.sigma / off10.sigma);
+  const auto ap = moved(1e-6);
+  if (ap.formed) me.ap_sigma = ap.sigma, me.ap_cond = ap.cond;
+  const double floor = me.on_measured && me.on_sigma <= opt.on_tol ? me.on_sigma : 0.0;
+  const auto path = approach(P, s, pert, dist, floor, opt.fit_decades);
+  std::copy(path.sigma.begin(), path.sigma.end(), path_sigma);
+  std::copy(path.cond.begin(), path.cond.end(), path_cond);
+  me.p = path.p, me.rms = path.rms, me.p_cond = path.p_cond, me.p_u = path.p_u;
+  me.dmin = path.min_distance, me.dacc = path.min_accepted, me.dres = path.min_resolved;
+  const bool drops = me.p >= opt.exponent_min, pole = me.p_cond >= opt.exponent_min;
+  me.sound = me.on_ok && me.off_ok && (rank ? drops : (drops || pole));
+  return me;
+}
+
+/// The largest of v (NaN if any is NaN) and the smallest finite one (NaN if none).
+inline void worst_and_best(const std::vector<double>& v, double& worst_out, double& best_out) {
+  double worst = 0, best = std::numeric_limits<double>::infinity();
+  bool all = true;
+  for (double d : v) {
+    if (std::isnan(d)) all = false;
+    else worst = std::max(worst, d), best = std::min(best, d);
+  }
+  worst_out = all && !v.empty() ? worst : SampleMeasure::nan;
+  best_out = std::isfinite(best) ? best : SampleMeasure::nan;
+}
+
+/// The row's counts and statistics from the samples, in sample order (independent of threads).
+inline void reduce_samples(const std::vector<SampleMeasure>& ms, bool rank, const CheckOptions& opt, SoundnessRow& row) {
+  std::vector<double> order, ap_sigma, ap_cond, p, pc, pu, rms, dmin, dacc, dres;
+  for (const auto& me : ms) {
+    row.draws += me.draws;
+    row.placed += me.placed;
+    row.on_singular += rank ? me.on_tol : me.on_ok;
+    row.on_strict += me.on_strict;
+    row.on_measured += me.on_measured;
+    row.on_refused += me.on_refused;
+    row.off_regular += me.off_ok;
+    row.off_refused += me.off_refused;
+    row.sound_samples += me.sound;
+    row.fitted += std::isfinite(me.p);
+    if (me.on_measured && std::isfinite(me.on_sigma))
+      row.on_max = std::isnan(row.on_max) ? me.on_sigma : std::max(row.on_max, me.on_sigma);
+    row.on_indicator = std::max(row.on_indicator, me.on_ind);
+    if (std::isfinite(me.off_sigma)) row.off_min = std::min(row.off_min, me.off_sigma);
+    order.push_back(me.order), ap_sigma.push_back(me.ap_sigma), ap_cond.push_back(me.ap_cond);
+    p.push_back(me.p), pc.push_back(me.p_cond), pu.push_back(me.p_u), rms.push_back(me.rms);
+    dmin.push_back(me.dmin), dacc.push_back(me.dacc), dres.push_back(me.dres);
+  }
+  row.sample_exponent = p;
+  row.sample_cond_exponent = pc;
+  row.sample_input_exponent = pu;
+  row.sample_min_distance = dmin;
+  row.order = median(order);
+  row.approach_sigma = median(ap_sigma);
+  row.approach_cond = median(ap_cond);
+  row.exponent = median(p);
+  row.exponent_min = min_or_nan(p);
+  row.cond_exponent = median(pc);
+  row.cond_exponent_min = min_or_nan(pc);
+  row.input_exponent = median(pu);
+  row.fit_rms = median(rms);
+  double acc_best = SampleMeasure::nan, res_best = SampleMeasure::nan;
+  worst_and_best(dmin, row.min_distance, row.min_distance_best);
+  worst_and_best(dacc, row.min_accepted, acc_best);
+  worst_and_best(dres, row.min_resolved, res_best);
+  row.statement = row.exponent >= opt.exponent_min ? "rank drop" : row.cond_exponent >= opt.exponent_min ? "pole" : "regular";
+  row.pass = row.sound_samples == row.samples;
+}
+
+/// The row's one-line verdict: sound samples, exponents, path, on/off the condition.
+inline std::string soundness_detail(const SoundnessRow& row, bool rank, const CheckOptions& opt) {
+  char buf[700];
+  const auto more = [&](int len) { return sizeof buf - static_cast<std::size_t>(len); };
+  int len = std::snprintf(buf, sizeof buf, "%d/%d sound; %s: p median %.2f min %.2f", row.sound_samples, row.samples,
+                          rank ? "sigma_rel ~ d^p" : "sigma_rel ~ d^p, cond_rel ~ d^-q", row.exponent, row.exponent_min);
+  if (!rank) len += std::snprintf(buf + len, more(len), ", q median %.2f min %.2f", row.cond_exponent, row.cond_exponent_min);
+  len += std::snprintf(buf + len, more(len), " (%d fitted; d %.0e..%.0e: evaluable to %.1e, resolved to %.1e, QSF accepts to %.1e) -> %s",
+                       row.fitted, opt.path_max, opt.path_min, row.min_distance, row.min_resolved, row.min_accepted,
+                       row.statement.c_str());
+  if (rank && row.statement == "pole") len += std::snprintf(buf + len, more(len), " of D°, not a rank drop");
+  if (!rank && row.statement == "regular") len += std::snprintf(buf + len, more(len), " (chart boundary only)");
+  if (rank) {
+    len += std::snprintf(buf + len, more(len), "; on: ");
+    if (row.on_refused > 0)
+      len += std::snprintf(buf + len, more(len), "%d refused on the condition (D~_p singular)%s", row.on_refused,
+                           row.on_measured > 0 ? ", " : "");
+    if (row.on_measured > 0)
+      len += std::snprintf(buf + len, more(len), "%d measured, %d <= %.0e (%d <= 1e-10; max %.2e)", row.on_measured,
+                           row.on_singular, opt.on_tol, row.on_strict, row.on_max);
+  } else {
+    len += std::snprintf(buf + len, more(len), "; on: %d/%d refused (outside the chart)", row.on_refused, row.samples);
+  }
+  len += std::snprintf(buf + len, more(len), "; %d/%d regular at %.0e (min %.2e)", row.off_regular, row.samples, opt.delta,
+                       row.off_min);
+  if (row.off_refused > 0)
+    len += std::snprintf(buf + len, more(len), "; %d of those the evaluator rejects as ill-conditioned (cond > 1e13)",
+                         row.off_refused);
+  if (row.placed < row.samples)
+    std::snprintf(buf + len, more(len), "; only %d/%d samples could be placed", row.placed, row.samples);
+  return buf;
+}
+
+/// Soundness of condition c: opt.samples samples (in parallel), reduced into one row.
+template <typename Model, int N>
+SoundnessRow soundness_row(const Problem<Model, N>& pb, int c, const CheckOptions& opt, const std::vector<double>& dist) {
+  const ConditionSpec& cs = pb.P->conditions()[static_cast<std::size_t>(c)];
+  const bool rank = cs.kind == ConditionKind::rank;
+  SoundnessRow row;
+  row.name = cs.name;
+  row.kind = rank ? "rank" : "chart";
+  row.source = cs.source;
+  row.thesis = cs.thesis;
+  row.samples = opt.samples;
+  row.distance = dist;
+  for (std::size_t st = 0, cm = 0; st <= cs.perturb.size(); st = cm + 1) {  // every name must exist
+    cm = std::min(cs.perturb.find(',', st), cs.perturb.size());
+    (void)pb.P->find(cs.perturb.substr(st, cm - st));
+  }
+  const std::size_t ns = static_cast<std::size_t>(opt.samples), K = dist.size();
+  std::vector<SampleMeasure> ms(ns);
+  row.path_sigma.assign(ns * K, SampleMeasure::nan);
+  row.path_cond.assign(ns * K, SampleMeasure::nan);
+#pragma omp parallel for schedule(dynamic, 4)
+  for (int i = 0; i < opt.samples; ++i) {
+    const std::size_t ii = static_cast<std::size_t>(i);
+    ms[ii] = measure_sample(pb, c, opt, dist, ii, row.path_sigma.data() + ii * K, row.path_cond.data() + ii * K);
+  }
+  reduce_samples(ms, rank, opt, row);
+  row.detail = soundness_detail(row, rank, opt);
+  return row;
+}
+
+/// One completeness start s: a global ISRES search, then COBYLA from its best feasible point.
+template <typename Model, int N>
+StartResult search_start(const Problem<Model, N>& pb, const CheckOptions& opt, const std::vector<std::string>& known, int s) {
+  std::mt19937_64 rng(mix_seed(opt.seed, 7, static_cast<std::uint64_t>(s)));
+  nlopt::srand(static_cast<unsigned long>(mix_seed(opt.seed, 11, static_cast<std::uint64_t>(s))));
+  StartContext<Model, N> ctx;
+  ctx.pb = &pb;
+  std::vector<double> z = pb.random_point(rng);
+  run_nlopt(nlopt::GN_ISRES, pb, ctx, z, opt.global_evals, opt.population);
+  if (ctx.feasible) z = ctx.best_z;
+  run_nlopt(nlopt::LN_COBYLA, pb, ctx, z, opt.local_evals, opt.population);
+  StartResult r;
+  r.evals = ctx.evals;
+  r.feasible = ctx.feasible;
+  r.sigma = ctx.best;
+  r.z = ctx.feasible ? ctx.best_z : std::vector<double>(pb.box.size(), SampleMeasure::nan);
+  if (!ctx.feasible) return r;
+  double ind[Probe<Model, N>::kMaxConditions];
+  pb.P->indicators(pb.state(r.z.data()), ind);
+  r.closest_ratio = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < pb.known.size(); ++k) {
+    const double ratio = std::abs(ind[pb.known[k]]) / pb.eps[k];
+    if (ratio < r.closest_ratio) r.closest_ratio = ratio, r.closest = known[k];
+    if (ratio <= 1.05) r.active.push_back(known[k]);
+  }
+  return r;
+}
+
+/// The best start's point: polished further when it is a candidate (does σ_rel go to zero?), then
+/// recorded as the witness with its conditioning and indicators.
+template <typename Model, int N>
+void confirm_best(const Problem<Model, N>& pb, const CheckOptions& opt, CheckResult& res) {
+  std::vector<double> z = res.starts[static_cast<std::size_t>(res.best)].z;
+  res.candidate = res.best_sigma <= opt.tol;
+  if (res.candidate) {
+    StartContext<Model, N> ctx;
+    ctx.pb = &pb;
+    ctx.best = res.best_sigma;
+    ctx.best_z = z;
+    ctx.feasible = true;
+    run_nlopt(nlopt::LN_COBYLA, pb, ctx, z, 4 * opt.local_evals, opt.population);
+    res.evals += ctx.evals;
+    res.confirm_sigma = ctx.best;
+    res.unlisted = ctx.best <= opt.on_tol;
+    z = ctx.best_z;
+  }
+  const auto w = pb.state(z.data());
+  for (const auto& c : pb.P->coordinates()) res.witness.push_back({c.name, pb.P->get(w, c)});
+  const auto smp = pb.P->evaluate(w);
+  res.witness_cond = smp.cond;
+  const auto& conds = pb.P->conditions();
+  for (std::size_t c = 0; c < conds.size(); ++c) res.witness_indicators.push_back({conds[c].name, smp.ind[c]});
+}
+
+/// Completeness: opt.starts searches (in parallel) for a D° rank drop away from every known
+/// condition; the best is confirmed.
+template <typename Model, int N>
+void completeness(const Problem<Model, N>& pb, const CheckOptions& opt, CheckResult& res) {
+  res.starts.assign(static_cast<std::size_t>(opt.starts), {});
+  core::Progress progress(opt.progress, std::string("domain check ") + Model::name, opt.starts);
+  long finished = 0;
+#pragma omp parallel for schedule(dynamic, 1)
+  for (int s = 0; s < opt.starts; ++s) {
+    res.starts[static_cast<std::size_t>(s)] = search_start(pb, opt, res.known, s);
+#pragma omp critical(domain_check_progress)
+    {
+      ++finished;
+      progress.update(static_cast<double>(finished));
+    }
+  }
+  progress.finish();
+  for (std::size_t s = 0; s < res.starts.size(); ++s) {
+    res.evals += res.starts[s].evals;
+    if (res.starts[s].feasible && res.starts[s].sigma < res.best_sigma) {
+      res.best_sigma = res.starts[s].sigma;
+      res.best = static_cast<int>(s);
+    }
+  }
+  if (res.best >= 0) confirm_best(pb, opt, res);
+}
+
+}  // namespace detail
+
+/// `domain check`: soundness of every known condition (a rank drop or pole of D° on it, regular
+/// off it) and completeness (no rank drop of D° elsewhere in the box).
+template <typename Model, int N>
+CheckResult run_check(const Probe<Model, N>& P, const CheckOptions& opt) {
+  CheckResult res;
+  res.options = opt;
+  detail::check_options(opt);
+  detail::Problem<Model, N> pb;
+  pb.P = &P;
+  detail::select_conditions(P, opt, pb, res);
+  detail::set_box(pb, detail::search_box(P, opt, pb), res);
   res.threads = 1;
 #ifdef _OPENMP
   res.threads = omp_get_max_threads();
 #endif
-
-  // ---- soundness ---------------------------------------------------------------------------
   const auto t0 = std::chrono::steady_clock::now();
   if (opt.soundness) {
     const std::vector<double> dist = detail::path_distances(opt);
-    const std::size_t K = dist.size();
-    static constexpr double nan = std::numeric_limits<double>::quiet_NaN();
-    for (std::size_t kk = 0; kk < pb.known.size(); ++kk) {
-      const int c = pb.known[kk];
-      const ConditionSpec& cs = conds[static_cast<std::size_t>(c)];
-      const bool rank = cs.kind == ConditionKind::rank;
-      SoundnessRow row;
-      row.name = cs.name;
-      row.kind = rank ? "rank" : "chart";
-      row.source = cs.source;
-      row.thesis = cs.thesis;
-      row.samples = opt.samples;
-      row.distance = dist;
-      for (std::size_t st = 0, cm = 0; st <= cs.perturb.size(); st = cm + 1) {  // every name must exist
-        cm = std::min(cs.perturb.find(',', st), cs.perturb.size());
-        (void)P.find(cs.perturb.substr(st, cm - st));
-      }
-      const std::size_t ns = static_cast<std::size_t>(opt.samples);
-      // Per sample (filled in parallel, reduced in order: the result does not depend on threads).
-      using Measure = detail::SampleMeasure;
-      std::vector<Measure> ms(ns);
-      row.path_sigma.assign(ns * K, nan);
-      row.path_cond.assign(ns * K, nan);
-#pragma omp parallel for schedule(dynamic, 4)
-      for (int i = 0; i < opt.samples; ++i) {
-        const std::size_t ii = static_cast<std::size_t>(i);
-        Measure& me = ms[ii];
-        std::mt19937_64 rng(detail::mix_seed(opt.seed, 1000 + static_cast<std::uint64_t>(c), ii));
-        State s;
-        for (int tries = 0; tries < 20000 && !me.placed; ++tries) {
-          ++me.draws;
-          const auto z = pb.random_point(rng);
-          s = pb.state(z.data());
-          ModelTraits<Model>::place_on(P, cs.name, s, rng);
-          double ind[ProbeT::kMaxConditions];
-          P.indicators(s, ind);
-          me.placed = pb.feasibility(ind, c) >= 1.0;
-          if (me.placed && rank) me.placed = !P.model().chart_violation(s.x);
-        }
-        if (!me.placed) continue;
-        const Coordinate& pert = detail::choose_perturbation(P, s, c, cs.perturb);
-        // Exactly on the condition: measured when the evaluator forms D°, otherwise "refused".
-        const auto on = P.evaluate(s);
-        me.on_ind = std::abs(on.ind[static_cast<std::size_t>(c)]);
-        me.on_measured = on.formed;
-        me.on_refused = !on.formed;
-        if (on.formed) me.on_sigma = on.sigma;
-        me.on_tol = me.on_measured && me.on_sigma <= opt.on_tol;
-        me.on_ok = rank ? (me.on_refused || me.on_tol) : on.status == kChart;
-        me.on_strict = rank && me.on_measured && me.on_sigma <= CheckOptions::kStrictOnTol;
-        auto moved = [&](double d) {
-          State t = s;
-          P.set(t, pert, P.get(s, pert) + d);
-          return P.evaluate(t);
-        };
-        const auto off = moved(opt.delta);
-        me.off_sigma = off.formed ? off.sigma : nan;
-        me.off_ok = off.formed && (off.status == kRegular || off.status == kSingular) && off.sigma > opt.off_tol;
-        me.off_refused = off.status == kSingular;
-        const auto off10 = moved(opt.delta / 10);
-        if (off.formed && off10.formed) me.order = std::log10(off.sigma / off10.sigma);
-        const auto ap = moved(1e-6);
-        if (ap.formed) me.ap_sigma = ap.sigma, me.ap_cond = ap.cond;
-        // The approach path.
-        const double floor = me.on_measured && me.on_sigma <= opt.on_tol ? me.on_sigma : 0.0;
-        const auto ap_path = detail::approach(P, s, pert, dist, floor, opt.fit_decades);
-        std::copy(ap_path.sigma.begin(), ap_path.sigma.end(), row.path_sigma.begin() + static_cast<long>(ii * K));
-        std::copy(ap_path.cond.begin(), ap_path.cond.end(), row.path_cond.begin() + static_cast<long>(ii * K));
-        me.p = ap_path.p;
-        me.rms = ap_path.rms;
-        me.p_cond = ap_path.p_cond;
-        me.p_u = ap_path.p_u;
-        me.dmin = ap_path.min_distance;
-        me.dacc = ap_path.min_accepted;
-        me.dres = ap_path.min_resolved;
-        const bool drops = me.p >= opt.exponent_min, pole = me.p_cond >= opt.exponent_min;
-        me.sound = me.on_ok && me.off_ok && (rank ? drops : (drops || pole));
-      }
-      std::vector<double> order, ap_sigma, ap_cond, p, pc, pu, rms, dmin, dacc, dres;
-      for (const auto& me : ms) {
-        row.draws += me.draws;
-        row.placed += me.placed;
-        row.on_singular += rank ? me.on_tol : me.on_ok;
-        row.on_strict += me.on_strict;
-        row.on_measured += me.on_measured;
-        row.on_refused += me.on_refused;
-        row.off_regular += me.off_ok;
-        row.off_refused += me.off_refused;
-        row.sound_samples += me.sound;
-        row.fitted += std::isfinite(me.p);
-        if (me.on_measured && std::isfinite(me.on_sigma))
-          row.on_max = std::isnan(row.on_max) ? me.on_sigma : std::max(row.on_max, me.on_sigma);
-        row.on_indicator = std::max(row.on_indicator, me.on_ind);
-        if (std::isfinite(me.off_sigma)) row.off_min = std::min(row.off_min, me.off_sigma);
-        order.push_back(me.order);
-        ap_sigma.push_back(me.ap_sigma);
-        ap_cond.push_back(me.ap_cond);
-        p.push_back(me.p);
-        pc.push_back(me.p_cond);
-        pu.push_back(me.p_u);
-        rms.push_back(me.rms);
-        dmin.push_back(me.dmin);
-        dacc.push_back(me.dacc);
-        dres.push_back(me.dres);
-      }
-      row.sample_exponent = p;
-      row.sample_cond_exponent = pc;
-      row.sample_input_exponent = pu;
-      row.sample_min_distance = dmin;
-      row.order = detail::median(order);
-      row.approach_sigma = detail::median(ap_sigma);
-      row.approach_cond = detail::median(ap_cond);
-      row.exponent = detail::median(p);
-      row.exponent_min = detail::min_or_nan(p);
-      row.cond_exponent = detail::median(pc);
-      row.cond_exponent_min = detail::min_or_nan(pc);
-      row.input_exponent = detail::median(pu);
-      row.fit_rms = detail::median(rms);
-      auto worst_best = [](const std::vector<double>& v, double& worst_out, double& best_out) {
-        double worst = 0, best = std::numeric_limits<double>::infinity();
-        bool all = true;
-        for (double d : v) {
-          if (std::isnan(d)) all = false;
-          else worst = std::max(worst, d), best = std::min(best, d);
-        }
-        worst_out = all && !v.empty() ? worst : nan;
-        best_out = std::isfinite(best) ? best : nan;
-      };
-      worst_best(dmin, row.min_distance, row.min_distance_best);
-      double acc_best = nan, res_best = nan;
-      worst_best(dacc, row.min_accepted, acc_best);
-      worst_best(dres, row.min_resolved, res_best);
-      row.statement = row.exponent >= opt.exponent_min        ? "rank drop"
-                      : row.cond_exponent >= opt.exponent_min ? "pole"
-                                                              : "regular";
-      row.pass = row.sound_samples == row.samples;
-      char buf[700];
-      const char* what = rank ? "sigma_rel ~ d^p" : "sigma_rel ~ d^p, cond_rel ~ d^-q";
-      int len = std::snprintf(buf, sizeof buf, "%d/%d sound; %s: p median %.2f min %.2f", row.sound_samples, row.samples,
-                              what, row.exponent, row.exponent_min);
-      if (!rank)
-        len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), ", q median %.2f min %.2f",
-                             row.cond_exponent, row.cond_exponent_min);
-      len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len),
-                           " (%d fitted; d %.0e..%.0e: evaluable to %.1e, resolved to %.1e, QSF accepts to %.1e) -> %s",
-                           row.fitted, opt.path_max, opt.path_min, row.min_distance, row.min_resolved, row.min_accepted,
-                           row.statement.c_str());
-      if (rank && row.statement == "pole")
-        len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), " of D°, not a rank drop");
-      if (!rank && row.statement == "regular")
-        len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), " (chart boundary only)");
-      if (rank) {
-        len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), "; on: ");
-        if (row.on_refused > 0)
-          len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len),
-                               "%d refused on the condition (D~_p singular)%s", row.on_refused,
-                               row.on_measured > 0 ? ", " : "");
-        if (row.on_measured > 0)
-          len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len),
-                               "%d measured, %d <= %.0e (%d <= 1e-10; max %.2e)", row.on_measured,
-                               row.on_singular, opt.on_tol, row.on_strict, row.on_max);
-      } else {
-        len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), "; on: %d/%d refused (outside the chart)",
-                             row.on_refused, row.samples);
-      }
-      len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), "; %d/%d regular at %.0e (min %.2e)",
-                           row.off_regular, row.samples, opt.delta, row.off_min);
-      if (row.off_refused > 0)
-        len += std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len),
-                             "; %d of those the evaluator rejects as ill-conditioned (cond > 1e13)", row.off_refused);
-      if (row.placed < row.samples)
-        std::snprintf(buf + len, sizeof buf - static_cast<std::size_t>(len), "; only %d/%d samples could be placed",
-                      row.placed, row.samples);
-      row.detail = buf;
-      res.soundness_pass = res.soundness_pass && row.pass;
-      res.soundness.push_back(row);
+    for (int c : pb.known) {
+      res.soundness.push_back(detail::soundness_row(pb, c, opt, dist));
+      res.soundness_pass = res.soundness_pass && res.soundness.back().pass;
     }
   }
   res.wall_soundness = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
-  // ---- completeness -------------------------------------------------------------------------
   const auto t1 = std::chrono::steady_clock::now();
-  if (opt.completeness) {
-    const std::size_t d = pb.box.size();
-    res.starts.assign(static_cast<std::size_t>(opt.starts), {});
-    core::Progress progress(opt.progress, std::string("domain check ") + Model::name, opt.starts);
-    long finished = 0;
-#pragma omp parallel for schedule(dynamic, 1)
-    for (int s = 0; s < opt.starts; ++s) {
-      std::mt19937_64 rng(detail::mix_seed(opt.seed, 7, static_cast<std::uint64_t>(s)));
-      nlopt::srand(static_cast<unsigned long>(detail::mix_seed(opt.seed, 11, static_cast<std::uint64_t>(s))));
-      detail::StartContext<Model, N> ctx;
-      ctx.pb = &pb;
-      std::vector<double> z = pb.random_point(rng);
-      detail::run_nlopt(nlopt::GN_ISRES, pb, ctx, z, opt.global_evals, opt.population);
-      if (ctx.feasible) z = ctx.best_z;
-      detail::run_nlopt(nlopt::LN_COBYLA, pb, ctx, z, opt.local_evals, opt.population);
-      StartResult& r = res.starts[static_cast<std::size_t>(s)];
-      r.evals = ctx.evals;
-      r.feasible = ctx.feasible;
-      r.sigma = ctx.best;
-      r.z = ctx.feasible ? ctx.best_z : std::vector<double>(d, std::numeric_limits<double>::quiet_NaN());
-      if (ctx.feasible) {
-        double ind[ProbeT::kMaxConditions];
-        P.indicators(pb.state(r.z.data()), ind);
-        r.closest_ratio = std::numeric_limits<double>::infinity();
-        for (std::size_t k = 0; k < pb.known.size(); ++k) {
-          const double ratio = std::abs(ind[pb.known[k]]) / pb.eps[k];
-          if (ratio < r.closest_ratio) r.closest_ratio = ratio, r.closest = res.known[k];
-          if (ratio <= 1.05) r.active.push_back(res.known[k]);
-        }
-      }
-#pragma omp critical(domain_check_progress)
-      {
-        ++finished;
-        progress.update(static_cast<double>(finished));
-      }
-    }
-    progress.finish();
-    for (std::size_t s = 0; s < res.starts.size(); ++s) {
-      res.evals += res.starts[s].evals;
-      if (res.starts[s].feasible && res.starts[s].sigma < res.best_sigma) {
-        res.best_sigma = res.starts[s].sigma;
-        res.best = static_cast<int>(s);
-      }
-    }
-    if (res.best >= 0) {
-      std::vector<double> z = res.starts[static_cast<std::size_t>(res.best)].z;
-      res.candidate = res.best_sigma <= opt.tol;
-      if (res.candidate) {  // polish the witness further: does σ_rel go to zero?
-        detail::StartContext<Model, N> ctx;
-        ctx.pb = &pb;
-        ctx.best = res.best_sigma;
-        ctx.best_z = z;
-        ctx.feasible = true;
-        detail::run_nlopt(nlopt::LN_COBYLA, pb, ctx, z, 4 * opt.local_evals, opt.population);
-        res.evals += ctx.evals;
-        res.confirm_sigma = ctx.best;
-        res.unlisted = ctx.best <= opt.on_tol;
-        z = ctx.best_z;
-      }
-      const State w = pb.state(z.data());
-      for (const auto& c : P.coordinates()) res.witness.push_back({c.name, P.get(w, c)});
-      const auto smp = P.evaluate(w);
-      res.witness_cond = smp.cond;
-      for (std::size_t c = 0; c < conds.size(); ++c) res.witness_indicators.push_back({conds[c].name, smp.ind[c]});
-    }
-  }
+  if (opt.completeness) detail::completeness(pb, opt, res);
   res.wall_search = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   res.pass = res.soundness_pass && !res.unlisted;
-
   res.header = make_header(P, "check");
   return res;
 }

@@ -11,9 +11,11 @@
 #include "core/progress.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <limits>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #ifdef _OPENMP
@@ -136,83 +138,71 @@ std::vector<Segment> trace_zero_set(const std::vector<double>& f, const std::vec
 
 }  // namespace detail
 
+namespace detail {
+
+/// Which known condition explains a near-singular point: (c, −1) when one indicator is small
+/// enough on its own, (c1, c2) when the two smallest are jointly (explain_single / explain_joint),
+/// (−2, −1) when none does.
+inline std::pair<int, int> explain_point(const double* ind, const std::vector<double>& scale, double near) {
+  double r1 = std::numeric_limits<double>::infinity(), r2 = r1;
+  int c1 = -1, c2 = -1;
+  for (std::size_t c = 0; c < scale.size(); ++c) {
+    const double ratio = std::abs(ind[c]) / scale[c];
+    if (!std::isfinite(ratio)) continue;
+    if (ratio < r1) {
+      r2 = r1, c2 = c1;
+      r1 = ratio, c1 = static_cast<int>(c);
+    } else if (ratio < r2) {
+      r2 = ratio, c2 = static_cast<int>(c);
+    }
+  }
+  if (r1 < explain_single(near)) return {c1, -1};
+  if (c2 >= 0 && r1 * r2 < explain_joint(near)) return {c1, c2};
+  return {-2, -1};
+}
+
+/// The states of the slice: the base (reference + --set pins) with the two axis coordinates set.
 template <typename Model, int N>
-SliceResult run_slice(const Probe<Model, N>& P, const SliceOptions& opt) {
+struct SlicePlane {
   using State = typename Probe<Model, N>::State;
-  const SliceSpec def = ModelTraits<Model>::default_slice();
-  SliceResult res;
-  res.x = opt.x.empty() ? def.x : opt.x;
-  res.y = opt.y.empty() ? def.y : opt.y;
-  if (opt.resolution < 2 || opt.resolution > SliceOptions::kMaxResolution)
-    throw InputError("--resolution " + std::to_string(opt.resolution) + ": need 2 <= N <= " + std::to_string(SliceOptions::kMaxResolution));
-  const Coordinate& cx = P.find(res.x);
-  const Coordinate& cy = P.find(res.y);
-  res.x_canonical = cx.name;
-  res.y_canonical = cy.name;
-
-  // Fixed pins and the base state.
-  std::vector<Pin> fixed;
-  std::vector<std::string> what;
-  for (const auto& [name, v] : opt.set) {
-    fixed.push_back({&P.find(name), v});
-    what.push_back("--set");
-  }
-  std::vector<Pin> all = fixed;
-  all.push_back({&cx, 0});
-  all.push_back({&cy, 0});
-  what.push_back("--x");
-  what.push_back("--y");
-  P.validate_pins(all, what);
-  State base = P.reference();
-  P.apply(base, Probe<Model, N>::order_pins(fixed));
-
-  // Ranges: given, the model's default for its default axes, else base ± 1.
-  auto range_for = [&](const Coordinate& c, const std::optional<Range>& given, const std::string& dname, Range dr) {
-    if (given) return *given;
-    if (P.find(dname).name == c.name) return dr;
-    const double v = P.get(base, c);
-    return Range{v - 1, v + 1};
-  };
-  const Range xr = range_for(cx, opt.xr, def.x, def.xr);
-  const Range yr = range_for(cy, opt.yr, def.y, def.yr);
-  if (!(xr.lo < xr.hi) || !(yr.lo < yr.hi)) throw InputError("slice: empty range (need LO < HI)");
-
-  const int Nr = opt.resolution;
-  res.axis_x = detail::linspace(xr, Nr);
-  res.axis_y = detail::linspace(yr, Nr);
-  res.nx = res.ny = static_cast<std::size_t>(Nr);
-  const std::size_t npts = res.nx * res.ny;
-  const std::size_t nc = P.conditions().size();
-  res.sigma.assign(npts, 0);
-  res.cond = res.sigma_raw = res.cond_raw = res.status = res.explained = res.explained_with = res.sigma;
-  res.indicators.assign(nc, std::vector<double>(npts, 0));
-  res.near = opt.near;
-  res.sigma_ref = P.sigma_ref();
-  for (int i = 0; i < Model::m; ++i) res.row_scale.push_back(P.row_scale()(i));
-  res.indicator_scale = P.indicator_scale();
-  for (const auto& c : P.coordinates()) res.fixed.push_back({c.name, P.get(base, c)});
-
-  // Per point: the fixed pins and the two axes, states first.
-  std::vector<Pin> pins = fixed;
-  pins.push_back({&cx, 0});
-  pins.push_back({&cy, 0});
-  pins = Probe<Model, N>::order_pins(pins);
+  const Probe<Model, N>* P = nullptr;
+  State base;
+  std::vector<Pin> fixed, pins;  ///< --set pins; those plus the axes, in application order
   int ix_pin = -1, iy_pin = -1;
-  for (std::size_t k = 0; k < pins.size(); ++k) {
-    if (pins[k].coord == &cx) ix_pin = static_cast<int>(k);
-    if (pins[k].coord == &cy) iy_pin = static_cast<int>(k);
+
+  SlicePlane(const Probe<Model, N>& probe, const SliceOptions& opt, const Coordinate& cx, const Coordinate& cy) : P(&probe) {
+    std::vector<std::string> what;
+    for (const auto& [name, v] : opt.set) fixed.push_back({&P->find(name), v}), what.push_back("--set");
+    std::vector<Pin> all = fixed;
+    all.push_back({&cx, 0});
+    all.push_back({&cy, 0});
+    what.push_back("--x");
+    what.push_back("--y");
+    P->validate_pins(all, what);
+    base = P->reference();
+    P->apply(base, Probe<Model, N>::order_pins(fixed));
+    pins = Probe<Model, N>::order_pins(all);
+    for (std::size_t k = 0; k < pins.size(); ++k) {
+      if (pins[k].coord == &cx) ix_pin = static_cast<int>(k);
+      if (pins[k].coord == &cy) iy_pin = static_cast<int>(k);
+    }
   }
-  auto state_at = [&](double xv, double yv) {
+  State at(double xv, double yv) const {
     std::vector<Pin> p = pins;
     p[static_cast<std::size_t>(ix_pin)].value = xv;
     p[static_cast<std::size_t>(iy_pin)].value = yv;
     State s = base;
-    P.apply(s, p);
+    P->apply(s, p);
     return s;
-  };
+  }
+};
 
+/// Evaluates every grid point (rows in parallel) into res, with progress per row.
+template <typename Model, int N>
+void fill_grid(const SlicePlane<Model, N>& plane, const SliceOptions& opt, SliceResult& res) {
+  const auto& P = *plane.P;
+  const std::size_t nc = P.conditions().size();
   core::Progress progress(opt.progress, std::string("domain slice ") + Model::name, static_cast<double>(res.ny));
-  const auto t0 = std::chrono::steady_clock::now();
   long rows_done = 0;
   res.threads = 1;
 #pragma omp parallel
@@ -225,8 +215,7 @@ SliceResult run_slice(const Probe<Model, N>& P, const SliceOptions& opt) {
     for (long iy = 0; iy < static_cast<long>(res.ny); ++iy) {
       for (std::size_t ix = 0; ix < res.nx; ++ix) {
         const std::size_t k = static_cast<std::size_t>(iy) * res.nx + ix;
-        const State s = state_at(res.axis_x[ix], res.axis_y[static_cast<std::size_t>(iy)]);
-        const auto smp = P.evaluate(s);
+        const auto smp = P.evaluate(plane.at(res.axis_x[ix], res.axis_y[static_cast<std::size_t>(iy)]));
         res.sigma[k] = smp.sigma;
         res.cond[k] = smp.cond;
         res.sigma_raw[k] = smp.sigma_raw;
@@ -234,29 +223,7 @@ SliceResult run_slice(const Probe<Model, N>& P, const SliceOptions& opt) {
         res.status[k] = smp.status;
         for (std::size_t c = 0; c < nc; ++c) res.indicators[c][k] = smp.ind[c];
         const bool near = smp.status != kRegular || !(smp.sigma >= opt.near);
-        int expl = -1, with = -1;
-        if (near) {
-          // The smallest and second smallest ρ (see explain_single / explain_joint).
-          double r1 = std::numeric_limits<double>::infinity(), r2 = r1;
-          int c1 = -1, c2 = -1;
-          for (std::size_t c = 0; c < nc; ++c) {
-            const double ratio = std::abs(smp.ind[c]) / P.indicator_scale()[c];
-            if (!std::isfinite(ratio)) continue;
-            if (ratio < r1) {
-              r2 = r1, c2 = c1;
-              r1 = ratio, c1 = static_cast<int>(c);
-            } else if (ratio < r2) {
-              r2 = ratio, c2 = static_cast<int>(c);
-            }
-          }
-          expl = -2;
-          if (r1 < explain_single(opt.near)) {
-            expl = c1;
-          } else if (c2 >= 0 && r1 * r2 < explain_joint(opt.near)) {
-            expl = c1;
-            with = c2;
-          }
-        }
+        const auto [expl, with] = near ? explain_point(smp.ind.data(), P.indicator_scale(), opt.near) : std::pair{-1, -1};
         res.explained[k] = expl;
         res.explained_with[k] = with;
       }
@@ -274,22 +241,65 @@ SliceResult run_slice(const Probe<Model, N>& P, const SliceOptions& opt) {
     }
   }
   progress.finish();
+}
 
-  // Known curves: zero sets of the signed indicators.
-  res.curves.assign(nc, {});
+}  // namespace detail
+
+/// `domain slice`: σ_rel, conditioning and indicators on a grid of two coordinates, each
+/// near-singular point explained by a known condition or not, and the known curves traced.
+template <typename Model, int N>
+SliceResult run_slice(const Probe<Model, N>& P, const SliceOptions& opt) {
+  const SliceSpec def = ModelTraits<Model>::default_slice();
+  SliceResult res;
+  res.x = opt.x.empty() ? def.x : opt.x;
+  res.y = opt.y.empty() ? def.y : opt.y;
+  if (opt.resolution < 2 || opt.resolution > SliceOptions::kMaxResolution)
+    throw InputError("--resolution " + std::to_string(opt.resolution) + ": need 2 <= N <= " + std::to_string(SliceOptions::kMaxResolution));
+  const Coordinate& cx = P.find(res.x);
+  const Coordinate& cy = P.find(res.y);
+  res.x_canonical = cx.name;
+  res.y_canonical = cy.name;
+  const detail::SlicePlane<Model, N> plane(P, opt, cx, cy);
+
+  // Ranges: given, the model's default for its default axes, else base ± 1.
+  auto range_for = [&](const Coordinate& c, const std::optional<Range>& given, const std::string& dname, Range dr) {
+    if (given) return *given;
+    if (P.find(dname).name == c.name) return dr;
+    const double v = P.get(plane.base, c);
+    return Range{v - 1, v + 1};
+  };
+  const Range xr = range_for(cx, opt.xr, def.x, def.xr);
+  const Range yr = range_for(cy, opt.yr, def.y, def.yr);
+  if (!(xr.lo < xr.hi) || !(yr.lo < yr.hi)) throw InputError("slice: empty range (need LO < HI)");
+
+  res.axis_x = detail::linspace(xr, opt.resolution);
+  res.axis_y = detail::linspace(yr, opt.resolution);
+  res.nx = res.ny = static_cast<std::size_t>(opt.resolution);
+  const std::size_t npts = res.nx * res.ny, nc = P.conditions().size();
+  res.sigma.assign(npts, 0);
+  res.cond = res.sigma_raw = res.cond_raw = res.status = res.explained = res.explained_with = res.sigma;
+  res.indicators.assign(nc, std::vector<double>(npts, 0));
+  res.near = opt.near;
+  res.sigma_ref = P.sigma_ref();
+  for (int i = 0; i < Model::m; ++i) res.row_scale.push_back(P.row_scale()(i));
+  res.indicator_scale = P.indicator_scale();
+  for (const auto& c : P.coordinates()) res.fixed.push_back({c.name, P.get(plane.base, c)});
+
+  const auto t0 = std::chrono::steady_clock::now();
+  detail::fill_grid(plane, opt, res);
+  res.curves.assign(nc, {});  // known curves: zero sets of the signed indicators
   if (opt.trace_curves) {
 #pragma omp parallel for schedule(dynamic, 1)
     for (long c = 0; c < static_cast<long>(nc); ++c) {
       const std::size_t cc = static_cast<std::size_t>(c);
       res.curves[cc] = detail::trace_zero_set(res.indicators[cc], res.axis_x, res.axis_y, [&](double xv, double yv) {
         double v[Probe<Model, N>::kMaxConditions];
-        P.indicators(state_at(xv, yv), v);
+        P.indicators(plane.at(xv, yv), v);
         return v[cc];
       });
     }
   }
   res.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-
   res.header = make_header(P, "slice");
   return res;
 }

@@ -2,7 +2,8 @@
 //
 // Reimplements ControlAllocationSequentialDesaturation of PX4-Autopilot
 // (src/modules/control_allocator/ControlAllocation/ControlAllocationSequentialDesaturation.cpp)
-// for the 4-rotor mixer K_P of rotors.hpp, plus the final clip that ControlAllocator::Run applies
+// for any R-rotor mixer K (R × 4; the thesis's K_P of rotors.hpp, or a mixer built from a PX4
+// rotor geometry by rotor_set.hpp), plus the final clip that ControlAllocator::Run applies
 // afterwards (ControlAllocation::clipActuatorSetpoint). In the qsfv convention the normalized
 // control is c = [T, r, p, y] = diag(1/S) u and plain mixing gives Ω̃² = K_P c, with the columns
 // of K_P the [thrust, roll, pitch, yaw] effectiveness and each command to lie in [0, 1].
@@ -24,8 +25,9 @@
 // Finally every command is clipped to [0, 1].
 //
 // Simplifications: double instead of PX4's float; no thrust curve (THR_MDL_FAC), trims 0, no
-// slew-rate limit, no THRUST_X/Y axes; the mixer is K_P itself (PX4 would use the normalized
-// pseudo-inverse of its effectiveness matrix). The skip threshold defaults to FLT_EPSILON, as
+// slew-rate limit, no THRUST_X/Y axes; for the thesis's Iris the mixer is its printed K_P (PX4 would
+// use the normalized pseudo-inverse of its effectiveness matrix, which rotor_set.hpp builds for
+// other frames and which reproduces K_P to its 4 printed digits). The skip threshold defaults to FLT_EPSILON, as
 // in the first PX4 versions with airmode; the stored current PX4 version (commit 1bdcb161) skips
 // |d_i| < 0.2 instead. Both give the same result for K_P (every entry has magnitude ≥ 0.4377).
 //
@@ -45,10 +47,18 @@ namespace models {
 /// PX4 parameter MC_AIRMODE.
 enum class Px4Airmode { disabled = 0, roll_pitch = 1, roll_pitch_yaw = 2 };
 
+/// The commands of R rotors.
+template <int R>
+using RotorVector = Eigen::Matrix<double, R, 1>;
+/// A multirotor mixer: Ω̃² = K c for the normalized control c = [T, r, p, y].
+template <int R>
+using RotorMixer = Eigen::Matrix<double, R, 4>;
+
+template <int R>
 struct Px4Allocation {
-  Eigen::Vector4d commands;   ///< final Ω̃² after desaturation and the final clip, each in [0, 1]
-  Eigen::Vector4d unclipped;  ///< before the final clip
-  bool saturated = false;     ///< a desaturation gain was non-zero or the final clip acted
+  RotorVector<R> commands;   ///< final Ω̃² after desaturation and the final clip, each in [0, 1]
+  RotorVector<R> unclipped;  ///< before the final clip
+  bool saturated = false;    ///< a desaturation gain was non-zero or the final clip acted
 };
 
 /// FLT_EPSILON as a double: PX4's skip threshold for weak mixer entries (computeDesaturationGain).
@@ -58,19 +68,21 @@ namespace px4_detail {
 
 inline constexpr double kYawHeadroom = 0.15;  // mixYaw raises actuator_max by 15 % of the range
 
-inline bool in_unit_range(const Eigen::Vector4d& a) {
+template <int R>
+bool in_unit_range(const RotorVector<R>& a) {
   return (a.array() >= 0.0).all() && (a.array() <= 1.0).all();  // NaN fails both
 }
 
 /// computeDesaturationGain: k_min + k_max of the shifts along d that bring each command back
 /// into [0, hi]; a mixed upper/lower saturation thus gets a compromise.
-inline double desaturation_gain(const Eigen::Vector4d& d, const Eigen::Vector4d& a, double hi, double skip) {
+template <int R>
+double desaturation_gain(const RotorVector<R>& d, const RotorVector<R>& a, double hi, double skip) {
   double k_min = 0.0, k_max = 0.0;
   auto note = [&](double k) {
     if (k < k_min) k_min = k;
     if (k > k_max) k_max = k;
   };
-  for (int i = 0; i < 4; ++i) {
+  for (int i = 0; i < R; ++i) {
     if (std::abs(d(i)) < skip) continue;  // a weak entry would need a huge gain
     if (a(i) < 0.0) note((0.0 - a(i)) / d(i));
     if (a(i) > hi) note((hi - a(i)) / d(i));
@@ -80,57 +92,60 @@ inline double desaturation_gain(const Eigen::Vector4d& d, const Eigen::Vector4d&
 
 /// desaturateActuators: full gain, then half of the gain recomputed on the result. Returns
 /// whether anything changed.
-inline bool desaturate(Eigen::Vector4d& a, const Eigen::Vector4d& d, double hi, double skip,
-                       bool increase_only = false) {
-  const double g1 = desaturation_gain(d, a, hi, skip);
+template <int R>
+bool desaturate(RotorVector<R>& a, const RotorVector<R>& d, double hi, double skip, bool increase_only = false) {
+  const double g1 = desaturation_gain<R>(d, a, hi, skip);
   if (increase_only && g1 < 0.0) return false;
   a += g1 * d;
-  const double g2 = 0.5 * desaturation_gain(d, a, hi, skip);
+  const double g2 = 0.5 * desaturation_gain<R>(d, a, hi, skip);
   a += g2 * d;
   return g1 != 0.0 || g2 != 0.0;
 }
 
 /// mixYaw: add yaw, trade yaw against the raised upper bound, then only reduce thrust.
-inline bool mix_yaw(Eigen::Vector4d& a, const Eigen::Matrix4d& K, double yaw, double skip) {
+template <int R>
+bool mix_yaw(RotorVector<R>& a, const RotorMixer<R>& K, double yaw, double skip) {
   a += K.col(3) * yaw;
-  bool changed = desaturate(a, K.col(3), 1.0 + kYawHeadroom, skip);
-  changed |= desaturate(a, -K.col(0), 1.0, skip, true);
+  bool changed = desaturate<R>(a, K.col(3), 1.0 + kYawHeadroom, skip);
+  changed |= desaturate<R>(a, -K.col(0), 1.0, skip, true);
   return changed;
 }
 
 }  // namespace px4_detail
 
-/// PX4's sequential desaturation of K_P c for airmode `mode`, then the final clip to [0, 1].
+/// PX4's sequential desaturation of K c for airmode `mode`, then the final clip to [0, 1].
 /// `c` = [T, r, p, y] normalized; inputs must be finite. `skip` is PX4's threshold below which
 /// a mixer entry is not used to desaturate (FLT_EPSILON; 0.2 in current PX4, see above).
-inline Px4Allocation px4_sequential_desaturation(const Eigen::Matrix4d& K_P, const Eigen::Vector4d& c,
-                                                 Px4Airmode mode, double skip = kPx4FltEpsilon) {
+template <int R>
+Px4Allocation<R> px4_sequential_desaturation(const RotorMixer<R>& K, const Eigen::Vector4d& c, Px4Airmode mode,
+                                             double skip = kPx4FltEpsilon) {
   using namespace px4_detail;
-  const Eigen::Vector4d plain = K_P * c;
+  using V = RotorVector<R>;
+  const V plain = K * c;
   // mixAirmodeDisabled / mixAirmodeRP mix yaw last; mixAirmodeRPY mixes everything at once.
-  Eigen::Vector4d a = mode == Px4Airmode::roll_pitch_yaw ? plain : Eigen::Vector4d(K_P.leftCols<3>() * c.head<3>());
+  V a = mode == Px4Airmode::roll_pitch_yaw ? plain : V(K.template leftCols<3>() * c.head<3>());
   // Every gain is exactly 0 when both mixes are in range: return the exact product.
-  if (in_unit_range(plain) && in_unit_range(a)) return {plain, plain, false};
+  if (in_unit_range<R>(plain) && in_unit_range<R>(a)) return {plain, plain, false};
 
-  const Eigen::Vector4d thrust_down = -K_P.col(0);  // PX4's THRUST_Z column
+  const V thrust_down = -K.col(0);  // PX4's THRUST_Z column
   bool changed = false;
   switch (mode) {
     case Px4Airmode::roll_pitch_yaw:  // mixAirmodeRPY
-      changed |= desaturate(a, thrust_down, 1.0, skip);
-      changed |= desaturate(a, K_P.col(3), 1.0, skip);
+      changed |= desaturate<R>(a, thrust_down, 1.0, skip);
+      changed |= desaturate<R>(a, K.col(3), 1.0, skip);
       break;
     case Px4Airmode::roll_pitch:  // mixAirmodeRP
-      changed |= desaturate(a, thrust_down, 1.0, skip);
-      changed |= mix_yaw(a, K_P, c(3), skip);
+      changed |= desaturate<R>(a, thrust_down, 1.0, skip);
+      changed |= mix_yaw<R>(a, K, c(3), skip);
       break;
     default:  // mixAirmodeDisabled: never raise thrust to unsaturate a motor
-      changed |= desaturate(a, thrust_down, 1.0, skip, true);
-      changed |= desaturate(a, K_P.col(1), 1.0, skip);
-      changed |= desaturate(a, K_P.col(2), 1.0, skip);
-      changed |= mix_yaw(a, K_P, c(3), skip);
+      changed |= desaturate<R>(a, thrust_down, 1.0, skip, true);
+      changed |= desaturate<R>(a, K.col(1), 1.0, skip);
+      changed |= desaturate<R>(a, K.col(2), 1.0, skip);
+      changed |= mix_yaw<R>(a, K, c(3), skip);
       break;
   }
-  const Eigen::Vector4d clipped = a.cwiseMax(0.0).cwiseMin(1.0);  // clipActuatorSetpoint
+  const V clipped = a.cwiseMax(0.0).cwiseMin(1.0);  // clipActuatorSetpoint
   return {clipped, a, changed || clipped != a};
 }
 

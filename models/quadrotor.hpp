@@ -19,10 +19,14 @@
 
 namespace models {
 
-struct Quadrotor {
+/// The rigid drone, named by `Frame` (Frame::name): the quadrotor here, the hexacopter (its
+/// dynamics with six rotors, models/hexacopter.hpp). How many rotors realize u is the registry
+/// trait's business (rotors()), not the dynamics'.
+template <typename Frame>
+struct RigidDrone {
   static constexpr int n = 12;
   static constexpr int m = 4;
-  static constexpr const char* name = "quadrotor";
+  static constexpr const char* name = Frame::name;
 
   // Table 7.1 drone values (3DR Iris).
   double mass = 1.6;                       ///< [kg]
@@ -30,19 +34,20 @@ struct Quadrotor {
   double g = 9.81;                         ///< [m/s²]
 
   void validate() const {
-    check_param_range("quadrotor", "mass", "mass [kg]", mass, 0.0, 1e4);
-    check_param_range("quadrotor", "J1", "inertia [kg m^2]", J1, 0.0, 1e4);
-    check_param_range("quadrotor", "J2", "inertia [kg m^2]", J2, 0.0, 1e4);
-    check_param_range("quadrotor", "J3", "inertia [kg m^2]", J3, 0.0, 1e4);
-    check_param_range("quadrotor", "g", "gravity [m/s^2]", g, 0.0, 1e3);
+    check_param_range(name, "mass", "mass [kg]", mass, 0.0, 1e4);
+    check_param_range(name, "J1", "inertia [kg m^2]", J1, 0.0, 1e4);
+    check_param_range(name, "J2", "inertia [kg m^2]", J2, 0.0, 1e4);
+    check_param_range(name, "J3", "inertia [kg m^2]", J3, 0.0, 1e4);
+    check_param_range(name, "g", "gravity [m/s^2]", g, 0.0, 1e3);
   }
   ParamList params() const { return {{"mass", mass}, {"J1", J1}, {"J2", J2}, {"J3", J3}, {"g", g}}; }
-  Quadrotor with_param(std::string_view pname, double value) const {
-    Quadrotor q = *this;
+  RigidDrone with_param(std::string_view pname, double value) const {
+    RigidDrone q = *this;
     double* slot = pname == "mass" ? &q.mass : pname == "J1" ? &q.J1 : pname == "J2" ? &q.J2 : pname == "J3" ? &q.J3
                  : pname == "g"    ? &q.g
                                    : nullptr;
-    if (!slot) throw ParamError("unknown quadrotor parameter '" + std::string(pname) + "' (known: mass, J1, J2, J3, g)");
+    if (!slot)
+      throw ParamError("unknown " + std::string(name) + " parameter '" + std::string(pname) + "' (known: mass, J1, J2, J3, g)");
     *slot = value;
     q.validate();
     return q;
@@ -101,5 +106,10 @@ struct Quadrotor {
     return std::nullopt;
   }
 };
+
+struct QuadrotorFrame {
+  static constexpr const char* name = "quadrotor";
+};
+using Quadrotor = RigidDrone<QuadrotorFrame>;
 
 }  // namespace models

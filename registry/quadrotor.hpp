@@ -98,15 +98,8 @@ struct ModelTrait<models::Quadrotor> {
   }
 
   static constexpr InputCheckSpec input_check = rotorcraft::input_check;
-  static Eigen::Vector4d rotor_commands(const U& u) { return rotorcraft::rotor_commands(u); }
-  /// The input the rotors deliver through the allocation a (verify --actuator clip | px4).
-  static Eigen::Vector4d allocated_input(const U& u, const rotorcraft::RotorAllocation& a, bool* saturated) {
-    return rotorcraft::allocated_input(u, a, saturated);
-  }
-  static Eigen::Vector4d allocated_commands(const U& u, const rotorcraft::RotorAllocation& a) {
-    return rotorcraft::allocated_commands(u, a);
-  }
-  static Eigen::Vector4d delivered_input(const Eigen::Vector4d& c) { return rotorcraft::delivered_input(c); }
+  /// The Iris's four rotors and its printed PX4 mixer (thesis ch. 7, models/rotors.hpp).
+  static const models::RotorSet<4>& rotors() { return rotorcraft::iris_rotors(); }
 
   // ---- domain ----------------------------------------------------------------------------------
   static std::vector<std::pair<std::string, std::string>> aliases() {

@@ -100,6 +100,16 @@ decltype(auto) visit_model(std::string_view name, F&& f, const std::string& wher
   return detail::visit_list(ShippedModels{}, name, f);
 }
 
+/// The rotor count of a rotor model (its trait's rotors(), models/rotor_set.hpp); 0 for the others.
+inline int rotor_count_of(std::string_view model) {
+  return visit_model(model, []<typename M>(std::type_identity<M>) {
+    if constexpr (RotorTrait<ModelTrait<M>>)
+      return rotor_count<ModelTrait<M>>;
+    else
+      return 0;
+  });
+}
+
 /// The outputs a model offers, "a, b" (for messages), and whether `output` is one of them.
 inline std::string outputs_text(std::string_view model) {
   return visit_model(model, []<typename M>(std::type_identity<M>) {

@@ -1,9 +1,11 @@
-// registry/rotorcraft.hpp — what the rotorcraft traits (SLS, quadrotor) share: input u = [ū, τ]
-// realized by four rotors through the PX4 mixer (models/rotors.hpp), judged by the rotor
-// commands' range, the inputs figure, and gain_opt's default pole box.
+// registry/rotorcraft.hpp — what the rotorcraft traits (SLS, quadrotor, hexacopter) share: input
+// u = [ū, τ] realized by the trait's rotors() (models/rotor_set.hpp: R rotors and their PX4 mixer)
+// through plain mixing, per-rotor clipping or PX4's allocation; judged by the rotor commands'
+// range; the inputs figure and gain_opt's default pole box.
 #pragma once
 
 #include "models/px4_allocation.hpp"
+#include "models/rotor_set.hpp"
 #include "models/rotors.hpp"
 #include "registry/trait.hpp"
 
@@ -26,17 +28,11 @@ inline std::vector<Coordinate> inputs() {
 inline constexpr InputCheckSpec input_check{InputCheckKind::rotors, "rotor_margin", 0.0,
                                             "PX4 rotor commands outside [0, 1]", "rotor_headroom"};
 
-/// Normalized squared rotor-speed commands Ω̃² = K_P diag(1/S) [ū, τ] (3.18); must lie in [0, 1].
-inline Eigen::Vector4d rotor_commands(const Eigen::Vector4d& u) {
-  static const models::RotorConfig rotors{};
-  return rotors.px4_commands(u);
-}
-
-/// The input [ū, τ] that rotor commands Ω̃² produce: (K_P diag(1/S))⁻¹ Ω̃² (3.17)–(3.19).
-inline Eigen::Vector4d delivered_input(const Eigen::Vector4d& commands) {
-  static const models::RotorConfig rotors{};
-  static const Eigen::Matrix4d back = rotors.S.asDiagonal() * rotors.K_P.inverse();
-  return back * commands;
+/// The thesis's Iris (ch. 7): its printed PX4 mixer K_P and scaling S (models/rotors.hpp).
+inline const models::RotorSet<4>& iris_rotors() {
+  static const models::RotorConfig iris{};
+  static const models::RotorSet<4> set = models::RotorSet<4>::from_mixer(iris.K_P, iris.S);
+  return set;
 }
 
 /// How the rotors realize [ū, τ] (verify --actuator): `clip` clips each normalized command Ω̃² to
@@ -48,29 +44,33 @@ struct RotorAllocation {
 };
 
 /// The rotor commands Ω̃² the actuator sends for controller output u, each in [0, 1]; the plain
-/// mix K_P diag(1/S) u itself (bit for bit) when nothing saturates. *saturated: the allocation
+/// mix K diag(1/S) u itself (bit for bit) when nothing saturates. *saturated: the allocation
 /// changed the commands (clip: a command left [0, 1]; px4: a desaturation or the final clip acted).
-inline Eigen::Vector4d allocated_commands(const Eigen::Vector4d& u, const RotorAllocation& a, bool* saturated = nullptr) {
-  static const models::RotorConfig rotors{};
+template <int R>
+typename models::RotorSet<R>::Commands allocated_commands(const models::RotorSet<R>& rotors, const Eigen::Vector4d& u,
+                                                          const RotorAllocation& a, bool* saturated = nullptr) {
+  using C = typename models::RotorSet<R>::Commands;
   if (a.px4) {
-    const models::Px4Allocation r = models::px4_sequential_desaturation(rotors.K_P, rotors.normalized_inputs(u), a.airmode);
+    const models::Px4Allocation<R> r = models::px4_sequential_desaturation<R>(rotors.K, rotors.normalized(u), a.airmode);
     if (saturated) *saturated = r.saturated;
     return r.commands;
   }
-  const Eigen::Vector4d rc = rotor_commands(u);
+  const C rc = rotors.commands(u);
   const bool inside = (rc.array() >= 0.0).all() && (rc.array() <= 1.0).all();
   if (saturated) *saturated = !inside;
-  return inside ? rc : Eigen::Vector4d(rc.cwiseMax(0.0).cwiseMin(1.0));
+  return inside ? rc : C(rc.cwiseMax(0.0).cwiseMin(1.0));
 }
 
 /// What the rotors deliver for controller output u (3.17)–(3.19): u itself (bit for bit) when the
-/// allocation changes nothing, otherwise (K_P diag(1/S))⁻¹ of the allocated commands — the wrench
-/// in the controller's units. Sets *saturated as allocated_commands does.
-inline Eigen::Vector4d allocated_input(const Eigen::Vector4d& u, const RotorAllocation& a, bool* saturated = nullptr) {
+/// allocation changes nothing, otherwise the wrench W Ω̃² of the allocated commands, in the
+/// controller's units. Sets *saturated as allocated_commands does.
+template <int R>
+Eigen::Vector4d allocated_input(const models::RotorSet<R>& rotors, const Eigen::Vector4d& u, const RotorAllocation& a,
+                                bool* saturated = nullptr) {
   bool sat = false;
-  const Eigen::Vector4d c = allocated_commands(u, a, &sat);
+  const auto c = allocated_commands<R>(rotors, u, a, &sat);
   if (saturated) *saturated = sat;
-  return sat ? delivered_input(c) : u;
+  return sat ? rotors.delivered(c) : u;
 }
 
 inline PlotLayout inputs_plot(const std::string& caption) {

@@ -20,10 +20,11 @@
 //                                    indicators that are |s| of a signed s, and those s (root finding)
 //   has_energy, energy(m, x), power(m, x, u)        energy balance (dE/dt = power) when the model has one
 //   input_check                      input realizability: rotors through the PX4 mixer, or a bound on a
-//                                    quantity (InputCheckSpec); rotor_commands(u) or input_quantity(m, x, u);
-//                                    rotor models also allocated_input(u, allocation, &saturated) and
-//                                    allocated_commands(u, allocation) (verify --actuator clip | px4),
-//                                    and lowest_altitude(m, x) (ground contact stops a run)
+//                                    quantity (InputCheckSpec); rotor models: rotors(), a
+//                                    models::RotorSet<R> (R rotors, PX4 mixer, scaling; registry/
+//                                    rotorcraft.hpp: plain, clipped and PX4 allocation), and
+//                                    lowest_altitude(m, x) (ground contact stops a run); bound
+//                                    models: input_quantity(m, x, u)
 //   conditions(m), condition_values(m, x, u, v1, out), place_on(probe, name, state, rng),
 //   aliases(), reference(), default_slice(), default_box()
 //                                    the singular conditions `domain` proves and how to reach them
@@ -40,6 +41,7 @@
 #include <array>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -98,12 +100,18 @@ struct AeroBodies {
 };
 
 /// How verify and gain_opt judge whether the commanded input can be realized.
-///  - rotors: the input is a thrust and body torques [ū, τ] realized by four rotors through the
-///    PX4 mixer; every normalized command must lie in [0, 1] (limit `rotor_margin`, default 0:
-///    how far outside is tolerated). The trait provides rotor_commands(u).
+///  - rotors: the input is a thrust and body torques [ū, τ] realized by the trait's rotors() (R
+///    rotors through their PX4 mixer); every normalized command must lie in [0, 1] (limit
+///    `rotor_margin`, default 0: how far outside is tolerated).
 ///  - bound: a scalar quantity of the run, input_quantity(model, x, u) ≥ 0, must stay at or below
 ///    the limit `limit_key` (e.g. the car's steering angle |φ| ≤ 85°).
 enum class InputCheckKind { rotors, bound };
+
+/// A rotor model's trait: rotors() gives its models::RotorSet<R> (R = rotor_count<Trait>).
+template <typename Trait>
+concept RotorTrait = requires { Trait::rotors().commands(Eigen::Vector4d::Zero()); };
+template <RotorTrait Trait>
+inline constexpr int rotor_count = std::remove_cvref_t<decltype(Trait::rotors())>::count;
 struct InputCheckSpec {
   InputCheckKind kind = InputCheckKind::bound;
   const char* limit_key = "";  ///< scenario `limits.<key>` (and gain_opt constraint name)

@@ -31,6 +31,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <type_traits>
 
 extern char** environ;
 
@@ -168,18 +169,19 @@ const CheckRow* find_check(const RunFile& r, const std::string& name) {
   return nullptr;
 }
 
-/// For a rotor model (input_check kind rotors): the collective thrust ū when every rotor
-/// command Ω̃² is at its maximum 1, i.e. 4 × the largest rotor thrust C_T C_Ω² (models/rotors.hpp)
-/// through the trait's delivered_input — what the `inputs` check's [0, 1] range allows at most.
+/// For a rotor model (its trait has rotors()): the collective thrust ū when every rotor command
+/// Ω̃² is at its maximum 1 (R × a rotor's full thrust), the wrench W·1 of models/rotor_set.hpp —
+/// what the `inputs` check's [0, 1] range allows at most.
 std::optional<double> max_collective_thrust(const std::string& model) {
   if (!registry::is_model(model)) return std::nullopt;
   return registry::visit_model(model, []<typename M>(std::type_identity<M>) -> std::optional<double> {
     using T = registry::ModelTrait<M>;
-    if constexpr (T::input_check.kind == registry::InputCheckKind::rotors &&
-                  requires { T::delivered_input(Eigen::Vector4d::Ones()); })
-      return T::delivered_input(Eigen::Vector4d::Ones())(0);
-    else
+    if constexpr (registry::RotorTrait<T>) {
+      using Commands = typename std::remove_cvref_t<decltype(T::rotors())>::Commands;
+      return T::rotors().delivered(Commands::Ones())(0);
+    } else {
       return std::nullopt;
+    }
   });
 }
 
@@ -207,7 +209,8 @@ Figure layout_figure(const RunFile& r, const RowMatrix& src, Plot which, Figure 
     }
     f.caption = L->caption;
     if (which == Plot::inputs && max_thrust)
-      f.caption += " Dashed: the largest collective thrust the four rotors give (every PX4 command at 1, " +
+      f.caption += " Dashed: the largest collective thrust the " + core::fmt_g(registry::rotor_count_of(r.model)) +
+                   " rotors give (every PX4 command at 1, " +
                    fmt_g(*max_thrust, 4) + " N); above it a rotor saturates.";
     f.height = L->height;
     return f;

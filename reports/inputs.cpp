@@ -316,7 +316,10 @@ RunFile load_run(const Reader& r, const std::string& format) {
   f.yd = matrix_rows(r, "/yd", N, f.y.cols());
   if (r.is_dataset("/z")) f.z = matrix_rows(r, "/z", N, f.orders.empty() ? -1 : nz);
   if (r.is_dataset("/z_lin")) f.z_lin = matrix_rows(r, "/z_lin", N, f.z.cols());
-  if (r.is_dataset("/rotor")) f.rotor = matrix_rows(r, "/rotor", N, 4);
+  if (r.is_dataset("/rotor")) {
+    const int rotors = registry::is_model(f.model) ? registry::rotor_count_of(f.model) : 0;
+    f.rotor = matrix_rows(r, "/rotor", N, rotors > 0 ? rotors : -1);
+  }
   read_controller_matrices(r, f, nz);
   read_run2_datasets(r, f, N);
   for (const char* ds : {"/t", "/x", "/u", "/y", "/yd", "/z", "/z_lin", "/rotor", "/bodies", "/yd_derivatives"})

@@ -101,7 +101,7 @@ struct RunFile {
   std::vector<double> t;         ///< N sample times
   RowMatrix x, u, y, yd;         ///< N × n, N × m, N × m, N × m
   RowMatrix z, z_lin;            ///< N × nz (0 × 0 when absent)
-  RowMatrix rotor;               ///< N × 4 (0 × 0 when absent)
+  RowMatrix rotor;               ///< N × R rotor commands of a rotor model (0 × 0 when absent)
   RowMatrix K, Acl;              ///< /controller/K (m × nz), /controller/Acl (nz × nz); 0 × 0 when absent
   std::vector<double> x0;        ///< /x0 (qsfv-run/2), else empty
   RowMatrix yd_derivatives;      ///< /yd_derivatives, N × m·C (qsfv-run/2), else 0 × 0

@@ -82,7 +82,7 @@ TEST(CampaignParse, ValidFileGivesTheExactValuesInFileOrder) {
   EXPECT_EQ(s.description, "free text");
   EXPECT_EQ(s.model, "sls");
   EXPECT_EQ(s.scenario, "figure8");
-  EXPECT_EQ(s.actuator, "px4");
+  EXPECT_EQ(s.actuator, verify::ActuatorKind::px4);
   EXPECT_EQ(s.runs, 6);
   EXPECT_EQ(s.seed, 42u);
   ASSERT_EQ(s.fixed.size(), 1u);
@@ -127,7 +127,7 @@ TEST(CampaignParse, DefaultsAndOptionalFields) {
   EXPECT_EQ(s.seed, 1u);
   EXPECT_EQ(s.runs, 3);
   EXPECT_EQ(s.description, "");
-  EXPECT_EQ(s.actuator, "");
+  EXPECT_FALSE(s.actuator.has_value());
   EXPECT_TRUE(s.fixed.empty() && s.vary.empty() && s.grid.empty() && s.limits.empty());
   EXPECT_EQ(verify::grid_points(s), 1);
   // The largest seed and run count are accepted; a bracketed variable name too.

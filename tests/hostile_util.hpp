@@ -35,7 +35,7 @@ inline std::string build_dir() {
 }
 
 inline json shipped(const std::string& model, const std::string& name) {
-  return json::parse(slurp(std::string(QSFV_SOURCE_DIR) + "/verify/scenarios/" + model + "/" + name + ".json"));
+  return json::parse(slurp(std::string(QSFV_SOURCE_DIR) + "/scenarios/" + model + "/" + name + ".json"));
 }
 
 /// A short car scenario that runs in milliseconds (the thesis circle, 2 s).

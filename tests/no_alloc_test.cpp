@@ -149,7 +149,7 @@ TEST_P(NoAllocEngine, Px4AllocationInTheRightHandSideAllocatesNothing) {
   Eigen::Vector4d u;
   ctrl.input_for(0.0, Eigen::Map<const Eigen::Matrix<double, 16, 1>>(y.data()), u, verify::QsfCaller::rhs);
   bool saturated = false;
-  (void)registry::rotorcraft::allocated_input(u, {true, models::Px4Airmode::roll_pitch_yaw}, &saturated);
+  (void)registry::rotorcraft::allocated_input(registry::rotorcraft::iris_rotors(), u, {true, models::Px4Airmode::roll_pitch_yaw}, &saturated);
   ASSERT_TRUE(saturated);  // the allocation really desaturates here
   sys.rhs(0.0, y.data(), dy.data());
   const long before = g_allocations.load();

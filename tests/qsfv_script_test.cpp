@@ -62,7 +62,7 @@ TEST(QsfvScript, RelativePathsMeanTheCallersDirectory) {
   REQUIRE_VERIFY_EXE();
   const fs::path d = fresh_dir("relative");
   const std::string name = "qsfv-script-test-" + std::to_string(::getpid());
-  std::string text = qsfv_test::slurp(std::string(QSFV_SOURCE_DIR) + "/verify/scenarios/car/circle-on-track.json");
+  std::string text = qsfv_test::slurp(std::string(QSFV_SOURCE_DIR) + "/scenarios/car/circle-on-track.json");
   const auto at = text.find("\"circle-on-track\"");
   ASSERT_NE(at, std::string::npos);
   text.replace(at, 17, "\"" + name + "\"");

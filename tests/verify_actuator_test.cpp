@@ -47,7 +47,7 @@ std::string describe(const RunData& r) {
 RunData run(const std::string& model, const std::string& scenario, const std::string& actuator, double rate,
             int airmode = 0) {
   verify::RunOptions o;
-  o.actuator = actuator;
+  o.actuator = verify::parse_actuator(actuator, "test");
   if (airmode) o.airmode = airmode;
   if (rate > 0) o.control_rate = rate;
   return verify::run_scenario(verify::builtin_scenario(model, scenario), o);
@@ -104,7 +104,7 @@ TEST(RotorActuators, Px4IsTheIdentityWhileNothingSaturates) {
 TEST(RotorActuators, SaturationCheckFailsAboveItsLimit) {
   verify::Scenario sc = verify::builtin_scenario("sls", "stabilize-aggressive");
   verify::RunOptions o;
-  o.actuator = "px4";
+  o.actuator = verify::ActuatorKind::px4;
   o.control_rate = 100;
   const RunData ok = verify::run_scenario(sc, o);
   const double value = check(ok, "saturation").value;
@@ -176,7 +176,7 @@ TEST(CrashStops, SustainedFullSaturationStops) {
   // Hover needs 78 % of the rotors' thrust; a plant 60 % heavier needs 125 %: every rotor is
   // asked for more than full thrust as soon as the drone sags.
   verify::RunOptions o;
-  o.actuator = "px4";
+  o.actuator = verify::ActuatorKind::px4;
   o.control_rate = 100;
   o.plant_params = {verify::parse_plant_override("mass=+60%")};
   const RunData r = verify::run_scenario(quadrotor_descent(-1e3, 1.0), o);

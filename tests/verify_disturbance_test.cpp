@@ -106,16 +106,16 @@ TEST(RotorLag, ClosedFormAtOneTimeConstant) {
   act.on_input_change(1.0, u2);
   Eigen::Vector4d u;
   act.apply(1.05, u2, u);
-  const Eigen::Vector4d c1 = Trait::rotor_commands(u1), c2 = Trait::rotor_commands(u2);
+  const Eigen::Vector4d c1 = Trait::rotors().commands(u1), c2 = Trait::rotors().commands(u2);
   ASSERT_TRUE((c1.array() > 0).all() && (c1.array() < 1).all() && (c2.array() > 0).all() && (c2.array() < 1).all());
   const Eigen::Vector4d expect = c2 + (c1 - c2) * std::exp(-1.0);
-  EXPECT_LT((Trait::rotor_commands(u) - expect).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((Trait::rotors().commands(u) - expect).cwiseAbs().maxCoeff(), 1e-12);
 }
 
 TEST(RotorLag, TinyLagIsTheClippedRun) {
   verify::RunOptions opt;
   opt.control_rate = 100.0;
-  opt.actuator = std::string("px4");
+  opt.actuator = verify::ActuatorKind::px4;
   const verify::RunData clipped = run("sls", "stabilize", opt);
   opt.rotor_lag = 1e-7;
   const verify::RunData tiny = run("sls", "stabilize", opt);

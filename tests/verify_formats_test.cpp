@@ -1,5 +1,5 @@
 // Self-describing inputs and outputs:
-//   SchemaListsTheParsersFields   verify/scenarios/scenario.schema.json names exactly the fields the
+//   SchemaListsTheParsersFields   scenarios/scenario.schema.json names exactly the fields the
 //                                 parser accepts, and its required list is what the parser requires
 //                                 (a schema missing a field, planted, is caught by the same compare)
 //   SchemaDefaultsAreTheParsers   a scenario without the optional fields gets the schema's defaults
@@ -33,7 +33,7 @@ using qsfv_test::slurp;
 namespace fs = std::filesystem;
 
 nlohmann::json schema() {
-  return nlohmann::json::parse(slurp(std::string(QSFV_SOURCE_DIR) + "/verify/scenarios/scenario.schema.json"));
+  return nlohmann::json::parse(slurp(std::string(QSFV_SOURCE_DIR) + "/scenarios/scenario.schema.json"));
 }
 
 /// Fields in one list and not the other ("+name": only in the schema, "-name": only in the parser).
@@ -81,7 +81,7 @@ TEST(ScenarioDocs, SchemaDefaultsAreTheParsers) {
   EXPECT_EQ(s.rtol, p["tolerances"]["properties"]["rtol"]["default"].get<double>());
   EXPECT_EQ(s.atol, p["tolerances"]["properties"]["atol"]["default"].get<double>());
   EXPECT_EQ(s.method, p["method"]["default"].get<std::string>());
-  EXPECT_EQ(s.actuator, p["actuator"]["default"].get<std::string>());
+  EXPECT_EQ(verify::actuator_name(s.actuator), p["actuator"]["default"].get<std::string>());
   EXPECT_EQ(s.rotor_lag, p["rotor_lag"]["default"].get<double>());
   EXPECT_EQ(s.control_rate, p["control"]["properties"]["rate"]["default"].get<double>());
   verify::DisturbanceSpec d;

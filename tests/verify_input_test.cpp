@@ -38,7 +38,7 @@ using verify::InputError;
 
 /// The shipped scenario files (the same text as the built-ins).
 json shipped(const std::string& model, const std::string& name) {
-  return json::parse(slurp(std::string(QSFV_SOURCE_DIR) + "/verify/scenarios/" + model + "/" + name + ".json"));
+  return json::parse(slurp(std::string(QSFV_SOURCE_DIR) + "/scenarios/" + model + "/" + name + ".json"));
 }
 
 /// what() of the InputError `f` throws (a test failure if it throws nothing or something else).

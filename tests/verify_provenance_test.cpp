@@ -52,7 +52,7 @@ class Provenance : public ::testing::Test {
   std::string out() const { return slurp(dir_ / "stdout"); }
   /// A 2 s car scenario file named `name`.
   fs::path car_scenario(const std::string& name, double l = 1.0) {
-    json j = json::parse(slurp(std::string(QSFV_SOURCE_DIR) + "/verify/scenarios/car/thesis-circle.json"));
+    json j = json::parse(slurp(std::string(QSFV_SOURCE_DIR) + "/scenarios/car/thesis-circle.json"));
     j["name"] = name;
     j["duration"] = 2;
     j["params"]["l"] = l;
@@ -118,7 +118,7 @@ TEST_F(Provenance, ScenarioNamedLikeABuiltinIsRefusedWithoutForce) {
 TEST_F(Provenance, DumpedBuiltinIsTheSameConfiguration) {
   ASSERT_EQ(verify("--model car --dump-scenario thesis-circle"), 0) << err();
   const std::string text = out();
-  EXPECT_EQ(text, slurp(std::string(QSFV_SOURCE_DIR) + "/verify/scenarios/car/thesis-circle.json"));
+  EXPECT_EQ(text, slurp(std::string(QSFV_SOURCE_DIR) + "/scenarios/car/thesis-circle.json"));
   const fs::path f = dir_ / "tc.json";
   std::ofstream(f) << text;
   const std::string o = " --out " + (dir_ / "out").string() + " --quiet";

@@ -88,7 +88,7 @@ TEST(Registry, EditingABuiltInScenarioRebuilds) {
   ASSERT_NE(rerun, std::string::npos);
   const std::string inputs = ninja.substr(rerun, ninja.find("\n\n", rerun) - rerun);
   int n = 0;
-  for (const auto& e : std::filesystem::recursive_directory_iterator(std::string(QSFV_SOURCE_DIR) + "/verify/scenarios"))
+  for (const auto& e : std::filesystem::recursive_directory_iterator(std::string(QSFV_SOURCE_DIR) + "/scenarios"))
     if (e.path().extension() == ".json" && e.path().parent_path().filename() != "scenarios") {
       ++n;
       EXPECT_NE(inputs.find(e.path().string()), std::string::npos) << e.path() << " is not an input of the configure step";

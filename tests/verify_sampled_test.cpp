@@ -187,11 +187,11 @@ TEST(ClippedMixer, NeverOutsideAndIdentityInside) {
   for (int k = 0; k < 20000; ++k) {
     const Eigen::Vector4d u(thrust(rng), torque(rng), torque(rng), torque(rng));
     bool was_clipped = false;
-    const Eigen::Vector4d a = registry::rotorcraft::allocated_input(u, {}, &was_clipped);
-    const Eigen::Vector4d rc = registry::rotorcraft::rotor_commands(a);
+    const Eigen::Vector4d a = registry::rotorcraft::allocated_input(registry::rotorcraft::iris_rotors(), u, {}, &was_clipped);
+    const Eigen::Vector4d rc = registry::rotorcraft::iris_rotors().commands(a);
     EXPECT_GE(rc.minCoeff(), -1e-12);
     EXPECT_LE(rc.maxCoeff(), 1 + 1e-12);
-    const Eigen::Vector4d rc_cmd = registry::rotorcraft::rotor_commands(u);
+    const Eigen::Vector4d rc_cmd = registry::rotorcraft::iris_rotors().commands(u);
     const bool in = rc_cmd.minCoeff() >= 0 && rc_cmd.maxCoeff() <= 1;
     EXPECT_EQ(was_clipped, !in);
     if (in) {
@@ -205,7 +205,7 @@ TEST(ClippedMixer, NeverOutsideAndIdentityInside) {
 
 TEST(ClippedMixer, Figure8IsTheIdealRunWhenNothingClips) {
   verify::RunOptions opt;
-  opt.actuator = "clip";
+  opt.actuator = verify::ActuatorKind::clip;
   const verify::Scenario sc = verify::builtin_scenario("sls", "figure8");
   const verify::RunData r = verify::run_scenario(sc, opt), ideal = verify::run_scenario(sc, {});
   EXPECT_FALSE(r.ideal);
@@ -216,7 +216,7 @@ TEST(ClippedMixer, Figure8IsTheIdealRunWhenNothingClips) {
 
 TEST(ClippedMixer, AggressiveRunSaturatesAndIsTimed) {
   verify::RunOptions opt;
-  opt.actuator = "clip";
+  opt.actuator = verify::ActuatorKind::clip;
   const verify::RunData r = verify::run_scenario(verify::builtin_scenario("sls", "stabilize-aggressive"), opt);
   const auto sat = check(r, "saturation").extra["saturation_time_s"].get<std::vector<double>>();
   ASSERT_EQ(sat.size(), 4u);
@@ -233,7 +233,7 @@ TEST(ClippedMixer, AggressiveRunSaturatesAndIsTimed) {
 
 TEST(ClippedMixer, RefusedForModelsWithoutRotors) {
   verify::RunOptions opt;
-  opt.actuator = "px4";
+  opt.actuator = verify::ActuatorKind::px4;
   try {
     (void)verify::run_scenario(verify::builtin_scenario("car", "thesis-circle"), opt);
     ADD_FAILURE();

@@ -11,6 +11,7 @@
 #include "core/cli.hpp"
 #include "core/process.hpp"
 #include "core/files.hpp"
+#include "core/text.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -387,7 +388,9 @@ void add_robustness_options(CLI::App& app, CliArgs& a) {
                  "ideal | clip | px4 (rotor models; default: the scenario's, ideal): clip sends the controller\n"
                  "output through the PX4 mixer and clips each rotor command to [0, 1] (thesis 3.18); px4 is PX4's\n"
                  "control allocation (sequential desaturation: thrust shifted, roll/pitch reduced, yaw last)")
-      ->check(CLI::IsMember({"ideal", "clip", "px4"}));
+      ->check([](const std::string& s) {
+        return verify::actuator_kind(s) ? std::string() : "unknown actuator " + core::printable(s) + " (known: " + verify::kActuatorChoices + ")";
+      });
   app.add_option("--airmode", a.airmode, "PX4's MC_AIRMODE for --actuator px4: 0 disabled (default), 1 roll/pitch, 2 roll/pitch/yaw")
       ->check(CLI::IsMember({0, 1, 2}));
   app.add_option("--control-rate", a.control_rate,
@@ -503,7 +506,7 @@ void add_provenance(verify::RunOptions& opt, const CliArgs& a, const std::map<st
   if (!opt.plant_params.empty()) opt.provenance["plant_param_overrides"] = nlohmann::json(a.plant_params).dump();
   if (!opt.disturbance.empty()) opt.provenance["disturbance_overrides"] = nlohmann::json(opt.disturbance).dump();
   if (opt.rotor_lag) opt.provenance["rotor_lag_override"] = *opt.rotor_lag;
-  if (opt.actuator) opt.provenance["actuator_override"] = *opt.actuator;
+  if (opt.actuator) opt.provenance["actuator_override"] = verify::actuator_name(*opt.actuator);
   if (opt.airmode) opt.provenance["airmode_override"] = *opt.airmode;
 }
 
@@ -516,7 +519,7 @@ verify::RunOptions run_options(const CliArgs& a, const std::map<std::string, dou
   if (!a.output.empty()) opt.output = a.output;
   opt.params = pmap;
   opt.control_rate = a.control_rate;
-  if (!a.actuator.empty()) opt.actuator = a.actuator;
+  if (!a.actuator.empty()) opt.actuator = verify::parse_actuator(a.actuator, "--actuator");
   opt.airmode = a.airmode;
   opt.control_delay = a.control_delay;
   opt.rotor_lag = a.rotor_lag;

@@ -252,7 +252,7 @@ Scenario campaign_base_scenario(const CampaignSpec& spec) {
 RunSetup setup_run(const CampaignSpec& spec, const Scenario& base, const RunOptions& base_opt, long i) {
   RunSetup s{base, base_opt, draw_run(spec, i), core::stream_seed(spec.seed, static_cast<std::uint64_t>(i), 1) >> 11};
   s.options.progress = false;
-  if (!spec.actuator.empty()) s.options.actuator = spec.actuator;
+  if (spec.actuator) s.options.actuator = spec.actuator;
   if (spec.airmode) s.options.airmode = spec.airmode;
   for (const auto& [k, v] : spec.limits) s.scenario.limits[k] = v;
   // The run's own disturbance stream (53 bits: exact in the HDF5 table); a drawn seed overrides it.

@@ -88,9 +88,10 @@ class Reader {
     s.description = string_field(root, "description", false);
     s.model = non_empty(root, "model", true);
     s.scenario = non_empty(root, "scenario", true);
-    s.actuator = non_empty(root, "actuator", false);
-    if (!s.actuator.empty() && s.actuator != "ideal" && s.actuator != "clip" && s.actuator != "px4")
-      fail("actuator", "unknown actuator " + quote(s.actuator) + " (known: ideal, clip, px4)");
+    if (const std::string name = non_empty(root, "actuator", false); !name.empty()) {
+      s.actuator = actuator_kind(name);
+      if (!s.actuator) fail("actuator", "unknown actuator " + quote(name) + " (known: " + kActuatorChoices + ")");
+    }
     if (const ojson* j = find(root, "airmode")) {
       if (!j->is_number_integer() || j->get<long long>() < 0 || j->get<long long>() > 2)
         fail("airmode", "PX4's airmode (MC_AIRMODE) is 0, 1 or 2, got " + echo(*j));

@@ -61,6 +61,7 @@
 #pragma once
 
 #include "core/errors.hpp"
+#include "verify/config/actuator.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -102,7 +103,8 @@ struct Distribution {
 
 struct CampaignSpec {
   std::string source, text;  // file path as given, and the JSON text exactly (provenance)
-  std::string name, description, model, scenario, actuator;
+  std::string name, description, model, scenario;
+  std::optional<ActuatorKind> actuator;  ///< "actuator": passed through to every run
   std::optional<int> airmode;  ///< "airmode" (px4 actuator)
   long runs = 0;
   std::uint64_t seed = 1;

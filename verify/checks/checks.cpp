@@ -242,9 +242,9 @@ void add_input_ranges(const RunData& run, CheckResult& c) {
 
 /// Per rotor, the logged time its commanded Ω̃² was outside [0, 1] (intervals whose start is).
 std::vector<double> rotor_time_outside(const RunData& run) {
-  std::vector<double> outside(4, 0.0);
+  std::vector<double> outside(static_cast<std::size_t>(run.rotor.cols()), 0.0);
   for (Eigen::Index k = 0; k + 1 < run.rotor.rows(); ++k)
-    for (int r = 0; r < 4; ++r)
+    for (Eigen::Index r = 0; r < run.rotor.cols(); ++r)
       if (!(run.rotor(k, r) >= 0.0 && run.rotor(k, r) <= 1.0))
         outside[static_cast<std::size_t>(r)] += run.t[static_cast<std::size_t>(k + 1)] - run.t[static_cast<std::size_t>(k)];
   return outside;
@@ -255,9 +255,9 @@ void check_rotor_inputs(RunData& run, const Scenario& sc) {
   const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
   CheckResult c{"inputs", 0, limit_of(sc, run, run.input_check.limit_key), "<=", false, "", nlohmann::json::object()};
   double worst = 0, tw = 0, cw = 0;
-  int rotor = -1;
+  Eigen::Index rotor = -1;
   for (Eigen::Index k = 0; k < N; ++k)
-    for (int r = 0; r < 4; ++r) {
+    for (Eigen::Index r = 0; r < run.rotor.cols(); ++r) {
       const double cmd = run.rotor(k, r);
       const double ex = std::max(cmd - 1.0, -cmd);
       if (ex > worst) worst = ex, tw = run.t[static_cast<std::size_t>(k)], cw = cmd, rotor = r;
@@ -323,15 +323,15 @@ void check_saturation(RunData& run, const Scenario& sc) {
   for (Eigen::Index i = 0; i < run.u.cols(); ++i)
     frac[coordinate_name(run.inputs, static_cast<int>(i), "u")] = sq(i) > 0 ? nlohmann::json(dot(i) / sq(i)) : nlohmann::json(nullptr);
   c.extra["delivered_fraction_while_saturated"] = frac;
-  c.detail = saturated > 0 ? "the " + run.actuator + " allocation saturated " + core::fmt_g(saturated) + " s of " + core::fmt_g(span) +
+  c.detail = saturated > 0 ? "the " + std::string(actuator_name(run.actuator)) + " allocation saturated " + core::fmt_g(saturated) + " s of " + core::fmt_g(span) +
                                  " s (first at t = " + core::fmt_g(first) + " s); delivered share of the commanded input then: " +
                                  frac.dump()
-                           : "the " + run.actuator + " allocation never saturated";
+                           : "the " + std::string(actuator_name(run.actuator)) + " allocation never saturated";
   run.checks.push_back(c);
 }
 
 void check_inputs(RunData& run, const Scenario& sc) {
-  if (run.input_check.kind == registry::InputCheckKind::rotors && (run.actuator == "clip" || run.actuator == "px4"))
+  if (run.input_check.kind == registry::InputCheckKind::rotors && uses_rotors(run.actuator))
     check_saturation(run, sc);
   else if (run.input_check.kind == registry::InputCheckKind::rotors)
     check_rotor_inputs(run, sc);

@@ -205,10 +205,10 @@ void check_control(double rate, double delay, double duration, const std::string
     throw InputError(delay_where + ": a delay needs a control rate (control.rate in the scenario or --control-rate)");
 }
 
-void check_rotor_lag(double lag, const std::string& actuator, double rate, const std::string& where) {
+void check_rotor_lag(double lag, ActuatorKind actuator, double rate, const std::string& where) {
   if (!(std::isfinite(lag) && lag >= 0 && lag <= 1))
     throw InputError(where + ": the rotor time constant must be in [0, 1] s, got " + core::fmt_g(lag));
-  if (lag > 0 && actuator != "px4" && actuator != "clip")
+  if (lag > 0 && !uses_rotors(actuator))
     throw InputError(where + ": a rotor lag needs a rotor actuator (--actuator px4 or clip)");
   if (lag > 0 && !(rate > 0))
     throw InputError(where + ": a rotor lag needs a sampled controller (control.rate or --control-rate)");
@@ -234,10 +234,10 @@ DisturbanceSpec parse_disturbance(const Fields& F, const json& j, int n, const s
 }
 }  // namespace
 
-void check_airmode(int airmode, const std::string& actuator, const std::string& where) {
+void check_airmode(int airmode, ActuatorKind actuator, const std::string& where) {
   if (airmode < 0 || airmode > 2)
     throw InputError(where + ": PX4's airmode (MC_AIRMODE) is 0, 1 or 2, got " + std::to_string(airmode));
-  if (airmode != 0 && actuator != "px4") throw InputError(where + ": an airmode needs the px4 actuator (--actuator px4)");
+  if (airmode != 0 && actuator != ActuatorKind::px4) throw InputError(where + ": an airmode needs the px4 actuator (--actuator px4)");
 }
 
 const std::vector<std::string>& scenario_field_names() {
@@ -323,11 +323,12 @@ void parse_loop(const Fields& F, const json& j, Scenario& s, const ModelShape& s
                   source + ": field 'control.delay'");
   }
   if (j.contains("actuator")) {
-    s.actuator = F.string(j["actuator"], "actuator");
-    if (s.actuator != "ideal" && s.actuator != "clip" && s.actuator != "px4")
-      F.fail("actuator", "unknown actuator " + core::printable(s.actuator) + " (known: ideal, clip, px4)");
-    if (s.actuator != "ideal" && shape.input_check.kind != registry::InputCheckKind::rotors)
-      F.fail("actuator", "'" + s.actuator + "' needs a rotor model; " + s.model + " has no rotors");
+    const std::string name = F.string(j["actuator"], "actuator");
+    const auto kind = actuator_kind(name);
+    if (!kind) F.fail("actuator", "unknown actuator " + core::printable(name) + " (known: " + kActuatorChoices + ")");
+    s.actuator = *kind;
+    if (uses_rotors(s.actuator) && shape.input_check.kind != registry::InputCheckKind::rotors)
+      F.fail("actuator", "'" + name + "' needs a rotor model; " + s.model + " has no rotors");
   }
   if (j.contains("airmode")) {
     const double a = F.number(j["airmode"], "airmode");

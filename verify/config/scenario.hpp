@@ -8,6 +8,7 @@
 
 #include "core/errors.hpp"
 #include "qsf/jet.hpp"
+#include "verify/config/actuator.hpp"
 #include "verify/robust/disturbance.hpp"
 
 #include <nlohmann/json.hpp>
@@ -83,7 +84,7 @@ struct Scenario {
   double control_delay = 0;
   /// "actuator": "ideal" | "clip" (rotor models: each rotor command clipped to [0, 1], thesis (3.18))
   /// | "px4" (PX4's control allocation: sequential desaturation, models/px4_allocation.hpp).
-  std::string actuator = "ideal";
+  ActuatorKind actuator = ActuatorKind::ideal;
   int airmode = 0;  ///< "airmode": PX4's MC_AIRMODE 0 | 1 | 2 (px4 actuator only)
   /// "ground_altitude" [m]: rotor models stop ("ground") when a body's altitude (NED: −z) falls
   /// below it. Default 0: the frame's origin lies on the ground (the built-ins fly at 10 m).
@@ -109,16 +110,16 @@ void check_control(double rate, double delay, double duration, const std::string
                    const std::string& delay_where);
 
 /// PX4's airmode: 0, 1 or 2, and not 0 only with the px4 actuator. Throws InputError naming `where`.
-void check_airmode(int airmode, const std::string& actuator, const std::string& where);
+void check_airmode(int airmode, ActuatorKind actuator, const std::string& where);
 
 /// Bounds of the rotor lag: [0, 1] s, only with a rotor actuator (clip, px4) and a sampled controller.
-void check_rotor_lag(double lag, const std::string& actuator, double rate, const std::string& where);
+void check_rotor_lag(double lag, ActuatorKind actuator, double rate, const std::string& where);
 
 /// Check limit overrides (names known for the model, values in range). Throws InputError naming
 /// `source` and the field limits.NAME.
 void check_limits(const std::string& model, const std::map<std::string, double>& limits, const std::string& source);
 
-/// The top-level fields a scenario may have (verify/scenarios/scenario.schema.json lists the same).
+/// The top-level fields a scenario may have (scenarios/scenario.schema.json lists the same).
 const std::vector<std::string>& scenario_field_names();
 /// Parse a scenario from JSON text; `source` is used in error messages. Throws InputError.
 Scenario parse_scenario(const std::string& text, const std::string& source);
@@ -128,7 +129,7 @@ Scenario load_scenario_file(const std::string& path);
 std::vector<std::string> builtin_scenario_names(const std::string& model);
 /// The default set run by a bare `verify --model M` (excludes deliberately failing variants).
 std::vector<std::string> default_scenario_names(const std::string& model);
-/// A built-in scenario (the same JSON as verify/scenarios/<model>/<name>.json).
+/// A built-in scenario (the same JSON as scenarios/<model>/<name>.json).
 Scenario builtin_scenario(const std::string& model, const std::string& name);
 
 /// A built-in scenario name, or a path ending in .json whose "model" must equal `model`.

@@ -22,6 +22,7 @@
 
 #include <array>
 #include <memory>
+#include <type_traits>
 #include <vector>
 
 namespace verify {
@@ -47,15 +48,15 @@ class Actuator {
 enum class QsfCaller { rhs = 0, roots = 1, log = 2 };
 
 /// The rotor path of a rotor model (verify --actuator clip | px4): controller output →
-/// normalization → mixer → allocation (clip: each Ω̃² clipped to [0, 1], thesis (3.18); px4: PX4's
-/// sequential desaturation with airmode) → the wrench of the allocated commands (3.17)–(3.19);
-/// the identity, bit for bit, while the allocation changes nothing.
+/// normalization → the trait's mixer → allocation (clip: each Ω̃² clipped to [0, 1], thesis (3.18);
+/// px4: PX4's sequential desaturation with airmode) → the wrench of the allocated commands
+/// (3.17)–(3.19); the identity, bit for bit, while the allocation changes nothing.
 template <typename Model>
 class RotorAllocationActuator : public Actuator<Model::m> {
  public:
   explicit RotorAllocationActuator(registry::rotorcraft::RotorAllocation a) : a_(a) {}
   void apply(double /*t*/, const Eigen::Matrix<double, Model::m, 1>& u_cmd, Eigen::Matrix<double, Model::m, 1>& u) override {
-    u = registry::ModelTrait<Model>::allocated_input(u_cmd, a_, nullptr);
+    u = registry::rotorcraft::allocated_input(registry::ModelTrait<Model>::rotors(), u_cmd, a_);
   }
 
  private:
@@ -72,9 +73,10 @@ class LaggedRotorActuator : public Actuator<Model::m> {
  public:
   using Trait = registry::ModelTrait<Model>;
   using U = Eigen::Matrix<double, Model::m, 1>;
+  using Commands = typename std::remove_cvref_t<decltype(Trait::rotors())>::Commands;
   LaggedRotorActuator(double tau, registry::rotorcraft::RotorAllocation a) : tau_(tau), a_(a) {}
   void on_input_change(double t, const U& u_cmd) override {
-    const Eigen::Vector4d target = Trait::allocated_commands(u_cmd, a_);
+    const Commands target = registry::rotorcraft::allocated_commands(Trait::rotors(), u_cmd, a_);
     c0_ = started_ ? commands_at(t) : target;
     c_cmd_ = target;
     t0_ = t;
@@ -82,14 +84,14 @@ class LaggedRotorActuator : public Actuator<Model::m> {
   }
   void apply(double t, const U& u_cmd, U& u) override {
     if (!started_) on_input_change(t, u_cmd);
-    u = Trait::delivered_input(commands_at(t));
+    u = Trait::rotors().delivered(commands_at(t));
   }
 
  private:
-  Eigen::Vector4d commands_at(double t) const { return c_cmd_ + (c0_ - c_cmd_) * std::exp(-(t - t0_) / tau_); }
+  Commands commands_at(double t) const { return c_cmd_ + (c0_ - c_cmd_) * std::exp(-(t - t0_) / tau_); }
   double tau_, t0_ = 0;
   registry::rotorcraft::RotorAllocation a_;
-  Eigen::Vector4d c0_ = Eigen::Vector4d::Zero(), c_cmd_ = Eigen::Vector4d::Zero();
+  Commands c0_ = Commands::Zero(), c_cmd_ = Commands::Zero();
   bool started_ = false;
 };
 

@@ -27,7 +27,8 @@ struct CrashMonitor {
   double ground = 0, limit = 2.0;
   double full_since = -1;  ///< start of the current stretch of full saturation, −1 when none
   std::string reason;
-  void check(const Model& plant, double t, const Eigen::Matrix<double, Model::n, 1>& x, const Eigen::Vector4d* rc) {
+  template <typename Commands = Eigen::Vector4d>
+  void check(const Model& plant, double t, const Eigen::Matrix<double, Model::n, 1>& x, const Commands* rc = nullptr) {
     if (!reason.empty()) return;
     char buf[200];
     if constexpr (requires { Trait::lowest_altitude(plant, x); }) {
@@ -62,7 +63,7 @@ template <typename Model, int N>
 struct RunRecorder {
   static constexpr int n = Model::n, m = Model::m;
   using Trait = registry::ModelTrait<Model>;
-  static constexpr bool rotors = Trait::input_check.kind == registry::InputCheckKind::rotors;
+  static constexpr bool has_rotors = registry::RotorTrait<Trait>;
 
   RunRecorder(const Model& p, QsfController<Model, N>& c, Actuator<m>& a, const std::vector<IndicatorSpec>& ind, int nz_,
               double E0_)
@@ -100,13 +101,13 @@ struct RunRecorder {
       bodies.insert(bodies.end(), p.begin(), p.begin() + static_cast<long>(3 * Trait::body_names().size()));
     }
     for (int i = 0; i < nz; ++i) zs.push_back(r.z(i));
-    if constexpr (rotors) {
-      const Eigen::Vector4d rc = Trait::rotor_commands(u);
-      for (int i = 0; i < 4; ++i) rot.push_back(rc(i));
+    if constexpr (has_rotors) {
+      const auto rc = Trait::rotors().commands(u);
+      rot.insert(rot.end(), rc.data(), rc.data() + rc.size());
       crash.check(plant, tt, x, &rc);
     } else {
       quantity.push_back(Trait::input_quantity(plant, x, u));
-      crash.check(plant, tt, x, nullptr);
+      crash.check(plant, tt, x);
     }
     std::array<double, kMaxIndicators> vals{};
     Trait::indicator_values(plant, x, ua, ctrl.sigma_rel(r), vals.data());
@@ -131,7 +132,7 @@ struct RunRecorder {
       run.bodies = Eigen::Map<const RowMatrix>(bodies.data(), N_, static_cast<Eigen::Index>(bodies.size()) / N_);
     }
     run.z = Eigen::Map<const RowMatrix>(zs.data(), N_, nz);
-    if constexpr (rotors) run.rotor = Eigen::Map<const RowMatrix>(rot.data(), N_, 4);
+    if constexpr (has_rotors) run.rotor = Eigen::Map<const RowMatrix>(rot.data(), N_, registry::rotor_count<Trait>);
     run.input_quantity = quantity;
     run.margins = margins;
     if (Trait::has_energy) {

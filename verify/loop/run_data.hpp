@@ -4,6 +4,7 @@
 #pragma once
 
 #include "registry/trait.hpp"
+#include "verify/config/actuator.hpp"
 #include "verify/robust/disturbance.hpp"
 
 #include <Eigen/Core>
@@ -74,7 +75,7 @@ struct RunData {
   std::string loop = "continuous";
   bool ideal = true;
   double control_rate = 0, control_delay = 0;
-  std::string actuator = "ideal";  ///< "ideal", "clip" or "px4"
+  ActuatorKind actuator = ActuatorKind::ideal;
   int airmode = 0;                 ///< px4: MC_AIRMODE (0 disabled, 1 roll/pitch, 2 roll/pitch/yaw)
   std::vector<std::pair<std::string, double>> plant_params;  ///< plant values that differ from the controller's
   long control_samples = 0;  ///< QSF evaluations of the sampled controller

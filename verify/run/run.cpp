@@ -58,7 +58,7 @@ std::string config_hash(const Scenario& sc, const RunOptions& opt) {
   if (opt.control_rate) c["control_rate"] = *opt.control_rate;
   if (opt.control_delay) c["control_delay"] = *opt.control_delay;
   for (const PlantOverride& o : opt.plant_params) c["plant_params"].push_back({o.name, o.value, o.relative});
-  if (opt.actuator) c["actuator"] = *opt.actuator;
+  if (opt.actuator) c["actuator"] = actuator_name(*opt.actuator);
   if (opt.airmode) c["airmode"] = *opt.airmode;
   if (opt.rotor_lag) c["rotor_lag"] = *opt.rotor_lag;
   if (opt.external) c["controller"] = opt.external->describe();
@@ -96,7 +96,7 @@ nlohmann::json run_summary_json(const RunData& r) {
   for (const auto& [k, v] : r.plant_params) mismatch[k] = v;
   j["loop"] = {{"description", r.loop},       {"ideal", r.ideal},
                {"control_rate", r.control_rate}, {"control_delay_periods", r.control_delay},
-               {"control_samples", r.control_samples}, {"actuator", r.actuator}, {"airmode", r.airmode},
+               {"control_samples", r.control_samples}, {"actuator", actuator_name(r.actuator)}, {"airmode", r.airmode},
                {"plant_params", mismatch}, {"rotor_lag_s", r.rotor_lag},
                {"disturbance", disturbance_json(r.disturbance)}, {"gust_airspeed_mps", r.gust_airspeed}};
   j["x0"] = r.x0;
@@ -168,7 +168,16 @@ void label_datasets(core::h5::Writer& w, const RunData& r) {
       du.push_back(per_second(c.unit, k));
     }
   label(w, "/yd_derivatives", dn, du);
-  if (r.rotor.size() > 0) label(w, "/rotor", {"c1", "c2", "c3", "c4"}, {"-", "-", "-", "-"});
+  if (r.rotor.size() > 0) {
+    std::vector<std::string> rn, ru;
+    for (Eigen::Index i = 1; i <= r.rotor.cols(); ++i) {
+      std::string name = "c";  // c1 … cR (appended: GCC 12 misreads "c" + to_string(i) under -Wrestrict)
+      name += std::to_string(i);
+      rn.push_back(name);
+      ru.push_back("-");
+    }
+    label(w, "/rotor", rn, ru);
+  }
   if (r.bodies.size() > 0) {
     std::vector<std::string> bn, bu;
     for (const auto& b : r.body_names)
@@ -210,7 +219,7 @@ void write_loop(core::h5::Writer& w, const RunData& r) {
   w.attr("/loop", "ideal", r.ideal ? 1 : 0);
   w.attr("/loop", "control_rate", r.control_rate);
   w.attr("/loop", "control_delay_periods", r.control_delay);
-  w.attr("/loop", "actuator", r.actuator);
+  w.attr("/loop", "actuator", std::string(actuator_name(r.actuator)));
   w.attr("/loop", "airmode", r.airmode);
   for (const auto& [k, v] : r.plant_params) w.attr("/loop/plant_params", k, v);
   w.attr("/loop", "rotor_lag_s", r.rotor_lag);

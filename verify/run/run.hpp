@@ -45,7 +45,7 @@ struct RunOptions {
   std::vector<PlantOverride> plant_params;
   /// --actuator ideal | clip | px4 (rotor models: per-rotor clipping, thesis (3.18), or PX4's
   /// control allocation with sequential desaturation); --airmode 0 | 1 | 2 (px4: MC_AIRMODE).
-  std::optional<std::string> actuator;
+  std::optional<ActuatorKind> actuator;
   std::optional<int> airmode;
   /// --rotor-lag TAU [s]: first-order rotor lag of the px4 actuator (sampled control only).
   std::optional<double> rotor_lag;

@@ -132,7 +132,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   core::Progress progress(opt.progress, Model::name + std::string("/") + sc.name, sc.duration);
   const auto wall0 = std::chrono::steady_clock::now();
   run.plant_params = mismatch;
-  run.ideal = timing.rate == 0 && mismatch.empty() && run.actuator == "ideal" && !run.disturbance.enabled;
+  run.ideal = timing.rate == 0 && mismatch.empty() && run.actuator == ActuatorKind::ideal && !run.disturbance.enabled;
   Cvode cv(sys, 0.0, y.data(), co);
   run.loop = describe_loop(timing.rate, timing.delay, mismatch, run.actuator, run.airmode, controller_model) +
              describe_disturbance(run.rotor_lag, run.disturbance);
@@ -213,7 +213,7 @@ RunData run_model(const Scenario& sc, const RunOptions& opt) {
     ideal_opt.control_rate = 0.0;
     ideal_opt.control_delay = 0.0;
     ideal_opt.plant_params.clear();
-    ideal_opt.actuator = std::string("ideal");
+    ideal_opt.actuator = ActuatorKind::ideal;
     ideal_opt.rotor_lag = 0.0;
     ideal_opt.airmode.reset();
     ideal_opt.disturbance.clear();

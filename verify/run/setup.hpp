@@ -65,7 +65,7 @@ Model apply_plant_params(Model plant, const std::vector<PlantOverride>& override
 /// parameter that differs and the rotor allocation of the clip / px4 actuators.
 template <typename Model>
 std::string describe_loop(double rate, double delay, const std::vector<std::pair<std::string, double>>& mismatch,
-                          const std::string& actuator, int airmode, const Model& controller) {
+                          ActuatorKind actuator, int airmode, const Model& controller) {
   char buf[160];
   if (rate > 0)
     std::snprintf(buf, sizeof buf, "ZOH %g Hz, delay %g period%s", rate, delay, delay == 1 ? "" : "s");
@@ -79,8 +79,8 @@ std::string describe_loop(double rate, double delay, const std::vector<std::pair
     std::snprintf(buf, sizeof buf, ", plant %s = %.6g (controller %.6g)", k.c_str(), v, nominal);
     d += buf;
   }
-  if (actuator == "clip") d += ", rotor commands clipped to [0, 1] (thesis 3.18)";
-  if (actuator == "px4") d += ", PX4 control allocation (sequential desaturation, airmode " + std::to_string(airmode) + ")";
+  if (actuator == ActuatorKind::clip) d += ", rotor commands clipped to [0, 1] (thesis 3.18)";
+  if (actuator == ActuatorKind::px4) d += ", PX4 control allocation (sequential desaturation, airmode " + std::to_string(airmode) + ")";
   return d;
 }
 
@@ -99,26 +99,21 @@ DisturbanceSpec effective_disturbance(const Scenario& sc, const RunOptions& opt,
   return d;
 }
 
-/// The actuator path: "ideal" (u applied as commanded), "clip" (rotor models: each rotor command
-/// clipped to [0, 1], thesis (3.18)) or "px4" (rotor models: PX4's control allocation with
-/// sequential desaturation and MC_AIRMODE = airmode).
+/// The actuator path (verify/config/actuator.hpp): ideal, or for rotor models the trait's rotors
+/// with clipping or PX4's allocation (MC_AIRMODE = airmode), lagged when rotor_lag > 0.
 template <typename Model>
-std::unique_ptr<Actuator<Model::m>> make_actuator(const std::string& name, int airmode, double rotor_lag,
+std::unique_ptr<Actuator<Model::m>> make_actuator(ActuatorKind kind, int airmode, double rotor_lag,
                                                   const std::string& where) {
   using Trait = registry::ModelTrait<Model>;
-  if (name == "ideal") return std::make_unique<Actuator<Model::m>>();
-  if (name == "px4" || name == "clip") {
-    if constexpr (requires(const registry::rotorcraft::RotorAllocation& a) {
-                    Trait::allocated_commands(Eigen::Matrix<double, Model::m, 1>::Zero().eval(), a);
-                  }) {
-      const registry::rotorcraft::RotorAllocation a{name == "px4", static_cast<models::Px4Airmode>(airmode)};
-      if (rotor_lag > 0) return std::make_unique<LaggedRotorActuator<Model>>(rotor_lag, a);
-      return std::make_unique<RotorAllocationActuator<Model>>(a);
-    } else {
-      throw InputError(where + ": '" + name + "' needs a rotor model; " + std::string(Model::name) + " has no rotors");
-    }
+  if (!uses_rotors(kind)) return std::make_unique<Actuator<Model::m>>();
+  if constexpr (registry::RotorTrait<Trait>) {
+    const registry::rotorcraft::RotorAllocation a{kind == ActuatorKind::px4, static_cast<models::Px4Airmode>(airmode)};
+    if (rotor_lag > 0) return std::make_unique<LaggedRotorActuator<Model>>(rotor_lag, a);
+    return std::make_unique<RotorAllocationActuator<Model>>(a);
+  } else {
+    throw InputError(where + ": '" + actuator_name(kind) + "' needs a rotor model; " + std::string(Model::name) +
+                     " has no rotors");
   }
-  throw InputError(where + ": unknown actuator '" + name.substr(0, 40) + "' (known: ideal, clip, px4)");
 }
 
 /// The model's indicators with the scenario's threshold overrides.
