@@ -29,7 +29,7 @@ namespace reports {
 
 namespace fs = std::filesystem;
 
-std::string default_baseline_path() { return std::string(QSFV_SOURCE_DIR) + "/reports/baseline.json"; }
+std::string default_baseline_path() { return std::string(QSFV_SOURCE_DIR) + "/tests/regression-baseline.json"; }
 
 namespace {
 

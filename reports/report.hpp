@@ -33,8 +33,9 @@
 
 namespace reports {
 
-/// The baseline the command uses unless told otherwise: reports/baseline.json of the source
-/// tree this binary was built from (so it works from any directory).
+/// The baseline the command uses unless told otherwise: tests/regression-baseline.json of the
+/// source tree this binary was built from (so it works from any directory) — the record of every
+/// built-in scenario's metrics that the regression test keeps, beside that test.
 std::string default_baseline_path();
 
 inline constexpr const char* kDefaultGnuplot = "gnuplot";

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Numeric regression: run every built-in scenario through `verify`, then
-# `report --check` against reports/baseline.json (every registered model, every built-in scenario). A check failing by design (car thesis-circle,
+# `report --check` against tests/regression-baseline.json (every registered model, every built-in scenario). A check failing by design (car thesis-circle,
 # sls stabilize-aggressive) is recorded in the baseline as such; any change beyond tolerance,
 # a flipped pass flag or a missing metric fails. Usage: regression.sh VERIFY REPORT OUTDIR
 set -u
