@@ -1,7 +1,8 @@
 // registry/quadrotor.hpp — the quadrotor (models/quadrotor.hpp) as the jobs see it: flat output
 // [p, ψ], the singular conditions of its QSF (zero thrust = free fall of p3, the yaw pivot
 // cos φ, the Euler-angle chart), rotor realizability through the PX4 mixer, its energy balance,
-// domain presets and gain_opt defaults.
+// domain presets and gain_opt defaults. All of it but the rotors is RigidDroneTrait, shared with
+// the hexacopter (registry/hexacopter.hpp).
 #pragma once
 
 #include "models/quadrotor.hpp"
@@ -16,18 +17,20 @@
 
 namespace registry {
 
-template <>
-struct ModelTrait<models::Quadrotor> {
-  using Model = models::Quadrotor;
+/// The trait of a rigid drone (models::RigidDrone<Frame>) without its rotors: the derived
+/// ModelTrait adds summary and rotors().
+template <typename DroneModel>
+struct RigidDroneTrait {
+  using Model = DroneModel;
   using X = models::Vec<double, Model::n>;
   using U = models::Vec<double, Model::m>;
   static constexpr int jet_order = 4;
-  static constexpr const char* summary = "quadrotor (the SLS drone alone): 12 states, u = [thrust, torque], y = [p, psi]";
   static constexpr const char* frame = "NED (x north, y east, z down; gravity +g along z)";
 
   static std::vector<std::string> outputs() { return {"flat"}; }
   static Model with_output(const Model& m, const std::string& name) {
-    if (name != "flat") throw models::ParamError("the quadrotor has one output, its flat output y = [p, psi] ('flat')");
+    if (name != "flat")
+      throw models::ParamError("the " + std::string(Model::name) + " has one output, its flat output y = [p, psi] ('flat')");
     return m;
   }
   static std::string output_name(const Model&) { return "flat"; }
@@ -86,20 +89,19 @@ struct ModelTrait<models::Quadrotor> {
   static double energy(const Model& model, const X& x) { return model.energy(x); }
   /// dE/dt = −ū (R n3)·v + τ·ω.
   static double power(const Model&, const X& x, const U& u) {
-    return -u(0) * models::thrust_axis(x(3), x(4), x(5)).dot(x.segment<3>(6)) + u.tail<3>().dot(x.tail<3>());
+    return -u(0) * models::thrust_axis(x(3), x(4), x(5)).dot(x.template segment<3>(6)) +
+           u.template tail<3>().dot(x.template tail<3>());
   }
 
   /// Wind and drag act on the drone (no load).
   static AeroBodies aero_bodies(const Model&, const X& x) {
-    return {x.segment<3>(6), models::thrust_axis(x(3), x(4), x(5)), Eigen::Vector3d::Zero(), false};
+    return {x.template segment<3>(6), models::thrust_axis(x(3), x(4), x(5)), Eigen::Vector3d::Zero(), false};
   }
   static X external_force_rate(const Model& model, const X& x, const Eigen::Vector3d& F_drone, const Eigen::Vector3d&) {
     return model.external_force_rate(x, F_drone);
   }
 
   static constexpr InputCheckSpec input_check = rotorcraft::input_check;
-  /// The Iris's four rotors and its printed PX4 mixer (thesis ch. 7, models/rotors.hpp).
-  static const models::RotorSet<4>& rotors() { return rotorcraft::iris_rotors(); }
 
   // ---- domain ----------------------------------------------------------------------------------
   static std::vector<std::pair<std::string, std::string>> aliases() {
@@ -134,7 +136,7 @@ struct ModelTrait<models::Quadrotor> {
     else if (name == "thrust")
       P.set(s, P.find("thrust"), 0.0);
     else
-      throw std::logic_error("quadrotor: no placement for condition " + name);
+      throw std::logic_error(std::string(Model::name) + ": no placement for condition " + name);
   }
   /// Hover at rest.
   static std::vector<std::pair<std::string, double>> reference() { return {}; }
@@ -176,6 +178,13 @@ struct ModelTrait<models::Quadrotor> {
   // ---- gain_opt --------------------------------------------------------------------------------
   static constexpr int gain_opt_max_evals = 120;
   static ChainBounds chain_bounds(const std::vector<int>& orders) { return rotorcraft::chain_bounds(orders); }
+};
+
+template <>
+struct ModelTrait<models::Quadrotor> : RigidDroneTrait<models::Quadrotor> {
+  static constexpr const char* summary = "quadrotor (the SLS drone alone): 12 states, u = [thrust, torque], y = [p, psi]";
+  /// The Iris's four rotors and its printed PX4 mixer (thesis ch. 7, models/rotors.hpp).
+  static const models::RotorSet<4>& rotors() { return rotorcraft::iris_rotors(); }
 };
 
 }  // namespace registry

@@ -1033,6 +1033,25 @@ TEST_F(ReportTest, RotorModelsShowTheMaximumCollectiveThrust) {
     EXPECT_TRUE(p.refs.empty()) << "the car is not a rotor model";
 }
 
+// A model added through the registry only (the hexacopter, six rotors): its rotor figure draws one
+// command per rotor and its thrust panel the six rotors' full 30 N.
+TEST_F(ReportTest, RotorFigureHasOneChannelPerRotor) {
+  const verify::RunData run = verify::run_scenario(verify::builtin_scenario("hexacopter", "stabilize"), {});
+  verify::write_run_h5(run, file("hex.h5"));
+  const reports::RunFile r = load_run_file(file("hex.h5"));
+  ASSERT_EQ(r.rotor.cols(), 6);
+  const auto figs = reports::run_figures(r);
+  const reports::Figure* rot = find_figure(figs, "rotor");
+  ASSERT_NE(rot, nullptr);
+  ASSERT_EQ(rot->panels.at(0).series.size(), 6u);
+  EXPECT_NE(rot->panels[0].series[5].title.find("rotor 6"), std::string::npos) << rot->panels[0].series[5].title;
+  const reports::Figure* in = find_figure(figs, "inputs");
+  ASSERT_NE(in, nullptr);
+  ASSERT_EQ(in->panels.at(0).refs.size(), 1u);
+  EXPECT_NEAR(in->panels[0].refs[0].y, 30.0, 1e-9);
+  EXPECT_NE(in->caption.find("the 6 rotors give"), std::string::npos) << in->caption;
+}
+
 TEST_F(ReportTest, ChannelsOfAPanelHaveDistinctStyles) {
   write_run(file("sls.h5"), {});
   const auto figs = reports::run_figures(load_run_file(file("sls.h5")));
@@ -1195,7 +1214,8 @@ TEST(BaselineRuns, AreExactlyTheBuiltinScenariosThatRegressionShRuns) {
   for (const auto& m : registry::model_names())
     for (const auto& s : verify::builtin_scenario_names(m)) produced.insert(m + "-" + s);
   EXPECT_EQ(in_baseline, produced);
-  EXPECT_EQ(produced.size(), 9u);  // car 2, pvtol 2, quadrotor 2, sls 3
+  for (const auto& m : registry::model_names())  // every registered model has runs in it
+    EXPECT_FALSE(verify::builtin_scenario_names(m).empty()) << m;
   const std::string sh = slurp(fs::path(QSFV_SOURCE_DIR) / "tests" / "regression.sh");
   EXPECT_NE(sh.find("--list-models"), std::string::npos);
   EXPECT_NE(sh.find("--list |"), std::string::npos);
