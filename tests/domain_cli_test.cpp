@@ -1,6 +1,7 @@
 // The `domain` command: exit codes (0 done, 1 check failed, 2 bad input), the files it writes,
 // `trajectory` on a synthetic qsfv-run/1 file with known closest approaches, and options a
 // subcommand would ignore refused (exit 2, nothing written).
+#include "test_util.hpp"
 #include "domain/trajectory.hpp"
 #include "domain/space.hpp"
 #include "core/h5io.hpp"
@@ -25,18 +26,17 @@ std::string domain_exe() {
 
 int run(const std::string& args) {
   const std::string cmd = domain_exe() + " " + args + " > /dev/null 2>&1";
-  const int rc = std::system(cmd.c_str());
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  return qsfv_test::shell(cmd);
 }
 
 /// Exit code and stderr of `domain ARGS`.
 std::pair<int, std::string> run_err(const std::string& args, const std::string& dir) {
   const std::string err = dir + "/stderr.txt";
   const std::string cmd = domain_exe() + " " + args + " > /dev/null 2>'" + err + "'";
-  const int rc = std::system(cmd.c_str());
+  const int rc = qsfv_test::shell(cmd);
   std::ifstream in(err);
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, text};
+  return {rc, text};
 }
 
 std::string tmp(const std::string& name) {

@@ -215,8 +215,7 @@ TEST(GainOptRuns, CommandLineExitCodes) {
   const fs::path d = temp_dir("cli");
   const std::string exe = (fs::path(bd) / "gain_opt").string();
   auto run = [&](const std::string& args) {
-    const int rc = std::system((exe + " " + args + " >" + (d / "log").string() + " 2>&1").c_str());
-    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+    return qsfv_test::shell(exe + " " + args + " >" + (d / "log").string() + " 2>&1");
   };
   EXPECT_EQ(run("--help"), 0);
   EXPECT_EQ(run("--model boat"), 2);
@@ -240,10 +239,9 @@ TEST(GainOptRuns, CommandLineExitCodes) {
   // verify accepts the file (its tracking check fails for the car, see MODEL-NOTES: exit 1, not 2).
   const fs::path verify_exe = fs::path(bd) / "verify";
   if (fs::exists(verify_exe)) {
-    const int rc = std::system((verify_exe.string() + " --model car --quiet --gains " + (d / "car-gains.json").string() +
-                                " --out " + (d / "v").string() + " >/dev/null 2>&1")
-                                   .c_str());
-    EXPECT_NE(WEXITSTATUS(rc), 2);
+    const int rc = qsfv_test::shell(verify_exe.string() + " --model car --quiet --gains " + (d / "car-gains.json").string() +
+                                    " --out " + (d / "v").string() + " >/dev/null 2>&1");
+    EXPECT_NE(rc, 2);
   }
   fs::remove_all(d);
 }
@@ -259,8 +257,7 @@ TEST(GainOptRuns, ReadmeLinePassesAsPrinted) {
   const std::string b(bd);
   const std::string cmd = "cd '" + d.string() + "' && '" + b + "/gain_opt' --model sls > go.log 2>&1 && '" + b +
                           "/verify' --model sls --gains qsfv-out/gain_opt/sls-gains.json > v.log 2>&1";
-  const int rc = std::system(cmd.c_str());
-  EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 0) << qsfv_test::slurp(d / "go.log") << qsfv_test::slurp(d / "v.log");
+  EXPECT_EQ(qsfv_test::shell(cmd), 0) << qsfv_test::slurp(d / "go.log") << qsfv_test::slurp(d / "v.log");
   EXPECT_NE(qsfv_test::slurp(d / "v.log").find("all checks pass"), std::string::npos);
   fs::remove_all(d);
 }

@@ -706,7 +706,7 @@ TEST(Completed, FinalTimeIsAlwaysASample) {
 // apostrophes (e.g. "ψ''") broke the former single-quoted form; a backquote inside double quotes
 // is command substitution in gnuplot, so it must not reach the script as a backquote.
 TEST(GnuplotQuote, RoundTripsHostileTextAndRunsNothing) {
-  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) GTEST_FAIL() << "gnuplot is a dependency (gnuplot-nox)";
+  if (qsfv_test::shell("command -v gnuplot > /dev/null 2>&1") != 0) GTEST_FAIL() << "gnuplot is a dependency (gnuplot-nox)";
   const std::string dir = testing::TempDir() + "/gnuplot_quote";
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
@@ -716,7 +716,7 @@ TEST(GnuplotQuote, RoundTripsHostileTextAndRunsNothing) {
   gp << "foo = \"MACRO\"\n";
   for (const auto& t : texts) gp << "print " << core::gnuplot_quote(t) << "\n";
   gp.close();
-  ASSERT_EQ(std::system(("cd " + dir + " && gnuplot q.gp > out.txt 2>&1").c_str()), 0) << qsfv_test::slurp(dir + "/out.txt");
+  ASSERT_EQ(qsfv_test::shell("cd " + dir + " && gnuplot q.gp > out.txt 2>&1"), 0) << qsfv_test::slurp(dir + "/out.txt");
   std::istringstream got(qsfv_test::slurp(dir + "/out.txt"));
   for (const auto& t : texts) {
     std::string line;
@@ -729,7 +729,7 @@ TEST(GnuplotQuote, RoundTripsHostileTextAndRunsNothing) {
   std::ofstream bad(dir + "/bad.gp");
   bad << "print 'x''''y'\n";
   bad.close();
-  EXPECT_NE(std::system(("cd " + dir + " && gnuplot bad.gp > bad.txt 2>&1").c_str()), 0);
+  EXPECT_NE(qsfv_test::shell("cd " + dir + " && gnuplot bad.gp > bad.txt 2>&1"), 0);
 }
 
 namespace {

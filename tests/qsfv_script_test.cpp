@@ -31,8 +31,7 @@ Result qsfv(const std::string& args, const fs::path& cwd) {
   const std::string out = (cwd / "q.out").string(), err = (cwd / "q.err").string();
   const std::string cmd = "cd '" + cwd.string() + "' && QSFV_BUILD='" + std::string(build ? build : "build") + "' bash '" +
                           std::string(QSFV_SOURCE_DIR) + "/qsfv' " + args + " >'" + out + "' 2>'" + err + "'";
-  const int st = std::system(cmd.c_str());
-  Result r{WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(out), slurp(err)};
+  Result r{qsfv_test::shell(cmd), slurp(out), slurp(err)};
   fs::remove(out);
   fs::remove(err);
   return r;

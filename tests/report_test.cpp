@@ -18,6 +18,7 @@
 //     models, distinct styles per channel, the horizontal and 3-D paths (NED and planar)
 //   * qsfv-run/1 and qsfv-run/2 both load (names/units from the file or the registry)
 //   * domain check / trajectory / slice files: soundness rows, margins, curves, axis units
+#include "test_util.hpp"
 #include "reports/baseline.hpp"
 #include "reports/document.hpp"
 #include "reports/figures.hpp"
@@ -217,12 +218,7 @@ std::vector<fs::path> files_with_ext(const fs::path& dir, const std::string& ext
   return out;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using qsfv_test::slurp;
 
 /// Columns of a Markdown table row: unescaped '|' separators minus one.
 int md_columns(const std::string& row) {
@@ -731,7 +727,7 @@ TEST_F(ReportTest, RealVerifyRunAndReportExecutable) {
     GTEST_FAIL() << "verify/report executables not built in QSFV_BUILD_DIR";
   const std::string q = "'";
   const std::string runs = file("runs");
-  ASSERT_EQ(std::system((q + verify_exe.string() + q + " --model car --quiet --out " + q + runs + q + " > /dev/null").c_str()) >> 8,
+  ASSERT_EQ(qsfv_test::shell(q + verify_exe.string() + q + " --model car --quiet --out " + q + runs + q + " > /dev/null"),
             1)  // the car fails some checks by design
       << "verify --model car";
   const std::string h5 = runs + "/car-thesis-circle.h5";
@@ -739,23 +735,23 @@ TEST_F(ReportTest, RealVerifyRunAndReportExecutable) {
   const std::string base = file("baseline.json");
   const std::string cmd = q + report_exe.string() + q + " " + q + h5 + q + " --out " + q + file("out") + q +
                           " --baseline " + q + base + q + " > " + q + file("stdout.txt") + q + " 2>&1";
-  EXPECT_EQ(std::system((cmd + " --update-baseline").c_str()) >> 8, 0) << slurp(file("stdout.txt"));
-  EXPECT_EQ(std::system((cmd + " --check").c_str()) >> 8, 0) << slurp(file("stdout.txt"));
+  EXPECT_EQ(qsfv_test::shell(cmd + " --update-baseline"), 0) << slurp(file("stdout.txt"));
+  EXPECT_EQ(qsfv_test::shell(cmd + " --check"), 0) << slurp(file("stdout.txt"));
   auto j = nlohmann::json::parse(slurp(base));
   const double v = j["metrics"]["car-thesis-circle.inputs"]["value"];
   j["metrics"]["car-thesis-circle.inputs"]["value"] = v * (1 + 1e-5);  // 10x the relative tolerance
   { std::ofstream(base) << j.dump(2); }
-  EXPECT_EQ(std::system((cmd + " --check").c_str()) >> 8, 1) << slurp(file("stdout.txt"));
+  EXPECT_EQ(qsfv_test::shell(cmd + " --check"), 1) << slurp(file("stdout.txt"));
   const std::string table = slurp(file("stdout.txt"));
   EXPECT_NE(table.find("car-thesis-circle.inputs"), std::string::npos);
   EXPECT_NE(table.find("REGRESSION"), std::string::npos) << table;
   // Usage and format errors exit 2.
-  EXPECT_EQ(std::system((cmd + " --check --update-baseline").c_str()) >> 8, 2);
+  EXPECT_EQ(qsfv_test::shell(cmd + " --check --update-baseline"), 2);
   write_format(file("x.h5"), "something/1");
-  EXPECT_EQ(std::system((q + report_exe.string() + q + " " + q + file("x.h5") + q + " --out " + q + file("out2") + q +
-                         " > /dev/null 2>&1").c_str()) >> 8,
+  EXPECT_EQ(qsfv_test::shell(q + report_exe.string() + q + " " + q + file("x.h5") + q + " --out " + q + file("out2") + q +
+                             " > /dev/null 2>&1"),
             2);
-  EXPECT_EQ(std::system((q + report_exe.string() + q + " --help > /dev/null").c_str()) >> 8, 0);
+  EXPECT_EQ(qsfv_test::shell(q + report_exe.string() + q + " --help > /dev/null"), 0);
 }
 
 }  // namespace

@@ -80,19 +80,32 @@ struct ExeResult {
   std::string out, err;
 };
 
-/// Runs `verify ARGS` in `cwd`, capturing stdout and stderr.
-inline ExeResult run_verify(const std::string& args, const std::filesystem::path& cwd) {
-  const std::string exe = verify_exe();
+/// The exit code of a shell command line (std::system, i.e. sh -c), −1 when a signal ended it. The
+/// one place the tests start a process through the shell.
+inline int shell(const std::string& command_line) {
+  const int st = std::system(command_line.c_str());
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+/// Runs `command_line` in `cwd` through the shell, capturing stdout and stderr.
+inline ExeResult run_shell(const std::string& command_line, const std::filesystem::path& cwd) {
   const std::string out = (cwd / "stdout.txt").string(), err = (cwd / "stderr.txt").string();
-  const std::string cmd = "cd '" + cwd.string() + "' && '" + exe + "' " + args + " >'" + out + "' 2>'" + err + "'";
-  const int st = std::system(cmd.c_str());
   ExeResult r;
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  r.code = shell("cd '" + cwd.string() + "' && " + command_line + " >'" + out + "' 2>'" + err + "'");
   r.out = slurp(out);
   r.err = slurp(err);
   std::filesystem::remove(out);
   std::filesystem::remove(err);
   return r;
+}
+
+/// Runs `verify ARGS` in `cwd`, capturing stdout and stderr.
+inline ExeResult run_verify(const std::string& args, const std::filesystem::path& cwd) {
+  std::string cmd = "'";  // appended piecewise: GCC 12 misreads "'" + std::string&& under -Wrestrict
+  cmd += verify_exe();
+  cmd += "' ";
+  cmd += args;
+  return run_shell(cmd, cwd);
 }
 
 #define REQUIRE_VERIFY_EXE()                                                              \

@@ -184,8 +184,7 @@ TEST(CampaignExe, TwoMpiRanksWriteTheSameStatistics) {
                           "' && OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1 "
                           "mpirun --oversubscribe -n 2 '" + qsfv_test::verify_exe() +
                           "' --model quadrotor --campaign small.json --out two --threads 1 >mpi.out 2>mpi.err";
-  const int st = std::system(cmd.c_str());
-  const int code = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  const int code = qsfv_test::shell(cmd);
   EXPECT_EQ(code, one.code) << qsfv_test::slurp(d.p / "mpi.err");
   const auto two = nlohmann::json::parse(qsfv_test::slurp(d.p / "two" / "quad-small.campaign.json"));
   EXPECT_EQ(two["timing"]["ranks"].get<int>(), 2);

@@ -45,8 +45,7 @@ class Provenance : public ::testing::Test {
   /// Runs verify with `args`; stdout/stderr into files; returns the exit status.
   int verify(const std::string& args) {
     const std::string cmd = exe_.string() + " " + args + " > " + (dir_ / "stdout").string() + " 2> " + (dir_ / "stderr").string();
-    const int rc = std::system(cmd.c_str());
-    return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+    return qsfv_test::shell(cmd);
   }
   std::string err() const { return slurp(dir_ / "stderr"); }
   std::string out() const { return slurp(dir_ / "stdout"); }
