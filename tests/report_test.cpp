@@ -1025,8 +1025,10 @@ TEST_F(ReportTest, RotorModelsShowTheMaximumCollectiveThrust) {
   EXPECT_NEAR(max_thrust, 20.0, 1e-12);
   EXPECT_TRUE(thrust.has_yrange && thrust.ymax > max_thrust && thrust.ymin < 0.8) << "the limit and the data in the frame";
   EXPECT_TRUE(f->panels.at(1).refs.empty()) << "no limit on the torques";
-  for (const auto& p : find_figure(reports::run_figures(load_run_file(file("car.h5"))), "inputs")->panels)
-    EXPECT_TRUE(p.refs.empty()) << "the car is not a rotor model";
+  // The figures held by name: a range-for over a member of a temporary's result would read freed memory
+  // (the temporary vector dies before the loop; AddressSanitizer found it).
+  const auto car_figs = reports::run_figures(load_run_file(file("car.h5")));
+  for (const auto& p : find_figure(car_figs, "inputs")->panels) EXPECT_TRUE(p.refs.empty()) << "the car is not a rotor model";
 }
 
 // A model added through the registry only (the hexacopter, six rotors): its rotor figure draws one
