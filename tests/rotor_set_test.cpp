@@ -4,6 +4,7 @@
 // normalized pseudo-inverse for a six-rotor hex-x, and the allocation for R = 6.
 #include "models/rotor_set.hpp"
 #include "models/rotors.hpp"
+#include "registry/hexacopter.hpp"
 #include "registry/rotorcraft.hpp"
 
 #include <gtest/gtest.h>
@@ -29,16 +30,8 @@ models::RotorSet<4> iris_from_geometry(bool separate_roll_scale = false) {
   return r;
 }
 
-/// PX4's generic hex-x with control allocation (airframe "Hex X with control allocation":
-/// CA_ROTOR0..5 at radius 0.275 m, KM ∓0.05), 5 N per rotor.
-models::RotorSet<6> hex_x() {
-  Eigen::Matrix<double, 2, 6> P;
-  P << 0, 0, 0.238, -0.238, 0.238, -0.238,  //
-      0.275, -0.275, -0.1375, 0.1375, 0.1375, -0.1375;
-  RotorVector<6> km;
-  km << -0.05, 0.05, -0.05, 0.05, 0.05, -0.05;
-  return models::px4_rotor_set<6>(P, km, 5.0);
-}
+/// PX4's generic hex-x with control allocation, as the hexacopter's trait builds it.
+models::RotorSet<6> hex_x() { return registry::hexacopter::hex_x_rotors(); }
 
 // The thesis prints K_P and S to 4 digits; PX4's normalization of the Iris geometry gives them:
 // measured |ΔK| ≤ 3.3e-5 (half a unit of the 4th digit is 5e-5) and |ΔS|/S ≤ 9.7e-5 (the thesis
