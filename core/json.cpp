@@ -70,7 +70,7 @@ class KeyGuard {
       if (frames_[k].last.empty()) continue;
       path += (path.empty() ? "" : ".") + frames_[k].last.substr(0, limits_.max_echo);
     }
-    return path.empty() ? "top level" : path;
+    return path.empty() ? std::string("top level") : "field " + printable(path, 80);
   }
 
   const std::string& source_;

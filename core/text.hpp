@@ -28,6 +28,22 @@ inline std::string printable(std::string_view text, std::size_t max_chars = 40) 
   return out;
 }
 
+/// "SOURCE: field 'PATH'", or "SOURCE: top level" for the empty path: where an error in an input
+/// file is, in one format for the parsers (core/json_fields.hpp) and the checks after parsing
+/// (poles against the chain orders, x0 against the chart).
+inline std::string field_where(const std::string& source, const std::string& path) {
+  return source + (path.empty() ? std::string(": top level") : ": field " + printable(path, 80));
+}
+
+/// "PATH[i]".
+inline std::string indexed(const std::string& path, std::size_t i) {
+  std::string p = path;
+  p += '[';
+  p += std::to_string(i);
+  p += ']';
+  return p;
+}
+
 /// nlohmann's parse message ("… at line L, column C: …; last read: 'TOKEN'") with the token cut
 /// after `max_token` bytes, the whole after 400, and every byte outside printable ASCII as '?':
 /// the token can be most of a 10 MB file, and it may hold control characters.

@@ -1,6 +1,8 @@
 #include "gain_opt/objective.hpp"
 
 #include "core/json.hpp"
+#include "core/json_fields.hpp"
+#include "core/text.hpp"
 
 #include "core/files.hpp"
 
@@ -20,59 +22,14 @@ using verify::InputError;
 
 namespace {
 
-// ---- JSON field helpers (errors name the file and the field) --------------------------------
-struct Fields {
-  std::string source;
-  [[noreturn]] void fail(const std::string& path, const std::string& what) const {
-    throw InputError(source + ": field '" + path + "': " + what);
-  }
-  double number(const json& j, const std::string& path) const {
-    if (!j.is_number()) fail(path, std::string("expected a number, got ") + j.type_name());
-    const double v = j.get<double>();
-    if (!std::isfinite(v)) fail(path, "must be finite");
-    return v;
-  }
-  double nonneg(const json& j, const std::string& path) const {
-    const double v = number(j, path);
-    if (v < 0) fail(path, "must not be negative, got " + j.dump());
-    return v;
-  }
-  const json& object(const json& j, const std::string& path) const {
-    if (!j.is_object()) fail(path, std::string("expected an object, got ") + j.type_name());
-    return j;
-  }
-  void known(const json& j, const std::string& path, std::initializer_list<const char*> keys) const {
-    for (auto it = j.begin(); it != j.end(); ++it) {
-      bool ok = false;
-      std::string list;
-      for (const char* k : keys) {
-        ok = ok || it.key() == k;
-        if (!list.empty()) list += ", ";
-        list += k;
-      }
-      if (!ok) fail(path.empty() ? it.key() : path + "." + it.key(), "unknown field (known: " + list + ")");
-    }
-  }
-  /// [lo, hi] with 0 < lo ≤ hi.
-  std::pair<double, double> range(const json& j, const std::string& path, bool positive) const {
-    if (!j.is_array() || j.size() != 2) fail(path, "expected [lo, hi], got " + j.dump());
-    const double lo = number(j[0], path + "[0]"), hi = number(j[1], path + "[1]");
-    if (positive && !(lo > 0)) fail(path, "bounds must be positive, got " + j.dump());
-    if (!(hi >= lo)) fail(path, "need lo <= hi, got " + j.dump());
-    return {lo, hi};
-  }
-  std::complex<double> pole(const json& j, const std::string& path) const {
-    if (j.is_number()) return {number(j, path), 0.0};
-    if (j.is_array() && j.size() == 2) return {number(j[0], path + "[0]"), number(j[1], path + "[1]")};
-    fail(path, "a pole is a number or a pair [re, im], got " + j.dump());
-  }
-};
+// Field access with errors that name the file and the field (core/json_fields.hpp).
+using Fields = core::JsonFields<json>;
 
 json parse_json_file(const std::string& path) { return core::parse_json(core::read_input_file(path), path); }
 
 ChainSpec parse_chain(const Fields& F, const json& j, const std::string& path, ChainSpec c) {
   F.object(j, path);
-  F.known(j, path, {"mode", "lambda", "omega", "ratio_max", "zeta"});
+  F.known_keys(j, path, {"mode", "lambda", "omega", "ratio_max", "zeta"});
   if (j.contains("mode")) {
     if (!j["mode"].is_string()) F.fail(path + ".mode", "expected a string");
     try {
@@ -134,24 +91,24 @@ std::vector<ChainSpec> default_chain_specs(const std::string& model, const std::
 }
 
 ObjectiveSpec parse_objective(const json& j, const std::string& source) {
-  const Fields F{source};
+  const Fields F(source);
   ObjectiveSpec s;
-  F.object(j, "(top level)");
-  F.known(j, "", {"format", "description", "weights", "output_weights", "normalize", "constraints",
+  F.object(j, "");
+  F.known_keys(j, "", {"format", "description", "weights", "output_weights", "normalize", "constraints",
                   "failure_objective", "chains", "initial", "percentile", "max_failing"});
   if (j.contains("format") && j["format"] != "qsfv-objective/1")
-    F.fail("format", "expected \"qsfv-objective/1\", got " + j["format"].dump());
+    F.fail("format", "expected \"qsfv-objective/1\", got " + Fields::echo(j["format"]));
   if (j.contains("weights")) {
     const json& w = F.object(j["weights"], "weights");
-    F.known(w, "weights", {"ise", "settling", "effort"});
-    if (w.contains("ise")) s.w_ise = F.nonneg(w["ise"], "weights.ise");
-    if (w.contains("settling")) s.w_settling = F.nonneg(w["settling"], "weights.settling");
-    if (w.contains("effort")) s.w_effort = F.nonneg(w["effort"], "weights.effort");
+    F.known_keys(w, "weights", {"ise", "settling", "effort"});
+    if (w.contains("ise")) s.w_ise = F.nonnegative(w["ise"], "weights.ise");
+    if (w.contains("settling")) s.w_settling = F.nonnegative(w["settling"], "weights.settling");
+    if (w.contains("effort")) s.w_effort = F.nonnegative(w["effort"], "weights.effort");
   }
   if (j.contains("output_weights")) {
     if (!j["output_weights"].is_array()) F.fail("output_weights", "expected an array of numbers");
     for (std::size_t i = 0; i < j["output_weights"].size(); ++i)
-      s.output_weights.push_back(F.nonneg(j["output_weights"][i], "output_weights[" + std::to_string(i) + "]"));
+      s.output_weights.push_back(F.nonnegative(j["output_weights"][i], Fields::index("output_weights", i)));
   }
   if (j.contains("normalize")) {
     if (!j["normalize"].is_boolean()) F.fail("normalize", "expected true or false");
@@ -159,7 +116,7 @@ ObjectiveSpec parse_objective(const json& j, const std::string& source) {
   }
   if (j.contains("constraints")) {
     const json& c = F.object(j["constraints"], "constraints");
-    F.known(c, "constraints", {"rotor_margin", "indicator_factor", "input_bound"});
+    F.known_keys(c, "constraints", {"rotor_margin", "indicator_factor", "input_bound"});
     if (c.contains("rotor_margin")) {
       s.rotor_margin = F.number(c["rotor_margin"], "constraints.rotor_margin");
       if (!(s.rotor_margin >= 0 && s.rotor_margin < 0.5)) F.fail("constraints.rotor_margin", "must lie in [0, 0.5)");
@@ -196,12 +153,12 @@ ObjectiveSpec parse_objective(const json& j, const std::string& source) {
     if (!p.is_array()) F.fail("initial", "expected one list of poles per chain");
     Poles P;
     for (std::size_t i = 0; i < p.size(); ++i) {
-      const std::string path = "initial[" + std::to_string(i) + "]";
+      const std::string path = Fields::index("initial", i);
       if (!p[i].is_array()) F.fail(path, "expected a list of poles");
       ChainPoles c;
       for (std::size_t k = 0; k < p[i].size(); ++k) {
-        const auto z = F.pole(p[i][k], path + "[" + std::to_string(k) + "]");
-        if (!(z.real() < 0)) F.fail(path + "[" + std::to_string(k) + "]", "pole must have a negative real part");
+        const auto z = F.pole(p[i][k], Fields::index(path, k));
+        if (!(z.real() < 0)) F.fail(Fields::index(path, k), "pole must have a negative real part");
         c.push_back(z);
       }
       P.push_back(c);
@@ -215,9 +172,9 @@ ObjectiveSpec load_objective_file(const std::string& path) { return parse_object
 
 std::vector<PlantVariant> load_perturb_file(const std::string& path) {
   const json j = parse_json_file(path);
-  const Fields F{path};
-  F.object(j, "(top level)");
-  F.known(j, "", {"format", "description", "params", "controller"});
+  const Fields F(path);
+  F.object(j, "");
+  F.known_keys(j, "", {"format", "description", "params", "controller"});
   bool matched = false;
   if (j.contains("controller")) {
     if (j["controller"] == "nominal")
@@ -231,7 +188,7 @@ std::vector<PlantVariant> load_perturb_file(const std::string& path) {
     F.fail("params", "expected a non-empty array of parameter sets, e.g. [{\"m_L\": 0.192}, {\"L\": 1.05}]");
   std::vector<PlantVariant> v;
   for (std::size_t i = 0; i < j["params"].size(); ++i) {
-    const std::string p = "params[" + std::to_string(i) + "]";
+    const std::string p = Fields::index("params", i);
     const json& o = F.object(j["params"][i], p);
     if (o.empty()) F.fail(p, "empty parameter set");
     PlantVariant pv;
@@ -341,13 +298,13 @@ std::vector<int> orders_of(const std::vector<verify::Scenario>& sc) {
   for (const auto& c : sc[0].poles) o.push_back(static_cast<int>(c.size()));
   for (const auto& s : sc) {
     if (s.model != sc[0].model)
-      throw InputError(s.source + ": field 'model': '" + s.model + "' differs from '" + sc[0].model + "'");
+      throw InputError(core::field_where(s.source, "model") + ": '" + s.model + "' differs from '" + sc[0].model + "'");
     if (s.output != sc[0].output)
-      throw InputError(s.source + ": field 'output': '" + s.output + "' differs from '" + sc[0].output +
+      throw InputError(core::field_where(s.source, "output") + ": '" + s.output + "' differs from '" + sc[0].output +
                        "' (one gain set serves one output choice)");
     std::vector<int> oi;
     for (const auto& c : s.poles) oi.push_back(static_cast<int>(c.size()));
-    if (oi != o) throw InputError(s.source + ": field 'poles': chain orders differ from those of " + sc[0].source);
+    if (oi != o) throw InputError(core::field_where(s.source, "poles") + ": chain orders differ from those of " + sc[0].source);
   }
   return o;
 }
@@ -357,7 +314,7 @@ std::vector<ChainSpec> resolve_specs(const ObjectiveSpec& spec, const std::strin
   std::vector<ChainSpec> d = default_chain_specs(model, orders);
   const json& c = spec.chains_json;
   if (c.is_null()) return d;
-  const Fields F{spec.chains_source};
+  const Fields F(spec.chains_source);
   if (c.is_object()) {
     for (std::size_t i = 0; i < d.size(); ++i) d[i] = parse_chain(F, c, "chains", d[i]);
     return d;
@@ -365,7 +322,7 @@ std::vector<ChainSpec> resolve_specs(const ObjectiveSpec& spec, const std::strin
   if (c.size() != orders.size())
     F.fail("chains", "expected " + std::to_string(orders.size()) + " chain specs for model " + model + ", got " +
                          std::to_string(c.size()));
-  for (std::size_t i = 0; i < d.size(); ++i) d[i] = parse_chain(F, c[i], "chains[" + std::to_string(i) + "]", d[i]);
+  for (std::size_t i = 0; i < d.size(); ++i) d[i] = parse_chain(F, c[i], Fields::index("chains", i), d[i]);
   return d;
 }
 

@@ -1,6 +1,8 @@
 #include "reports/baseline.hpp"
 
 #include "core/json.hpp"
+#include "core/json_fields.hpp"
+#include "core/text.hpp"
 
 #include "reports/util.hpp"
 
@@ -23,7 +25,10 @@ json number_json(double v) {
   return v;
 }
 
-double number_from(const json& j, const std::string& where) {
+using Fields = core::JsonFields<json>;
+
+/// A number, or "nan", "inf", "-inf" (JSON has no spelling for them).
+double number_from(const Fields& F, const json& j, const std::string& path) {
   if (j.is_number()) return j.get<double>();
   if (j.is_string()) {
     const std::string s = j.get<std::string>();
@@ -31,7 +36,15 @@ double number_from(const json& j, const std::string& where) {
     if (s == "inf") return HUGE_VAL;
     if (s == "-inf") return -HUGE_VAL;
   }
-  throw InputError(where + ": expected a number (or \"nan\", \"inf\", \"-inf\"), got " + j.dump());
+  F.fail(path, "expected a number (or \"nan\", \"inf\", \"-inf\"), got " + Fields::echo(j));
+}
+
+/// A tolerance: finite and ≥ 0.
+double tolerance_from(const Fields& F, const json& metric, const char* key, const std::string& path) {
+  const std::string p = Fields::join(path, key);
+  const double v = number_from(F, F.required(metric, key, path), p);
+  if (!(v >= 0) || !std::isfinite(v)) F.fail(p, "must be finite and >= 0, got " + core::fmt_g(v));
+  return v;
 }
 
 }  // namespace
@@ -53,26 +66,22 @@ Baseline make_baseline(const Metrics& metrics) {
 
 Baseline parse_baseline(const std::string& text, const std::string& where) {
   const json j = core::parse_json(text, where);
-  if (!j.is_object()) throw InputError(where + ": expected a JSON object at the top level");
-  if (!j.contains("format") || !j["format"].is_string() || j["format"].get<std::string>() != kBaselineFormat)
-    throw InputError(where + ": field 'format' must be \"" + std::string(kBaselineFormat) + "\"" +
-                     (j.contains("format") ? ", got " + j["format"].dump() : " (missing)"));
-  if (!j.contains("metrics") || !j["metrics"].is_object())
-    throw InputError(where + ": field 'metrics' must be an object {name: {value, abs_tol, rel_tol}}");
+  const Fields F(where);
+  F.object(j, "");
+  const json* format = Fields::find(j, "format");
+  if (!format) F.fail("format", std::string("missing (expected \"") + kBaselineFormat + "\")");
+  if (!format->is_string() || format->get<std::string>() != kBaselineFormat)
+    F.fail("format", std::string("expected \"") + kBaselineFormat + "\", got " + Fields::echo(*format));
+  const json& metrics = F.object(F.required(j, "metrics", ""), "metrics");
   Baseline b;
-  for (auto it = j["metrics"].begin(); it != j["metrics"].end(); ++it) {
+  for (auto it = metrics.begin(); it != metrics.end(); ++it) {
     const std::string key = "metrics." + it.key();
-    if (!it->is_object()) throw InputError(where + ": field '" + key + "' must be an object {value, abs_tol, rel_tol}");
+    F.object(*it, key);
+    F.known_keys(*it, key, {"value", "abs_tol", "rel_tol"});
     BaselineMetric m;
-    for (const char* f : {"value", "abs_tol", "rel_tol"})
-      if (!it->contains(f)) throw InputError(where + ": field '" + key + "." + f + "' is missing");
-    m.value = number_from((*it)["value"], where + ": field '" + key + ".value'");
-    m.abs_tol = number_from((*it)["abs_tol"], where + ": field '" + key + ".abs_tol'");
-    m.rel_tol = number_from((*it)["rel_tol"], where + ": field '" + key + ".rel_tol'");
-    if (!(m.abs_tol >= 0) || !std::isfinite(m.abs_tol))
-      throw InputError(where + ": field '" + key + ".abs_tol' must be finite and >= 0");
-    if (!(m.rel_tol >= 0) || !std::isfinite(m.rel_tol))
-      throw InputError(where + ": field '" + key + ".rel_tol' must be finite and >= 0");
+    m.value = number_from(F, F.required(*it, "value", key), key + ".value");
+    m.abs_tol = tolerance_from(F, *it, "abs_tol", key);
+    m.rel_tol = tolerance_from(F, *it, "rel_tol", key);
     b.metrics[it.key()] = m;
   }
   return b;

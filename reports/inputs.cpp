@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/json.hpp"
+#include "core/text.hpp"
 #include "reports/util.hpp"
 
 #include "registry/registry.hpp"
@@ -562,7 +563,7 @@ std::vector<std::string> names_attr(const Reader& r, const std::string& object, 
 void check_statistics(const nlohmann::json& st, const std::string& where) {
   using nlohmann::json;
   auto fail = [&](const std::string& field, const char* want) {
-    throw InputError(where + ": field '" + field + "': expected " + want);
+    throw InputError(core::field_where(where, field) + ": expected " + want);
   };
   auto number = [&](const json& o, const std::string& at, const char* key) {
     if (o.contains(key) && !o[key].is_number() && !o[key].is_null()) fail(at + key, "a number");

@@ -320,7 +320,7 @@ TEST(CampaignGrid, MixedRadixWithTheFirstVariableSlowest) {
   // "runs" equal to the grid size is accepted; another value is an error.
   EXPECT_EQ(parse(campaign(R"("runs": 6, "grid": {"a.x": [1, 2, 3], "b.y": [10, 20]})")).runs, 6);
   EXPECT_CONTAINS(input_error([] { parse(campaign(R"("runs": 5, "grid": {"a.x": [1, 2, 3], "b.y": [10, 20]})")); }),
-                  "camp.json: runs: the grid has 6 points, got 5");
+                  "camp.json: field 'runs': the grid has 6 points, got 5");
 }
 
 TEST(CampaignGrid, GridWithVaryDrawsPerPoint) {
@@ -338,12 +338,12 @@ TEST(CampaignGrid, SizeCaps) {
   for (int k = 1; k < 400; ++k) list400.append(",").append(std::to_string(k));
   list400 += "]";
   EXPECT_CONTAINS(input_error([&] { parse(campaign(R"("grid": {"a.x": )" + list400 + R"(, "b.y": )" + list400 + "}")); }),
-                  "camp.json: grid: more than 100000 grid points");
+                  "camp.json: field 'grid': more than 100000 grid points");
   std::string list10001 = "[0";
   for (int k = 1; k < 10001; ++k) list10001 += ",0";
   list10001 += "]";
   EXPECT_CONTAINS(input_error([&] { parse(campaign(R"("grid": {"a.x": )" + list10001 + "}")); }),
-                  "camp.json: grid.a.x: more than 10000 values (10001)");
+                  "camp.json: field 'grid.a.x': more than 10000 values (10001)");
   // 250 × 400 = 100000 points is at the cap: accepted.
   std::string list250 = "[0";
   for (int k = 1; k < 250; ++k) list250.append(",").append(std::to_string(k));
@@ -438,81 +438,81 @@ TEST(CampaignBadInput, EachNamesTheFileAndTheField) {
   const std::string name65(65, 'a');
   const std::vector<BadCase> cases = {
       {"unknown variable (predicate)", campaign(R"("runs": 2, "vary": {"plant.mass": {"dist": "uniform", "min": 0, "max": 1}})"),
-       "camp.json: vary.plant.mass: unknown parameter of model sls (known: m_Q, m_L, L)"},
+       "camp.json: field 'vary.plant.mass': unknown parameter of model sls (known: m_Q, m_L, L)"},
       {"unknown fixed variable", campaign(R"("runs": 2, "fixed": {"plant.mass": 1})"),
-       "camp.json: fixed.plant.mass: unknown parameter of model sls"},
-      {"unknown grid variable", campaign(R"("grid": {"plant.mass": [1]})"), "camp.json: grid.plant.mass: unknown parameter"},
+       "camp.json: field 'fixed.plant.mass': unknown parameter of model sls"},
+      {"unknown grid variable", campaign(R"("grid": {"plant.mass": [1]})"), "camp.json: field 'grid.plant.mass': unknown parameter"},
       {"bad variable name", campaign(R"("runs": 2, "fixed": {"plant/L": 1})"),
-       "camp.json: fixed.\"plant/L\": a variable name must match"},
+       "camp.json: field 'fixed.\"plant/L\"': a variable name must match"},
       {"negative std", campaign(R"("runs": 2, "vary": {"plant.L": {"dist": "normal", "mean": 0, "std": -1}})"),
-       "camp.json: vary.plant.L.std: must be >= 0, got -1"},
+       "camp.json: field 'vary.plant.L.std': must be >= 0, got -1"},
       {"truncated std 0", campaign(R"("runs": 2, "vary": {"x0.0": {"dist": "truncated_normal", "mean": 0, "std": 0, "min": -1, "max": 1}})"),
-       "camp.json: vary.x0.0.std: must be > 0, got 0"},
-      {"empty grid list", campaign(R"("grid": {"control.rate": []})"), "camp.json: grid.control.rate: empty list of values"},
-      {"empty grid object", campaign(R"("grid": {})"), "camp.json: grid: empty"},
-      {"grid not a list", campaign(R"("grid": {"control.rate": 5})"), "camp.json: grid.control.rate: expected an array of numbers, got 5"},
+       "camp.json: field 'vary.x0.0.std': must be > 0, got 0"},
+      {"empty grid list", campaign(R"("grid": {"control.rate": []})"), "camp.json: field 'grid.control.rate': empty list of values"},
+      {"empty grid object", campaign(R"("grid": {})"), "camp.json: field 'grid': empty"},
+      {"grid not a list", campaign(R"("grid": {"control.rate": 5})"), "camp.json: field 'grid.control.rate': expected an array of numbers, got 5"},
       {"grid value not a number", campaign(R"("grid": {"control.rate": [50, "x"]})"),
-       "camp.json: grid.control.rate[1]: expected a number, got \"x\""},
-      {"runs 0", campaign(R"("runs": 0)"), "camp.json: runs: must be an integer in [1, 100000], got 0"},
-      {"runs above the cap", campaign(R"("runs": 100001)"), "camp.json: runs: must be an integer in [1, 100000], got 100001"},
-      {"runs negative", campaign(R"("runs": -3)"), "camp.json: runs: must be an integer in [1, 100000], got -3"},
-      {"runs fractional", campaign(R"("runs": 2.5)"), "camp.json: runs: must be an integer in [1, 100000], got 2.5"},
-      {"runs huge", campaign(R"("runs": 1e30)"), "camp.json: runs: must be an integer in [1, 100000], got 1e+30"},
-      {"runs a string", campaign(R"("runs": "10")"), "camp.json: runs: must be an integer in [1, 100000], got \"10\""},
-      {"runs missing", campaign(R"("seed": 2)"), "camp.json: runs: missing (required unless a grid is given)"},
+       "camp.json: field 'grid.control.rate[1]': expected a number, got \"x\""},
+      {"runs 0", campaign(R"("runs": 0)"), "camp.json: field 'runs': must be an integer in [1, 100000], got 0"},
+      {"runs above the cap", campaign(R"("runs": 100001)"), "camp.json: field 'runs': must be an integer in [1, 100000], got 100001"},
+      {"runs negative", campaign(R"("runs": -3)"), "camp.json: field 'runs': must be an integer in [1, 100000], got -3"},
+      {"runs fractional", campaign(R"("runs": 2.5)"), "camp.json: field 'runs': must be an integer in [1, 100000], got 2.5"},
+      {"runs huge", campaign(R"("runs": 1e30)"), "camp.json: field 'runs': must be an integer in [1, 100000], got 1e+30"},
+      {"runs a string", campaign(R"("runs": "10")"), "camp.json: field 'runs': must be an integer in [1, 100000], got \"10\""},
+      {"runs missing", campaign(R"("seed": 2)"), "camp.json: field 'runs': missing (required unless a grid is given)"},
       {"unknown distribution", campaign(R"("runs": 2, "vary": {"plant.L": {"dist": "gamma", "mean": 0, "std": 1}})"),
-       "camp.json: vary.plant.L.dist: unknown distribution \"gamma\" (known: uniform, normal, truncated_normal)"},
-      {"dist missing", campaign(R"("runs": 2, "vary": {"plant.L": {"mean": 0, "std": 1}})"), "camp.json: vary.plant.L.dist: missing"},
+       "camp.json: field 'vary.plant.L.dist': unknown distribution \"gamma\" (known: uniform, normal, truncated_normal)"},
+      {"dist missing", campaign(R"("runs": 2, "vary": {"plant.L": {"mean": 0, "std": 1}})"), "camp.json: field 'vary.plant.L.dist': missing"},
       {"unknown key (typo stdd)", campaign(R"("runs": 2, "vary": {"plant.L": {"dist": "normal", "mean": 0, "stdd": 1}})"),
-       "camp.json: vary.plant.L.stdd: unknown key for a normal distribution (allowed: dist, mean, std, relative)"},
+       "camp.json: field 'vary.plant.L.stdd': unknown field for a normal distribution (known: dist, mean, std, relative)"},
       {"key of another distribution", campaign(R"("runs": 2, "vary": {"plant.L": {"dist": "uniform", "min": 0, "max": 1, "std": 1}})"),
-       "camp.json: vary.plant.L.std: unknown key for a uniform distribution"},
-      {"unknown top-level key", campaign(R"("runs": 2, "sede": 3)"), "camp.json: sede: unknown key (allowed: format, name,"},
-      {"missing format", R"({"name": "c", "model": "sls", "scenario": "figure8", "runs": 2})", "camp.json: format: missing"},
+       "camp.json: field 'vary.plant.L.std': unknown field for a uniform distribution"},
+      {"unknown top-level key", campaign(R"("runs": 2, "sede": 3)"), "camp.json: field 'sede': unknown field (known: format, name,"},
+      {"missing format", R"({"name": "c", "model": "sls", "scenario": "figure8", "runs": 2})", "camp.json: field 'format': missing"},
       {"wrong format",
        R"({"format": "qsfv-campaign-spec/2", "name": "c", "model": "sls", "scenario": "figure8", "runs": 2})",
-       "camp.json: format: expected \"qsfv-campaign-spec/1\", got \"qsfv-campaign-spec/2\""},
+       "camp.json: field 'format': expected \"qsfv-campaign-spec/1\", got \"qsfv-campaign-spec/2\""},
       {"name with /", R"({"format": "qsfv-campaign-spec/1", "name": "a/b", "model": "sls", "scenario": "s", "runs": 2})",
-       "camp.json: name: must match [A-Za-z0-9_.-]{1,64}, not start with '.' or '-' and not contain \"..\", got \"a/b\""},
+       "camp.json: field 'name': must match [A-Za-z0-9_.-]{1,64}, not start with '.' or '-' and not contain \"..\", got \"a/b\""},
       {"name with ..", R"({"format": "qsfv-campaign-spec/1", "name": "a..b", "model": "sls", "scenario": "s", "runs": 2})",
-       "camp.json: name: must match [A-Za-z0-9_.-]{1,64}, not start with '.' or '-' and not contain \"..\", got \"a..b\""},
+       "camp.json: field 'name': must match [A-Za-z0-9_.-]{1,64}, not start with '.' or '-' and not contain \"..\", got \"a..b\""},
       {"name hidden", R"({"format": "qsfv-campaign-spec/1", "name": ".c", "model": "sls", "scenario": "s", "runs": 2})",
-       "camp.json: name: must match"},
+       "camp.json: field 'name': must match"},
       {"name too long", R"({"format": "qsfv-campaign-spec/1", "name": ")" + name65 + R"(", "model": "sls", "scenario": "s", "runs": 2})",
-       "camp.json: name: must match"},
-      {"name missing", R"({"format": "qsfv-campaign-spec/1", "model": "sls", "scenario": "s", "runs": 2})", "camp.json: name: missing"},
+       "camp.json: field 'name': must match"},
+      {"name missing", R"({"format": "qsfv-campaign-spec/1", "model": "sls", "scenario": "s", "runs": 2})", "camp.json: field 'name': missing"},
       {"model empty", R"({"format": "qsfv-campaign-spec/1", "name": "c", "model": "", "scenario": "s", "runs": 2})",
-       "camp.json: model: must not be empty"},
+       "camp.json: field 'model': must not be empty"},
       {"scenario missing", R"({"format": "qsfv-campaign-spec/1", "name": "c", "model": "sls", "runs": 2})",
-       "camp.json: scenario: missing"},
+       "camp.json: field 'scenario': missing"},
       {"min >= max", campaign(R"("runs": 2, "vary": {"wind.speed": {"dist": "uniform", "min": 1, "max": 1}})"),
-       "camp.json: vary.wind.speed.min: must be < max, got min 1, max 1"},
+       "camp.json: field 'vary.wind.speed.min': must be < max, got min 1, max 1"},
       {"max missing", campaign(R"("runs": 2, "vary": {"wind.speed": {"dist": "uniform", "min": 1}})"),
-       "camp.json: vary.wind.speed.max: missing"},
+       "camp.json: field 'vary.wind.speed.max': missing"},
       {"truncated normal without mass",
        campaign(R"("runs": 2, "vary": {"x0.0": {"dist": "truncated_normal", "mean": 0, "std": 1, "min": 50, "max": 60}})"),
-       "camp.json: vary.x0.0: [min, max] holds probability 0 of N(mean, std), less than 1e-6"},
+       "camp.json: field 'vary.x0.0': [min, max] holds probability 0 of N(mean, std), less than 1e-6"},
       {"truncated normal just below 1e-6 (Q(5) = 2.87e-7)",
        campaign(R"("runs": 2, "vary": {"x0.0": {"dist": "truncated_normal", "mean": 0, "std": 1, "min": 5, "max": 10}})"),
-       "camp.json: vary.x0.0: [min, max] holds probability 2.87e-07"},
+       "camp.json: field 'vary.x0.0': [min, max] holds probability 2.87e-07"},
       {"fixed and vary", campaign(R"("runs": 2, "fixed": {"plant.L": 1}, "vary": {"plant.L": {"dist": "normal", "mean": 0, "std": 1}})"),
-       "camp.json: vary.plant.L: also given in fixed"},
+       "camp.json: field 'vary.plant.L': also given in fixed"},
       {"vary and grid", campaign(R"("vary": {"plant.L": {"dist": "normal", "mean": 0, "std": 1}}, "grid": {"plant.L": [1, 2]})"),
-       "camp.json: grid.plant.L: also given in vary"},
+       "camp.json: field 'grid.plant.L': also given in vary"},
       {"relative not a boolean", campaign(R"("runs": 2, "vary": {"plant.L": {"dist": "normal", "mean": 0, "std": 1, "relative": "yes"}})"),
-       "camp.json: vary.plant.L.relative: expected true or false, got \"yes\""},
+       "camp.json: field 'vary.plant.L.relative': expected true or false, got \"yes\""},
       {"fixed not a number", campaign(R"("runs": 2, "fixed": {"control.rate": "fast"})"),
-       "camp.json: fixed.control.rate: expected a number, got \"fast\""},
-      {"vary not an object", campaign(R"("runs": 2, "vary": [1])"), "camp.json: vary: expected an object, got an array"},
-      {"seed negative", campaign(R"("runs": 2, "seed": -1)"), "camp.json: seed: expected an unsigned integer, got -1"},
-      {"seed fractional", campaign(R"("runs": 2, "seed": 1.5)"), "camp.json: seed: expected an unsigned integer, got 1.5"},
+       "camp.json: field 'fixed.control.rate': expected a number, got \"fast\""},
+      {"vary not an object", campaign(R"("runs": 2, "vary": [1])"), "camp.json: field 'vary': expected an object, got an array"},
+      {"seed negative", campaign(R"("runs": 2, "seed": -1)"), "camp.json: field 'seed': expected an unsigned integer, got -1"},
+      {"seed fractional", campaign(R"("runs": 2, "seed": 1.5)"), "camp.json: field 'seed': expected an unsigned integer, got 1.5"},
       {"seed above 2^63 - 1", campaign(R"("runs": 2, "seed": 9223372036854775808)"),
-       "camp.json: seed: 9223372036854775808 is above the largest seed 9223372036854775807 (2^63 - 1)"},
+       "camp.json: field 'seed': 9223372036854775808 is above the largest seed 9223372036854775807 (2^63 - 1)"},
       {"limit not a number", campaign(R"("runs": 2, "limits": {"tracking_rms": null})"),
-       "camp.json: limits.tracking_rms: expected a number, got null"},
+       "camp.json: field 'limits.tracking_rms': expected a number, got null"},
       {"duplicate key", campaign(R"("runs": 2, "runs": 3)"), "camp.json: top level: duplicate key \"runs\""},
       {"duplicate nested key", campaign(R"("runs": 2, "vary": {"plant.L": {"dist": "normal", "mean": 0, "std": 1, "std": 2}})"),
-       "camp.json: vary.plant.L: duplicate key \"std\""},
+       "camp.json: field 'vary.plant.L': duplicate key \"std\""},
       {"top level not an object", "[1, 2]", "camp.json: top level: expected an object, got an array"},
       {"number overflow", campaign(R"("runs": 2, "fixed": {"plant.L": 1e999})"), "camp.json: unusable JSON: "},
       {"malformed JSON", "{\n  \"format\": \"qsfv-campaign-spec/1\",\n  \"name\": }\n",
@@ -560,7 +560,7 @@ TEST(CampaignBadInput, HostileInputIsBounded) {
   EXPECT_LT(m1.size(), 250u);
   // An unknown 5000-character key, likewise.
   const std::string m2 = input_error([&] { parse(campaign(std::string("\"runs\": 2, \"").append(5000, 'k').append("\": 1"))); });
-  EXPECT_CONTAINS(m2, "unknown key");
+  EXPECT_CONTAINS(m2, "unknown field");
   EXPECT_LT(m2.size(), 350u);
   // A malformed 500000-character string token: nlohmann echoes the token; cut to 40.
   const std::string m3 = input_error([&] { parse(std::string("{\"format\": \"").append(500000, 'y').append("\x01\"}")); });
@@ -574,7 +574,7 @@ TEST(CampaignBadInput, HostileInputIsBounded) {
   std::string many = "\"runs\": 2, \"fixed\": {";
   for (int k = 0; k < 60000; ++k) many += (k ? ",\"k" : "\"k") + std::to_string(k) + "\":1";
   many += "}";
-  EXPECT_CONTAINS(input_error([&] { parse(campaign(many)); }), "camp.json: fixed: more than 1000 keys");
+  EXPECT_CONTAINS(input_error([&] { parse(campaign(many)); }), "camp.json: field 'fixed': more than 1000 keys");
   // More than 1 MiB of text.
   EXPECT_CONTAINS(input_error([&] { parse(campaign(std::string("\"description\": \"").append(1 << 20, 'd').append("\", \"runs\": 2"))); }),
                   "camp.json: larger than 1 MiB");
@@ -620,7 +620,7 @@ TEST_F(CampaignFile, LoadsTheTextExactlyAndNamesThePathInErrors) {
   const std::string bad = write("bad.json", "{\"format\": 1,");
   EXPECT_CONTAINS(input_error([&] { verify::load_campaign_file(bad, known); }), bad + ": malformed JSON: ");
   const std::string typo = write("typo.json", campaign(R"("runs": 2, "vary": {"plant.L": {"dist": "normal", "mean": 0, "stdd": 1}})"));
-  EXPECT_CONTAINS(input_error([&] { verify::load_campaign_file(typo, known); }), typo + ": vary.plant.L.stdd: unknown key");
+  EXPECT_CONTAINS(input_error([&] { verify::load_campaign_file(typo, known); }), typo + ": field 'vary.plant.L.stdd': unknown field");
 }
 
 }  // namespace

@@ -126,9 +126,9 @@ std::vector<Row> rows() {
        {{"afile", "x"}}, 2, "--out"},
       // 8. --gains errors are blamed on the gains file.
       {"gains_wrong_chain_sizes", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--gains", "{S}/g.json", "--out", "{OUT}"},
-       {{"s.json", car}, {"g.json", gains({{-1.0, -1.0}, {-1.0}})}}, 2, "g.json: poles[0]"},
+       {{"s.json", car}, {"g.json", gains({{-1.0, -1.0}, {-1.0}})}}, 2, "g.json: field 'poles[0]'"},
       {"gains_unpaired_complex", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--gains", "{S}/g.json", "--out", "{OUT}"},
-       {{"s.json", car}, {"g.json", gains({{-1.0}, {json{-1.0, 1.0}, -1.0, -1.0}})}}, 2, "g.json: poles[1]"},
+       {{"s.json", car}, {"g.json", gains({{-1.0}, {json{-1.0, 1.0}, -1.0, -1.0}})}}, 2, "g.json: field 'poles[1]'"},
       {"gains_huge_pole", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--gains", "{S}/g.json", "--out", "{OUT}"},
        {{"s.json", car}, {"g.json", gains({{-1e300}, {-1.0, -1.0, -1.0}})}}, 2, "g.json: field 'poles[0][0]'"},
       // 9. Thresholds and limits.
@@ -168,7 +168,7 @@ std::vector<Row> rows() {
       {"duplicate_key_gains", "verify", {"--model", "car", "--gains", "{S}/g.json", "--out", "{OUT}"},
        {{"g.json", R"({"poles": [[-1, -1], [-1]], "poles": [[-2, -2], [-2]]})"}}, 2, "g.json: top level: duplicate key \"poles\""},
       {"duplicate_key_objective", "gain_opt", {"--model", "car", "--objective", "{S}/o.json", "--out", "{OUT}"},
-       {{"o.json", R"({"chains": [{"mode": "repeated", "mode": "spread"}]})"}}, 2, "o.json: chains: duplicate key \"mode\""},
+       {{"o.json", R"({"chains": [{"mode": "repeated", "mode": "spread"}]})"}}, 2, "o.json: field 'chains': duplicate key \"mode\""},
       // NaN passed CLI11's range check; run time bounded by control samples.
       {"max_failing_nan", "verify", {"--model", "sls", "--max-failing", "nan", "--out", "{OUT}"}, {}, 2, "'nan' is not finite"},
       {"control_samples_1e10", "verify",
@@ -220,7 +220,7 @@ std::vector<Row> rows() {
                       "fixed": {"plant.l": -1.6}})"}}, 2, "c.json: plant.l (run 0): ", "--plant-param"},
       {"campaign_unknown_scenario", "verify", {"--model", "car", "--campaign", "{S}/c.json", "--out", "{OUT}"},
        {{"c.json", R"({"format": "qsfv-campaign-spec/1", "name": "neg", "model": "car", "scenario": "no-such", "runs": 2})"}}, 2,
-       "c.json: scenario: "},
+       "c.json: field 'scenario': "},
       // 9. gain_opt --campaign with a non-physical plant: exit 2, nothing written.
       {"gain_opt_campaign_nonphysical_plant", "gain_opt", {"--model", "car", "--campaign", "{S}/c.json", "--out", "{OUT}"},
        {{"c.json", R"({"format": "qsfv-campaign-spec/1", "name": "neg", "model": "car", "scenario": "thesis-circle", "runs": 2,

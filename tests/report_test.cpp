@@ -385,16 +385,26 @@ TEST(BaselineParse, ErrorsNameTheFileAndWhere) {
   EXPECT_NE(syntax.find("at line 3, column"), std::string::npos) << syntax;
   // 10⁵ nested brackets: refused while parsing (the one JSON reader, core/json.hpp), no stack overflow.
   EXPECT_EQ(msg(std::string(100000, '[') + std::string(100000, ']')), "b.json: nesting deeper than 64 levels");
-  EXPECT_NE(msg(R"({"format": "other/1", "metrics": {}})").find("'format'"), std::string::npos);
-  EXPECT_NE(msg(R"({"format": "qsfv-baseline/1"})").find("'metrics'"), std::string::npos);
-  EXPECT_NE(msg(R"({"format": "qsfv-baseline/1", "metrics": {"a": {"value": 1, "abs_tol": 0}}})").find("metrics.a.rel_tol"),
-            std::string::npos);
-  EXPECT_NE(msg(R"({"format": "qsfv-baseline/1", "metrics": {"a": {"value": 1, "abs_tol": -1, "rel_tol": 0}}})")
-                .find("abs_tol"),
-            std::string::npos);
-  EXPECT_NE(msg(R"({"format": "qsfv-baseline/1", "metrics": {"a": {"value": "x", "abs_tol": 0, "rel_tol": 0}}})")
-                .find("metrics.a.value"),
-            std::string::npos);
+  // One message format with every input file (core/json_fields.hpp): "FILE: field 'PATH': WHAT".
+  EXPECT_EQ(msg(R"({"format": "other/1", "metrics": {}})"),
+            "b.json: field 'format': expected \"qsfv-baseline/1\", got \"other/1\"");
+  EXPECT_EQ(msg(R"({"metrics": {}})"), "b.json: field 'format': missing (expected \"qsfv-baseline/1\")");
+  EXPECT_EQ(msg("[1]"), "b.json: top level: expected an object, got an array");
+  EXPECT_EQ(msg(R"({"format": "qsfv-baseline/1"})"), "b.json: field 'metrics': missing");
+  EXPECT_EQ(msg(R"({"format": "qsfv-baseline/1", "metrics": {"a": {"value": 1, "abs_tol": 0}}})"),
+            "b.json: field 'metrics.a.rel_tol': missing");
+  EXPECT_EQ(msg(R"({"format": "qsfv-baseline/1", "metrics": {"a": {"value": 1, "abs_tol": -1, "rel_tol": 0}}})"),
+            "b.json: field 'metrics.a.abs_tol': must be finite and >= 0, got -1");
+  EXPECT_EQ(msg(R"({"format": "qsfv-baseline/1", "metrics": {"a": {"value": "x", "abs_tol": 0, "rel_tol": 0}}})"),
+            "b.json: field 'metrics.a.value': expected a number (or \"nan\", \"inf\", \"-inf\"), got \"x\"");
+  EXPECT_EQ(msg(R"({"format": "qsfv-baseline/1", "metrics": {"a": {"value": 1, "abs_tol": 0, "rel_tol": 0, "reltol": 1}}})"),
+            "b.json: field 'metrics.a.reltol': unknown field (known: value, abs_tol, rel_tol)");
+  // A value is echoed bounded: a 10⁵-element array is named by its type, not dumped.
+  std::string big = "[1";
+  for (int i = 0; i < 100000; ++i) big += ",1";
+  big += "]";
+  EXPECT_EQ(msg(R"({"format": "qsfv-baseline/1", "metrics": {"a": {"value": )" + big + R"(, "abs_tol": 0, "rel_tol": 0}}})"),
+            "b.json: field 'metrics.a.value': expected a number (or \"nan\", \"inf\", \"-inf\"), got an array");
 }
 
 // ---------------------------------------------------------------------------------------------

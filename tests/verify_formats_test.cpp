@@ -163,7 +163,7 @@ TEST(ScenarioDocs, PolesPerOutput) {
   j["poles"] = j["poles"]["centre"];
   const verify::Scenario centre_only = verify::parse_scenario(j.dump(), "centre-only.json");
   const std::string e = qsfv_test::input_error([&] { verify::run_scenario(centre_only, load); });
-  EXPECT_CONTAINS(e, "poles[0]: output 0 has order 4 and needs that many poles, got 6");
+  EXPECT_CONTAINS(e, "field 'poles[0]': output 0 has order 4 and needs that many poles, got 6");
   EXPECT_CONTAINS(e, "give them per output");
   j["poles"] = {{"load", j["poles"]}};
   EXPECT_CONTAINS(qsfv_test::input_error([&] { verify::parse_scenario(j.dump(), "x.json"); }),

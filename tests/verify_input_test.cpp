@@ -133,14 +133,14 @@ TEST(VerifyInput, WrongArrayLengthsAreNamed) {
     json j = shipped("car", "thesis-circle");
     j["poles"][1] = {-0.02, -0.02};
     const std::string msg = file_error(dir, "chain.json", j);
-    EXPECT_CONTAINS(msg, dir.path().string() + "/chain.json: poles[1]: output 1 has order 3 and needs that many poles, got 2");
+    EXPECT_CONTAINS(msg, dir.path().string() + "/chain.json: field 'poles[1]': output 1 has order 3 and needs that many poles, got 2");
   }
   {
     verify::RunOptions opt;
     opt.poles = std::vector<std::vector<std::complex<double>>>{{-1.0}};
     opt.poles_source = "G.json";  // poles from a gains file are blamed on it, not on the scenario
     EXPECT_CONTAINS(input_error([&] { verify::run_scenario(verify::builtin_scenario("car", "thesis-circle"), opt); }),
-                    "G.json: poles: expected 2 chains, got 1");
+                    "G.json: field 'poles': expected 2 chains, got 1");
   }
 }
 
@@ -152,16 +152,16 @@ TEST(VerifyInput, OtherBadFieldsAreNamed) {
     return file_error(dir, "f.json", j);
   };
   EXPECT_CONTAINS(with("x0", "abc"), "f.json: field 'x0': expected 4 numbers or \"on_reference\", got \"abc\"");
-  EXPECT_CONTAINS(with("x0", json::array({0.5, "a", 0, 0})), "field 'x0[1]': expected a number, got string");
+  EXPECT_CONTAINS(with("x0", json::array({0.5, "a", 0, 0})), "field 'x0[1]': expected a number, got \"a\"");
   EXPECT_CONTAINS(with("bogus", 1), "field 'bogus': unknown field");
   EXPECT_CONTAINS(with("format", "qsfv-scenario/2"), "field 'format'");
   EXPECT_CONTAINS(with("method", "rk4"), "field 'method': unknown method 'rk4'");
   EXPECT_CONTAINS(with("duration", 0), "field 'duration': must be positive");
   EXPECT_CONTAINS(with("sample_rate", -10), "field 'sample_rate': must be positive");
   EXPECT_CONTAINS(with("poles", json::parse("[[0.1], [-1, -1, -1]]")), "field 'poles[0][0]': pole must have a negative real part");
-  EXPECT_CONTAINS(with("params", json{{"wheels", 4}}), "f.json: params: unknown car parameter 'wheels'");
-  EXPECT_CONTAINS(with("params", json{{"l", -1}}), "f.json: params: car parameter l (wheelbase [m]) must be finite and in (0, 1000], got -1");
-  EXPECT_CONTAINS(with("thresholds", json{{"nope", 1}}), "f.json: thresholds.nope: unknown indicator");
+  EXPECT_CONTAINS(with("params", json{{"wheels", 4}}), "f.json: field 'params': unknown car parameter 'wheels'");
+  EXPECT_CONTAINS(with("params", json{{"l", -1}}), "f.json: field 'params': car parameter l (wheelbase [m]) must be finite and in (0, 1000], got -1");
+  EXPECT_CONTAINS(with("thresholds", json{{"nope", 1}}), "f.json: field 'thresholds.nope': unknown indicator");
 }
 
 TEST(VerifyInput, NonPositiveTolerances) {
@@ -192,24 +192,24 @@ TEST(VerifyInput, InitialStateOutsideTheChart) {
     json j = shipped("sls", "stabilize");
     j["x0"][6] = std::numbers::pi / 2;  // pitch θ = 90°: cos θ = 0
     const std::string msg = file_error(dir, "theta.json", j);
-    EXPECT_CONTAINS(msg, dir.path().string() + "/theta.json: x0 outside the chart: cos θ = 0");
+    EXPECT_CONTAINS(msg, dir.path().string() + "/theta.json: field 'x0': outside the chart: cos θ = 0");
   }
   {
     json j = shipped("sls", "stabilize");
     j["x0"][4] = -std::numbers::pi / 2;  // rod angle β = −90°
-    EXPECT_CONTAINS(file_error(dir, "beta.json", j), "beta.json: x0 outside the chart: cos β = 0");
+    EXPECT_CONTAINS(file_error(dir, "beta.json", j), "beta.json: field 'x0': outside the chart: cos β = 0");
   }
   {
     json j = shipped("car", "thesis-circle");
     j["x0"][3] = std::numbers::pi / 2;  // steering φ = 90°
-    EXPECT_CONTAINS(file_error(dir, "phi.json", j), "phi.json: x0 outside the chart: cos φ = 0");
+    EXPECT_CONTAINS(file_error(dir, "phi.json", j), "phi.json: field 'x0': outside the chart: cos φ = 0");
   }
   {
     // Inside the chart but already below an indicator's threshold: heading θ = 90° for the car.
     json j = shipped("car", "thesis-circle");
     j["x0"][2] = std::numbers::pi / 2;
     const std::string msg = file_error(dir, "heading.json", j);
-    EXPECT_CONTAINS(msg, "heading.json: x0: the QSF cannot be evaluated at the initial state");
+    EXPECT_CONTAINS(msg, "heading.json: field 'x0': the QSF cannot be evaluated at the initial state");
   }
 }
 
@@ -264,7 +264,7 @@ TEST(VerifyExeInput, BadInputExitsTwoAndLeavesNothing) {
   j = shipped("sls", "stabilize");
   j["poles"]["centre"][3] = {-2.0};
   dir.write("chain.json", j);
-  expect_rejected(dir, "--model sls --scenario chain.json", "chain.json: poles[3]: output 3 has order 2");
+  expect_rejected(dir, "--model sls --scenario chain.json", "chain.json: field 'poles[3]': output 3 has order 2");
 
   j = shipped("sls", "stabilize");
   j["tolerances"]["atol"] = -1e-12;
@@ -276,7 +276,7 @@ TEST(VerifyExeInput, BadInputExitsTwoAndLeavesNothing) {
   j = shipped("sls", "stabilize");
   j["x0"][6] = std::numbers::pi / 2;
   dir.write("chart.json", j);
-  expect_rejected(dir, "--model sls --scenario chart.json", "chart.json: x0 outside the chart: cos θ = 0");
+  expect_rejected(dir, "--model sls --scenario chart.json", "chart.json: field 'x0': outside the chart: cos θ = 0");
 
   // A scenario for the other model.
   dir.write("car.json", shipped("car", "thesis-circle"));
@@ -305,7 +305,7 @@ TEST(VerifyExeInput, BadScenarioAfterAGoodOneLeavesNoFileOfEither) {
   fs::create_directories(dir.path() / "out");
   const ExeResult r = run_verify("--model car --scenario thesis-circle --scenario steer90.json --out out", dir.path());
   EXPECT_EQ(r.code, 2) << r.out << r.err;
-  EXPECT_CONTAINS(r.err, "steer90.json: x0 outside the chart: cos φ = 0");
+  EXPECT_CONTAINS(r.err, "steer90.json: field 'x0': outside the chart: cos φ = 0");
   EXPECT_TRUE(fs::is_directory(dir.path() / "out"));
   EXPECT_EQ(files_in(dir.path() / "out"), std::vector<std::string>{});
 }

@@ -78,7 +78,7 @@ void require_distinct_names(const std::vector<verify::Scenario>& scenarios) {
   for (std::size_t i = 0; i < scenarios.size(); ++i)
     for (std::size_t k = 0; k < i; ++k)
       if (scenarios[i].name == scenarios[k].name)
-        throw InputError(scenarios[i].source + ": field 'name': '" + scenarios[i].name + "' is also the name of " +
+        throw InputError(core::field_where(scenarios[i].source, "name") + ": '" + scenarios[i].name + "' is also the name of " +
                          scenarios[k].source + " (both would write " + scenarios[i].model + "-" + scenarios[i].name +
                          ".*); give each scenario its own name");
 }
@@ -533,7 +533,7 @@ verify::RunOptions run_options(const CliArgs& a, const std::map<std::string, dou
   }
   if (!a.gains_file.empty()) {
     const auto g = verify::load_gains_file(a.gains_file);
-    if (g.model != a.model) throw InputError(a.gains_file + ": field 'model': gains are for '" + g.model + "', not '" + a.model + "'");
+    if (g.model != a.model) throw InputError(core::field_where(a.gains_file, "model") + ": gains are for '" + g.model + "', not '" + a.model + "'");
     opt.poles = g.poles;
     opt.poles_source = a.gains_file;
     opt.provenance["gains_file"] = std::filesystem::absolute(a.gains_file).string();

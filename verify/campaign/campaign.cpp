@@ -245,7 +245,7 @@ Scenario campaign_base_scenario(const CampaignSpec& spec) {
   try {
     return resolve_scenario(spec.model, s);
   } catch (const InputError& e) {
-    throw InputError(spec.source + ": scenario: " + e.what());
+    throw InputError(core::field_where(spec.source, "scenario") + ": " + e.what());
   }
 }
 

@@ -2,6 +2,7 @@
 #include "verify/campaign/campaign_spec.hpp"
 
 #include "core/json.hpp"
+#include "core/json_fields.hpp"
 #include "core/random.hpp"
 #include "core/text.hpp"
 
@@ -27,24 +28,9 @@ using core::InputError;
 // ordered_json keeps the file's key order: the grid's mixed radix and the draw order follow it.
 using ojson = nlohmann::ordered_json;
 
-constexpr std::size_t kEchoChars = 40;
-
-/// A string for a message: quoted, escaped, cut to 40 characters (a hostile file cannot make a
-/// message huge or put control characters on the terminal).
-std::string quote(std::string_view s) {
-  const std::string head(s.substr(0, kEchoChars));
-  // replace: a cut inside a UTF-8 sequence becomes U+FFFD instead of an exception.
-  std::string out = ojson(head).dump(-1, ' ', false, ojson::error_handler_t::replace);
-  if (s.size() > kEchoChars) out += "...";
-  return out;
-}
-
-/// A JSON value for a message. Containers are named by type only: dumping one could be huge.
-std::string echo(const ojson& j) {
-  if (j.is_string()) return quote(j.get_ref<const std::string&>());
-  if (j.is_primitive()) return j.dump();
-  return std::string("an ") + j.type_name();
-}
+// Errors name the file and the field path (core/json_fields.hpp).
+using Fields = core::JsonFields<ojson>;
+constexpr std::size_t kEchoChars = Fields::kEchoChars;
 
 bool is_variable_name(std::string_view s) {
   if (s.empty() || s.size() > 64) return false;
@@ -70,16 +56,15 @@ ojson parse_json(const std::string& text, const std::string& source) {
 }
 
 /// Reads one campaign document into a CampaignSpec; every error names source and field path.
-class Reader {
+class Reader : Fields {
  public:
-  Reader(const std::string& source, const VariableCheck& known) : source_(source), known_(known) {}
+  Reader(const std::string& source, const VariableCheck& known) : Fields(source), known_(known) {}
 
   CampaignSpec read(const ojson& root) {
-    if (!root.is_object()) fail("top level", std::string("expected an object, got ") + echo(root));
+    object(root, "");
     read_format(root);  // first: another format version may have other keys
-    allow_keys(root, "", {"format", "name", "description", "model", "scenario", "runs", "seed", "actuator", "airmode",
-                          "fixed", "vary", "grid", "limits"},
-               "");
+    known_keys(root, "", {"format", "name", "description", "model", "scenario", "runs", "seed", "actuator", "airmode",
+                          "fixed", "vary", "grid", "limits"});
     CampaignSpec s;
     s.name = string_field(root, "name", true);
     if (!is_campaign_name(s.name))
@@ -107,30 +92,6 @@ class Reader {
   }
 
  private:
-  [[noreturn]] void fail(const std::string& path, const std::string& what) const {
-    throw InputError(source_ + ": " + path + ": " + what);
-  }
-
-  static std::string join(const std::string& path, const std::string& key) {
-    return path.empty() ? key : path + "." + key;
-  }
-
-  static const ojson* find(const ojson& obj, const char* key) {
-    const auto it = obj.find(key);
-    return it == obj.end() ? nullptr : &*it;
-  }
-
-  /// Unknown keys are errors: a typo ("stdd") must not silently fall back to a default.
-  void allow_keys(const ojson& obj, const std::string& path, std::initializer_list<const char*> allowed,
-                  const std::string& kind) const {
-    for (const auto& [key, value] : obj.items()) {
-      if (std::any_of(allowed.begin(), allowed.end(), [&](const char* a) { return key == a; })) continue;
-      std::string list;
-      for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
-      fail(join(path, is_variable_name(key) ? key : quote(key)), "unknown key" + kind + " (allowed: " + list + ")");
-    }
-  }
-
   void read_format(const ojson& root) const {
     const ojson* j = find(root, "format");
     if (!j) fail("format", std::string("missing (expected \"") + kCampaignFormat + "\")");
@@ -154,19 +115,6 @@ class Reader {
     return v;
   }
 
-  double number(const ojson& j, const std::string& path) const {
-    if (!j.is_number()) fail(path, "expected a number, got " + echo(j));
-    const double v = j.get<double>();
-    if (!std::isfinite(v)) fail(path, "must be finite, got " + echo(j));
-    return v;
-  }
-
-  const ojson& required(const ojson& obj, const char* key, const std::string& path) const {
-    const ojson* j = find(obj, key);
-    if (!j) fail(join(path, key), "missing");
-    return *j;
-  }
-
   std::uint64_t seed(const ojson& j) const {
     if (!j.is_number_unsigned()) fail("seed", "expected an unsigned integer, got " + echo(j));
     // One cap with --seed: 2^63 − 1, stored exactly as a signed 64-bit HDF5 attribute.
@@ -188,11 +136,6 @@ class Reader {
     if (!s.grid.empty() && runs != grid_points(s))
       fail("runs", "the grid has " + std::to_string(grid_points(s)) + " points, got " + std::to_string(runs));
     return runs;
-  }
-
-  const ojson& object(const ojson& j, const std::string& path) const {
-    if (!j.is_object()) fail(path, "expected an object, got " + echo(j));
-    return j;
   }
 
   /// Name syntax, the caller's predicate, and one section per variable.
@@ -231,13 +174,13 @@ class Reader {
     const std::string kind = d.is_string() ? d.get<std::string>() : std::string();
     Distribution out{Dist::uniform};
     if (kind == "uniform") {
-      allow_keys(j, path, {"dist", "min", "max", "relative"}, " for a uniform distribution");
+      known_keys(j, path, {"dist", "min", "max", "relative"}, " for a uniform distribution");
     } else if (kind == "normal") {
       out.dist = Dist::normal;
-      allow_keys(j, path, {"dist", "mean", "std", "relative"}, " for a normal distribution");
+      known_keys(j, path, {"dist", "mean", "std", "relative"}, " for a normal distribution");
     } else if (kind == "truncated_normal") {
       out.dist = Dist::truncated_normal;
-      allow_keys(j, path, {"dist", "mean", "std", "min", "max", "relative"}, " for a truncated_normal distribution");
+      known_keys(j, path, {"dist", "mean", "std", "min", "max", "relative"}, " for a truncated_normal distribution");
     } else {
       fail(path + ".dist", "unknown distribution " + echo(d) + " (known: uniform, normal, truncated_normal)");
     }
@@ -288,7 +231,7 @@ class Reader {
       std::vector<double> values;
       values.reserve(list.size());
       for (std::size_t k = 0; k < list.size(); ++k)
-        values.push_back(number(list[k], path + "[" + std::to_string(k) + "]"));
+        values.push_back(number(list[k], index(path, k)));
       const long size = static_cast<long>(values.size());
       if (points > kMaxGridPoints / size)  // points * size > cap, without overflow
         fail("grid", "more than " + std::to_string(kMaxGridPoints) + " grid points");
@@ -308,7 +251,6 @@ class Reader {
     return out;
   }
 
-  const std::string& source_;
   const VariableCheck& known_;
   std::map<std::string, std::string> sections_;  // variable -> the section that gave it
 };

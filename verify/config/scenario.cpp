@@ -2,6 +2,7 @@
 
 #include "core/text.hpp"
 #include "core/json.hpp"
+#include "core/json_fields.hpp"
 
 #include "core/clock.hpp"
 #include "core/files.hpp"
@@ -31,78 +32,29 @@ const Builtin kBuiltins[] = {
 using nlohmann::json;
 
 
-/// Field access with errors that name the source and the field path.
-class Fields {
+/// Field access (core/json_fields.hpp) plus the scenario's pole lists.
+class Fields : public core::JsonFields<json> {
  public:
-  explicit Fields(std::string source) : source_(std::move(source)) {}
+  using JsonFields::JsonFields;
 
-  [[noreturn]] void fail(const std::string& path, const std::string& what) const {
-    // The field path can hold a user's key (an unknown field): printable and short.
-    throw InputError(source_ + ": field " + core::printable(path, 80) + ": " + what);
-  }
-  static std::string type_of(const json& j) { return j.type_name(); }
-
-  double number(const json& j, const std::string& path) const {
-    if (!j.is_number()) fail(path, std::string("expected a number, got ") + type_of(j));
-    const double v = j.get<double>();
-    if (!std::isfinite(v)) fail(path, "must be finite");
-    return v;
-  }
-  double positive(const json& j, const std::string& path) const {
-    const double v = number(j, path);
-    if (!(v > 0)) fail(path, "must be positive, got " + j.dump());
-    return v;
-  }
-  std::string string(const json& j, const std::string& path) const {
-    if (!j.is_string()) fail(path, std::string("expected a string, got ") + type_of(j));
-    return j.get<std::string>();
-  }
-  const json& array(const json& j, const std::string& path) const {
-    if (!j.is_array()) fail(path, std::string("expected an array, got ") + type_of(j));
-    return j;
-  }
-  const json& object(const json& j, const std::string& path) const {
-    if (!j.is_object()) fail(path, std::string("expected an object, got ") + type_of(j));
-    return j;
-  }
-  const json& required(const json& obj, const char* key, const std::string& path) const {
-    auto it = obj.find(key);
-    if (it == obj.end()) fail(path.empty() ? key : path + "." + key, "missing");
-    return *it;
-  }
-  std::vector<double> numbers(const json& j, const std::string& path) const {
-    array(j, path);
-    std::vector<double> v;
-    for (std::size_t i = 0; i < j.size(); ++i) v.push_back(number(j[i], path + "[" + std::to_string(i) + "]"));
-    return v;
-  }
-  /// A pole: a number (real) or [re, im].
-  std::complex<double> pole(const json& j, const std::string& path) const {
-    if (j.is_number()) return {number(j, path), 0.0};
-    if (j.is_array() && j.size() == 2) return {number(j[0], path + "[0]"), number(j[1], path + "[1]")};
-    fail(path, "a pole is a number or a pair [re, im], got " + j.dump());
-  }
   std::vector<std::vector<std::complex<double>>> poles(const json& j, const std::string& path) const {
     array(j, path);
     std::vector<std::vector<std::complex<double>>> chains;
     for (std::size_t i = 0; i < j.size(); ++i) {
-      const std::string p = path + "[" + std::to_string(i) + "]";
+      const std::string p = index(path, i);
       array(j[i], p);
       std::vector<std::complex<double>> c;
       for (std::size_t k = 0; k < j[i].size(); ++k) {
-        const auto z = pole(j[i][k], p + "[" + std::to_string(k) + "]");
-        if (!(z.real() < 0)) fail(p + "[" + std::to_string(k) + "]", "pole must have a negative real part (Hurwitz)");
-        if (std::abs(z) > kMaxPoleMagnitude)
-          fail(p + "[" + std::to_string(k) + "]", "pole magnitude must be at most 1e6 1/s, got " + j[i][k].dump());
+        const std::string q = index(p, k);
+        const auto z = pole(j[i][k], q);
+        if (!(z.real() < 0)) fail(q, "pole must have a negative real part (Hurwitz)");
+        if (std::abs(z) > kMaxPoleMagnitude) fail(q, "pole magnitude must be at most 1e6 1/s, got " + echo(j[i][k]));
         c.push_back(z);
       }
       chains.push_back(c);
     }
     return chains;
   }
-
- private:
-  std::string source_;
 };
 
 json parse_json(const std::string& text, const std::string& source) { return core::parse_json(text, source); }
@@ -166,7 +118,7 @@ ReferenceSignal parse_reference(const Fields& F, const json& j, const std::strin
     } else if (key == "sinusoids") {
       F.array(*it, p);
       for (std::size_t i = 0; i < it->size(); ++i) {
-        const std::string q = p + "[" + std::to_string(i) + "]";
+        const std::string q = Fields::index(p, i);
         const json& s = F.object((*it)[i], q);
         Sinusoid sn;
         sn.amplitude = F.number(F.required(s, "amplitude", q), q + ".amplitude");
@@ -216,13 +168,13 @@ void check_rotor_lag(double lag, ActuatorKind actuator, double rate, const std::
 
 namespace {
 /// "disturbance": {"wind_speed": …, …, "noise_std": x | [x, …], "seed": k} (verify/robust/disturbance.hpp).
-DisturbanceSpec parse_disturbance(const Fields& F, const json& j, int n, const std::string& source) {
+DisturbanceSpec parse_disturbance(const Fields& F, const json& j, int n) {
   F.object(j, "disturbance");
   DisturbanceSpec d;
   d.enabled = true;
   for (auto it = j.begin(); it != j.end(); ++it) {
     const std::string path = "disturbance." + it.key();
-    const std::string where = source + ": field '" + path + "'";
+    const std::string where = F.where(path);
     if (it.key() == "noise_std" && it.value().is_array()) {
       d.noise_std = F.numbers(it.value(), path);
       check_noise_size(d, n, where);
@@ -259,7 +211,7 @@ void parse_x0(const Fields& F, const json& j, Scenario& s, std::size_t n) {
   };
   if (x0.is_string()) {
     if (x0.get<std::string>() != "on_reference")
-      F.fail("x0", "expected " + std::to_string(n) + " numbers or \"on_reference\", got " + x0.dump().substr(0, 60));
+      F.fail("x0", "expected " + std::to_string(n) + " numbers or \"on_reference\", got " + Fields::echo(x0));
     s.x0_on_reference = true;
     s.x0.assign(n, 0.0);
     if (j.contains("x0_guess")) s.x0 = F.numbers(j["x0_guess"], "x0_guess");
@@ -302,7 +254,7 @@ namespace {
 void parse_timing(const Fields& F, const json& j, Scenario& s) {
   if (j.contains("duration")) s.duration = F.positive(j["duration"], "duration");
   if (j.contains("sample_rate")) s.sample_rate = F.positive(j["sample_rate"], "sample_rate");
-  if (s.duration > kMaxDuration) F.fail("duration", "at most " + std::to_string(static_cast<long>(kMaxDuration)) + " s, got " + j["duration"].dump());
+  if (s.duration > kMaxDuration) F.fail("duration", "at most " + std::to_string(static_cast<long>(kMaxDuration)) + " s, got " + Fields::echo(j["duration"]));
   // Bounded memory: every sample stores the state, input, output, z̃ and margins.
   const double samples = s.duration * s.sample_rate;
   if (!(samples >= 1.0) || samples > static_cast<double>(kMaxSamples))
@@ -312,15 +264,13 @@ void parse_timing(const Fields& F, const json& j, Scenario& s) {
 }
 
 /// The loop that flies: sampled control, actuator (airmode, crash limits, rotor lag), disturbance.
-void parse_loop(const Fields& F, const json& j, Scenario& s, const ModelShape& shape, const std::string& source) {
+void parse_loop(const Fields& F, const json& j, Scenario& s, const ModelShape& shape) {
   if (j.contains("control")) {
     const json& c = F.object(j["control"], "control");
-    for (auto it = c.begin(); it != c.end(); ++it)
-      if (it.key() != "rate" && it.key() != "delay") F.fail("control." + it.key(), "unknown field (known: rate, delay)");
+    F.known_keys(c, "control", {"rate", "delay"});
     if (c.contains("rate")) s.control_rate = F.positive(c["rate"], "control.rate");
     if (c.contains("delay")) s.control_delay = F.number(c["delay"], "control.delay");
-    check_control(s.control_rate, s.control_delay, s.duration, source + ": field 'control.rate'",
-                  source + ": field 'control.delay'");
+    check_control(s.control_rate, s.control_delay, s.duration, F.where("control.rate"), F.where("control.delay"));
   }
   if (j.contains("actuator")) {
     const std::string name = F.string(j["actuator"], "actuator");
@@ -334,7 +284,7 @@ void parse_loop(const Fields& F, const json& j, Scenario& s, const ModelShape& s
     const double a = F.number(j["airmode"], "airmode");
     if (!(a == 0 || a == 1 || a == 2)) F.fail("airmode", "PX4's airmode (MC_AIRMODE) is 0, 1 or 2, got " + core::fmt_g(a));
     s.airmode = static_cast<int>(a);
-    check_airmode(s.airmode, s.actuator, source + ": field 'airmode'");
+    check_airmode(s.airmode, s.actuator, F.where("airmode"));
   }
   if (j.contains("ground_altitude")) {
     s.ground_altitude = F.number(j["ground_altitude"], "ground_altitude");
@@ -344,9 +294,9 @@ void parse_loop(const Fields& F, const json& j, Scenario& s, const ModelShape& s
     s.full_saturation_limit = F.positive(j["full_saturation_limit"], "full_saturation_limit");
   if (j.contains("rotor_lag")) {
     s.rotor_lag = F.number(j["rotor_lag"], "rotor_lag");
-    check_rotor_lag(s.rotor_lag, s.actuator, s.control_rate, source + ": field 'rotor_lag'");
+    check_rotor_lag(s.rotor_lag, s.actuator, s.control_rate, F.where("rotor_lag"));
   }
-  if (j.contains("disturbance")) s.disturbance = parse_disturbance(F, j["disturbance"], static_cast<int>(shape.n), source);
+  if (j.contains("disturbance")) s.disturbance = parse_disturbance(F, j["disturbance"], static_cast<int>(shape.n));
 }
 
 /// tolerances, method, thresholds and limits.
@@ -370,15 +320,16 @@ void parse_solver_and_limits(const Fields& F, const json& j, Scenario& s, const 
 Scenario parse_scenario(const std::string& text, const std::string& source) {
   const json j = parse_json(text, source);
   const Fields F(source);
-  F.object(j, "(top level)");
+  F.object(j, "");
   Scenario s;
   s.source = source;
   s.text = text;
   const auto& known = scenario_field_names();
   for (auto it = j.begin(); it != j.end(); ++it)
-    if (std::find(known.begin(), known.end(), it.key()) == known.end()) F.fail(it.key(), "unknown field");
+    if (std::find(known.begin(), known.end(), it.key()) == known.end())
+      F.fail(it.key(), "unknown field (known: " + core::join(known, ", ") + ")");
   if (j.contains("format") && F.string(j["format"], "format") != "qsfv-scenario/1")
-    F.fail("format", "expected \"qsfv-scenario/1\", got " + j["format"].dump().substr(0, 60));  // dump() escapes control characters
+    F.fail("format", "expected \"qsfv-scenario/1\", got " + Fields::echo(j["format"]));
   s.name = F.string(F.required(j, "name", ""), "name");
   // The name becomes part of the output file names: one safe component, never a path.
   if (!core::is_safe_name(s.name))
@@ -400,10 +351,10 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   const json& ref = F.array(F.required(j, "reference", ""), "reference");
   if (ref.size() != m)
     F.fail("reference", "expected " + std::to_string(m) + " outputs for model " + s.model + ", got " + std::to_string(ref.size()));
-  for (std::size_t i = 0; i < ref.size(); ++i) s.reference.push_back(parse_reference(F, ref[i], "reference[" + std::to_string(i) + "]"));
+  for (std::size_t i = 0; i < ref.size(); ++i) s.reference.push_back(parse_reference(F, ref[i], Fields::index("reference", i)));
   parse_poles(F, F.required(j, "poles", ""), s, shape, m);
   parse_timing(F, j, s);
-  parse_loop(F, j, s, shape, source);
+  parse_loop(F, j, s, shape);
   parse_solver_and_limits(F, j, s, shape);
   return s;
 }
@@ -442,7 +393,7 @@ Scenario resolve_scenario(const std::string& model, const std::string& spec) {
   if (spec.size() > 5 && spec.substr(spec.size() - 5) == ".json") {
     Scenario s = load_scenario_file(spec);
     if (s.model != model)
-      throw InputError(spec + ": field 'model': scenario is for model '" + s.model + "', but --model is '" + model + "'");
+      throw InputError(core::field_where(spec, "model") + ": scenario is for model '" + s.model + "', but --model is '" + model + "'");
     return s;
   }
   return builtin_scenario(model, spec);
@@ -455,9 +406,9 @@ GainsFile load_gains_file(const std::string& path) { return parse_gains(read_fil
 GainsFile parse_gains(const std::string& text, const std::string& path) {
   const json j = parse_json(text, path);
   const Fields F(path);
-  F.object(j, "(top level)");
+  F.object(j, "");
   if (j.contains("format") && F.string(j["format"], "format") != "qsfv-gains/1")
-    F.fail("format", "expected \"qsfv-gains/1\", got " + j["format"].dump().substr(0, 60));  // dump() escapes control characters
+    F.fail("format", "expected \"qsfv-gains/1\", got " + Fields::echo(j["format"]));
   GainsFile g;
   g.model = F.string(F.required(j, "model", ""), "model");
   if (j.contains("output")) g.output = F.string(j["output"], "output");

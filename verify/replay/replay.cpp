@@ -188,7 +188,7 @@ template <typename Model>
 ReplayResult replay_model(const Scenario& sc, const std::string& path, const RunOptions& opt) {
   constexpr int n = Model::n, m = Model::m, N = registry::ModelTrait<Model>::jet_order;
   using Trait = registry::ModelTrait<Model>;
-  Model model = apply_params(Model{}, sc.params, sc.source + ": params");
+  Model model = apply_params(Model{}, sc.params, core::field_where(sc.source, "params"));
   model = apply_params(model, opt.params, "--param");
   model = Trait::with_output(model, opt.output.value_or(sc.output.empty() ? Trait::outputs().front() : sc.output));
   const FlightLog log = load_flight_log(path, Trait::state_names(), Trait::input_names());

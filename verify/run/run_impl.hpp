@@ -3,6 +3,7 @@
 // per line of registry/models.cmake; the SLS evaluator is expensive to compile).
 #pragma once
 
+#include "core/text.hpp"
 #include "registry/compiled.hpp"
 #include "registry/registry.hpp"
 #include "registry/structure_cache.hpp"
@@ -107,7 +108,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   if (external) ctrl.set_external(&*external);
   const LoopTiming timing = resolve_loop_settings(run, sc, opt);
   const std::unique_ptr<Actuator<m>> actuator =
-      make_actuator<Model>(run.actuator, run.airmode, run.rotor_lag, opt.actuator ? "--actuator" : sc.source + ": field 'actuator'");
+      make_actuator<Model>(run.actuator, run.airmode, run.rotor_lag, opt.actuator ? "--actuator" : core::field_where(sc.source, "actuator"));
   run.indicators = indicators_for<Model>(sc);
   ClosedLoopSystem<Model, N> sys(plant, ctrl, *actuator, run.indicators);
   run.disturbance = effective_disturbance<Model>(sc, opt, timing.rate);
@@ -168,13 +169,13 @@ struct LoopModels {
 template <typename Model>
 LoopModels<Model> loop_models(const Scenario& sc, const RunOptions& opt) {
   using Trait = registry::ModelTrait<Model>;
-  Model plant = apply_params(Model{}, sc.params, sc.source + ": params");
+  Model plant = apply_params(Model{}, sc.params, core::field_where(sc.source, "params"));
   plant = apply_params(plant, opt.params, "--param");
   const std::string out = opt.output.value_or(sc.output.empty() ? Trait::outputs().front() : sc.output);
   try {
     plant = Trait::with_output(plant, out);
   } catch (const models::ParamError& e) {
-    throw InputError(std::string(opt.output ? "--output" : sc.source + ": output") + ": " + e.what());
+    throw InputError(std::string(opt.output ? "--output" : core::field_where(sc.source, "output")) + ": " + e.what());
   }
   const Model controller = apply_params(plant, opt.controller_params, "controller params");
   std::vector<std::pair<std::string, double>> mismatch;

@@ -2,6 +2,7 @@
 #include "verify/run/setup.hpp"
 
 #include "core/build_info.hpp"
+#include "core/text.hpp"
 #include "qsf/gains.hpp"
 
 #include <cmath>
@@ -95,7 +96,7 @@ const std::vector<std::vector<std::complex<double>>>& scenario_poles(const Scena
   if (own != sc.poles_by_output.end()) return own->second;
   std::string given;
   for (const auto& [k, v] : sc.poles_by_output) given += (given.empty() ? "" : ", ") + k;
-  throw InputError(sc.source + ": poles: none for output '" + output + "' (the scenario gives them for " + given +
+  throw InputError(core::field_where(sc.source, "poles") + ": none for output '" + output + "' (the scenario gives them for " + given +
                    "): add \"" + output + "\": [[…], …] to its \"poles\" object, or give --gains FILE");
 }
 
@@ -115,23 +116,23 @@ std::vector<Eigen::VectorXd> chain_gains_for(RunData& run, const qsf::Structure&
                 .append(sc.output).append("\": […], \"").append(output).append("\": […]}, or --gains FILE)")
           : std::string();
   if (static_cast<int>(run.poles.size()) != m)
-    throw InputError(psrc + ": poles: expected " + std::to_string(m) + " chains, got " + std::to_string(run.poles.size()));
+    throw InputError(core::field_where(psrc, "poles") + ": expected " + std::to_string(m) + " chains, got " + std::to_string(run.poles.size()));
   std::vector<Eigen::VectorXd> gains;
   int nz = 0;
   for (int i = 0; i < m; ++i) {
     if (static_cast<int>(run.poles[i].size()) != S.orders[i])
-      throw InputError(psrc + ": poles[" + std::to_string(i) + "]: output " + std::to_string(i) + " has order " +
+      throw InputError(core::field_where(psrc, core::indexed("poles", i)) + ": output " + std::to_string(i) + " has order " +
                        std::to_string(S.orders[i]) + " and needs that many poles, got " +
                        std::to_string(run.poles[i].size()) + other_output);
     try {
       gains.push_back(qsf::chain_gains(run.poles[i]));
     } catch (const std::invalid_argument& e) {
-      throw InputError(psrc + ": poles[" + std::to_string(i) + "]: " + e.what());
+      throw InputError(core::field_where(psrc, core::indexed("poles", i)) + ": " + e.what());
     }
     nz += S.orders[i];
   }
   const Eigen::MatrixXd Acl = qsf::closed_loop_matrix(gains);
-  if (!qsf::is_hurwitz(Acl) || !Acl.allFinite()) throw InputError(psrc + ": poles: the closed-loop matrix is not Hurwitz");
+  if (!qsf::is_hurwitz(Acl) || !Acl.allFinite()) throw InputError(core::field_where(psrc, "poles") + ": the closed-loop matrix is not Hurwitz");
   run.Acl = Acl;
   run.K = RowMatrix::Zero(m, nz);
   for (int i = 0, off = 0; i < m; off += S.orders[i], ++i) run.K.row(i).segment(off, S.orders[i]) = gains[i].transpose();
@@ -155,14 +156,14 @@ CvodeOptions solver_options(RunData& run, const Scenario& sc, const RunOptions& 
 
 LoopTiming resolve_loop_settings(RunData& run, const Scenario& sc, const RunOptions& opt) {
   const LoopTiming timing{opt.control_rate.value_or(sc.control_rate), opt.control_delay.value_or(sc.control_delay)};
-  check_control(timing.rate, timing.delay, sc.duration, opt.control_rate ? "--control-rate" : sc.source + ": field 'control.rate'",
-                opt.control_delay ? "--control-delay" : sc.source + ": field 'control.delay'");
+  check_control(timing.rate, timing.delay, sc.duration, opt.control_rate ? "--control-rate" : core::field_where(sc.source, "control.rate"),
+                opt.control_delay ? "--control-delay" : core::field_where(sc.source, "control.delay"));
   run.actuator = opt.actuator.value_or(sc.actuator);
   run.airmode = opt.airmode.value_or(sc.airmode);
-  check_airmode(run.airmode, run.actuator, opt.airmode ? "--airmode" : sc.source + ": field 'airmode'");
+  check_airmode(run.airmode, run.actuator, opt.airmode ? "--airmode" : core::field_where(sc.source, "airmode"));
   run.rotor_lag = opt.rotor_lag.value_or(sc.rotor_lag);
   check_rotor_lag(run.rotor_lag, run.actuator, timing.rate,
-                  opt.rotor_lag ? "--rotor-lag" : sc.source + ": field 'rotor_lag'");
+                  opt.rotor_lag ? "--rotor-lag" : core::field_where(sc.source, "rotor_lag"));
   run.control_rate = timing.rate;
   run.control_delay = timing.delay;
   return timing;

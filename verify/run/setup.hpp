@@ -3,6 +3,7 @@
 // integration: everything here throws InputError naming the value that cannot be used.
 #pragma once
 
+#include "core/text.hpp"
 #include "qsf/structure.hpp"
 #include "registry/trait.hpp"
 #include "verify/config/scenario.hpp"
@@ -89,12 +90,12 @@ template <typename Model>
 DisturbanceSpec effective_disturbance(const Scenario& sc, const RunOptions& opt, double rate) {
   DisturbanceSpec d = sc.disturbance;
   for (const auto& [k, v] : opt.disturbance) set_disturbance_field(d, k, v, "--disturbance " + k.substr(0, 40));
-  check_noise_size(d, Model::n, opt.disturbance.empty() ? sc.source + ": field 'disturbance'" : "--disturbance");
+  check_noise_size(d, Model::n, opt.disturbance.empty() ? core::field_where(sc.source, "disturbance") : "--disturbance");
   if (d.aero() && !HasAeroBodies<Model>)
-    throw InputError((opt.disturbance.empty() ? sc.source + ": field 'disturbance'" : std::string("--disturbance")) +
+    throw InputError((opt.disturbance.empty() ? core::field_where(sc.source, "disturbance") : std::string("--disturbance")) +
                      ": wind and drag need a model with aerodynamic bodies; " + std::string(Model::name) + " has none");
   if (d.noise() && !(rate > 0))
-    throw InputError((opt.disturbance.empty() ? sc.source + ": field 'disturbance.noise_std'" : std::string("--noise")) +
+    throw InputError((opt.disturbance.empty() ? core::field_where(sc.source, "disturbance.noise_std") : std::string("--noise")) +
                      ": measurement noise needs a sampled controller (control.rate or --control-rate)");
   return d;
 }
@@ -124,7 +125,7 @@ std::vector<IndicatorSpec> indicators_for(const Scenario& sc) {
     bool found = false;
     for (auto& i : ind)
       if (i.name == k) i.threshold = v, found = true;
-    if (!found) throw InputError(sc.source + ": thresholds." + k + ": unknown indicator");
+    if (!found) throw InputError(core::field_where(sc.source, "thresholds." + k) + ": unknown indicator");
   }
   return ind;
 }
@@ -142,7 +143,7 @@ Eigen::Matrix<double, Model::n, 1> state_on_reference(const QsfController<Model,
   auto ztilde = [&](const X& xs) {
     ctrl.evaluate(0.0, xs, r, QsfCaller::log);
     if (r.nz != n)
-      throw InputError(sc.source + ": x0: \"on_reference\" needs a full linearization; the chain orders sum to " +
+      throw InputError(core::field_where(sc.source, "x0") + ": \"on_reference\" needs a full linearization; the chain orders sum to " +
                        std::to_string(r.nz) + " of n = " + std::to_string(n) + " (give x0 as numbers)");
     return X(r.z.head(n));
   };
@@ -167,10 +168,10 @@ Eigen::Matrix<double, Model::n, 1> state_on_reference(const QsfController<Model,
       z = ztilde(x);
     }
     if (!(z.cwiseAbs().maxCoeff() <= 1e-9))
-      throw InputError(sc.source + ": x0: \"on_reference\": Newton's method did not reach the reference from the guess " +
+      throw InputError(core::field_where(sc.source, "x0") + ": \"on_reference\": Newton's method did not reach the reference from the guess " +
                        "(max |z~| = " + std::to_string(z.cwiseAbs().maxCoeff()) + "); give \"x0_guess\" closer to it");
   } catch (const qsf::QsfError& e) {
-    throw InputError(sc.source + ": x0: \"on_reference\": the QSF is singular on the way from the guess (" + e.what() +
+    throw InputError(core::field_where(sc.source, "x0") + ": \"on_reference\": the QSF is singular on the way from the guess (" + e.what() +
                      "); give \"x0_guess\" closer to the reference");
   }
   return x;
@@ -184,12 +185,12 @@ Eigen::Matrix<double, Model::n, 1> initial_state(const Model& plant, QsfControll
   Eigen::Matrix<double, Model::n, 1> x0;
   for (int i = 0; i < Model::n; ++i) x0(i) = sc.x0[i];
   if (sc.x0_on_reference) x0 = state_on_reference(ctrl, x0, sc);
-  if (auto why = plant.chart_violation(x0)) throw InputError(sc.source + ": x0 outside the chart: " + *why);
+  if (auto why = plant.chart_violation(x0)) throw InputError(core::field_where(sc.source, "x0") + ": outside the chart: " + *why);
   typename qsf::QsfEvaluator<Model, N>::Result r0;
   try {
     ctrl.evaluate(0.0, x0, r0);
   } catch (const qsf::QsfError& e) {
-    throw InputError(sc.source + ": x0: the QSF cannot be evaluated at the initial state: " + e.what());
+    throw InputError(core::field_where(sc.source, "x0") + ": the QSF cannot be evaluated at the initial state: " + e.what());
   }
   ctrl.calibrate_sigma(r0);
   std::array<double, kMaxIndicators> vals{};
@@ -197,7 +198,7 @@ Eigen::Matrix<double, Model::n, 1> initial_state(const Model& plant, QsfControll
   registry::ModelTrait<Model>::indicator_values(plant, x0, u0, ctrl.sigma_rel(r0), vals.data());
   for (std::size_t i = 0; i < run.indicators.size(); ++i)
     if (!(vals[i] > run.indicators[i].threshold))
-      throw InputError(sc.source + ": x0: indicator " + run.indicators[i].name + " = " + std::to_string(vals[i]) +
+      throw InputError(core::field_where(sc.source, "x0") + ": indicator " + run.indicators[i].name + " = " + std::to_string(vals[i]) +
                        " starts below its threshold " + std::to_string(run.indicators[i].threshold));
   return x0;
 }
