@@ -88,7 +88,7 @@ add_dependencies(qsfv_core qsfv_build_info)
 target_compile_definitions(qsfv_core PUBLIC QSFV_VERSION="${PROJECT_VERSION}"
   QSFV_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
-qsfv_folder_library(qsfv_qsf qsf/gains.cpp qsf/structure.cpp qsf/trace.cpp)
+qsfv_folder_library(qsfv_qsf qsf/gains.cpp qsf/qsfa.cpp qsf/structure.cpp qsf/trace.cpp)
 target_link_libraries(qsfv_qsf PUBLIC qsfv_core Eigen3::Eigen)
 
 # ---------------------------------------------------------------------------
@@ -140,6 +140,9 @@ foreach(name ${QSFV_MODEL_NAMES})
   add_executable(qsfv_codegen_${name} ${src})
   target_include_directories(qsfv_codegen_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(qsfv_codegen_${name} PRIVATE qsfv_qsf qsfv_warnings)
+  # The generator runs once per build (36 ms for the SLS at -O3): optimizing it costs more compile time than
+  # it saves; its output does not depend on the level (no fast-math, no FMA contraction on x86-64).
+  target_compile_options(qsfv_codegen_${name} PRIVATE $<$<CONFIG:Release,RelWithDebInfo>:-O0>)
   add_custom_command(OUTPUT ${QSFV_GEN}/registry/compiled_${name}.cpp
     COMMAND qsfv_codegen_${name} ${QSFV_GEN}/registry/compiled_${name}.cpp
     DEPENDS qsfv_codegen_${name}
@@ -155,7 +158,7 @@ list(APPEND QSFV_MODEL_TUS_registry ${QSFV_GEN}/registry/compiled_table.cpp)
 file(CONFIGURE OUTPUT ${QSFV_GEN}/registry/shipped.hpp CONTENT
   "${qsfv_inc}\nnamespace registry {\nusing ShippedModels = ModelList<${qsfv_types}>;\n}  // namespace registry\n\n${qsfv_extern}" @ONLY)
 
-qsfv_folder_library(qsfv_registry ${QSFV_MODEL_TUS_registry})
+qsfv_folder_library(qsfv_registry registry/rotor_sets.cpp ${QSFV_MODEL_TUS_registry})
 target_include_directories(qsfv_registry PUBLIC ${QSFV_GEN})
 target_link_libraries(qsfv_registry PUBLIC qsfv_qsf)
 

@@ -223,136 +223,7 @@ class QsfEvaluator {
   /// Evaluate the QSF at x. With throw_on_singular = false (domain mapping), a singular D° is
   /// reported through out.singular / out.sigma_min instead of an exception; chart violations
   /// always throw.
-  void evaluate(const VecN& x, const RefDerivs& yd, Result& out, bool throw_on_singular = true) const {
-    out.singular = false;
-    if (auto why = model_.chart_violation(x)) throw QsfError(QsfError::Kind::chart, "state outside the chart: " + *why);
-
-    // 1. Drift flow (u = 0) and probes u = e_j: derivatives below r, ã, D̃ = [D̃_p D̃_f].
-    DriftValues<double> dv;
-    if (prog_) {
-      double buf[kDriftValues];
-      prog_->drift(x.data(), buf);
-      unflatten(buf, dv);
-      // A pole inside the program (x/0) gives Inf/NaN there; the generic path names it.
-      if (!dv.y.allFinite() || !dv.Dt.allFinite()) drift_stage<double>(x, dv);
-    } else {
-      drift_stage<double>(x, dv);
-    }
-    const auto& Dt = dv.Dt;
-    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, m, m> Dp(E_.s0, E_.s0);
-    for (int a = 0; a < E_.s0; ++a)
-      for (int b = 0; b < E_.s0; ++b) Dp(a, b) = Dt(a, E_.pivots[b]);
-    const Eigen::PartialPivLU<decltype(Dp)> lu(Dp);
-    if (!pivot_block_regular(lu)) {
-      if (throw_on_singular)
-        throw QsfError(QsfError::Kind::singular_pivot_block,
-                       "decoupling block of the independent outputs (D~ on the pivot inputs) singular to working precision");
-      mark_singular(out);
-      return;
-    }
-
-    // 2. z̃ of the independent rows and v₁^(k) by the error recursion; stored normalized in v1n.
-    int zoff[m];
-    {
-      int off = 0;
-      for (int i = 0; i < m; ++i) {
-        zoff[i] = off;
-        off += rho_[i];
-      }
-      out.nz = off;
-    }
-    Eigen::Matrix<double, m, N + 1> v1n = Eigen::Matrix<double, m, N + 1>::Zero();
-    for (int a = 0; a < E_.s0; ++a) {
-      const int i = E_.rows[a], r = E_.r[a];
-      Eigen::Matrix<double, N, 1> z = Eigen::Matrix<double, N, 1>::Zero();
-      for (int k = 0; k < r; ++k) z(k) = dv.y(a, k) * factorial(k) - yd(i, k);
-      out.z.segment(zoff[i], r) = z.head(r);
-      for (int k = 0; k <= N; ++k) {
-        double ez = 0;  // e^(r) = K z̃ along the closed loop (a plain loop: GCC cannot bound r for a vectorized dot)
-        for (int c = 0; c < r; ++c) ez += K_(i, c) * z(c);
-        out.v1(a, k) = yd(i, r + k) + ez;
-        v1n(a, k) = out.v1(a, k) / factorial(k);
-        // ż̃ = A z̃ (companion): shift, last entry e^(r)
-        for (int c = 0; c + 1 < r; ++c) z(c) = z(c + 1);
-        z(r - 1) = ez;
-      }
-    }
-
-    // 3. Constrained flow for w = 0 and w = e_f.
-    ConstrainedValues<double> cv;
-    const models::Mat<double, n, m> G0 = model_.G(x);
-    if (prog_) {
-      double in[kConstrainedInputs], buf[kConstrainedValues];
-      Eigen::Map<VecN> xin(in);
-      Eigen::Map<models::Mat<double, n, m>> Gin(in + n);
-      Eigen::Map<models::Mat<double, m, m>> P(in + n + n * m), LU(in + n + n * m + m * m);
-      Eigen::Map<Eigen::Matrix<double, m, N + 1>> v1in(in + n + n * m + 2 * m * m);
-      xin = x;
-      Gin = G0;
-      P.setZero();
-      LU.setZero();
-      const auto& perm = lu.permutationP().indices();
-      for (int a = 0; a < E_.s0; ++a) P(perm(a), a) = 1.0;  // (P b)(perm(a)) = b(a)
-      LU.topLeftCorner(E_.s0, E_.s0) = lu.matrixLU();
-      v1in = v1n;
-      prog_->constrained(in, buf);
-      unflatten(buf, cv);
-      if (!cv.y.allFinite() || !cv.top.allFinite() || !cv.u.allFinite()) constrained_stage<double>(x, G0, lu, v1n, cv);
-    } else {
-      constrained_stage<double>(x, G0, lu, v1n, cv);
-    }
-    const VecM u0 = cv.u.col(0);
-    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, m, m> B(ndep_, E_.nfree);
-    models::Mat<double, m, m> du;  // du.col(f) = ∂u(0)/∂w_f (exact: u(0) is affine in w)
-    for (int f = 0; f < E_.nfree; ++f) {
-      for (int a = 0; a < ndep_; ++a) {
-        const int r = rho_[dep_[a]];
-        B(a, f) = (cv.top(a, f) - cv.y(a, r)) * factorial(r);
-      }
-      for (int j = 0; j < m; ++j) du(j, f) = cv.u(j, 1 + f) - u0(j);
-    }
-
-    // 4. Dependent chains: z̃, v₂ = y_d^(ρ) + K z̃, and B w = v₂ − a.
-    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, m, 1> rhs(ndep_);
-    for (int a = 0; a < ndep_; ++a) {
-      const int i = dep_[a], r = rho_[i];
-      for (int k = 0; k < r; ++k) out.z(zoff[i] + k) = cv.y(a, k) * factorial(k) - yd(i, k);
-      out.v2(a) = yd(i, r) + K_.row(i).head(r).dot(out.z.segment(zoff[i], r));
-      rhs(a) = out.v2(a) - cv.y(a, r) * factorial(r);
-    }
-
-    // D° in (pivot, free) columns and its conditioning.
-    out.D.setZero();
-    for (int a = 0; a < E_.s0; ++a) {
-      for (int b = 0; b < E_.s0; ++b) out.D(a, b) = Dt(a, E_.pivots[b]);
-      for (int f = 0; f < E_.nfree; ++f) out.D(a, E_.s0 + f) = Dt(a, E_.free[f]);
-    }
-    for (int a = 0; a < ndep_; ++a)
-      for (int f = 0; f < E_.nfree; ++f) out.D(E_.s0 + a, E_.s0 + f) = B(a, f);
-    const SingularExtremes sv = singular_extremes<m>(out.D);
-    out.sigma_min = sv.min;
-    out.condition = sv.min > 0 ? sv.max / sv.min : std::numeric_limits<double>::infinity();
-    if (!(sv.min > kSingularTol * sv.max)) {
-      if (!throw_on_singular) {
-        mark_singular(out);
-        out.sigma_min = sv.min;
-        return;
-      }
-      throw QsfError(QsfError::Kind::singular_decoupling,
-                     "decoupling matrix D° singular to working precision (sigma_min/sigma_max = " +
-                         std::to_string(sv.max > 0 ? sv.min / sv.max : 0.0) + ")");
-    }
-
-    // 5. Free inputs and u(0).
-    out.u = u0;
-    if (ndep_ > 0) {
-      const Eigen::PartialPivLU<decltype(B)> blu(B);
-      const auto wf = blu.solve(rhs).eval();
-      for (int f = 0; f < E_.nfree; ++f) out.u += du.col(f) * wf(f);
-    }
-    for (int j = 0; j < m; ++j)
-      if (!std::isfinite(out.u(j))) throw QsfError(QsfError::Kind::non_finite, "QSF input is not finite");
-  }
+  void evaluate(const VecN& x, const RefDerivs& yd, Result& out, bool throw_on_singular = true) const;
 
  private:
   static void mark_singular(Result& out) {
@@ -384,5 +255,140 @@ class QsfEvaluator {
   Eigen::Matrix<double, m, N> K_;
   const CompiledStages* prog_ = nullptr;
 };
+
+// Out of the class, so that `extern template class QsfEvaluator<…>` (generated/registry/shipped.hpp)
+// keeps every file that includes this header from instantiating the Taylor-mode flows again: the
+// registered models' evaluators are compiled once, in generated/registry/model_<name>.cpp.
+template <typename Model, int N>
+void QsfEvaluator<Model, N>::evaluate(const VecN& x, const RefDerivs& yd, Result& out, bool throw_on_singular) const {
+  out.singular = false;
+  if (auto why = model_.chart_violation(x)) throw QsfError(QsfError::Kind::chart, "state outside the chart: " + *why);
+
+  // 1. Drift flow (u = 0) and probes u = e_j: derivatives below r, ã, D̃ = [D̃_p D̃_f].
+  DriftValues<double> dv;
+  if (prog_) {
+    double buf[kDriftValues];
+    prog_->drift(x.data(), buf);
+    unflatten(buf, dv);
+    // A pole inside the program (x/0) gives Inf/NaN there; the generic path names it.
+    if (!dv.y.allFinite() || !dv.Dt.allFinite()) drift_stage<double>(x, dv);
+  } else {
+    drift_stage<double>(x, dv);
+  }
+  const auto& Dt = dv.Dt;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, m, m> Dp(E_.s0, E_.s0);
+  for (int a = 0; a < E_.s0; ++a)
+    for (int b = 0; b < E_.s0; ++b) Dp(a, b) = Dt(a, E_.pivots[b]);
+  const Eigen::PartialPivLU<decltype(Dp)> lu(Dp);
+  if (!pivot_block_regular(lu)) {
+    if (throw_on_singular)
+      throw QsfError(QsfError::Kind::singular_pivot_block,
+                     "decoupling block of the independent outputs (D~ on the pivot inputs) singular to working precision");
+    mark_singular(out);
+    return;
+  }
+
+  // 2. z̃ of the independent rows and v₁^(k) by the error recursion; stored normalized in v1n.
+  int zoff[m];
+  {
+    int off = 0;
+    for (int i = 0; i < m; ++i) {
+      zoff[i] = off;
+      off += rho_[i];
+    }
+    out.nz = off;
+  }
+  Eigen::Matrix<double, m, N + 1> v1n = Eigen::Matrix<double, m, N + 1>::Zero();
+  for (int a = 0; a < E_.s0; ++a) {
+    const int i = E_.rows[a], r = E_.r[a];
+    Eigen::Matrix<double, N, 1> z = Eigen::Matrix<double, N, 1>::Zero();
+    for (int k = 0; k < r; ++k) z(k) = dv.y(a, k) * factorial(k) - yd(i, k);
+    out.z.segment(zoff[i], r) = z.head(r);
+    for (int k = 0; k <= N; ++k) {
+      double ez = 0;  // e^(r) = K z̃ along the closed loop (a plain loop: GCC cannot bound r for a vectorized dot)
+      for (int c = 0; c < r; ++c) ez += K_(i, c) * z(c);
+      out.v1(a, k) = yd(i, r + k) + ez;
+      v1n(a, k) = out.v1(a, k) / factorial(k);
+      // ż̃ = A z̃ (companion): shift, last entry e^(r)
+      for (int c = 0; c + 1 < r; ++c) z(c) = z(c + 1);
+      z(r - 1) = ez;
+    }
+  }
+
+  // 3. Constrained flow for w = 0 and w = e_f.
+  ConstrainedValues<double> cv;
+  const models::Mat<double, n, m> G0 = model_.G(x);
+  if (prog_) {
+    double in[kConstrainedInputs], buf[kConstrainedValues];
+    Eigen::Map<VecN> xin(in);
+    Eigen::Map<models::Mat<double, n, m>> Gin(in + n);
+    Eigen::Map<models::Mat<double, m, m>> P(in + n + n * m), LU(in + n + n * m + m * m);
+    Eigen::Map<Eigen::Matrix<double, m, N + 1>> v1in(in + n + n * m + 2 * m * m);
+    xin = x;
+    Gin = G0;
+    P.setZero();
+    LU.setZero();
+    const auto& perm = lu.permutationP().indices();
+    for (int a = 0; a < E_.s0; ++a) P(perm(a), a) = 1.0;  // (P b)(perm(a)) = b(a)
+    LU.topLeftCorner(E_.s0, E_.s0) = lu.matrixLU();
+    v1in = v1n;
+    prog_->constrained(in, buf);
+    unflatten(buf, cv);
+    if (!cv.y.allFinite() || !cv.top.allFinite() || !cv.u.allFinite()) constrained_stage<double>(x, G0, lu, v1n, cv);
+  } else {
+    constrained_stage<double>(x, G0, lu, v1n, cv);
+  }
+  const VecM u0 = cv.u.col(0);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, m, m> B(ndep_, E_.nfree);
+  models::Mat<double, m, m> du;  // du.col(f) = ∂u(0)/∂w_f (exact: u(0) is affine in w)
+  for (int f = 0; f < E_.nfree; ++f) {
+    for (int a = 0; a < ndep_; ++a) {
+      const int r = rho_[dep_[a]];
+      B(a, f) = (cv.top(a, f) - cv.y(a, r)) * factorial(r);
+    }
+    for (int j = 0; j < m; ++j) du(j, f) = cv.u(j, 1 + f) - u0(j);
+  }
+
+  // 4. Dependent chains: z̃, v₂ = y_d^(ρ) + K z̃, and B w = v₂ − a.
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, m, 1> rhs(ndep_);
+  for (int a = 0; a < ndep_; ++a) {
+    const int i = dep_[a], r = rho_[i];
+    for (int k = 0; k < r; ++k) out.z(zoff[i] + k) = cv.y(a, k) * factorial(k) - yd(i, k);
+    out.v2(a) = yd(i, r) + K_.row(i).head(r).dot(out.z.segment(zoff[i], r));
+    rhs(a) = out.v2(a) - cv.y(a, r) * factorial(r);
+  }
+
+  // D° in (pivot, free) columns and its conditioning.
+  out.D.setZero();
+  for (int a = 0; a < E_.s0; ++a) {
+    for (int b = 0; b < E_.s0; ++b) out.D(a, b) = Dt(a, E_.pivots[b]);
+    for (int f = 0; f < E_.nfree; ++f) out.D(a, E_.s0 + f) = Dt(a, E_.free[f]);
+  }
+  for (int a = 0; a < ndep_; ++a)
+    for (int f = 0; f < E_.nfree; ++f) out.D(E_.s0 + a, E_.s0 + f) = B(a, f);
+  const SingularExtremes sv = singular_extremes<m>(out.D);
+  out.sigma_min = sv.min;
+  out.condition = sv.min > 0 ? sv.max / sv.min : std::numeric_limits<double>::infinity();
+  if (!(sv.min > kSingularTol * sv.max)) {
+    if (!throw_on_singular) {
+      mark_singular(out);
+      out.sigma_min = sv.min;
+      return;
+    }
+    throw QsfError(QsfError::Kind::singular_decoupling,
+                   "decoupling matrix D° singular to working precision (sigma_min/sigma_max = " +
+                       std::to_string(sv.max > 0 ? sv.min / sv.max : 0.0) + ")");
+  }
+
+  // 5. Free inputs and u(0).
+  out.u = u0;
+  if (ndep_ > 0) {
+    const Eigen::PartialPivLU<decltype(B)> blu(B);
+    const auto wf = blu.solve(rhs).eval();
+    for (int f = 0; f < E_.nfree; ++f) out.u += du.col(f) * wf(f);
+  }
+  for (int j = 0; j < m; ++j)
+    if (!std::isfinite(out.u(j))) throw QsfError(QsfError::Kind::non_finite, "QSF input is not finite");
+}
 
 }  // namespace qsf

@@ -17,7 +17,7 @@
 #include "qsf/flow.hpp"
 #include "qsf/structure.hpp"
 
-#include <Eigen/SVD>
+#include <Eigen/Core>
 
 #include <algorithm>
 #include <cmath>
@@ -36,23 +36,10 @@ struct AnalysisOptions {
 
 namespace detail {
 
-inline int numeric_rank(const Eigen::MatrixXd& A, double tol) {
-  if (A.size() == 0) return 0;
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(A);
-  const auto& s = svd.singularValues();
-  if (s.size() == 0 || s(0) == 0.0) return 0;
-  int r = 0;
-  for (int i = 0; i < s.size(); ++i)
-    if (s(i) > tol * s(0)) ++r;
-  return r;
-}
-
-inline std::vector<std::vector<double>> to_rows(const Eigen::MatrixXd& A) {
-  std::vector<std::vector<double>> rows(A.rows(), std::vector<double>(A.cols()));
-  for (int i = 0; i < A.rows(); ++i)
-    for (int j = 0; j < A.cols(); ++j) rows[i][j] = A(i, j);
-  return rows;
-}
+/// The number of singular values above tol·σ_max (qsf/structure.cpp: compiled once, not in
+/// every file that includes this header).
+int numeric_rank(const Eigen::MatrixXd& A, double tol);
+std::vector<std::vector<double>> to_rows(const Eigen::MatrixXd& A);
 
 /// Is coefficient difference d significant next to values of size a and b?
 inline bool significant(double d, double a, double b, double tol) {

@@ -15,14 +15,7 @@ namespace hexacopter {
 /// at radius 0.275 m, 1 and 2 on the lateral axis, 3–6 at ±30° from the longitudinal one; km > 0
 /// counter-clockwise. Full thrust 5 N per rotor (the Iris's rotor: C_T C_Ω² = 5e−6 · 1000²), so
 /// 30 N in all against the 15.7 N of hover.
-inline models::RotorSet<6> hex_x_rotors() {
-  Eigen::Matrix<double, 2, 6> P;
-  P << 0.0, 0.0, 0.238, -0.238, 0.238, -0.238,  // x (forward) [m]
-      0.275, -0.275, -0.1375, 0.1375, 0.1375, -0.1375;  // y (right) [m]
-  models::RotorVector<6> km;
-  km << -0.05, 0.05, -0.05, 0.05, 0.05, -0.05;
-  return models::px4_rotor_set<6>(P, km, 5.0);
-}
+models::RotorSet<6> hex_x_rotors();  // registry/rotor_sets.cpp
 }  // namespace hexacopter
 
 template <>

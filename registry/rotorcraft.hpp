@@ -6,7 +6,6 @@
 
 #include "models/px4_allocation.hpp"
 #include "models/rotor_set.hpp"
-#include "models/rotors.hpp"
 #include "registry/trait.hpp"
 
 #include <Eigen/Core>
@@ -29,11 +28,9 @@ inline constexpr InputCheckSpec input_check{InputCheckKind::rotors, "rotor_margi
                                             "PX4 rotor commands outside [0, 1]", "rotor_headroom"};
 
 /// The thesis's Iris (ch. 7): its printed PX4 mixer K_P and scaling S (models/rotors.hpp).
-inline const models::RotorSet<4>& iris_rotors() {
-  static const models::RotorConfig iris{};
-  static const models::RotorSet<4> set = models::RotorSet<4>::from_mixer(iris.K_P, iris.S);
-  return set;
-}
+/// Defined in registry/rotor_sets.cpp: building a rotor set instantiates Eigen's inverses and
+/// decompositions, which every file including a trait would otherwise compile again.
+const models::RotorSet<4>& iris_rotors();
 
 /// How the rotors realize [ū, τ] (verify --actuator): `clip` clips each normalized command Ω̃² to
 /// [0, 1] on its own (thesis (3.18)); `px4` is PX4's control allocation with sequential

@@ -15,6 +15,7 @@
 //                                 final error (≈ 2 mm) is held to the degradation limit, not 1 mm
 #include "test_util.hpp"
 #include "models/px4_allocation.hpp"
+#include "models/rotors.hpp"
 #include "registry/rotorcraft.hpp"
 #include "core/h5io.hpp"
 #include "verify/run/run.hpp"
