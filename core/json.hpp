@@ -26,7 +26,8 @@ struct JsonLimits {
 
 /// Parse `text`. Throws core::InputError naming `source`: "malformed JSON: … at line L, column C …",
 /// "unusable JSON: …" (a number out of range), "nesting deeper than N levels",
-/// "PATH: duplicate key \"k\"" or "PATH: more than N keys" (PATH: the enclosing keys, or "top level").
+/// "field 'PATH': duplicate key \"k\"" or "field 'PATH': more than N keys" (PATH: the enclosing keys;
+/// "top level" for the document itself).
 nlohmann::json parse_json(const std::string& text, const std::string& source, const JsonLimits& limits = {});
 /// The same, keeping the file's key order.
 nlohmann::ordered_json parse_ordered_json(const std::string& text, const std::string& source,

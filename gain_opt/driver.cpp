@@ -240,6 +240,7 @@ namespace {
 Config resolved_config(const Config& cfg_in) {
   Config cfg = cfg_in;
   registry::require_model(cfg.model, "--model");
+  if (cfg.campaign_runs && cfg.campaign_file.empty()) throw InputError("--runs needs --campaign FILE");
   if (cfg.max_evals <= 0)
     cfg.max_evals = registry::visit_model(
         cfg.model, []<typename M>(std::type_identity<M>) { return registry::ModelTrait<M>::gain_opt_max_evals; });
@@ -260,7 +261,7 @@ std::vector<verify::Scenario> scenarios_and_plants(Config& cfg, std::vector<Plan
     if (!cfg.scenarios.empty() || !cfg.perturb_file.empty())
       throw InputError("--campaign: the campaign names the scenario and the plants; --scenario/--perturb do not apply");
     scs.emplace_back();
-    plants = campaign_plants(cfg.campaign_file, cfg.model, scs.back());
+    plants = campaign_plants(cfg.campaign_file, cfg.model, scs.back(), cfg.campaign_runs);
   } else if (!cfg.perturb_file.empty()) {
     plants = load_perturb_file(cfg.perturb_file);
   }

@@ -38,6 +38,9 @@ struct Config {
   std::string objective_file;          ///< optional
   std::string perturb_file;            ///< optional
   std::string campaign_file;           ///< optional: robust gains over a campaign's runs
+  /// --runs N with --campaign: the campaign's first N runs only — the same runs as `verify
+  /// --campaign FILE --runs N` (each run's draws are seeded by its index, not by the run count).
+  std::optional<long> campaign_runs;
   std::optional<double> percentile, max_failing;  ///< override the objective file's (ObjectiveSpec)
   std::string algorithm = "isres+cobyla";
   int max_evals = 0;                   ///< 0: model default (car 150, sls 120)

@@ -1,6 +1,7 @@
 // gain_opt — choose QSF chain poles with NLopt against costs and constraints over scenarios
 // (README "gain_opt"; gain_opt/driver.hpp for the files, gain_opt/objective.hpp for the costs).
 #include "gain_opt/driver.hpp"
+#include "verify/campaign/campaign_spec.hpp"
 #include "registry/registry.hpp"
 #include "models/model_base.hpp"
 
@@ -14,9 +15,14 @@
 
 namespace {
 
-/// The exact verify command that runs the optimized gains on the same scenarios.
+/// The exact verify command that runs the optimized gains on the same scenarios (or campaign runs).
 std::string next_step(const gain_opt::Config& cfg, const gain_opt::Outcome& o) {
   std::string cmd = "next: verify --model " + cfg.model;
+  if (!cfg.campaign_file.empty()) {
+    cmd += " --campaign " + core::shell_word(cfg.campaign_file);
+    if (cfg.campaign_runs) cmd += " --runs " + std::to_string(*cfg.campaign_runs);
+    return cmd + " --gains " + core::shell_word(o.gains_path) + "   (the robust poles on the campaign they were tuned for)";
+  }
   for (const auto& s : cfg.scenarios.empty() ? o.scenario_names : cfg.scenarios) cmd += " --scenario " + core::shell_word(s);
   return cmd + " --gains " + core::shell_word(o.gains_path) + "   (the optimized poles in closed loop; then report)";
 }
@@ -49,6 +55,10 @@ void add_options(CLI::App& app, gain_opt::Config& cfg, Flags& f) {
                  "robust gains: optimize the worst run of a campaign (qsfv-campaign-spec/1, as for verify --campaign:\n"
                  "sampled control, clipped rotors, plant mismatch, wind) instead of the ideal loop; constraints hold\n"
                  "in every run. Keep it small: each candidate runs every campaign run");
+  app.add_option("--runs", cfg.campaign_runs,
+                 "with --campaign: its first N runs only, the same runs as `verify --campaign FILE --runs N`\n"
+                 "(each run's draws are seeded by its index)")
+      ->check(CLI::Range(1L, verify::kMaxCampaignRuns));
   app.add_option("--percentile", f.percentile,
                  "with several plants (--campaign, --perturb): minimize this percentile of their objectives\n"
                  "(default 100: the worst plant)")

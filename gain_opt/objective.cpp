@@ -35,7 +35,7 @@ ChainSpec parse_chain(const Fields& F, const json& j, const std::string& path, C
     try {
       c.mode = chain_mode_from_string(j["mode"].get<std::string>());
     } catch (const std::invalid_argument& e) {
-      F.fail(path + ".mode", e.what());
+      F.fail(path + ".mode", "unknown chain mode " + core::printable(j["mode"].get<std::string>()) + " (" + e.what() + ")");
     }
   }
   if (j.contains("lambda")) std::tie(c.lambda_min, c.lambda_max) = F.range(j["lambda"], path + ".lambda", true);
@@ -93,6 +93,7 @@ std::vector<ChainSpec> default_chain_specs(const std::string& model, const std::
 ObjectiveSpec parse_objective(const json& j, const std::string& source) {
   const Fields F(source);
   ObjectiveSpec s;
+  s.source = source;
   F.object(j, "");
   F.known_keys(j, "", {"format", "description", "weights", "output_weights", "normalize", "constraints",
                   "failure_objective", "chains", "initial", "percentile", "max_failing"});
@@ -337,7 +338,8 @@ GainProblem::GainProblem(std::vector<verify::Scenario> scenarios, ObjectiveSpec 
           const Poles fixed = spec_.initial ? *spec_.initial : scenarios_[0].poles;
           return PoleParameterization(orders_, resolve_specs(spec_, scenarios_[0].model, orders_), fixed);
         } catch (const std::invalid_argument& e) {
-          throw InputError(std::string("--objective: field 'chains': ") + e.what());
+          throw InputError(core::field_where(spec_.chains_source.empty() ? "--objective" : spec_.chains_source, "chains") + ": " +
+                           e.what());
         }
       }()) {
   model_ = scenarios_[0].model;
@@ -345,7 +347,9 @@ GainProblem::GainProblem(std::vector<verify::Scenario> scenarios, ObjectiveSpec 
   if (spec_.initial) {
     std::vector<int> oi;
     for (const auto& c : *spec_.initial) oi.push_back(static_cast<int>(c.size()));
-    if (oi != orders_) throw InputError("--objective: field 'initial': chain orders do not match the scenarios'");
+    if (oi != orders_)
+      throw InputError(core::field_where(spec_.source.empty() ? "--objective" : spec_.source, "initial") +
+                       ": chain orders do not match the scenarios'");
   }
   plants_.push_back(PlantVariant{"nominal", {}, true, std::nullopt});
   for (auto& p : perturbations) {
@@ -365,8 +369,10 @@ GainProblem::GainProblem(std::vector<verify::Scenario> scenarios, ObjectiveSpec 
   ref_effort_.assign(S, 1.0);
 }
 
-std::vector<PlantVariant> campaign_plants(const std::string& path, const std::string& model, verify::Scenario& base) {
-  const verify::CampaignSpec spec = verify::load_campaign_for(path, model);
+std::vector<PlantVariant> campaign_plants(const std::string& path, const std::string& model, verify::Scenario& base,
+                                          std::optional<long> runs) {
+  verify::CampaignSpec spec = verify::load_campaign_for(path, model);
+  verify::apply_overrides(spec, runs, std::nullopt);  // --runs: the first N runs, as verify's --runs
   base = verify::campaign_base_scenario(spec);
   std::vector<PlantVariant> plants;
   for (long i = 0; i < spec.runs; ++i) {
@@ -376,10 +382,9 @@ std::vector<PlantVariant> campaign_plants(const std::string& path, const std::st
     p.campaign_run = verify::setup_run(spec, base, {}, i);
     try {  // a non-physical drawn plant is bad input (exit 2, nothing written), not a failed candidate
       verify::check_run_setup(p.campaign_run->scenario, p.campaign_run->options);
-    } catch (const models::ParamError& e) {
-      throw InputError(path + ": run " + std::to_string(i) + ": " + e.what());
-    } catch (const InputError& e) {
-      throw InputError(path + ": run " + std::to_string(i) + ": " + e.what());
+    } catch (const std::exception& e) {  // models::ParamError, InputError: named once, file and run
+      const std::string what = e.what();
+      throw InputError(what.rfind(path, 0) == 0 ? what : path + ": run " + std::to_string(i) + ": " + what);
     }
     plants.push_back(std::move(p));
   }

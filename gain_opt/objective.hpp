@@ -65,6 +65,7 @@ struct ObjectiveSpec {
   /// chain; each object overrides the model default of its chain (default_chain_specs).
   nlohmann::json chains_json;
   std::string chains_source;           ///< file name for errors about chains_json
+  std::string source;                  ///< the objective file, for errors about its fields ("" when none)
   std::optional<Poles> initial;        ///< start poles (default: the first scenario's)
 };
 
@@ -86,9 +87,11 @@ struct PlantVariant {
   /// candidate's. The optimizer then minimizes the worst run, constraints over every run.
   std::optional<verify::RunSetup> campaign_run;
 };
-/// One plant per run of a campaign file (`qsfv-campaign-spec/1`), labelled "run I"; the campaign's
-/// base scenario in `base`. Throws InputError naming the file.
-std::vector<PlantVariant> campaign_plants(const std::string& path, const std::string& model, verify::Scenario& base);
+/// One plant per run of a campaign file (`qsfv-campaign-spec/1`), labelled "run I" — its first
+/// `runs` runs when given (as verify --campaign FILE --runs N); the campaign's base scenario in
+/// `base`. Throws InputError naming the file.
+std::vector<PlantVariant> campaign_plants(const std::string& path, const std::string& model, verify::Scenario& base,
+                                          std::optional<long> runs = std::nullopt);
 /// Parse a --perturb file: {"params": [{"m_L": 0.192}, …], "controller": "nominal" | "matched"}.
 std::vector<PlantVariant> load_perturb_file(const std::string& path);
 

@@ -36,7 +36,7 @@ struct AnalysisOptions {
 
 namespace detail {
 
-/// The number of singular values above tol·σ_max (qsf/structure.cpp: compiled once, not in
+/// The number of singular values above tol·σ_max (qsf/qsfa.cpp: compiled once, not in
 /// every file that includes this header).
 int numeric_rank(const Eigen::MatrixXd& A, double tol);
 std::vector<std::vector<double>> to_rows(const Eigen::MatrixXd& A);

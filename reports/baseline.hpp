@@ -16,7 +16,8 @@
 //   {"format": "qsfv-baseline/1",
 //    "metrics": {"sls-stabilize.linearity": {"value": 2.73e-10, "abs_tol": 1e-07, "rel_tol": 1e-06}, …}}
 // Non-finite values are written as the strings "nan", "inf", "-inf". Other top-level keys
-// (e.g. "tolerance_rule") are ignored on reading.
+// (e.g. "tolerance_rule") are ignored on reading; inside a metric only value, abs_tol and
+// rel_tol are allowed (a typo such as "reltol" is an error naming it, as in every input file).
 //
 // Comparison (numpy.isclose's rule): a metric holds when
 //     |now − baseline| ≤ abs_tol + rel_tol · |baseline|

@@ -5,6 +5,8 @@
 //   ObjectiveIsTheWorstRun            the campaign problem's objective at the defaults equals the
 //                                     maximum over one-run problems (each nominal + run i), and
 //                                     exceeds the nominal-only objective
+//   RunsTakesTheFirstRuns             --runs N: plants 0 … N−1 of the full campaign, configuration for
+//                                     configuration; --runs without --campaign: exit 2
 //   BadCombinations                   --campaign with --scenario, or for another model: exit 2
 #include "gain_opt/driver.hpp"
 #include "gain_opt/objective.hpp"
@@ -63,6 +65,35 @@ TEST(RobustGains, ObjectiveIsTheWorstRun) {
   std::printf("robust objective at the defaults %.6g (nominal only %.6g)\n", J, Jn);
   EXPECT_EQ(J, worst);
   EXPECT_GT(J, 1.5 * Jn);
+}
+
+/// --runs N: the campaign's first N runs, the very plants of the full campaign's runs 0 … N−1.
+TEST(RobustGains, RunsTakesTheFirstRuns) {
+  verify::Scenario base_all, base_two;
+  const auto all = gain_opt::campaign_plants(campaign_file(), "quadrotor", base_all);
+  const auto two = gain_opt::campaign_plants(campaign_file(), "quadrotor", base_two, 2);
+  ASSERT_EQ(all.size(), 3u);
+  ASSERT_EQ(two.size(), 2u);
+  for (std::size_t i = 0; i < two.size(); ++i) {
+    EXPECT_EQ(two[i].label, all[i].label);
+    EXPECT_EQ(two[i].campaign_run->options.params, all[i].campaign_run->options.params);
+    EXPECT_EQ(two[i].campaign_run->options.plant_params.size(), all[i].campaign_run->options.plant_params.size());
+    EXPECT_EQ(verify::config_hash(two[i].campaign_run->scenario, two[i].campaign_run->options),
+              verify::config_hash(all[i].campaign_run->scenario, all[i].campaign_run->options))
+        << "run " << i;
+  }
+  // --runs without --campaign, and more runs than a grid has: exit 2 (InputError).
+  gain_opt::Config cfg;
+  cfg.model = "quadrotor";
+  cfg.campaign_runs = 2;
+  cfg.out_dir = (fs::temp_directory_path() / "qsfv-robust-out-runs").string();
+  try {
+    gain_opt::run(cfg);
+    ADD_FAILURE() << "--runs without --campaign was accepted";
+  } catch (const verify::InputError& e) {
+    EXPECT_STREQ(e.what(), "--runs needs --campaign FILE");
+  }
+  EXPECT_FALSE(fs::exists(cfg.out_dir));
 }
 
 TEST(RobustGains, BadCombinations) {

@@ -217,14 +217,14 @@ std::vector<Row> rows() {
       // 10. A campaign's run-time errors name the campaign file and variable, never a flag.
       {"campaign_nonphysical_plant", "verify", {"--model", "car", "--campaign", "{S}/c.json", "--out", "{OUT}"},
        {{"c.json", R"({"format": "qsfv-campaign-spec/1", "name": "neg", "model": "car", "scenario": "thesis-circle", "runs": 2,
-                      "fixed": {"plant.l": -1.6}})"}}, 2, "c.json: plant.l (run 0): ", "--plant-param"},
+                      "fixed": {"plant.l": -1.6}})"}}, 2, "c.json: field 'plant.l' (run 0): ", "--plant-param"},
       {"campaign_unknown_scenario", "verify", {"--model", "car", "--campaign", "{S}/c.json", "--out", "{OUT}"},
        {{"c.json", R"({"format": "qsfv-campaign-spec/1", "name": "neg", "model": "car", "scenario": "no-such", "runs": 2})"}}, 2,
        "c.json: field 'scenario': "},
       // 9. gain_opt --campaign with a non-physical plant: exit 2, nothing written.
       {"gain_opt_campaign_nonphysical_plant", "gain_opt", {"--model", "car", "--campaign", "{S}/c.json", "--out", "{OUT}"},
        {{"c.json", R"({"format": "qsfv-campaign-spec/1", "name": "neg", "model": "car", "scenario": "thesis-circle", "runs": 2,
-                      "fixed": {"plant.l": -1.6}})"}}, 2, "c.json: run 0: "},
+                      "fixed": {"plant.l": -1.6}})"}}, 2, "c.json: field 'plant.l' (run 0): "},
       // A negative value is a value, not "not given".
       {"control_rate_minus_1", "verify", {"--model", "sls", "--control-rate", "-1", "--out", "{OUT}"}, {}, 2, "--control-rate"},
       {"control_delay_minus_1", "verify", {"--model", "sls", "--control-rate", "50", "--control-delay", "-1", "--out", "{OUT}"}, {}, 2,

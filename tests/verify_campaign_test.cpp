@@ -6,7 +6,8 @@
 //   StatisticsAreTheRuns'        the statistics' mean and worst case are those of the per-run metrics
 //   BadDrawIsAnInputError        a relative draw that makes the mass negative names the run
 //   Exe.*                        through the binary: bad files exit 2 naming the field, 2 MPI ranks
-//                                (mpirun --oversubscribe) write the single-process statistics
+//                                (mpirun --oversubscribe) write the single-process statistics,
+//                                --gains with the scenario's own poles gives the plain campaign
 #include "test_util.hpp"
 #include "verify/campaign/campaign.hpp"
 #include "verify/campaign/ranks.hpp"
@@ -166,6 +167,50 @@ TEST(CampaignExe, BadFilesExit2NamingTheField) {
   const auto r = qsfv_test::run_verify("--model quadrotor --runs 5", d.p);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("need --campaign"), std::string::npos) << r.err;
+}
+
+/// The campaign with --gains: the scenario's own poles give the plain campaign's statistics (the
+/// defining property: --gains replaces the poles and nothing else); other poles give other
+/// statistics, in files of their own that leave the plain campaign's in place.
+TEST(CampaignExe, GainsRunTheCampaignWithThosePoles) {
+  REQUIRE_VERIFY_EXE();
+  TempDir d;
+  write(d.p / "small.json", kSmall);
+  const verify::Scenario sc = verify::builtin_scenario("quadrotor", "stabilize");
+  write(d.p / "own.json", nlohmann::json{{"format", "qsfv-gains/1"}, {"model", "quadrotor"}, {"poles", verify::poles_to_json(sc.poles)}}.dump());
+  auto faster = sc.poles;
+  for (auto& chain : faster)
+    for (auto& p : chain) p *= 1.5;
+  write(d.p / "fast.json", nlohmann::json{{"format", "qsfv-gains/1"}, {"model", "quadrotor"}, {"poles", verify::poles_to_json(faster)}}.dump());
+  const auto plain = qsfv_test::run_verify("--model quadrotor --campaign small.json --out o --threads 1", d.p);
+  const auto own = qsfv_test::run_verify("--model quadrotor --campaign small.json --gains own.json --out o --threads 1", d.p);
+  const auto fast = qsfv_test::run_verify("--model quadrotor --campaign small.json --gains fast.json --out o --threads 1", d.p);
+  ASSERT_TRUE(plain.code == 0 || plain.code == 1) << plain.err;
+  EXPECT_EQ(own.code, plain.code) << own.err;
+  ASSERT_TRUE(fast.code == 0 || fast.code == 1) << fast.err;
+  std::vector<fs::path> gains_files;
+  for (const auto& e : fs::directory_iterator(d.p / "o"))
+    if (e.path().filename().string().starts_with("quad-small-gains-") && e.path().string().ends_with(".campaign.json"))
+      gains_files.push_back(e.path());
+  ASSERT_EQ(gains_files.size(), 2u) << "one statistics file per pole set beside quad-small.campaign.json";
+  const auto stats_plain = nlohmann::json::parse(qsfv_test::slurp(d.p / "o" / "quad-small.campaign.json"));
+  nlohmann::json stats_own, stats_fast;
+  for (const auto& f : gains_files) {
+    const auto j = nlohmann::json::parse(qsfv_test::slurp(f));
+    (own.out.find(f.filename().string()) != std::string::npos ? stats_own : stats_fast) = j;
+  }
+  ASSERT_FALSE(stats_own.is_null()) << own.out;
+  ASSERT_FALSE(stats_fast.is_null()) << fast.out;
+  EXPECT_EQ(without_timing(stats_own), without_timing(stats_plain));
+  EXPECT_NE(stats_fast["metrics"]["degradation"]["mean"], stats_plain["metrics"]["degradation"]["mean"]);
+  // The printed rerun command carries the gains.
+  EXPECT_NE(fast.out.find("--gains fast.json --replay"), std::string::npos) << fast.out;
+  // Poles that do not fit the chains: exit 2 before any work, naming the gains file.
+  write(d.p / "short.json", R"({"format": "qsfv-gains/1", "model": "quadrotor", "poles": [[-1], [-1], [-1], [-1]]})");
+  const auto bad = qsfv_test::run_verify("--model quadrotor --campaign small.json --gains short.json --out o2", d.p);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("short.json: field 'poles"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(d.p / "o2"));
 }
 
 TEST(CampaignExe, TwoMpiRanksWriteTheSameStatistics) {

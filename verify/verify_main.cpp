@@ -11,6 +11,7 @@
 #include "core/cli.hpp"
 #include "core/process.hpp"
 #include "core/files.hpp"
+#include "core/hash.hpp"
 #include "core/text.hpp"
 
 #include <CLI/CLI.hpp>
@@ -248,20 +249,33 @@ int replay_job(const verify::Scenario& sc, const std::string& log, const verify:
   return r.pass ? core::kExitPass : core::kExitCheckFailed;
 }
 
+/// The campaign's file stem: its name, and with --gains the poles' hash, so that the campaign of
+/// other gains never replaces the campaign of the scenario's own poles.
+std::string campaign_stem(const verify::CampaignSpec& spec, const verify::RunOptions& opt) {
+  if (!opt.poles) return spec.name;
+  return spec.name + "-gains-" + core::fnv1a64_hex(verify::poles_to_json(*opt.poles).dump()).substr(0, 8);
+}
+
+/// " --gains FILE" when the campaign runs other gains (for the printed commands).
+std::string gains_words(const verify::RunOptions& opt) {
+  return opt.poles ? " --gains " + core::shell_word(opt.poles_source) : std::string();
+}
+
 /// Rank 0: the campaign files, the worst run replayed, the summary; the exit code (errors are
 /// reported here so that the other ranks, waiting for the code, never hang).
 int write_campaign(const verify::CampaignSpec& spec, const verify::CampaignResult& res, const verify::Scenario& base,
                    const verify::RunOptions& opt, core::OutputDir& out, const CampaignArgs& a, const std::string& model) {
   try {
     const nlohmann::json stats = verify::campaign_statistics(res);
-    const auto h5 = out.file(spec.name + ".campaign.h5"), js = out.file(spec.name + ".campaign.json");
+    const std::string stem = campaign_stem(spec, opt);
+    const auto h5 = out.file(stem + ".campaign.h5"), js = out.file(stem + ".campaign.json");
     out.stage(h5, verify::campaign_h5_image(res, stats, opt.provenance, h5.string()));
     out.stage(js, stats.dump(2) + "\n");
     std::string worst_file;
     const long w = verify::worst_run(res);
     if (w >= 0) {  // the worst run replayed alone: its full qsfv-run file, for report
       const verify::RunSetup s = verify::setup_run(spec, base, opt, w);
-      worst_file = write_one_run(out, verify::run_scenario(s.scenario, s.options), spec.name + "-run" + std::to_string(w));
+      worst_file = write_one_run(out, verify::run_scenario(s.scenario, s.options), stem + "-run" + std::to_string(w));
     }
     out.commit();
     const double ff = stats["failing_fraction"].get<double>();
@@ -273,7 +287,8 @@ int write_campaign(const verify::CampaignSpec& spec, const verify::CampaignResul
     if (w >= 0)
       std::cout << "worst run " << w << " (replayed): " << worst_file << "\nnext: report " << h5.string() << " " << worst_file
                 << " --out " << (std::filesystem::path(out.path()) / "report").string() << "\n      verify --model " << model
-                << " --campaign " << a.file << " --replay " << w << "   (rerun it alone)\n";
+                << " --campaign " << core::shell_word(a.file) << gains_words(opt) << " --replay " << w
+                << "   (rerun it alone)\n";
     return ff <= a.max_failing ? core::kExitPass : core::kExitCheckFailed;
   } catch (...) {
     return core::exit_code_of("verify", std::current_exception(), true);
@@ -296,7 +311,7 @@ int campaign_job(const std::string& model, const CampaignArgs& a, const verify::
     core::OutputDir out(out_dir);  // proven writable before the work
     const verify::RunSetup s = verify::setup_run(spec, base, opt, a.replay);
     verify::RunData r = verify::run_scenario(s.scenario, s.options);
-    const std::string h5 = write_one_run(out, r, spec.name + "-run" + std::to_string(a.replay));
+    const std::string h5 = write_one_run(out, r, campaign_stem(spec, opt) + "-run" + std::to_string(a.replay));
     out.commit();
     if (!quiet) print_table(r, std::cout);
     std::cout << "\nreplayed run " << a.replay << " of campaign " << spec.name << " → " << h5
@@ -361,7 +376,8 @@ void add_run_options(CLI::App& app, CliArgs& a) {
                "print the model's state, input and output coordinates (name, unit, meaning), its frame and its\n"
                "domain indicators as Markdown tables, and exit");
   app.add_option("--scenario", a.scenarios, "built-in scenario name or FILE.json (repeatable; default: " + default_scenarios_text() + ")");
-  app.add_option("--gains", a.gains_file, "poles file (qsfv-gains/1, as written by gain_opt) overriding the scenario's");
+  app.add_option("--gains", a.gains_file,
+                 "poles file (qsfv-gains/1, as written by gain_opt) overriding the scenario's; with --campaign, every run's");
   app.add_option("--rtol", a.rtol, "CVODE relative tolerance in (0, 0.1] (default: scenario's, 1e-10)")
       ->check(core::cli::finite_in(0.0, 0.1));
   app.add_option("--atol", a.atol, "CVODE absolute tolerance in (0, 1] (default: scenario's, 1e-12)")
@@ -480,8 +496,8 @@ void check_combinations(CliArgs& a, const CLI::App& app, const verify::ranks::Wo
   if (a.controller.empty() && (a.isolation.isolate || app.count("--isolate-timeout")))
     throw InputError("--isolate and --isolate-timeout need --controller LIB");
   if (camp.file.empty() && world.size > 1) throw InputError("mpirun: only --campaign runs across ranks");
-  if (!camp.file.empty() && (!a.scenarios.empty() || !a.gains_file.empty() || a.analyze))
-    throw InputError("--campaign: the campaign file names the scenario; --scenario/--gains/--analyze do not apply");
+  if (!camp.file.empty() && (!a.scenarios.empty() || a.analyze))
+    throw InputError("--campaign: the campaign file names the scenario; --scenario/--analyze do not apply");
 }
 
 /// The --plant-param values, each name once.
@@ -533,7 +549,7 @@ verify::RunOptions run_options(const CliArgs& a, const std::map<std::string, dou
   }
   if (!a.gains_file.empty()) {
     const auto g = verify::load_gains_file(a.gains_file);
-    if (g.model != a.model) throw InputError(core::field_where(a.gains_file, "model") + ": gains are for '" + g.model + "', not '" + a.model + "'");
+    if (g.model != a.model) throw InputError(core::field_where(a.gains_file, "model") + ": gains are for " + core::printable(g.model) + ", not '" + a.model + "'");
     opt.poles = g.poles;
     opt.poles_source = a.gains_file;
     opt.provenance["gains_file"] = std::filesystem::absolute(a.gains_file).string();

@@ -68,7 +68,7 @@ void apply_draw(const CampaignSpec& spec, RunSetup& s, const Draw& d, long run) 
   if (d.relative && !plant && !x0) bad_draw(spec, d, "\"relative\" applies to plant.* and x0.* only");
   if (plant) {
     // The drawn number itself (never text parsed back), named after the spec's variable.
-    s.options.plant_params.push_back({v.substr(6), d.value, d.relative, spec.source + ": " + v + " (run " + std::to_string(run) + ")"});
+    s.options.plant_params.push_back({v.substr(6), d.value, d.relative, core::field_where(spec.source, v) + " (run " + std::to_string(run) + ")"});
   } else if (x0) {
     const int i = state_index(v.substr(3), static_cast<int>(s.scenario.x0.size()));
     if (i < 0) bad_draw(spec, d, "no such state");
@@ -233,7 +233,7 @@ VariableCheck campaign_variables(const std::string& model) {
 CampaignSpec load_campaign_for(const std::string& path, const std::string& model) {
   const CampaignSpec any = load_campaign_file(path, {});  // every variable accepted: read the model first
   if (any.model != model)
-    throw InputError(path + ": model: the campaign is for '" + any.model.substr(0, 40) + "', not '" + model + "'");
+    throw InputError(core::field_where(path, "model") + ": the campaign is for " + core::printable(any.model) + ", not '" + model + "'");
   return parse_campaign(any.text, path, campaign_variables(model));
 }
 

@@ -48,7 +48,7 @@ class Fields : public core::JsonFields<json> {
         const std::string q = index(p, k);
         const auto z = pole(j[i][k], q);
         if (!(z.real() < 0)) fail(q, "pole must have a negative real part (Hurwitz)");
-        if (std::abs(z) > kMaxPoleMagnitude) fail(q, "pole magnitude must be at most 1e6 1/s, got " + echo(j[i][k]));
+        if (std::abs(z) > kMaxPoleMagnitude) fail(q, "pole magnitude must be at most 1e6 1/s, got " + core::fmt_g(std::abs(z)));
         c.push_back(z);
       }
       chains.push_back(c);
@@ -307,7 +307,7 @@ void parse_solver_and_limits(const Fields& F, const json& j, Scenario& s, const 
     if (t.contains("atol")) s.atol = F.positive(t["atol"], "tolerances.atol");
   }
   if (j.contains("method")) s.method = F.string(j["method"], "method");
-  if (s.method != "adams" && s.method != "bdf") F.fail("method", "unknown method '" + s.method + "' (known: adams, bdf)");
+  if (s.method != "adams" && s.method != "bdf") F.fail("method", "unknown method " + core::printable(s.method) + " (known: adams, bdf)");
   if (j.contains("thresholds")) s.thresholds = parse_number_map(F, j["thresholds"], "thresholds");
   for (const auto& [k, v] : s.thresholds)
     if (!(v > 0)) F.fail("thresholds." + k, "a threshold is a positive distance from the singular set, got " + core::fmt_g(v));

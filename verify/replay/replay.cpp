@@ -244,7 +244,7 @@ ReplayResult replay_model(const Scenario& sc, const std::string& path, const Run
 ReplayResult replay_log(const Scenario& sc, const std::string& path, const RunOptions& opt) {
   return registry::visit_model(
       sc.model, [&]<typename Model>(std::type_identity<Model>) { return replay_model<Model>(sc, path, opt); },
-      sc.source + ": model");
+      core::field_where(sc.source, "model"));
 }
 
 }  // namespace verify

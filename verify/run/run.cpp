@@ -35,12 +35,12 @@ PlantOverride parse_plant_override(const std::string& p) {
 
 void check_run_setup(const Scenario& sc, const RunOptions& opt) {
   registry::visit_model(
-      sc.model, [&]<typename Model>(std::type_identity<Model>) { check_loop_models<Model>(sc, opt); }, sc.source + ": model");
+      sc.model, [&]<typename Model>(std::type_identity<Model>) { check_loop_models<Model>(sc, opt); }, core::field_where(sc.source, "model"));
 }
 
 RunData run_scenario(const Scenario& sc, const RunOptions& opt) {
   return registry::visit_model(
-      sc.model, [&]<typename Model>(std::type_identity<Model>) { return run_model<Model>(sc, opt); }, sc.source + ": model");
+      sc.model, [&]<typename Model>(std::type_identity<Model>) { return run_model<Model>(sc, opt); }, core::field_where(sc.source, "model"));
 }
 
 
