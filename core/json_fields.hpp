@@ -32,7 +32,6 @@ class JsonFields {
   static constexpr std::size_t kEchoChars = 40;
 
   explicit JsonFields(std::string source) : source_(std::move(source)) {}
-  const std::string& source() const { return source_; }
 
   /// field_where(source, path): also the `where` of the checks that throw their own messages.
   std::string where(const std::string& path) const { return field_where(source_, path); }
@@ -57,7 +56,6 @@ class JsonFields {
   static std::string join(const std::string& path, const std::string& key) {
     return path.empty() ? key : path + "." + key;
   }
-  static std::string index(const std::string& path, std::size_t i) { return indexed(path, i); }
   static const Json* find(const Json& obj, const char* key) {
     const auto it = obj.find(key);
     return it == obj.end() ? nullptr : &*it;
@@ -80,10 +78,15 @@ class JsonFields {
   /// `kind` qualifies the message: "unknown field for a normal distribution (known: …)".
   void known_keys(const Json& obj, const std::string& path, std::initializer_list<const char*> known,
                   const std::string& kind = "") const {
+    known_keys<std::initializer_list<const char*>>(obj, path, known, kind);
+  }
+  /// The same for a list of names (e.g. a std::vector<std::string>).
+  template <class Names>
+  void known_keys(const Json& obj, const std::string& path, const Names& known, const std::string& kind = "") const {
     for (auto it = obj.begin(); it != obj.end(); ++it) {
       bool ok = false;
       std::string list;
-      for (const char* k : known) {
+      for (const auto& k : known) {
         ok = ok || it.key() == k;
         list += list.empty() ? "" : ", ";
         list += k;
@@ -116,13 +119,13 @@ class JsonFields {
     array(j, path);
     std::vector<double> v;
     v.reserve(j.size());
-    for (std::size_t i = 0; i < j.size(); ++i) v.push_back(number(j[i], index(path, i)));
+    for (std::size_t i = 0; i < j.size(); ++i) v.push_back(number(j[i], indexed(path, i)));
     return v;
   }
   /// [lo, hi] with lo ≤ hi (and 0 < lo when `positive`).
   std::pair<double, double> range(const Json& j, const std::string& path, bool positive) const {
     if (!j.is_array() || j.size() != 2) fail(path, "expected [lo, hi], got " + echo(j));
-    const double lo = number(j[0], index(path, 0)), hi = number(j[1], index(path, 1));
+    const double lo = number(j[0], indexed(path, 0)), hi = number(j[1], indexed(path, 1));
     if (positive && !(lo > 0)) fail(path, "bounds must be positive, got [" + fmt_g(lo) + ", " + fmt_g(hi) + "]");
     if (!(hi >= lo)) fail(path, "need lo <= hi, got [" + fmt_g(lo) + ", " + fmt_g(hi) + "]");
     return {lo, hi};
@@ -130,7 +133,7 @@ class JsonFields {
   /// A pole: a number (real) or [re, im].
   std::complex<double> pole(const Json& j, const std::string& path) const {
     if (j.is_number()) return {number(j, path), 0.0};
-    if (j.is_array() && j.size() == 2) return {number(j[0], index(path, 0)), number(j[1], index(path, 1))};
+    if (j.is_array() && j.size() == 2) return {number(j[0], indexed(path, 0)), number(j[1], indexed(path, 1))};
     fail(path, "a pole is a number or a pair [re, im], got " + echo(j));
   }
 

@@ -109,7 +109,7 @@ ObjectiveSpec parse_objective(const json& j, const std::string& source) {
   if (j.contains("output_weights")) {
     if (!j["output_weights"].is_array()) F.fail("output_weights", "expected an array of numbers");
     for (std::size_t i = 0; i < j["output_weights"].size(); ++i)
-      s.output_weights.push_back(F.nonnegative(j["output_weights"][i], Fields::index("output_weights", i)));
+      s.output_weights.push_back(F.nonnegative(j["output_weights"][i], core::indexed("output_weights", i)));
   }
   if (j.contains("normalize")) {
     if (!j["normalize"].is_boolean()) F.fail("normalize", "expected true or false");
@@ -147,19 +147,18 @@ ObjectiveSpec parse_objective(const json& j, const std::string& source) {
     if (!j["chains"].is_object() && !j["chains"].is_array())
       F.fail("chains", "expected an object (for every chain) or an array (one per chain)");
     s.chains_json = j["chains"];
-    s.chains_source = source;
   }
   if (j.contains("initial")) {
     const json& p = j["initial"];
     if (!p.is_array()) F.fail("initial", "expected one list of poles per chain");
     Poles P;
     for (std::size_t i = 0; i < p.size(); ++i) {
-      const std::string path = Fields::index("initial", i);
+      const std::string path = core::indexed("initial", i);
       if (!p[i].is_array()) F.fail(path, "expected a list of poles");
       ChainPoles c;
       for (std::size_t k = 0; k < p[i].size(); ++k) {
-        const auto z = F.pole(p[i][k], Fields::index(path, k));
-        if (!(z.real() < 0)) F.fail(Fields::index(path, k), "pole must have a negative real part");
+        const auto z = F.pole(p[i][k], core::indexed(path, k));
+        if (!(z.real() < 0)) F.fail(core::indexed(path, k), "pole must have a negative real part");
         c.push_back(z);
       }
       P.push_back(c);
@@ -189,7 +188,7 @@ std::vector<PlantVariant> load_perturb_file(const std::string& path) {
     F.fail("params", "expected a non-empty array of parameter sets, e.g. [{\"m_L\": 0.192}, {\"L\": 1.05}]");
   std::vector<PlantVariant> v;
   for (std::size_t i = 0; i < j["params"].size(); ++i) {
-    const std::string p = Fields::index("params", i);
+    const std::string p = core::indexed("params", i);
     const json& o = F.object(j["params"][i], p);
     if (o.empty()) F.fail(p, "empty parameter set");
     PlantVariant pv;
@@ -315,7 +314,7 @@ std::vector<ChainSpec> resolve_specs(const ObjectiveSpec& spec, const std::strin
   std::vector<ChainSpec> d = default_chain_specs(model, orders);
   const json& c = spec.chains_json;
   if (c.is_null()) return d;
-  const Fields F(spec.chains_source);
+  const Fields F(spec.source);
   if (c.is_object()) {
     for (std::size_t i = 0; i < d.size(); ++i) d[i] = parse_chain(F, c, "chains", d[i]);
     return d;
@@ -323,7 +322,7 @@ std::vector<ChainSpec> resolve_specs(const ObjectiveSpec& spec, const std::strin
   if (c.size() != orders.size())
     F.fail("chains", "expected " + std::to_string(orders.size()) + " chain specs for model " + model + ", got " +
                          std::to_string(c.size()));
-  for (std::size_t i = 0; i < d.size(); ++i) d[i] = parse_chain(F, c[i], Fields::index("chains", i), d[i]);
+  for (std::size_t i = 0; i < d.size(); ++i) d[i] = parse_chain(F, c[i], core::indexed("chains", i), d[i]);
   return d;
 }
 
@@ -338,7 +337,7 @@ GainProblem::GainProblem(std::vector<verify::Scenario> scenarios, ObjectiveSpec 
           const Poles fixed = spec_.initial ? *spec_.initial : scenarios_[0].poles;
           return PoleParameterization(orders_, resolve_specs(spec_, scenarios_[0].model, orders_), fixed);
         } catch (const std::invalid_argument& e) {
-          throw InputError(core::field_where(spec_.chains_source.empty() ? "--objective" : spec_.chains_source, "chains") + ": " +
+          throw InputError(core::field_where(spec_.source.empty() ? "--objective" : spec_.source, "chains") + ": " +
                            e.what());
         }
       }()) {
@@ -369,6 +368,13 @@ GainProblem::GainProblem(std::vector<verify::Scenario> scenarios, ObjectiveSpec 
   ref_effort_.assign(S, 1.0);
 }
 
+namespace {
+/// "FILE: run I: WHAT", unless WHAT already names the file (a campaign draw names file, variable and run).
+std::string named_once(const std::string& path, long run, const std::string& what) {
+  return what.rfind(path, 0) == 0 ? what : path + ": run " + std::to_string(run) + ": " + what;
+}
+}  // namespace
+
 std::vector<PlantVariant> campaign_plants(const std::string& path, const std::string& model, verify::Scenario& base,
                                           std::optional<long> runs) {
   verify::CampaignSpec spec = verify::load_campaign_for(path, model);
@@ -382,9 +388,10 @@ std::vector<PlantVariant> campaign_plants(const std::string& path, const std::st
     p.campaign_run = verify::setup_run(spec, base, {}, i);
     try {  // a non-physical drawn plant is bad input (exit 2, nothing written), not a failed candidate
       verify::check_run_setup(p.campaign_run->scenario, p.campaign_run->options);
-    } catch (const std::exception& e) {  // models::ParamError, InputError: named once, file and run
-      const std::string what = e.what();
-      throw InputError(what.rfind(path, 0) == 0 ? what : path + ": run " + std::to_string(i) + ": " + what);
+    } catch (const models::ParamError& e) {
+      throw InputError(named_once(path, i, e.what()));
+    } catch (const InputError& e) {
+      throw InputError(named_once(path, i, e.what()));
     }
     plants.push_back(std::move(p));
   }

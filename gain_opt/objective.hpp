@@ -64,7 +64,6 @@ struct ObjectiveSpec {
   /// The file's "chains": an object applied to every chain or an array with one object per
   /// chain; each object overrides the model default of its chain (default_chain_specs).
   nlohmann::json chains_json;
-  std::string chains_source;           ///< file name for errors about chains_json
   std::string source;                  ///< the objective file, for errors about its fields ("" when none)
   std::optional<Poles> initial;        ///< start poles (default: the first scenario's)
 };

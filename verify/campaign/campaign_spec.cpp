@@ -231,7 +231,7 @@ class Reader : Fields {
       std::vector<double> values;
       values.reserve(list.size());
       for (std::size_t k = 0; k < list.size(); ++k)
-        values.push_back(number(list[k], index(path, k)));
+        values.push_back(number(list[k], core::indexed(path, k)));
       const long size = static_cast<long>(values.size());
       if (points > kMaxGridPoints / size)  // points * size > cap, without overflow
         fail("grid", "more than " + std::to_string(kMaxGridPoints) + " grid points");

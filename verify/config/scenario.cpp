@@ -41,11 +41,11 @@ class Fields : public core::JsonFields<json> {
     array(j, path);
     std::vector<std::vector<std::complex<double>>> chains;
     for (std::size_t i = 0; i < j.size(); ++i) {
-      const std::string p = index(path, i);
+      const std::string p = core::indexed(path, i);
       array(j[i], p);
       std::vector<std::complex<double>> c;
       for (std::size_t k = 0; k < j[i].size(); ++k) {
-        const std::string q = index(p, k);
+        const std::string q = core::indexed(p, k);
         const auto z = pole(j[i][k], q);
         if (!(z.real() < 0)) fail(q, "pole must have a negative real part (Hurwitz)");
         if (std::abs(z) > kMaxPoleMagnitude) fail(q, "pole magnitude must be at most 1e6 1/s, got " + core::fmt_g(std::abs(z)));
@@ -118,7 +118,7 @@ ReferenceSignal parse_reference(const Fields& F, const json& j, const std::strin
     } else if (key == "sinusoids") {
       F.array(*it, p);
       for (std::size_t i = 0; i < it->size(); ++i) {
-        const std::string q = Fields::index(p, i);
+        const std::string q = core::indexed(p, i);
         const json& s = F.object((*it)[i], q);
         Sinusoid sn;
         sn.amplitude = F.number(F.required(s, "amplitude", q), q + ".amplitude");
@@ -324,10 +324,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   Scenario s;
   s.source = source;
   s.text = text;
-  const auto& known = scenario_field_names();
-  for (auto it = j.begin(); it != j.end(); ++it)
-    if (std::find(known.begin(), known.end(), it.key()) == known.end())
-      F.fail(it.key(), "unknown field (known: " + core::join(known, ", ") + ")");
+  F.known_keys(j, "", scenario_field_names());
   if (j.contains("format") && F.string(j["format"], "format") != "qsfv-scenario/1")
     F.fail("format", "expected \"qsfv-scenario/1\", got " + Fields::echo(j["format"]));
   s.name = F.string(F.required(j, "name", ""), "name");
@@ -351,7 +348,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
   const json& ref = F.array(F.required(j, "reference", ""), "reference");
   if (ref.size() != m)
     F.fail("reference", "expected " + std::to_string(m) + " outputs for model " + s.model + ", got " + std::to_string(ref.size()));
-  for (std::size_t i = 0; i < ref.size(); ++i) s.reference.push_back(parse_reference(F, ref[i], Fields::index("reference", i)));
+  for (std::size_t i = 0; i < ref.size(); ++i) s.reference.push_back(parse_reference(F, ref[i], core::indexed("reference", i)));
   parse_poles(F, F.required(j, "poles", ""), s, shape, m);
   parse_timing(F, j, s);
   parse_loop(F, j, s, shape);
