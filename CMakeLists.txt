@@ -181,7 +181,7 @@ qsfv_folder_library(qsfv_verify
 target_include_directories(qsfv_verify PRIVATE ${QSFV_GEN})
 # No public header of verify exposes SUNDIALS, HDF5, MPI, OpenMP or dlopen: they stay private.
 target_link_libraries(qsfv_verify PUBLIC qsfv_registry nlohmann_json::nlohmann_json
-  PRIVATE SUNDIALS::cvode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense ${CMAKE_DL_LIBS})
+  PRIVATE SUNDIALS::cvode SUNDIALS::arkode SUNDIALS::nvecserial SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense ${CMAKE_DL_LIBS})
 
 # External controllers are loaded with dlopen (verify/external/external.cpp); their C header is installed.
 install(FILES verify/include/qsfv/external_controller.h DESTINATION include/qsfv)

@@ -5,6 +5,11 @@
 //   BM_Run/sls_figure8_{adams,bdf}        40 s simulated at rtol 1e−10   (target ≤ 0.3 s wall)
 //   BM_Run/sls_stabilize_{adams,bdf}      15 s simulated                (target ≤ 0.1 s)
 //   BM_Run/car_thesis_circle_{adams,bdf}  400 s simulated               (target ≤ 0.05 s)
+//   BM_Run/sls_figure8_zoh{100,250}       the same figure8 with a sampled controller (ZOH at 100 /
+//                                         250 Hz, no delay, ideal actuator; integrator auto = ERK):
+//                                         loop_s ≤ 1.2× / 1.5× sls_figure8_adams's loop_s. The run
+//                                         also integrates the ideal loop (the degradation check's
+//                                         yardstick), so compare loop_s, not the run time.
 //
 // Counters (per run): steps, rhs_evals (integrator RHS calls; BDF's difference-quotient Jacobian
 // calls are not included), root_evals, loop_s (wall time of the integration loop, which includes
@@ -20,10 +25,12 @@
 
 namespace {
 
-void BM_Run(benchmark::State& state, const std::string& model, const std::string& scenario, const std::string& method) {
+void BM_Run(benchmark::State& state, const std::string& model, const std::string& scenario, const std::string& method,
+            double control_rate = 0) {
   const verify::Scenario sc = verify::builtin_scenario(model, scenario);
   verify::RunOptions opt;
   opt.method = method;
+  if (control_rate > 0) opt.control_rate = control_rate;
   verify::SolverInfo last;
   double loop_s = 0;
   for (auto _ : state) {
@@ -48,6 +55,8 @@ void BM_Run(benchmark::State& state, const std::string& model, const std::string
 QSFV_RUN_BENCH(sls_figure8, "sls", "figure8");
 QSFV_RUN_BENCH(sls_stabilize, "sls", "stabilize");
 QSFV_RUN_BENCH(car_thesis_circle, "car", "thesis-circle");
+BENCHMARK_CAPTURE(BM_Run, sls_figure8_zoh100, "sls", "figure8", "auto", 100.0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Run, sls_figure8_zoh250, "sls", "figure8", "auto", 250.0)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

@@ -9,7 +9,7 @@ endmacro()
 find_package(Eigen3 3.4 QUIET CONFIG)
 qsfv_require(Eigen3 libeigen3-dev)
 
-find_package(SUNDIALS 6.4 QUIET CONFIG COMPONENTS cvode nvecserial sunmatrixdense sunlinsoldense)
+find_package(SUNDIALS 6.4 QUIET CONFIG COMPONENTS cvode arkode nvecserial sunmatrixdense sunlinsoldense)
 qsfv_require(SUNDIALS libsundials-dev)
 
 find_package(NLopt 2.7 QUIET CONFIG PATHS /usr/lib/x86_64-linux-gnu/cmake/nlopt_cxx NO_DEFAULT_PATH)

@@ -4,8 +4,9 @@
 //   ZohConvergesToContinuous   the departure from the ideal loop, max |y − y_ideal|, halves when
 //                              the control rate doubles (measured order 1 in 1/f_s)
 //   DelayDegrades              one period of delay at 50 Hz departs further than none
-//   OneQsfEvaluationPerSample  the controller's QSF evaluations = control samples; no root check
-//                              evaluates the QSF (the held input is used)
+//   OneQsfEvaluationPerSample  at most one QSF evaluation per control sample, none where the log
+//                              has just evaluated the same (t, x); no root check evaluates the QSF
+//                              (the held input is used)
 //   TrackingRmsAgainstItsLimit a limit above the measured RMS passes, one below fails
 //   MismatchIsRecorded         --plant-param m_L=+20%: plant 0.192, controller 0.16, linearity and
 //                              decay not checked, degradation measured; a planted limit fails it
@@ -72,8 +73,15 @@ TEST(Sampled, OneQsfEvaluationPerSample) {
   EXPECT_FALSE(r.ideal);
   EXPECT_EQ(r.loop, "ZOH 50 Hz, delay 1 period");
   EXPECT_EQ(r.control_samples, 750);  // 15 s × 50 Hz: t = 0, 0.02, …, 14.98
-  EXPECT_EQ(r.solver.qsf_evals_rhs, r.control_samples);
+  // Every 50 Hz sample falls on a 100 Hz log instant, whose evaluation of the same (t, x) it takes.
+  EXPECT_EQ(r.solver.qsf_evals_rhs, 0);
+  EXPECT_EQ(r.solver.qsf_evals_log, static_cast<long>(r.t.size()) + 1);  // + the start's (setup.hpp initial_state)
+  EXPECT_EQ(r.solver.qsf_evals, r.solver.qsf_evals_log);
   EXPECT_EQ(r.solver.qsf_evals_roots, 0);
+  // 75 Hz: two of three samples fall between log instants and evaluate the QSF themselves.
+  const verify::RunData r75 = sampled("stabilize", 75.0, 1.0);
+  EXPECT_EQ(r75.control_samples, 1125);
+  EXPECT_EQ(r75.solver.qsf_evals_rhs, 750);
   EXPECT_FALSE(has_check(r, "linearity"));
   EXPECT_FALSE(has_check(r, "decay"));
   EXPECT_TRUE(has_check(r, "tracking_rms"));

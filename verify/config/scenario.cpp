@@ -307,7 +307,7 @@ void parse_solver_and_limits(const Fields& F, const json& j, Scenario& s, const 
     if (t.contains("atol")) s.atol = F.positive(t["atol"], "tolerances.atol");
   }
   if (j.contains("method")) s.method = F.string(j["method"], "method");
-  if (s.method != "adams" && s.method != "bdf") F.fail("method", "unknown method " + core::printable(s.method) + " (known: adams, bdf)");
+  if (!is_solver_method(s.method)) F.fail("method", "unknown method " + core::printable(s.method) + " (known: " + kSolverMethods + ")");
   if (j.contains("thresholds")) s.thresholds = parse_number_map(F, j["thresholds"], "thresholds");
   for (const auto& [k, v] : s.thresholds)
     if (!(v > 0)) F.fail("thresholds." + k, "a threshold is a positive distance from the singular set, got " + core::fmt_g(v));

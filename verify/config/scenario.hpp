@@ -18,6 +18,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace verify {
@@ -59,6 +60,10 @@ inline constexpr long kMaxSamples = 200000;    ///< duration × sample_rate
 inline constexpr long kMaxControlSamples = 10000000;  ///< duration × control rate (≈ 20 min of QSF evaluations)
 inline constexpr double kMaxDuration = 1e5;    ///< s
 inline constexpr double kMaxPoleMagnitude = 1e6;  ///< 1/s (faster poles overflow the chain gains)
+/// The loop's integrator ("method", --method): auto = CVODE Adams for the continuous loop and ARKODE
+/// ERK 5(4) for a sampled one; adams / bdf = CVODE's; erk = ARKODE ERKStep (verify/loop/cvode.hpp).
+inline constexpr const char* kSolverMethods = "auto, adams, bdf, erk";
+inline bool is_solver_method(std::string_view s) { return s == "auto" || s == "adams" || s == "bdf" || s == "erk"; }
 
 struct Scenario {
   std::string name;
@@ -97,7 +102,7 @@ struct Scenario {
   /// "disturbance": wind, Dryden gusts, drag, measurement noise (verify/robust/disturbance.hpp).
   DisturbanceSpec disturbance;
   double rtol = 1e-10, atol = 1e-12;
-  std::string method = "adams";
+  std::string method = "auto";  ///< one of kSolverMethods
   std::map<std::string, double> thresholds;  ///< domain-indicator thresholds (override defaults)
   std::map<std::string, double> limits;      ///< check limits (override defaults)
   std::string source;                        ///< file path or "builtin:<model>/<name>"

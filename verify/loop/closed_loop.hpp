@@ -138,10 +138,12 @@ class QsfController {
     ++by_caller_[static_cast<int>(caller)];
     ev_.evaluate(x, yd, r);
   }
-  /// The QSF at (t, x) through the one-entry cache, for the log (also while holding: the log
-  /// records z̃ of the state).
-  const typename Evaluator::Result& at(double t, const Eigen::Matrix<double, Model::n, 1>& x) {
-    evaluate_cached(t, x, QsfCaller::log);
+  /// The QSF at (t, x) through the one-entry cache: for the log (also while holding: the log
+  /// records z̃ of the state), and for a sampled controller's sample at a log instant (the same
+  /// (t, x): one evaluation serves both).
+  const typename Evaluator::Result& at(double t, const Eigen::Matrix<double, Model::n, 1>& x,
+                                       QsfCaller caller = QsfCaller::log) {
+    evaluate_cached(t, x, caller);
     return last_;
   }
   /// QSF evaluations so far (cache hits not counted): the solver statistics report them.
@@ -213,11 +215,19 @@ class QsfController {
     sigma_ref_ = 1.0;
     sigma_ref_ = sigma_rel(r0);
     if (!(sigma_ref_ > 0)) sigma_ref_ = 1.0;
+    sigma_valid_ = false;
   }
   /// σ_min(S D°) / σ_ref for an evaluation (fixed-size SVD: no allocation).
   double sigma_rel(const typename Evaluator::Result& r) const {
     const Eigen::Matrix<double, Model::m, Model::m> SD = row_scale_.asDiagonal() * r.D;
     return qsf::singular_extremes<Model::m>(SD).min / sigma_ref_;
+  }
+  /// σ_rel(r) through a one-entry cache keyed on D°: the root functions ask for it at every call
+  /// (a held result serves a whole sample period), and a sample at a log instant holds the result
+  /// the log has just judged. The SVD was a tenth of a sampled run's time.
+  double sigma_rel_cached(const typename Evaluator::Result& r) const {
+    if (!(sigma_valid_ && r.D == sigma_D_)) sigma_D_ = r.D, sigma_cached_ = sigma_rel(r), sigma_valid_ = true;
+    return sigma_cached_;
   }
 
  private:
@@ -226,6 +236,9 @@ class QsfController {
   mutable std::array<long, 3> by_caller_{};
   Eigen::Matrix<double, Model::m, 1> row_scale_ = Eigen::Matrix<double, Model::m, 1>::Ones();
   double sigma_ref_ = 1.0;
+  mutable Eigen::Matrix<double, Model::m, Model::m> sigma_D_;
+  mutable double sigma_cached_ = 0;
+  mutable bool sigma_valid_ = false;
   const Evaluator& ev_;
   std::vector<ReferenceSignal> ref_;
   typename Evaluator::Result last_, held_result_;
@@ -286,7 +299,7 @@ class ClosedLoopSystem : public OdeSystem {
     ctrl_.input_for(t, x, ucmd, QsfCaller::roots);
     act_.apply(t, ucmd, u);
     std::array<double, kMaxIndicators> vals{};
-    Checks::indicator_values(plant_, x, u, ctrl_.sigma_rel(ctrl_.last()), vals.data());
+    Checks::indicator_values(plant_, x, u, ctrl_.sigma_rel_cached(ctrl_.last()), vals.data());
     for (std::size_t i = 0; i < ind_.size(); ++i) g[i] = vals[i] - ind_[i].threshold;
     double s[kAbs > 0 ? kAbs : 1] = {};
     Checks::abs_indicator_signed(plant_, x, u, s);

@@ -27,6 +27,7 @@
 // attempts, and advance_to reports CV_RHSFUNC_FAIL (or rethrows) whatever flag CVODE returned.
 #include "verify/loop/cvode.hpp"
 
+#include <arkode/arkode_erkstep.h>
 #include <cvode/cvode.h>
 #include <cvode/cvode_ls.h>
 #include <nvector/nvector_serial.h>
@@ -65,6 +66,10 @@ std::string take_flag_name(char* name) {
 }
 
 std::string cvode_flag_name(int flag) { return take_flag_name(CVodeGetReturnFlagName(flag)); }
+std::string erk_flag_name(int flag) { return take_flag_name(ERKStepGetReturnFlagName(flag)); }
+
+// The ERKStep path relies on ARKODE's return codes meaning what CVODE's do.
+static_assert(ARK_ROOT_RETURN == CV_ROOT_RETURN && ARK_RHSFUNC_FAIL == CV_RHSFUNC_FAIL && ARK_WARNING == CV_WARNING);
 std::string cvls_flag_name(int flag) { return take_flag_name(CVodeGetLinReturnFlagName(flag)); }
 
 }  // namespace
@@ -97,10 +102,14 @@ struct CvodeState {
   SUNMatrix A = nullptr;           // dense Jacobian (Newton only)
   SUNLinearSolver LS = nullptr;    // dense LU (Newton only)
   SUNNonlinearSolver NLS = nullptr;  // fixed point (Adams default); Newton uses CVODE's own
-  void* mem = nullptr;             // CVODE memory
+  void* mem = nullptr;             // CVODE memory, or ERKStep's (Method::erk)
+  bool erk = false;                // mem is ERKStep's
+  CvodeStats erk_base;             // ERKStep's counters at the last reset (ERKStepReset keeps them)
+  long root_calls = 0;             // root-function calls (ERKStep's own counter is unreliable in 6.4, see erk_stats)
 
   double t = 0;                     // time of the solution in y
   std::vector<int> rootsfound;      // CVodeGetRootInfo workspace, size nroots
+  std::vector<double> y_before;     // ERKStep: the solution at the start of advance_to (see evolve_erk)
   std::exception_ptr pending;       // exception thrown by the OdeSystem during CVode()
   bool rhs_failed = false;          // the RHS failed unrecoverably in this CVode() call
   double rhs_fail_t = 0;            // ... at this time
@@ -116,7 +125,7 @@ struct CvodeState {
 
   ~CvodeState() {
     // CVodeFree first: it detaches (but does not free) the user-supplied NLS and LS.
-    if (mem != nullptr) CVodeFree(&mem);
+    if (mem != nullptr) erk ? ERKStepFree(&mem) : CVodeFree(&mem);
     if (NLS != nullptr) SUNNonlinSolFree(NLS);
     if (LS != nullptr) SUNLinSolFree(LS);
     if (A != nullptr) SUNMatDestroy(A);
@@ -131,8 +140,9 @@ struct CvodeState {
   }
   /// CVODE functions: success is CV_SUCCESS (0) or a positive informational return.
   void check(int flag, const char* function) {
-    if (flag < 0) fail(function, flag, cvode_flag_name(flag));
+    if (flag < 0) fail(function, flag, flag_name(flag));
   }
+  std::string flag_name(int flag) const { return erk ? erk_flag_name(flag) : cvode_flag_name(flag); }
   /// CVLS functions (cvode_ls.h): CVLS_SUCCESS or a negative CVLS_* flag.
   void check_ls(int flag, const char* function) {
     if (flag != CVLS_SUCCESS) fail(function, flag, cvls_flag_name(flag));
@@ -178,6 +188,7 @@ int qsfv_cvode_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void* user_data) {
 
 int qsfv_cvode_roots(sunrealtype t, N_Vector y, sunrealtype* g, void* user_data) {
   auto* s = static_cast<CvodeState*>(user_data);
+  ++s->root_calls;
   try {
     return s->system->roots(t, N_VGetArrayPointer(y), g);
   } catch (...) {
@@ -230,6 +241,127 @@ void check_initial(const CvodeState& s, double t0, std::span<const double> y0, c
   }
 }
 
+std::vector<int> root_directions(const CvodeState& s) {
+  std::vector<int> directions(static_cast<std::size_t>(s.nroots));
+  for (int i = 0; i < s.nroots; ++i) directions[static_cast<std::size_t>(i)] = s.system->root_direction(i);
+  return directions;
+}
+
+// Steps 3–6 for CVODE.
+void init_cvode(CvodeState& s, double t0) {
+  // 3. Integrator memory; capture its messages before anything can fail.
+  const int lmm = s.opts.method == Method::bdf ? CV_BDF : CV_ADAMS;
+  s.mem = s.check_ptr(CVodeCreate(lmm, s.ctx), "CVodeCreate");
+#if SUNDIALS_VERSION_MAJOR < 7
+  s.check(CVodeSetErrHandlerFn(s.mem, qsfv_cvode_error, &s), "CVodeSetErrHandlerFn");
+#endif
+  s.check(CVodeSetUserData(s.mem, &s), "CVodeSetUserData");
+  s.check(CVodeInit(s.mem, qsfv_cvode_rhs, t0, s.y), "CVodeInit");
+
+  // 4. Tolerances and limits.
+  s.check(CVodeSStolerances(s.mem, s.opts.rtol, s.opts.atol), "CVodeSStolerances");
+  s.check(CVodeSetMaxNumSteps(s.mem, s.opts.max_steps), "CVodeSetMaxNumSteps");
+  s.check(CVodeSetMaxStep(s.mem, s.opts.max_step), "CVodeSetMaxStep");  // 0 = unlimited
+  if (std::isfinite(s.opts.stop_time)) {
+    s.check(CVodeSetStopTime(s.mem, s.opts.stop_time), "CVodeSetStopTime");
+  }
+
+  // 5. Root functions.
+  if (s.nroots > 0) {
+    s.check(CVodeRootInit(s.mem, s.nroots, qsfv_cvode_roots), "CVodeRootInit");
+    std::vector<int> directions = root_directions(s);
+    s.check(CVodeSetRootDirection(s.mem, directions.data()), "CVodeSetRootDirection");
+    s.rootsfound.assign(static_cast<std::size_t>(s.nroots), 0);
+  }
+
+  // 6. Corrector solver. Fixed point for Adams (non-stiff; see cvode.hpp), Newton with a
+  //    dense Jacobian and dense LU for BDF. CVodeInit already attached a Newton solver owned
+  //    by CVODE; it only needs the linear solver.
+  const bool newton = s.opts.nonlinear == NonlinearSolver::newton ||
+                      (s.opts.nonlinear == NonlinearSolver::automatic &&
+                       s.opts.method == Method::bdf);
+  if (newton) {
+    const auto n = static_cast<sunindextype>(s.n);
+    s.A = s.check_ptr(SUNDenseMatrix(n, n, s.ctx), "SUNDenseMatrix");
+    s.LS = s.check_ptr(SUNLinSol_Dense(s.y, s.A, s.ctx), "SUNLinSol_Dense");
+    s.check_ls(CVodeSetLinearSolver(s.mem, s.LS, s.A), "CVodeSetLinearSolver");
+  } else {
+    s.NLS = s.check_ptr(SUNNonlinSol_FixedPoint(s.y, 0, s.ctx), "SUNNonlinSol_FixedPoint");
+    s.check(CVodeSetNonlinearSolver(s.mem, s.NLS), "CVodeSetNonlinearSolver");
+  }
+
+}
+
+// Steps 3–5 for ERKStep (no corrector: explicit). Dormand–Prince 5(4), chosen by measurement
+// among ARKODE 6.4's tables on the 100 and 250 Hz figure8 loops at rtol 1e-10: one step per
+// sample interval there, 7.8 RHS per step; Fehlberg 7(8) took one step too at 17 RHS, Verner
+// 6(5) two (docs/performance.md). The stop time is set per advance_to (every tout is landed on).
+void init_erk(CvodeState& s, double t0) {
+  s.erk = true;
+  s.y_before.assign(static_cast<std::size_t>(s.n), 0.0);
+  s.mem = s.check_ptr(ERKStepCreate(qsfv_cvode_rhs, t0, s.y, s.ctx), "ERKStepCreate");
+#if SUNDIALS_VERSION_MAJOR < 7
+  s.check(ERKStepSetErrHandlerFn(s.mem, qsfv_cvode_error, &s), "ERKStepSetErrHandlerFn");
+#endif
+  s.check(ERKStepSetUserData(s.mem, &s), "ERKStepSetUserData");
+  s.check(ERKStepSetTableNum(s.mem, ARKODE_DORMAND_PRINCE_7_4_5), "ERKStepSetTableNum");
+  s.check(ERKStepSStolerances(s.mem, s.opts.rtol, s.opts.atol), "ERKStepSStolerances");
+  s.check(ERKStepSetMaxStep(s.mem, s.opts.max_step), "ERKStepSetMaxStep");
+  if (s.nroots > 0) {
+    s.check(ERKStepRootInit(s.mem, s.nroots, qsfv_cvode_roots), "ERKStepRootInit");
+    std::vector<int> directions = root_directions(s);
+    s.check(ERKStepSetRootDirection(s.mem, directions.data()), "ERKStepSetRootDirection");
+    s.rootsfound.assign(static_cast<std::size_t>(s.nroots), 0);
+  }
+}
+
+// One ERKStep advance, landing on tout exactly: the stop time keeps the last step from passing
+// it (and the held input's discontinuity there) and from returning an interpolated solution.
+// Step by step (ARK_ONE_STEP): ARK_NORMAL would evaluate the interpolant at tout even when the
+// last step lands there (4 % of a 250 Hz run). max_steps bounds the steps of one call, as CVODE's
+// mxstep does. On failure ERKStep leaves y at its last successful step but reports the time of
+// the stage that failed, so (t, y) would not match: y goes back to the start of the call (s.t).
+int evolve_erk(CvodeState& s, double tout, sunrealtype& tret) {
+  s.check(ERKStepSetStopTime(s.mem, tout), "ERKStepSetStopTime");
+  double* y = N_VGetArrayPointer(s.y);
+  std::copy(y, y + s.n, s.y_before.begin());
+  int flag = ARK_SUCCESS;
+  for (long k = 0; flag == ARK_SUCCESS; ++k) {
+    if (s.opts.max_steps > 0 && k >= s.opts.max_steps) {
+      s.message = "ERKStepEvolve: " + std::to_string(k) + " steps taken before reaching tout = " + std::to_string(tout);
+      flag = ARK_TOO_MUCH_WORK;
+      break;
+    }
+    flag = ERKStepEvolve(s.mem, tout, s.y, &tret, ARK_ONE_STEP);
+    if (flag == ARK_SUCCESS && tret >= tout) break;  // (the stop time makes the last step land)
+  }
+  if (flag < 0) std::copy(s.y_before.begin(), s.y_before.end(), y);
+  return flag == ARK_TSTOP_RETURN ? ARK_SUCCESS : flag;
+}
+
+// ERKStep's counters since the last reset (see CvodeState::erk_base).
+CvodeStats erk_stats(CvodeState& s) {
+  CvodeStats st;
+  s.check(ERKStepGetNumSteps(s.mem, &st.steps), "ERKStepGetNumSteps");
+  s.check(ERKStepGetNumRhsEvals(s.mem, &st.rhs_evals), "ERKStepGetNumRhsEvals");
+  s.check(ERKStepGetNumErrTestFails(s.mem, &st.err_test_fails), "ERKStepGetNumErrTestFails");
+  // Counted here: in 6.4 ERKStepGetNumGEvals returned garbage (~1e14) from the second ERKStep of
+  // a process on (uninitialised memory, it seems), and it restarts at the first step after a reset.
+  st.root_evals = s.root_calls;
+  sunrealtype h = 0;
+  s.check(ERKStepGetLastStep(s.mem, &h), "ERKStepGetLastStep");
+  st.steps -= s.erk_base.steps;
+  st.rhs_evals -= s.erk_base.rhs_evals;
+  st.err_test_fails -= s.erk_base.err_test_fails;
+  st.root_evals -= s.erk_base.root_evals;
+  st.last_order = 5;  // Dormand–Prince 5(4)
+  st.last_step = h;
+  st.roots_found = s.roots_found;
+  st.t = s.t;
+  st.wall_s = s.wall_s;
+  return st;
+}
+
 }  // namespace
 
 Cvode::Cvode(OdeSystem& system, double t0, const double* y0, const CvodeOptions& options)
@@ -272,50 +404,10 @@ Cvode::Cvode(OdeSystem& system, double t0, std::span<const double> y0,
   s.y = s.check_ptr(N_VNew_Serial(static_cast<sunindextype>(s.n), s.ctx), "N_VNew_Serial");
   copy_in(y0, s.y);
 
-  // 3. Integrator memory; capture its messages before anything can fail.
-  const int lmm = options.method == Method::bdf ? CV_BDF : CV_ADAMS;
-  s.mem = s.check_ptr(CVodeCreate(lmm, s.ctx), "CVodeCreate");
-#if SUNDIALS_VERSION_MAJOR < 7
-  s.check(CVodeSetErrHandlerFn(s.mem, qsfv_cvode_error, &s), "CVodeSetErrHandlerFn");
-#endif
-  s.check(CVodeSetUserData(s.mem, &s), "CVodeSetUserData");
-  s.check(CVodeInit(s.mem, qsfv_cvode_rhs, t0, s.y), "CVodeInit");
-
-  // 4. Tolerances and limits.
-  s.check(CVodeSStolerances(s.mem, options.rtol, options.atol), "CVodeSStolerances");
-  s.check(CVodeSetMaxNumSteps(s.mem, options.max_steps), "CVodeSetMaxNumSteps");
-  s.check(CVodeSetMaxStep(s.mem, options.max_step), "CVodeSetMaxStep");  // 0 = unlimited
-  if (std::isfinite(options.stop_time)) {
-    s.check(CVodeSetStopTime(s.mem, options.stop_time), "CVodeSetStopTime");
-  }
-
-  // 5. Root functions.
-  if (s.nroots > 0) {
-    s.check(CVodeRootInit(s.mem, s.nroots, qsfv_cvode_roots), "CVodeRootInit");
-    std::vector<int> directions(static_cast<std::size_t>(s.nroots));
-    for (int i = 0; i < s.nroots; ++i) {
-      directions[static_cast<std::size_t>(i)] = system.root_direction(i);
-    }
-    s.check(CVodeSetRootDirection(s.mem, directions.data()), "CVodeSetRootDirection");
-    s.rootsfound.assign(static_cast<std::size_t>(s.nroots), 0);
-  }
-
-  // 6. Corrector solver. Fixed point for Adams (non-stiff; see cvode.hpp), Newton with a
-  //    dense Jacobian and dense LU for BDF. CVodeInit already attached a Newton solver owned
-  //    by CVODE; it only needs the linear solver.
-  const bool newton = options.nonlinear == NonlinearSolver::newton ||
-                      (options.nonlinear == NonlinearSolver::automatic &&
-                       options.method == Method::bdf);
-  if (newton) {
-    const auto n = static_cast<sunindextype>(s.n);
-    s.A = s.check_ptr(SUNDenseMatrix(n, n, s.ctx), "SUNDenseMatrix");
-    s.LS = s.check_ptr(SUNLinSol_Dense(s.y, s.A, s.ctx), "SUNLinSol_Dense");
-    s.check_ls(CVodeSetLinearSolver(s.mem, s.LS, s.A), "CVodeSetLinearSolver");
-  } else {
-    s.NLS = s.check_ptr(SUNNonlinSol_FixedPoint(s.y, 0, s.ctx), "SUNNonlinSol_FixedPoint");
-    s.check(CVodeSetNonlinearSolver(s.mem, s.NLS), "CVodeSetNonlinearSolver");
-  }
-
+  if (options.method == Method::erk)
+    init_erk(s, t0);
+  else
+    init_cvode(s, t0);
   s.t = t0;
 }
 
@@ -357,9 +449,11 @@ StepResult Cvode::advance_to(double tout, double* y_out) {
     s.message.clear();
     sunrealtype tret = s.t;
     const auto start = std::chrono::steady_clock::now();
-    const int flag = CVode(s.mem, tout, s.y, &tret, CV_NORMAL);
+    const int flag = s.erk ? evolve_erk(s, tout, tret) : CVode(s.mem, tout, s.y, &tret, CV_NORMAL);
     s.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    s.t = tret;  // on failure, y holds the solution at the last successful step, at tret
+    // On failure CVODE's y is the solution at its last successful step, at tret; ERKStep's is
+    // too, but its tret is the stage time it failed at, so evolve_erk went back to the start.
+    if (!(s.erk && flag < 0)) s.t = tret;
 
     if (s.pending) std::rethrow_exception(std::exchange(s.pending, nullptr));
     if (flag < 0 && s.rhs_failed) {
@@ -368,15 +462,18 @@ StepResult Cvode::advance_to(double tout, double* y_out) {
       os.precision(17);
       os << "OdeSystem::rhs returned " << s.rhs_fail_code << " (unrecoverable) at t = "
          << s.rhs_fail_t;
-      if (flag != CV_RHSFUNC_FAIL) os << "; CVODE reported " << cvode_flag_name(flag);
+      if (flag != CV_RHSFUNC_FAIL) os << (s.erk ? "; ARKODE reported " : "; CVODE reported ") << s.flag_name(flag);
       if (!s.message.empty()) os << "; " << s.message;
       s.message = os.str();
-      s.fail("CVode", CV_RHSFUNC_FAIL, cvode_flag_name(CV_RHSFUNC_FAIL));
+      s.fail(s.erk ? "ERKStepEvolve" : "CVode", CV_RHSFUNC_FAIL, s.flag_name(CV_RHSFUNC_FAIL));
     }
-    s.check(flag, "CVode");
+    s.check(flag, s.erk ? "ERKStepEvolve" : "CVode");
 
     if (flag == CV_ROOT_RETURN) {
-      s.check(CVodeGetRootInfo(s.mem, s.rootsfound.data()), "CVodeGetRootInfo");
+      if (s.erk)
+        s.check(ERKStepGetRootInfo(s.mem, s.rootsfound.data()), "ERKStepGetRootInfo");
+      else
+        s.check(CVodeGetRootInfo(s.mem, s.rootsfound.data()), "CVodeGetRootInfo");
       result.status = StepStatus::root_found;
       for (int i = 0; i < s.nroots; ++i) {
         const int dir = s.rootsfound[static_cast<std::size_t>(i)];
@@ -398,9 +495,16 @@ void Cvode::reinit(double t0, std::span<const double> y0) {
   check_initial(s, t0, y0, "reinit");
   copy_in(y0, s.y);
   s.message.clear();
-  s.check(CVodeReInit(s.mem, t0, s.y), "CVodeReInit");
-  if (std::isfinite(s.opts.stop_time)) {
-    s.check(CVodeSetStopTime(s.mem, s.opts.stop_time), "CVodeSetStopTime");
+  if (s.erk) {
+    // ERKStepReset keeps the step size (the point of ERK) and most counters (not the root
+    // functions'): the statistics restart from what it leaves.
+    s.check(ERKStepReset(s.mem, t0, s.y), "ERKStepReset");
+    s.erk_base = {};
+    s.erk_base = erk_stats(s);
+
+  } else {
+    s.check(CVodeReInit(s.mem, t0, s.y), "CVodeReInit");
+    if (std::isfinite(s.opts.stop_time)) s.check(CVodeSetStopTime(s.mem, s.opts.stop_time), "CVodeSetStopTime");
   }
   s.t = t0;
   s.pending = nullptr;
@@ -420,6 +524,7 @@ const std::vector<std::string>& Cvode::warnings() const noexcept { return impl_-
 
 CvodeStats Cvode::stats() const {
   CvodeState& s = *impl_;
+  if (s.erk) return erk_stats(s);
   CvodeStats st;
   s.check(CVodeGetNumSteps(s.mem, &st.steps), "CVodeGetNumSteps");
   s.check(CVodeGetNumRhsEvals(s.mem, &st.rhs_evals), "CVodeGetNumRhsEvals");

@@ -1,4 +1,5 @@
-// verify/loop/cvode.hpp — the one place qsfv calls SUNDIALS CVODE (README "Architecture").
+// verify/loop/cvode.hpp — the one place qsfv calls SUNDIALS: CVODE, and ARKODE's ERKStep for the
+// sampled loop (Method::erk; README "Architecture").
 //
 // Integrates an ODE system  ẏ = F(t, y),  y(t0) = y0,  y ∈ ℝⁿ  with CVODE (serial N_Vector),
 // optionally stopping where one of the root functions g_i(t, y) crosses zero (used to stop a
@@ -62,6 +63,13 @@ struct CvodeState;  // defined in cvode.cpp; keeps SUNDIALS headers out of this 
 enum class Method {
   adams,  ///< Adams–Moulton, orders 1–12: smooth, non-stiff problems (the closed loop).
   bdf,    ///< Backward differentiation formulas, orders 1–5: stiff problems.
+  /// Not CVODE: ARKODE's ERKStep with the Dormand–Prince 5(4) table (7 stages, first same as
+  /// last), the sampled loop's integrator. A one-step method: `reinit` (ERKStepReset) keeps the
+  /// step size, so a restart at every input change costs one RHS evaluation, where CVODE restarts
+  /// its history at order 1 with a tiny step. Every `advance_to` lands on tout exactly (a stop
+  /// time) and never evaluates F beyond it. Roots are located on ARKODE's Hermite interpolant
+  /// (less accurate in t than the steps: ~2e-9 s at rtol 1e-10, tests/erk_test.cpp).
+  erk,
 };
 
 /// How the implicit corrector equation of each step is solved.

@@ -1,6 +1,6 @@
 // verify/loop/integrate.hpp — the two loops in time: the continuous one (the QSF evaluated inside the ODE
-// right-hand side) and the sampled one (zero-order hold with delay, CVODE re-initialised at every
-// input change). Both record every log sample and stop at an indicator root, a QSF or integrator
+// right-hand side) and the sampled one (zero-order hold with delay, the integrator — ERK by default —
+// reset at every input change). Both record every log sample and stop at an indicator root, a QSF or integrator
 // failure or a crash, saying why and when.
 #pragma once
 
@@ -73,10 +73,11 @@ void integrate_continuous_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, RunRe
 
 /// Sampled-data controller (zero-order hold with delay): the QSF is evaluated at t_k = k / rate on
 /// x(t_k) and its input applied from a_k = t_k + delay / rate until a_{k+1}; before a_0 the input
-/// of x(0) is applied (as if the controller had run before t = 0). Between input changes CVODE
+/// of x(0) is applied (as if the controller had run before t = 0). Between input changes the integrator
 /// integrates the plant with the held input and is re-initialised at each change (the input is
 /// discontinuous there; it is never interpolated). Log samples, control instants and application
-/// instants are visited in time order; at one instant: log, then sample, then apply. Returns the
+/// instants are visited in time order; at one instant: log, then sample, then apply. With ERK
+/// (Method::erk, the default here) a reset keeps the step size, so a restart costs one RHS. Returns the
 /// integrator statistics summed over the re-initialisations.
 template <typename Model, int N>
 CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfController<Model, N>& ctrl,
@@ -92,8 +93,9 @@ CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, Qs
     Eigen::Matrix<double, n, 1> x;
     for (int i = 0; i < n; ++i) x(i) = y[static_cast<std::size_t>(i)];
     if (noise) noise->corrupt(x.data(), n);  // the controller sees a noisy state
-    Result r;
-    ctrl.evaluate(t, x, r, QsfCaller::rhs);  // the evaluations that drive the plant: one per sample
+    // The evaluations that drive the plant, one per sample; at a log instant without noise the
+    // log's evaluation of the same (t, x) just before (closed_loop.hpp at()).
+    Result r = ctrl.at(t, x, QsfCaller::rhs);
     if (ctrl.has_external()) ctrl.external_input(t, x, r.u);
     ++run.control_samples;
     pending.emplace_back((static_cast<double>(k) + delay) / rate, r);

@@ -110,7 +110,7 @@ struct RunRecorder {
       crash.check(plant, tt, x);
     }
     std::array<double, kMaxIndicators> vals{};
-    Trait::indicator_values(plant, x, ua, ctrl.sigma_rel(r), vals.data());
+    Trait::indicator_values(plant, x, ua, ctrl.sigma_rel_cached(r), vals.data());
     for (std::size_t i = 0; i < indicators.size(); ++i) margins[indicators[i].name].push_back(vals[i]);
     E.push_back(Trait::energy(plant, x) - E0);
     W.push_back(yv[n]);

@@ -121,7 +121,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   std::optional<MeasurementNoise> noise;
   if (run.disturbance.noise()) noise.emplace(run.disturbance, n);
   const Eigen::Matrix<double, n, 1> x0 = initial_state(plant, ctrl, run, sc);
-  const CvodeOptions co = solver_options(run, sc, opt);
+  const CvodeOptions co = solver_options(run, sc, opt, timing.rate);
   check_sample_grid(sc);
   RunRecorder<Model, N> rec(plant, ctrl, *actuator, run.indicators, static_cast<int>(run.K.cols()), Trait::energy(plant, x0));
   rec.crash.ground = sc.ground_altitude;

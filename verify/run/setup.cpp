@@ -69,8 +69,8 @@ void check_solver_overrides(const RunOptions& opt) {
     throw InputError("--rtol: must be positive and finite, got " + std::to_string(*opt.rtol));
   if (opt.atol && !(std::isfinite(*opt.atol) && *opt.atol > 0))
     throw InputError("--atol: must be positive and finite, got " + std::to_string(*opt.atol));
-  if (opt.method && *opt.method != "adams" && *opt.method != "bdf")
-    throw InputError("--method: unknown method '" + *opt.method + "' (known: adams, bdf)");
+  if (opt.method && !is_solver_method(*opt.method))
+    throw InputError("--method: unknown method '" + *opt.method + "' (known: " + kSolverMethods + ")");
 }
 
 namespace {
@@ -142,13 +142,17 @@ std::vector<Eigen::VectorXd> chain_gains_for(RunData& run, const qsf::Structure&
   return gains;
 }
 
-CvodeOptions solver_options(RunData& run, const Scenario& sc, const RunOptions& opt) {
+CvodeOptions solver_options(RunData& run, const Scenario& sc, const RunOptions& opt, double control_rate) {
   CvodeOptions co;
-  co.method = (opt.method.value_or(sc.method) == "bdf") ? Method::bdf : Method::adams;
+  std::string name = opt.method.value_or(sc.method);
+  // auto: CVODE Adams for the continuous loop (the QSF in every RHS: few, long, high-order steps),
+  // ERK for a sampled loop (restarted at every input change; cvode.hpp Method::erk).
+  if (name == "auto") name = control_rate > 0 ? "erk" : "adams";
+  co.method = name == "bdf" ? Method::bdf : name == "erk" ? Method::erk : Method::adams;
   co.rtol = opt.rtol.value_or(sc.rtol);
   co.atol = opt.atol.value_or(sc.atol);
   co.stop_time = sc.duration;
-  run.solver.method = co.method == Method::bdf ? "bdf" : "adams";
+  run.solver.method = name;
   run.solver.rtol = co.rtol;
   run.solver.atol = co.atol;
   return co;

@@ -243,6 +243,6 @@ void check_sample_grid(const Scenario& sc);
 void record_solver_stats(SolverInfo& info, const CvodeStats& st, long qsf_rhs, long qsf_roots, long qsf_log,
                          std::chrono::steady_clock::time_point wall0);
 
-CvodeOptions solver_options(RunData& run, const Scenario& sc, const RunOptions& opt);
+CvodeOptions solver_options(RunData& run, const Scenario& sc, const RunOptions& opt, double control_rate);
 
 }  // namespace verify
