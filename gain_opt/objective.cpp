@@ -8,6 +8,7 @@
 
 #include "registry/registry.hpp"
 
+#include <memory>
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -421,9 +422,35 @@ std::vector<std::string> GainProblem::metric_names() const {
   return v;
 }
 
+namespace {
+/// The ideal loop (the `degradation` yardstick) of a candidate, shared by the campaign's runs when
+/// they all start from one x0 (their draws change only what it ignores; verify's campaigns do the
+/// same); null otherwise, or if it cannot be computed (each run then reports its own error).
+std::shared_ptr<const verify::RunData> campaign_ideal_loop(const std::vector<PlantVariant>& plants,
+                                                           const std::optional<Poles>& poles) {
+  const verify::RunSetup* first = nullptr;
+  for (const auto& p : plants) {
+    if (!p.campaign_run) continue;
+    if (!first) first = &*p.campaign_run;
+    if (p.campaign_run->scenario.x0 != first->scenario.x0 ||
+        p.campaign_run->scenario.x0_on_reference != first->scenario.x0_on_reference)
+      return nullptr;
+  }
+  if (!first || first->options.external) return nullptr;
+  try {
+    verify::RunOptions opt = first->options;
+    if (poles) opt.poles.emplace(*poles);
+    return std::make_shared<const verify::RunData>(verify::run_ideal_loop(first->scenario, opt));
+  } catch (const std::exception&) {
+    return nullptr;
+  }
+}
+}  // namespace
+
 std::vector<std::vector<RunMetrics>> GainProblem::run_all(const std::optional<Poles>& poles) const {
   const int S = static_cast<int>(scenarios_.size()), P = static_cast<int>(plants_.size());
   std::vector<std::vector<RunMetrics>> out(S, std::vector<RunMetrics>(P));
+  const std::shared_ptr<const verify::RunData> ideal = campaign_ideal_loop(plants_, poles);
 #ifdef _OPENMP
 #pragma omp parallel for schedule(dynamic, 1)
 #endif
@@ -436,6 +463,7 @@ std::vector<std::vector<RunMetrics>> GainProblem::run_all(const std::optional<Po
       // emplace, not optional assignment: GCC 12 at -O2 -g (RelWithDebInfo, the sanitizer
       // build) reports a false -Wmaybe-uninitialized inside the optional's copy-assignment.
       if (poles) opt.poles.emplace(*poles);
+      if (camp) opt.ideal_reference = ideal;
       if (!camp) opt.params = plants_[p].params;
       if (!plants_[p].matched)
         for (const auto& [k, v] : plants_[p].params) opt.controller_params[k] = nominal_param(scenarios_[s], k);

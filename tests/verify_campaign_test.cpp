@@ -1,7 +1,10 @@
 // Campaigns (verify/campaign/campaign.hpp): deterministic in (seed, i), whatever the threads or ranks;
 // a replayed run is the campaign's run; bad files exit 2 naming the field.
 //   ThreadsGiveTheSameCampaign   1 and 2 OpenMP threads: identical statistics and per-run metrics
-//   ReplayIsTheCampaignRun       setup_run(i) alone reproduces run i's metrics bit for bit
+//   ReplayIsTheCampaignRun       setup_run(i) alone reproduces run i's metrics bit for bit (the
+//                                campaign computes the ideal loop once; the run alone its own)
+//   X0DrawsKeepTheirOwnIdealLoop with x0 drawn each run is judged against the ideal loop from its
+//                                own start (sharing run 0's would change `degradation`)
 //   GridRunsEveryPoint           a 3-point grid: the draws are the grid values, in order
 //   StatisticsAreTheRuns'        the statistics' mean and worst case are those of the per-run metrics
 //   BadDrawIsAnInputError        a relative draw that makes the mass negative names the run
@@ -74,6 +77,26 @@ TEST(Campaign, ReplayIsTheCampaignRun) {
     ASSERT_EQ(r.plant_params.size(), 1u);
     EXPECT_NEAR(r.plant_params[0].second, 1.6 * (1 + s.draws[2].value), 1e-12);
     EXPECT_TRUE(r.disturbance.enabled);
+  }
+}
+
+TEST(Campaign, X0DrawsKeepTheirOwnIdealLoop) {
+  std::string text = kSmall;
+  text.replace(text.find(R"("vary": {)"), 9, R"("vary": {"x0.0": {"dist": "uniform", "min": -0.5, "max": 0.5}, )");
+  const auto spec = small(text);
+  const auto res = run(spec, 2);
+  const auto base = verify::builtin_scenario("quadrotor", "stabilize");
+  for (long i : {1L, 4L}) {
+    const verify::RunSetup s = verify::setup_run(spec, base, {}, i);
+    const verify::CampaignRun alone = verify::summarize_run(s, i, verify::run_scenario(s.scenario, s.options));
+    EXPECT_EQ(alone.metrics, res.runs[static_cast<std::size_t>(i)].metrics) << "run " << i;
+    // ... and that matters: run 0's ideal loop gives another departure.
+    verify::RunSetup shared = s;
+    const verify::RunSetup s0 = verify::setup_run(spec, base, {}, 0);
+    shared.options.ideal_reference = std::make_shared<const verify::RunData>(verify::run_ideal_loop(s0.scenario, s0.options));
+    const verify::RunData wrong = verify::run_scenario(shared.scenario, shared.options);
+    const verify::RunData right = verify::run_scenario(s.scenario, s.options);
+    EXPECT_NE(qsfv_test::check(wrong, "degradation").value, qsfv_test::check(right, "degradation").value);
   }
 }
 

@@ -174,6 +174,24 @@ class CampaignProgress {
   core::Stopwatch clock_;
 };
 
+/// The ideal loop every run is judged against (`degradation`), computed once: the draws change only
+/// what it ignores — unless x0 is drawn (then each run computes its own), or an external controller
+/// drives the runs (judged against the exact QSF in the same loop instead). Null if it cannot be
+/// computed: each run then reports its own error.
+std::shared_ptr<const RunData> shared_ideal_loop(const CampaignSpec& spec, const Scenario& base, const RunOptions& base_opt) {
+  auto is_x0 = [](const std::string& v) { return v.rfind("x0.", 0) == 0; };
+  for (const auto& [v, _] : spec.fixed) if (is_x0(v)) return nullptr;
+  for (const auto& [v, _] : spec.vary) if (is_x0(v)) return nullptr;
+  for (const auto& [v, _] : spec.grid) if (is_x0(v)) return nullptr;
+  if (base_opt.external) return nullptr;
+  try {
+    const RunSetup s0 = setup_run(spec, base, base_opt, 0);
+    return std::make_shared<const RunData>(run_ideal_loop(s0.scenario, s0.options));
+  } catch (const std::exception&) {
+    return nullptr;
+  }
+}
+
 /// This rank's runs (i ≡ rank mod size), OpenMP over them. The first error stops the others.
 std::vector<CampaignRun> run_local(const CampaignSpec& spec, const Scenario& base, const RunOptions& base_opt,
                                    const ranks::World& w, int threads, const CampaignProgressOptions& popt,
@@ -185,6 +203,7 @@ std::vector<CampaignRun> run_local(const CampaignSpec& spec, const Scenario& bas
   std::atomic<bool> failed{false};
   std::mutex mu;
   const long count = static_cast<long>(mine.size());
+  const std::shared_ptr<const RunData> ideal = shared_ideal_loop(spec, base, base_opt);
 #ifdef _OPENMP
   const int nt = threads > 0 ? threads : omp_get_max_threads();
 #pragma omp parallel for schedule(dynamic, 1) num_threads(nt)
@@ -193,7 +212,8 @@ std::vector<CampaignRun> run_local(const CampaignSpec& spec, const Scenario& bas
     if (failed.load()) continue;
     const long i = mine[static_cast<std::size_t>(k)];
     try {
-      const RunSetup s = setup_run(spec, base, base_opt, i);
+      RunSetup s = setup_run(spec, base, base_opt, i);
+      s.options.ideal_reference = ideal;
       const RunData r = run_scenario(s.scenario, s.options);
       out[static_cast<std::size_t>(k)] = summarize_run(s, i, r);
       progress.run_done(r.pass);

@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <complex>
 #include <map>
 #include <optional>
@@ -47,11 +48,31 @@ struct ReferenceSignal {
     }
     return y;
   }
-  /// d[k] = y_d^(k)(t) for k = 0 … d.size()−1, from a jet of that order.
+  /// d[k] = y_d^(k)(t) for k = 0 … D, in closed form: (A sin(ωt + φ))^(k) = A ωᵏ sin(ωt + φ + kπ/2),
+  /// one sincos per sinusoid, and the polynomial's derivatives term by term. The same numbers as
+  /// eval() on a jet of order D (to rounding: tests/reference_signal_test.cpp) at a fraction of its
+  /// cost — the QSF asks for 2N + 1 derivatives of every output at every evaluation.
   template <int D>
   void derivatives(double t, double* d) const {
-    const auto y = eval(qsf::Jet<double, D>::variable(t));
-    for (int k = 0; k <= D; ++k) d[k] = y.derivative(k);
+    for (int k = 0; k <= D; ++k) d[k] = 0;
+    for (const auto& s : sinusoids) {
+      const double th = s.omega * t + s.phase, sn = std::sin(th), cs = std::cos(th);
+      const double cycle[4] = {sn, cs, -sn, -cs};
+      double a = s.amplitude;
+      for (int k = 0; k <= D; ++k, a *= s.omega) d[k] += a * cycle[k % 4];
+    }
+    const int P = static_cast<int>(polynomial.size());
+    for (int k = 0; k <= D && k < P; ++k) {
+      // Σ_{i ≥ 0} c_{k+i} (k+i)!/i! tⁱ
+      double ff = 1, ti = 1, sum = 0;
+      for (int j = 2; j <= k; ++j) ff *= j;  // k!
+      for (int i = 0; k + i < P; ++i) {
+        sum += polynomial[static_cast<std::size_t>(k + i)] * ff * ti;
+        ff *= static_cast<double>(k + i + 1) / (i + 1);
+        ti *= t;
+      }
+      d[k] += sum;
+    }
   }
 };
 

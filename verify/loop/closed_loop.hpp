@@ -55,12 +55,20 @@ template <typename Model>
 class RotorAllocationActuator : public Actuator<Model::m> {
  public:
   explicit RotorAllocationActuator(registry::rotorcraft::RotorAllocation a) : a_(a) {}
+  /// A held command (sampled loop) is allocated once, not at every RHS and root evaluation.
   void apply(double /*t*/, const Eigen::Matrix<double, Model::m, 1>& u_cmd, Eigen::Matrix<double, Model::m, 1>& u) override {
-    u = registry::rotorcraft::allocated_input(registry::ModelTrait<Model>::rotors(), u_cmd, a_);
+    if (!(has_last_ && u_cmd == last_cmd_)) {
+      last_u_ = registry::rotorcraft::allocated_input(registry::ModelTrait<Model>::rotors(), u_cmd, a_);
+      last_cmd_ = u_cmd;
+      has_last_ = true;
+    }
+    u = last_u_;
   }
 
  private:
   registry::rotorcraft::RotorAllocation a_;
+  Eigen::Matrix<double, Model::m, 1> last_cmd_, last_u_;
+  bool has_last_ = false;
 };
 
 /// The rotor path with first-order rotor lag (verify --rotor-lag TAU, sampled control only): each
@@ -215,19 +223,23 @@ class QsfController {
     sigma_ref_ = 1.0;
     sigma_ref_ = sigma_rel(r0);
     if (!(sigma_ref_ > 0)) sigma_ref_ = 1.0;
-    sigma_valid_ = false;
+    for (SigmaEntry& e : sigma_cache_) e.valid = false;
   }
   /// σ_min(S D°) / σ_ref for an evaluation (fixed-size SVD: no allocation).
   double sigma_rel(const typename Evaluator::Result& r) const {
     const Eigen::Matrix<double, Model::m, Model::m> SD = row_scale_.asDiagonal() * r.D;
     return qsf::singular_extremes<Model::m>(SD).min / sigma_ref_;
   }
-  /// σ_rel(r) through a one-entry cache keyed on D°: the root functions ask for it at every call
-  /// (a held result serves a whole sample period), and a sample at a log instant holds the result
-  /// the log has just judged. The SVD was a tenth of a sampled run's time.
+  /// σ_rel(r) through a small cache keyed on D°: the root functions ask for it at every call (a
+  /// held result serves a whole sample period), and the result a sample holds — at once, or
+  /// `delay` periods later — is one the log has judged already. The SVD was a tenth of a sampled
+  /// run's time. Four entries: delays up to three periods hit.
   double sigma_rel_cached(const typename Evaluator::Result& r) const {
-    if (!(sigma_valid_ && r.D == sigma_D_)) sigma_D_ = r.D, sigma_cached_ = sigma_rel(r), sigma_valid_ = true;
-    return sigma_cached_;
+    for (const SigmaEntry& e : sigma_cache_)
+      if (e.valid && e.D == r.D) return e.sigma;
+    SigmaEntry& e = sigma_cache_[sigma_next_++ % sigma_cache_.size()];
+    e.D = r.D, e.sigma = sigma_rel(r), e.valid = true;
+    return e.sigma;
   }
 
  private:
@@ -236,9 +248,13 @@ class QsfController {
   mutable std::array<long, 3> by_caller_{};
   Eigen::Matrix<double, Model::m, 1> row_scale_ = Eigen::Matrix<double, Model::m, 1>::Ones();
   double sigma_ref_ = 1.0;
-  mutable Eigen::Matrix<double, Model::m, Model::m> sigma_D_;
-  mutable double sigma_cached_ = 0;
-  mutable bool sigma_valid_ = false;
+  struct SigmaEntry {
+    Eigen::Matrix<double, Model::m, Model::m> D;
+    double sigma = 0;
+    bool valid = false;
+  };
+  mutable std::array<SigmaEntry, 4> sigma_cache_{};
+  mutable std::size_t sigma_next_ = 0;
   const Evaluator& ev_;
   std::vector<ReferenceSignal> ref_;
   typename Evaluator::Result last_, held_result_;

@@ -305,6 +305,10 @@ void init_erk(CvodeState& s, double t0) {
 #endif
   s.check(ERKStepSetUserData(s.mem, &s), "ERKStepSetUserData");
   s.check(ERKStepSetTableNum(s.mem, ARKODE_DORMAND_PRINCE_7_4_5), "ERKStepSetTableNum");
+  // Cubic Hermite dense output: the default quintic costs extra RHS evaluations at every landing
+  // (ERKStep interpolates even at the stop time), and roots stay located to < 5e-9 s at rtol 1e-10
+  // (tests/erk_test.cpp); quadratic and linear ones miss that by 50–1000x.
+  s.check(ERKStepSetInterpolantDegree(s.mem, 3), "ERKStepSetInterpolantDegree");
   s.check(ERKStepSStolerances(s.mem, s.opts.rtol, s.opts.atol), "ERKStepSStolerances");
   s.check(ERKStepSetMaxStep(s.mem, s.opts.max_step), "ERKStepSetMaxStep");
   if (s.nroots > 0) {

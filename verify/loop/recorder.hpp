@@ -77,7 +77,19 @@ struct RunRecorder {
   double E0;
   CrashMonitor<Model> crash;
   std::vector<double> t, xs, us, uas, ys, yds, ydds, zs, rot, quantity, E, W, bodies;
-  std::map<std::string, std::vector<double>> margins;
+  std::vector<std::vector<double>> margins;  ///< per indicator, in the order of `indicators`
+
+  /// Room for `samples` samples up front (no reallocation while the loop runs).
+  void reserve(std::size_t samples) {
+    const std::size_t S = samples, M = m;
+    t.reserve(S), E.reserve(S), W.reserve(S), quantity.reserve(S);
+    xs.reserve(S * n), us.reserve(S * M), uas.reserve(S * M), ys.reserve(S * M), yds.reserve(S * M);
+    ydds.reserve(S * M * static_cast<std::size_t>(qsf::QsfEvaluator<Model, N>::kRefCols));
+    zs.reserve(S * static_cast<std::size_t>(nz));
+    if constexpr (has_rotors) rot.reserve(S * static_cast<std::size_t>(registry::rotor_count<Trait>));
+    margins.assign(indicators.size(), {});
+    for (auto& c : margins) c.reserve(S);
+  }
 
   /// One sample at time tt of the integrator state yv = [x, ∫power].
   void record(double tt, const double* yv) {
@@ -111,7 +123,8 @@ struct RunRecorder {
     }
     std::array<double, kMaxIndicators> vals{};
     Trait::indicator_values(plant, x, ua, ctrl.sigma_rel_cached(r), vals.data());
-    for (std::size_t i = 0; i < indicators.size(); ++i) margins[indicators[i].name].push_back(vals[i]);
+    if (margins.size() != indicators.size()) margins.assign(indicators.size(), {});
+    for (std::size_t i = 0; i < indicators.size(); ++i) margins[i].push_back(vals[i]);
     E.push_back(Trait::energy(plant, x) - E0);
     W.push_back(yv[n]);
   }
@@ -134,7 +147,8 @@ struct RunRecorder {
     run.z = Eigen::Map<const RowMatrix>(zs.data(), N_, nz);
     if constexpr (has_rotors) run.rotor = Eigen::Map<const RowMatrix>(rot.data(), N_, registry::rotor_count<Trait>);
     run.input_quantity = quantity;
-    run.margins = margins;
+    run.margins.clear();
+    for (std::size_t i = 0; i < indicators.size(); ++i) run.margins[indicators[i].name] = margins[i];
     if (Trait::has_energy) {
       run.energy_residual.resize(t.size());
       for (std::size_t k = 0; k < t.size(); ++k) run.energy_residual[k] = E[k] - W[k];

@@ -43,6 +43,12 @@ RunData run_scenario(const Scenario& sc, const RunOptions& opt) {
       sc.model, [&]<typename Model>(std::type_identity<Model>) { return run_model<Model>(sc, opt); }, core::field_where(sc.source, "model"));
 }
 
+RunData run_ideal_loop(const Scenario& sc, const RunOptions& opt) {
+  return registry::visit_model(
+      sc.model, [&]<typename Model>(std::type_identity<Model>) { return run_ideal_model<Model>(sc, opt); },
+      core::field_where(sc.source, "model"));
+}
+
 
 std::string config_hash(const Scenario& sc, const RunOptions& opt) {
   nlohmann::json c;

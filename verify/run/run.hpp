@@ -56,6 +56,9 @@ struct RunOptions {
   /// verify also runs the exact QSF in the same loop and adds the `agreement` check.
   std::shared_ptr<const class ExternalLibrary> external;
   const struct RunData* agreement_reference = nullptr;  ///< internal: the exact loop for `agreement`
+  /// The ideal loop of this run (run_ideal_loop), computed once by a caller with many runs that
+  /// share it (a campaign: the draws change only what the ideal loop ignores); null: computed here.
+  std::shared_ptr<const struct RunData> ideal_reference;
   /// For tests of the checks: a controller whose model parameters differ from the plant's.
   std::map<std::string, double> controller_params;
   bool progress = false;  ///< progress bar on stderr
@@ -76,6 +79,13 @@ RunData run_scenario(const Scenario& scenario, const RunOptions& options);
 /// The same for one registered model type (instantiated per model in generated/verify/model_<name>.cpp).
 template <typename Model>
 RunData run_model(const Scenario& scenario, const RunOptions& options);
+/// The ideal loop a non-ideal run of `scenario` with `options` is judged against (`degradation`):
+/// continuous, nominal plant, ideal actuator, no disturbance. Runs whose scenario and options
+/// differ from these only in plant parameters, actuator, control timing, disturbances or limits
+/// share it (RunOptions::ideal_reference); x0, gains, parameters, output or tolerances change it.
+RunData run_ideal_loop(const Scenario& scenario, const RunOptions& options);
+template <typename Model>
+RunData run_ideal_model(const Scenario& scenario, const RunOptions& options);
 /// check_run_setup for one registered model type (instantiated beside run_model).
 template <typename Model>
 void check_loop_models(const Scenario& scenario, const RunOptions& options);

@@ -126,6 +126,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   RunRecorder<Model, N> rec(plant, ctrl, *actuator, run.indicators, static_cast<int>(run.K.cols()), Trait::energy(plant, x0));
   rec.crash.ground = sc.ground_altitude;
   rec.crash.limit = sc.full_saturation_limit;
+  rec.reserve(static_cast<std::size_t>(std::ceil(sc.duration * sc.sample_rate - 1e-9)) + 2);  // the log grid (+ a root)
   run.x0.assign(x0.data(), x0.data() + n);
   run.x0_on_reference = sc.x0_on_reference;
   std::vector<double> y(x0.data(), x0.data() + n);
@@ -209,22 +210,23 @@ RunData run_model(const Scenario& sc, const RunOptions& opt) {
   RunData run = run_closed_loop<Model>(plant, controller, sc, opt, mismatch);
   run.output = Trait::output_name(plant);
   if (!run.ideal) {
-    // The same scenario in the ideal loop (continuous, nominal plant): the yardstick of `degradation`.
-    RunOptions ideal_opt = opt;
-    ideal_opt.control_rate = 0.0;
-    ideal_opt.control_delay = 0.0;
-    ideal_opt.plant_params.clear();
-    ideal_opt.actuator = ActuatorKind::ideal;
-    ideal_opt.rotor_lag = 0.0;
-    ideal_opt.airmode.reset();
-    ideal_opt.disturbance.clear();
-    ideal_opt.progress = false;
-    Scenario ideal_sc = sc;
-    ideal_sc.disturbance = DisturbanceSpec{};
-    const RunData ideal = run_closed_loop<Model>(controller, controller, ideal_sc, ideal_opt, {});
-    add_degradation_check(run, ideal, sc);
+    // The same scenario in the ideal loop (continuous, nominal plant): the yardstick of `degradation`,
+    // unless the caller computed it once for many runs (a campaign).
+    if (opt.ideal_reference) {
+      add_degradation_check(run, *opt.ideal_reference, sc);
+    } else {
+      const RunData ideal = run_closed_loop<Model>(controller, controller, ideal_scenario(sc), ideal_options(opt), {});
+      add_degradation_check(run, ideal, sc);
+    }
   }
   return run;
+}
+
+/// The yardstick run_model would compute for a run of sc with opt (run.hpp run_ideal_loop).
+template <typename Model>
+RunData run_ideal_model(const Scenario& sc, const RunOptions& opt) {
+  const Model controller = loop_models<Model>(sc, opt).controller;
+  return run_closed_loop<Model>(controller, controller, ideal_scenario(sc), ideal_options(opt), {});
 }
 
 }  // namespace verify

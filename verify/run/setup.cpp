@@ -173,6 +173,26 @@ LoopTiming resolve_loop_settings(RunData& run, const Scenario& sc, const RunOpti
   return timing;
 }
 
+RunOptions ideal_options(const RunOptions& opt) {
+  RunOptions o = opt;
+  o.control_rate = 0.0;
+  o.control_delay = 0.0;
+  o.plant_params.clear();
+  o.actuator = ActuatorKind::ideal;
+  o.rotor_lag = 0.0;
+  o.airmode.reset();
+  o.disturbance.clear();
+  o.progress = false;
+  o.ideal_reference.reset();
+  return o;
+}
+
+Scenario ideal_scenario(const Scenario& sc) {
+  Scenario s = sc;
+  s.disturbance = DisturbanceSpec{};
+  return s;
+}
+
 void check_sample_grid(const Scenario& sc) {
   const double grid = sc.duration * sc.sample_rate;
   if (!(grid >= 1.0 && grid <= static_cast<double>(kMaxSamples)))

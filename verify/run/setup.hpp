@@ -244,5 +244,9 @@ void record_solver_stats(SolverInfo& info, const CvodeStats& st, long qsf_rhs, l
                          std::chrono::steady_clock::time_point wall0);
 
 CvodeOptions solver_options(RunData& run, const Scenario& sc, const RunOptions& opt, double control_rate);
+/// The ideal loop of a run (the `degradation` yardstick): continuous, nominal plant, ideal
+/// actuator, no disturbance; everything else (gains, parameters, output, tolerances) as the run's.
+RunOptions ideal_options(const RunOptions& opt);
+Scenario ideal_scenario(const Scenario& sc);
 
 }  // namespace verify
