@@ -257,6 +257,12 @@ TEST(CampaignExe, TwoMpiRanksWriteTheSameStatistics) {
   const auto two = nlohmann::json::parse(qsfv_test::slurp(d.p / "two" / "quad-small.campaign.json"));
   EXPECT_EQ(two["timing"]["ranks"].get<int>(), 2);
   EXPECT_EQ(without_timing(single), without_timing(two));
+  // Runs are handed out on request: both ranks ran some, every run once.
+  const auto per_rank = two["timing"]["runs_per_rank"].get<std::vector<long>>();
+  ASSERT_EQ(per_rank.size(), 2u);
+  EXPECT_GE(per_rank[0], 1);
+  EXPECT_GE(per_rank[1], 1);
+  EXPECT_EQ(per_rank[0] + per_rank[1], 6);
 }
 
 }  // namespace

@@ -119,7 +119,7 @@ json run_to_json(const CampaignRun& r) {
   for (const auto& [k, v] : r.checks) c.push_back({k, v});
   return {{"i", r.index}, {"d", d}, {"seed", r.disturbance_seed}, {"pass", r.pass}, {"completed", r.completed},
           {"t_end", r.t_end}, {"wall", r.wall_s}, {"stop", r.stop_reason}, {"m", m}, {"c", c},
-          {"severity", r.severity}};
+          {"severity", r.severity}, {"rank", r.rank}, {"run_s", r.run_s}};
 }
 
 CampaignRun run_from_json(const json& j) {
@@ -135,38 +135,51 @@ CampaignRun run_from_json(const json& j) {
   for (const auto& x : j.at("m")) r.metrics.emplace_back(x[0].get<std::string>(), json_number(x[1]));
   for (const auto& x : j.at("c")) r.checks.emplace_back(x[0].get<std::string>(), x[1].get<bool>());
   r.severity = j.at("severity").get<double>();
+  r.rank = j.at("rank").get<int>();
+  r.run_s = j.at("run_s").get<double>();
   return r;
 }
 
-/// Progress lines on stderr every few seconds (terminal or not), from whichever thread finishes a run.
+/// Progress lines on stderr every few seconds (terminal or not), from whichever thread finishes a
+/// run, and when this rank has no more runs. With several ranks, rank 0 reports its own share and
+/// estimates the rest from its rate.
 class CampaignProgress {
  public:
-  CampaignProgress(const CampaignProgressOptions& o, std::string name, long mine, long total, const ranks::World& w)
-      : opt_(o), name_(std::move(name)), mine_(mine), total_(total), world_(w) {}
+  CampaignProgress(const CampaignProgressOptions& o, std::string name, long total, const ranks::World& w)
+      : opt_(o), name_(std::move(name)), total_(total), world_(w) {}
   void run_done(bool pass) {
     std::lock_guard<std::mutex> lock(mu_);
     ++done_;
     failing_ += pass ? 0 : 1;
     const double now = clock_.seconds();
-    if (opt_.enabled && world_.rank == 0 && (now - last_ >= opt_.every_s || done_ == mine_)) {
+    if (opt_.enabled && world_.rank == 0 && (now - last_ >= opt_.every_s || done_ == total_)) {
       last_ = now;
       print(now);
     }
   }
+  /// This rank drew its last run (with several ranks: print rank 0's share once more).
+  void finish() {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (opt_.enabled && world_.rank == 0 && world_.size > 1) print(clock_.seconds());
+  }
 
  private:
   void print(double now) const {
-    const double rate = done_ / std::max(now, 1e-9);
-    char buf[256];
-    std::snprintf(buf, sizeof buf, "campaign %s: %ld/%ld runs%s, %.2f runs/s, %ld failing, %.0f s elapsed, ~%.0f s left\n",
-                  name_.c_str(), done_, mine_, world_.size > 1 ? " on rank 0" : "", rate, failing_, now,
-                  (mine_ - done_) / std::max(rate, 1e-9));
+    const double rate = done_ / std::max(now, 1e-9), job_rate = rate * world_.size;
+    const double left = std::max(0.0, static_cast<double>(total_) - done_ * world_.size) / std::max(job_rate, 1e-9);
+    char buf[320];
+    if (world_.size > 1)
+      std::snprintf(buf, sizeof buf,
+                    "campaign %s: rank 0 ran %ld of %ld runs (%d ranks), %.2f runs/s on rank 0, %ld failing there, %.0f s elapsed, ~%.0f s left\n",
+                    name_.c_str(), done_, total_, world_.size, rate, failing_, now, left);
+    else
+      std::snprintf(buf, sizeof buf, "campaign %s: %ld/%ld runs, %.2f runs/s, %ld failing, %.0f s elapsed, ~%.0f s left\n",
+                    name_.c_str(), done_, total_, rate, failing_, now, left);
     std::cerr << buf << std::flush;
-    (void)total_;
   }
   CampaignProgressOptions opt_;
   std::string name_;
-  long mine_, total_;
+  long total_;
   ranks::World world_;
   std::mutex mu_;
   long done_ = 0, failing_ = 0;
@@ -192,36 +205,46 @@ std::shared_ptr<const RunData> shared_ideal_loop(const CampaignSpec& spec, const
   }
 }
 
-/// This rank's runs (i ≡ rank mod size), OpenMP over them. The first error stops the others.
+/// The runs this rank draws from the job's counter (ranks.hpp SharedCounter: a rank that is done
+/// early draws more), OpenMP threads drawing one run at a time. The first error stops this rank's
+/// drawing; in any order — run_campaign sorts.
 std::vector<CampaignRun> run_local(const CampaignSpec& spec, const Scenario& base, const RunOptions& base_opt,
                                    const ranks::World& w, int threads, const CampaignProgressOptions& popt,
                                    std::string& error) {
-  std::vector<long> mine;
-  for (long i = w.rank; i < spec.runs; i += w.size) mine.push_back(i);
-  std::vector<CampaignRun> out(mine.size());
-  CampaignProgress progress(popt, spec.name, static_cast<long>(mine.size()), spec.runs, w);
+  std::vector<CampaignRun> out;
+  CampaignProgress progress(popt, spec.name, spec.runs, w);
   std::atomic<bool> failed{false};
   std::mutex mu;
-  const long count = static_cast<long>(mine.size());
   const std::shared_ptr<const RunData> ideal = shared_ideal_loop(spec, base, base_opt);
+  ranks::SharedCounter counter(w);
 #ifdef _OPENMP
   const int nt = threads > 0 ? threads : omp_get_max_threads();
-#pragma omp parallel for schedule(dynamic, 1) num_threads(nt)
+#pragma omp parallel num_threads(nt)
 #endif
-  for (long k = 0; k < count; ++k) {
-    if (failed.load()) continue;
-    const long i = mine[static_cast<std::size_t>(k)];
+  for (;;) {
+    if (failed.load()) break;
+    long i = -1;
     try {
+      i = counter.next();
+      if (i >= spec.runs) break;
+      const core::Stopwatch run_clock;
       RunSetup s = setup_run(spec, base, base_opt, i);
       s.options.ideal_reference = ideal;
       const RunData r = run_scenario(s.scenario, s.options);
-      out[static_cast<std::size_t>(k)] = summarize_run(s, i, r);
+      CampaignRun c = summarize_run(s, i, r);
+      c.rank = w.rank;
+      c.run_s = run_clock.seconds();
+      {
+        std::lock_guard<std::mutex> lock(mu);
+        out.push_back(std::move(c));
+      }
       progress.run_done(r.pass);
     } catch (const std::exception& e) {
       std::lock_guard<std::mutex> lock(mu);
       if (!failed.exchange(true)) error = "campaign run " + std::to_string(i) + ": " + e.what();
     }
   }
+  progress.finish();
   (void)threads;
   return out;
 }
@@ -447,9 +470,19 @@ json campaign_statistics(const CampaignResult& r) {
                       {"draws", draws}, {"completed", wr.completed}, {"stop_reason", wr.stop_reason}};
   }
   std::vector<double> walls;
-  for (const auto& run : r.runs) walls.push_back(run.wall_s);
+  std::vector<long> per_rank(static_cast<std::size_t>(std::max(r.ranks, 1)), 0);
+  std::vector<double> busy(per_rank.size(), 0.0);
+  for (const auto& run : r.runs) {
+    walls.push_back(run.wall_s);
+    const auto k = static_cast<std::size_t>(std::clamp(run.rank, 0, static_cast<int>(per_rank.size()) - 1));
+    ++per_rank[k];
+    busy[k] += run.run_s;
+  }
+  // How the runs spread over the ranks (handed out on request: ranks.hpp SharedCounter), and each
+  // rank's summed run time: balanced, the busy times are equal and wall_s ≈ their sum / (ranks × threads).
   j["timing"] = {{"wall_s", r.wall_s}, {"runs_per_s", static_cast<double>(r.runs.size()) / std::max(r.wall_s, 1e-9)},
-                 {"ranks", r.ranks}, {"threads_per_rank", r.threads}, {"run_loop_s", stats_json(walls)}};
+                 {"ranks", r.ranks}, {"threads_per_rank", r.threads}, {"run_loop_s", stats_json(walls)},
+                 {"runs_per_rank", per_rank}, {"busy_s_per_rank", busy}};
   return j;
 }
 

@@ -33,7 +33,9 @@ struct CampaignRun {
   std::vector<Draw> draws;
   std::uint64_t disturbance_seed = 0;
   bool pass = false, completed = false;
-  double t_end = 0, wall_s = 0;
+  double t_end = 0, wall_s = 0;  ///< wall_s: the closed loop's integration
+  int rank = 0;                  ///< the MPI rank that ran it (any rank gives the same result)
+  double run_s = 0;              ///< wall time of the whole run on its rank (set-up, both loops, checks)
   std::string stop_reason;
   std::vector<std::pair<std::string, double>> metrics;  ///< check values and their numeric details
   std::vector<std::pair<std::string, bool>> checks;     ///< check name → pass

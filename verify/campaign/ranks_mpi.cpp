@@ -7,6 +7,7 @@
 #include <mpi.h>
 
 #include <cstdlib>
+#include <mutex>
 #include <stdexcept>
 
 namespace verify::ranks {
@@ -27,8 +28,12 @@ bool built_with_mpi() { return true; }
 World init(int* argc, char*** argv) {
   World w;
   if (!launched_by_mpirun()) return w;
-  require(MPI_Init(argc, argv), "MPI_Init");
+  // SERIALIZED: the campaign's OpenMP threads draw run indices from the SharedCounter, one call
+  // at a time (its mutex).
+  int provided = 0;
+  require(MPI_Init_thread(argc, argv, MPI_THREAD_SERIALIZED, &provided), "MPI_Init_thread");
   w.mpi = true;
+  if (provided < MPI_THREAD_SERIALIZED) throw std::runtime_error("MPI: the library does not provide MPI_THREAD_SERIALIZED");
   require(MPI_Comm_rank(MPI_COMM_WORLD, &w.rank), "MPI_Comm_rank");
   require(MPI_Comm_size(MPI_COMM_WORLD, &w.size), "MPI_Comm_size");
   return w;
@@ -67,6 +72,40 @@ int broadcast(const World& w, int value) {
 
 void abort_all(const World& w, int code) {
   if (w.mpi && w.size > 1) MPI_Abort(MPI_COMM_WORLD, code);
+}
+
+// One long on rank 0, exposed to every rank; next() is an atomic fetch-and-add on it under a
+// passive-target lock_all epoch that lasts the counter's life.
+struct SharedCounter::Impl {
+  MPI_Win win = MPI_WIN_NULL;
+  long* base = nullptr;
+  std::mutex mu;
+};
+
+SharedCounter::SharedCounter(const World& w) {
+  if (!w.mpi) return;
+  impl_ = std::make_unique<Impl>();
+  const MPI_Aint bytes = w.rank == 0 ? static_cast<MPI_Aint>(sizeof(long)) : 0;
+  require(MPI_Win_allocate(bytes, sizeof(long), MPI_INFO_NULL, MPI_COMM_WORLD, &impl_->base, &impl_->win), "MPI_Win_allocate");
+  if (w.rank == 0) *impl_->base = 0;
+  require(MPI_Barrier(MPI_COMM_WORLD), "MPI_Barrier");  // rank 0's zero is in place before anyone draws
+  require(MPI_Win_lock_all(0, impl_->win), "MPI_Win_lock_all");
+}
+
+SharedCounter::~SharedCounter() {
+  if (!impl_) return;
+  MPI_Win_unlock_all(impl_->win);
+  MPI_Win_free(&impl_->win);
+}
+
+long SharedCounter::next() {
+  if (!impl_) return local_.fetch_add(1);
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  const long one = 1;
+  long got = 0;
+  require(MPI_Fetch_and_op(&one, &got, MPI_LONG, 0, 0, MPI_SUM, impl_->win), "MPI_Fetch_and_op");
+  require(MPI_Win_flush(0, impl_->win), "MPI_Win_flush");
+  return got;
 }
 
 namespace {
