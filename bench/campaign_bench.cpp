@@ -2,7 +2,8 @@
 // (verify/campaigns/sls-figure8-robust.json: 100 Hz ZOH, one sample of delay, PX4 clipped mixer,
 // m_L ± 20 %, L ± 5 %, wind, Dryden gusts, drag), its first 16 runs per iteration, on 1 and 2
 // OpenMP threads. Counter runs_per_s (wall); the ratio of the two is the thread speed-up.
-// Each run includes its ideal twin (the yardstick of `degradation`). Files are not written.
+// The ideal loop (the yardstick of `degradation`) is computed once per campaign, as verify does;
+// files are not written.
 // Run in Release:  campaign_bench --benchmark_min_time=1 --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 #include "verify/campaign/campaign.hpp"
 #include "verify/config/scenario.hpp"
