@@ -8,6 +8,9 @@
 //                              has just evaluated the same (t, x); no root check evaluates the QSF
 //                              (the held input is used)
 //   TrackingRmsAgainstItsLimit a limit above the measured RMS passes, one below fails
+//   HeldInputJumpStopsTheRun   a new held input below the thrust threshold stops the run at that
+//                              sample (no root function sees a jump); at the default threshold
+//                              the same loop completes
 //   MismatchIsRecorded         --plant-param m_L=+20%: plant 0.192, controller 0.16, linearity and
 //                              decay not checked, degradation measured; a planted limit fails it
 //   IdealRunUnchanged          without loop options the run is the ideal one (linearity checked)
@@ -43,6 +46,28 @@ verify::RunData sampled(const std::string& scenario, double rate, double delay) 
   opt.control_rate = rate;
   opt.control_delay = delay;
   return verify::run_scenario(verify::builtin_scenario("sls", scenario), opt);
+}
+
+TEST(Sampled, HeldInputJumpStopsTheRun) {
+  verify::Scenario sc = verify::builtin_scenario("sls", "stabilize");
+  verify::RunOptions opt;
+  opt.control_rate = 50.0;
+  const verify::RunData ok = verify::run_scenario(sc, opt);
+  EXPECT_TRUE(ok.completed) << ok.stop_reason;
+  sc.thresholds["thrust"] = 18.0;  // the thrust starts at 18.79 N and dips to 17.61 N (t = 1.31 s)
+  const verify::RunData continuous = verify::run_scenario(sc, {});
+  ASSERT_FALSE(continuous.completed);
+  const verify::RunData r = verify::run_scenario(sc, opt);
+  ASSERT_FALSE(r.completed) << "the held thrust fell below 18 N and the run went on";
+  EXPECT_NE(r.stop_reason.find("domain indicator thrust fell below its threshold at t = "), std::string::npos) << r.stop_reason;
+  // At the first sample whose thrust is below 18 N: a sample instant, within a period of where the
+  // continuous loop's thrust crosses 18 N (t = 0.3869 s), once in the record, holding that thrust.
+  EXPECT_NEAR(r.t_end * 50.0, std::round(r.t_end * 50.0), 1e-9);
+  EXPECT_NEAR(r.t_end, continuous.t_end, 0.02);
+  ASSERT_GE(r.t.size(), 2u);
+  EXPECT_LT(r.t[r.t.size() - 2], r.t.back());
+  EXPECT_LT(r.u(r.u.rows() - 1, 0), 18.0);
+  EXPECT_LT(r.margins.at("thrust").back(), 18.0);
 }
 
 TEST(Sampled, ZohConvergesToContinuous) {

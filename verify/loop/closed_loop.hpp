@@ -327,6 +327,23 @@ class ClosedLoopSystem : public OdeSystem {
     return 0;
   }
 
+  /// The indicators below their thresholds at (t, y) with the input applied now, as falling
+  /// crossings of their root functions. A sampled controller's new held input moves the
+  /// input-dependent indicators (thrust, vertical acceleration, σ_rel) at once: no root function
+  /// sees that jump (each is constant until the next change), so the sampled loop asks here.
+  std::vector<RootCrossing> indicators_below(double t, const double* y) {
+    const Eigen::Map<const VecN> x(y);
+    VecM ucmd, u;
+    ctrl_.input_for(t, x, ucmd, QsfCaller::roots);
+    act_.apply(t, ucmd, u);
+    std::array<double, kMaxIndicators> vals{};
+    Checks::indicator_values(plant_, x, u, ctrl_.sigma_rel_cached(ctrl_.last()), vals.data());
+    std::vector<RootCrossing> below;
+    for (std::size_t i = 0; i < ind_.size(); ++i)
+      if (!(vals[i] >= ind_[i].threshold)) below.push_back({static_cast<int>(i), -1});
+    return below;
+  }
+
   const std::vector<IndicatorSpec>& indicators() const { return ind_; }
   Actuator<m>& actuator() { return act_; }
   /// Wind and drag on the plant (nullptr: still air, no drag).

@@ -102,6 +102,8 @@ CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, Qs
     ++k;
   };
   CvodeStats acc{};
+  // Applies the inputs due at t; false: the new input puts an indicator below its threshold at
+  // once (ClosedLoopSystem::indicators_below), and the run stops there like at a root.
   auto apply_due = [&](double t) {
     bool changed = false;
     while (!pending.empty() && pending.front().first <= t + eps) {
@@ -110,17 +112,24 @@ CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, Qs
       pending.pop_front();
       changed = true;
     }
-    if (changed && t < T - eps) {
+    if (!changed) return true;
+    if (StepResult jump{StepStatus::root_found, t, sys.indicators_below(t, y.data())}; !jump.roots.empty()) {
+      rec.record_replacing(t, y.data());
+      stop_at_root(run, sys, jump);
+      return false;
+    }
+    if (t < T - eps) {
       accumulate(acc, cv.stats());
       cv.reinit(t, std::span<const double>(y.data(), y.size()));
     }
+    return true;
   };
   sample_at(0.0);
   ctrl.hold(pending.front().second);  // before the first application: the input of x(0)
   sys.actuator().on_input_change(0.0, pending.front().second.u);
-  apply_due(0.0);
   run.completed = true;
   double t = 0;
+  if (!apply_due(0.0)) t = T;  // (x(0)'s indicators were checked before the run: not reached)
   while (t < T - eps) {
     const double t_log = j < nlog ? std::min(T, static_cast<double>(j) / sc.sample_rate) : T;
     const double t_ctl = static_cast<double>(k) / rate;
@@ -135,8 +144,7 @@ CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, Qs
         if (crashed(run, rec)) return false;
       }
       if (std::abs(t - t_ctl) <= eps && t < T - eps) sample_at(t);
-      apply_due(t);
-      return true;
+      return apply_due(t);
     });
     if (!goes_on) break;
     progress.update(t);

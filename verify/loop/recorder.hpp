@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdio>
 #include <exception>
+#include <iterator>
 #include <map>
 #include <string>
 #include <vector>
@@ -78,6 +79,7 @@ struct RunRecorder {
   CrashMonitor<Model> crash;
   std::vector<double> t, xs, us, uas, ys, yds, ydds, zs, rot, quantity, E, W, bodies;
   std::vector<std::vector<double>> margins;  ///< per indicator, in the order of `indicators`
+  std::array<std::size_t, 13> last_sizes_{};  ///< the flat vectors' sizes before the last record()
 
   /// Room for `samples` samples up front (no reallocation while the loop runs).
   void reserve(std::size_t samples) {
@@ -91,8 +93,23 @@ struct RunRecorder {
     for (auto& c : margins) c.reserve(S);
   }
 
+  /// Records the sample at tt again if the last one is at tt (a sampled loop that stops at an
+  /// input change: the stop sample shows the input that left the domain), else records it.
+  void record_replacing(double tt, const double* yv) {
+    if (!t.empty() && t.back() == tt) {
+      std::vector<double>* flat[] = {&t, &xs, &us, &uas, &ys, &yds, &ydds, &zs, &rot, &quantity, &E, &W, &bodies};
+      for (std::size_t k = 0; k < std::size(flat); ++k) flat[k]->resize(last_sizes_[k]);
+      for (auto& c : margins) c.pop_back();
+    }
+    record(tt, yv);
+  }
+
   /// One sample at time tt of the integrator state yv = [x, ∫power].
   void record(double tt, const double* yv) {
+    {
+      const std::vector<double>* flat[] = {&t, &xs, &us, &uas, &ys, &yds, &ydds, &zs, &rot, &quantity, &E, &W, &bodies};
+      for (std::size_t k = 0; k < std::size(flat); ++k) last_sizes_[k] = flat[k]->size();
+    }
     Eigen::Matrix<double, n, 1> x;
     for (int i = 0; i < n; ++i) x(i) = yv[i];
     const auto& r = ctrl.at(tt, x);  // cached: a root located at this point was just evaluated
