@@ -311,11 +311,8 @@ class ClosedLoopSystem : public OdeSystem {
 
   int roots(double t, const double* y, double* g) override {
     const Eigen::Map<const VecN> x(y);
-    VecM ucmd, u;
-    ctrl_.input_for(t, x, ucmd, QsfCaller::roots);
-    act_.apply(t, ucmd, u);
-    std::array<double, kMaxIndicators> vals{};
-    Checks::indicator_values(plant_, x, u, ctrl_.sigma_rel_cached(ctrl_.last()), vals.data());
+    VecM u;
+    const std::array<double, kMaxIndicators> vals = indicators_now(t, x, u);
     for (std::size_t i = 0; i < ind_.size(); ++i) g[i] = vals[i] - ind_[i].threshold;
     double s[kAbs > 0 ? kAbs : 1] = {};
     Checks::abs_indicator_signed(plant_, x, u, s);
@@ -332,12 +329,8 @@ class ClosedLoopSystem : public OdeSystem {
   /// input-dependent indicators (thrust, vertical acceleration, σ_rel) at once: no root function
   /// sees that jump (each is constant until the next change), so the sampled loop asks here.
   std::vector<RootCrossing> indicators_below(double t, const double* y) {
-    const Eigen::Map<const VecN> x(y);
-    VecM ucmd, u;
-    ctrl_.input_for(t, x, ucmd, QsfCaller::roots);
-    act_.apply(t, ucmd, u);
-    std::array<double, kMaxIndicators> vals{};
-    Checks::indicator_values(plant_, x, u, ctrl_.sigma_rel_cached(ctrl_.last()), vals.data());
+    VecM u;
+    const std::array<double, kMaxIndicators> vals = indicators_now(t, Eigen::Map<const VecN>(y), u);
     std::vector<RootCrossing> below;
     for (std::size_t i = 0; i < ind_.size(); ++i)
       if (!(vals[i] >= ind_[i].threshold)) below.push_back({static_cast<int>(i), -1});
@@ -350,6 +343,16 @@ class ClosedLoopSystem : public OdeSystem {
   void set_disturbance(const AeroDisturbance<Model>* aero) { aero_ = aero; }
 
  private:
+  /// The indicator values at (t, x) with the input the plant gets now (u: that input).
+  std::array<double, kMaxIndicators> indicators_now(double t, const Eigen::Map<const VecN>& x, VecM& u) {
+    VecM ucmd;
+    ctrl_.input_for(t, x, ucmd, QsfCaller::roots);
+    act_.apply(t, ucmd, u);
+    std::array<double, kMaxIndicators> vals{};
+    Checks::indicator_values(plant_, x, u, ctrl_.sigma_rel_cached(ctrl_.last()), vals.data());
+    return vals;
+  }
+
   const AeroDisturbance<Model>* aero_ = nullptr;
   const Model& plant_;
   QsfController<Model, N>& ctrl_;
