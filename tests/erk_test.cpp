@@ -114,8 +114,8 @@ TEST(Erk, RootStopsAtCrossingAlsoAfterReset) {
     }
     const auto r = cv.advance_to(10.0, y);
     ASSERT_TRUE(r.root_found());
-    // ARKODE locates roots on its Hermite interpolant (degree 5), so the time is less accurate than
-    // the steps (measured 1.6e-9, 2.0e-9 after the reset); y is that interpolant's, at the root.
+    // ARKODE locates roots on its dense output (cubic Hermite, cvode.cpp init_erk), so the time is
+    // less accurate than the steps; y is that interpolant's, at the root.
     EXPECT_NEAR(r.t, pi / 3, 5e-9);
     EXPECT_NEAR(y[0], 0.5, 1e-10);
     ASSERT_EQ(r.roots.size(), 1u);
@@ -147,6 +147,20 @@ TEST(Erk, ResetKeepsTheStepSize) {
   EXPECT_GT(adams_steps, 5 * erk_steps) << "CVODE restarts at order 1: the reason for ERK";
   EXPECT_LT(erk_error, 1e-9);
   EXPECT_LT(adams_error, 1e-7);
+}
+
+TEST(Erk, TooMuchWorkNamesTheFlag) {
+  Oscillator sys;
+  std::array<double, 2> y{1.0, 0.0};
+  Cvode cv(sys, 0.0, y, {.method = Method::erk, .max_steps = 3});
+  try {
+    cv.advance_to(100.0, y);
+    ADD_FAILURE() << "expected CvodeError";
+  } catch (const CvodeError& e) {
+    EXPECT_EQ(e.flag_name(), "ARK_TOO_MUCH_WORK");
+    EXPECT_NE(std::string(e.what()).find("3 steps taken before reaching tout = 100"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(cv.t(), 0.0);
 }
 
 TEST(Erk, FatalRhsNamesTheStepper) {

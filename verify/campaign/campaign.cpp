@@ -241,7 +241,8 @@ std::vector<CampaignRun> run_local(const CampaignSpec& spec, const Scenario& bas
       progress.run_done(r.pass);
     } catch (const std::exception& e) {
       std::lock_guard<std::mutex> lock(mu);
-      if (!failed.exchange(true)) error = "campaign run " + std::to_string(i) + ": " + e.what();
+      if (!failed.exchange(true))
+        error = (i < 0 ? std::string("campaign: drawing the next run") : "campaign run " + std::to_string(i)) + ": " + e.what();
     }
   }
   progress.finish();

@@ -87,9 +87,12 @@ SharedCounter::SharedCounter(const World& w) {
   impl_ = std::make_unique<Impl>();
   const MPI_Aint bytes = w.rank == 0 ? static_cast<MPI_Aint>(sizeof(long)) : 0;
   require(MPI_Win_allocate(bytes, sizeof(long), MPI_INFO_NULL, MPI_COMM_WORLD, &impl_->base, &impl_->win), "MPI_Win_allocate");
-  if (w.rank == 0) *impl_->base = 0;
-  require(MPI_Barrier(MPI_COMM_WORLD), "MPI_Barrier");  // rank 0's zero is in place before anyone draws
   require(MPI_Win_lock_all(0, impl_->win), "MPI_Win_lock_all");
+  if (w.rank == 0) {
+    *impl_->base = 0;  // a local store in the epoch, made visible to the window by MPI_Win_sync
+    require(MPI_Win_sync(impl_->win), "MPI_Win_sync");
+  }
+  require(MPI_Barrier(MPI_COMM_WORLD), "MPI_Barrier");  // rank 0's zero is in place before anyone draws
 }
 
 SharedCounter::~SharedCounter() {

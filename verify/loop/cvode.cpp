@@ -330,8 +330,9 @@ int evolve_erk(CvodeState& s, double tout, sunrealtype& tret) {
   double* y = N_VGetArrayPointer(s.y);
   std::copy(y, y + s.n, s.y_before.begin());
   int flag = ARK_SUCCESS;
+  const long max_steps = s.opts.max_steps > 0 ? s.opts.max_steps : 500;  // 0: CVODE's default, as documented
   for (long k = 0; flag == ARK_SUCCESS; ++k) {
-    if (s.opts.max_steps > 0 && k >= s.opts.max_steps) {
+    if (k >= max_steps) {
       s.message = "ERKStepEvolve: " + std::to_string(k) + " steps taken before reaching tout = " + std::to_string(tout);
       flag = ARK_TOO_MUCH_WORK;
       break;

@@ -67,8 +67,8 @@ enum class Method {
   /// last), the sampled loop's integrator. A one-step method: `reinit` (ERKStepReset) keeps the
   /// step size, so a restart at every input change costs one RHS evaluation, where CVODE restarts
   /// its history at order 1 with a tiny step. Every `advance_to` lands on tout exactly (a stop
-  /// time) and never evaluates F beyond it. Roots are located on ARKODE's Hermite interpolant
-  /// (less accurate in t than the steps: ~2e-9 s at rtol 1e-10, tests/erk_test.cpp).
+  /// time) and never evaluates F beyond it. Roots are located on ARKODE's cubic Hermite
+  /// interpolant (less accurate in t than the steps: < 5e-9 s at rtol 1e-10, tests/erk_test.cpp).
   erk,
 };
 
@@ -85,8 +85,9 @@ struct CvodeOptions {
   NonlinearSolver nonlinear = NonlinearSolver::automatic;
   double rtol = 1e-10;  ///< relative tolerance (scalar), CVodeSStolerances
   double atol = 1e-12;  ///< absolute tolerance (scalar, every component)
-  /// Maximum internal steps in *one* `advance_to` call (CVODE's mxstep); exceeding it throws
-  /// CvodeError with CV_TOO_MUCH_WORK. 0 selects CVODE's default (500).
+  /// Maximum internal steps in *one* `advance_to` call (CVODE's mxstep; counted by the wrapper
+  /// for ERK); exceeding it throws CvodeError with CV_TOO_MUCH_WORK (ARK_TOO_MUCH_WORK). 0 selects
+  /// CVODE's default (500), for ERK too.
   long max_steps = 1'000'000;
   double max_step = 0;  ///< largest step size |h|; 0 = unlimited
   /// CVODE never steps past this time (CVodeSetStopTime), so F is never evaluated beyond it —
@@ -219,8 +220,9 @@ class Cvode {
   /// @throws CvodeError naming "CVode" and the flag on failure (CV_TOO_MUCH_WORK,
   ///         CV_RHSFUNC_FAIL, CV_CONV_FAILURE, …); the exception thrown by the OdeSystem if it
   ///         threw; std::invalid_argument if tout is not finite or beyond stop_time.
-  ///         After an exception the integrator still holds its last successful step; call
-  ///         reinit() to start over.
+  ///         After an exception CVODE still holds its last successful step (t(), y() are that
+  ///         step's); ERKStep's t(), y() are the start of the failed call while its internal state
+  ///         is its last successful step — with either, call reinit() to start over.
   StepResult advance_to(double tout, double* y_out);
   /// Same, with y_out of size dim() (std::invalid_argument otherwise).
   StepResult advance_to(double tout, std::span<double> y_out);

@@ -112,16 +112,14 @@ CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, Qs
       pending.pop_front();
       changed = true;
     }
-    if (!changed) return true;
+    if (!changed || t >= T - eps) return true;  // an input applied at the final time never acts
     if (StepResult jump{StepStatus::root_found, t, sys.indicators_below(t, y.data())}; !jump.roots.empty()) {
       rec.record_replacing(t, y.data());
       stop_at_root(run, sys, jump);
       return false;
     }
-    if (t < T - eps) {
-      accumulate(acc, cv.stats());
-      cv.reinit(t, std::span<const double>(y.data(), y.size()));
-    }
+    accumulate(acc, cv.stats());
+    cv.reinit(t, std::span<const double>(y.data(), y.size()));
     return true;
   };
   sample_at(0.0);

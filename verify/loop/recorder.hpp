@@ -79,7 +79,11 @@ struct RunRecorder {
   CrashMonitor<Model> crash;
   std::vector<double> t, xs, us, uas, ys, yds, ydds, zs, rot, quantity, E, W, bodies;
   std::vector<std::vector<double>> margins;  ///< per indicator, in the order of `indicators`
-  std::array<std::size_t, 13> last_sizes_{};  ///< the flat vectors' sizes before the last record()
+  /// Every vector record() appends to (but margins): record_replacing() takes the last sample back.
+  std::array<std::vector<double>*, 13> per_sample_vectors() {
+    return {&t, &xs, &us, &uas, &ys, &yds, &ydds, &zs, &rot, &quantity, &E, &W, &bodies};
+  }
+  std::array<std::size_t, 13> last_sizes_{};  ///< their sizes before the last record()
 
   /// Room for `samples` samples up front (no reallocation while the loop runs).
   void reserve(std::size_t samples) {
@@ -97,8 +101,8 @@ struct RunRecorder {
   /// input change: the stop sample shows the input that left the domain), else records it.
   void record_replacing(double tt, const double* yv) {
     if (!t.empty() && t.back() == tt) {
-      std::vector<double>* flat[] = {&t, &xs, &us, &uas, &ys, &yds, &ydds, &zs, &rot, &quantity, &E, &W, &bodies};
-      for (std::size_t k = 0; k < std::size(flat); ++k) flat[k]->resize(last_sizes_[k]);
+      const auto flat = per_sample_vectors();
+      for (std::size_t k = 0; k < flat.size(); ++k) flat[k]->resize(last_sizes_[k]);
       for (auto& c : margins) c.pop_back();
     }
     record(tt, yv);
@@ -107,8 +111,8 @@ struct RunRecorder {
   /// One sample at time tt of the integrator state yv = [x, ∫power].
   void record(double tt, const double* yv) {
     {
-      const std::vector<double>* flat[] = {&t, &xs, &us, &uas, &ys, &yds, &ydds, &zs, &rot, &quantity, &E, &W, &bodies};
-      for (std::size_t k = 0; k < std::size(flat); ++k) last_sizes_[k] = flat[k]->size();
+      const auto flat = per_sample_vectors();
+      for (std::size_t k = 0; k < flat.size(); ++k) last_sizes_[k] = flat[k]->size();
     }
     Eigen::Matrix<double, n, 1> x;
     for (int i = 0; i < n; ++i) x(i) = yv[i];
