@@ -11,6 +11,8 @@
 //   HeldInputJumpStopsTheRun   a new held input below the thrust threshold stops the run at that
 //                              sample (no root function sees a jump); at the default threshold
 //                              the same loop completes
+//   NoJumpStopOnSoundLoops     every model's built-in scenarios at 100 Hz, delay 0 and 1: the jump
+//                              check never stops a loop that stays in the domain
 //   MismatchIsRecorded         --plant-param m_L=+20%: plant 0.192, controller 0.16, linearity and
 //                              decay not checked, degradation measured; a planted limit fails it
 //   IdealRunUnchanged          without loop options the run is the ideal one (linearity checked)
@@ -19,6 +21,7 @@
 //                              input passes bit for bit while nothing clips (figure8 = the ideal
 //                              run exactly), saturation time per rotor where it clips
 #include "test_util.hpp"
+#include "registry/registry.hpp"
 #include "registry/rotorcraft.hpp"
 #include "verify/run/run.hpp"
 #include "verify/config/scenario.hpp"
@@ -68,6 +71,21 @@ TEST(Sampled, HeldInputJumpStopsTheRun) {
   EXPECT_LT(r.t[r.t.size() - 2], r.t.back());
   EXPECT_LT(r.u(r.u.rows() - 1, 0), 18.0);
   EXPECT_LT(r.margins.at("thrust").back(), 18.0);
+}
+
+TEST(Sampled, NoJumpStopOnSoundLoops) {
+  for (const std::string& model : registry::model_names())
+    for (const std::string& name : verify::default_scenario_names(model))
+      for (double delay : {0.0, 1.0}) {
+        SCOPED_TRACE(model + "/" + name + ", delay " + std::to_string(delay));
+        const verify::RunData r = verify::run_scenario(verify::builtin_scenario(model, name), [&] {
+          verify::RunOptions o;
+          o.control_rate = 100.0;
+          o.control_delay = delay;
+          return o;
+        }());
+        EXPECT_TRUE(r.completed) << r.stop_reason;
+      }
 }
 
 TEST(Sampled, ZohConvergesToContinuous) {
