@@ -171,7 +171,7 @@ qsfv_folder_library(qsfv_verify
   verify/robust/disturbance.cpp verify/robust/turbulence.cpp
   verify/external/external.cpp
   verify/config/scenario.cpp
-  verify/loop/cvode.cpp verify/loop/recorder.cpp
+  verify/loop/cvode.cpp verify/loop/dormand_prince.cpp verify/loop/recorder.cpp
   verify/checks/agreement.cpp verify/checks/checks.cpp verify/checks/decay.cpp
   verify/run/run.cpp verify/run/setup.cpp
   verify/campaign/campaign.cpp verify/campaign/campaign_spec.cpp

@@ -57,6 +57,9 @@ QSFV_RUN_BENCH(sls_stabilize, "sls", "stabilize");
 QSFV_RUN_BENCH(car_thesis_circle, "car", "thesis-circle");
 BENCHMARK_CAPTURE(BM_Run, sls_figure8_zoh100, "sls", "figure8", "auto", 100.0)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK_CAPTURE(BM_Run, sls_figure8_zoh250, "sls", "figure8", "auto", 250.0)->Unit(benchmark::kMillisecond)->UseRealTime();
+// The same sampled loops on ARKODE's ERKStep (the same Dormand–Prince table): what the own integrator saves.
+BENCHMARK_CAPTURE(BM_Run, sls_figure8_zoh100_arkode, "sls", "figure8", "arkode-erk", 100.0)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Run, sls_figure8_zoh250_arkode, "sls", "figure8", "arkode-erk", 250.0)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

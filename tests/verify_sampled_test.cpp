@@ -88,6 +88,38 @@ TEST(Sampled, NoJumpStopOnSoundLoops) {
       }
 }
 
+// The sampled loop's integrator is qsfv's own Dormand–Prince (Method::erk); ARKODE's ERKStep runs
+// the same table with its own step control. Every check's value agrees to well below what any limit
+// resolves, on a smooth loop and on one that saturates the rotors through PX4's allocation.
+TEST(Sampled, OwnIntegratorAgreesWithArkode) {
+  struct Case {
+    const char* scenario;
+    double rate;
+    bool px4;
+  };
+  for (const Case& c : {Case{"figure8", 100.0, false}, Case{"figure8", 250.0, false}, Case{"stabilize-aggressive", 100.0, true}}) {
+    SCOPED_TRACE(std::string(c.scenario) + " at " + std::to_string(c.rate) + " Hz");
+    verify::RunOptions opt;
+    opt.control_rate = c.rate;
+    if (c.px4) opt.actuator = verify::ActuatorKind::px4;
+    const verify::RunData own = verify::run_scenario(verify::builtin_scenario("sls", c.scenario), opt);
+    opt.method = "arkode-erk";
+    const verify::RunData ark = verify::run_scenario(verify::builtin_scenario("sls", c.scenario), opt);
+    EXPECT_EQ(own.solver.method, "erk");
+    ASSERT_EQ(own.completed, ark.completed);
+    ASSERT_EQ(own.checks.size(), ark.checks.size());
+    for (std::size_t i = 0; i < own.checks.size(); ++i) {
+      SCOPED_TRACE(own.checks[i].name);
+      EXPECT_EQ(own.checks[i].pass, ark.checks[i].pass);
+      EXPECT_NEAR(own.checks[i].value, ark.checks[i].value, 1e-6 * std::abs(ark.checks[i].value) + 1e-9);
+    }
+    EXPECT_TRUE(check(own, "energy").pass);
+    // One root evaluation per step (the restart takes the jump check's values); ERKStep's ~1.8.
+    EXPECT_LE(own.solver.root_evals, own.solver.steps + 10);
+    EXPECT_GT(ark.solver.root_evals, own.solver.root_evals);
+  }
+}
+
 TEST(Sampled, ZohConvergesToContinuous) {
   double prev = 0;
   for (double f : {200.0, 400.0, 800.0}) {

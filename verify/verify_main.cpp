@@ -383,9 +383,10 @@ void add_run_options(CLI::App& app, CliArgs& a) {
   app.add_option("--atol", a.atol, "CVODE absolute tolerance in (0, 1] (default: scenario's, 1e-12)")
       ->check(core::cli::finite_in(0.0, 1.0));
   app.add_option("--method", a.method,
-                 "the loop's integrator: auto | adams | bdf | erk (default: the scenario's, auto = CVODE Adams for the "
-                 "continuous loop, ARKODE ERK 5(4) for a sampled one)")
-      ->check(CLI::IsMember({"auto", "adams", "bdf", "erk"}));
+                 "the loop's integrator: auto | adams | bdf | erk | arkode-erk (default: the scenario's, auto = CVODE "
+                 "Adams for the continuous loop, erk — Dormand-Prince 5(4) — for a sampled one; arkode-erk: the same "
+                 "table through ARKODE, a cross-check)")
+      ->check(CLI::IsMember({"auto", "adams", "bdf", "erk", "arkode-erk"}));
   app.add_option("--out", a.out_dir, "output directory")->capture_default_str();
   app.add_option("--output", a.output, "the output to control (default: the model's first): " + output_choices());
   app.add_option("--param", a.params, "model parameter NAME=VALUE (repeatable), e.g. --param m_C=0");

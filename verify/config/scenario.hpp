@@ -81,10 +81,11 @@ inline constexpr long kMaxSamples = 200000;    ///< duration × sample_rate
 inline constexpr long kMaxControlSamples = 10000000;  ///< duration × control rate (≈ 20 min of QSF evaluations)
 inline constexpr double kMaxDuration = 1e5;    ///< s
 inline constexpr double kMaxPoleMagnitude = 1e6;  ///< 1/s (faster poles overflow the chain gains)
-/// The loop's integrator ("method", --method): auto = CVODE Adams for the continuous loop and ARKODE
-/// ERK 5(4) for a sampled one; adams / bdf = CVODE's; erk = ARKODE ERKStep (verify/loop/cvode.hpp).
-inline constexpr const char* kSolverMethods = "auto, adams, bdf, erk";
-inline bool is_solver_method(std::string_view s) { return s == "auto" || s == "adams" || s == "bdf" || s == "erk"; }
+/// The loop's integrator ("method", --method): auto = CVODE Adams for the continuous loop and ERK
+/// for a sampled one; adams / bdf = CVODE's; erk = qsfv's Dormand–Prince 5(4); arkode-erk = the same
+/// table through ARKODE's ERKStep, a cross-check (verify/loop/cvode.hpp).
+inline constexpr const char* kSolverMethods = "auto, adams, bdf, erk, arkode-erk";
+inline bool is_solver_method(std::string_view s) { return s == "auto" || s == "adams" || s == "bdf" || s == "erk" || s == "arkode-erk"; }
 
 struct Scenario {
   std::string name;

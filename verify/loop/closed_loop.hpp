@@ -22,6 +22,7 @@
 
 #include <array>
 #include <memory>
+#include <span>
 #include <type_traits>
 #include <vector>
 
@@ -325,15 +326,17 @@ class ClosedLoopSystem : public OdeSystem {
   }
 
   /// The indicators below their thresholds at (t, y) with the input applied now, as falling
-  /// crossings of their root functions. A sampled controller's new held input moves the
-  /// input-dependent indicators (thrust, vertical acceleration, σ_rel) at once: no root function
-  /// sees that jump (each is constant until the next change), so the sampled loop asks here.
-  std::vector<RootCrossing> indicators_below(double t, const double* y) {
-    VecM u;
-    const std::array<double, kMaxIndicators> vals = indicators_now(t, Eigen::Map<const VecN>(y), u);
+  /// crossings of their root functions; g receives all num_roots() root values there (the
+  /// integrator's restart takes them instead of evaluating them again). A sampled controller's
+  /// new held input moves the input-dependent indicators (thrust, vertical acceleration, σ_rel)
+  /// at once: no root function sees that jump (each is constant until the next change), so the
+  /// sampled loop asks here. (g_i = indicator_i − threshold_i ≥ 0 exactly when indicator_i ≥
+  /// threshold_i: a difference of finite doubles is 0 only if they are equal.)
+  std::vector<RootCrossing> indicators_below(double t, const double* y, std::span<double> g) {
+    roots(t, y, g.data());
     std::vector<RootCrossing> below;
     for (std::size_t i = 0; i < ind_.size(); ++i)
-      if (!(vals[i] >= ind_[i].threshold)) below.push_back({static_cast<int>(i), -1});
+      if (!(g[i] >= 0)) below.push_back({static_cast<int>(i), -1});
     return below;
   }
 

@@ -27,6 +27,8 @@
 // attempts, and advance_to reports CV_RHSFUNC_FAIL (or rethrows) whatever flag CVODE returned.
 #include "verify/loop/cvode.hpp"
 
+#include "verify/loop/dormand_prince.hpp"
+
 #include <arkode/arkode_erkstep.h>
 #include <cvode/cvode.h>
 #include <cvode/cvode_ls.h>
@@ -102,8 +104,9 @@ struct CvodeState {
   SUNMatrix A = nullptr;           // dense Jacobian (Newton only)
   SUNLinearSolver LS = nullptr;    // dense LU (Newton only)
   SUNNonlinearSolver NLS = nullptr;  // fixed point (Adams default); Newton uses CVODE's own
-  void* mem = nullptr;             // CVODE memory, or ERKStep's (Method::erk)
+  void* mem = nullptr;             // CVODE memory, or ERKStep's (Method::arkode_erk)
   bool erk = false;                // mem is ERKStep's
+  std::unique_ptr<DormandPrince> dp;  // Method::erk: qsfv's own integrator, no SUNDIALS object
   CvodeStats erk_base;             // ERKStep's counters at the last reset (ERKStepReset keeps them)
   long root_calls = 0;             // root-function calls (ERKStep's own counter is unreliable in 6.4, see erk_stats)
 
@@ -394,6 +397,11 @@ Cvode::Cvode(OdeSystem& system, double t0, std::span<const double> y0,
                                 std::to_string(s.nroots));
   }
   check_initial(s, t0, y0, "Cvode");
+  s.t = t0;
+  if (options.method == Method::erk) {
+    s.dp = std::make_unique<DormandPrince>(system, t0, y0, options);
+    return;
+  }
 
   // 1. Context.
 #if SUNDIALS_VERSION_MAJOR >= 7
@@ -409,11 +417,10 @@ Cvode::Cvode(OdeSystem& system, double t0, std::span<const double> y0,
   s.y = s.check_ptr(N_VNew_Serial(static_cast<sunindextype>(s.n), s.ctx), "N_VNew_Serial");
   copy_in(y0, s.y);
 
-  if (options.method == Method::erk)
+  if (options.method == Method::arkode_erk)
     init_erk(s, t0);
   else
     init_cvode(s, t0);
-  s.t = t0;
 }
 
 Cvode::~Cvode() = default;
@@ -447,6 +454,21 @@ StepResult Cvode::advance_to(double tout, double* y_out) {
     }
   }
 
+  if (s.dp) {
+    const auto start = std::chrono::steady_clock::now();
+    StepResult result;
+    try {
+      result = s.dp->advance_to(tout);
+    } catch (...) {
+      s.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      s.t = s.dp->t();
+      throw;
+    }
+    s.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    s.t = s.dp->t();
+    if (y_out != nullptr) std::copy(s.dp->y().begin(), s.dp->y().end(), y_out);
+    return result;
+  }
   StepResult result;
   if (tout != s.t) {
     s.pending = nullptr;
@@ -495,12 +517,14 @@ StepResult Cvode::advance_to(double tout, double* y_out) {
   return result;
 }
 
-void Cvode::reinit(double t0, std::span<const double> y0) {
+void Cvode::reinit(double t0, std::span<const double> y0, std::span<const double> g0) {
   CvodeState& s = *impl_;
   check_initial(s, t0, y0, "reinit");
-  copy_in(y0, s.y);
   s.message.clear();
-  if (s.erk) {
+  if (s.dp) {
+    s.dp->reinit(t0, y0, g0);
+  } else if (s.erk) {
+    copy_in(y0, s.y);
     // ERKStepReset keeps the step size (the point of ERK) and most counters (not the root
     // functions'): the statistics restart from what it leaves.
     s.check(ERKStepReset(s.mem, t0, s.y), "ERKStepReset");
@@ -508,6 +532,7 @@ void Cvode::reinit(double t0, std::span<const double> y0) {
     s.erk_base = erk_stats(s);
 
   } else {
+    copy_in(y0, s.y);
     s.check(CVodeReInit(s.mem, t0, s.y), "CVodeReInit");
     if (std::isfinite(s.opts.stop_time)) s.check(CVodeSetStopTime(s.mem, s.opts.stop_time), "CVodeSetStopTime");
   }
@@ -522,6 +547,7 @@ void Cvode::reinit(double t0, std::span<const double> y0) {
 int Cvode::dim() const noexcept { return impl_->n; }
 double Cvode::t() const noexcept { return impl_->t; }
 std::span<const double> Cvode::y() const noexcept {
+  if (impl_->dp) return impl_->dp->y();
   return {N_VGetArrayPointer(impl_->y), static_cast<std::size_t>(impl_->n)};
 }
 const CvodeOptions& Cvode::options() const noexcept { return impl_->opts; }
@@ -529,6 +555,11 @@ const std::vector<std::string>& Cvode::warnings() const noexcept { return impl_-
 
 CvodeStats Cvode::stats() const {
   CvodeState& s = *impl_;
+  if (s.dp) {
+    CvodeStats st = s.dp->stats();
+    st.wall_s = s.wall_s;
+    return st;
+  }
   if (s.erk) return erk_stats(s);
   CvodeStats st;
   s.check(CVodeGetNumSteps(s.mem, &st.steps), "CVodeGetNumSteps");

@@ -1,5 +1,7 @@
-// verify/loop/cvode.hpp — the one place qsfv calls SUNDIALS: CVODE, and ARKODE's ERKStep for the
-// sampled loop (Method::erk; README "Architecture").
+// verify/loop/cvode.hpp — the integrators behind one interface: SUNDIALS CVODE (the continuous
+// loop), qsfv's own Dormand–Prince 5(4) (Method::erk, the sampled loop; dormand_prince.hpp) and
+// ARKODE's ERKStep with the same table (Method::arkode_erk, its cross-check). This is the one
+// place qsfv calls SUNDIALS (README "Architecture").
 //
 // Integrates an ODE system  ẏ = F(t, y),  y(t0) = y0,  y ∈ ℝⁿ  with CVODE (serial N_Vector),
 // optionally stopping where one of the root functions g_i(t, y) crosses zero (used to stop a
@@ -59,17 +61,21 @@ namespace detail {
 struct CvodeState;  // defined in cvode.cpp; keeps SUNDIALS headers out of this header
 }
 
-/// The linear multistep family CVODE uses.
+/// The integration method: CVODE's linear multistep families, or an explicit Runge–Kutta pair.
 enum class Method {
   adams,  ///< Adams–Moulton, orders 1–12: smooth, non-stiff problems (the closed loop).
   bdf,    ///< Backward differentiation formulas, orders 1–5: stiff problems.
-  /// Not CVODE: ARKODE's ERKStep with the Dormand–Prince 5(4) table (7 stages, first same as
-  /// last), the sampled loop's integrator. A one-step method: `reinit` (ERKStepReset) keeps the
-  /// step size, so a restart at every input change costs one RHS evaluation, where CVODE restarts
-  /// its history at order 1 with a tiny step. Every `advance_to` lands on tout exactly (a stop
-  /// time) and never evaluates F beyond it. Roots are located on ARKODE's cubic Hermite
+  /// Not CVODE: qsfv's own Dormand–Prince 5(4) (7 stages, first same as last; class
+  /// DormandPrince, dormand_prince.hpp), the sampled loop's integrator. A one-step method:
+  /// `reinit` keeps the step size, so a restart at every input change costs one RHS evaluation,
+  /// where CVODE restarts its history at order 1 with a tiny step. Every `advance_to` lands on
+  /// tout exactly and never evaluates F beyond it. Roots are located on the step's cubic Hermite
   /// interpolant (less accurate in t than the steps: < 5e-9 s at rtol 1e-10, tests/erk_test.cpp).
+  /// Errors name the function "DormandPrince" and DP_* flags (dormand_prince.hpp).
   erk,
+  /// ARKODE's ERKStep with the same Dormand–Prince table and cubic dense output: Method::erk's
+  /// second implementation (tests/erk_test.cpp compares them), slower per restart (verify_bench).
+  arkode_erk,
 };
 
 /// How the implicit corrector equation of each step is solved.
@@ -86,7 +92,7 @@ struct CvodeOptions {
   double rtol = 1e-10;  ///< relative tolerance (scalar), CVodeSStolerances
   double atol = 1e-12;  ///< absolute tolerance (scalar, every component)
   /// Maximum internal steps in *one* `advance_to` call (CVODE's mxstep; counted by the wrapper
-  /// for ERK); exceeding it throws CvodeError with CV_TOO_MUCH_WORK (ARK_TOO_MUCH_WORK). 0 selects
+  /// for the ERKs); exceeding it throws CvodeError with CV_TOO_MUCH_WORK (DP_ / ARK_TOO_MUCH_WORK). 0 selects
   /// CVODE's default (500), for ERK too.
   long max_steps = 1'000'000;
   double max_step = 0;  ///< largest step size |h|; 0 = unlimited
@@ -220,16 +226,20 @@ class Cvode {
   /// @throws CvodeError naming "CVode" and the flag on failure (CV_TOO_MUCH_WORK,
   ///         CV_RHSFUNC_FAIL, CV_CONV_FAILURE, …); the exception thrown by the OdeSystem if it
   ///         threw; std::invalid_argument if tout is not finite or beyond stop_time.
-  ///         After an exception CVODE still holds its last successful step (t(), y() are that
-  ///         step's); ERKStep's t(), y() are the start of the failed call while its internal state
-  ///         is its last successful step — with either, call reinit() to start over.
+  ///         After an exception CVODE and DormandPrince still hold their last successful step
+  ///         (t(), y() are that step's); ERKStep's t(), y() are the start of the failed call while
+  ///         its internal state is its last successful step — with any, call reinit() to start over.
+  ///         Method::erk integrates forward only (tout < t(): std::invalid_argument).
   StepResult advance_to(double tout, double* y_out);
   /// Same, with y_out of size dim() (std::invalid_argument otherwise).
   StepResult advance_to(double tout, std::span<double> y_out);
 
   /// Restarts from (t0, y0) with the same system, options and solvers (CVodeReInit); resets
   /// the statistics. Cheaper than constructing a new Cvode for every run of a sweep.
-  void reinit(double t0, std::span<const double> y0);
+  /// g0: the root functions' values at (t0, y0), num_roots() of them, when the caller has just
+  /// computed them — Method::erk then does not evaluate them again (the sampled loop's restart);
+  /// the SUNDIALS methods evaluate their own.
+  void reinit(double t0, std::span<const double> y0, std::span<const double> g0 = {});
 
   int dim() const noexcept;
   /// Time of the solution last returned (t0 right after construction or reinit).

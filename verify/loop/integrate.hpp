@@ -102,6 +102,7 @@ CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, Qs
     ++k;
   };
   CvodeStats acc{};
+  std::vector<double> g(static_cast<std::size_t>(sys.num_roots()));  // root values at a restart
   // Applies the inputs due at t; false: the new input puts an indicator below its threshold at
   // once (ClosedLoopSystem::indicators_below), and the run stops there like at a root.
   auto apply_due = [&](double t) {
@@ -113,13 +114,13 @@ CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, Qs
       changed = true;
     }
     if (!changed || t >= T - eps) return true;  // an input applied at the final time never acts
-    if (StepResult jump{StepStatus::root_found, t, sys.indicators_below(t, y.data())}; !jump.roots.empty()) {
+    if (StepResult jump{StepStatus::root_found, t, sys.indicators_below(t, y.data(), g)}; !jump.roots.empty()) {
       rec.record_replacing(t, y.data());
       stop_at_root(run, sys, jump);
       return false;
     }
     accumulate(acc, cv.stats());
-    cv.reinit(t, std::span<const double>(y.data(), y.size()));
+    cv.reinit(t, std::span<const double>(y.data(), y.size()), g);
     return true;
   };
   sample_at(0.0);

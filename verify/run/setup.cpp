@@ -148,7 +148,10 @@ CvodeOptions solver_options(RunData& run, const Scenario& sc, const RunOptions& 
   // auto: CVODE Adams for the continuous loop (the QSF in every RHS: few, long, high-order steps),
   // ERK for a sampled loop (restarted at every input change; cvode.hpp Method::erk).
   if (name == "auto") name = control_rate > 0 ? "erk" : "adams";
-  co.method = name == "bdf" ? Method::bdf : name == "erk" ? Method::erk : Method::adams;
+  co.method = name == "bdf"          ? Method::bdf
+              : name == "erk"        ? Method::erk
+              : name == "arkode-erk" ? Method::arkode_erk
+                                     : Method::adams;
   co.rtol = opt.rtol.value_or(sc.rtol);
   co.atol = opt.atol.value_or(sc.atol);
   co.stop_time = sc.duration;
