@@ -27,7 +27,9 @@
 #include <Eigen/Core>
 
 #include <array>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <concepts>
 #include <limits>
 #include <ostream>
@@ -347,10 +349,23 @@ Jet<T, N> cos(const Jet<T, N>& x) {
   sincos(x, &s, &c);
   return c;
 }
-/// For plain doubles, so that templated code can call sincos unqualified.
+/// For plain doubles, so that templated code can call sincos unqualified. Remembered per thread
+/// (64 entries, direct-mapped on the argument's bits): one closed-loop right-hand side asks for the
+/// sines of the same angles several times — the SLS plant, its power and its drag and wind each
+/// rebuild the rod direction and the thrust axis from the state (sincos was 15 % of a campaign
+/// run, two thirds of it repeats). The values are std::sin's and std::cos's, bit for bit; x = 0
+/// (the zero-initialised key) is never looked up.
 inline void sincos(double x, double* s, double* c) {
-  *s = std::sin(x);
-  *c = std::cos(x);
+  struct Entry {
+    std::uint64_t bits;
+    double s, c;
+  };
+  thread_local std::array<Entry, 64> memo{};  // constant-initialised: no TLS guard on access
+  const auto bits = std::bit_cast<std::uint64_t>(x);
+  Entry& e = memo[static_cast<std::size_t>((bits * 0x9E3779B97F4A7C15ull) >> 58)];
+  if (e.bits != bits || bits == 0) e = {bits, std::sin(x), std::cos(x)};
+  *s = e.s;
+  *c = e.c;
 }
 
 // tan x = sin x / cos x (a pole where cos x = 0 is reported by the division)

@@ -12,6 +12,9 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <bit>
+#include <cstdint>
+#include <thread>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -735,3 +738,35 @@ TEST(JetEigen, ColPivHouseholderQrSolve) {
 }
 
 }  // namespace
+
+// core::sincos(double) remembers recent arguments per thread (core/jet.hpp): it must return
+// std::sin's and std::cos's values bit for bit — for repeats, for arguments that share a memo
+// slot, for ±0, ±inf and NaN — and threads must not see each other's entries.
+namespace {
+bool same_bits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+int sincos_mismatches(int salt) {
+  int bad = 0;
+  auto check = [&](double x) {
+    double s = 0, c = 0;
+    core::sincos(x, &s, &c);
+    const bool nan = std::isnan(x);
+    if (nan ? !(std::isnan(s) && std::isnan(c)) : !(same_bits(s, std::sin(x)) && same_bits(c, std::cos(x)))) ++bad;
+  };
+  for (int rep = 0; rep < 3; ++rep)
+    for (int k = 0; k < 2000; ++k) check(0.001 * (k * 7 % 2000) + 1e-4 * salt - 1.0);  // repeats and collisions
+  for (double x : {0.0, -0.0, 1e-300, -1e-300, std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity(),
+                   std::numeric_limits<double>::quiet_NaN(), 1e22, -0.0, 0.0})
+    check(x);
+  return bad;
+}
+}  // namespace
+
+TEST(Jet, DoubleSincosIsStdBitForBitAcrossThreads) {
+  EXPECT_EQ(sincos_mismatches(0), 0);
+  int other = -1;
+  std::thread t([&] { other = sincos_mismatches(1); });
+  const int here = sincos_mismatches(2);
+  t.join();
+  EXPECT_EQ(other, 0);
+  EXPECT_EQ(here, 0);
+}
