@@ -336,10 +336,13 @@ TEST(DormandPrince, RecoverableFailuresShrinkTheStepThenGiveUp) {
   // creeps, cvode.hpp OdeSystem::rhs).
   struct Refusing final : verify::OdeSystem {
     double t_refuse = 1e300;  // also refuse every t beyond this
+    int refusals = 0;
     int dim() const override { return 1; }
     int rhs(double t, const double* y, double* ydot) override {
       ydot[0] = 1;
-      return y[0] > 1.2 || t > t_refuse ? 1 : 0;
+      const bool refuse = y[0] > 1.2 || t > t_refuse;
+      refusals += refuse;
+      return refuse ? 1 : 0;
     }
   } sys;
   std::array<double, 1> y{0.0};
@@ -356,6 +359,7 @@ TEST(DormandPrince, RecoverableFailuresShrinkTheStepThenGiveUp) {
   EXPECT_LE(cv.y()[0], 1.2);
   // Refusing every step forward from t = 1: 10 refusals in a row end it.
   sys.t_refuse = 1.0;
+  sys.refusals = 0;
   y[0] = 1.0;
   Cvode cv1(sys, 1.0, y, {.method = Method::erk});
   try {
@@ -364,6 +368,7 @@ TEST(DormandPrince, RecoverableFailuresShrinkTheStepThenGiveUp) {
   } catch (const CvodeError& e) {
     EXPECT_EQ(e.flag_name(), "DP_REPTD_RHSFUNC_ERR") << e.what();
   }
+  EXPECT_EQ(sys.refusals, 1 + 10) << "the starting-step probe, then 10 step attempts (CVODE's maxncf)";
   EXPECT_EQ(cv1.t(), 1.0);
   sys.t_refuse = 1e300;
   // At the start point there is no smaller step to try.
@@ -382,6 +387,61 @@ TEST(DormandPrince, IntegratesForwardOnly) {
   std::array<double, 1> y{1.0};
   Cvode cv(sys, 1.0, y, {.method = Method::erk});
   EXPECT_THROW(cv.advance_to(0.5, y), std::invalid_argument);
+}
+
+TEST(DormandPrince, ARootAtTheEndOfAStepIsNotPastTout) {
+  // x = cos t crosses 1/2 at π/3: land on touts at and within a few ulps of it, from t0 ≠ 0 (where
+  // t0 + (tout − t0) can round past tout). A root, if reported, is at tout or before.
+  for (int k = -3; k <= 3; ++k) {
+    const double tout = pi / 3 + k * 1e-16;
+    Oscillator sys;
+    sys.nroots = 1;
+    std::array<double, 2> y{1.0, 0.0};
+    Cvode cv(sys, 0.0, y, {.method = Method::erk});
+    cv.advance_to(0.01, y);
+    const auto r = cv.advance_to(tout, y);
+    EXPECT_LE(r.t, tout) << "k = " << k;
+    EXPECT_LE(sys.t_max, tout) << "k = " << k;
+  }
+}
+
+TEST(DormandPrince, ErrorEstimateStepsLikeArkodes) {
+  // Both integrators control the same embedded error estimate of the same pair (ERKStep with a
+  // PID controller and an error bias of 1.5): their step counts on one problem at one tolerance are
+  // alike. A wrong error weight e_i shows here — an overestimate takes many more steps, an
+  // underestimate fewer (and fails DecayMatchesExponential's accuracy).
+  struct Forced final : verify::OdeSystem {
+    int dim() const override { return 2; }
+    int rhs(double t, const double* y, double* ydot) override {
+      ydot[0] = y[1];
+      ydot[1] = -y[0] + 0.3 * std::sin(3 * t) * y[0] * y[0];
+      return 0;
+    }
+  };
+  for (double rtol : {1e-6, 1e-10}) {
+    Forced a, b;
+    std::array<double, 2> ya{1.0, 0.0}, yb{1.0, 0.0};
+    Cvode own(a, 0.0, ya, {.method = Method::erk, .rtol = rtol, .atol = rtol * 1e-2});
+    Cvode ark(b, 0.0, yb, {.method = Method::arkode_erk, .rtol = rtol, .atol = rtol * 1e-2});
+    own.advance_to(50.0, ya);
+    ark.advance_to(50.0, yb);
+    const double ratio = static_cast<double>(own.stats().steps) / static_cast<double>(ark.stats().steps);
+    EXPECT_GT(ratio, 0.6) << "rtol " << rtol << ": " << own.stats().steps << " vs " << ark.stats().steps;
+    EXPECT_LT(ratio, 1.2) << "rtol " << rtol << ": " << own.stats().steps << " vs " << ark.stats().steps;
+  }
+}
+
+TEST(DormandPrince, BadTolerancesAreRefused) {
+  Decay sys;
+  std::array<double, 1> y{1.0};
+  for (auto [rtol, atol] : {std::pair{-1e-10, 1e-12}, std::pair{1e-10, 0.0}, std::pair{std::nan(""), 1e-12}}) {
+    try {
+      Cvode cv(sys, 0.0, y, {.method = Method::erk, .rtol = rtol, .atol = atol});
+      ADD_FAILURE() << "accepted rtol " << rtol << ", atol " << atol;
+    } catch (const CvodeError& e) {
+      EXPECT_EQ(e.flag_name(), "DP_ILL_INPUT");
+    }
+  }
 }
 
 }  // namespace

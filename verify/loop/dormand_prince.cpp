@@ -35,6 +35,13 @@ constexpr double uround = std::numeric_limits<double>::epsilon();
   throw CvodeError("DormandPrince", flag, name, detail);
 }
 
+std::string number(double v) {
+  std::ostringstream os;
+  os.precision(17);
+  os << v;
+  return os.str();
+}
+
 std::string at_time(const char* what, double t) {
   std::ostringstream os;
   os.precision(17);
@@ -53,13 +60,20 @@ DormandPrince::DormandPrince(OdeSystem& system, double t0, std::span<const doubl
   for (auto* g : {&g_lo_, &g_hi_, &g_a_, &g_b_, &g_mid_}) g->assign(k, 0.0);
   direction_.resize(k);
   for (int i = 0; i < nroots_; ++i) direction_[static_cast<std::size_t>(i)] = system.root_direction(i);
+  // As CVodeSStolerances: finite, rtol ≥ 0; atol > 0 here (a zero weight would divide by zero).
+  if (!(std::isfinite(opts_.rtol) && opts_.rtol >= 0 && std::isfinite(opts_.atol) && opts_.atol > 0))
+    fail(-22, "DP_ILL_INPUT", "tolerances rtol = " + number(opts_.rtol) + ", atol = " + number(opts_.atol) +
+                                  ": need finite rtol >= 0 and atol > 0");
 }
 
 void DormandPrince::reinit(double t0, std::span<const double> y0, std::span<const double> g0) {
+  if (!g0.empty() && g0.size() != g_lo_.size())
+    throw std::invalid_argument("verify::DormandPrince::reinit: g0 has " + std::to_string(g0.size()) + " values, num_roots() is " +
+                                std::to_string(g_lo_.size()));
   std::copy(y0.begin(), y0.end(), y_.begin());
   t_ = t0;
   fsal_ = false;
-  g_known_ = nroots_ > 0 && g0.size() == g_lo_.size();
+  g_known_ = nroots_ > 0 && !g0.empty();
   if (g_known_) std::copy(g0.begin(), g0.end(), g_lo_.begin());
   st_ = {};
 }
@@ -100,7 +114,8 @@ double DormandPrince::initial_step(double tout) {
   double h = (dnf <= 1e-10 || dny <= 1e-10) ? 1e-6 : 0.01 * std::sqrt(dny / dnf);
   h = std::min(h, hmax);
   for (int i = 0; i < n_; ++i) ytmp_[static_cast<std::size_t>(i)] = y_[static_cast<std::size_t>(i)] + h * f0[i];
-  if (rhs(t_ + h, ytmp_.data(), k_[1].data()) != 0) return h;  // a recoverable failure: start small
+  const double t_probe = h == tout - t_ ? tout : t_ + h;  // (t_ + (tout − t_) may round past tout)
+  if (rhs(t_probe, ytmp_.data(), k_[1].data()) != 0) return h;  // a recoverable failure: start small
   double der2 = 0;
   for (int i = 0; i < n_; ++i) {
     const auto j = static_cast<std::size_t>(i);
@@ -154,23 +169,32 @@ StepResult DormandPrince::advance_to(double tout) {
     fsal_ = true;
   }
   error_weights();
-  if (h_ <= 0) h_ = initial_step(tout);
+  if (!(h_ > 0)) h_ = initial_step(tout);  // (also after a NaN)
+  if (!(h_ > 0)) h_ = std::min(1e-6, tout - t_);
   if (nroots_ > 0 && !g_known_) roots(t_, y_.data(), g_lo_.data()), g_known_ = true;
   const long max_steps = opts_.max_steps > 0 ? opts_.max_steps : 500;  // 0: CVODE's default, as documented
   long steps = 0;
   int recoverable = 0;
+  bool nonfinite_error = false;  // the last rejection's error estimate was NaN or inf
   while (t_ < tout) {
     if (steps >= max_steps)
-      fail(-1, "DP_TOO_MUCH_WORK", std::to_string(steps) + " steps taken before reaching tout = " + std::to_string(tout));
+      fail(-1, "DP_TOO_MUCH_WORK", at_time((std::to_string(steps) + " steps taken before reaching tout = " + number(tout)).c_str(), t_));
     double h = opts_.max_step > 0 ? std::min(h_, opts_.max_step) : h_;
     const double h_natural = h;
-    const bool landing = t_ + 1.01 * h >= tout;  // (never leave a sliver of < 1 % of a step)
+    // Land on tout when it is within the step, or within 1 % beyond it (never leave a sliver) —
+    // unless that stretch would exceed max_step by more than the rounding of t.
+    const bool stretch_ok = !(opts_.max_step > 0 && tout - t_ > opts_.max_step * (1 + 1e-10));
+    const bool landing = t_ + h >= tout || (t_ + 1.01 * h >= tout && stretch_ok);
     const double t_end = landing ? tout : t_ + h;
     h = t_end - t_;
-    if (!(t_end > t_)) fail(-3, "DP_ERR_FAILURE", at_time("the step size fell below what t resolves", t_));
+    if (!(t_end > t_))
+      fail(-3, "DP_ERR_FAILURE",
+           at_time(nonfinite_error ? "the step size fell below what t resolves (the error estimate was not finite: F gave NaN or inf)"
+                                   : "the step size fell below what t resolves",
+                   t_));
     double err = 0;
     if (const int r = step(t_end, h, err); r > 0) {
-      if (++recoverable > max_recoverable)
+      if (++recoverable >= max_recoverable)
         fail(-10, "DP_REPTD_RHSFUNC_ERR", at_time("OdeSystem::rhs failed recoverably 10 times in a row", t_));
       h_ = 0.25 * h, rejected_ = true;
       continue;
@@ -179,6 +203,7 @@ StepResult DormandPrince::advance_to(double tout) {
     const double fac11 = std::pow(err, expo1);
     if (!(err <= 1)) {  // rejected (also a NaN error: retry smaller, and fail at the resolution of t)
       ++st_.err_test_fails;
+      nonfinite_error = !std::isfinite(err);
       h_ = std::isfinite(err) ? h * std::max(fac_min, safety / fac11) : fac_min * h;
       rejected_ = true;
       continue;
@@ -186,15 +211,18 @@ StepResult DormandPrince::advance_to(double tout) {
     double fac = std::clamp(fac11 / std::pow(facold_, beta) / safety, 1 / fac_max, 1 / fac_min);
     double h_new = h / fac;
     if (rejected_) h_new = std::min(h_new, h);
-    if (landing) h_new = std::max(h_new, h_natural);  // a step shortened to land does not shrink the next
-    facold_ = std::max(err, 1e-4);
+    // A step cut well short to land says little about the next one: try the natural step again
+    // (its error history, facold_, is not the short step's either).
+    const bool shortened = landing && h < h_natural;
+    if (landing && h < 0.5 * h_natural) h_new = std::max(h_new, h_natural);
+    if (!shortened) facold_ = std::max(err, 1e-4);
     rejected_ = false;
     ++st_.steps, ++steps;
     st_.last_step = h;
     h_ = h_new;
     if (nroots_ > 0) {
       roots(t_end, ynew_.data(), g_hi_.data());
-      if (any_crossing(g_lo_, g_hi_)) return locate_root(t_, h);
+      if (any_crossing(g_lo_, g_hi_)) return locate_root(t_, t_end);
       std::swap(g_lo_, g_hi_);
     }
     accept(t_end);
@@ -235,9 +263,10 @@ void DormandPrince::interpolate(double t0, double h, double t, double* out) cons
 // The first crossing in the step [t0, t0 + h] (known to hold one): the Illinois algorithm on the
 // interpolant as CVODE's cvRootfind, bracketing [tlo, thi] until it is ttol wide; returns thi,
 // where the crossing functions have their new sign, and continues the integration from there.
-StepResult DormandPrince::locate_root(double t0, double h) {
-  const double ttol = 100 * uround * (std::abs(t0 + h) + std::abs(h));
-  double tlo = t0, thi = t0 + h, alpha = 1;
+StepResult DormandPrince::locate_root(double t0, double t1) {
+  const double h = t1 - t0;
+  const double ttol = 100 * uround * (std::abs(t1) + std::abs(h));
+  double tlo = t0, thi = t1, alpha = 1;
   g_a_ = g_lo_, g_b_ = g_hi_;
   int side = 0, sideprev = -1;
   for (int iter = 0; iter < 200 && thi - tlo > ttol; ++iter) {
@@ -273,7 +302,7 @@ StepResult DormandPrince::locate_root(double t0, double h) {
     const auto j = static_cast<std::size_t>(i);
     if (crosses(i, g_a_[j], g_b_[j])) res.roots.push_back({i, g_a_[j] < 0 ? 1 : -1});
   }
-  if (thi < t0 + h) {
+  if (thi < t1) {
     interpolate(t0, h, thi, ytmp_.data());
     std::swap(y_, ytmp_);
   } else {

@@ -24,13 +24,16 @@
 // Root semantics: g_i is watched from the first point where it is nonzero; a crossing is a sign
 // change, or g_i becoming exactly 0, between the watched value and the next one, in the direction
 // OdeSystem::root_direction allows. After a root the integration continues from the root (where
-// the crossing functions already have their new sign).
+// the crossing functions already have their new sign) with the interpolant's state there — O(h⁴),
+// less accurate than the steps (~1e-9 at rtol 1e-10), where CVODE continues from its step's end:
+// qsfv's loops stop at a root, so nothing of theirs continues past one.
 //
 // Failure: an OdeSystem exception propagates as is; otherwise CvodeError with function
 // "DormandPrince" and DP_TOO_MUCH_WORK (more than max_steps steps in one call), DP_ERR_FAILURE
 // (the step size fell below what t can resolve), DP_RHSFUNC_FAIL (rhs < 0), DP_FIRST_RHSFUNC_ERR
-// (rhs > 0 at the start point), DP_REPTD_RHSFUNC_ERR (10 recoverable rhs failures in a row) or
-// DP_RTFUNC_FAIL (roots ≠ 0). (t(), y()) stay the last accepted step's.
+// (rhs > 0 at the start point), DP_REPTD_RHSFUNC_ERR (10 recoverable rhs failures in a row),
+// DP_RTFUNC_FAIL (roots ≠ 0) or, at construction, DP_ILL_INPUT (tolerances not finite, rtol < 0 or
+// atol ≤ 0). (t(), y()) stay the last accepted step's.
 #pragma once
 
 #include "verify/loop/cvode.hpp"
@@ -67,7 +70,7 @@ class DormandPrince {
   bool crosses(int i, double lo, double hi) const;
   bool any_crossing(const std::vector<double>& lo, const std::vector<double>& hi) const;
   void interpolate(double t0, double h, double t, double* out) const;
-  StepResult locate_root(double t0, double h);
+  StepResult locate_root(double t0, double t1);
   void accept(double t_end);
 
   OdeSystem& system_;
