@@ -240,17 +240,19 @@ TEST(DormandPrince, FifthOrderWhenTheStepHalves) {
   EXPECT_LT(e20 / e40, 32.5);
 }
 
+/// x'' = −x + 0.3 sin(3t) x² (no closed form): where two implementations are compared.
+struct Forced final : verify::OdeSystem {
+  int dim() const override { return 2; }
+  int rhs(double t, const double* y, double* ydot) override {
+    ydot[0] = y[1];
+    ydot[1] = -y[0] + 0.3 * std::sin(3 * t) * y[0] * y[0];
+    return 0;
+  }
+};
+
 TEST(DormandPrince, AgreesWithArkodesErkStep) {
   // Two implementations of one table with different step controllers: they agree to the
-  // tolerance, not to the bit. x'' = −x + 0.3 sin(3t) x^2 (no closed form) over 20 s.
-  struct Forced final : verify::OdeSystem {
-    int dim() const override { return 2; }
-    int rhs(double t, const double* y, double* ydot) override {
-      ydot[0] = y[1];
-      ydot[1] = -y[0] + 0.3 * std::sin(3 * t) * y[0] * y[0];
-      return 0;
-    }
-  };
+  // tolerance, not to the bit, over 20 s.
   Forced a, b;
   std::array<double, 2> ya{1.0, 0.0}, yb{1.0, 0.0};
   Cvode own(a, 0.0, ya, {.method = Method::erk}), ark(b, 0.0, yb, {.method = Method::arkode_erk});
@@ -410,14 +412,6 @@ TEST(DormandPrince, ErrorEstimateStepsLikeArkodes) {
   // PID controller and an error bias of 1.5): their step counts on one problem at one tolerance are
   // alike. A wrong error weight e_i shows here — an overestimate takes many more steps, an
   // underestimate fewer (and fails DecayMatchesExponential's accuracy).
-  struct Forced final : verify::OdeSystem {
-    int dim() const override { return 2; }
-    int rhs(double t, const double* y, double* ydot) override {
-      ydot[0] = y[1];
-      ydot[1] = -y[0] + 0.3 * std::sin(3 * t) * y[0] * y[0];
-      return 0;
-    }
-  };
   for (double rtol : {1e-6, 1e-10}) {
     Forced a, b;
     std::array<double, 2> ya{1.0, 0.0}, yb{1.0, 0.0};

@@ -121,12 +121,26 @@ TEST_P(NoAllocEngine, ClosedLoopRightHandSideAllocatesNothing) {
   std::vector<double> y(17, 0.0), dy(17), gr(16);
   for (int i = 0; i < 16; ++i) y[i] = sc.x0[i];
   sys.rhs(0.0, y.data(), dy.data());
-  const long before = g_allocations.load();
+  long before = g_allocations.load();
   for (int i = 1; i < 20; ++i) {
     sys.rhs(0.01 * i, y.data(), dy.data());
     sys.roots(0.01 * i + 0.005, y.data(), gr.data());
   }
   EXPECT_EQ(g_allocations.load() - before, 0);
+
+  // The sampled loop's integrator (own Dormand–Prince, Method::erk) on this loop: steps, root
+  // checks at step ends and the restart that takes the caller's root values allocate nothing
+  // (no root is crossed here, so the root search itself is not exercised).
+  verify::Cvode cv(sys, 0.0, y.data(), {.method = verify::Method::erk});
+  cv.advance_to(0.01, y.data());  // warm up (the first step's size is chosen here)
+  before = g_allocations.load();
+  for (int k = 2; k <= 20; ++k) {
+    sys.roots(0.01 * (k - 1), y.data(), gr.data());
+    cv.reinit(0.01 * (k - 1), y, gr);
+    ASSERT_FALSE(cv.advance_to(0.01 * k, y.data()).root_found());
+  }
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_GT(cv.stats().steps, 0);
 }
 
 // The rhs through PX4's allocation where it saturates (stabilize-aggressive at t = 0,
@@ -159,37 +173,6 @@ TEST_P(NoAllocEngine, Px4AllocationInTheRightHandSideAllocatesNothing) {
     sys.roots(0.001 * i + 0.0005, y.data(), gr.data());
   }
   EXPECT_EQ(g_allocations.load() - before, 0);
-}
-
-// The sampled loop's integrator (own Dormand–Prince, Method::erk) on the closed loop: steps,
-// root checks and the restart that takes the caller's root values allocate nothing.
-TEST_P(NoAllocEngine, DormandPrinceOnTheClosedLoopAllocatesNothing) {
-  using M = models::SlungLoad;
-  const verify::Scenario sc = verify::builtin_scenario("sls", "figure8");
-  const M model;
-  const auto S = qsf::analyze(model);
-  std::vector<Eigen::VectorXd> g;
-  for (const auto& ch : sc.poles) g.push_back(qsf::chain_gains(ch));
-  registry::Evaluator<M> ev(model, S, g);
-  if (GetParam()) {
-    ASSERT_TRUE(registry::attach_compiled(ev));
-  }
-  verify::QsfController<M, registry::ModelTrait<M>::jet_order> ctrl(ev, sc.reference);
-  verify::Actuator<4> act;
-  verify::ClosedLoopSystem<M, registry::ModelTrait<M>::jet_order> sys(model, ctrl, act, registry::ModelTrait<M>::indicators());
-  std::vector<double> y(17, 0.0), g0(static_cast<std::size_t>(sys.num_roots()));
-  for (int i = 0; i < 16; ++i) y[i] = sc.x0[i];
-  verify::Cvode cv(sys, 0.0, y.data(), {.method = verify::Method::erk});
-  cv.advance_to(0.01, y.data());  // warm up (the first step's size is chosen here)
-  const long before = g_allocations.load();
-  for (int k = 2; k <= 20; ++k) {
-    sys.roots(0.01 * (k - 1), y.data(), g0.data());
-    cv.reinit(0.01 * (k - 1), y, g0);
-    const verify::StepResult r = cv.advance_to(0.01 * k, y.data());
-    ASSERT_FALSE(r.root_found());
-  }
-  EXPECT_EQ(g_allocations.load() - before, 0);
-  EXPECT_GT(cv.stats().steps, 0);
 }
 
 INSTANTIATE_TEST_SUITE_P(Engines, NoAllocEngine, ::testing::Values(false, true),
