@@ -52,12 +52,14 @@ struct Decay final : verify::OdeSystem {
   }
 };
 
-/// x' = v, v' = −x; optional root x − 1/2; remembers the latest time F was evaluated at.
+/// x' = v, v' = −x; optional root x − 1/2 (watched in direction dir); remembers the latest time F was evaluated at.
 struct Oscillator final : verify::OdeSystem {
   int nroots = 0;
+  int dir = 0;  // root_direction of the root
   double t_max = -1;
   int dim() const override { return 2; }
   int num_roots() const override { return nroots; }
+  int root_direction(int) const override { return dir; }
   int rhs(double t, const double* y, double* ydot) override {
     t_max = std::max(t_max, t);
     ydot[0] = y[1];
@@ -266,28 +268,13 @@ TEST(DormandPrince, AgreesWithArkodesErkStep) {
   EXPECT_GT(worst, 0.0) << "not the same code";
 }
 
-/// The oscillator x = cos t with the root x − 1/2 watched in one direction.
-struct DirectedRoot final : verify::OdeSystem {
-  int dir = 0;
-  int dim() const override { return 2; }
-  int num_roots() const override { return 1; }
-  int root_direction(int) const override { return dir; }
-  int rhs(double, const double* y, double* ydot) override {
-    ydot[0] = y[1];
-    ydot[1] = -y[0];
-    return 0;
-  }
-  int roots(double, const double* y, double* g) override {
-    g[0] = y[0] - 0.5;
-    return 0;
-  }
-};
 
 TEST(DormandPrince, RootDirectionsAndContinuingPastARoot) {
   // cos t = 1/2 at π/3 (falling), 5π/3 (rising), 7π/3 (falling).
   for (int dir : {0, 1, -1}) {
     SCOPED_TRACE("direction " + std::to_string(dir));
-    DirectedRoot sys;
+    Oscillator sys;
+    sys.nroots = 1;
     sys.dir = dir;
     std::array<double, 2> y{1.0, 0.0};
     Cvode cv(sys, 0.0, y, {.method = Method::erk});
