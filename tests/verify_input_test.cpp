@@ -310,6 +310,27 @@ TEST(VerifyExeInput, BadScenarioAfterAGoodOneLeavesNoFileOfEither) {
   EXPECT_EQ(files_in(dir.path() / "out"), std::vector<std::string>{});
 }
 
+// --model may be left out when the files given name it; files that disagree are refused.
+TEST(VerifyExeInput, ModelFromTheFilesGiven) {
+  REQUIRE_VERIFY_EXE();
+  const TempDir dir;
+  json car = shipped("car", "thesis-circle");
+  car["name"] = "mycircle";
+  dir.write("mycircle.json", car);
+  const ExeResult r = run_verify("--scenario mycircle.json --out out", dir.path());
+  EXPECT_EQ(r.code, 1) << r.out << r.err;  // it runs (thesis-circle fails tracking_final and inputs by design)
+  EXPECT_CONTAINS(r.out, "car/mycircle (output flat, orders 1 3)");
+  EXPECT_TRUE(fs::exists(dir.path() / "out" / "car-mycircle.h5")) << r.out;
+  // Planted contradictions: a second scenario file, or a gains file, for another model.
+  dir.write("sls.json", shipped("sls", "stabilize"));
+  expect_rejected(dir, "--scenario mycircle.json --scenario sls.json", "sls.json: field 'model': 'sls', but mycircle.json is for 'car'");
+  const std::vector<double> p6(6, -1.5), p2(2, -1.5);
+  dir.write("gains.json", json{{"format", "qsfv-gains/1"}, {"model", "sls"}, {"poles", json::array({p6, p6, p2, p2})}});
+  expect_rejected(dir, "--scenario mycircle.json --gains gains.json", "gains.json: field 'model': 'sls', but mycircle.json is for 'car'");
+  // A built-in name alone names no model.
+  expect_rejected(dir, "--scenario thesis-circle", "--model is required unless a scenario, campaign or gains file names it");
+}
+
 json analyze(const TempDir& dir, const std::string& args) {
   const ExeResult r = run_verify(args + " --analyze --json", dir.path());
   EXPECT_EQ(r.code, 0) << args << "\n" << r.err;

@@ -370,7 +370,7 @@ std::string default_scenarios_text() {
 
 /// The model, scenarios, solver, parameters and the informational flags.
 void add_run_options(CLI::App& app, CliArgs& a) {
-  app.add_option("--model", a.model, registry::model_choices() + " (required)")->check(CLI::IsMember(registry::model_names()));
+  app.add_option("--model", a.model, registry::model_choices() + " (required unless a --scenario FILE.json, --campaign or --gains file names it)")->check(CLI::IsMember(registry::model_names()));
   app.add_flag("--list-models", a.list_models, "list the registered models (name and summary) and exit");
   app.add_flag("--list-states", a.list_states,
                "print the model's state, input and output coordinates (name, unit, meaning), its frame and its\n"
@@ -597,6 +597,26 @@ int scenarios_job(const CliArgs& a, const std::vector<verify::Scenario>& list_sc
   return all ? core::kExitPass : core::kExitCheckFailed;
 }
 
+/// --model left out: the files given say it — every scenario FILE.json's "model", the campaign's
+/// and the gains file's must agree (a contradiction is refused, naming both files; so is a file that
+/// contradicts a given --model, later, where it is read). Empty when no file names one.
+std::string model_from_files(const CliArgs& a) {
+  std::string model, from;
+  auto take = [&](const std::string& m, const std::string& file) {
+    if (model.empty()) {
+      model = m, from = file;
+    } else if (m != model) {
+      throw InputError(core::field_where(file, "model") + ": '" + m + "', but " + from + " is for '" + model +
+                       "' — files for one model, or give --model");
+    }
+  };
+  for (const auto& sc : a.scenarios)
+    if (sc.size() > 5 && sc.ends_with(".json")) take(verify::load_scenario_file(sc).model, sc);
+  if (!a.camp.file.empty()) take(verify::load_campaign_file(a.camp.file, {}).model, a.camp.file);
+  if (!a.gains_file.empty()) take(verify::load_gains_file(a.gains_file).model, a.gains_file);
+  return model;
+}
+
 /// After parsing: the informational jobs, then a campaign, a log replay or the scenarios.
 int dispatch(CliArgs& a, const CLI::App& app, const verify::ranks::World& world, int argc, char** argv) {
   if (a.list_models) {
@@ -606,7 +626,9 @@ int dispatch(CliArgs& a, const CLI::App& app, const verify::ranks::World& world,
                 << "\n";
     return 0;
   }
-  if (a.model.empty()) throw InputError("--model is required (known: " + registry::known_models() + ")");
+  if (a.model.empty()) a.model = model_from_files(a);
+  if (a.model.empty())
+    throw InputError("--model is required unless a scenario, campaign or gains file names it (known: " + registry::known_models() + ")");
   if (const auto rc = listing_job(a)) return *rc;
   const std::map<std::string, double> pmap = parse_params(a.params);
   if (!a.output.empty()) check_output(a.model, a.output);
