@@ -4,7 +4,7 @@
 //
 //     reports::Options o;
 //     o.inputs = {"qsfv-out/sls-stabilize.h5", "qsfv-out/car-thesis-circle.h5"};
-//     o.out_dir = "reports/out";
+//     o.out_dir = "qsfv-out/report";
 //     o.check = true;                                // compare with o.baseline
 //     int rc = reports::run(o, std::cout, std::cerr); // 0 ok, 1 regression, 2 bad input
 //
@@ -42,7 +42,7 @@ inline constexpr const char* kDefaultGnuplot = "gnuplot";
 
 struct Options {
   std::vector<std::string> inputs;    ///< HDF5 files (qsfv-run/1 and /2, qsfv-domain/1, qsfv-gainopt/1, qsfv-campaign/1)
-  std::string out_dir = "reports/out";
+  std::string out_dir = "qsfv-out/report";  ///< the same root as every job's (verify, domain, gain_opt: qsfv-out/)
   std::string baseline = default_baseline_path();
   bool check = false;                 ///< compare the metrics with the baseline
   bool only_given = false;            ///< with check: compare only the baseline's metrics of the given files' ids

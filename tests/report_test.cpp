@@ -200,7 +200,7 @@ class ReportTest : public ::testing::Test {
   int run(reports::Options o) {
     out_.str("");
     err_.str("");
-    if (o.out_dir == "reports/out") o.out_dir = file("out");
+    if (o.out_dir == "qsfv-out/report") o.out_dir = file("out");  // the default: into the test directory
     const int rc = reports::run(o, out_, err_);
     return rc;
   }
@@ -762,6 +762,9 @@ TEST_F(ReportTest, RealVerifyRunAndReportExecutable) {
                              " > /dev/null 2>&1"),
             2);
   EXPECT_EQ(qsfv_test::shell(q + report_exe.string() + q + " --help > /dev/null"), 0);
+  // Without --out the report goes where every job's output goes: qsfv-out/ (here: report/ in it).
+  EXPECT_EQ(qsfv_test::shell("cd " + q + file("") + q + " && " + q + report_exe.string() + q + " " + q + h5 + q + " > /dev/null 2>&1"), 0);
+  EXPECT_TRUE(fs::exists(fs::path(file("qsfv-out")) / "report" / "index.md"));
 }
 
 }  // namespace
@@ -818,7 +821,7 @@ TEST_F(ReportTest, ReadsCampaignFileAndRendersItsPage) {
   EXPECT_EQ(figs[1].name, "scatter-1");
   reports::Options o;
   o.inputs = {file("c.h5")};
-  o.out_dir = "reports/out";
+  o.out_dir = "qsfv-out/report";
   ASSERT_EQ(run(o), 0) << err_.str();
   const std::string md = slurp(dir_ / "out" / "index.md");
   EXPECT_NE(md.find("## Campaign tiny — sls/figure8"), std::string::npos);
