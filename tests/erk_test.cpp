@@ -42,6 +42,20 @@ const ErkKind kArkode{Method::arkode_erk, "ERKStepEvolve", "ARK_"};
 
 class Erk : public ::testing::TestWithParam<ErkKind> {};
 
+/// The flag name of the CvodeError that call() throws ("" and a test failure if it throws none);
+/// `what` receives the message.
+template <typename Call>
+std::string thrown_flag(Call&& call, std::string* what = nullptr) {
+  try {
+    call();
+  } catch (const CvodeError& e) {
+    if (what) *what = e.what();
+    return e.flag_name();
+  }
+  ADD_FAILURE() << "expected CvodeError";
+  return "";
+}
+
 constexpr double pi = std::numbers::pi;
 
 struct Decay final : verify::OdeSystem {
@@ -171,13 +185,9 @@ TEST_P(Erk, TooMuchWorkNamesTheFlag) {
   Oscillator sys;
   std::array<double, 2> y{1.0, 0.0};
   Cvode cv(sys, 0.0, y, {.method = GetParam().method, .max_steps = 3});
-  try {
-    cv.advance_to(100.0, y);
-    ADD_FAILURE() << "expected CvodeError";
-  } catch (const CvodeError& e) {
-    EXPECT_EQ(e.flag_name(), std::string(GetParam().prefix) + "TOO_MUCH_WORK");
-    EXPECT_NE(std::string(e.what()).find("3 steps taken before reaching tout = 100"), std::string::npos) << e.what();
-  }
+  std::string what;
+  EXPECT_EQ(thrown_flag([&] { cv.advance_to(100.0, y); }, &what), std::string(GetParam().prefix) + "TOO_MUCH_WORK");
+  EXPECT_NE(what.find("3 steps taken before reaching tout = 100"), std::string::npos) << what;
   if (GetParam().method == Method::erk) {  // the last accepted step, a consistent (t, y)
     EXPECT_GT(cv.t(), 0.0);
     EXPECT_NEAR(cv.y()[0], std::cos(cv.t()), 1e-9);
@@ -338,12 +348,8 @@ TEST(DormandPrince, RecoverableFailuresShrinkTheStepThenGiveUp) {
   Cvode cv(sys, 0.0, y, {.method = Method::erk});
   EXPECT_EQ(cv.advance_to(1.0, y).t, 1.0);
   EXPECT_NEAR(y[0], 1.0, 1e-14);
-  try {
-    cv.advance_to(2.0, y);
-    ADD_FAILURE() << "expected CvodeError";
-  } catch (const CvodeError& e) {
-    EXPECT_EQ(e.flag_name(), "DP_ERR_FAILURE") << e.what();
-  }
+  std::string what;
+  EXPECT_EQ(thrown_flag([&] { cv.advance_to(2.0, y); }, &what), "DP_ERR_FAILURE") << what;
   EXPECT_NEAR(cv.t(), 1.2, 1e-12);
   EXPECT_LE(cv.y()[0], 1.2);
   // Refusing every step forward from t = 1: 10 refusals in a row end it.
@@ -351,24 +357,14 @@ TEST(DormandPrince, RecoverableFailuresShrinkTheStepThenGiveUp) {
   sys.refusals = 0;
   y[0] = 1.0;
   Cvode cv1(sys, 1.0, y, {.method = Method::erk});
-  try {
-    cv1.advance_to(2.0, y);
-    ADD_FAILURE() << "expected CvodeError";
-  } catch (const CvodeError& e) {
-    EXPECT_EQ(e.flag_name(), "DP_REPTD_RHSFUNC_ERR") << e.what();
-  }
+  EXPECT_EQ(thrown_flag([&] { cv1.advance_to(2.0, y); }, &what), "DP_REPTD_RHSFUNC_ERR") << what;
   EXPECT_EQ(sys.refusals, 1 + 10) << "the starting-step probe, then 10 step attempts (CVODE's maxncf)";
   EXPECT_EQ(cv1.t(), 1.0);
   sys.t_refuse = 1e300;
   // At the start point there is no smaller step to try.
   std::array<double, 1> y2{1.5};
   Cvode cv2(sys, 0.0, y2, {.method = Method::erk});
-  try {
-    cv2.advance_to(1.0, y2);
-    ADD_FAILURE() << "expected CvodeError";
-  } catch (const CvodeError& e) {
-    EXPECT_EQ(e.flag_name(), "DP_FIRST_RHSFUNC_ERR") << e.what();
-  }
+  EXPECT_EQ(thrown_flag([&] { cv2.advance_to(1.0, y2); }, &what), "DP_FIRST_RHSFUNC_ERR") << what;
 }
 
 TEST(DormandPrince, IntegratesForwardOnly) {
@@ -416,12 +412,8 @@ TEST(DormandPrince, BadTolerancesAreRefused) {
   Decay sys;
   std::array<double, 1> y{1.0};
   for (auto [rtol, atol] : {std::pair{-1e-10, 1e-12}, std::pair{1e-10, 0.0}, std::pair{std::nan(""), 1e-12}}) {
-    try {
-      Cvode cv(sys, 0.0, y, {.method = Method::erk, .rtol = rtol, .atol = atol});
-      ADD_FAILURE() << "accepted rtol " << rtol << ", atol " << atol;
-    } catch (const CvodeError& e) {
-      EXPECT_EQ(e.flag_name(), "DP_ILL_INPUT");
-    }
+    EXPECT_EQ(thrown_flag([&] { Cvode cv(sys, 0.0, y, {.method = Method::erk, .rtol = rtol, .atol = atol}); }), "DP_ILL_INPUT")
+        << "rtol " << rtol << ", atol " << atol;
   }
 }
 

@@ -456,16 +456,18 @@ StepResult Cvode::advance_to(double tout, double* y_out) {
 
   if (s.dp) {
     const auto start = std::chrono::steady_clock::now();
+    const auto settle = [&] {  // after the call, returned or thrown: its time, and where it left off
+      s.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      s.t = s.dp->t();
+    };
     StepResult result;
     try {
       result = s.dp->advance_to(tout);
     } catch (...) {
-      s.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      s.t = s.dp->t();
+      settle();
       throw;
     }
-    s.wall_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    s.t = s.dp->t();
+    settle();
     if (y_out != nullptr) std::copy(s.dp->y().begin(), s.dp->y().end(), y_out);
     return result;
   }
