@@ -1,4 +1,5 @@
 #include "gain_opt/driver.hpp"
+#include "qsf/gains.hpp"
 #include "core/text.hpp"
 
 #include "core/clock.hpp"
@@ -324,6 +325,10 @@ std::string gains_file_text(const Outcome& o, const GainProblem& P, const Config
   g["model"] = cfg.model;
   g["output"] = output_name(P);
   g["poles"] = verify::poles_to_json(o.best_poles);
+  if (P.integral()) g["integral_poles"] = qsf::slowest_poles(o.best_poles);
+  json design = json::object();  // the model the QSF was designed with (the scenario's parameters)
+  for (const auto& [k, v] : P.scenarios().front().params) design[k] = v;
+  g["design_params"] = design;
   g["gain_opt"] = {{"scenarios", o.scenario_names}, {"plants", o.plant_labels}, {"objective", o.result.best.objective},
                    {"feasible", o.result.feasible}, {"evals", o.result.history.size()}, {"algorithm", cfg.algorithm},
                    {"seed", cfg.seed}, {"created", core::iso8601_now()}};
@@ -417,6 +422,7 @@ Outcome run(const Config& cfg_in) {
   if (cfg.percentile) spec.percentile = *cfg.percentile;
   if (cfg.max_failing) spec.max_failing = *cfg.max_failing;
   GainProblem P(scs, spec, plants);
+  P.set_integral(cfg.integral);
   Outcome o;
   evaluate_defaults(o, P);
   optimize(o, P, cfg, spec);

@@ -41,6 +41,9 @@ struct Config {
   /// --runs N with --campaign: the campaign's first N runs only — the same runs as `verify
   /// --campaign FILE --runs N` (each run's draws are seeded by its index, not by the run count).
   std::optional<long> campaign_runs;
+  /// --integral: every candidate flies with integral action, each chain's integral pole its slowest
+  /// pole (written to the gains file as "integral_poles").
+  bool integral = false;
   std::optional<double> percentile, max_failing;  ///< override the objective file's (ObjectiveSpec)
   std::string algorithm = "isres+cobyla";
   int max_evals = 0;                   ///< 0: model default (car 150, sls 120)

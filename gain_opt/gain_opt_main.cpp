@@ -66,6 +66,9 @@ void add_options(CLI::App& app, gain_opt::Config& cfg, Flags& f) {
   app.add_option("--max-failing", f.max_failing,
                  "with several plants: the constraints may fail in at most this fraction of them (default 0)")
       ->check(core::cli::finite_in(0.0, 1.0, /*lo_closed=*/true));
+  app.add_flag("--integral", cfg.integral,
+               "every candidate flies with integral action (verify --integral), each chain's integral pole its "
+               "slowest pole; the gains file gets \"integral_poles\"");
   app.add_flag("--no-plot", f.no_plot, "do not draw the convergence plot");
   app.add_flag("--quiet", f.quiet, "no table on stdout and no progress line");
 }

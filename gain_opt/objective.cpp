@@ -1,4 +1,5 @@
 #include "gain_opt/objective.hpp"
+#include "qsf/gains.hpp"
 
 #include "core/json.hpp"
 #include "core/json_fields.hpp"
@@ -427,7 +428,7 @@ namespace {
 /// they all start from one x0 (their draws change only what it ignores; verify's campaigns do the
 /// same); null otherwise, or if it cannot be computed (each run then reports its own error).
 std::shared_ptr<const verify::RunData> campaign_ideal_loop(const std::vector<PlantVariant>& plants,
-                                                           const std::optional<Poles>& poles) {
+                                                           const std::optional<Poles>& poles, bool integral) {
   const verify::RunSetup* first = nullptr;
   for (const auto& p : plants) {
     if (!p.campaign_run) continue;
@@ -440,6 +441,10 @@ std::shared_ptr<const verify::RunData> campaign_ideal_loop(const std::vector<Pla
   try {
     verify::RunOptions opt = first->options;
     if (poles) opt.poles.emplace(*poles);
+    if (integral) {
+      opt.integral = true;
+      if (poles) opt.integral_poles.emplace(qsf::slowest_poles(*poles));
+    }
     return std::make_shared<const verify::RunData>(verify::run_ideal_loop(first->scenario, opt));
   } catch (const std::exception&) {
     return nullptr;
@@ -450,7 +455,7 @@ std::shared_ptr<const verify::RunData> campaign_ideal_loop(const std::vector<Pla
 std::vector<std::vector<RunMetrics>> GainProblem::run_all(const std::optional<Poles>& poles) const {
   const int S = static_cast<int>(scenarios_.size()), P = static_cast<int>(plants_.size());
   std::vector<std::vector<RunMetrics>> out(S, std::vector<RunMetrics>(P));
-  const std::shared_ptr<const verify::RunData> ideal = campaign_ideal_loop(plants_, poles);
+  const std::shared_ptr<const verify::RunData> ideal = campaign_ideal_loop(plants_, poles, integral_);
 #ifdef _OPENMP
 #pragma omp parallel for schedule(dynamic, 1)
 #endif
@@ -463,6 +468,10 @@ std::vector<std::vector<RunMetrics>> GainProblem::run_all(const std::optional<Po
       // emplace, not optional assignment: GCC 12 at -O2 -g (RelWithDebInfo, the sanitizer
       // build) reports a false -Wmaybe-uninitialized inside the optional's copy-assignment.
       if (poles) opt.poles.emplace(*poles);
+      if (integral_) {
+        opt.integral = true;
+        if (poles) opt.integral_poles.emplace(qsf::slowest_poles(*poles));
+      }
       if (camp) opt.ideal_reference = ideal;
       if (!camp) opt.params = plants_[p].params;
       if (!plants_[p].matched)

@@ -131,6 +131,9 @@ class GainProblem {
   const std::vector<verify::Scenario>& scenarios() const { return scenarios_; }
   const std::vector<PlantVariant>& plants() const { return plants_; }
   const ObjectiveSpec& spec() const { return spec_; }
+  /// Integral action in every run, the integral pole of each chain its slowest pole (gain_opt --integral).
+  void set_integral(bool on) { integral_ = on; }
+  bool integral() const { return integral_; }
   /// The start point in the unit box (projection of the initial poles).
   std::vector<double> start() const;
 
@@ -160,6 +163,7 @@ class GainProblem {
   const std::vector<std::vector<std::vector<RunMetrics>>>& run_metrics() const { return run_metrics_; }
 
  private:
+  bool integral_ = false;
   std::string model_;
   registry::InputCheckSpec input_;
   std::vector<verify::Scenario> scenarios_;

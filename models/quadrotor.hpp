@@ -7,7 +7,9 @@
 // by the same four rotors and PX4 mixer as the SLS (models/rotors.hpp). Flat output y = [p, ψ]:
 // r⟨0⟩ = [2, 2, 2, 2] (p̈ sees ū only, ψ̈ sees τ2, τ3), D⟨0⟩ has rank 2, and the QSFA finds the
 // orders [4, 4, 2, 2], which sum to n = 12: full linearization.
-// Energy E = ½ m |v|² + ½ ωᵀJω − m g p3, with dE/dt = −ū (R n3)·v + τ·ω.
+// Rotor drag (parameter rotor_drag = d, default 0) adds −(d/m)(I − n nᵀ) v to v̇, n = R n3; it depends
+// on the state only, the system stays control affine and the QSFA finds the same orders.
+// Energy E = ½ m |v|² + ½ ωᵀJω − m g p3, with dE/dt = −ū (R n3)·v + τ·ω − d |(I − n nᵀ) v|².
 #pragma once
 
 #include "models/attitude.hpp"
@@ -32,6 +34,9 @@ struct RigidDrone {
   double mass = 1.6;                       ///< [kg]
   double J1 = 0.03, J2 = 0.03, J3 = 0.05;  ///< principal inertia [kg m²]
   double g = 9.81;                         ///< [m/s²]
+  /// d [kg/s]: isotropic rotor drag F = −d (I − n nᵀ) v, n = R n3 (Faessler, Franchi & Scaramuzza,
+  /// RA-L 2018, d_x = d_y = d, d_z = 0), air at rest; 0: none.
+  double rotor_drag = 0.0;
 
   void validate() const {
     check_param_range(name, "mass", "mass [kg]", mass, 0.0, 1e4);
@@ -39,15 +44,20 @@ struct RigidDrone {
     check_param_range(name, "J2", "inertia [kg m^2]", J2, 0.0, 1e4);
     check_param_range(name, "J3", "inertia [kg m^2]", J3, 0.0, 1e4);
     check_param_range(name, "g", "gravity [m/s^2]", g, 0.0, 1e3);
+    check_param_range(name, "rotor_drag", "rotor drag [kg/s]", rotor_drag, 0.0, 100.0, /*lo_closed=*/true);
   }
-  ParamList params() const { return {{"mass", mass}, {"J1", J1}, {"J2", J2}, {"J3", J3}, {"g", g}}; }
+  ParamList params() const {
+    return {{"mass", mass}, {"J1", J1}, {"J2", J2}, {"J3", J3}, {"g", g}, {"rotor_drag", rotor_drag}};
+  }
   RigidDrone with_param(std::string_view pname, double value) const {
     RigidDrone q = *this;
     double* slot = pname == "mass" ? &q.mass : pname == "J1" ? &q.J1 : pname == "J2" ? &q.J2 : pname == "J3" ? &q.J3
                  : pname == "g"    ? &q.g
+                 : pname == "rotor_drag" ? &q.rotor_drag
                                    : nullptr;
     if (!slot)
-      throw ParamError("unknown " + std::string(name) + " parameter '" + std::string(pname) + "' (known: mass, J1, J2, J3, g)");
+      throw ParamError("unknown " + std::string(name) + " parameter '" + std::string(pname) +
+                       "' (known: mass, J1, J2, J3, g, rotor_drag)");
     *slot = value;
     q.validate();
     return q;
@@ -63,7 +73,16 @@ struct RigidDrone {
     dx(9) = (J2 - J3) * w(1) * w(2) / J1;                        // J ω̇ = −ω × Jω
     dx(10) = (J3 - J1) * w(2) * w(0) / J2;
     dx(11) = (J1 - J2) * w(0) * w(1) / J3;
+    if (rotor_drag != 0.0) dx.template segment<3>(6) += rotor_drag_force(x) / mass;
     return dx;
+  }
+
+  /// F = −d (I − n nᵀ) v, n = R n3: the rotor drag in still air (part of f(x)).
+  template <typename T>
+  Vec<T, 3> rotor_drag_force(const Vec<T, n>& x) const {
+    const Vec<T, 3> v = x.template segment<3>(6);
+    const Vec<T, 3> nz = thrust_axis(x(3), x(4), x(5));
+    return -rotor_drag * (v - nz.dot(v) * nz);
   }
 
   template <typename T>

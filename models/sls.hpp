@@ -23,6 +23,11 @@
 // velocity-squared part of q̈; the drift part reduces to the printed γ̇_α = 2γ_αγ_β tβ,
 // γ̇_β = −γ_α² cβ sβ. The rotation is decoupled: η̇ = W(η)⁻¹ω, J ω̇ = −ω × Jω + τ.
 //
+// Rotor drag (parameter rotor_drag = d, default 0): the force F_Q = −d (I − n nᵀ) v_Q on the drone,
+// n = R n3, enters f(x) through the same generalized forces as any external force on p_Q
+// (external_force_rate); it only depends on the state, so the system stays control affine and the
+// QSFA finds the same orders (tests/sls_drag_test.cpp). Its power is F_Q·v_Q = −d |(I − n nᵀ) v_Q|².
+//
 // Outputs: the centre of oscillation P = p_Q + ℓ* q, ℓ* = S2/S1 = L (m_L + m_C/3)/(m_L + m_C/2),
 // with ψ (default; (P̈ − g n3) ∥ q exactly, so the QSF fully linearizes), or the load point
 // p_L with ψ (flat only when m_C = 0; docs/MODEL-NOTES.md).
@@ -59,6 +64,9 @@ struct SlungLoad {
   double L = 1.0;     ///< rod length [m]
   double J1 = 0.03, J2 = 0.03, J3 = 0.05;  ///< drone principal inertia [kg m²]
   double g = 9.81;    ///< gravity [m/s²]
+  /// d [kg/s]: isotropic rotor drag F_Q = −d (I − n nᵀ) v_Q on the drone, n = R n3 (Faessler,
+  /// Franchi & Scaramuzza, RA-L 2018, with d_x = d_y = d, d_z = 0), air at rest; 0: none (thesis).
+  double rotor_drag = 0.0;
   SlsOutput output = SlsOutput::centre;
 
   SlungLoad() = default;
@@ -72,10 +80,11 @@ struct SlungLoad {
     check_param_range("sls", "J2", "inertia [kg m^2]", J2, 0.0, 1e4);
     check_param_range("sls", "J3", "inertia [kg m^2]", J3, 0.0, 1e4);
     check_param_range("sls", "g", "gravity [m/s^2]", g, 0.0, 1e3);
+    check_param_range("sls", "rotor_drag", "rotor drag [kg/s]", rotor_drag, 0.0, 100.0, /*lo_closed=*/true);
   }
 
   ParamList params() const {
-    return {{"m_Q", m_Q}, {"m_L", m_L}, {"m_C", m_C}, {"L", L}, {"J1", J1}, {"J2", J2}, {"J3", J3}, {"g", g}};
+    return {{"m_Q", m_Q}, {"m_L", m_L}, {"m_C", m_C}, {"L", L}, {"J1", J1}, {"J2", J2}, {"J3", J3}, {"g", g}, {"rotor_drag", rotor_drag}};
   }
   SlungLoad with_param(std::string_view pname, double value) const {
     SlungLoad s = *this;
@@ -87,9 +96,11 @@ struct SlungLoad {
                    : pname == "J2"  ? &s.J2
                    : pname == "J3"  ? &s.J3
                    : pname == "g"   ? &s.g
+                   : pname == "rotor_drag" ? &s.rotor_drag
                                     : nullptr;
     if (!slot)
-      throw ParamError("unknown sls parameter '" + std::string(pname) + "' (known: m_Q, m_L, m_C, L, J1, J2, J3, g)");
+      throw ParamError("unknown sls parameter '" + std::string(pname) +
+                       "' (known: m_Q, m_L, m_C, L, J1, J2, J3, g, rotor_drag)");
     *slot = value;
     s.validate();
     return s;
@@ -187,7 +198,19 @@ struct SlungLoad {
     dx(13) = (J2 - J3) * w(1) * w(2) / J1;
     dx(14) = (J3 - J1) * w(2) * w(0) / J2;
     dx(15) = (J1 - J2) * w(0) * w(1) / J3;
+    if (rotor_drag != 0.0) {
+      const Vec<T, 3> none = Vec<T, 3>::Constant(T(0.0));
+      dx += force_rate<T>(P, rotor_drag_force(x, P), none);
+    }
     return dx;
+  }
+
+  /// F_Q = −d (I − n nᵀ) v_Q, n = R n3: the rotor drag on the drone in still air (part of f(x)).
+  template <typename T>
+  Vec<T, 3> rotor_drag_force(const Vec<T, n>& x, const Pendulum<T>& P) const {
+    const Vec<T, 3> vQ = x.template segment<3>(8) - L * rod_rate(P, x(11), x(12));
+    const Vec<T, 3> nz = thrust_axis(x(5), x(6), x(7));
+    return -rotor_drag * (vQ - nz.dot(vQ) * nz);
   }
 
   /// Response of [v̇_L, γ̇_α, γ̇_β] to one newton of thrust ū (the ū column of G).
@@ -251,11 +274,15 @@ struct SlungLoad {
   /// (F_L = 0, F_Q = −ū R n3 gives the thrust column). The power it adds is F_Q·v_Q + F_L·v_L.
   Vec<double, n> external_force_rate(const Vec<double, n>& x, const Vec<double, 3>& F_Q,
                                      const Vec<double, 3>& F_L) const {
-    const Pendulum<double> P = pendulum(x(3), x(4));
-    const Vec<double, 3> F = F_Q + F_L;
-    const Vec<double, 3> G = (total_mass() * L / S1()) * F_L - F;
-    const Vec<double, 3> qdd = k_q() * (G - P.q.dot(G) * P.q);
-    Vec<double, n> dx = Vec<double, n>::Zero();
+    return force_rate(pendulum(x(3), x(4)), F_Q, F_L);
+  }
+  /// The same with the rod's pendulum terms at hand, on any scalar (the drift's rotor drag).
+  template <typename T>
+  Vec<T, n> force_rate(const Pendulum<T>& P, const Vec<T, 3>& F_Q, const Vec<T, 3>& F_L) const {
+    const Vec<T, 3> F = F_Q + F_L;
+    const Vec<T, 3> G = (total_mass() * L / S1()) * F_L - F;
+    const Vec<T, 3> qdd = k_q() * (G - P.q.dot(G) * P.q);
+    Vec<T, n> dx = Vec<T, n>::Constant(T(0.0));
     dx.template segment<3>(8) = F / total_mass() + (L * M0()) * qdd;
     dx(11) = P.q_a.dot(qdd) / (P.cb * P.cb);
     dx(12) = P.q_b.dot(qdd);

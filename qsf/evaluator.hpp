@@ -13,6 +13,11 @@
 // It also returns z̃ (all chains), v₁ and its derivatives, v₂, and σ_min and the condition number of
 // D° = [[D̃_p, D̃_f], [0, B]] (pivot, free input columns).
 //
+// Integral action (a chain's gain vector one longer than its order): the controller state
+// ξ_i = ∫ e_i dt joins the chain as its first entry, ζ_i = [ξ_i, e_i, …, e_i^(ρ_i−1)], and the QSF
+// makes e_i^(ρ_i) = K_i ζ_i — the same companion recursion one entry longer, so ζ̇ = A_aug ζ exactly.
+// ξ is an input of evaluate(); the loop integrates it (verify/loop/closed_loop.hpp).
+//
 // evaluate() allocates nothing (fixed-size Eigen objects only) and is const, so one evaluator can be
 // shared by threads. Outside the model's chart or at a singular D° it throws QsfError naming the
 // condition — it never returns NaN or Inf.
@@ -58,6 +63,7 @@ class QsfEvaluator {
     VecM u;                               ///< the QSF input
     VecN z;                               ///< z̃ stacked per output: [e_i, ė_i, …, e_i^(ρ_i−1)]; first nz valid
     int nz = 0;
+    VecM xi = VecM::Zero();               ///< the integral states ξ the input was computed with
     Eigen::Matrix<double, m, N + 1> v1;   ///< v1(a, k) = v₁,a^(k) for the independent rows a
     VecM v2;                              ///< v₂ per dependent row (first m − s0 valid)
     models::Mat<double, m, m> D;          ///< D° in (pivot, free) input columns
@@ -70,7 +76,8 @@ class QsfEvaluator {
   /// Thresholds for "singular to working precision" (relative to the largest singular value).
   static constexpr double kSingularTol = 1e-13;
 
-  /// gains[i] has size ρ_i (the chain of output i); see qsf/gains.hpp.
+  /// gains[i] has size ρ_i (the chain of output i; qsf/gains.hpp), or ρ_i + 1 with integral action
+  /// on output i (gains[i](0) multiplies ξ_i; the chain gains of the augmented chain).
   QsfEvaluator(const Model& model, const Structure& S, const std::vector<Eigen::VectorXd>& gains)
       : model_(model), S_(S) {
     if (!S.supported || S.steps > 2)
@@ -86,11 +93,15 @@ class QsfEvaluator {
     for (int a = 0; a < ndep_; ++a) dep_[a] = S.dependent[a];
     for (int i = 0; i < m; ++i) {
       rho_[i] = S.orders[i];
-      if (static_cast<int>(gains[i].size()) != rho_[i])
+      const int integral = static_cast<int>(gains[i].size()) - rho_[i];
+      if (integral != 0 && integral != 1)
         throw std::invalid_argument("QSF evaluator: output " + std::to_string(i) + " needs " + std::to_string(rho_[i]) +
-                                    " gains, got " + std::to_string(gains[i].size()));
+                                    " gains (or " + std::to_string(rho_[i] + 1) + " with integral action), got " +
+                                    std::to_string(gains[i].size()));
+      integral_[i] = integral == 1;
+      kI_(i) = integral ? gains[i](0) : 0.0;
       K_.row(i).setZero();
-      K_.row(i).head(rho_[i]) = gains[i].transpose();
+      K_.row(i).head(rho_[i]) = gains[i].tail(rho_[i]).transpose();
     }
     ku_ = S.input_coefficients_needed();
     rho_max_ = 0;
@@ -99,8 +110,34 @@ class QsfEvaluator {
 
   const Structure& structure() const { return S_; }
   const Model& model() const { return model_; }
-  /// Gains of output i's chain (size ρ_i).
-  Eigen::VectorXd gains(int i) const { return K_.row(i).head(rho_[i]).transpose(); }
+  /// Gains of output i's chain (size ρ_i; ρ_i + 1, the integral gain first, with integral action).
+  Eigen::VectorXd gains(int i) const {
+    Eigen::VectorXd g(rho_[i] + integral_[i]);
+    if (integral_[i]) g(0) = kI_(i);
+    g.tail(rho_[i]) = K_.row(i).head(rho_[i]).transpose();
+    return g;
+  }
+  /// Integral action on output i's chain?
+  bool has_integral(int i) const { return integral_[i]; }
+  bool has_integral() const {
+    for (int i = 0; i < m; ++i)
+      if (integral_[i]) return true;
+    return false;
+  }
+  /// ζ of a result: per output [ξ_i (with integral action), e_i, …, e_i^(ρ_i−1)]; out has
+  /// Σ ρ_i entries plus one per integral chain. Without integral action this is r.z.
+  void error_state(const Result& r, double* out) const {
+    for (int i = 0, off = 0; i < m; off += rho_[i], ++i) {
+      if (integral_[i]) *out++ = r.xi(i);
+      for (int k = 0; k < rho_[i]; ++k) *out++ = r.z(off + k);
+    }
+  }
+  /// e_i = y_i − y_d,i of a result (the rate of ξ_i).
+  double tracking_error(const Result& r, int i) const {
+    int off = 0;
+    for (int j = 0; j < i; ++j) off += rho_[j];
+    return r.z(off);
+  }
 
   /// What the drift flow and the probe flows u = e_j give (step 1): y(a, k) = normalized
   /// coefficient k ≤ r_a of independent row a along the drift flow, and D̃ (rows a < s0).
@@ -223,7 +260,9 @@ class QsfEvaluator {
   /// Evaluate the QSF at x. With throw_on_singular = false (domain mapping), a singular D° is
   /// reported through out.singular / out.sigma_min instead of an exception; chart violations
   /// always throw.
-  void evaluate(const VecN& x, const RefDerivs& yd, Result& out, bool throw_on_singular = true) const;
+  /// xi: the integral states ξ (nullptr: zero; ignored on chains without integral action).
+  void evaluate(const VecN& x, const RefDerivs& yd, Result& out, bool throw_on_singular = true,
+                const VecM* xi = nullptr) const;
 
  private:
   static void mark_singular(Result& out) {
@@ -253,6 +292,8 @@ class QsfEvaluator {
   int rho_max_ = 0;
   int ku_ = 0;
   Eigen::Matrix<double, m, N> K_;
+  VecM kI_ = VecM::Zero();  ///< integral gains (0 on chains without integral action)
+  bool integral_[m] = {};
   const CompiledStages* prog_ = nullptr;
 };
 
@@ -260,8 +301,10 @@ class QsfEvaluator {
 // keeps every file that includes this header from instantiating the Taylor-mode flows again: the
 // registered models' evaluators are compiled once, in generated/registry/model_<name>.cpp.
 template <typename Model, int N>
-void QsfEvaluator<Model, N>::evaluate(const VecN& x, const RefDerivs& yd, Result& out, bool throw_on_singular) const {
+void QsfEvaluator<Model, N>::evaluate(const VecN& x, const RefDerivs& yd, Result& out, bool throw_on_singular,
+                                      const VecM* xi) const {
   out.singular = false;
+  out.xi = xi ? *xi : VecM::Zero();
   if (auto why = model_.chart_violation(x)) throw QsfError(QsfError::Kind::chart, "state outside the chart: " + *why);
 
   // 1. Drift flow (u = 0) and probes u = e_j: derivatives below r, ã, D̃ = [D̃_p D̃_f].
@@ -304,12 +347,14 @@ void QsfEvaluator<Model, N>::evaluate(const VecN& x, const RefDerivs& yd, Result
     Eigen::Matrix<double, N, 1> z = Eigen::Matrix<double, N, 1>::Zero();
     for (int k = 0; k < r; ++k) z(k) = dv.y(a, k) * factorial(k) - yd(i, k);
     out.z.segment(zoff[i], r) = z.head(r);
+    double xk = out.xi(i);  // ξ^(k) along the closed loop: ξ̇ = e, so ξ^(k+1) = e^(k)
     for (int k = 0; k <= N; ++k) {
-      double ez = 0;  // e^(r) = K z̃ along the closed loop (a plain loop: GCC cannot bound r for a vectorized dot)
+      double ez = kI_(i) * xk;  // e^(r) = K z̃ + k_I ξ along the closed loop (a plain loop: GCC cannot bound r for a vectorized dot)
       for (int c = 0; c < r; ++c) ez += K_(i, c) * z(c);
       out.v1(a, k) = yd(i, r + k) + ez;
       v1n(a, k) = out.v1(a, k) / factorial(k);
-      // ż̃ = A z̃ (companion): shift, last entry e^(r)
+      // ζ̇ = A ζ (companion): shift, last entry e^(r)
+      xk = z(0);
       for (int c = 0; c + 1 < r; ++c) z(c) = z(c + 1);
       z(r - 1) = ez;
     }
@@ -354,7 +399,7 @@ void QsfEvaluator<Model, N>::evaluate(const VecN& x, const RefDerivs& yd, Result
   for (int a = 0; a < ndep_; ++a) {
     const int i = dep_[a], r = rho_[i];
     for (int k = 0; k < r; ++k) out.z(zoff[i] + k) = cv.y(a, k) * factorial(k) - yd(i, k);
-    out.v2(a) = yd(i, r) + K_.row(i).head(r).dot(out.z.segment(zoff[i], r));
+    out.v2(a) = yd(i, r) + K_.row(i).head(r).dot(out.z.segment(zoff[i], r)) + kI_(i) * out.xi(i);
     rhs(a) = out.v2(a) - cv.y(a, r) * factorial(r);
   }
 

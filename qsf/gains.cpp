@@ -34,6 +34,16 @@ Eigen::VectorXd chain_gains(const ChainPoles& poles) {
   return K;
 }
 
+std::vector<double> slowest_poles(const std::vector<ChainPoles>& chains) {
+  std::vector<double> v;
+  for (const auto& chain : chains) {
+    double slowest = -std::numeric_limits<double>::infinity();
+    for (const auto& p : chain) slowest = std::max(slowest, p.real());
+    v.push_back(slowest);
+  }
+  return v;
+}
+
 Eigen::MatrixXd closed_loop_matrix(const std::vector<Eigen::VectorXd>& gains) {
   int nz = 0;
   for (const auto& K : gains) nz += static_cast<int>(K.size());

@@ -22,6 +22,10 @@ using ChainPoles = std::vector<std::complex<double>>;
 /// poles are not closed under conjugation or a pole is not finite.
 Eigen::VectorXd chain_gains(const ChainPoles& poles);
 
+/// Per chain, the real part of its slowest pole (the largest real part): the default integral pole
+/// of integral action, which keeps the design's slowest decay rate.
+std::vector<double> slowest_poles(const std::vector<ChainPoles>& chains);
+
 /// Block-diagonal A_cl = A_c + B_c K for chains with the given gains (6.15)–(6.16).
 Eigen::MatrixXd closed_loop_matrix(const std::vector<Eigen::VectorXd>& gains);
 

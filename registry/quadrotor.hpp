@@ -87,15 +87,18 @@ struct RigidDroneTrait {
 
   static constexpr bool has_energy = true;
   static double energy(const Model& model, const X& x) { return model.energy(x); }
-  /// dE/dt = −ū (R n3)·v + τ·ω.
-  static double power(const Model&, const X& x, const U& u) {
-    return -u(0) * models::thrust_axis(x(3), x(4), x(5)).dot(x.template segment<3>(6)) +
-           u.template tail<3>().dot(x.template tail<3>());
+  /// dE/dt = −ū (R n3)·v + τ·ω + F_drag·v, F_drag·v = −d |(I − n nᵀ) v|² (rotor drag).
+  static double power(const Model& model, const X& x, const U& u) {
+    const Eigen::Vector3d v = x.template segment<3>(6);
+    double p = -u(0) * models::thrust_axis(x(3), x(4), x(5)).dot(v) + u.template tail<3>().dot(x.template tail<3>());
+    if (model.rotor_drag != 0.0) p += model.rotor_drag_force(x).dot(v);  // the ODE right-hand side: skip when absent
+    return p;
   }
 
   /// Wind and drag act on the drone (no load).
-  static AeroBodies aero_bodies(const Model&, const X& x) {
-    return {x.template segment<3>(6), models::thrust_axis(x(3), x(4), x(5)), Eigen::Vector3d::Zero(), false};
+  static AeroBodies aero_bodies(const Model& model, const X& x) {
+    return {x.template segment<3>(6), models::thrust_axis(x(3), x(4), x(5)), Eigen::Vector3d::Zero(), false,
+            model.rotor_drag};
   }
   static X external_force_rate(const Model& model, const X& x, const Eigen::Vector3d& F_drone, const Eigen::Vector3d&) {
     return model.external_force_rate(x, F_drone);

@@ -127,15 +127,18 @@ struct ModelTrait<models::SlungLoad> {
   // ---- verify: energy and inputs ----------------------------------------------------------
   static constexpr bool has_energy = true;
   static double energy(const Model& model, const X& x) { return model.energy(x); }
-  /// dE/dt = −ū (R n3)·v_Q + τ·ω (docs/MODEL-NOTES.md).
+  /// dE/dt = −ū (R n3)·v_Q + τ·ω (docs/MODEL-NOTES.md) + F_drag·v_Q = −d |(I − n nᵀ) v_Q|² (rotor drag).
   static double power(const Model& model, const X& x, const U& u) {
     const Eigen::Vector3d Rn3 = Model::thrust_axis(x(5), x(6), x(7));
-    return -u(0) * Rn3.dot(model.drone_velocity(x)) + u.tail<3>().dot(x.tail<3>());
+    const Eigen::Vector3d vQ = model.drone_velocity(x);
+    double p = -u(0) * Rn3.dot(vQ) + u.tail<3>().dot(x.tail<3>());
+    if (model.rotor_drag != 0.0) p += model.rotor_drag_force(x, Model::pendulum(x(3), x(4))).dot(vQ);
+    return p;
   }
 
   /// Wind and drag act on the drone and on the load (verify disturbances).
   static AeroBodies aero_bodies(const Model& model, const X& x) {
-    return {model.drone_velocity(x), Model::thrust_axis(x(5), x(6), x(7)), x.segment<3>(8), true};
+    return {model.drone_velocity(x), Model::thrust_axis(x(5), x(6), x(7)), x.segment<3>(8), true, model.rotor_drag};
   }
   static X external_force_rate(const Model& model, const X& x, const Eigen::Vector3d& F_drone,
                                const Eigen::Vector3d& F_load) {

@@ -97,6 +97,9 @@ inline IndicatorSpec sigma_rel_indicator() { return {"sigma_rel", kSigmaRelDescr
 struct AeroBodies {
   Eigen::Vector3d v_drone, thrust_axis, v_load;
   bool has_load = false;
+  /// The plant's rotor drag d [kg/s]: f(x) has −d (I − n nᵀ) v_drone (still air); in a wind w the
+  /// disturbance adds the rest, +d (I − n nᵀ) w.
+  double rotor_drag = 0;
 };
 
 /// How verify and gain_opt judge whether the commanded input can be realized.

@@ -411,6 +411,24 @@ Figure decay_figure(const RunFile& r) {
 
 }  // namespace
 
+/// Integral action: the controller states ξ_i = ∫ (y_i − y_d,i) dt, the columns of /z named xi_* (the
+/// first of each chain). In an exact loop they settle at 0; against an unknown constant force at
+/// the value that cancels it.
+std::optional<Figure> integral_figure(const RunFile& r) {
+  std::vector<Chan> ch;
+  for (Eigen::Index c = 0; c < r.z.cols(); ++c) {
+    const std::string name = r.name("/z", static_cast<std::size_t>(c), "");
+    if (name.rfind("xi_", 0) == 0) ch.push_back({c, esc(name), name});
+  }
+  if (ch.empty() || r.z.rows() == 0) return std::nullopt;
+  Figure f = time_figure(r, "integral", "Integral states ξ = ∫(y − y_d) dt — " + run_label(r), "");
+  f.panels.push_back(channel_panel(f, r.z, ch, "integral action ξ_i", "ξ_i [unit of y_i · s]"));
+  f.caption = "Integral states ξ_i of the controller (integral action), one per output chain: they settle at 0 in an "
+              "exact loop and at the value that cancels a constant unknown force (wind, unmodelled drag) otherwise.";
+  f.height = 500;
+  return f;
+}
+
 std::vector<Figure> run_figures(const RunFile& r) {
   std::vector<Figure> out;
   out.push_back(tracking_figure(r));
@@ -422,6 +440,7 @@ std::vector<Figure> run_figures(const RunFile& r) {
   if (r.rotor.rows() > 0 && r.rotor.cols() > 0) out.push_back(rotor_figure(r));
   if (!r.margins.empty()) out.push_back(margins_figure(r));
   if (r.z.rows() > 0 && r.z.cols() > 0) out.push_back(decay_figure(r));
+  if (auto f = integral_figure(r)) out.push_back(std::move(*f));
   return out;
 }
 

@@ -270,6 +270,48 @@ void registry_columns(RunFile& f) {
   });
 }
 
+/// /controller's attributes (orders, poles, integral poles, designed rate) and /solver's settings.
+void read_controller_and_solver(const Reader& r, RunFile& f) {
+  if (r.is_group("/controller")) {
+    if (r.has_attr("/controller", "orders")) f.orders = r.attr_ints("/controller", "orders");
+    if (r.has_attr("/controller", "poles")) f.poles_re = r.attr_doubles("/controller", "poles");
+    if (r.has_attr("/controller", "integral_poles")) f.integral_poles = r.attr_doubles("/controller", "integral_poles");
+    if (r.has_attr("/controller", "poles_imag")) f.poles_im = r.attr_doubles("/controller", "poles_imag");
+    if (r.has_attr("/controller", "designed_rate"))
+      f.has_designed_rate = true, f.designed_rate = r.attr_double("/controller", "designed_rate");
+    if (f.output.empty()) f.output = opt_string(r, "/controller", "output");
+  }
+  if (r.is_group("/solver")) {
+    f.solver_method = opt_string(r, "/solver", "method");
+    if (r.has_attr("/solver", "rtol")) f.rtol = r.attr_double("/solver", "rtol");
+    if (r.has_attr("/solver", "atol")) f.atol = r.attr_double("/solver", "atol");
+    if (r.has_attr("/solver", "steps")) f.steps = static_cast<long long>(r.attr_double("/solver", "steps"));
+    if (r.has_attr("/solver", "rhs_evals")) f.rhs_evals = static_cast<long long>(r.attr_double("/solver", "rhs_evals"));
+    if (r.has_attr("/solver", "wall_s")) f.wall_s = r.attr_double("/solver", "wall_s");
+  }
+}
+
+/// /margins: one dataset per indicator, N samples each, with its description, unit and threshold.
+void read_margins(const Reader& r, RunFile& f, std::size_t N) {
+  if (r.is_group("/margins")) {
+    for (const auto& n : r.children("/margins")) {
+      const std::string p = "/margins/" + n;
+      if (!r.is_dataset(p)) continue;
+      MarginSeries m;
+      m.name = n;
+      m.values = vector_of(r, p);
+      if (m.values.size() != N)
+        throw InputError(f.path + ": dataset " + p + " has " + std::to_string(m.values.size()) +
+                         " samples, but /t has " + std::to_string(N));
+      m.description = opt_string(r, "/margins", "description_" + n);
+      if (auto c = file_columns(r, p, 1)) m.unit = c->units[0];
+      if (r.has_attr("/margins", "threshold_" + n))
+        m.has_threshold = true, m.threshold = r.attr_double("/margins", "threshold_" + n);
+      f.margins.push_back(std::move(m));
+    }
+  }
+}
+
 RunFile load_run(const Reader& r, const std::string& format) {
   RunFile f;
   f.path = r.path();
@@ -287,22 +329,7 @@ RunFile load_run(const Reader& r, const std::string& format) {
   if (r.has_attr("/", "completed")) f.has_completed = true, f.completed = r.attr_double("/", "completed") != 0;
   if (r.is_group("/params"))
     for (const auto& n : r.attr_names("/params")) f.params.emplace_back(n, r.attr_double("/params", n));
-  if (r.is_group("/controller")) {
-    if (r.has_attr("/controller", "orders")) f.orders = r.attr_ints("/controller", "orders");
-    if (r.has_attr("/controller", "poles")) f.poles_re = r.attr_doubles("/controller", "poles");
-    if (r.has_attr("/controller", "poles_imag")) f.poles_im = r.attr_doubles("/controller", "poles_imag");
-    if (r.has_attr("/controller", "designed_rate"))
-      f.has_designed_rate = true, f.designed_rate = r.attr_double("/controller", "designed_rate");
-    if (f.output.empty()) f.output = opt_string(r, "/controller", "output");
-  }
-  if (r.is_group("/solver")) {
-    f.solver_method = opt_string(r, "/solver", "method");
-    if (r.has_attr("/solver", "rtol")) f.rtol = r.attr_double("/solver", "rtol");
-    if (r.has_attr("/solver", "atol")) f.atol = r.attr_double("/solver", "atol");
-    if (r.has_attr("/solver", "steps")) f.steps = static_cast<long long>(r.attr_double("/solver", "steps"));
-    if (r.has_attr("/solver", "rhs_evals")) f.rhs_evals = static_cast<long long>(r.attr_double("/solver", "rhs_evals"));
-    if (r.has_attr("/solver", "wall_s")) f.wall_s = r.attr_double("/solver", "wall_s");
-  }
+  read_controller_and_solver(r, f);
   if (!r.is_dataset("/t")) throw InputError(f.path + ": dataset /t is missing (required by qsfv-run/1)");
   f.t = vector_of(r, "/t");
   const std::size_t N = f.t.size();
@@ -311,6 +338,7 @@ RunFile load_run(const Reader& r, const std::string& format) {
   const long n = dim_attr(r, "n"), m = dim_attr(r, "m");
   long nz = 0;
   for (int o : f.orders) nz += o;
+  if (!f.integral_poles.empty()) nz += static_cast<long>(f.orders.size());  // ξ_i heads each chain of /z
   f.x = matrix_rows(r, "/x", N, n);
   f.u = matrix_rows(r, "/u", N, m >= 0 ? m : (f.orders.empty() ? -1 : static_cast<long>(f.orders.size())));
   f.y = matrix_rows(r, "/y", N, f.u.cols());
@@ -329,23 +357,7 @@ RunFile load_run(const Reader& r, const std::string& format) {
       const std::size_t cols = shape.size() >= 2 ? shape[1] : 1;
       if (auto c = file_columns(r, ds, cols)) f.columns[ds] = std::move(*c);
     }
-  if (r.is_group("/margins")) {
-    for (const auto& n : r.children("/margins")) {
-      const std::string p = "/margins/" + n;
-      if (!r.is_dataset(p)) continue;
-      MarginSeries m;
-      m.name = n;
-      m.values = vector_of(r, p);
-      if (m.values.size() != N)
-        throw InputError(f.path + ": dataset " + p + " has " + std::to_string(m.values.size()) +
-                         " samples, but /t has " + std::to_string(N));
-      m.description = opt_string(r, "/margins", "description_" + n);
-      if (auto c = file_columns(r, p, 1)) m.unit = c->units[0];
-      if (r.has_attr("/margins", "threshold_" + n))
-        m.has_threshold = true, m.threshold = r.attr_double("/margins", "threshold_" + n);
-      f.margins.push_back(std::move(m));
-    }
-  }
+  read_margins(r, f, N);
   f.checks = read_checks(r);
   registry_columns(f);
   return f;

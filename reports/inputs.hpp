@@ -91,6 +91,7 @@ struct RunFile {
   std::vector<std::pair<std::string, double>> params;  ///< /params, in file order
   std::vector<int> orders;                              ///< /controller orders
   std::vector<double> poles_re, poles_im;               ///< /controller poles (, poles_imag)
+  std::vector<double> integral_poles;                  ///< /controller integral_poles (integral action; /z holds ξ_i first per chain)
   double designed_rate = 0;                             ///< /controller designed_rate, if any
   bool has_designed_rate = false;
   std::string solver_method;

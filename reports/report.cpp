@@ -161,6 +161,10 @@ void run_section(Document& doc, const RunFile& r, const std::vector<RenderedFigu
     std::string s = "controller: chain orders";
     for (std::size_t i = 0; i < r.orders.size(); ++i) s += (i ? ", " : " ") + std::to_string(r.orders[i]);
     if (!r.poles_re.empty()) s += "; poles " + poles_text(r);
+    if (!r.integral_poles.empty()) {
+      s += "; integral action ξ = ∫(y − y_d) dt on every chain, integral poles";
+      for (std::size_t i = 0; i < r.integral_poles.size(); ++i) s += (i ? ", " : " ") + fmt_g(r.integral_poles[i], 6);
+    }
     if (r.has_designed_rate) s += "; designed decay rate λ = " + fmt_g(r.designed_rate, 6) + " 1/s";
     info.push_back(plain(s));
   }

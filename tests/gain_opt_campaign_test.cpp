@@ -8,8 +8,12 @@
 //   RunsTakesTheFirstRuns             --runs N: plants 0 … N−1 of the full campaign, configuration for
 //                                     configuration; --runs without --campaign: exit 2
 //   BadCombinations                   --campaign with --scenario, or for another model: exit 2
+//   IntegralRunsAreVerifysIntegralRuns --integral: plant "run i" with a candidate is verify's run i
+//                                     with --gains of the candidate and integral poles tied to each
+//                                     chain's slowest pole (and differs from the run without)
 #include "gain_opt/driver.hpp"
 #include "gain_opt/objective.hpp"
+#include "qsf/gains.hpp"
 #include "verify/campaign/campaign.hpp"
 
 #include <gtest/gtest.h>
@@ -48,6 +52,25 @@ TEST(RobustGains, CampaignPlantsAreTheCampaignRuns) {
     EXPECT_EQ(m[0][i + 1].t_end, alone.t_end);
     EXPECT_NE(m[0][i + 1].ise, m[0][0].ise) << "run " << i << " is perturbed";
   }
+}
+
+TEST(RobustGains, IntegralRunsAreVerifysIntegralRuns) {
+  verify::Scenario base;
+  const auto plants = gain_opt::campaign_plants(campaign_file(), "quadrotor", base);
+  gain_opt::GainProblem P({base}, gain_opt::ObjectiveSpec{}, plants);
+  P.set_integral(true);
+  const gain_opt::Poles cand = {{-1.2, -1.2, -1.4, -1.4}, {-1.3, -1.3, -1.3, -1.3}, {-1.5, -1.5}, {-2.0, -2.5}};
+  EXPECT_EQ(qsf::slowest_poles(cand), (std::vector<double>{-1.2, -1.3, -1.5, -2.0}));
+  const auto m = P.run_all(cand);
+  const auto& s = *plants[1].campaign_run;
+  verify::RunOptions opt = s.options;
+  opt.poles = cand;
+  opt.integral_poles = std::vector<double>{-1.2, -1.3, -1.5, -2.0};
+  const verify::RunData with = verify::run_scenario(s.scenario, opt);
+  EXPECT_EQ(with.integral_poles.size(), 4u);
+  EXPECT_EQ(m[0][2].ise, gain_opt::compute_metrics(with, P.spec()).ise);
+  opt.integral_poles.reset();
+  EXPECT_NE(m[0][2].ise, gain_opt::compute_metrics(verify::run_scenario(s.scenario, opt), P.spec()).ise);
 }
 
 TEST(RobustGains, ObjectiveIsTheWorstRun) {

@@ -576,6 +576,13 @@ TEST(QsfEvaluatorSls, DefiningPropertyAtRandomStates) {
                                           seed++);
 }
 
+// Rotor drag in f(x) (issue 27): the drag-aware QSF keeps the orders and its defining property.
+TEST(QsfEvaluatorSls, DefiningPropertyWithRotorDrag) {
+  const SlungLoad drag = SlungLoad{}.with_param("rotor_drag", 0.23);
+  check_defining_property<SlungLoad, 6>(drag, {6, 6, 2, 2}, "sls centre, rotor_drag 0.23",
+                                        [](std::mt19937_64& rng) { return random_sls_state(rng, 0.5); }, realizable, 27);
+}
+
 /// Random quadrotor state in moderate flight: tilts ≤ 0.45 rad, rates ≤ 0.75 rad/s, speeds ≤ 1 m/s.
 models::Vec<double, 12> random_quadrotor_state(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> pos(-3, 3), ang(-0.45, 0.45), yaw(-3.1, 3.1), vel(-1, 1), rate(-0.75, 0.75);
@@ -600,6 +607,9 @@ TEST(QsfEvaluatorQuadrotor, DefiningPropertyAtRandomStates) {
     return u(0) >= 0.25 * W && u(0) <= 4.0 * W && u.tail<3>().cwiseAbs().maxCoeff() <= 10.0;
   };
   check_defining_property<models::Quadrotor, 4>(q, {4, 4, 2, 2}, "quadrotor", random_quadrotor_state, realizable_q, 91);
+  const models::Quadrotor drag = q.with_param("rotor_drag", 0.23);  // issue 27: same orders with drag
+  check_defining_property<models::Quadrotor, 4>(drag, {4, 4, 2, 2}, "quadrotor, rotor_drag 0.23", random_quadrotor_state,
+                                                realizable_q, 92);
 }
 
 // Accuracy over the wide state box (tilts to 0.9 rad, rates to 1.5 rad/s, random references),

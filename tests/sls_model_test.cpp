@@ -554,7 +554,7 @@ TEST(SlsModel, ParameterValidationNamesTheParameter) {
 TEST(SlsModel, WithParamRoundTrip) {
   const SlungLoad s;
   const models::ParamList p0 = s.params();
-  ASSERT_EQ(p0.size(), 8u);
+  ASSERT_EQ(p0.size(), 9u);  // m_Q, m_L, m_C, L, J1, J2, J3, g, rotor_drag (issue 27)
   for (std::size_t i = 0; i < p0.size(); ++i) {
     const double v = p0[i].second * 1.25 + 0.01;
     const SlungLoad t = s.with_param(p0[i].first, v);

@@ -112,6 +112,22 @@ TEST(Campaign, ShippedCampaignsParse) {
   EXPECT_EQ(d5[0].value, 100.0);
   EXPECT_EQ(d5[1].value, 1.0);
   EXPECT_THROW(verify::load_campaign_for(dir + "sls-figure8-robust.json", "quadrotor"), verify::InputError);
+  // The designed one (issue 27): its scenario, next to it, is the drag-aware QSF with integral action.
+  const auto designed = verify::load_campaign_for(dir + "sls-figure8-robust-designed.json", "sls");
+  EXPECT_EQ(designed.runs, 200);
+  const verify::Scenario ds = verify::campaign_base_scenario(designed);
+  EXPECT_EQ(ds.params.at("rotor_drag"), 0.225);
+  EXPECT_EQ(ds.integral_poles, (std::vector<double>{-2.5, -2.5, -2.5, -2}));
+}
+
+TEST(Campaign, OldRotorDragVariableSaysTheNewName) {
+  try {
+    small(R"({"format": "qsfv-campaign-spec/1", "name": "d", "model": "sls", "scenario": "stabilize", "runs": 2,
+      "vary": {"disturbance.rotor_drag": {"dist": "uniform", "min": 0, "max": 0.3}}})");
+    ADD_FAILURE() << "accepted";
+  } catch (const verify::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("plant.rotor_drag"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Campaign, GridRunsEveryPoint) {

@@ -15,7 +15,14 @@
 //                          in calm air keeps the 1 m/s floor; the W20 of "gusts": 1 is MIL-F-8785C's
 //                          log profile (2 m/s at 10 m → 1.8163 m/s); the gusts then differ
 //   BadDisturbances        exit-2 errors naming the option or field
+//   RotorDrag*             the plant parameter rotor_drag (issue 27): the SLS's centre of mass
+//                          accelerates as g n3 + (thrust + drag)/M (linear momentum: the rod's
+//                          internal forces cancel), the quadrotor's v̇ has −(d/m)(I − nnᵀ)v; the
+//                          energy balance of a drag-aware run closes with the drag's work, which is
+//                          large beside the residual; the old disturbance name is an exit-2 error
 #include "test_util.hpp"
+#include "qsf/flow.hpp"
+#include "registry/quadrotor.hpp"
 #include "registry/sls.hpp"
 #include "verify/loop/closed_loop.hpp"
 #include "verify/run/run.hpp"
@@ -24,6 +31,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 
 namespace {
 
@@ -38,7 +46,7 @@ double final_y(const verify::RunData& r, int i) { return r.y(r.y.rows() - 1, i) 
 TEST(Disturbance, WindSteadyState) {
   const double lambda = 1.5, gain = 6.0 / (lambda * lambda), mass = 1.6;  // quadrotor stabilize: 4 poles at −1.5
   verify::RunOptions body;
-  body.disturbance = {{"wind_speed", 1.0}, {"rotor_drag", 0.0}};  // north, k_Q = 0.025 kg/m
+  body.disturbance = {{"wind_speed", 1.0}};  // north, k_Q = 0.025 kg/m (no rotor drag: the models' default)
   const verify::RunData a = run("quadrotor", "stabilize", body);
   ASSERT_TRUE(a.completed) << a.stop_reason;
   const double expect_north = gain * 0.025 * 1.0 * 1.0 / mass;
@@ -47,7 +55,8 @@ TEST(Disturbance, WindSteadyState) {
   EXPECT_NEAR(final_y(a, 1), 0.0, 1e-4);
 
   verify::RunOptions rotor;
-  rotor.disturbance = {{"wind_speed", 1.0}, {"wind_direction", 90.0}, {"rotor_drag", 0.2}, {"drag_drone", 0.0}};
+  rotor.disturbance = {{"wind_speed", 1.0}, {"wind_direction", 90.0}, {"drag_drone", 0.0}};
+  rotor.plant_params = {{"rotor_drag", 0.2, false, "test"}};  // the plant's parameter; the QSF has none
   const verify::RunData b = run("quadrotor", "stabilize", rotor);
   ASSERT_TRUE(b.completed) << b.stop_reason;
   const double expect_east = gain * 0.2 * 1.0 / mass;  // across a thrust axis tilted by ~0.013 rad
@@ -58,7 +67,7 @@ TEST(Disturbance, WindSteadyState) {
 
 TEST(Disturbance, ZeroDisturbance) {
   verify::RunOptions opt;
-  opt.disturbance = {{"wind_speed", 0.0}, {"drag_drone", 0.0}, {"drag_load", 0.0}, {"rotor_drag", 0.0}};
+  opt.disturbance = {{"wind_speed", 0.0}, {"drag_drone", 0.0}, {"drag_load", 0.0}};
   const verify::RunData r = run("sls", "stabilize", opt);
   ASSERT_TRUE(r.disturbance.enabled);
   EXPECT_FALSE(r.ideal);
@@ -71,7 +80,8 @@ TEST(Disturbance, ZeroDisturbance) {
 
 TEST(Disturbance, EnergyBalance) {
   verify::RunOptions opt;
-  opt.disturbance = {{"wind_speed", 2.0}, {"gust_w20", 2.0}, {"rotor_drag", 0.0}};
+  opt.disturbance = {{"wind_speed", 2.0}, {"gust_w20", 2.0}};
+  opt.plant_params = {{"rotor_drag", 0.23, false, "test"}};  // −d (I − nnᵀ) v in f(x), +d (I − nnᵀ) w from the wind
   const verify::RunData r = run("sls", "stabilize", opt);
   ASSERT_TRUE(r.completed) << r.stop_reason;
   const auto& e = check(r, "energy");
@@ -138,7 +148,7 @@ TEST(Disturbance, GustAirspeedFollowsTheReference) {
   }
   const double mean = sum / K;  // trapezoid over [0, 40] / 40
   verify::RunOptions o;
-  o.disturbance = {{"wind_speed", 1.0}, {"gust_w20", 1.0}, {"rotor_drag", 0.0}};
+  o.disturbance = {{"wind_speed", 1.0}, {"gust_w20", 1.0}};
   const verify::RunData r = run("sls", "figure8", o);
   EXPECT_NEAR(r.gust_airspeed, mean, 2e-3 * mean);  // verify samples 201 instants
   EXPECT_GT(r.gust_airspeed, 2.0);                  // not the mean wind (1 m/s) of a hover
@@ -214,6 +224,83 @@ TEST(Disturbance, BadDisturbances) {
   lag.rotor_lag = 0.02;
   lag.control_rate = 100.0;
   fails("sls", "stabilize", lag, "needs a rotor actuator (--actuator px4 or clip)");
+}
+
+TEST(RotorDrag, SlsCentreOfMassFollowsTheExternalForces) {
+  const models::SlungLoad P = models::SlungLoad{}.with_param("rotor_drag", 0.23);
+  const double M = P.total_mass(), c = P.L - P.S1() / M;  // p_com = p_Q + (S1/M) q = p_L − c q
+  std::mt19937_64 rng(27);
+  std::uniform_real_distribution<double> a(-0.4, 0.4), v(-2, 2), thrust(10, 25), tau(-0.2, 0.2);
+  double worst = 0, drag_scale = 0;
+  for (int trial = 0; trial < 50; ++trial) {
+    models::Vec<double, 16> x;
+    for (int i = 0; i < 16; ++i) x(i) = i < 8 ? a(rng) : v(rng);
+    const models::Vec<double, 4> u(thrust(rng), tau(rng), tau(rng), tau(rng));
+    typename qsf::FlowTypes<models::SlungLoad, 2>::XJ X;
+    qsf::constant_input_flow<models::SlungLoad, 2>(P, x, u, 2, X);
+    const auto q = models::SlungLoad::pendulum(X(3), X(4)).q;
+    const auto pQ = (X.head<3>() - P.L * q).eval();  // jets: p_Q(t) along the flow
+    const auto com = (X.head<3>() - c * q).eval();
+    const Eigen::Vector3d n = models::thrust_axis(x(5), x(6), x(7));
+    Eigen::Vector3d vQ, acc;
+    for (int i = 0; i < 3; ++i) vQ(i) = pQ(i).derivative(1), acc(i) = com(i).derivative(2);
+    const Eigen::Vector3d F_drag = -0.23 * (vQ - n.dot(vQ) * n);  // Faessler et al. 2018, d_x = d_y, d_z = 0
+    const Eigen::Vector3d want = Eigen::Vector3d(0, 0, P.g) + (-u(0) * n + F_drag) / M;
+    worst = std::max(worst, (acc - want).cwiseAbs().maxCoeff());
+    drag_scale = std::max(drag_scale, F_drag.norm() / M);
+  }
+  std::printf("SLS with rotor drag 0.23 kg/s: centre-of-mass acceleration vs g n3 + F/M: worst %.2e m/s^2 "
+              "(drag alone up to %.3f m/s^2)\n", worst, drag_scale);
+  EXPECT_LT(worst, 1e-12);
+  EXPECT_GT(drag_scale, 0.1);  // the drag is there to be seen
+}
+
+TEST(RotorDrag, QuadrotorAccelerationClosedForm) {
+  const models::Quadrotor Q = models::Quadrotor{}.with_param("rotor_drag", 0.23);
+  models::Vec<double, 12> x;
+  x << 1, 2, -3, 0.3, -0.2, 1.1, 1.5, -0.7, 0.4, 0.1, 0.2, -0.3;
+  const models::Vec<double, 4> u(17, 0.01, 0.02, 0.03);
+  const models::Vec<double, 12> dx = models::rhs(Q, x, u);
+  const Eigen::Vector3d n = models::thrust_axis(x(3), x(4), x(5)), v = x.segment<3>(6);
+  const Eigen::Vector3d want = Eigen::Vector3d(0, 0, Q.g) - (u(0) / Q.mass) * n - (0.23 / Q.mass) * (v - n.dot(v) * n);
+  EXPECT_LT((dx.segment<3>(6) - want).cwiseAbs().maxCoeff(), 1e-14);
+  const double p_drag = registry::ModelTrait<models::Quadrotor>::power(Q, x, u) -
+                        registry::ModelTrait<models::Quadrotor>::power(models::Quadrotor{}, x, u);
+  EXPECT_NEAR(p_drag, -0.23 * (v - n.dot(v) * n).squaredNorm(), 1e-14);  // F·v = −d |(I − nnᵀ) v|²
+}
+
+TEST(RotorDrag, DragAwareRunClosesTheEnergyBalanceWithTheDragWork) {
+  verify::RunOptions opt;
+  opt.params = {{"rotor_drag", 0.23}};
+  const verify::RunData r = run("sls", "figure8", opt);
+  ASSERT_TRUE(r.completed) << r.stop_reason;
+  const models::SlungLoad P = models::SlungLoad{}.with_param("rotor_drag", 0.23);
+  double work = 0;  // ∫ F_drag·v_Q dt by the trapezoid rule over the log
+  auto drag_power = [&](Eigen::Index k) {
+    const models::Vec<double, 16> x = r.x.row(k).transpose();
+    const Eigen::Vector3d vQ = P.drone_velocity(x), n = models::thrust_axis(x(5), x(6), x(7));
+    return -0.23 * (vQ - n.dot(vQ) * n).squaredNorm();
+  };
+  for (Eigen::Index k = 1; k < r.x.rows(); ++k)
+    work += 0.5 * (drag_power(k - 1) + drag_power(k)) * (r.t[static_cast<std::size_t>(k)] - r.t[static_cast<std::size_t>(k - 1)]);
+  const auto& e = check(r, "energy");
+  std::printf("drag-aware figure-8: drag work %.4f J, energy residual %.3g (relative), linearity %.3g\n", work, e.value,
+              check(r, "linearity").value);
+  EXPECT_TRUE(e.pass);
+  EXPECT_LT(work, -1.0);  // omitting the drag's power would leave > 1 J unexplained
+  EXPECT_LT(check(r, "linearity").value, 1e-6);
+}
+
+TEST(RotorDrag, OldDisturbanceNameSaysTheNewOne) {
+  verify::RunOptions opt;
+  opt.disturbance = {{"rotor_drag", 0.2}};
+  try {
+    run("sls", "stabilize", opt);
+    ADD_FAILURE() << "the old field was accepted";
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("plant.rotor_drag"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--plant-param rotor_drag"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -88,7 +88,7 @@ TEST(ScenarioDocs, SchemaDefaultsAreTheParsers) {
   const auto& dp = p["disturbance"]["properties"];
   EXPECT_EQ(d.drag_drone, dp["drag_drone"]["default"].get<double>());
   EXPECT_EQ(d.drag_load, dp["drag_load"]["default"].get<double>());
-  EXPECT_EQ(d.rotor_drag, dp["rotor_drag"]["default"].get<double>());
+  EXPECT_FALSE(dp.contains("rotor_drag"));  // a model parameter since issue 27 (plant.rotor_drag)
   EXPECT_EQ(d.gust_altitude, dp["gust_altitude"]["default"].get<double>());
   EXPECT_EQ(static_cast<double>(d.seed), dp["seed"]["default"].get<double>());
 }

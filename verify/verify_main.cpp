@@ -89,6 +89,10 @@ void print_table(const verify::RunData& r, std::ostream& os) {
   char line[512];
   os << "\n" << r.model << "/" << r.scenario << " (output " << r.output << ", orders";
   for (int o : r.orders) os << " " << o;
+  if (!r.integral_poles.empty()) {
+    os << ", integral action, poles";
+    for (double p : r.integral_poles) os << " " << p;
+  }
   os << ")  " << (r.pass ? "PASS" : "FAIL") << "\n";
   if (!r.ideal) os << "  loop: " << r.loop << " (robustness run: linearity and decay are not checked)\n";
   std::snprintf(line, sizeof line, "  %-10s %14s %4s %12s  %-4s  %s\n", "check", "value", "", "limit", "", "detail");
@@ -252,13 +256,21 @@ int replay_job(const verify::Scenario& sc, const std::string& log, const verify:
 /// The campaign's file stem: its name, and with --gains the poles' hash, so that the campaign of
 /// other gains never replaces the campaign of the scenario's own poles.
 std::string campaign_stem(const verify::CampaignSpec& spec, const verify::RunOptions& opt) {
-  if (!opt.poles) return spec.name;
-  return spec.name + "-gains-" + core::fnv1a64_hex(verify::poles_to_json(*opt.poles).dump()).substr(0, 8);
+  std::string stem = spec.name;
+  if (opt.poles) stem += "-gains-" + core::fnv1a64_hex(verify::poles_to_json(*opt.poles).dump()).substr(0, 8);
+  if (opt.integral_pole) stem += "-integral-" + core::fnv1a64_hex(core::fmt_g(*opt.integral_pole)).substr(0, 8);
+  else if (opt.integral && !opt.poles) stem += "-integral";
+  if (opt.no_integral) stem += "-no-integral";
+  return stem;
 }
 
 /// " --gains FILE" when the campaign runs other gains (for the printed commands).
 std::string gains_words(const verify::RunOptions& opt) {
-  return opt.poles ? " --gains " + core::shell_word(opt.poles_source) : std::string();
+  std::string w = opt.poles ? " --gains " + core::shell_word(opt.poles_source) : std::string();
+  if (opt.integral_pole) w += " --integral-pole " + core::fmt_g(*opt.integral_pole);
+  else if (opt.integral && !opt.integral_poles) w += " --integral";
+  if (opt.no_integral) w += " --no-integral";
+  return w;
 }
 
 /// Rank 0: the campaign files, the worst run replayed, the summary; the exit code (errors are
@@ -349,12 +361,12 @@ struct CliArgs {
   std::string model;
   std::vector<std::string> scenarios, params, plant_params, disturbance;
   // Not given = empty (a given -1 is a value, and refused where it makes no sense).
-  std::optional<double> control_rate, control_delay, rotor_lag, wind, wind_direction, gusts, noise;
+  std::optional<double> control_rate, control_delay, rotor_lag, wind, wind_direction, gusts, noise, integral_pole;
   std::string actuator, gains_file, out_dir = "qsfv-out", method, output, dump, controller;
   std::optional<int> airmode;
   double rtol = 0, atol = 0;
   bool quiet = false, analyze = false, json = false, list = false, force = false, list_models = false,
-       list_states = false;
+       list_states = false, integral = false, no_integral = false;
   verify::ExternalIsolation isolation;
   CampaignArgs camp;
 };
@@ -378,6 +390,13 @@ void add_run_options(CLI::App& app, CliArgs& a) {
   app.add_option("--scenario", a.scenarios, "built-in scenario name or FILE.json (repeatable; default: " + default_scenarios_text() + ")");
   app.add_option("--gains", a.gains_file,
                  "poles file (qsfv-gains/1, as written by gain_opt) overriding the scenario's; with --campaign, every run's");
+  app.add_flag("--integral", a.integral,
+               "integral action on every output chain: xi = integral of (y - y_d) dt, one extra pole per chain — the "
+               "scenario's \"integral\" poles, else each chain's slowest pole (continuous loop: xi integrated with the "
+               "plant; sampled: xi += T e per sample)");
+  app.add_flag("--no-integral", a.no_integral, "no integral action, even where the scenario or the gains file asks for it");
+  app.add_option("--integral-pole", a.integral_pole, "with integral action: this pole [1/s, < 0] on every chain (implies --integral)")
+      ->check(core::cli::finite_in(-1e6, 0.0));
   app.add_option("--rtol", a.rtol, "CVODE relative tolerance in (0, 0.1] (default: scenario's, 1e-10)")
       ->check(core::cli::finite_in(0.0, 0.1));
   app.add_option("--atol", a.atol, "CVODE absolute tolerance in (0, 1] (default: scenario's, 1e-12)")
@@ -545,6 +564,13 @@ verify::RunOptions run_options(const CliArgs& a, const std::map<std::string, dou
   opt.rotor_lag = a.rotor_lag;
   opt.disturbance = disturbance_overrides(a.wind, a.wind_direction, a.gusts, a.noise, a.disturbance);
   opt.plant_params = plant_overrides(a.plant_params);
+  opt.integral = a.integral || a.integral_pole.has_value();
+  if (a.no_integral && opt.integral) throw InputError("--no-integral: contradicts --integral / --integral-pole");
+  opt.no_integral = a.no_integral;
+  if (a.integral_pole) {
+    if (!(*a.integral_pole < 0)) throw InputError("--integral-pole: must be negative (Hurwitz), got " + core::fmt_g(*a.integral_pole));
+    opt.integral_pole = *a.integral_pole;
+  }
   opt.progress = !a.quiet;
   if (!a.controller.empty()) {
     core::keep_stdout_for_results();  // what the library prints goes to stderr, never into results on stdout
@@ -556,6 +582,7 @@ verify::RunOptions run_options(const CliArgs& a, const std::map<std::string, dou
     if (g.model != a.model) throw InputError(core::field_where(a.gains_file, "model") + ": gains are for " + core::printable(g.model) + ", not '" + a.model + "'");
     opt.poles = g.poles;
     opt.poles_source = a.gains_file;
+    if (!g.integral_poles.empty() && !a.integral_pole) opt.integral_poles = g.integral_poles, opt.integral = true;
     opt.provenance["gains_file"] = std::filesystem::absolute(a.gains_file).string();
     opt.provenance["gains_json"] = core::read_input_file(a.gains_file);
   }
@@ -648,7 +675,7 @@ int dispatch(CliArgs& a, const CLI::App& app, const verify::ranks::World& world,
   const bool overridden = !a.gains_file.empty() || !pmap.empty() || !a.output.empty() || a.rtol > 0 || a.atol > 0 ||
                           !a.method.empty() || opt.control_rate || opt.control_delay || !opt.plant_params.empty() ||
                           opt.actuator.has_value() || opt.airmode || opt.rotor_lag || !opt.disturbance.empty() ||
-                          opt.external;
+                          opt.external || opt.integral || opt.no_integral;
   return scenarios_job(a, list_sc, opt, overridden);
 }
 

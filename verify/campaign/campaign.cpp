@@ -264,6 +264,8 @@ VariableCheck campaign_variables(const std::string& model) {
       return "x0.I needs a state index I in [0, " + std::to_string(mv.n - 1) + "]";
     }
     if (v == "control.rate" || v == "control.delay" || v == "rotor_lag") return std::nullopt;
+    if (v == "disturbance.rotor_drag")
+      return std::string("rotor drag is a model parameter now: use plant.rotor_drag (absolute, kg/s)");
     if (v.rfind("disturbance.", 0) == 0) {
       const auto& f = disturbance_fields();
       if (std::find(f.begin(), f.end(), v.substr(12)) != f.end()) return std::nullopt;

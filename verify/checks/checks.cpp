@@ -130,7 +130,7 @@ std::string output_name(const RunData& run, int i) { return coordinate_name(run.
 
 void check_decay(RunData& run, const Scenario& sc) {
   const Eigen::Index N = static_cast<Eigen::Index>(run.t.size());
-  const std::vector<ChainDecay> chains = decay_of_chains(run.t, run.z, run.z_lin, run.Acl, run.orders, run.poles);
+  const std::vector<ChainDecay> chains = decay_of_chains(run.t, run.z, run.z_lin, run.Acl, run.chain_lengths(), run.poles);
   nlohmann::json per = nlohmann::json::array();
   const ChainDecay* worst = nullptr;
   int measured = 0;

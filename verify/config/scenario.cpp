@@ -55,6 +55,20 @@ class Fields : public core::JsonFields<json> {
     }
     return chains;
   }
+  /// Integral poles: one negative real number per output.
+  std::vector<double> integral_poles(const json& j, const std::string& path, std::size_t m) const {
+    array(j, path);
+    if (j.size() != m) fail(path, "expected one integral pole per output (" + std::to_string(m) + "), got " + std::to_string(j.size()));
+    std::vector<double> p;
+    for (std::size_t i = 0; i < j.size(); ++i) {
+      const std::string q = core::indexed(path, i);
+      const double v = number(j[i], q);
+      if (!(v < 0)) fail(q, "an integral pole must be a negative real number (Hurwitz), got " + core::fmt_g(v));
+      if (-v > kMaxPoleMagnitude) fail(q, "pole magnitude must be at most 1e6 1/s, got " + core::fmt_g(-v));
+      p.push_back(v);
+    }
+    return p;
+  }
 };
 
 json parse_json(const std::string& text, const std::string& source) { return core::parse_json(text, source); }
@@ -91,6 +105,26 @@ void validate_limits(const Fields& F, const std::map<std::string, double>& limit
     const bool zero_ok = k == input_key && may_be_zero;
     if (zero_ok ? v < 0 : !(v > 0)) F.fail("limits." + k, std::string("must be ") + (zero_ok ? ">= 0" : "> 0") + ", got " + core::fmt_g(v));
   }
+}
+
+/// "integral": {"poles": [p_1, …, p_m]} or {"poles": {"<output>": [...], …}} like "poles".
+void parse_integral(const Fields& F, const json& j, Scenario& s, const ModelShape& shape, std::size_t m) {
+  F.object(j, "integral");
+  F.known_keys(j, "integral", {"poles"});
+  const json& p = F.required(j, "poles", "integral");
+  if (!p.is_object()) {
+    s.integral_poles = F.integral_poles(p, "integral.poles", m);
+    return;
+  }
+  for (auto it = p.begin(); it != p.end(); ++it) {
+    if (std::find(shape.outputs.begin(), shape.outputs.end(), it.key()) == shape.outputs.end())
+      F.fail("integral.poles." + it.key().substr(0, 40),
+             "not an output of model " + s.model + " (known: " + registry::outputs_text(s.model) + ")");
+    s.integral_poles_by_output[it.key()] = F.integral_poles(it.value(), "integral.poles." + it.key(), m);
+  }
+  const auto own = s.integral_poles_by_output.find(s.output);
+  if (own == s.integral_poles_by_output.end()) F.fail("integral.poles", "no integral poles for the scenario's output '" + s.output + "'");
+  s.integral_poles = own->second;
 }
 
 }  // namespace
@@ -194,8 +228,8 @@ void check_airmode(int airmode, ActuatorKind actuator, const std::string& where)
 
 const std::vector<std::string>& scenario_field_names() {
   static const std::vector<std::string> names = {
-      "format", "name",     "description", "model", "params",  "output",   "x0",         "x0_guess",
-      "reference", "poles", "duration",    "sample_rate", "tolerances", "method", "thresholds", "limits",
+      "format", "name",     "description", "model", "params",  "plant", "output",   "x0",         "x0_guess",
+      "reference", "poles", "integral", "duration",    "sample_rate", "tolerances", "method", "thresholds", "limits",
       "control", "actuator", "airmode", "rotor_lag",  "disturbance", "ground_altitude", "full_saturation_limit"};
   return names;
 }
@@ -338,6 +372,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
     F.fail("model", "unknown model " + core::printable(s.model, 60) + " (known: " + registry::known_models() + ")");
   const ModelShape shape = model_shape(s.model);
   if (j.contains("params")) s.params = parse_number_map(F, j["params"], "params");
+  if (j.contains("plant")) s.plant_params = parse_number_map(F, j["plant"], "plant");
   s.output = shape.outputs.front();
   if (j.contains("output")) s.output = F.string(j["output"], "output");
   if (std::find(shape.outputs.begin(), shape.outputs.end(), s.output) == shape.outputs.end())
@@ -350,6 +385,7 @@ Scenario parse_scenario(const std::string& text, const std::string& source) {
     F.fail("reference", "expected " + std::to_string(m) + " outputs for model " + s.model + ", got " + std::to_string(ref.size()));
   for (std::size_t i = 0; i < ref.size(); ++i) s.reference.push_back(parse_reference(F, ref[i], core::indexed("reference", i)));
   parse_poles(F, F.required(j, "poles", ""), s, shape, m);
+  if (j.contains("integral")) parse_integral(F, j["integral"], s, shape, m);
   parse_timing(F, j, s);
   parse_loop(F, j, s, shape);
   parse_solver_and_limits(F, j, s, shape);
@@ -410,6 +446,7 @@ GainsFile parse_gains(const std::string& text, const std::string& path) {
   g.model = F.string(F.required(j, "model", ""), "model");
   if (j.contains("output")) g.output = F.string(j["output"], "output");
   g.poles = F.poles(F.required(j, "poles", ""), "poles");
+  if (j.contains("integral_poles")) g.integral_poles = F.integral_poles(j["integral_poles"], "integral_poles", g.poles.size());
   return g;
 }
 

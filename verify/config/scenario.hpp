@@ -92,6 +92,9 @@ struct Scenario {
   std::string description;
   std::string model;                       ///< a registered model (registry/models.cmake)
   std::map<std::string, double> params;    ///< overrides of the model defaults
+  /// "plant": values of the plant only (the controller keeps `params`): a model the QSF does not
+  /// know, e.g. {"rotor_drag": 0.23}. --plant-param applies after these.
+  std::map<std::string, double> plant_params;
   std::string output;                      ///< one of the model's outputs (default: its first)
   std::vector<double> x0;
   /// "x0": "on_reference": start on the reference, x0 solved from y_d(0) and its derivatives
@@ -102,6 +105,10 @@ struct Scenario {
   /// "poles": {"centre": [...], "load": [...]}: chain poles per output name (--output picks one);
   /// `poles` is then the set of the scenario's own output.
   std::map<std::string, std::vector<std::vector<std::complex<double>>>> poles_by_output;
+  /// "integral": {"poles": [p_1, …, p_m]} (or {"poles": {"<output>": [...]}}): integral action on
+  /// every output chain, ξ_i = ∫ (y_i − y_d,i) dt, with one extra real pole per chain; empty: none.
+  std::vector<double> integral_poles;
+  std::map<std::string, std::vector<double>> integral_poles_by_output;
   double duration = 10;
   double sample_rate = 100;
   /// Sampled-data controller ("control": {"rate": Hz, "delay": periods}); rate 0 = continuous.
@@ -172,6 +179,7 @@ std::string builtin_scenario_text(const std::string& model, const std::string& n
 struct GainsFile {
   std::string model, output;
   std::vector<std::vector<std::complex<double>>> poles;
+  std::vector<double> integral_poles;  ///< "integral_poles": one per chain (integral action); empty: none
 };
 GainsFile load_gains_file(const std::string& path);
 /// The same from text; `source` names it in error messages.

@@ -129,7 +129,8 @@ template <typename Model, int N>
 class QsfController {
  public:
   using Evaluator = qsf::QsfEvaluator<Model, N>;
-  QsfController(const Evaluator& ev, std::vector<ReferenceSignal> ref) : ev_(ev), ref_(std::move(ref)) {}
+  QsfController(const Evaluator& ev, std::vector<ReferenceSignal> ref)
+      : ev_(ev), ref_(std::move(ref)), integral_(ev.has_integral()) {}
 
   void reference(double t, typename Evaluator::RefDerivs& yd) const {
     double d[Evaluator::kRefCols];
@@ -145,7 +146,30 @@ class QsfController {
     reference(t, yd);
     ++evaluations_;
     ++by_caller_[static_cast<int>(caller)];
-    ev_.evaluate(x, yd, r);
+    ev_.evaluate(x, yd, r, true, integral_ ? &xi_ : nullptr);
+  }
+
+  // ---- integral action: the controller state ξ = ∫ (y − y_d) dt (qsf/evaluator.hpp) ----------
+  bool has_integral() const { return integral_; }
+  /// ξ is part of the ODE state (continuous loop: y = [x, W, ξ]) rather than updated per sample.
+  void set_integral_in_ode(bool on) { xi_in_ode_ = on && integral_; }
+  bool integral_in_ode() const { return xi_in_ode_; }
+  /// Take ξ from an ODE state y = [x, W, ξ] (no-op unless ξ is integrated with the plant).
+  void load_integral_state(const double* y) {
+    if (xi_in_ode_)
+      for (int i = 0; i < Model::m; ++i) xi_(i) = y[Model::n + 1 + i];
+  }
+  /// ξ̇ = e = y − y_d of a result, per chain (0 on chains without integral action).
+  void integral_rate(const typename Evaluator::Result& r, double* out) const {
+    for (int i = 0; i < Model::m; ++i) out[i] = ev_.has_integral(i) ? ev_.tracking_error(r, i) : 0.0;
+  }
+  /// The sampled controller's update after sample r: ξ_{k+1} = ξ_k + T e_k (forward Euler, the
+  /// rectangle rule of PX4's integrators: `integral += error * dt`).
+  void advance_integral(double T, const typename Evaluator::Result& r) {
+    if (!integral_) return;
+    double e[Model::m];
+    integral_rate(r, e);
+    for (int i = 0; i < Model::m; ++i) xi_(i) += T * e[i];
   }
   /// The QSF at (t, x) through the one-entry cache: for the log (also while holding: the log
   /// records z̃ of the state), and for a sampled controller's sample at a log instant (the same
@@ -203,7 +227,7 @@ class QsfController {
   /// CVODE evaluates the root functions at the end of a step and the log samples at the same
   /// (t, x); a one-entry cache (exact equality) saves the repeat.
   void evaluate_cached(double t, const Eigen::Matrix<double, Model::n, 1>& x, QsfCaller caller) {
-    if (!(has_last_ && t == last_t_ && x == last_x_)) {
+    if (!(has_last_ && t == last_t_ && x == last_x_ && xi_ == last_.xi)) {
       has_last_ = false;  // stays false if evaluate() throws
       evaluate(t, x, last_, caller);
       last_t_ = t;
@@ -262,6 +286,8 @@ class QsfController {
   bool has_last_ = false, held_ = false;
   double last_t_ = 0;
   Eigen::Matrix<double, Model::n, 1> last_x_;
+  bool integral_ = false, xi_in_ode_ = false;
+  Eigen::Matrix<double, Model::m, 1> xi_ = Eigen::Matrix<double, Model::m, 1>::Zero();
 };
 
 /// The ODE: state [x, W]; root functions g_i = indicator_i − threshold_i, and for each indicator
@@ -283,7 +309,8 @@ class ClosedLoopSystem : public OdeSystem {
     if (ind_.size() > kMaxIndicators) throw std::invalid_argument("ClosedLoopSystem: more than kMaxIndicators indicators");
   }
 
-  int dim() const override { return n + 1; }
+  /// [x, W], and ξ (m entries) when the controller's integral states are integrated with the plant.
+  int dim() const override { return n + 1 + (ctrl_.integral_in_ode() ? m : 0); }
   int num_roots() const override { return static_cast<int>(ind_.size() + 2 * kAbs); }
   // Only falling below a threshold stops; s + threshold rises into the band (−threshold, threshold).
   int root_direction(int i) const override {
@@ -299,8 +326,10 @@ class ClosedLoopSystem : public OdeSystem {
   int rhs(double t, const double* y, double* ydot) override {
     const Eigen::Map<const VecN> x(y);
     VecM ucmd, u;
+    ctrl_.load_integral_state(y);
     ctrl_.input_for(t, x, ucmd, QsfCaller::rhs);
     act_.apply(t, ucmd, u);
+    if (ctrl_.integral_in_ode()) ctrl_.integral_rate(ctrl_.last(), ydot + n + 1);  // ξ̇ = y − y_d
     VecN dx = models::rhs(plant_, VecN(x), u);
     double power = Checks::has_energy ? Checks::power(plant_, x, u) : 0.0;
     if constexpr (HasAeroBodies<Model>)
@@ -313,6 +342,7 @@ class ClosedLoopSystem : public OdeSystem {
   int roots(double t, const double* y, double* g) override {
     const Eigen::Map<const VecN> x(y);
     VecM u;
+    ctrl_.load_integral_state(y);
     const std::array<double, kMaxIndicators> vals = indicators_now(t, x, u);
     for (std::size_t i = 0; i < ind_.size(); ++i) g[i] = vals[i] - ind_[i].threshold;
     double s[kAbs > 0 ? kAbs : 1] = {};

@@ -97,6 +97,7 @@ CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, Qs
     // log's evaluation of the same (t, x) just before (closed_loop.hpp at()).
     Result r = ctrl.at(t, x, QsfCaller::rhs);
     if (ctrl.has_external()) ctrl.external_input(t, x, r.u);
+    ctrl.advance_integral(1.0 / rate, r);  // ξ_{k+1} = ξ_k + T e_k, used from the next sample on
     ++run.control_samples;
     pending.emplace_back((static_cast<double>(k) + delay) / rate, r);
     ++k;

@@ -116,6 +116,7 @@ struct RunRecorder {
     }
     Eigen::Matrix<double, n, 1> x;
     for (int i = 0; i < n; ++i) x(i) = yv[i];
+    ctrl.load_integral_state(yv);
     const auto& r = ctrl.at(tt, x);  // cached: a root located at this point was just evaluated
     Eigen::Matrix<double, m, 1> u, ua;  // what the controller asks for (held, external or the QSF's), what the plant gets
     ctrl.input_for(tt, x, u, QsfCaller::log);
@@ -133,7 +134,13 @@ struct RunRecorder {
       Trait::body_positions(plant, x, p.data());
       bodies.insert(bodies.end(), p.begin(), p.begin() + static_cast<long>(3 * Trait::body_names().size()));
     }
-    for (int i = 0; i < nz; ++i) zs.push_back(r.z(i));
+    if (ctrl.has_integral()) {  // ζ = per chain [ξ_i, e_i, …]
+      const std::size_t at = zs.size();
+      zs.resize(at + static_cast<std::size_t>(nz));
+      ctrl.evaluator().error_state(r, zs.data() + at);
+    } else {
+      for (int i = 0; i < nz; ++i) zs.push_back(r.z(i));
+    }
     if constexpr (has_rotors) {
       const auto rc = Trait::rotors().commands(u);
       rot.insert(rot.end(), rc.data(), rc.data() + rc.size());

@@ -45,10 +45,21 @@ struct SolverInfo {
 struct RunData {
   std::string model, scenario, output, source, description;
   std::vector<std::pair<std::string, double>> params;
-  std::vector<int> orders;
+  std::vector<int> orders;  ///< the QSF's chain orders ρ_i
+  /// Per chain: its ρ_i poles, and with integral action the integral pole last.
   std::vector<std::vector<std::complex<double>>> poles;
-  RowMatrix K;    ///< m × nz, row i holds chain i's gains in its columns
-  RowMatrix Acl;  ///< nz × nz
+  /// Integral action: one pole per chain (the augmented chain's extra pole); empty: none. The error
+  /// state z is then ζ = per chain [ξ_i, e_i, …, e_i^(ρ_i−1)], ξ_i = ∫ e_i dt.
+  std::vector<double> integral_poles;
+  RowMatrix K;    ///< m × nz, row i holds chain i's gains in its columns (ξ_i's first)
+  RowMatrix Acl;  ///< nz × nz (of ζ with integral action)
+  /// Length of chain i's error state: ρ_i, plus 1 with integral action.
+  int chain_length(std::size_t i) const { return orders[i] + (integral_poles.empty() ? 0 : 1); }
+  std::vector<int> chain_lengths() const {
+    std::vector<int> l;
+    for (std::size_t i = 0; i < orders.size(); ++i) l.push_back(chain_length(i));
+    return l;
+  }
   double designed_rate = 0;
   int max_multiplicity = 1;
   SolverInfo solver;

@@ -198,6 +198,9 @@ ReplayResult replay_model(const Scenario& sc, const std::string& path, const Run
   run.input_check = Trait::input_check;
   const qsf::Structure S = registry::cached_structure(model);
   const auto gains = chain_gains_for(run, S, sc, opt, m, Trait::output_name(model));
+  if (!run.integral_poles.empty())
+    throw InputError("--replay: integral action needs the controller's state ξ, which a log of (t, x, u) does not carry; "
+                     "replay without --integral (or a scenario without \"integral\")");
   qsf::QsfEvaluator<Model, N> ev(model, S, gains);
   registry::attach_compiled(ev);
   QsfController<Model, N> ctrl(ev, sc.reference);

@@ -20,7 +20,7 @@ struct FieldRange {
 constexpr FieldRange kFields[] = {
     {"wind_speed", 0, 50, "m/s"},   {"wind_direction", -360, 360, "deg"}, {"gust_w20", 0, 50, "m/s"},
     {"gust_altitude", 1, 300, "m"}, {"drag_drone", 0, 10, "kg/m"},        {"drag_load", 0, 10, "kg/m"},
-    {"rotor_drag", 0, 100, "kg/s"}, {"noise_std", 0, 10, "state units"},  {"seed", 0, 9007199254740992.0, ""},
+    {"noise_std", 0, 10, "state units"},  {"seed", 0, 9007199254740992.0, ""},
     {"gusts", 0, 1, "(0 or 1)"},
 };
 
@@ -45,6 +45,11 @@ void set_disturbance_field(DisturbanceSpec& d, const std::string& name, double v
   const FieldRange* f = nullptr;
   for (const auto& k : kFields)
     if (name == k.name) f = &k;
+  if (name == "rotor_drag")
+    throw InputError(where + ": rotor_drag is a model parameter now (plant.rotor_drag): the plant's with "
+                     "--plant-param rotor_drag=D or the campaign variable plant.rotor_drag (drag the controller does "
+                     "not know), plant and controller's with --param rotor_drag=D or the scenario's \"params\" "
+                     "(a drag-aware QSF)");
   if (!f) {
     std::string known;
     for (const auto& k : kFields) known += (known.empty() ? "" : ", ") + std::string(k.name);
@@ -64,7 +69,6 @@ void set_disturbance_field(DisturbanceSpec& d, const std::string& name, double v
   if (name == "gust_altitude") d.gust_altitude = value;
   if (name == "drag_drone") d.drag_drone = value;
   if (name == "drag_load") d.drag_load = value;
-  if (name == "rotor_drag") d.rotor_drag = value;
   if (name == "noise_std") d.noise_std.assign(1, value);
   if (name == "seed") {
     if (value != std::floor(value)) throw InputError(where + ": seed must be an integer, got " + core::fmt_g(value));

@@ -3,9 +3,10 @@
 // The air moves with w(t) = w̄ + C gust(t): a mean horizontal wind w̄ (speed, direction it blows
 // towards, clockwise from north) plus Dryden turbulence (verify/robust/turbulence.hpp, MIL-F-8785C /
 // MIL-HDBK-1797) in the mean-wind axes C = [along, right, down]. Relative to the air, each body
-// feels quadratic drag F = −k |v − w| (v − w) (k = ½ ρ C_d A [kg/m]); the drone also feels linear
-// rotor drag F = −d (I − n nᵀ)(v − w) across its thrust axis n = R n3 (d [kg/s]; rotor blade
-// flapping and induced drag, linear in the in-plane airspeed). The model turns the forces into ẋ
+// feels quadratic drag F = −k |v − w| (v − w) (k = ½ ρ C_d A [kg/m]). Rotor drag is the plant's
+// parameter rotor_drag (d [kg/s], models/sls.hpp, models/quadrotor.hpp): its model has the still-air
+// force −d (I − n nᵀ) v across the thrust axis n = R n3, and the wind adds +d (I − n nᵀ) w, so the
+// drone feels −d (I − n nᵀ)(v − w) (linear in the in-plane airspeed). The model turns the forces into ẋ
 // (ModelTrait::external_force_rate) and the energy balance gains their power F·v, so the energy
 // check stays exact in a disturbed run. Measurement noise is additive, per state, on the state
 // the sampled-data controller sees. All randomness is seeded (core/random.hpp).
@@ -35,7 +36,6 @@ struct DisturbanceSpec {
   double gust_altitude = 10;     ///< height above ground for the Dryden scales [m]
   double drag_drone = 0.025;     ///< k_Q [kg/m] (½ ρ C_d A of a 1.6 kg quadrotor, C_d A ≈ 0.04 m²)
   double drag_load = 0.003;      ///< k_L [kg/m] (a small load, C_d A ≈ 0.005 m²)
-  double rotor_drag = 0.3;       ///< d [kg/s] (linear rotor drag, of the order reported for 1–2 kg quadrotors)
   std::vector<double> noise_std; ///< empty: none; one value: every state; else one per state [state units]
   std::uint64_t seed = 1;        ///< gusts use stream 1 of this seed, noise stream 2
 
@@ -88,8 +88,9 @@ class AeroDisturbance {
     const registry::AeroBodies b = Trait::aero_bodies(plant, x);
     const Eigen::Vector3d w = wind_.at(t);
     const Eigen::Vector3d vq = b.v_drone - w;
-    const Eigen::Vector3d across = vq - b.thrust_axis.dot(vq) * b.thrust_axis;
-    const Eigen::Vector3d F_drone = -d_.drag_drone * vq.norm() * vq - d_.rotor_drag * across;
+    // Rotor drag −d (I − n nᵀ)(v − w): the model's f(x) has the still-air part −d (I − n nᵀ) v.
+    const Eigen::Vector3d w_across = w - b.thrust_axis.dot(w) * b.thrust_axis;
+    const Eigen::Vector3d F_drone = -d_.drag_drone * vq.norm() * vq + b.rotor_drag * w_across;
     Eigen::Vector3d F_load = Eigen::Vector3d::Zero();
     if (b.has_load) {
       const Eigen::Vector3d vl = b.v_load - w;

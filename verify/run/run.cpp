@@ -57,6 +57,11 @@ std::string config_hash(const Scenario& sc, const RunOptions& opt) {
   c["params"] = opt.params;
   c["controller_params"] = opt.controller_params;
   if (opt.poles) c["poles"] = poles_to_json(*opt.poles);
+  if (opt.integral) c["integral"] = true;
+  if (opt.no_integral) c["no_integral"] = true;
+  if (opt.integral_poles) c["integral_poles"] = *opt.integral_poles;
+  if (opt.integral_pole) c["integral_pole"] = *opt.integral_pole;
+  if (opt.planted_integral_gain_scale != 1.0) c["planted_integral_gain_scale"] = opt.planted_integral_gain_scale;
   if (opt.output) c["output"] = *opt.output;
   if (opt.rtol) c["rtol"] = *opt.rtol;
   if (opt.atol) c["atol"] = *opt.atol;
@@ -78,7 +83,7 @@ nlohmann::json disturbance_json(const DisturbanceSpec& d) {
           {"gust_w20_mps", effective_w20(d)}, {"gusts_from_wind", d.gusts == 1 && d.gust_w20 == 0},
           {"gust_altitude_m", d.gust_altitude},
           {"drag_drone_kg_per_m", d.drag_drone}, {"drag_load_kg_per_m", d.drag_load},
-          {"rotor_drag_kg_per_s", d.rotor_drag}, {"noise_std", d.noise_std}, {"seed", d.seed}};
+          {"noise_std", d.noise_std}, {"seed", d.seed}};
 }
 
 nlohmann::json run_summary_json(const RunData& r) {
@@ -110,6 +115,7 @@ nlohmann::json run_summary_json(const RunData& r) {
   j["orders"] = r.orders;
   j["designed_rate"] = r.designed_rate;
   j["poles"] = poles_to_json(r.poles);
+  j["integral_poles"] = r.integral_poles;  // empty: no integral action; else each chain's pole is also the last of "poles"
   j["solver"] = {{"method", r.solver.method},       {"rtol", r.solver.rtol},
                  {"atol", r.solver.atol},           {"steps", r.solver.steps},
                  {"rhs_evals", r.solver.rhs_evals}, {"err_test_fails", r.solver.err_test_fails},
@@ -160,11 +166,16 @@ void label_datasets(core::h5::Writer& w, const RunData& r) {
   label(w, "/y", names_of(r.outputs), units_of(r.outputs));
   label(w, "/yd", suffixed(r.outputs, "", "_d"), units_of(r.outputs));
   std::vector<std::string> zn, zu, dn, du;
-  for (std::size_t i = 0; i < r.outputs.size() && i < r.orders.size(); ++i)
+  for (std::size_t i = 0; i < r.outputs.size() && i < r.orders.size(); ++i) {
+    if (!r.integral_poles.empty()) {  // ξ_i = ∫ e_i dt
+      zn.push_back("xi_" + r.outputs[i].name);
+      zu.push_back(r.outputs[i].unit + " s");
+    }
     for (int k = 0; k < r.orders[i]; ++k) {
       zn.push_back("e_" + r.outputs[i].name + (k ? "^(" + std::to_string(k) + ")" : ""));
       zu.push_back(per_second(r.outputs[i].unit, k));
     }
+  }
   label(w, "/z", zn, zu);
   label(w, "/z_lin", zn, zu);
   const int C = r.outputs.empty() ? 0 : static_cast<int>(r.yd_derivatives.cols()) / static_cast<int>(r.outputs.size());
@@ -242,6 +253,9 @@ void write_controller(core::h5::Writer& w, const RunData& r) {
   w.attr("/controller", "poles", std::span<const double>(pre));
   w.attr("/controller", "poles_imag", std::span<const double>(pim));
   w.attr("/controller", "designed_rate", r.designed_rate);
+  // Integral action: one pole per chain (also the last of each chain's poles); /z is then ζ = per
+  // chain [xi_i, e_i, …] and K, Acl are of ζ.
+  if (!r.integral_poles.empty()) w.attr("/controller", "integral_poles", std::span<const double>(r.integral_poles));
   w.dataset("/controller/K", r.K);
   w.dataset("/controller/Acl", r.Acl);
 }

@@ -36,6 +36,19 @@ struct RunOptions {
   std::optional<std::string> method;
   std::optional<std::vector<std::vector<std::complex<double>>>> poles;  ///< from --gains
   std::string poles_source = "--gains";  ///< where `poles` came from (the gains file), for messages
+  /// --integral: integral action on every chain, with the scenario's "integral" poles or, when it
+  /// has none, the default (each chain's slowest pole, kDefaultIntegralPole). A scenario with
+  /// "integral" has it without the flag.
+  bool integral = false;
+  /// --no-integral: none, even where the scenario or the gains file asks for it (wins over the others).
+  bool no_integral = false;
+  /// Integral poles from --gains (one per chain; turn integral action on).
+  std::optional<std::vector<double>> integral_poles;
+  /// --integral-pole P: P on every chain (wins over the others).
+  std::optional<double> integral_pole;
+  /// For tests of the checks: the integral gains the controller applies, scaled (−1: a sign
+  /// error); A_cl keeps the designed ones.
+  double planted_integral_gain_scale = 1.0;
   std::map<std::string, double> params;  ///< --param overrides (after the scenario's)
   std::optional<std::string> output;     ///< --output override
   /// --control-rate / --control-delay: override the scenario's sampled-data controller.

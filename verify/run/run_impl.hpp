@@ -60,6 +60,9 @@ template <typename Model>
 std::optional<ExternalInput> make_external(RunData& run, const Model& controller_model, const RunOptions& opt) {
   using Trait = registry::ModelTrait<Model>;
   if (!opt.external) return std::nullopt;
+  if (!run.integral_poles.empty())
+    throw InputError("--controller: external controllers are static (ABI version 1: no controller state), so integral "
+                     "action (--integral or the scenario's \"integral\") cannot drive one; run without it");
   opt.external->check(Model::name, Trait::output_name(controller_model), Model::n, Model::m);
   std::vector<double> params, g;
   for (const auto& [k, v] : controller_model.params()) params.push_back(v);
@@ -111,6 +114,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
       make_actuator<Model>(run.actuator, run.airmode, run.rotor_lag, opt.actuator ? "--actuator" : core::field_where(sc.source, "actuator"));
   run.indicators = indicators_for<Model>(sc);
   ClosedLoopSystem<Model, N> sys(plant, ctrl, *actuator, run.indicators);
+  ctrl.set_integral_in_ode(timing.rate == 0);  // continuous: ξ integrated with the plant
   run.disturbance = effective_disturbance<Model>(sc, opt, timing.rate);
   std::optional<AeroDisturbance<Model>> aero;
   if (run.disturbance.aero()) {
@@ -131,6 +135,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   run.x0_on_reference = sc.x0_on_reference;
   std::vector<double> y(x0.data(), x0.data() + n);
   y.push_back(0.0);  // ∫ power dt, the energy balance's work term
+  if (ctrl.integral_in_ode()) y.resize(y.size() + m, 0.0);  // ξ(0) = 0
   core::Progress progress(opt.progress, Model::name + std::string("/") + sc.name, sc.duration);
   const auto wall0 = std::chrono::steady_clock::now();
   run.plant_params = mismatch;
@@ -180,6 +185,9 @@ LoopModels<Model> loop_models(const Scenario& sc, const RunOptions& opt) {
   }
   const Model controller = apply_params(plant, opt.controller_params, "controller params");
   std::vector<std::pair<std::string, double>> mismatch;
+  std::vector<PlantOverride> from_file;
+  for (const auto& [k, v] : sc.plant_params) from_file.push_back({k, v, false, core::field_where(sc.source, "plant." + k)});
+  plant = apply_plant_params(plant, from_file, mismatch);
   plant = apply_plant_params(plant, opt.plant_params, mismatch);
   return {plant, controller, mismatch};
 }

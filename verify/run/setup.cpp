@@ -5,6 +5,7 @@
 #include "core/text.hpp"
 #include "qsf/gains.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -25,8 +26,7 @@ std::string describe_disturbance(double rotor_lag, const DisturbanceSpec& d) {
                     static_cast<unsigned long long>(d.seed));
       s += buf;
     }
-    std::snprintf(buf, sizeof buf, ", drag k_Q = %g kg/m, k_L = %g kg/m, rotor %g kg/s", d.drag_drone, d.drag_load,
-                  d.rotor_drag);
+    std::snprintf(buf, sizeof buf, ", drag k_Q = %g kg/m, k_L = %g kg/m", d.drag_drone, d.drag_load);
     s += buf;
   }
   if (d.noise()) s += ", measurement noise";
@@ -102,6 +102,24 @@ const std::vector<std::vector<std::complex<double>>>& scenario_poles(const Scena
 
 }  // namespace
 
+namespace {
+
+/// The run's integral poles: --no-integral, --integral-pole, the gains file's, the scenario's (for
+/// this output), else with --integral each chain's slowest pole; empty: no integral action.
+std::vector<double> integral_poles_for(const Scenario& sc, const RunOptions& opt, const std::string& output,
+                                       const std::vector<std::vector<std::complex<double>>>& poles) {
+  if (opt.no_integral) return {};
+  if (opt.integral_pole) return std::vector<double>(poles.size(), *opt.integral_pole);
+  if (opt.integral_poles) return *opt.integral_poles;
+  const auto own = sc.integral_poles_by_output.find(output);
+  if (own != sc.integral_poles_by_output.end()) return own->second;
+  if (!sc.integral_poles.empty() && (sc.integral_poles_by_output.empty() || output == sc.output)) return sc.integral_poles;
+  if (!opt.integral && sc.integral_poles.empty()) return {};
+  return qsf::slowest_poles(poles);  // the default
+}
+
+}  // namespace
+
 std::vector<Eigen::VectorXd> chain_gains_for(RunData& run, const qsf::Structure& S, const Scenario& sc,
                                              const RunOptions& opt, int m, const std::string& output) {
   run.orders = S.orders;
@@ -117,28 +135,37 @@ std::vector<Eigen::VectorXd> chain_gains_for(RunData& run, const qsf::Structure&
           : std::string();
   if (static_cast<int>(run.poles.size()) != m)
     throw InputError(core::field_where(psrc, "poles") + ": expected " + std::to_string(m) + " chains, got " + std::to_string(run.poles.size()));
-  std::vector<Eigen::VectorXd> gains;
-  int nz = 0;
-  for (int i = 0; i < m; ++i) {
+  for (int i = 0; i < m; ++i)
     if (static_cast<int>(run.poles[i].size()) != S.orders[i])
       throw InputError(core::field_where(psrc, core::indexed("poles", i)) + ": output " + std::to_string(i) + " has order " +
                        std::to_string(S.orders[i]) + " and needs that many poles, got " +
                        std::to_string(run.poles[i].size()) + other_output);
+  run.integral_poles = integral_poles_for(sc, opt, output, run.poles);
+  if (!run.integral_poles.empty() && static_cast<int>(run.integral_poles.size()) != m)
+    throw InputError(core::field_where(opt.integral_poles ? psrc : sc.source, "integral_poles") + ": expected " +
+                     std::to_string(m) + " (one per chain), got " + std::to_string(run.integral_poles.size()));
+  std::vector<Eigen::VectorXd> gains;
+  int nz = 0;
+  for (int i = 0; i < m; ++i) {
+    if (!run.integral_poles.empty()) run.poles[i].push_back(run.integral_poles[i]);  // (s − p_I) Π (s − p_j)
     try {
       gains.push_back(qsf::chain_gains(run.poles[i]));
     } catch (const std::invalid_argument& e) {
       throw InputError(core::field_where(psrc, core::indexed("poles", i)) + ": " + e.what());
     }
-    nz += S.orders[i];
+    nz += run.chain_length(static_cast<std::size_t>(i));
   }
   const Eigen::MatrixXd Acl = qsf::closed_loop_matrix(gains);
   if (!qsf::is_hurwitz(Acl) || !Acl.allFinite()) throw InputError(core::field_where(psrc, "poles") + ": the closed-loop matrix is not Hurwitz");
   run.Acl = Acl;
   run.K = RowMatrix::Zero(m, nz);
-  for (int i = 0, off = 0; i < m; off += S.orders[i], ++i) run.K.row(i).segment(off, S.orders[i]) = gains[i].transpose();
+  for (int i = 0, off = 0; i < m; off += run.chain_length(static_cast<std::size_t>(i)), ++i)
+    run.K.row(i).segment(off, gains[i].size()) = gains[i].transpose();
   const auto dd = qsf::designed_decay(run.poles);
   run.designed_rate = dd.rate;
   run.max_multiplicity = dd.max_multiplicity;
+  if (!run.integral_poles.empty() && opt.planted_integral_gain_scale != 1.0)
+    for (auto& g : gains) g(0) *= opt.planted_integral_gain_scale;  // tests: the claim keeps the design
   return gains;
 }
 
