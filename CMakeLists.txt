@@ -28,9 +28,21 @@ endif()
 
 # ---------------------------------------------------------------------------
 # The include layering (cmake/CheckLayers.cmake), checked before anything of ours compiles.
-add_custom_target(qsfv_layers
+# It reruns only when a file of ours (or the rule) changed, so a build with nothing to do costs
+# nothing here (CONFIGURE_DEPENDS: a new or removed file re-runs the glob).
+file(GLOB_RECURSE QSFV_LAYER_FILES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/core/*.[ch]pp ${CMAKE_CURRENT_SOURCE_DIR}/models/*.[ch]pp
+  ${CMAKE_CURRENT_SOURCE_DIR}/qsf/*.[ch]pp ${CMAKE_CURRENT_SOURCE_DIR}/registry/*.[ch]pp
+  ${CMAKE_CURRENT_SOURCE_DIR}/verify/*.[ch]pp ${CMAKE_CURRENT_SOURCE_DIR}/verify/*.h
+  ${CMAKE_CURRENT_SOURCE_DIR}/domain/*.[ch]pp ${CMAKE_CURRENT_SOURCE_DIR}/gain_opt/*.[ch]pp
+  ${CMAKE_CURRENT_SOURCE_DIR}/reports/*.[ch]pp)
+set(QSFV_LAYERS_STAMP ${CMAKE_CURRENT_BINARY_DIR}/generated/layers.stamp)
+add_custom_command(OUTPUT ${QSFV_LAYERS_STAMP}
   COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR} -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/CheckLayers.cmake
+  COMMAND ${CMAKE_COMMAND} -E touch ${QSFV_LAYERS_STAMP}
+  DEPENDS ${QSFV_LAYER_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/CheckLayers.cmake
   COMMENT "Checking the include layering" VERBATIM)
+add_custom_target(qsfv_layers DEPENDS ${QSFV_LAYERS_STAMP})
 
 # ---------------------------------------------------------------------------
 # The bottom layer every folder may use: errors and exit codes, atomic files and signal
@@ -78,11 +90,33 @@ file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_scenarios.in
 set(QSFV_BUILD_INFO ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 execute_process(COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR} -DOUT=${QSFV_BUILD_INFO}
   -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/BuildInfo.cmake)
-add_custom_target(qsfv_build_info
+# Re-asked only when its answer can change: a commit, checkout or tag moves .git/logs/HEAD or the
+# refs, staging moves .git/index, and --dirty follows our files (the layering glob above), so a
+# build with nothing to do does not run git.
+set(QSFV_GIT_INPUTS)
+execute_process(COMMAND git rev-parse --absolute-git-dir WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+  OUTPUT_VARIABLE QSFV_GIT_DIR OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE QSFV_GIT_RC)
+if(QSFV_GIT_RC EQUAL 0)
+  execute_process(COMMAND git rev-parse --path-format=absolute --git-common-dir WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+    OUTPUT_VARIABLE QSFV_GIT_COMMON OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+  foreach(f ${QSFV_GIT_DIR}/HEAD ${QSFV_GIT_DIR}/index ${QSFV_GIT_DIR}/logs/HEAD ${QSFV_GIT_COMMON}/packed-refs)
+    if(EXISTS ${f})
+      list(APPEND QSFV_GIT_INPUTS ${f})
+    endif()
+  endforeach()
+  if(EXISTS ${QSFV_GIT_COMMON}/refs/tags)
+    list(APPEND QSFV_GIT_INPUTS ${QSFV_GIT_COMMON}/refs/tags)
+  endif()
+endif()
+set(QSFV_BUILD_INFO_STAMP ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.stamp)
+add_custom_command(OUTPUT ${QSFV_BUILD_INFO_STAMP}
   COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR} -DOUT=${QSFV_BUILD_INFO}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/BuildInfo.cmake
+  COMMAND ${CMAKE_COMMAND} -E touch ${QSFV_BUILD_INFO_STAMP}
+  DEPENDS ${QSFV_GIT_INPUTS} ${QSFV_LAYER_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/cmake/BuildInfo.cmake
   BYPRODUCTS ${QSFV_BUILD_INFO}
-  COMMENT "Recording git describe")
+  COMMENT "Recording git describe" VERBATIM)
+add_custom_target(qsfv_build_info DEPENDS ${QSFV_BUILD_INFO_STAMP})
 target_sources(qsfv_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated/build_info.cpp)
 add_dependencies(qsfv_core qsfv_build_info)
 target_compile_definitions(qsfv_core PUBLIC QSFV_VERSION="${PROJECT_VERSION}"

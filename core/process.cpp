@@ -164,6 +164,21 @@ std::string shell_word(const std::string& word) {
   return q + "'";
 }
 
+std::string job_command(const std::string& job) {
+  if (const char* launcher = std::getenv("QSFV_LAUNCHER"); launcher && launcher[0] == '/') {
+    struct stat st {};
+    if (::stat(launcher, &st) == 0 && S_ISREG(st.st_mode)) return shell_word(launcher) + " " + job;
+  }
+  std::array<char, 4096> buf{};
+  const ssize_t n = ::readlink("/proc/self/exe", buf.data(), buf.size() - 1);
+  if (n > 0) {
+    std::string exe(buf.data(), static_cast<std::size_t>(n));
+    const std::string sibling = exe.substr(0, exe.rfind('/') + 1) + job;
+    if (::access(sibling.c_str(), X_OK) == 0) return shell_word(sibling);
+  }
+  return job;
+}
+
 std::string gnuplot_quote(std::string_view text) {
   // Double quotes: a single-quoted gnuplot string cannot hold two consecutive apostrophes (its ''
   // escape works once: 'x''''y' is a syntax error). Inside double quotes \ and " are escaped, and

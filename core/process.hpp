@@ -49,6 +49,12 @@ std::string describe_status(int status);
 /// else single-quoted (a ' inside becomes '\''). For commands printed for the user to paste.
 std::string shell_word(const std::string& word);
 
+/// How the user runs another qsfv job, as a command that works as printed from their directory
+/// (for "next:" hints): the launcher script `qsfv JOB` when this job was started through it
+/// (it exports QSFV_LAUNCHER, its absolute path), else the job binary beside this one
+/// (/proc/self/exe's directory), absolute and shell-quoted; the bare job name if neither is known.
+std::string job_command(const std::string& job);
+
 /// A gnuplot double-quoted string literal that gnuplot reads back as exactly `text`: backslash
 /// and double quote are backslash-escaped, a backquote (command substitution inside double quotes)
 /// becomes the octal escape 140, control characters become spaces (a newline would end the command).

@@ -8,6 +8,7 @@
 #include "domain/domain.hpp"
 #include "registry/registry.hpp"
 
+#include "core/process.hpp"
 #include "core/cli.hpp"
 #include "core/files.hpp"
 
@@ -27,7 +28,9 @@ using domain::InputError;
 
 /// The command that turns what was just written into a report (not with --quiet: stdout is JSON).
 void next_step(const std::string& out_dir, const std::string& stem, bool quiet) {
-  if (!quiet) std::cout << "next: report " << out_dir << "/" << stem << ".h5 --out " << out_dir << "/report   (Markdown/HTML with figures)\n";
+  if (!quiet)
+    std::cout << "next: " << core::job_command("report") << " " << core::shell_word(out_dir + "/" + stem + ".h5") << " --out "
+              << core::shell_word(out_dir + "/report") << "   (Markdown/HTML with figures)\n";
 }
 
 /// Every option as given, and the subcommands (parsed by CLI11).

@@ -97,6 +97,7 @@ json metrics_json(const RunMetrics& m, const std::string& model) {
     j[input.metric] = m.bound_max;
   }
   j["verify_pass"] = m.verify_pass;
+  j["severity"] = m.severity;
   j["failed_checks"] = m.failed_checks;
   return j;
 }
@@ -111,7 +112,9 @@ json spec_json(const GainProblem& P) {
   if (!s.output_weights.empty()) j["output_weights"] = s.output_weights;
   j["normalize"] = s.normalize;
   j["constraints"] = {{"indicator_factor", s.indicator_factor}};
-  if (P.rotors())
+  if (P.campaign())
+    j["constraints"]["verdict"] = "the campaign's checks and limits (ln severity <= 0)";
+  else if (P.rotors())
     j["constraints"]["rotor_margin"] = s.rotor_margin;
   else
     j["constraints"]["input_bound"] = P.input_bound();

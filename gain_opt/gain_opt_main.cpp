@@ -17,7 +17,7 @@ namespace {
 
 /// The exact verify command that runs the optimized gains on the same scenarios (or campaign runs).
 std::string next_step(const gain_opt::Config& cfg, const gain_opt::Outcome& o) {
-  std::string cmd = "next: verify --model " + cfg.model;
+  std::string cmd = "next: " + core::job_command("verify") + " --model " + cfg.model;
   if (!cfg.campaign_file.empty()) {
     cmd += " --campaign " + core::shell_word(cfg.campaign_file);
     if (cfg.campaign_runs) cmd += " --runs " + std::to_string(*cfg.campaign_runs);

@@ -285,8 +285,10 @@ RunMetrics compute_metrics(const verify::RunData& r, const ObjectiveSpec& spec) 
   }
   if (!r.input_quantity.empty()) M.bound_max = *std::max_element(r.input_quantity.begin(), r.input_quantity.end());
   M.verify_pass = r.pass;
-  for (const auto& c : r.checks)
+  for (const auto& c : r.checks) {
     if (!c.pass) M.failed_checks.push_back(c.name);
+    M.severity = std::max(M.severity, verify::check_ratio(c));
+  }
   return M;
 }
 
@@ -362,6 +364,7 @@ GainProblem::GainProblem(std::vector<verify::Scenario> scenarios, ObjectiveSpec 
         throw InputError(std::string("--perturb: ") + e.what());
       }
     }
+    campaign_ = campaign_ || p.campaign_run.has_value();
     plants_.push_back(std::move(p));
   }
   const std::size_t S = scenarios_.size();
@@ -409,7 +412,7 @@ std::vector<std::string> GainProblem::constraint_names() const {
   for (const auto& s : scenarios_) {
     v.push_back(s.name + ".completed");
     v.push_back(s.name + ".margins");
-    v.push_back(s.name + (rotors() ? ".rotor" : "." + std::string(input_.metric)));
+    v.push_back(s.name + (campaign_ ? ".verdict" : rotors() ? ".rotor" : "." + std::string(input_.metric)));
   }
   return v;
 }
@@ -506,6 +509,15 @@ std::vector<std::vector<RunMetrics>> GainProblem::calibrate() {
   return m;
 }
 
+namespace {
+/// The campaign's verdict on a run as a constraint: ln(severity) ≤ 0 passes (a stopped run
+/// fails: ≥ 1), capped so one diverged run cannot dominate a percentile's neighbours.
+double verdict_constraint(const RunMetrics& r) {
+  const double v = std::log(std::clamp(r.severity, 1e-6, 1e6));
+  return r.completed ? v : std::max(v, 1.0);
+}
+}  // namespace
+
 /// The k-th smallest value (k in 1 … size; clamped), k = size: the maximum.
 double order_statistic(std::vector<double> v, std::size_t k) {
   k = std::clamp<std::size_t>(k, 1, v.size());
@@ -537,8 +549,9 @@ Evaluation GainProblem::assess(const std::vector<std::vector<RunMetrics>>& m) co
         }
         c[0] = r.completed ? 0.0 : std::max(1.0 - frac, 1e-3);
         c[1] = margin_constraint(r.margin_ratio / spec_.indicator_factor);
-        c[2] = rotors() ? std::max(r.rotor_max - (1.0 - spec_.rotor_margin), spec_.rotor_margin - r.rotor_min)
-                        : r.bound_max - input_bound();
+        c[2] = campaign_ ? verdict_constraint(r)
+               : rotors() ? std::max(r.rotor_max - (1.0 - spec_.rotor_margin), spec_.rotor_margin - r.rotor_min)
+                          : r.bound_max - input_bound();
       }
       for (int k = 0; k < 3; ++k) cp[3 * s + k][p] = c[k];
     }

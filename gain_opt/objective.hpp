@@ -22,6 +22,11 @@
 //              domain indicators: −ln r when r ≥ 1, 1 − r below (continuous, C¹)
 //   rotor      SLS: max over t and rotors of max(Ω̃² − (1 − margin), margin − Ω̃²)
 //   phi        car: max_t |φ| − φ_max  [rad]
+//   verdict    campaign runs (--campaign) instead of rotor/phi: ln(severity), severity the run's
+//              worst check value/limit as verify --campaign ranks runs (> 1: the run fails the
+//              campaign) — so "feasible" is the campaign's own pass criterion, in all but
+//              max_failing of the runs, and the actuator is judged as the campaign judges it
+//              (e.g. PX4's desaturation) rather than by the stricter rotor headroom.
 // A run that throws (e.g. the QSF cannot be evaluated at x0 with these gains) counts as failed:
 // every constraint of that scenario is set to 1 and its objective to `failure_objective`; an
 // incomplete run gets failure_objective·(2 − t_end/T) (its partial metrics would flatter it).
@@ -108,6 +113,7 @@ struct RunMetrics {
   double rotor_min = 0, rotor_max = 0;  ///< rotor models: range of the PX4 rotor commands
   double bound_max = 0;                 ///< bound models: max of the input quantity (car: |φ| [rad])
   bool verify_pass = false;             ///< every verify check passed
+  double severity = 0;                  ///< worst check value/limit (verify::check_ratio; > 1 fails)
   std::vector<std::string> failed_checks;
 };
 
@@ -134,6 +140,8 @@ class GainProblem {
   /// Integral action in every run, the integral pole of each chain its slowest pole (gain_opt --integral).
   void set_integral(bool on) { integral_ = on; }
   bool integral() const { return integral_; }
+  /// The plants are a campaign's runs: the third constraint is the campaign's verdict.
+  bool campaign() const { return campaign_; }
   /// The start point in the unit box (projection of the initial poles).
   std::vector<double> start() const;
 
@@ -164,6 +172,7 @@ class GainProblem {
 
  private:
   bool integral_ = false;
+  bool campaign_ = false;
   std::string model_;
   registry::InputCheckSpec input_;
   std::vector<verify::Scenario> scenarios_;

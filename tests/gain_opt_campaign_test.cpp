@@ -8,6 +8,10 @@
 //   RunsTakesTheFirstRuns             --runs N: plants 0 … N−1 of the full campaign, configuration for
 //                                     configuration; --runs without --campaign: exit 2
 //   BadCombinations                   --campaign with --scenario, or for another model: exit 2
+//   VerdictIsTheCampaignsVerdict      with --campaign the third constraint is "<scenario>.verdict" =
+//                                     ln(severity) of the worst allowed run, ≤ 0 exactly when verify's
+//                                     campaign passes the run; planted: a limit of 0.1 mm on
+//                                     tracking_final makes it ln(tracking_final / 1e-4) > 0
 //   IntegralRunsAreVerifysIntegralRuns --integral: plant "run i" with a candidate is verify's run i
 //                                     with --gains of the candidate and integral poles tied to each
 //                                     chain's slowest pole (and differs from the run without)
@@ -71,6 +75,43 @@ TEST(RobustGains, IntegralRunsAreVerifysIntegralRuns) {
   EXPECT_EQ(m[0][2].ise, gain_opt::compute_metrics(with, P.spec()).ise);
   opt.integral_poles.reset();
   EXPECT_NE(m[0][2].ise, gain_opt::compute_metrics(verify::run_scenario(s.scenario, opt), P.spec()).ise);
+}
+
+std::string campaign_file_with(const std::string& limits) {
+  std::string text = kCampaign;
+  text.insert(text.rfind('}'), ", \"limits\": " + limits);
+  const fs::path p = fs::temp_directory_path() / ("qsfv-robust-lim-" + std::to_string(::getpid()) + ".json");
+  std::ofstream(p) << text;
+  return p.string();
+}
+
+TEST(RobustGains, VerdictIsTheCampaignsVerdict) {
+  for (const std::string limits : {std::string("{}"), std::string(R"({"tracking_final": 1e-4})")}) {
+    const std::string file = campaign_file_with(limits);
+    verify::Scenario base;
+    const auto plants = gain_opt::campaign_plants(file, "quadrotor", base);
+    const verify::CampaignSpec spec = verify::load_campaign_for(file, "quadrotor");
+    for (std::size_t i = 0; i < plants.size(); ++i) {
+      gain_opt::GainProblem one({base}, gain_opt::ObjectiveSpec{}, {plants[i]});
+      ASSERT_TRUE(one.campaign());
+      ASSERT_EQ(one.constraint_names()[2], base.name + ".verdict");
+      const auto m = one.run_all(std::nullopt);
+      const gain_opt::Evaluation e = one.assess(m);
+      const auto& s = *plants[i].campaign_run;
+      const verify::CampaignRun c = verify::summarize_run(s, static_cast<long>(i), verify::run_scenario(s.scenario, s.options));
+      const double nominal = std::log(std::max(m[0][0].severity, 1e-6));  // the exact loop passes
+      EXPECT_LT(nominal, 0.0) << limits;
+      EXPECT_DOUBLE_EQ(e.constraints[2], std::max(nominal, std::log(std::clamp(c.severity, 1e-6, 1e6)))) << limits << " run " << i;
+      EXPECT_EQ(e.constraints[2] <= 0, c.pass) << limits << " run " << i;
+      if (limits != "{}") {
+        double tracking = -1;
+        for (const auto& [k, v] : c.metrics)
+          if (k == "tracking_final") tracking = v;
+        EXPECT_FALSE(c.pass);
+        EXPECT_NEAR(e.constraints[2], std::log(tracking / 1e-4), 1e-9) << "run " << i;
+      }
+    }
+  }
 }
 
 TEST(RobustGains, ObjectiveIsTheWorstRun) {

@@ -235,7 +235,9 @@ TEST(GainOptRuns, CommandLineExitCodes) {
                 (d / "ok").string()),
             0);
   const std::string ok = qsfv_test::slurp(d / "log");
-  EXPECT_NE(ok.find("next: verify --model car --scenario circle-on-track --gains"), std::string::npos) << ok;
+  // The hint runs as printed from any directory: the verify binary beside gain_opt, by absolute path.
+  const std::string verify_abs = fs::weakly_canonical(fs::path(bd) / "verify").string();
+  EXPECT_NE(ok.find("next: " + verify_abs + " --model car --scenario circle-on-track --gains"), std::string::npos) << ok;
   // verify accepts the file (its tracking check fails for the car, see MODEL-NOTES: exit 1, not 2).
   const fs::path verify_exe = fs::path(bd) / "verify";
   if (fs::exists(verify_exe)) {

@@ -6,6 +6,8 @@
 //                               (ξ(T) against the trapezoid rule of the logged e)
 //   PlantedSignErrorFails       the integral gain applied with the wrong sign (the claim keeps the
 //                               design): linearity and decay fail, with their values
+//   SlsSlowModeIsTheRealLoopsSlowestEigenvalue  the drag-unaware loop's slow approach to rest is the
+//                               slowest eigenvalue of its Jacobian at rest (≈ −0.2 1/s vs designed −1.5)
 //   HoverOffset*                a quadrotor in steady wind with rotor drag the QSF does not know:
 //                               offset (k₂/k₀) d w / m without integral action (closed form), 0 with it;
 //                               the SLS's offset (larger than that formula: the rod) is reported, 0 with it
@@ -30,6 +32,9 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -205,6 +210,55 @@ TEST(Integral, SlsOffsetIsTheLinearSteadyState) {
   EXPECT_LT(f_real.norm(), 1e-3);  // the logged end state is at rest
   EXPECT_NEAR(zs(0), predicted(0), 5e-4 * std::abs(predicted(0)));  // (k₂/k₀) F/M = 2.11 m would be far off
   EXPECT_NEAR(zs(0), r.y(r.y.rows() - 1, 0) - r.yd(r.yd.rows() - 1, 0), 1e-12);
+}
+
+// Why the drag-unaware SLS loop needs long to settle (with or without integral action): the real
+// closed loop x' = f_real(x, u_QSF(x)) linearized at its rest state has an eigenvalue near −0.2 1/s
+// (the designed poles are all −1.5 and −2): its slowest mode, computed from the Jacobian without
+// time integration, equals the rate fitted to the logged approach to rest.
+TEST(Integral, SlsSlowModeIsTheRealLoopsSlowestEigenvalue) {
+  using Sls = models::SlungLoad;
+  const verify::RunData r = sls_in_wind(false);
+  ASSERT_TRUE(r.completed) << r.stop_reason;
+  const Sls model{}, plant = Sls{}.with_param("rotor_drag", 0.23);
+  const qsf::Structure S = qsf::analyze(model);
+  std::vector<Eigen::VectorXd> gains;
+  for (const auto& chain : r.poles) gains.push_back(qsf::chain_gains(chain));
+  const qsf::QsfEvaluator<Sls, 6> ev(model, S, gains);
+  qsf::QsfEvaluator<Sls, 6>::RefDerivs yd = qsf::QsfEvaluator<Sls, 6>::RefDerivs::Zero();
+  yd(2, 0) = -10.0;
+  verify::DisturbanceSpec d;
+  d.enabled = true;
+  d.wind_speed = 2.0;
+  const verify::AeroDisturbance<Sls> aero(d, 60.0);
+  auto f_cl = [&](const models::Vec<double, 16>& x) {
+    qsf::QsfEvaluator<Sls, 6>::Result res;
+    ev.evaluate(x, yd, res);
+    models::Vec<double, 16> f = models::rhs(plant, x, res.u);
+    double power = 0;
+    aero.add(plant, 60.0, x, f, power);
+    return f;
+  };
+  const models::Vec<double, 16> xs = r.x.row(r.x.rows() - 1).transpose();
+  Eigen::Matrix<double, 16, 16> J;
+  for (int k = 0; k < 16; ++k) {
+    models::Vec<double, 16> e = models::Vec<double, 16>::Zero();
+    e(k) = 1e-6;
+    J.col(k) = (f_cl(xs + e) - f_cl(xs - e)) / 2e-6;
+  }
+  const Eigen::VectorXcd eig = J.eigenvalues();
+  double slowest = -1e9;
+  for (Eigen::Index k = 0; k < eig.size(); ++k) slowest = std::max(slowest, eig(k).real());
+  // Fitted: |e(t) − e(∞)| ∝ e^{λ t} on the logged run, between 25 s and 40 s.
+  auto dist = [&](double t) {
+    const Eigen::Index k = static_cast<Eigen::Index>(std::lower_bound(r.t.begin(), r.t.end(), t) - r.t.begin());
+    return std::abs(r.y(k, 0) - r.y(r.y.rows() - 1, 0));
+  };
+  const double fitted = std::log(dist(40) / dist(25)) / 15.0;
+  std::printf("sls drag-unaware loop at rest: slowest eigenvalue %.4f 1/s, fitted from the log %.4f 1/s\n", slowest, fitted);
+  EXPECT_LT(slowest, 0.0);
+  EXPECT_GT(slowest, -0.5);  // far slower than the designed −1.5
+  EXPECT_NEAR(fitted, slowest, 0.05 * std::abs(slowest));
 }
 
 TEST(Integral, SampledLoopIntegratesByForwardEuler) {

@@ -297,8 +297,9 @@ int write_campaign(const verify::CampaignSpec& spec, const verify::CampaignResul
                   res.runs.size() / std::max(res.wall_s, 1e-9), 100 * ff, stats["failing_count"].get<long>());
     std::cout << buf << "wrote " << h5.string() << " (qsfv-campaign/1) and " << js.string() << " (statistics)\n";
     if (w >= 0)
-      std::cout << "worst run " << w << " (replayed): " << worst_file << "\nnext: report " << h5.string() << " " << worst_file
-                << " --out " << (std::filesystem::path(out.path()) / "report").string() << "\n      verify --model " << model
+      std::cout << "worst run " << w << " (replayed): " << worst_file << "\nnext: " << core::job_command("report") << " " << core::shell_word(h5.string()) << " "
+                << core::shell_word(worst_file) << " --out " << core::shell_word((std::filesystem::path(out.path()) / "report").string())
+                << "\n      " << core::job_command("verify") << " --model " << model
                 << " --campaign " << core::shell_word(a.file) << gains_words(opt) << " --replay " << w
                 << "   (rerun it alone)\n";
     return ff <= a.max_failing ? core::kExitPass : core::kExitCheckFailed;
@@ -327,7 +328,8 @@ int campaign_job(const std::string& model, const CampaignArgs& a, const verify::
     out.commit();
     if (!quiet) print_table(r, std::cout);
     std::cout << "\nreplayed run " << a.replay << " of campaign " << spec.name << " → " << h5
-              << "\nnext: report " << h5 << " --out " << (std::filesystem::path(out_dir) / "report").string() << "\n";
+              << "\nnext: " << core::job_command("report") << " " << core::shell_word(h5) << " --out "
+              << core::shell_word((std::filesystem::path(out_dir) / "report").string()) << "\n";
     return r.pass ? core::kExitPass : core::kExitCheckFailed;
   }
   // Every run's plant and controller are built before any work: a value a run cannot use is bad
@@ -610,7 +612,7 @@ int scenarios_job(const CliArgs& a, const std::vector<verify::Scenario>& list_sc
   std::string files;
   nlohmann::json all_json = nlohmann::json::array();
   for (std::size_t i = 0; i < runs.size(); ++i) {
-    files += " " + write_one_run(out, runs[i], stem_of(list_sc[i]));
+    files += " " + core::shell_word(write_one_run(out, runs[i], stem_of(list_sc[i])));
     if (a.quiet) all_json.push_back(verify::run_summary_json(runs[i]));
     if (!a.quiet) print_table(runs[i], std::cout);
     all = all && runs[i].pass;
@@ -618,7 +620,8 @@ int scenarios_job(const CliArgs& a, const std::vector<verify::Scenario>& list_sc
   out.commit();  // every file of this invocation at once, or none (the previous ones stay)
   if (!a.quiet)
     std::cout << "\nwrote " << runs.size() << " run(s) to " << a.out_dir << "/  — " << (all ? "all checks pass" : "SOME CHECKS FAILED")
-              << "\nnext: report" << files << " --out " << (std::filesystem::path(a.out_dir) / "report").string()
+              << "\nnext: " << core::job_command("report") << files << " --out "
+              << core::shell_word((std::filesystem::path(a.out_dir) / "report").string())
               << "   (Markdown/HTML with figures)\n";
   if (a.quiet) std::cout << all_json.dump(2) << "\n";
   return all ? core::kExitPass : core::kExitCheckFailed;

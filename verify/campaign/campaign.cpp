@@ -101,7 +101,8 @@ void flatten(const std::string& prefix, const json& j, std::vector<std::pair<std
   }
 }
 
-/// value/limit of a check (limit/value for ≥ checks): > 1 fails; large when not finite.
+}  // namespace
+
 double check_ratio(const CheckResult& c) {
   constexpr double kHuge = 1e300;
   if (!std::isfinite(c.value)) return kHuge;
@@ -109,6 +110,8 @@ double check_ratio(const CheckResult& c) {
   if (c.limit > 0) return c.value / c.limit;
   return c.value <= c.limit ? 0.0 : 1.0 + (c.value - c.limit);
 }
+
+namespace {
 
 double json_number(const json& j) { return j.is_number() ? j.get<double>() : std::numeric_limits<double>::quiet_NaN(); }
 

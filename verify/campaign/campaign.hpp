@@ -69,6 +69,10 @@ struct RunSetup {
 /// Run i's setup from the base scenario and options. Throws InputError naming the variable.
 RunSetup setup_run(const CampaignSpec& spec, const Scenario& base, const RunOptions& base_opt, long i);
 
+/// How far a check is from its limit: value/limit (limit/value for ≥ checks), > 1 fails; 1e300
+/// when the value is not finite. A run's severity is the largest over its checks.
+double check_ratio(const CheckResult& c);
+
 /// The campaign's summary of one finished run.
 CampaignRun summarize_run(const RunSetup& setup, long i, const RunData& run);
 
