@@ -86,7 +86,7 @@ std::string campaign_file_with(const std::string& limits) {
 }
 
 TEST(RobustGains, VerdictIsTheCampaignsVerdict) {
-  for (const std::string limits : {std::string("{}"), std::string(R"({"tracking_final": 1e-4})")}) {
+  for (const std::string& limits : {std::string("{}"), std::string(R"({"tracking_final": 1e-4})")}) {
     const std::string file = campaign_file_with(limits);
     verify::Scenario base;
     const auto plants = gain_opt::campaign_plants(file, "quadrotor", base);
