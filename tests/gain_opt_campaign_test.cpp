@@ -100,7 +100,7 @@ TEST(RobustGains, VerdictIsTheCampaignsVerdict) {
       const auto& s = *plants[i].campaign_run;
       const verify::CampaignRun c = verify::summarize_run(s, static_cast<long>(i), verify::run_scenario(s.scenario, s.options));
       const double nominal = std::log(std::max(m[0][0].severity, 1e-6));  // the exact loop passes
-      EXPECT_LT(nominal, 0.0) << limits;
+      EXPECT_LE(nominal, 0.0) << limits;  // (a ≥ check met exactly, e.g. completed, gives 1)
       EXPECT_DOUBLE_EQ(e.constraints[2], std::max(nominal, std::log(std::clamp(c.severity, 1e-6, 1e6)))) << limits << " run " << i;
       EXPECT_EQ(e.constraints[2] <= 0, c.pass) << limits << " run " << i;
       if (limits != "{}") {
