@@ -549,7 +549,9 @@ Evaluation GainProblem::assess(const std::vector<std::vector<RunMetrics>>& m) co
         }
         c[0] = r.completed ? 0.0 : std::max(1.0 - frac, 1e-3);
         c[1] = margin_constraint(r.margin_ratio / spec_.indicator_factor);
-        c[2] = campaign_ ? verdict_constraint(r)
+        // The campaign judges its runs only: the nominal ideal loop (kept for the normalization)
+        // is not part of its verdict.
+        c[2] = campaign_ ? (plants_[p].campaign_run ? verdict_constraint(r) : -1.0)
                : rotors() ? std::max(r.rotor_max - (1.0 - spec_.rotor_margin), spec_.rotor_margin - r.rotor_min)
                           : r.bound_max - input_bound();
       }

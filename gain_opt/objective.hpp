@@ -26,7 +26,8 @@
 //              worst check value/limit as verify --campaign ranks runs (> 1: the run fails the
 //              campaign) — so "feasible" is the campaign's own pass criterion, in all but
 //              max_failing of the runs, and the actuator is judged as the campaign judges it
-//              (e.g. PX4's desaturation) rather than by the stricter rotor headroom.
+//              (e.g. PX4's desaturation) rather than by the stricter rotor headroom. The nominal
+//              plant is not a campaign run and is not judged (−1).
 // A run that throws (e.g. the QSF cannot be evaluated at x0 with these gains) counts as failed:
 // every constraint of that scenario is set to 1 and its objective to `failure_objective`; an
 // incomplete run gets failure_objective·(2 − t_end/T) (its partial metrics would flatter it).

@@ -99,9 +99,8 @@ TEST(RobustGains, VerdictIsTheCampaignsVerdict) {
       const gain_opt::Evaluation e = one.assess(m);
       const auto& s = *plants[i].campaign_run;
       const verify::CampaignRun c = verify::summarize_run(s, static_cast<long>(i), verify::run_scenario(s.scenario, s.options));
-      const double nominal = std::log(std::max(m[0][0].severity, 1e-6));  // the exact loop passes
-      EXPECT_LE(nominal, 0.0) << limits;  // (a ≥ check met exactly, e.g. completed, gives 1)
-      EXPECT_DOUBLE_EQ(e.constraints[2], std::max(nominal, std::log(std::clamp(c.severity, 1e-6, 1e6)))) << limits << " run " << i;
+      // The nominal plant (not a campaign run) is not judged: the constraint is run i's alone.
+      EXPECT_DOUBLE_EQ(e.constraints[2], std::max(-1.0, std::log(std::clamp(c.severity, 1e-6, 1e6)))) << limits << " run " << i;
       EXPECT_EQ(e.constraints[2] <= 0, c.pass) << limits << " run " << i;
       if (limits != "{}") {
         double tracking = -1;
