@@ -335,6 +335,12 @@ std::string gains_file_text(const Outcome& o, const GainProblem& P, const Config
   g["gain_opt"] = {{"scenarios", o.scenario_names}, {"plants", o.plant_labels}, {"objective", o.result.best.objective},
                    {"feasible", o.result.feasible}, {"evals", o.result.history.size()}, {"algorithm", cfg.algorithm},
                    {"seed", cfg.seed}, {"created", core::iso8601_now()}};
+  // How to make it again: the files and options it came from, as given on the command line.
+  if (!cfg.campaign_file.empty()) g["gain_opt"]["campaign"] = cfg.campaign_file;
+  if (cfg.campaign_runs) g["gain_opt"]["runs"] = *cfg.campaign_runs;
+  if (!cfg.objective_file.empty()) g["gain_opt"]["objective_file"] = cfg.objective_file;
+  g["gain_opt"]["integral"] = P.integral();
+  g["gain_opt"]["max_evals"] = cfg.max_evals;
   const std::string text = g.dump(2) + "\n";
   const verify::GainsFile back = verify::parse_gains(text, o.gains_path);
   if (back.poles != o.best_poles) throw std::runtime_error(o.gains_path + ": gains do not read back identically");

@@ -167,6 +167,13 @@ void run_section(Document& doc, const RunFile& r, const std::vector<RenderedFigu
     }
     if (r.has_designed_rate) s += "; designed decay rate λ = " + fmt_g(r.designed_rate, 6) + " 1/s";
     info.push_back(plain(s));
+    long covered = 0;
+    for (int o : r.orders) covered += o;
+    if (!r.orders.empty() && r.x.cols() > covered)
+      info.push_back(plain("WARNING: output " + r.output + " is NOT a full linearization: zero dynamics of dimension " +
+                           std::to_string(r.x.cols() - covered) + " of the " + std::to_string(r.x.cols()) +
+                           " states — the checks judge the linearized coordinates z̃ only; the internal dynamics "
+                           "are neither linearized nor checked."));
   }
   if (!r.solver_method.empty()) {
     std::string s = "solver: " + r.solver_method + ", rtol " + fmt_g(r.rtol, 3) + ", atol " + fmt_g(r.atol, 3);

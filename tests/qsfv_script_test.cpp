@@ -4,6 +4,10 @@
 //   RelativePathsMeanTheCallersDirectory
 //                        run from another directory, a relative --out and --scenario FILE are
 //                        the caller's: the files appear there and nothing in the repository
+//   HintRunsThroughTheScript  `qsfv verify` prints `next: <repo>/qsfv report …`, which exits 0 and
+//                        writes the report when run as printed from the caller's directory
+//   NoOpCallBuildsNothing a second `qsfv verify --help` runs no build step (no layering check,
+//                        no git describe): ninja has no work to do
 #include "test_util.hpp"
 
 #include <gtest/gtest.h>
@@ -71,6 +75,36 @@ TEST(QsfvScript, RelativePathsMeanTheCallersDirectory) {
   EXPECT_TRUE(fs::exists(d / name / ("car-" + name + ".h5")));
   EXPECT_TRUE(fs::exists(d / name / ("car-" + name + ".json")));
   EXPECT_FALSE(fs::exists(fs::path(QSFV_SOURCE_DIR) / name)) << "wrote into the repository";
+}
+
+TEST(QsfvScript, HintRunsThroughTheScript) {
+  REQUIRE_VERIFY_EXE();
+  const fs::path d = fresh_dir("hint");
+  const Result r = qsfv("verify --model pvtol --scenario step --out here", d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string want = "next: " + std::string(QSFV_SOURCE_DIR) + "/qsfv report ";
+  const auto at = r.out.find(want);
+  ASSERT_NE(at, std::string::npos) << r.out;
+  std::string line = r.out.substr(at + 6, r.out.find('\n', at) - at - 6);
+  line = line.substr(0, line.find("   ("));
+  // As printed, from the caller's directory (QSFV_BUILD: the build this test runs in, as the user's
+  // environment would carry it).
+  const char* build = std::getenv("QSFV_BUILD_DIR");
+  EXPECT_EQ(qsfv_test::shell("cd '" + d.string() + "' && QSFV_BUILD='" + std::string(build ? build : "build") + "' " + line +
+                             " >/dev/null 2>&1"),
+            0)
+      << line;
+  EXPECT_TRUE(fs::exists(d / "here" / "report" / "index.md")) << line;
+}
+
+TEST(QsfvScript, NoOpCallBuildsNothing) {
+  const fs::path d = fresh_dir("noop");
+  (void)qsfv("verify --help", d);
+  const Result r = qsfv("verify --help", d);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.err, "ninja: no work to do.");
+  EXPECT_EQ(r.err.find("layering"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("git describe"), std::string::npos) << r.err;
 }
 
 }  // namespace

@@ -85,6 +85,13 @@ void require_distinct_names(const std::vector<verify::Scenario>& scenarios) {
 }
 
 
+/// n − Σ ρ_i: the states the output's chains do not cover (0: an exact linearization of all states).
+long zero_dynamics_dim(const verify::RunData& r) {
+  long covered = 0;
+  for (int o : r.orders) covered += o;
+  return static_cast<long>(r.x.cols()) - covered;
+}
+
 void print_table(const verify::RunData& r, std::ostream& os) {
   char line[512];
   os << "\n" << r.model << "/" << r.scenario << " (output " << r.output << ", orders";
@@ -94,6 +101,9 @@ void print_table(const verify::RunData& r, std::ostream& os) {
     for (double p : r.integral_poles) os << " " << p;
   }
   os << ")  " << (r.pass ? "PASS" : "FAIL") << "\n";
+  if (const long zd = zero_dynamics_dim(r); zd > 0)
+    os << "  WARNING: output " << r.output << " is NOT a full linearization: zero dynamics of dimension " << zd
+       << " (the checks judge z̃ only; the internal dynamics are neither linearized nor checked: verify --analyze)\n";
   if (!r.ideal) os << "  loop: " << r.loop << " (robustness run: linearity and decay are not checked)\n";
   std::snprintf(line, sizeof line, "  %-10s %14s %4s %12s  %-4s  %s\n", "check", "value", "", "limit", "", "detail");
   os << line;
@@ -620,6 +630,10 @@ int scenarios_job(const CliArgs& a, const std::vector<verify::Scenario>& list_sc
   out.commit();  // every file of this invocation at once, or none (the previous ones stay)
   if (!a.quiet)
     std::cout << "\nwrote " << runs.size() << " run(s) to " << a.out_dir << "/  — " << (all ? "all checks pass" : "SOME CHECKS FAILED")
+              << (!runs.empty() && zero_dynamics_dim(runs.front()) > 0
+                      ? " (of the linearized coordinates only: output " + runs.front().output + " leaves zero dynamics of dimension " +
+                            std::to_string(zero_dynamics_dim(runs.front())) + ")"
+                      : std::string())
               << "\nnext: " << core::job_command("report") << files << " --out "
               << core::shell_word((std::filesystem::path(a.out_dir) / "report").string())
               << "   (Markdown/HTML with figures)\n";
