@@ -23,7 +23,11 @@ TEST(ZeroDynamicsWarning, LoadOutputWarnsInTableSummaryAndReport) {
   EXPECT_CONTAINS(r.out, "WARNING: output load is NOT a full linearization: zero dynamics of dimension 4");
   EXPECT_CONTAINS(r.out, "(of the linearized coordinates only: output load leaves zero dynamics of dimension 4)");
   const std::string report = fs::path(qsfv_test::verify_exe()).parent_path().string() + "/report";
-  const auto rep = qsfv_test::run_shell("'" + report + "' out/sls-stabilize.h5 --out rep --quiet", d.p);
+  std::string h5;  // sls-stabilize-<hash of the output choice>.h5
+  for (const auto& e : fs::directory_iterator(d.p / "out"))
+    if (e.path().extension() == ".h5") h5 = e.path().string();
+  ASSERT_FALSE(h5.empty());
+  const auto rep = qsfv_test::run_shell("'" + report + "' '" + h5 + "' --out rep --quiet", d.p);
   ASSERT_EQ(rep.code, 0) << rep.out << rep.err;
   EXPECT_CONTAINS(qsfv_test::slurp(d.p / "rep" / "index.md"),
                   "WARNING: output load is NOT a full linearization: zero dynamics of dimension 4 of the 16 states");
