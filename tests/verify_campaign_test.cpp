@@ -117,7 +117,12 @@ TEST(Campaign, ShippedCampaignsParse) {
   EXPECT_EQ(designed.runs, 200);
   const verify::Scenario ds = verify::campaign_base_scenario(designed);
   EXPECT_EQ(ds.params.at("rotor_drag"), 0.225);
-  EXPECT_EQ(ds.integral_poles, (std::vector<double>{-2.5, -2.5, -2.5, -2}));
+  // … flown by gain_opt --campaign's poles: the scenario carries the shipped gains file's.
+  const verify::GainsFile g = verify::load_gains_file(dir + "sls-figure8-designed.gains.json");
+  EXPECT_EQ(ds.poles, g.poles);
+  ASSERT_EQ(g.integral_poles.size(), 4u);
+  EXPECT_EQ(ds.integral_poles, g.integral_poles);
+  EXPECT_NE(ds.poles, verify::builtin_scenario("sls", "figure8").poles);  // not the thesis's
 }
 
 TEST(Campaign, OldRotorDragVariableSaysTheNewName) {
