@@ -3,6 +3,8 @@
 // lets NaN through).
 #pragma once
 
+#include "core/files.hpp"
+
 #include <CLI/CLI.hpp>
 
 #include <cmath>
@@ -45,6 +47,17 @@ inline CLI::Validator count_in(long lo, long hi) {
         return {};
       },
       "INTEGER in " + range);
+}
+
+/// A file option: a repository-relative path of a shipped file (verify/campaigns/…, examples/…)
+/// works from any directory (core::shipped_path); other values pass unchanged.
+inline CLI::Validator shipped_file() {
+  return CLI::Validator(
+      [](std::string& s) -> std::string {
+        s = core::shipped_path(s);
+        return {};
+      },
+      "FILE");
 }
 
 }  // namespace core::cli

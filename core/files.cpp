@@ -293,4 +293,22 @@ void require_safe_name(std::string_view name, std::string_view where) {
                      "' is not a safe file name (1-100 characters of A-Z a-z 0-9 . _ + -, not starting with . or -)");
 }
 
+std::filesystem::path source_dir() {
+#ifdef QSFV_SOURCE_DIR
+  return std::filesystem::path(QSFV_SOURCE_DIR);
+#else
+  return std::filesystem::current_path();
+#endif
+}
+
+std::string shipped_path(const std::string& given) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path p(given);
+  if (given.empty() || p.is_absolute() || fs::exists(p, ec)) return given;
+  if (given.find("..") != std::string::npos) return given;  // only files inside the checkout
+  const fs::path shipped = source_dir() / p;
+  return fs::is_regular_file(shipped, ec) ? shipped.string() : given;
+}
+
 }  // namespace core

@@ -108,6 +108,16 @@ inline constexpr std::size_t kMaxInputBytes = std::size_t{16} << 20;
 /// not a file", "is a symbolic link loop", "is a FIFO, not a file", "is a device, not a file", ….
 std::string not_a_regular_file(const std::filesystem::path& path);
 
+/// The qsfv checkout this program was built from (absolute; its shipped campaigns, gains files,
+/// objectives and example logs live there).
+std::filesystem::path source_dir();
+/// A file the user names: as given when it exists from where they are, or when it is absolute;
+/// else, when the relative path names a file shipped in the checkout (verify/campaigns/…,
+/// examples/…, gain_opt/examples/…), that file by absolute path — so commands with the README's
+/// repository-relative paths work from any directory. Anything else is returned unchanged (the
+/// job's own error then names it).
+std::string shipped_path(const std::string& given);
+
 /// The content of a regular file of at most `max_bytes`. @throws InputError naming the path
 /// ("cannot open", "is a directory, not a file", "is not a regular file", "larger than …").
 std::string read_input_file(const std::filesystem::path& path, std::size_t max_bytes = kMaxInputBytes);

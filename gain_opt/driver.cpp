@@ -245,6 +245,12 @@ Config resolved_config(const Config& cfg_in) {
   Config cfg = cfg_in;
   registry::require_model(cfg.model, "--model");
   if (cfg.campaign_runs && cfg.campaign_file.empty()) throw InputError("--runs needs --campaign FILE");
+  // Shipped files by their repository paths (and campaigns by name) work from any directory.
+  if (!cfg.campaign_file.empty()) cfg.campaign_file = verify::campaign_path(cfg.campaign_file);
+  cfg.objective_file = core::shipped_path(cfg.objective_file);
+  cfg.perturb_file = core::shipped_path(cfg.perturb_file);
+  for (auto& s : cfg.scenarios)
+    if (s.size() > 5 && s.compare(s.size() - 5, 5, ".json") == 0) s = core::shipped_path(s);
   if (cfg.max_evals <= 0)
     cfg.max_evals = registry::visit_model(
         cfg.model, []<typename M>(std::type_identity<M>) { return registry::ModelTrait<M>::gain_opt_max_evals; });

@@ -52,7 +52,7 @@ void add_options(CLI::App& app, gain_opt::Config& cfg, Flags& f) {
                  "perturbed plants, e.g. {\"params\": [{\"m_L\": 0.192}, {\"m_L\": 0.128}, {\"L\": 1.05}]};\n"
                  "\"controller\": \"nominal\" (default: the QSF keeps the nominal model) or \"matched\"");
   app.add_option("--campaign", cfg.campaign_file,
-                 "robust gains: optimize the worst run of a campaign (qsfv-campaign-spec/1, as for verify --campaign:\n"
+                 "robust gains: optimize the worst run of a campaign (a shipped NAME or FILE.json, as for verify --campaign:\n"
                  "sampled control, clipped rotors, plant mismatch, wind) instead of the ideal loop; constraints hold\n"
                  "in every run. Keep it small: each candidate runs every campaign run");
   app.add_option("--runs", cfg.campaign_runs,

@@ -378,7 +378,7 @@ struct CliArgs {
   std::optional<int> airmode;
   double rtol = 0, atol = 0;
   bool quiet = false, analyze = false, json = false, list = false, force = false, list_models = false,
-       list_states = false, integral = false, no_integral = false;
+       list_states = false, integral = false, no_integral = false, list_campaigns = false;
   verify::ExternalIsolation isolation;
   CampaignArgs camp;
 };
@@ -474,8 +474,10 @@ void add_external_and_campaign_options(CLI::App& app, CliArgs& a) {
       ->check(CLI::Range(1e-3, 3600.0))
       ->capture_default_str();
   app.add_option("--campaign", a.camp.file,
-                 "run a campaign (qsfv-campaign-spec/1 FILE.json: N runs with drawn parameters, offsets, rates,\n"
-                 "disturbances, or a grid); writes DIR/<name>.campaign.h5 and .campaign.json (docs/verify.md, \"Campaigns\")");
+                 "run a campaign: a shipped one by NAME (--list-campaigns) or FILE.json (qsfv-campaign-spec/1: N runs\n"
+                 "with drawn parameters, offsets, rates, disturbances, or a grid); writes DIR/<name>.campaign.h5 and\n"
+                 ".campaign.json (docs/verify.md, \"Campaigns\")");
+  app.add_flag("--list-campaigns", a.list_campaigns, "list the shipped campaigns (name, model, runs, description) and exit");
   app.add_option("--runs", a.camp.runs, "with --campaign: number of runs (overrides the file)")->check(CLI::Range(1L, 100000L));
   app.add_option("--seed", a.camp.seed, "with --campaign: seed (overrides the file)")->check(CLI::Range(std::uint64_t{0}, verify::kMaxSeed));
   app.add_option("--replay", a.camp.replay_text,
@@ -662,7 +664,31 @@ std::string model_from_files(const CliArgs& a) {
 }
 
 /// After parsing: the informational jobs, then a campaign, a log replay or the scenarios.
+bool ends_with_json(const std::string& s) { return s.size() > 5 && s.compare(s.size() - 5, 5, ".json") == 0; }
+
+/// Shipped files named by their repository-relative paths, and campaigns by name, resolved once,
+/// so the README's commands work from any directory (core::shipped_path, verify::campaign_path).
+void resolve_shipped_files(CliArgs& a) {
+  if (!a.camp.file.empty()) a.camp.file = verify::campaign_path(a.camp.file);
+  a.gains_file = core::shipped_path(a.gains_file);
+  a.controller = core::shipped_path(a.controller);
+  if (a.camp.file.empty()) a.camp.replay_text = core::shipped_path(a.camp.replay_text);
+  for (auto& s : a.scenarios)
+    if (ends_with_json(s)) s = core::shipped_path(s);
+}
+
+/// --list-campaigns: the shipped campaigns (name, model, runs, description).
+void print_campaigns(std::ostream& os) {
+  for (const auto& c : verify::shipped_campaigns())
+    os << c.name << "  (" << c.model << ", " << c.runs << " runs)  " << c.description << "\n";
+}
+
 int dispatch(CliArgs& a, const CLI::App& app, const verify::ranks::World& world, int argc, char** argv) {
+  if (a.list_campaigns) {
+    print_campaigns(std::cout);
+    return 0;
+  }
+  resolve_shipped_files(a);
   if (a.list_models) {
     for (const auto& m : registry::model_names())
       std::cout << m << "  "

@@ -286,6 +286,37 @@ CampaignSpec load_campaign_for(const std::string& path, const std::string& model
   return parse_campaign(any.text, path, campaign_variables(model));
 }
 
+std::vector<ShippedCampaign> shipped_campaigns() {
+  namespace fs = std::filesystem;
+  std::vector<ShippedCampaign> out;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(core::source_dir() / "verify" / "campaigns", ec)) {
+    const std::string file = e.path().filename().string();
+    if (e.path().extension() != ".json" || file.find(".scenario.") != std::string::npos || file.find(".gains.") != std::string::npos)
+      continue;
+    try {
+      const CampaignSpec c = load_campaign_file(e.path().string(), {});
+      out.push_back({e.path().stem().string(), c.model, c.description, e.path().string(), c.runs});
+    } catch (const std::exception&) {
+      // not a campaign file: not listed
+    }
+  }
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.name < b.name; });
+  return out;
+}
+
+std::string campaign_path(const std::string& arg) {
+  const bool is_name = arg.find('/') == std::string::npos && !(arg.size() > 5 && arg.substr(arg.size() - 5) == ".json");
+  if (!is_name) return core::shipped_path(arg);
+  std::string names;
+  for (const auto& c : shipped_campaigns()) {
+    if (c.name == arg) return c.path;
+    names += (names.empty() ? "" : ", ") + c.name;
+  }
+  throw InputError("--campaign " + core::printable(arg) + ": no shipped campaign of that name (shipped: " + names +
+                   "; a file must end in .json)");
+}
+
 Scenario campaign_base_scenario(const CampaignSpec& spec) {
   std::string s = spec.scenario;
   const bool is_path = s.size() > 5 && s.substr(s.size() - 5) == ".json";

@@ -56,6 +56,19 @@ VariableCheck campaign_variables(const std::string& model);
 /// variables are checked against the model. Throws InputError naming the file.
 CampaignSpec load_campaign_for(const std::string& path, const std::string& model);
 
+/// The file a --campaign argument names: a shipped campaign by name (no '/' and no ".json":
+/// verify/campaigns/NAME.json of the checkout, e.g. `sls-figure8-robust`), else the argument (a
+/// repository-relative path of a shipped file resolved by core::shipped_path). Throws InputError
+/// for an unknown name, listing the shipped ones.
+std::string campaign_path(const std::string& arg);
+
+/// A campaign shipped in verify/campaigns/ (`verify --list-campaigns`).
+struct ShippedCampaign {
+  std::string name, model, description, path;
+  long runs = 0;
+};
+std::vector<ShippedCampaign> shipped_campaigns();
+
 /// The campaign's base scenario: a built-in name, or a .json path relative to the campaign file.
 Scenario campaign_base_scenario(const CampaignSpec& spec);
 

@@ -1,0 +1,109 @@
+// Shipped files work from the user's directory (issue "edges a user hits", item 2): the README's
+// commands name campaigns, gains files, objectives and example logs by repository-relative paths,
+// which failed (exit 2) from any other directory.
+//   CampaignsByName          `--campaign sls-figure8-robust` is verify/campaigns/sls-figure8-robust.json
+//                            of the checkout; an unknown name is refused listing the shipped ones;
+//                            --list-campaigns lists them
+//   ShippedPathResolution    a relative path that exists where the user is stays theirs (planted: a
+//                            file of the same name in the temporary directory wins); one that does
+//                            not, but names a shipped file, becomes the checkout's; "../" never does
+//   EveryShippedPathInTheDocsResolves  every verify/campaigns/…, examples/…, gain_opt/examples/…
+//                            path in README.md and docs/*.md resolves from a temporary directory
+//   ReadmeCommandsRunFromElsewhere     the README/docs commands that name shipped files run from a
+//                            temporary directory with their documented exit codes and files
+#include "core/files.hpp"
+#include "test_util.hpp"
+#include "verify/campaign/campaign.hpp"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+/// Changes the working directory for the scope of the object.
+struct InDir {
+  explicit InDir(const fs::path& d) : old(fs::current_path()) { fs::current_path(d); }
+  ~InDir() { fs::current_path(old); }
+  fs::path old;
+};
+
+TEST(ShippedFiles, CampaignsByName) {
+  const fs::path want = core::source_dir() / "verify/campaigns/sls-figure8-robust.json";
+  EXPECT_EQ(verify::campaign_path("sls-figure8-robust"), want.string());
+  const std::string err = qsfv_test::input_error([] { (void)verify::campaign_path("sls-figure9"); });
+  EXPECT_CONTAINS(err, "--campaign sls-figure9: no shipped campaign of that name");
+  EXPECT_CONTAINS(err, "sls-figure8-robust-designed");
+  std::set<std::string> names;
+  for (const auto& c : verify::shipped_campaigns()) names.insert(c.name);
+  EXPECT_EQ(names, (std::set<std::string>{"sls-figure8-rate-sweep", "sls-figure8-robust", "sls-figure8-robust-designed"}));
+  REQUIRE_VERIFY_EXE();
+  const qsfv_test::TempDir d;
+  const auto r = qsfv_test::run_verify("--list-campaigns", d.p);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_CONTAINS(r.out, "sls-figure8-robust-designed  (sls, 200 runs)");
+}
+
+TEST(ShippedFiles, ShippedPathResolution) {
+  const qsfv_test::TempDir d;
+  const InDir in(d.p);
+  const std::string rel = "verify/campaigns/sls-thesis.gains.json";
+  EXPECT_EQ(core::shipped_path(rel), (core::source_dir() / rel).string());
+  EXPECT_EQ(core::shipped_path("no/such/file.json"), "no/such/file.json");
+  EXPECT_EQ(core::shipped_path("verify/../verify/campaigns/sls-thesis.gains.json"), "verify/../verify/campaigns/sls-thesis.gains.json");
+  fs::create_directories(d.p / "verify/campaigns");
+  std::ofstream(d.p / rel) << "{}";  // planted: the user's own file of that name wins
+  EXPECT_EQ(core::shipped_path(rel), rel);
+}
+
+TEST(ShippedFiles, EveryShippedPathInTheDocsResolves) {
+  const std::regex path_re(R"(((?:verify/campaigns|examples|gain_opt/examples)/[A-Za-z0-9_.+-]+\.(?:json|csv|c|cpp)))");
+  std::set<std::string> paths;
+  std::vector<fs::path> docs{core::source_dir() / "README.md"};
+  for (const auto& e : fs::directory_iterator(core::source_dir() / "docs"))
+    if (e.path().extension() == ".md") docs.push_back(e.path());
+  for (const auto& f : docs) {
+    const std::string text = qsfv_test::slurp(f);
+    for (auto it = std::sregex_iterator(text.begin(), text.end(), path_re); it != std::sregex_iterator(); ++it)
+      paths.insert((*it)[1].str());
+  }
+  EXPECT_GE(paths.size(), 8u);
+  const qsfv_test::TempDir d;
+  const InDir in(d.p);
+  for (const auto& p : paths) {
+    const std::string r = core::shipped_path(p);
+    EXPECT_TRUE(fs::path(r).is_absolute() && fs::is_regular_file(r)) << p << " → " << r;
+  }
+}
+
+TEST(ShippedFiles, ReadmeCommandsRunFromElsewhere) {
+  REQUIRE_VERIFY_EXE();
+  const qsfv_test::TempDir d;
+  struct Cmd {
+    std::string args;
+    int code;
+    std::string file;  ///< a file it must write (under out/)
+  };
+  const std::vector<Cmd> cmds = {
+      {"--model sls --campaign verify/campaigns/sls-figure8-robust.json --runs 2 --out out", 1, "out/sls-figure8-robust.campaign.json"},
+      {"--model sls --campaign sls-figure8-robust-designed --runs 1 --gains verify/campaigns/sls-thesis.gains.json --no-integral "
+       "--param rotor_drag=0 --out out2",
+       1, ""},
+      {"--model car --scenario thesis-circle --replay examples/car-sign-error-log.csv --out out3", 1, ""},
+      {"--campaign verify/campaigns/sls-figure8-rate-sweep.json --runs 1 --out out4", 0, ""},
+  };
+  for (const auto& c : cmds) {
+    const auto r = qsfv_test::run_verify(c.args, d.p);
+    EXPECT_EQ(r.code, c.code) << c.args << "\n" << r.out << r.err;
+    if (!c.file.empty()) EXPECT_TRUE(fs::exists(d.p / c.file)) << c.args;
+  }
+}
+
+}  // namespace
