@@ -102,7 +102,9 @@ TEST(ShippedFiles, ReadmeCommandsRunFromElsewhere) {
   for (const auto& c : cmds) {
     const auto r = qsfv_test::run_verify(c.args, d.p);
     EXPECT_EQ(r.code, c.code) << c.args << "\n" << r.out << r.err;
-    if (!c.file.empty()) EXPECT_TRUE(fs::exists(d.p / c.file)) << c.args;
+    if (!c.file.empty()) {
+      EXPECT_TRUE(fs::exists(d.p / c.file)) << c.args;
+    }
   }
 }
 
