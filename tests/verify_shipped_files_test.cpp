@@ -39,7 +39,7 @@ TEST(ShippedFiles, CampaignsByName) {
   const fs::path want = core::source_dir() / "verify/campaigns/sls-figure8-robust.json";
   EXPECT_EQ(verify::campaign_path("sls-figure8-robust"), want.string());
   const std::string err = qsfv_test::input_error([] { (void)verify::campaign_path("sls-figure9"); });
-  EXPECT_CONTAINS(err, "--campaign sls-figure9: no shipped campaign of that name");
+  EXPECT_CONTAINS(err, "--campaign 'sls-figure9': no shipped campaign of that name");
   EXPECT_CONTAINS(err, "sls-figure8-robust-designed");
   std::set<std::string> names;
   for (const auto& c : verify::shipped_campaigns()) names.insert(c.name);
@@ -97,7 +97,7 @@ TEST(ShippedFiles, ReadmeCommandsRunFromElsewhere) {
        "--param rotor_drag=0 --out out2",
        1, ""},
       {"--model car --scenario thesis-circle --replay examples/car-sign-error-log.csv --out out3", 1, ""},
-      {"--campaign verify/campaigns/sls-figure8-rate-sweep.json --runs 1 --out out4", 0, ""},
+      {"--campaign sls-figure8-robust --runs 1 --out out4", 1, ""},  // the model from the campaign, by name
   };
   for (const auto& c : cmds) {
     const auto r = qsfv_test::run_verify(c.args, d.p);
