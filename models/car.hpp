@@ -25,9 +25,8 @@ struct KinematicCar {
   KinematicCar() = default;
   explicit KinematicCar(double wheelbase) : l(wheelbase) { validate(); }
 
-  void validate() const {
-    check_param_range("car", "l", "wheelbase [m]", l, 0.0, 1e3);
-  }
+  static constexpr std::array<ParamSpec, 1> param_specs{{{"l", "wheelbase", "m", 0.0, 1e3}}};
+  void validate() const { check_params("car", param_specs, params()); }
   ParamList params() const { return {{"l", l}}; }
   KinematicCar with_param(std::string_view pname, double value) const {
     KinematicCar c = *this;

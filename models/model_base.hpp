@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -47,6 +48,25 @@ inline void check_param_range(const char* model, const char* name, const char* w
   std::snprintf(buf, sizeof buf, "%s parameter %s (%s) must be finite and in %s%g, %g], got %g", model, name, what,
                 lo_closed ? "[" : "(", lo, hi, v);
   throw ParamError(buf);
+}
+
+/// A parameter as a model documents it (`verify --list-params`) and the range it accepts:
+/// lo < v ≤ hi (lo ≤ v if `lo_closed`). One table per model serves validation and listing.
+struct ParamSpec {
+  const char* name;
+  const char* meaning;
+  const char* unit;
+  double lo, hi;
+  bool lo_closed = false;
+};
+
+/// Checks each value of `values` (the model's params(), in the order of `specs`) against its spec.
+template <std::size_t N>
+void check_params(const char* model, const std::array<ParamSpec, N>& specs, const ParamList& values) {
+  for (std::size_t i = 0; i < N; ++i) {
+    const std::string what = std::string(specs[i].meaning) + " [" + specs[i].unit + "]";
+    check_param_range(model, specs[i].name, what.c_str(), values[i].second, specs[i].lo, specs[i].hi, specs[i].lo_closed);
+  }
 }
 
 /// ẋ = f(x) + G(x) u for any model. A model may provide a fused `rhs(x, u)` member that shares

@@ -35,10 +35,11 @@ struct Pvtol {
   double eps = 0.1;  ///< coupling ε [m] (≥ 0; 0: the uncoupled PVTOL, flat output the centre of mass)
   double g = 9.81;   ///< gravity [m/s²]
 
-  void validate() const {
-    check_param_range("pvtol", "eps", "coupling [m]", eps, 0.0, 1e3, /*lo_closed=*/true);
-    check_param_range("pvtol", "g", "gravity [m/s^2]", g, 0.0, 1e3);
-  }
+  static constexpr std::array<ParamSpec, 2> param_specs{{
+      {"eps", "coupling between roll and lateral force", "m", 0.0, 1e3, true},
+      {"g", "gravity", "m/s^2", 0.0, 1e3},
+  }};
+  void validate() const { check_params("pvtol", param_specs, params()); }
   ParamList params() const { return {{"eps", eps}, {"g", g}}; }
   Pvtol with_param(std::string_view pname, double value) const {
     Pvtol p = *this;

@@ -38,14 +38,15 @@ struct RigidDrone {
   /// RA-L 2018, d_x = d_y = d, d_z = 0), air at rest; 0: none.
   double rotor_drag = 0.0;
 
-  void validate() const {
-    check_param_range(name, "mass", "mass [kg]", mass, 0.0, 1e4);
-    check_param_range(name, "J1", "inertia [kg m^2]", J1, 0.0, 1e4);
-    check_param_range(name, "J2", "inertia [kg m^2]", J2, 0.0, 1e4);
-    check_param_range(name, "J3", "inertia [kg m^2]", J3, 0.0, 1e4);
-    check_param_range(name, "g", "gravity [m/s^2]", g, 0.0, 1e3);
-    check_param_range(name, "rotor_drag", "rotor drag [kg/s]", rotor_drag, 0.0, 100.0, /*lo_closed=*/true);
-  }
+  static constexpr std::array<ParamSpec, 6> param_specs{{
+      {"mass", "mass", "kg", 0.0, 1e4},
+      {"J1", "inertia about body x", "kg m^2", 0.0, 1e4},
+      {"J2", "inertia about body y", "kg m^2", 0.0, 1e4},
+      {"J3", "inertia about body z", "kg m^2", 0.0, 1e4},
+      {"g", "gravity", "m/s^2", 0.0, 1e3},
+      {"rotor_drag", "rotor drag d (force -d (I - n n^T) v)", "kg/s", 0.0, 100.0, true},
+  }};
+  void validate() const { check_params(name, param_specs, params()); }
   ParamList params() const {
     return {{"mass", mass}, {"J1", J1}, {"J2", J2}, {"J3", J3}, {"g", g}, {"rotor_drag", rotor_drag}};
   }

@@ -71,17 +71,18 @@ struct SlungLoad {
 
   SlungLoad() = default;
 
-  void validate() const {
-    check_param_range("sls", "m_Q", "drone mass [kg]", m_Q, 0.0, 1e4);
-    check_param_range("sls", "m_L", "load mass [kg]", m_L, 0.0, 1e4);
-    check_param_range("sls", "m_C", "rod mass [kg]", m_C, 0.0, 1e4, /*lo_closed=*/true);
-    check_param_range("sls", "L", "rod length [m]", L, 0.0, 1e3);
-    check_param_range("sls", "J1", "inertia [kg m^2]", J1, 0.0, 1e4);
-    check_param_range("sls", "J2", "inertia [kg m^2]", J2, 0.0, 1e4);
-    check_param_range("sls", "J3", "inertia [kg m^2]", J3, 0.0, 1e4);
-    check_param_range("sls", "g", "gravity [m/s^2]", g, 0.0, 1e3);
-    check_param_range("sls", "rotor_drag", "rotor drag [kg/s]", rotor_drag, 0.0, 100.0, /*lo_closed=*/true);
-  }
+  static constexpr std::array<ParamSpec, 9> param_specs{{
+      {"m_Q", "drone mass", "kg", 0.0, 1e4},
+      {"m_L", "load mass", "kg", 0.0, 1e4},
+      {"m_C", "rod mass", "kg", 0.0, 1e4, true},
+      {"L", "rod length", "m", 0.0, 1e3},
+      {"J1", "drone inertia about body x", "kg m^2", 0.0, 1e4},
+      {"J2", "drone inertia about body y", "kg m^2", 0.0, 1e4},
+      {"J3", "drone inertia about body z", "kg m^2", 0.0, 1e4},
+      {"g", "gravity", "m/s^2", 0.0, 1e3},
+      {"rotor_drag", "rotor drag d on the drone (force -d (I - n n^T) v)", "kg/s", 0.0, 100.0, true},
+  }};
+  void validate() const { check_params("sls", param_specs, params()); }
 
   ParamList params() const {
     return {{"m_Q", m_Q}, {"m_L", m_L}, {"m_C", m_C}, {"L", L}, {"J1", J1}, {"J2", J2}, {"J3", J3}, {"g", g}, {"rotor_drag", rotor_drag}};

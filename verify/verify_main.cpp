@@ -158,6 +158,20 @@ void print_coordinates(std::ostream& os) {
   for (const auto& i : Trait::indicators()) os << "| `" << i.name << "` | " << i.threshold << " | " << cell(i.description) << " |\n";
 }
 
+/// `--list-params`: the model's parameters (name, default, unit, meaning, accepted range) as a
+/// Markdown table (the README's per-model tables are this output).
+template <typename Model>
+void print_params(std::ostream& os) {
+  const models::ParamList defaults = Model{}.params();
+  os << "**" << Model::name << " — parameters** (`--param NAME=VALUE`: plant and controller; `--plant-param`: the plant only)\n\n"
+     << "| name | default | unit | meaning | accepted |\n|---|---|---|---|---|\n";
+  for (std::size_t i = 0; i < Model::param_specs.size(); ++i) {
+    const models::ParamSpec& p = Model::param_specs[i];
+    os << "| `" << p.name << "` | " << core::fmt_g(defaults[i].second) << " | " << p.unit << " | " << p.meaning << " | "
+       << (p.lo_closed ? "[" : "(") << core::fmt_g(p.lo) << ", " << core::fmt_g(p.hi) << "] |\n";
+  }
+}
+
 std::string output_choices() {
   std::string s;
   for (const auto& m : registry::model_names()) {
@@ -378,7 +392,7 @@ struct CliArgs {
   std::optional<int> airmode;
   double rtol = 0, atol = 0;
   bool quiet = false, analyze = false, json = false, list = false, force = false, list_models = false,
-       list_states = false, integral = false, no_integral = false, list_campaigns = false;
+       list_states = false, integral = false, no_integral = false, list_campaigns = false, list_params = false;
   verify::ExternalIsolation isolation;
   CampaignArgs camp;
 };
@@ -399,6 +413,8 @@ void add_run_options(CLI::App& app, CliArgs& a) {
   app.add_flag("--list-states", a.list_states,
                "print the model's state, input and output coordinates (name, unit, meaning), its frame and its\n"
                "domain indicators as Markdown tables, and exit");
+  app.add_flag("--list-params", a.list_params,
+               "print the model's parameters (name, default, unit, meaning, accepted range) as a Markdown table, and exit");
   app.add_option("--scenario", a.scenarios, "built-in scenario name or FILE.json (repeatable; default: " + default_scenarios_text() + ")");
   app.add_option("--gains", a.gains_file,
                  "poles file (qsfv-gains/1, as written by gain_opt) overriding the scenario's; with --campaign, every run's");
@@ -494,6 +510,10 @@ void add_external_and_campaign_options(CLI::App& app, CliArgs& a) {
 std::optional<int> listing_job(const CliArgs& a) {
   if (a.list_states) {
     registry::visit_model(a.model, []<typename M>(std::type_identity<M>) { print_coordinates<M>(std::cout); });
+    return 0;
+  }
+  if (a.list_params) {
+    registry::visit_model(a.model, []<typename M>(std::type_identity<M>) { print_params<M>(std::cout); });
     return 0;
   }
   if (!a.dump.empty()) {
