@@ -169,14 +169,17 @@ std::string job_command(const std::string& job) {
     struct stat st {};
     if (::stat(launcher, &st) == 0 && S_ISREG(st.st_mode)) return shell_word(launcher) + " " + job;
   }
+  const std::string sibling = job_executable(job);
+  return sibling.empty() ? job : shell_word(sibling);
+}
+
+std::string job_executable(const std::string& job) {
   std::array<char, 4096> buf{};
   const ssize_t n = ::readlink("/proc/self/exe", buf.data(), buf.size() - 1);
-  if (n > 0) {
-    std::string exe(buf.data(), static_cast<std::size_t>(n));
-    const std::string sibling = exe.substr(0, exe.rfind('/') + 1) + job;
-    if (::access(sibling.c_str(), X_OK) == 0) return shell_word(sibling);
-  }
-  return job;
+  if (n <= 0) return {};
+  const std::string exe(buf.data(), static_cast<std::size_t>(n));
+  const std::string sibling = exe.substr(0, exe.rfind('/') + 1) + job;
+  return ::access(sibling.c_str(), X_OK) == 0 ? sibling : std::string();
 }
 
 std::string gnuplot_quote(std::string_view text) {

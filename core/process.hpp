@@ -54,6 +54,8 @@ std::string shell_word(const std::string& word);
 /// (it exports QSFV_LAUNCHER, its absolute path), else the job binary beside this one
 /// (/proc/self/exe's directory), absolute and shell-quoted; the bare job name if neither is known.
 std::string job_command(const std::string& job);
+/// The job binary beside this one (/proc/self/exe's directory), absolute; "" when there is none.
+std::string job_executable(const std::string& job);
 
 /// A gnuplot double-quoted string literal that gnuplot reads back as exactly `text`: backslash
 /// and double quote are backslash-escaped, a backquote (command substitution inside double quotes)

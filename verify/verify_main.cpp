@@ -392,7 +392,8 @@ struct CliArgs {
   std::optional<int> airmode;
   double rtol = 0, atol = 0;
   bool quiet = false, analyze = false, json = false, list = false, force = false, list_models = false,
-       list_states = false, integral = false, no_integral = false, list_campaigns = false, list_params = false;
+       list_states = false, integral = false, no_integral = false, list_campaigns = false, list_params = false,
+       report = false;
   verify::ExternalIsolation isolation;
   CampaignArgs camp;
 };
@@ -413,6 +414,9 @@ void add_run_options(CLI::App& app, CliArgs& a) {
   app.add_flag("--list-states", a.list_states,
                "print the model's state, input and output coordinates (name, unit, meaning), its frame and its\n"
                "domain indicators as Markdown tables, and exit");
+  app.add_flag("--report", a.report,
+               "after the runs, write their Markdown/HTML report with figures to OUT/report (the report job; one page\n"
+               "for the first look)");
   app.add_flag("--list-params", a.list_params,
                "print the model's parameters (name, default, unit, meaning, accepted range) as a Markdown table, and exit");
   app.add_option("--scenario", a.scenarios, "built-in scenario name or FILE.json (repeatable; default: " + default_scenarios_text() + ")");
@@ -625,6 +629,29 @@ verify::RunOptions run_options(const CliArgs& a, const std::map<std::string, dou
 }
 
 /// The scenarios through verify: run them all, then write DIR/<stem>.h5 + .json each, print.
+/// --report: the report job (the binary beside this one, a separate program: verify does not link
+/// the reports layer) on the runs just written; its output goes to OUT/report.log. False when it
+/// cannot run or fails (the runs stay written).
+bool make_report(const std::vector<std::string>& files, const std::string& out, bool quiet) {
+  const std::string exe = core::job_executable("report");
+  if (exe.empty()) {
+    std::cerr << "verify: --report: no report program beside verify (build it: ./qsfv report --help)\n";
+    return false;
+  }
+  std::vector<std::string> argv{exe};
+  argv.insert(argv.end(), files.begin(), files.end());
+  argv.insert(argv.end(), {"--out", out, "--quiet"});
+  std::filesystem::create_directories(out);
+  const std::string log = (std::filesystem::path(out) / "report.log").string();
+  const int status = core::wait_process(core::spawn_process(argv, std::filesystem::current_path(), log));
+  if (!core::exited_ok(status)) {
+    std::cerr << "verify: --report: the report failed (" << core::describe_status(status) << "); see " << log << "\n";
+    return false;
+  }
+  if (!quiet) std::cout << "report: " << (std::filesystem::path(out) / "index.html").string() << "  (and index.md)\n";
+  return true;
+}
+
 int scenarios_job(const CliArgs& a, const std::vector<verify::Scenario>& list_sc, const verify::RunOptions& opt,
                   bool overridden) {
   // --out is proven writable before any work; a failed invocation removes what it wrote.
@@ -642,9 +669,11 @@ int scenarios_job(const CliArgs& a, const std::vector<verify::Scenario>& list_sc
   for (const auto& sc : list_sc) runs.push_back(verify::run_scenario(sc, opt));
   bool all = true;
   std::string files;
+  std::vector<std::string> written;
   nlohmann::json all_json = nlohmann::json::array();
   for (std::size_t i = 0; i < runs.size(); ++i) {
-    files += " " + core::shell_word(write_one_run(out, runs[i], stem_of(list_sc[i])));
+    written.push_back(write_one_run(out, runs[i], stem_of(list_sc[i])));
+    files += " " + core::shell_word(written.back());
     if (a.quiet) all_json.push_back(verify::run_summary_json(runs[i]));
     if (!a.quiet) print_table(runs[i], std::cout);
     all = all && runs[i].pass;
@@ -660,6 +689,7 @@ int scenarios_job(const CliArgs& a, const std::vector<verify::Scenario>& list_sc
               << core::shell_word((std::filesystem::path(a.out_dir) / "report").string())
               << "   (Markdown/HTML with figures)\n";
   if (a.quiet) std::cout << all_json.dump(2) << "\n";
+  if (a.report && !make_report(written, (std::filesystem::path(a.out_dir) / "report").string(), a.quiet)) return core::kExitIo;
   return all ? core::kExitPass : core::kExitCheckFailed;
 }
 
