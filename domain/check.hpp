@@ -710,9 +710,16 @@ inline std::string soundness_detail(const SoundnessRow& row, bool rank, const Ch
   int len = std::snprintf(buf, sizeof buf, "%d/%d sound; %s: p median %.2f min %.2f", row.sound_samples, row.samples,
                           rank ? "sigma_rel ~ d^p" : "sigma_rel ~ d^p, cond_rel ~ d^-q", row.exponent, row.exponent_min);
   if (!rank) len += std::snprintf(buf + len, more(len), ", q median %.2f min %.2f", row.cond_exponent, row.cond_exponent_min);
-  len += std::snprintf(buf + len, more(len), " (%d fitted; d %.0e..%.0e: evaluable to %.1e, resolved to %.1e, QSF accepts to %.1e) -> %s",
-                       row.fitted, opt.path_max, opt.path_min, row.min_distance, row.min_resolved, row.min_accepted,
-                       row.statement.c_str());
+  // A distance no sample reached is said so, never printed as nan.
+  const auto dist = [](double d) {
+    char t[32];
+    if (std::isfinite(d)) std::snprintf(t, sizeof t, "%.1e", d);
+    else std::snprintf(t, sizeof t, "none");
+    return std::string(t);
+  };
+  len += std::snprintf(buf + len, more(len), " (%d fitted; d %.0e..%.0e: evaluable to %s, resolved to %s, QSF accepts to %s) -> %s",
+                       row.fitted, opt.path_max, opt.path_min, dist(row.min_distance).c_str(), dist(row.min_resolved).c_str(),
+                       dist(row.min_accepted).c_str(), row.statement.c_str());
   if (rank && row.statement == "pole") len += std::snprintf(buf + len, more(len), " of D°, not a rank drop");
   if (!rank && row.statement == "regular") len += std::snprintf(buf + len, more(len), " (chart boundary only)");
   if (rank) {
