@@ -10,6 +10,7 @@
 #include <omp.h>
 
 #include <cmath>
+#include <limits>
 #include <map>
 #include <random>
 
@@ -34,6 +35,21 @@ std::map<std::string, domain::SoundnessRow> rows(const domain::CheckResult& r) {
   std::map<std::string, domain::SoundnessRow> m;
   for (const auto& s : r.soundness) m[s.name] = s;
   return m;
+}
+
+// A distance no sample reached reads "none" in the soundness detail (it read "QSF accepts to nan");
+// planted beside it: a reached one is printed.
+TEST(DomainCheck, UnreachedDistanceIsNoneNotNan) {
+  domain::SoundnessRow row;
+  row.samples = 4;
+  row.min_distance = 1e-6;
+  row.min_resolved = std::numeric_limits<double>::quiet_NaN();
+  row.min_accepted = std::numeric_limits<double>::quiet_NaN();
+  row.statement = "rank drop";
+  const std::string s = domain::soundness_detail(row, true, domain::CheckOptions{});
+  EXPECT_EQ(s.find("nan"), std::string::npos) << s;
+  EXPECT_NE(s.find("resolved to none, QSF accepts to none"), std::string::npos) << s;
+  EXPECT_NE(s.find("evaluable to 1.0e-06"), std::string::npos) << s;
 }
 
 TEST(DomainCheck, SlsCentreEveryKnownConditionIsSound) {
