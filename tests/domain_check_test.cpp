@@ -40,13 +40,13 @@ std::map<std::string, domain::SoundnessRow> rows(const domain::CheckResult& r) {
 // A distance no sample reached reads "none" in the soundness detail (it read "QSF accepts to nan");
 // planted beside it: a reached one is printed.
 TEST(DomainCheck, UnreachedDistanceIsNoneNotNan) {
-  domain::SoundnessRow row;
+  domain::SoundnessRow row;  // (soundness_detail: domain/check.hpp, namespace detail)
   row.samples = 4;
   row.min_distance = 1e-6;
   row.min_resolved = std::numeric_limits<double>::quiet_NaN();
   row.min_accepted = std::numeric_limits<double>::quiet_NaN();
   row.statement = "rank drop";
-  const std::string s = domain::soundness_detail(row, true, domain::CheckOptions{});
+  const std::string s = domain::detail::soundness_detail(row, true, domain::CheckOptions{});
   EXPECT_EQ(s.find("nan"), std::string::npos) << s;
   EXPECT_NE(s.find("resolved to none, QSF accepts to none"), std::string::npos) << s;
   EXPECT_NE(s.find("evaluable to 1.0e-06"), std::string::npos) << s;
