@@ -42,7 +42,9 @@ TEST(ListParams, TheTableIsTheValidation) {
       } catch (const models::ParamError& e) {
         EXPECT_CONTAINS(std::string(e.what()), std::string(p.meaning) + " [" + p.unit + "]");
       }
-      if (p.lo_closed) EXPECT_NO_THROW((void)M{}.with_param(p.name, p.lo)) << p.name;
+      if (p.lo_closed) {
+        EXPECT_NO_THROW((void)M{}.with_param(p.name, p.lo)) << p.name;
+      }
       EXPECT_NO_THROW((void)M{}.with_param(p.name, p.hi)) << p.name;
     }
   });
