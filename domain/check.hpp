@@ -707,16 +707,20 @@ inline void reduce_samples(const std::vector<SampleMeasure>& ms, bool rank, cons
 inline std::string soundness_detail(const SoundnessRow& row, bool rank, const CheckOptions& opt) {
   char buf[700];
   const auto more = [&](int len) { return sizeof buf - static_cast<std::size_t>(len); };
-  int len = std::snprintf(buf, sizeof buf, "%d/%d sound; %s: p median %.2f min %.2f", row.sound_samples, row.samples,
-                          rank ? "sigma_rel ~ d^p" : "sigma_rel ~ d^p, cond_rel ~ d^-q", row.exponent, row.exponent_min);
-  if (!rank) len += std::snprintf(buf + len, more(len), ", q median %.2f min %.2f", row.cond_exponent, row.cond_exponent_min);
-  // A distance no sample reached is said so, never printed as nan.
-  const auto dist = [](double d) {
+  // A number no sample produced (no fit, no distance reached) is said so, never printed as nan/inf.
+  const auto num = [](double d, const char* fmt) {
     char t[32];
-    if (std::isfinite(d)) std::snprintf(t, sizeof t, "%.1e", d);
+    if (std::isfinite(d)) std::snprintf(t, sizeof t, fmt, d);
     else std::snprintf(t, sizeof t, "none");
     return std::string(t);
   };
+  const auto dist = [&](double d) { return num(d, "%.1e"); };
+  int len = std::snprintf(buf, sizeof buf, "%d/%d sound; %s: p median %s min %s", row.sound_samples, row.samples,
+                          rank ? "sigma_rel ~ d^p" : "sigma_rel ~ d^p, cond_rel ~ d^-q", num(row.exponent, "%.2f").c_str(),
+                          num(row.exponent_min, "%.2f").c_str());
+  if (!rank)
+    len += std::snprintf(buf + len, more(len), ", q median %s min %s", num(row.cond_exponent, "%.2f").c_str(),
+                         num(row.cond_exponent_min, "%.2f").c_str());
   len += std::snprintf(buf + len, more(len), " (%d fitted; d %.0e..%.0e: evaluable to %s, resolved to %s, QSF accepts to %s) -> %s",
                        row.fitted, opt.path_max, opt.path_min, dist(row.min_distance).c_str(), dist(row.min_resolved).c_str(),
                        dist(row.min_accepted).c_str(), row.statement.c_str());
@@ -728,13 +732,13 @@ inline std::string soundness_detail(const SoundnessRow& row, bool rank, const Ch
       len += std::snprintf(buf + len, more(len), "%d refused on the condition (D~_p singular)%s", row.on_refused,
                            row.on_measured > 0 ? ", " : "");
     if (row.on_measured > 0)
-      len += std::snprintf(buf + len, more(len), "%d measured, %d <= %.0e (%d <= 1e-10; max %.2e)", row.on_measured,
-                           row.on_singular, opt.on_tol, row.on_strict, row.on_max);
+      len += std::snprintf(buf + len, more(len), "%d measured, %d <= %.0e (%d <= 1e-10; max %s)", row.on_measured,
+                           row.on_singular, opt.on_tol, row.on_strict, num(row.on_max, "%.2e").c_str());
   } else {
     len += std::snprintf(buf + len, more(len), "; on: %d/%d refused (outside the chart)", row.on_refused, row.samples);
   }
-  len += std::snprintf(buf + len, more(len), "; %d/%d regular at %.0e (min %.2e)", row.off_regular, row.samples, opt.delta,
-                       row.off_min);
+  len += std::snprintf(buf + len, more(len), "; %d/%d regular at %.0e (min %s)", row.off_regular, row.samples, opt.delta,
+                       num(row.off_min, "%.2e").c_str());
   if (row.off_refused > 0)
     len += std::snprintf(buf + len, more(len), "; %d of those the evaluator rejects as ill-conditioned (cond > 1e13)",
                          row.off_refused);

@@ -48,6 +48,8 @@ TEST(DomainCheck, UnreachedDistanceIsNoneNotNan) {
   row.statement = "rank drop";
   const std::string s = domain::detail::soundness_detail(row, true, domain::CheckOptions{});
   EXPECT_EQ(s.find("nan"), std::string::npos) << s;
+  EXPECT_EQ(s.find("inf"), std::string::npos) << s;
+  EXPECT_NE(s.find("p median none min none"), std::string::npos) << s;
   EXPECT_NE(s.find("resolved to none, QSF accepts to none"), std::string::npos) << s;
   EXPECT_NE(s.find("evaluable to 1.0e-06"), std::string::npos) << s;
 }
