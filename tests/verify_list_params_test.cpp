@@ -3,6 +3,7 @@
 // from the same table the model validates with.
 //   EveryModelListsEveryParameter  for every registered model: one row per params() entry, its
 //                                  default the model's, its unit non-empty
+//   ReadmeHoldsTheTables           README.md's "Model parameters" holds each model's output verbatim
 //   TheTableIsTheValidation        planted: a value just outside a listed range is refused naming
 //                                  the same meaning and unit; the bound itself (closed side) is accepted
 #include "registry/registry.hpp"
@@ -30,6 +31,17 @@ TEST(ListParams, EveryModelListsEveryParameter) {
         EXPECT_CONTAINS(r.out, "| `" + values[i].first + "` | " + core::fmt_g(values[i].second) + " | " + M::param_specs[i].unit);
       }
     });
+  }
+}
+
+TEST(ListParams, ReadmeHoldsTheTables) {
+  REQUIRE_VERIFY_EXE();
+  const qsfv_test::TempDir d;
+  const std::string readme = qsfv_test::slurp(std::string(QSFV_SOURCE_DIR) + "/README.md");
+  for (const auto& model : registry::model_names()) {
+    const auto r = qsfv_test::run_verify("--model " + model + " --list-params", d.p);
+    ASSERT_EQ(r.code, 0);
+    EXPECT_NE(readme.find(r.out), std::string::npos) << "README.md lacks the current table of " << model << ":\n" << r.out;
   }
 }
 
