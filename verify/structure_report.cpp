@@ -47,6 +47,20 @@ std::string list(const V& v) {
   for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + std::to_string(v[i]);
   return s + "]";
 }
+std::string list_names(const std::vector<std::string>& names) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + names[i];
+  return s + "]";
+}
+/// Indices as the coordinates they name ("[P3, psi]"), or as numbers when no names are known.
+std::string named(const std::vector<int>& idx, const std::vector<std::string>& names) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < idx.size(); ++i) {
+    const auto k = static_cast<std::size_t>(idx[i]);
+    s += (i ? ", " : "") + (k < names.size() ? names[k] : std::to_string(idx[i]));
+  }
+  return s + "]";
+}
 void matrix(const std::vector<std::vector<double>>& M, std::ostream& os) {
   for (const auto& row : M) {
     os << "      ";
@@ -56,22 +70,24 @@ void matrix(const std::vector<std::vector<double>>& M, std::ostream& os) {
 }
 }  // namespace
 
-void print_structure(const qsf::Structure& S, std::ostream& os) {
+void print_structure(const qsf::Structure& S, std::ostream& os, const std::vector<std::string>& y,
+                     const std::vector<std::string>& u) {
   os << "QSFA structure analysis (thesis ch. 4), n = " << S.n << ", m = " << S.m << ", at " << S.generic_points.size()
      << " generic states\n";
   if (!S.r0.empty()) {
     os << "  step 0: r<0> = " << list(S.r0) << ", rank s(0) = " << S.s0 << "; D<0> at the first generic state:\n";
     matrix(S.D0, os);
-    os << "    independent rows (y~<0>) " << list(S.independent) << ", dependent rows (y^<0>) " << list(S.dependent)
-       << "\n    pivot inputs " << list(S.pivot_inputs) << " eliminated through y~^(r) = v1; free inputs "
-       << list(S.free_inputs) << "\n";
+    if (!y.empty()) os << "    (rows: outputs " << list_names(y) << "; columns: inputs " << list_names(u) << ")\n";
+    os << "    independent rows (y~<0>) " << named(S.independent, y) << ", dependent rows (y^<0>) " << named(S.dependent, y)
+       << "\n    pivot inputs " << named(S.pivot_inputs, u) << " eliminated through y~^(r) = v1; free inputs "
+       << named(S.free_inputs, u) << "\n";
   }
   if (S.steps >= 2) {
-    os << "  step 1: r<1> = " << list(S.r1) << " for rows " << list(S.dependent) << ", rank s(1) = " << S.s1 << "; D<1>:\n";
+    os << "  step 1: r<1> = " << list(S.r1) << " for rows " << named(S.dependent, y) << ", rank s(1) = " << S.s1 << "; D<1>:\n";
     matrix(S.D1, os);
   }
   if (!S.orders.empty()) {
-    os << "  total orders " << list(S.orders) << ", sum " << S.order_sum << " of n = " << S.n << ": ";
+    os << "  total orders " << list(S.orders) << (y.empty() ? "" : " of " + list_names(y)) << ", sum " << S.order_sum << " of n = " << S.n << ": ";
     if (S.full_linearization)
       os << "exact linearization of all states (no zero dynamics)\n";
     else

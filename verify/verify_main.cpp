@@ -124,10 +124,14 @@ void print_table(const verify::RunData& r, std::ostream& os) {
 template <typename Model>
 int analyze_and_print(const Model& model, bool json) {
   const qsf::Structure S = qsf::analyze(model);
+  using Trait = registry::ModelTrait<Model>;
+  std::vector<std::string> y, u;
+  for (const auto& c : Trait::output_coordinates(model)) y.push_back(c.name);
+  for (const auto& c : Trait::inputs()) u.push_back(c.name);
   if (json)
     std::cout << verify::structure_json(S).dump(2) << "\n";
   else
-    verify::print_structure(S, std::cout);
+    verify::print_structure(S, std::cout, y, u);
   return S.supported ? 0 : 1;
 }
 
