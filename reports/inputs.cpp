@@ -670,6 +670,7 @@ std::vector<CheckRow> read_checks(const Reader& r) {
     if (r.has_attr("/checks", c.name + "_limit")) c.has_limit = true, c.limit = r.attr_double("/checks", c.name + "_limit");
     if (r.has_attr("/checks", c.name + "_pass")) c.has_pass = true, c.pass = r.attr_double("/checks", c.name + "_pass") != 0;
     c.detail = opt_string(r, "/checks", c.name + "_detail");
+    c.unit = opt_string(r, "/checks", c.name + "_unit");
     out.push_back(std::move(c));
   }
   return out;

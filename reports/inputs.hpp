@@ -55,6 +55,7 @@ struct CheckRow {
   bool has_pass = false;
   bool pass = false;
   std::string detail;
+  std::string unit;  ///< NAME_unit (files before it: empty)
 };
 
 /// A root (or other) attribute rendered as text, for the "attributes" tables.

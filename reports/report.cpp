@@ -80,13 +80,14 @@ std::string pass_text(const CheckRow& c) { return c.has_pass ? (c.pass ? "pass" 
 
 Table checks_table(const std::vector<CheckRow>& checks) {
   Table t;
-  t.header = {"check", "value", "limit", "pass", "detail"};
-  t.align = "lrrcl";
+  t.header = {"check", "value", "limit", "unit", "pass", "detail"};
+  t.align = "lrrlcl";
   for (const auto& c : checks) {
     std::vector<Text> row;
     row.push_back({code(c.name)});
     row.push_back(plain(fmt_g(c.value, 6)));
     row.push_back(plain(c.has_limit ? fmt_g(c.limit, 6) : "-"));
+    row.push_back(plain(c.unit.empty() ? "-" : c.unit));
     row.push_back(c.has_pass && !c.pass ? Text{bold("FAIL")} : plain(pass_text(c)));
     row.push_back(plain(c.detail));
     t.rows.push_back(std::move(row));

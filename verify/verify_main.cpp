@@ -11,6 +11,7 @@
 #include "core/cli.hpp"
 #include "core/process.hpp"
 #include "core/files.hpp"
+#include "verify/checks/checks.hpp"
 #include "core/hash.hpp"
 #include "core/text.hpp"
 
@@ -105,12 +106,12 @@ void print_table(const verify::RunData& r, std::ostream& os) {
     os << "  WARNING: output " << r.output << " is NOT a full linearization: zero dynamics of dimension " << zd
        << " (the checks judge z̃ only; the internal dynamics are neither linearized nor checked: verify --analyze)\n";
   if (!r.ideal) os << "  loop: " << r.loop << " (robustness run: linearity and decay are not checked)\n";
-  std::snprintf(line, sizeof line, "  %-10s %14s %4s %12s  %-4s  %s\n", "check", "value", "", "limit", "", "detail");
-  os << line;
-  for (const auto& c : r.checks) {
-    std::snprintf(line, sizeof line, "  %-10s %14.6g %4s %12.6g  %-4s  %s\n", c.name.c_str(), c.value, c.relation.c_str(),
-                  c.limit, c.pass ? "ok" : "FAIL", c.detail.c_str());
-    os << line;
+  std::snprintf(line, sizeof line, "  %-14s %14s %4s %12s  %-11s %-4s  ", "check", "value", "", "limit", "unit", "");
+  os << line << "detail\n";
+  for (const auto& c : r.checks) {  // (the detail streamed: a fixed buffer would cut it)
+    std::snprintf(line, sizeof line, "  %-14s %14.6g %4s %12.6g  %-11s %-4s  ", c.name.c_str(), c.value, c.relation.c_str(),
+                  c.limit, verify::check_unit(c, r).c_str(), c.pass ? "ok" : "FAIL");
+    os << line << c.detail << "\n";
   }
   std::snprintf(line, sizeof line,
                 "  solver %s rtol %.1e atol %.1e: %ld steps, %ld RHS evaluations, %ld QSF evaluations (%.2f per RHS, %s: %ld RHS, %ld root checks, %ld log samples), %.3f s wall\n",

@@ -468,4 +468,30 @@ void compute_checks(RunData& run, const Scenario& sc, const std::vector<double>*
   for (const auto& c : run.checks) run.pass = run.pass && c.pass;
 }
 
+std::string check_unit(const CheckResult& c, const RunData& run) {
+  auto outputs_unit = [&] {
+    std::string u;
+    for (const auto& o : run.outputs)
+      if (u.find(o.unit) == std::string::npos) u += (u.empty() ? "" : " or ") + o.unit;
+    return u.empty() ? std::string("-") : u;
+  };
+  if (c.name == "completed") return "s";
+  if (c.name == "tracking_final" && c.extra.contains("worst_output_name")) {
+    for (const auto& o : run.outputs)
+      if (o.name == c.extra["worst_output_name"].get<std::string>()) return o.unit;
+    return outputs_unit();
+  }
+  if (c.name == "tracking_final" || c.name == "tracking_rms" || c.name == "degradation") return outputs_unit();
+  if (c.name == "linearity" || c.name == "decay" || c.name == "energy" || c.name == "agreement") return "rel.";
+  if (c.name == "margins") return "ratio";
+  if (c.name == "saturation") return "of the run";
+  if (c.name == "inputs") {
+    if (run.input_check.kind == registry::InputCheckKind::rotors) return "of capacity";
+    const std::string q = run.input_check.quantity;  // "max |phi| [rad]"
+    const auto lb = q.find('['), rb = q.find(']');
+    return lb < rb && rb != std::string::npos ? q.substr(lb + 1, rb - lb - 1) : "-";
+  }
+  return "-";
+}
+
 }  // namespace verify

@@ -40,6 +40,13 @@ void check_tracking(RunData& run, const Scenario& sc);
 /// run. Also replay's, on a log.
 void check_margins(RunData& run);
 
+/// The unit of a check's value and limit, for tables: "s" (completed), the worst output's unit
+/// (tracking_final), the outputs' units (tracking_rms, degradation: "m" or "m or rad" when they
+/// differ), the bounded quantity's (inputs of a bound model, e.g. "rad"), "rel." for relative
+/// measures (linearity, decay, energy, agreement), "ratio" (margins), "of capacity" (inputs of a
+/// rotor model), "of the run" (saturation); "-" for a check it does not know.
+std::string check_unit(const CheckResult& c, const RunData& run);
+
 /// The limit of check `key` in a run: the scenario's override, else the default.
 double limit_of(const Scenario& sc, const RunData& run, const std::string& key);
 /// Default limits of the checks (overridable by a scenario's "limits").

@@ -1,6 +1,7 @@
 #include "verify/run/run.hpp"
 #include "core/text.hpp"
 
+#include "verify/checks/checks.hpp"
 #include "verify/external/external.hpp"
 #include "core/h5io.hpp"
 
@@ -311,6 +312,7 @@ void write_margins_and_checks(core::h5::Writer& w, const RunData& r) {
     w.attr("/checks", c.name + "_limit", c.limit);
     w.attr("/checks", c.name + "_pass", c.pass ? 1 : 0);
     w.attr("/checks", c.name + "_detail", c.detail);
+    w.attr("/checks", c.name + "_unit", check_unit(c, r));
   }
 }
 
