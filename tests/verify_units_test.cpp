@@ -2,8 +2,8 @@
 // /checks NAME_unit attributes and the report's check table carry each check's unit.
 //   SlsFigure8Units  completed s, linearity rel., tracking_final m (the worst output P1's), margins
 //                    ratio, energy rel. — in the table, the file and the report
-//   CarInputsInRad   the bound model's inputs check is in the bounded quantity's unit (|phi|: rad),
-//                    and an output set of two units reads "m or rad"… only where they differ
+//   CarInputsInRadAndMixedOutputs  the car's inputs check in the bounded quantity's unit (rad);
+//                    outputs of two units (quadrotor) read "m or rad", of one (car) "m"
 #include "core/h5io.hpp"
 #include "test_util.hpp"
 #include "verify/checks/checks.hpp"
@@ -48,7 +48,10 @@ TEST(Units, CarInputsInRadAndMixedOutputs) {
   const verify::RunData run = verify::run_scenario(verify::builtin_scenario("car", "circle-on-track"), {});
   bool seen = false;
   for (const auto& c : run.checks)
-    if (c.name == "inputs") seen = true, EXPECT_EQ(verify::check_unit(c, run), "rad");
+    if (c.name == "inputs") {
+      seen = true;
+      EXPECT_EQ(verify::check_unit(c, run), "rad");
+    }
   EXPECT_TRUE(seen);
   verify::CheckResult deg{"degradation", 0, 0, "<=", true, "", nlohmann::json::object()};
   EXPECT_EQ(verify::check_unit(deg, run), "m");  // the car's outputs are both positions
