@@ -534,7 +534,7 @@ TEST_F(ReportTest, FiguresForSmallRuns) {
   // Markdown: all links resolve; 16 figures × (png, gp, dat, svg).
   EXPECT_EQ(expect_valid_markdown(out / "index.md"), 16u * 4u);
   const std::string md = slurp(out / "index.md");
-  EXPECT_NE(md.find("| `linearity` | 2.7e-10 | 1e-06 | pass |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| `linearity` | 2.7e-10 | 1e-06 | - | pass |"), std::string::npos) << md;
   EXPECT_NE(md.find("a \\| pipe"), std::string::npos) << "pipes in details are escaped";
   // HTML: standalone, one embedded PNG per figure.
   const std::string html = slurp(out / "index.html");
