@@ -176,40 +176,62 @@ TEST(Integral, HoverOffsetOfTheSlsInWindWithRotorDrag) {
   EXPECT_LT(check(integ, "tracking_final").value, 1e-3);
 }
 
-TEST(Integral, SlsOffsetIsTheLinearSteadyState) {
+/// The drag-unaware SLS at rest in steady wind (60 s, rotor drag 0.23 kg/s it does not know): the
+/// logged run, the QSF it flew and the real plant with its aerodynamic forces.
+struct SlsAtRest {
   using Sls = models::SlungLoad;
-  const verify::RunData r = sls_in_wind(false);
-  ASSERT_TRUE(r.completed) << r.stop_reason;
-  const Sls model{}, plant = Sls{}.with_param("rotor_drag", 0.23);
-  const qsf::Structure S = qsf::analyze(model);
-  std::vector<Eigen::VectorXd> gains;
-  for (const auto& chain : r.poles) gains.push_back(qsf::chain_gains(chain));
-  const qsf::QsfEvaluator<Sls, 6> ev(model, S, gains);
-  qsf::QsfEvaluator<Sls, 6>::RefDerivs yd = qsf::QsfEvaluator<Sls, 6>::RefDerivs::Zero();
-  yd(2, 0) = -10.0;  // the set point [0, 0, −10, 0]
-  auto z_of = [&](const models::Vec<double, 16>& x) {
-    qsf::QsfEvaluator<Sls, 6>::Result res;
+  using Ev = qsf::QsfEvaluator<Sls, 6>;
+  using X = models::Vec<double, 16>;
+  verify::RunData r = sls_in_wind(false);
+  Sls model{}, plant = Sls{}.with_param("rotor_drag", 0.23);
+  Ev ev{model, qsf::analyze(model), gains_of(r)};
+  verify::AeroDisturbance<Sls> aero{wind(), 60.0};
+  X xs = r.x.row(r.x.rows() - 1).transpose();
+
+  static std::vector<Eigen::VectorXd> gains_of(const verify::RunData& run) {
+    std::vector<Eigen::VectorXd> g;
+    for (const auto& chain : run.poles) g.push_back(qsf::chain_gains(chain));
+    return g;
+  }
+  static verify::DisturbanceSpec wind() {
+    verify::DisturbanceSpec d;
+    d.enabled = true;
+    d.wind_speed = 2.0;
+    return d;
+  }
+  /// The QSF at x for the set point [0, 0, −10, 0].
+  Ev::Result qsf(const X& x) const {
+    Ev::RefDerivs yd = Ev::RefDerivs::Zero();
+    yd(2, 0) = -10.0;
+    Ev::Result res;
     ev.evaluate(x, yd, res);
-    return std::make_pair(Eigen::VectorXd(res.z.head(res.nz)), res.u);
-  };
-  const models::Vec<double, 16> xs = r.x.row(r.x.rows() - 1).transpose();
-  const auto [zs, us] = z_of(xs);
-  verify::DisturbanceSpec d;
-  d.enabled = true;
-  d.wind_speed = 2.0;
-  const verify::AeroDisturbance<Sls> aero(d, 60.0);
-  models::Vec<double, 16> f_real = models::rhs(plant, xs, us);
-  double power = 0;
-  aero.add(plant, 60.0, xs, f_real, power);
-  const models::Vec<double, 16> df = f_real - models::rhs(model, xs, us);
+    return res;
+  }
+  /// The real plant's ẋ under input u (rotor drag and wind included).
+  X f_real(const X& x, const models::Vec<double, 4>& u) const {
+    X f = models::rhs(plant, x, u);
+    double power = 0;
+    aero.add(plant, 60.0, x, f, power);
+    return f;
+  }
+};
+
+TEST(Integral, SlsOffsetIsTheLinearSteadyState) {
+  const SlsAtRest L;
+  ASSERT_TRUE(L.r.completed) << L.r.stop_reason;
+  auto z_of = [&](const SlsAtRest::X& x) { return Eigen::VectorXd(L.qsf(x).z.head(L.qsf(x).nz)); };
+  const auto us = L.qsf(L.xs).u;
+  const Eigen::VectorXd zs = z_of(L.xs);
+  const SlsAtRest::X f_real = L.f_real(L.xs, us);
+  const SlsAtRest::X df = f_real - models::rhs(L.model, L.xs, us);
   const double h = 1e-6 / df.norm();
-  const Eigen::VectorXd dphi_df = (z_of(xs + h * df).first - z_of(xs - h * df).first) / (2 * h);
-  const Eigen::VectorXd predicted = -r.Acl.fullPivLu().solve(dphi_df);
+  const Eigen::VectorXd dphi_df = (z_of(L.xs + h * df) - z_of(L.xs - h * df)) / (2 * h);
+  const Eigen::VectorXd predicted = -L.r.Acl.fullPivLu().solve(dphi_df);
   std::printf("sls wind offset: logged e_P1 %.5f m, linear steady state %.5f m; |f_real(x*)| %.2e (at rest)\n", zs(0),
               predicted(0), f_real.norm());
   EXPECT_LT(f_real.norm(), 1e-3);  // the logged end state is at rest
   EXPECT_NEAR(zs(0), predicted(0), 5e-4 * std::abs(predicted(0)));  // (k₂/k₀) F/M = 2.11 m would be far off
-  EXPECT_NEAR(zs(0), r.y(r.y.rows() - 1, 0) - r.yd(r.yd.rows() - 1, 0), 1e-12);
+  EXPECT_NEAR(zs(0), L.r.y(L.r.y.rows() - 1, 0) - L.r.yd(L.r.yd.rows() - 1, 0), 1e-12);
 }
 
 // Why the drag-unaware SLS loop needs long to settle (with or without integral action): the real
@@ -217,39 +239,20 @@ TEST(Integral, SlsOffsetIsTheLinearSteadyState) {
 // (the designed poles are all −1.5 and −2): its slowest mode, computed from the Jacobian without
 // time integration, equals the rate fitted to the logged approach to rest.
 TEST(Integral, SlsSlowModeIsTheRealLoopsSlowestEigenvalue) {
-  using Sls = models::SlungLoad;
-  const verify::RunData r = sls_in_wind(false);
-  ASSERT_TRUE(r.completed) << r.stop_reason;
-  const Sls model{}, plant = Sls{}.with_param("rotor_drag", 0.23);
-  const qsf::Structure S = qsf::analyze(model);
-  std::vector<Eigen::VectorXd> gains;
-  for (const auto& chain : r.poles) gains.push_back(qsf::chain_gains(chain));
-  const qsf::QsfEvaluator<Sls, 6> ev(model, S, gains);
-  qsf::QsfEvaluator<Sls, 6>::RefDerivs yd = qsf::QsfEvaluator<Sls, 6>::RefDerivs::Zero();
-  yd(2, 0) = -10.0;
-  verify::DisturbanceSpec d;
-  d.enabled = true;
-  d.wind_speed = 2.0;
-  const verify::AeroDisturbance<Sls> aero(d, 60.0);
-  auto f_cl = [&](const models::Vec<double, 16>& x) {
-    qsf::QsfEvaluator<Sls, 6>::Result res;
-    ev.evaluate(x, yd, res);
-    models::Vec<double, 16> f = models::rhs(plant, x, res.u);
-    double power = 0;
-    aero.add(plant, 60.0, x, f, power);
-    return f;
-  };
-  const models::Vec<double, 16> xs = r.x.row(r.x.rows() - 1).transpose();
+  const SlsAtRest L;
+  ASSERT_TRUE(L.r.completed) << L.r.stop_reason;
+  auto f_cl = [&](const SlsAtRest::X& x) { return L.f_real(x, L.qsf(x).u); };
   Eigen::Matrix<double, 16, 16> J;
   for (int k = 0; k < 16; ++k) {
-    models::Vec<double, 16> e = models::Vec<double, 16>::Zero();
+    SlsAtRest::X e = SlsAtRest::X::Zero();
     e(k) = 1e-6;
-    J.col(k) = (f_cl(xs + e) - f_cl(xs - e)) / 2e-6;
+    J.col(k) = (f_cl(L.xs + e) - f_cl(L.xs - e)) / 2e-6;
   }
   const Eigen::VectorXcd eig = J.eigenvalues();
   double slowest = -1e9;
   for (Eigen::Index k = 0; k < eig.size(); ++k) slowest = std::max(slowest, eig(k).real());
   // Fitted: |e(t) − e(∞)| ∝ e^{λ t} on the logged run, between 25 s and 40 s.
+  const verify::RunData& r = L.r;
   auto dist = [&](double t) {
     const Eigen::Index k = static_cast<Eigen::Index>(std::lower_bound(r.t.begin(), r.t.end(), t) - r.t.begin());
     return std::abs(r.y(k, 0) - r.y(r.y.rows() - 1, 0));
