@@ -629,12 +629,41 @@ Figure campaign_quantiles(const CampaignFile& c) {
   return f;
 }
 
+/// A drawn variable as an axis label with its unit: "control.rate [Hz]", "plant.m_L (relative:
+/// ×(1 + d))", "plant.rotor_drag [kg/s]" (the model's parameter table), "x0.3 (alpha) [rad]".
+std::string variable_label(const CampaignFile& c, std::size_t var) {
+  const std::string& v = c.variables[var];
+  if (var < c.relative.size() && c.relative[var]) return v + " (relative draw d: value × (1 + d))";
+  static const std::map<std::string, std::string> fixed = {
+      {"control.rate", "Hz"}, {"control.delay", "periods"}, {"rotor_lag", "s"}, {"disturbance.wind_speed", "m/s"},
+      {"disturbance.wind_direction", "deg"}, {"disturbance.gust_w20", "m/s"}, {"disturbance.gust_altitude", "m"},
+      {"disturbance.drag_drone", "kg/m"}, {"disturbance.drag_load", "kg/m"}};  // (verify/robust/disturbance.cpp's units)
+  if (const auto it = fixed.find(v); it != fixed.end()) return v + " [" + it->second + "]";
+  std::string unit;
+  try {
+    registry::visit_model(c.model, [&]<typename M>(std::type_identity<M>) {
+      if (v.rfind("plant.", 0) == 0)
+        for (const auto& p : M::param_specs)
+          if (v.substr(6) == p.name) unit = p.unit;
+      if (v.rfind("x0.", 0) == 0) {
+        const auto states = registry::ModelTrait<M>::states();
+        const std::size_t i = static_cast<std::size_t>(std::strtoul(v.c_str() + 3, nullptr, 10));
+        if (i < states.size()) unit = states[i].unit + "] (" + states[i].name;
+      }
+    });
+  } catch (const std::exception&) {
+    // a model this build does not know: the bare name
+  }
+  if (unit.find("] (") != std::string::npos) return v + " [" + unit + ")";
+  return unit.empty() ? v : v + " [" + unit + "]";
+}
+
 /// One metric against one drawn variable, passing and failing runs apart.
 Figure campaign_scatter(const CampaignFile& c, std::size_t var) {
   Figure f;
   f.name = "scatter-" + std::to_string(var + 1);
   f.title = "Campaign " + c.name + " — metrics against " + c.variables[var];
-  f.xlabel = c.variables[var];  // escaped by the script writer
+  f.xlabel = variable_label(c, var);  // escaped by the script writer
   const std::size_t N = c.pass.size();
   std::vector<double> x(N);
   for (std::size_t k = 0; k < N; ++k) x[k] = c.draws(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(var));

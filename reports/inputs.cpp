@@ -645,6 +645,12 @@ CampaignFile load_campaign(const Reader& r) {
     f.draws = r.matrix("/runs/draws");
     if (static_cast<std::size_t>(f.draws.rows()) != N) throw InputError(f.path + ": /runs/draws must have one row per run");
     f.variables = names_attr(r, "/runs/draws", static_cast<std::size_t>(f.draws.cols()));
+    f.relative.assign(f.variables.size(), false);
+    if (r.has_attr("/runs/draws", "relative")) {
+      const nlohmann::json rel = nlohmann::json::parse(r.attr_string("/runs/draws", "relative"), nullptr, false);
+      for (std::size_t i = 0; rel.is_array() && i < rel.size() && i < f.relative.size(); ++i)
+        f.relative[i] = rel[i].is_boolean() && rel[i].get<bool>();
+    }
   }
   if (r.is_dataset("/runs/metrics")) {
     f.values = r.matrix("/runs/metrics");

@@ -173,6 +173,7 @@ struct CampaignFile {
   std::string path, id, name, model, scenario;
   std::vector<AttrText> attrs;                 ///< root attributes (the long JSON ones left out)
   std::vector<std::string> variables, metrics;  ///< /runs/draws columns, /runs/metrics rows
+  std::vector<bool> relative;  ///< per variable: a relative draw (×(1 + d)); /runs/draws attr relative
   RowMatrix draws;             ///< N × V
   RowMatrix values;            ///< M × N (NaN: not computed in that run)
   std::vector<double> pass;    ///< N, 1 = the run passed

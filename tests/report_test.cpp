@@ -805,6 +805,7 @@ TEST_F(ReportTest, ReadsCampaignFileAndRendersItsPage) {
   EXPECT_EQ(c.id, "tiny.campaign");
   ASSERT_EQ(c.pass.size(), 10u);
   EXPECT_EQ(c.variables, (std::vector<std::string>{"plant.m_L", "control.rate"}));
+  EXPECT_EQ(c.relative, (std::vector<bool>{true, false}));
   ASSERT_EQ(c.metrics, (std::vector<std::string>{"degradation", "completed", "tracking"}));
   EXPECT_DOUBLE_EQ(c.values(0, 4), 0.5);
   EXPECT_TRUE(std::isnan(c.values(2, 3)));  // odd runs did not compute `tracking`
@@ -819,6 +820,7 @@ TEST_F(ReportTest, ReadsCampaignFileAndRendersItsPage) {
   ASSERT_EQ(figs.size(), 2u);
   EXPECT_EQ(figs[0].name, "quantiles");
   EXPECT_EQ(figs[1].name, "scatter-1");
+  EXPECT_EQ(figs[1].xlabel, "plant.m_L (relative draw d: value × (1 + d))");
   reports::Options o;
   o.inputs = {file("c.h5")};
   o.out_dir = "qsfv-out/report";
@@ -827,6 +829,32 @@ TEST_F(ReportTest, ReadsCampaignFileAndRendersItsPage) {
   EXPECT_NE(md.find("## Campaign tiny — sls/figure8"), std::string::npos);
   EXPECT_NE(md.find("10 runs, 30 % failing (3), 1 stopped before the final time"), std::string::npos) << md;
   EXPECT_NE(md.find("worst run 9"), std::string::npos);
+}
+
+// Campaign axes carry units: the model's parameter table (plant.*), its state table (x0.*), the
+// loop's own (control.rate [Hz], wind [m/s]); planted: a variable nobody knows stays bare.
+TEST_F(ReportTest, CampaignAxesHaveUnits) {
+  reports::CampaignFile c;
+  c.name = "axes";
+  c.model = "sls";
+  c.variables = {"plant.rotor_drag", "x0.3", "control.rate", "disturbance.wind_speed", "mystery"};
+  c.relative.assign(5, false);
+  const Eigen::Index N = 4;
+  c.pass = {1, 0, 1, 1};
+  c.draws = reports::RowMatrix(N, 5);
+  c.values = reports::RowMatrix(2, N);
+  for (Eigen::Index k = 0; k < N; ++k) {
+    for (Eigen::Index v = 0; v < 5; ++v) c.draws(k, v) = static_cast<double>(k + v);
+    c.values(0, k) = 0.1 * static_cast<double>(k + 1);
+    c.values(1, k) = 40;
+  }
+  c.metrics = {"degradation", "completed"};
+  const auto figs = reports::figures_for(reports::Input{c});
+  std::vector<std::string> labels;
+  for (const auto& f : figs)
+    if (f.name.rfind("scatter-", 0) == 0) labels.push_back(f.xlabel);
+  EXPECT_EQ(labels, (std::vector<std::string>{"plant.rotor_drag [kg/s]", "x0.3 [rad] (alpha)", "control.rate [Hz]",
+                                              "disturbance.wind_speed [m/s]", "mystery"}));
 }
 
 TEST_F(ReportTest, CampaignWithMismatchedNamesIsRefused) {
