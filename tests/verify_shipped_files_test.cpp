@@ -20,7 +20,8 @@
 
 #include <filesystem>
 #include <fstream>
-#include <regex>
+#include <cctype>
+#include <cstring>
 #include <set>
 #include <string>
 
@@ -64,15 +65,27 @@ TEST(ShippedFiles, ShippedPathResolution) {
 }
 
 TEST(ShippedFiles, EveryShippedPathInTheDocsResolves) {
-  const std::regex path_re(R"(((?:verify/campaigns|examples|gain_opt/examples)/[A-Za-z0-9_.+-]+\.(?:json|csv|c|cpp)))");
+  // (A plain scan, not std::regex: GCC 12's <regex> trips -Wmaybe-uninitialized in the sanitizer build.)
+  auto path_char = [](char ch) { return std::isalnum(static_cast<unsigned char>(ch)) || std::strchr("_.+-/", ch) != nullptr; };
+  auto scan = [&](const std::string& text, std::set<std::string>& out) {
+    for (const std::string prefix : {"verify/campaigns/", "examples/", "gain_opt/examples/"}) {
+      for (std::size_t at = text.find(prefix); at != std::string::npos; at = text.find(prefix, at + 1)) {
+        if (at > 0 && path_char(text[at - 1])) continue;  // inside a longer path (gain_opt/examples/…)
+        std::size_t end = at + prefix.size();
+        while (end < text.size() && path_char(text[end]) && text[end] != '/') ++end;
+        std::string p = text.substr(at, end - at);
+        while (!p.empty() && p.back() == '.') p.pop_back();  // a sentence's full stop
+        for (const char* ext : {".json", ".csv", ".c", ".cpp"})
+          if (p.size() > std::strlen(ext) && p.compare(p.size() - std::strlen(ext), std::string::npos, ext) == 0) out.insert(p);
+      }
+    }
+  };
   std::set<std::string> paths;
   std::vector<fs::path> docs{core::source_dir() / "README.md"};
   for (const auto& e : fs::directory_iterator(core::source_dir() / "docs"))
     if (e.path().extension() == ".md") docs.push_back(e.path());
   for (const auto& f : docs) {
-    const std::string text = qsfv_test::slurp(f);
-    for (auto it = std::sregex_iterator(text.begin(), text.end(), path_re); it != std::sregex_iterator(); ++it)
-      paths.insert((*it)[1].str());
+    scan(qsfv_test::slurp(f), paths);
   }
   EXPECT_GE(paths.size(), 8u);
   const qsfv_test::TempDir d;
