@@ -209,6 +209,33 @@ std::vector<PlantVariant> load_perturb_file(const std::string& path) {
 
 // ---- metrics -----------------------------------------------------------------------------------
 
+namespace {
+/// 2 % settling of ‖z̃‖ (the file comment): the first sample from which ‖z̃‖ ≤ 0.02 ‖z̃(0)‖ for good,
+/// else the end extrapolated with the designed rate.
+void set_settling(const verify::RunData& r, RunMetrics& M) {
+  const std::size_t N = r.t.size();
+  const double e0 = r.z.row(0).norm();
+  if (!(e0 > 0)) {
+    M.settled = true;
+    M.settling = 0;
+    return;
+  }
+  std::size_t first = N;  // first index from which ‖z‖ ≤ 2 % for good
+  for (std::size_t k = N; k-- > 0;) {
+    if (r.z.row(static_cast<Eigen::Index>(k)).norm() > 0.02 * e0) break;
+    first = k;
+  }
+  if (first < N) {
+    M.settled = true;
+    M.settling = r.t[first];
+    return;
+  }
+  const double eT = r.z.row(static_cast<Eigen::Index>(N - 1)).norm();
+  const double lam = r.designed_rate > 0 ? r.designed_rate : 1.0;
+  M.settling = r.t.back() + std::max(0.0, std::log(eT / (0.02 * e0))) / lam;
+}
+}  // namespace
+
 RunMetrics compute_metrics(const verify::RunData& r, const ObjectiveSpec& spec) {
   RunMetrics M;
   M.ok = true;
@@ -234,28 +261,7 @@ RunMetrics compute_metrics(const verify::RunData& r, const ObjectiveSpec& spec) 
       }
     M.ise = trapezoid(r.t, e2);
   }
-  // 2 % settling of ‖z̃‖
-  {
-    const double e0 = r.z.row(0).norm();
-    if (!(e0 > 0)) {
-      M.settled = true;
-      M.settling = 0;
-    } else {
-      std::size_t first = N;  // first index from which ‖z‖ ≤ 2 % for good
-      for (std::size_t k = N; k-- > 0;) {
-        if (r.z.row(static_cast<Eigen::Index>(k)).norm() > 0.02 * e0) break;
-        first = k;
-      }
-      if (first < N) {
-        M.settled = true;
-        M.settling = r.t[first];
-      } else {
-        const double eT = r.z.row(static_cast<Eigen::Index>(N - 1)).norm();
-        const double lam = r.designed_rate > 0 ? r.designed_rate : 1.0;
-        M.settling = r.t.back() + std::max(0.0, std::log(eT / (0.02 * e0))) / lam;
-      }
-    }
-  }
+  set_settling(r, M);
   // input activity
   {
     const verify::RowMatrix& c = r.rotor.size() > 0 ? r.rotor : r.u;
