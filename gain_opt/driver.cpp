@@ -250,7 +250,7 @@ Config resolved_config(const Config& cfg_in) {
   cfg.objective_file = core::shipped_path(cfg.objective_file);
   cfg.perturb_file = core::shipped_path(cfg.perturb_file);
   for (auto& s : cfg.scenarios)
-    if (s.size() > 5 && s.compare(s.size() - 5, 5, ".json") == 0) s = core::shipped_path(s);
+    if (s.ends_with(".json")) s = core::shipped_path(s);
   if (cfg.max_evals <= 0)
     cfg.max_evals = registry::visit_model(
         cfg.model, []<typename M>(std::type_identity<M>) { return registry::ModelTrait<M>::gain_opt_max_evals; });

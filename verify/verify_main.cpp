@@ -719,8 +719,6 @@ std::string model_from_files(const CliArgs& a) {
 }
 
 /// After parsing: the informational jobs, then a campaign, a log replay or the scenarios.
-bool ends_with_json(const std::string& s) { return s.size() > 5 && s.compare(s.size() - 5, 5, ".json") == 0; }
-
 /// Shipped files named by their repository-relative paths, and campaigns by name, resolved once,
 /// so the README's commands work from any directory (core::shipped_path, verify::campaign_path).
 void resolve_shipped_files(CliArgs& a) {
@@ -729,7 +727,7 @@ void resolve_shipped_files(CliArgs& a) {
   a.controller = core::shipped_path(a.controller);
   if (a.camp.file.empty()) a.camp.replay_text = core::shipped_path(a.camp.replay_text);
   for (auto& s : a.scenarios)
-    if (ends_with_json(s)) s = core::shipped_path(s);
+    if (s.ends_with(".json")) s = core::shipped_path(s);
 }
 
 /// --list-campaigns: the shipped campaigns (name, model, runs, description).

@@ -306,7 +306,7 @@ std::vector<ShippedCampaign> shipped_campaigns() {
 }
 
 std::string campaign_path(const std::string& arg) {
-  const bool is_name = arg.find('/') == std::string::npos && !(arg.size() > 5 && arg.substr(arg.size() - 5) == ".json");
+  const bool is_name = arg.find('/') == std::string::npos && !arg.ends_with(".json");
   if (!is_name) return core::shipped_path(arg);
   std::string names;
   for (const auto& c : shipped_campaigns()) {
