@@ -210,6 +210,7 @@ qsfv_folder_library(qsfv_verify
   verify/run/run.cpp verify/run/setup.cpp
   verify/campaign/campaign.cpp verify/campaign/campaign_spec.cpp
   verify/replay/replay.cpp
+  verify/replay/log_map.cpp
   verify/structure_report.cpp
   ${QSFV_MODEL_TUS_verify})
 target_include_directories(qsfv_verify PRIVATE ${QSFV_GEN})
@@ -245,7 +246,7 @@ qsfv_folder_library(qsfv_gain_opt gain_opt/driver.cpp gain_opt/objective.cpp gai
 target_link_libraries(qsfv_gain_opt PUBLIC qsfv_verify NLopt::nlopt_cxx)
 
 qsfv_folder_library(qsfv_reports reports/baseline.cpp reports/document.cpp reports/figures.cpp reports/inputs.cpp
-  reports/path_figures.cpp reports/report.cpp reports/util.cpp)
+  reports/path_figures.cpp reports/replay_figures.cpp reports/report.cpp reports/util.cpp)
 target_link_libraries(qsfv_reports PUBLIC qsfv_registry)
 
 if(OpenMP_CXX_FOUND)

@@ -57,5 +57,8 @@ std::optional<Figure> path3d_figure(const RunFile& r);
 /// The instants (sample indices) at which the 3-D path draws the rod: the middles of `count`
 /// equal parts of the run (fewer when there are fewer samples).
 std::vector<std::size_t> rod_instants(std::size_t samples, std::size_t count);
+/// A replayed log (/u_qsf present): `replay_inputs` (u_log and u_QSF per input) and
+/// `replay_difference` (u_log − u_QSF) — reports/replay_figures.cpp. Empty otherwise.
+std::vector<Figure> replay_figures(const RunFile& r);
 
 }  // namespace reports::parts

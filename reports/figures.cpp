@@ -437,6 +437,7 @@ std::vector<Figure> run_figures(const RunFile& r) {
   if (auto f = path3d_figure(r)) out.push_back(std::move(*f));
   out.push_back(states_figure(r));
   out.push_back(inputs_figure(r));
+  for (auto& f : replay_figures(r)) out.push_back(std::move(f));
   if (r.rotor.rows() > 0 && r.rotor.cols() > 0) out.push_back(rotor_figure(r));
   if (!r.margins.empty()) out.push_back(margins_figure(r));
   if (r.z.rows() > 0 && r.z.cols() > 0) out.push_back(decay_figure(r));

@@ -172,6 +172,7 @@ void read_run2_datasets(const Reader& r, RunFile& f, std::size_t N) {
                        std::to_string(f.x.cols()) + " columns");
   }
   if (r.is_dataset("/yd_derivatives")) f.yd_derivatives = matrix_rows(r, "/yd_derivatives", N);
+  if (r.is_dataset("/u_qsf")) f.u_qsf = matrix_rows(r, "/u_qsf", N, f.u.cols());
   if (!r.is_dataset("/bodies")) return;
   f.bodies = matrix_rows(r, "/bodies", N);
   if (f.bodies.cols() == 0 || f.bodies.cols() % 3 != 0)

@@ -107,6 +107,7 @@ struct RunFile {
   RowMatrix K, Acl;              ///< /controller/K (m × nz), /controller/Acl (nz × nz); 0 × 0 when absent
   std::vector<double> x0;        ///< /x0 (qsfv-run/2), else empty
   RowMatrix yd_derivatives;      ///< /yd_derivatives, N × m·C (qsfv-run/2), else 0 × 0
+  RowMatrix u_qsf;               ///< /u_qsf, N × m: a replayed log's exact QSF input (verify --replay LOG), else 0 × 0
   RowMatrix bodies;              ///< N × 3B body positions in `frame` (0 × 0 when unknown)
   std::vector<std::string> body_names;  ///< B names ("drone", "load")
   bool bodies_from_file = false;        ///< /bodies (else computed with the registry from /x)

@@ -129,17 +129,19 @@ TEST(Replay, BadLogs) {
     std::ofstream(p) << text;
     return input_error([&] { verify::replay_log(sc, p.string(), {}); });
   };
-  EXPECT_CONTAINS(bad("t,y1,y2,heading,phi,v,gamma_phi\n0,0,0,0,0,1,0\n"), "line 1, column 4: expected 'theta' or 'x3', got 'heading'");
-  EXPECT_CONTAINS(bad("t,y1,y2,theta,phi,v\n"), "line 1: expected 7 columns");
-  EXPECT_CONTAINS(bad("t,x1,x2,x3,x4,u1,u2\n0,0,0,0,0,1,zero\n"), "line 2, column 7: not a finite number: 'zero'");
-  EXPECT_CONTAINS(bad("t,x1,x2,x3,x4,u1,u2\n1,0,0,0,0,1,0\n1,0,0,0,0,1,0\n"), "line 3: t = '1' does not increase");
+  EXPECT_CONTAINS(bad("t,y1,y2,heading,phi,v,gamma_phi\n0,0,0,0,0,1,0\n"),
+                  "line 1: no column 'theta' for state theta; the header has: 't', 'y1', 'y2', 'heading', 'phi', 'v', 'gamma_phi' "
+                  "(map one: --columns NAME=COLUMN)");
+  EXPECT_CONTAINS(bad("t,y1,y2,theta,phi,v\n"), "line 1: no column 'gamma_phi' for input gamma_phi");
+  EXPECT_CONTAINS(bad("t,x1,x2,x3,x4,u1,u2\n0,0,0,0,0,1,zero\n"), "line 2, column 7 ('u2'): not a finite number: 'zero'");
+  EXPECT_CONTAINS(bad("t,x1,x2,x3,x4,u1,u2\n1,0,0,0,0,1,0\n1,0,0,0,0,1,0\n"), "line 3: t = 1 does not increase");
   EXPECT_CONTAINS(bad("t,x1,x2,x3,x4,u1,u2\n0,0,0,0,0,1\n"), "line 2: expected 7 numbers, got 6");
   EXPECT_CONTAINS(bad("t,x1,x2,x3,x4,u1,u2\n"), "no samples after the header");
   EXPECT_CONTAINS(bad("t,x1,x2,x3,x4,u1,u2\n0,0,0,0,0,1,inf\n"), "not a finite number: 'inf'");
   EXPECT_CONTAINS(input_error([&] { verify::replay_log(sc, "/nonexistent.csv", {}); }), "cannot open file: No such file or directory");
   const fs::path txt = temp("log.txt");
   std::ofstream(txt) << "t\n";
-  EXPECT_CONTAINS(input_error([&] { verify::replay_log(sc, txt.string(), {}); }), "a log is .csv or .h5/.hdf5");
+  EXPECT_CONTAINS(input_error([&] { verify::replay_log(sc, txt.string(), {}); }), "a log is .csv, .h5/.hdf5 or a directory of per-topic CSVs");
 }
 
 }  // namespace

@@ -251,34 +251,61 @@ struct CampaignArgs {
   std::string file;
   long runs = -1, replay = -1;
   std::string replay_text;  ///< --replay: a run index with --campaign, else a log file
+  std::string columns, time_unit;  ///< --replay LOG: its column map, its time unit
   std::optional<std::uint64_t> seed;
   int threads = 0;
   double max_failing = 0;
 };
 
-/// verify --replay LOG: the logged inputs against the exact QSF (README "Replaying a log").
-int replay_job(const verify::Scenario& sc, const std::string& log, const verify::RunOptions& opt, const std::string& out_dir,
-               bool quiet) {
+bool make_report(const std::vector<std::string>& files, const std::string& out, bool quiet);
+
+/// --columns / --time-unit: how the log's columns map onto the model (verify/replay/log_map.hpp).
+verify::LogMap log_map_of(const CampaignArgs& c) {
+  verify::LogMap map;
+  if (!c.columns.empty()) map = verify::parse_log_map(c.columns.ends_with(".json") ? core::shipped_path(c.columns) : c.columns);
+  if (!c.time_unit.empty()) {
+    verify::seconds_per(c.time_unit, "--time-unit");
+    map.time_unit = c.time_unit;
+  }
+  return map;
+}
+
+void print_replay(const verify::ReplayResult& r, const std::string& log, const verify::Scenario& sc) {
+  std::cout << "replay of " << log << " (" << r.samples << " samples) against the exact QSF of " << sc.model << "/" << sc.name << "  "
+            << (r.pass ? "PASS" : "FAIL") << "\n";
+  for (const auto& c : r.checks) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "  %-15s %14.6g %-6s %-2s %12.6g  %s  ", c.name.c_str(), c.value, verify::check_unit(c, r.run).c_str(),
+                  c.relation.c_str(), c.limit, c.pass ? "ok  " : "FAIL");
+    std::cout << buf << c.detail << "\n";
+  }
+}
+
+/// verify --replay LOG: the logged inputs against the exact QSF (README "Replaying a log"); writes
+/// DIR/<model>-replay-<log>.json and .h5 (the log as a run, with /u_qsf, for report's figures).
+int replay_job(const verify::Scenario& sc, const std::string& log, const verify::RunOptions& opt, const CampaignArgs& camp,
+               const std::string& out_dir, bool quiet, bool report) {
   core::OutputDir out(out_dir);  // proven writable before the work
-  const verify::ReplayResult r = verify::replay_log(sc, log, opt);
-  std::string stem = std::filesystem::path(log).stem().string();
+  const verify::ReplayResult r = verify::replay_log(sc, log, opt, log_map_of(camp));
+  std::string stem = std::filesystem::path(log).filename().stem().string();
+  if (stem.empty()) stem = std::filesystem::path(log).parent_path().filename().string();  // "dir/"
   if (!core::is_safe_name(stem)) stem = "log";
-  const auto js = out.file(sc.model + "-replay-" + stem + ".json");
+  const std::string base = sc.model + "-replay-" + stem;
+  const auto js = out.file(base + ".json"), h5 = out.file(base + ".h5");
   out.stage(js, r.summary.dump(2) + "\n");
+  out.stage(h5, verify::run_h5_image(r.run, h5.string()));
   out.commit();
+  const std::string report_dir = (std::filesystem::path(out_dir) / "report").string();
   if (quiet) {
     std::cout << r.summary.dump(2) << "\n";
   } else {
-    std::cout << "replay of " << log << " (" << r.samples << " samples) against the exact QSF of " << sc.model << "/"
-              << sc.name << "  " << (r.pass ? "PASS" : "FAIL") << "\n";
-    for (const auto& c : r.checks) {
-      char buf[120];
-      std::snprintf(buf, sizeof buf, "  %-12s %14.6g   %-2s %12.6g  %s  ", c.name.c_str(), c.value, c.relation.c_str(), c.limit,
-                    c.pass ? "ok  " : "FAIL");
-      std::cout << buf << c.detail << "\n";
-    }
-    std::cout << "wrote " << js.string() << "\n";
+    print_replay(r, log, sc);
+    for (const auto& note : r.notes) std::cout << "  log: " << note << "\n";
+    std::cout << "wrote " << js.string() << " and " << h5.string() << "\nnext: " << core::job_command("report") << " "
+              << core::shell_word(h5.string()) << " --out " << core::shell_word(report_dir)
+              << "   (u_log against u_QSF per input, their difference, margins)\n";
   }
+  if (report && !make_report({h5.string()}, report_dir, quiet)) return core::kExitIo;
   return r.pass ? core::kExitPass : core::kExitCheckFailed;
 }
 
@@ -507,7 +534,12 @@ void add_external_and_campaign_options(CLI::App& app, CliArgs& a) {
   app.add_option("--seed", a.camp.seed, "with --campaign: seed (overrides the file)")->check(CLI::Range(std::uint64_t{0}, verify::kMaxSeed));
   app.add_option("--replay", a.camp.replay_text,
                  "with --campaign: rerun run I alone and write its full qsfv-run file; without: a logged flight\n"
-                 "(LOG.csv or LOG.h5 of t, x, u) checked against the exact QSF of the scenario (docs/verify.md, \"Replaying a log\")");
+                 "(LOG.csv or LOG.h5 of t, x, u, or a directory of per-topic CSVs from pyulog's ulog2csv) checked against\n"
+                 "the exact QSF of the scenario; writes DIR/<model>-replay-<log>.json and .h5 (docs/verify.md, \"Replaying a log\")");
+  app.add_option("--columns", a.camp.columns,
+                 "with --replay LOG: which log column holds which coordinate, NAME=COLUMN,... (t=timestamp,thrust=T) or\n"
+                 "MAP.json (qsfv-log-map/1: scales, a quaternion turned into the Euler angles, topics of a ulog2csv directory)");
+  app.add_option("--time-unit", a.camp.time_unit, "with --replay LOG: the unit of the log's time column: s (default), ms, us (PX4), ns");
   app.add_option("--threads", a.camp.threads, "with --campaign: OpenMP threads per process (default: all cores)")
       ->check(CLI::Range(1, 1024));
   app.add_option("--max-failing", a.camp.max_failing,
@@ -562,6 +594,8 @@ void check_combinations(CliArgs& a, const CLI::App& app, const verify::ranks::Wo
   if (a.controller.empty() && (a.isolation.isolate || app.count("--isolate-timeout")))
     throw InputError("--isolate and --isolate-timeout need --controller LIB");
   if (camp.file.empty() && world.size > 1) throw InputError("mpirun: only --campaign runs across ranks");
+  if ((!camp.columns.empty() || !camp.time_unit.empty()) && (camp.replay_text.empty() || !camp.file.empty()))
+    throw InputError("--columns and --time-unit describe a log: they need --replay LOG (without --campaign)");
   if (!camp.file.empty() && (!a.scenarios.empty() || a.analyze))
     throw InputError("--campaign: the campaign file names the scenario; --scenario/--analyze do not apply");
 }
@@ -766,7 +800,7 @@ int dispatch(CliArgs& a, const CLI::App& app, const verify::ranks::World& world,
   if (!a.camp.file.empty()) return campaign_job(a.model, a.camp, opt, a.out_dir, a.quiet, world);
   if (!a.camp.replay_text.empty()) {
     if (list_sc.size() != 1) throw InputError("--replay LOG: give the one scenario whose reference the log flew (--scenario)");
-    return replay_job(list_sc.front(), a.camp.replay_text, opt, a.out_dir, a.quiet);
+    return replay_job(list_sc.front(), a.camp.replay_text, opt, a.camp, a.out_dir, a.quiet, a.report);
   }
   const bool overridden = !a.gains_file.empty() || !pmap.empty() || !a.output.empty() || a.rtol > 0 || a.atol > 0 ||
                           !a.method.empty() || opt.control_rate || opt.control_delay || !opt.plant_params.empty() ||

@@ -67,6 +67,7 @@ struct RunData {
   std::vector<double> t;
   RowMatrix x, u, y, yd, z, z_lin, rotor;  ///< u: what the controller commands; rotor: its Ω̃² (rotor models)
   RowMatrix u_applied;  ///< what the plant gets after the actuator (= u for the ideal one)
+  RowMatrix u_qsf;      ///< replay of a log: the exact QSF's input at each logged state (0 where not evaluable)
   RowMatrix yd_derivatives;  ///< N × m·C: y_d,i^(k) at column i·C + k, what the controller used
   std::vector<double> x0;    ///< the initial state (the scenario's, or computed "on_reference")
   bool x0_on_reference = false;

@@ -20,83 +20,6 @@ namespace verify {
 
 namespace {
 
-std::vector<std::string> split_csv(const std::string& line) {
-  std::vector<std::string> v;
-  std::string cell;
-  std::istringstream in(line);
-  while (std::getline(in, cell, ',')) {
-    const auto a = cell.find_first_not_of(" \t\r"), b = cell.find_last_not_of(" \t\r");
-    v.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
-  }
-  if (!line.empty() && line.back() == ',') v.emplace_back();
-  return v;
-}
-
-/// The header must name t, the states and the inputs in the model's order (or x1…, u1…).
-void check_header(const std::string& path, const std::vector<std::string>& h, const std::vector<std::string>& xs,
-                  const std::vector<std::string>& us) {
-  const std::size_t want = 1 + xs.size() + us.size();
-  if (h.size() != want)
-    throw InputError(path + ": line 1: expected " + std::to_string(want) + " columns (t, " + std::to_string(xs.size()) +
-                     " states, " + std::to_string(us.size()) + " inputs), got " + std::to_string(h.size()));
-  if (h[0] != "t") throw InputError(path + ": line 1, column 1: expected 't', got " + core::printable(h[0]));
-  for (std::size_t i = 0; i < xs.size() + us.size(); ++i) {
-    const bool state = i < xs.size();
-    const std::size_t j = state ? i : i - xs.size();
-    const std::string name = state ? xs[j] : us[j], generic = std::string(state ? "x" : "u").append(std::to_string(j + 1));
-    if (h[i + 1] != name && h[i + 1] != generic)
-      throw InputError(path + ": line 1, column " + std::to_string(i + 2) + ": expected '" + name + "' or '" + generic +
-                       "', got " + core::printable(h[i + 1]));
-  }
-}
-
-/// A cell as a finite number; subnormals (1e-310) are numbers, underflow to 0 too.
-bool parse_number(const std::string& cell, double& v) {
-  if (cell.empty()) return false;
-  char* end = nullptr;
-  errno = 0;
-  v = std::strtod(cell.c_str(), &end);
-  if (end != cell.c_str() + cell.size()) return false;
-  return std::isfinite(v) && !(errno == ERANGE && std::abs(v) > 1.0);  // ERANGE with |v| ≤ 1: underflow
-}
-
-FlightLog load_csv(const std::string& path, const std::vector<std::string>& xs, const std::vector<std::string>& us) {
-  std::string text = core::read_input_file(path, std::size_t{256} << 20);
-  if (text.rfind("\xEF\xBB\xBF", 0) == 0) text.erase(0, 3);  // a UTF-8 byte-order mark (spreadsheet exports)
-  std::istringstream in(text);
-  std::string line;
-  if (!std::getline(in, line)) throw InputError(path + ": empty file (expected a header line)");
-  check_header(path, split_csv(line), xs, us);
-  const std::size_t n = xs.size(), m = us.size();
-  FlightLog log;
-  log.path = path;
-  std::vector<double> xv, uv;
-  for (long lineno = 2; std::getline(in, line); ++lineno) {
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    if (static_cast<long>(log.t.size()) >= kMaxLogSamples)
-      throw InputError(path + ": more than " + std::to_string(kMaxLogSamples) + " samples");
-    const auto cells = split_csv(line);
-    if (cells.size() != 1 + n + m)
-      throw InputError(path + ": line " + std::to_string(lineno) + ": expected " + std::to_string(1 + n + m) +
-                       " numbers, got " + std::to_string(cells.size()));
-    for (std::size_t c = 0; c < cells.size(); ++c) {
-      double v = 0;
-      if (!parse_number(cells[c], v))
-        throw InputError(path + ": line " + std::to_string(lineno) + ", column " + std::to_string(c + 1) +
-                         ": not a finite number: " + core::printable(cells[c]));
-      if (c == 0 && !log.t.empty() && !(v > log.t.back()))
-        throw InputError(path + ": line " + std::to_string(lineno) + ": t = " + core::printable(cells[c]) +
-                         " does not increase");
-      (c == 0 ? log.t : c <= n ? xv : uv).push_back(v);
-    }
-  }
-  if (log.t.empty()) throw InputError(path + ": no samples after the header");
-  const auto N = static_cast<Eigen::Index>(log.t.size());
-  log.x = Eigen::Map<const RowMatrix>(xv.data(), N, static_cast<Eigen::Index>(n));
-  log.u = Eigen::Map<const RowMatrix>(uv.data(), N, static_cast<Eigen::Index>(m));
-  return log;
-}
-
 FlightLog load_h5(const std::string& path, std::size_t n, std::size_t m) {
   FlightLog log;
   log.path = path;
@@ -134,12 +57,19 @@ FlightLog load_h5(const std::string& path, std::size_t n, std::size_t m) {
 
 }  // namespace
 
-FlightLog load_flight_log(const std::string& path, const std::vector<std::string>& xs, const std::vector<std::string>& us) {
+FlightLog load_flight_log(const std::string& path, const std::vector<std::string>& xs, const std::vector<std::string>& us,
+                          const LogMap& map) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) return load_mapped_log(path, map, xs, us);  // ulog2csv's topics
   if (const std::string why = core::not_a_regular_file(path); !why.empty()) throw InputError(path.substr(0, 200) + ": " + why);
   const std::string ext = std::filesystem::path(path).extension().string();
-  if (ext == ".h5" || ext == ".hdf5") return load_h5(path, xs.size(), us.size());
-  if (ext == ".csv") return load_csv(path, xs, us);
-  throw InputError(path + ": a log is .csv or .h5/.hdf5 (docs/verify.md, \"Replaying a log\")");
+  const bool mapped = !map.columns.empty() || map.quaternion || !map.time.column.empty() || map.time_unit != "s";
+  if (ext == ".h5" || ext == ".hdf5") {
+    if (mapped) throw InputError(path + ": --columns and --time-unit apply to CSV logs (an HDF5 log has /t [s], /x, /u)");
+    return load_h5(path, xs.size(), us.size());
+  }
+  if (ext == ".csv") return load_mapped_log(path, map, xs, us);
+  throw InputError(path + ": a log is .csv, .h5/.hdf5 or a directory of per-topic CSVs (docs/verify.md, \"Replaying a log\")");
 }
 
 namespace {
@@ -169,6 +99,8 @@ ReplayResult judge_replay(const Agreement& agree, RunData& run, const Scenario& 
   check_tracking(run, sc);
   check_margins(run);
   res.checks = run.checks;
+  run.pass = true;
+  for (const auto& c : run.checks) run.pass = run.pass && c.pass;
   res.pass = true;
   for (const auto& c : res.checks) res.pass = res.pass && c.pass;
   nlohmann::json checks = nlohmann::json::object();
@@ -180,73 +112,146 @@ ReplayResult judge_replay(const Agreement& agree, RunData& run, const Scenario& 
   res.summary = {{"format", "qsfv-replay/2"}, {"model", res.model}, {"scenario", res.scenario}, {"log", path},
                  {"samples", res.samples}, {"not_evaluable", res.not_evaluable}, {"pass", res.pass}, {"checks", checks},
                  {"provenance", opt.provenance}};
+  res.run = run;
   return res;
+}
+
+/// The run's description: the log's samples, the model's names and units, how it was made.
+template <typename Model>
+void describe_replay(RunData& run, const Model& model, const Scenario& sc, const FlightLog& log, const RunOptions& opt) {
+  using Trait = registry::ModelTrait<Model>;
+  describe_run(run, sc, opt);
+  run.model = Model::name;
+  run.output = Trait::output_name(model);
+  run.params = model.params();
+  run.input_names = Trait::input_names();
+  run.input_check = Trait::input_check;
+  run.states = Trait::states();
+  run.inputs = Trait::inputs();
+  run.outputs = Trait::output_coordinates(model);
+  run.frame = Trait::frame;
+  run.indicators = indicators_for<Model>(sc);
+  run.loop = "replay of " + log.path + " (" + std::to_string(log.t.size()) + " samples)";
+  for (const auto& note : log.notes) run.loop += "; " + note;
+  run.ideal = false;
+  run.controller = "the logged controller (" + log.path + "), judged against the exact QSF";
+  run.solver.method = "none (a replayed log)";
+  run.completed = true;
+  run.t = log.t;
+  run.t_end = log.t.back();
+  run.x = log.x;
+  run.u = log.u;
+  run.x0.assign(log.x.row(0).data(), log.x.row(0).data() + log.x.cols());
+  const auto K = static_cast<Eigen::Index>(log.t.size());
+  run.y.resize(K, Model::m);
+  run.yd.resize(K, Model::m);
+  run.u_qsf = RowMatrix::Zero(K, Model::m);
+  run.z = RowMatrix::Zero(K, run.K.cols());
+  for (const auto& i : run.indicators) run.margins[i.name].assign(static_cast<std::size_t>(K), 0.0);
+}
+
+/// Sample k's reference, output, bodies and rotor commands (of the logged input).
+template <typename Model, int N>
+void record_sample(RunData& run, const Model& model, QsfController<Model, N>& ctrl, Eigen::Index k, std::vector<double>& ydds,
+                   std::vector<double>& bodies) {
+  using Trait = registry::ModelTrait<Model>;
+  const Eigen::Matrix<double, Model::n, 1> x = run.x.row(k).transpose();
+  typename qsf::QsfEvaluator<Model, N>::RefDerivs yd;
+  ctrl.reference(run.t[static_cast<std::size_t>(k)], yd);
+  run.y.row(k) = model.h(x).transpose();
+  run.yd.row(k) = yd.col(0).transpose();
+  for (int i = 0; i < Model::m; ++i)
+    for (int c = 0; c < yd.cols(); ++c) ydds.push_back(yd(i, c));
+  if constexpr (requires { Trait::body_positions(model, x, nullptr); }) {
+    std::array<double, 3 * 8> p{};
+    Trait::body_positions(model, x, p.data());
+    bodies.insert(bodies.end(), p.begin(), p.begin() + static_cast<long>(3 * Trait::body_names().size()));
+  }
+  if constexpr (registry::RotorTrait<Trait>) {
+    const Eigen::Matrix<double, Model::m, 1> u = run.u.row(k).transpose();
+    const auto rc = Trait::rotors().commands(u);
+    if (run.rotor.rows() != run.x.rows()) run.rotor.resize(run.x.rows(), rc.size());
+    run.rotor.row(k) = rc.transpose();
+  }
+}
+
+/// The first sample where the QSF was evaluated (u_QSF is exactly zero only where it was not).
+Eigen::Index first_evaluable(const RowMatrix& u_qsf, long not_evaluable, Eigen::Index K) {
+  if (not_evaluable == 0) return 0;
+  for (Eigen::Index k = 0; k < K; ++k)
+    if (u_qsf.row(k).cwiseAbs().maxCoeff() > 0) return k;
+  return K;
 }
 
 /// The logged states and inputs through the QSF of the scenario's design, sample by sample.
 template <typename Model>
-ReplayResult replay_model(const Scenario& sc, const std::string& path, const RunOptions& opt) {
+ReplayResult replay_model(const Scenario& sc, const std::string& path, const RunOptions& opt, const LogMap& map) {
   constexpr int n = Model::n, m = Model::m, N = registry::ModelTrait<Model>::jet_order;
   using Trait = registry::ModelTrait<Model>;
   Model model = apply_params(Model{}, sc.params, core::field_where(sc.source, "params"));
   model = apply_params(model, opt.params, "--param");
   model = Trait::with_output(model, opt.output.value_or(sc.output.empty() ? Trait::outputs().front() : sc.output));
-  const FlightLog log = load_flight_log(path, Trait::state_names(), Trait::input_names());
+  const FlightLog log = load_flight_log(path, Trait::state_names(), Trait::input_names(), map);
   RunData run;
-  run.model = Model::name;
-  run.input_names = Trait::input_names();
-  run.input_check = Trait::input_check;
   const qsf::Structure S = registry::cached_structure(model);
   const auto gains = chain_gains_for(run, S, sc, opt, m, Trait::output_name(model));
   if (!run.integral_poles.empty())
     throw InputError("--replay: integral action needs the controller's state ξ, which a log of (t, x, u) does not carry; "
                      "replay without --integral (or a scenario without \"integral\")");
+  describe_replay(run, model, sc, log, opt);
   qsf::QsfEvaluator<Model, N> ev(model, S, gains);
   registry::attach_compiled(ev);
   QsfController<Model, N> ctrl(ev, sc.reference);
-  const std::vector<IndicatorSpec> ind = indicators_for<Model>(sc);
   std::vector<double> scale(m);
   for (int i = 0; i < m; ++i) scale[static_cast<std::size_t>(i)] = std::max(1e-300, 1e-6 * log.u.col(i).cwiseAbs().maxCoeff());
-  const Eigen::Index K = log.x.rows();
-  run.t = log.t;
-  run.y.resize(K, m);
-  run.yd.resize(K, m);
-  run.indicators = ind;
-  run.outputs = Trait::output_coordinates(model);
-  run.completed = true;
-  for (const auto& i : ind) run.margins[i.name].assign(static_cast<std::size_t>(K), 0.0);
   Agreement agree;
   long not_evaluable = 0;
   bool calibrated = false;
+  std::vector<double> ydds, bodies;
   typename qsf::QsfEvaluator<Model, N>::Result r;
-  for (Eigen::Index k = 0; k < K; ++k) {
+  for (Eigen::Index k = 0; k < log.x.rows(); ++k) {
     const double t = log.t[static_cast<std::size_t>(k)];
     const Eigen::Matrix<double, n, 1> x = log.x.row(k).transpose();
     const Eigen::Matrix<double, m, 1> u = log.u.row(k).transpose();
-    typename qsf::QsfEvaluator<Model, N>::RefDerivs yd;
-    ctrl.reference(t, yd);
-    run.y.row(k) = model.h(x).transpose();
-    run.yd.row(k) = yd.col(0).transpose();
+    record_sample(run, model, ctrl, k, ydds, bodies);
     try {
       ctrl.evaluate(t, x, r, QsfCaller::log);
     } catch (const qsf::QsfError&) {
-      ++not_evaluable;  // its margins stay 0: the log left the QSF's domain there
+      ++not_evaluable;  // its margins, u_QSF and z stay 0: the log left the QSF's domain there
       continue;
     }
     if (!calibrated) ctrl.calibrate_sigma(r), calibrated = true;
     agree.add(t, x.data(), n, u.data(), r.u.data(), scale);
+    run.u_qsf.row(k) = r.u.transpose();
+    run.z.row(k) = r.z.head(run.z.cols()).transpose();
     std::array<double, kMaxIndicators> vals{};
     Trait::indicator_values(model, x, u, ctrl.sigma_rel(r), vals.data());
-    for (std::size_t i = 0; i < ind.size(); ++i) run.margins[ind[i].name][static_cast<std::size_t>(k)] = vals[i];
+    for (std::size_t i = 0; i < run.indicators.size(); ++i) run.margins[run.indicators[i].name][static_cast<std::size_t>(k)] = vals[i];
   }
-  return judge_replay(agree, run, sc, path, not_evaluable, opt);
+  const auto K = log.x.rows();
+  run.yd_derivatives = Eigen::Map<const RowMatrix>(ydds.data(), K, static_cast<Eigen::Index>(ydds.size()) / K);
+  if constexpr (requires { Trait::body_names(); }) {
+    run.body_names = Trait::body_names();
+    run.bodies = Eigen::Map<const RowMatrix>(bodies.data(), K, static_cast<Eigen::Index>(bodies.size()) / K);
+  }
+  const Eigen::Index first = first_evaluable(run.u_qsf, not_evaluable, K);
+  run.z_lin = RowMatrix::Zero(K, run.z.cols());
+  if (first < K) {  // the designed decay from the first evaluable sample: where the log should go
+    std::vector<double> dt(log.t.begin() + first, log.t.end());
+    for (double& v : dt) v -= log.t[static_cast<std::size_t>(first)];
+    run.z_lin.bottomRows(K - first) = linear_prediction(run.Acl, run.z.row(first).transpose(), dt);
+  }
+  ReplayResult res = judge_replay(agree, run, sc, path, not_evaluable, opt);
+  res.notes = log.notes;
+  res.summary["log_notes"] = log.notes;
+  return res;
 }
 
 }  // namespace
 
-ReplayResult replay_log(const Scenario& sc, const std::string& path, const RunOptions& opt) {
+ReplayResult replay_log(const Scenario& sc, const std::string& path, const RunOptions& opt, const LogMap& map) {
   return registry::visit_model(
-      sc.model, [&]<typename Model>(std::type_identity<Model>) { return replay_model<Model>(sc, path, opt); },
+      sc.model, [&]<typename Model>(std::type_identity<Model>) { return replay_model<Model>(sc, path, opt, map); },
       core::field_where(sc.source, "model"));
 }
 

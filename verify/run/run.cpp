@@ -164,6 +164,7 @@ void label_datasets(core::h5::Writer& w, const RunData& r) {
   label(w, "/x0", names_of(r.states), units_of(r.states));
   label(w, "/u", names_of(r.inputs), units_of(r.inputs));
   if (!r.ideal && r.u_applied.size() > 0) label(w, "/u_applied", names_of(r.inputs), units_of(r.inputs));
+  if (r.u_qsf.size() > 0) label(w, "/u_qsf", names_of(r.inputs), units_of(r.inputs));
   label(w, "/y", names_of(r.outputs), units_of(r.outputs));
   label(w, "/yd", suffixed(r.outputs, "", "_d"), units_of(r.outputs));
   std::vector<std::string> zn, zu, dn, du;
@@ -284,6 +285,7 @@ void write_series(core::h5::Writer& w, const RunData& r) {
   w.dataset("/x", r.x);
   w.dataset("/u", r.u);
   if (!r.ideal && r.u_applied.size() > 0) w.dataset("/u_applied", r.u_applied);  // after the actuator
+  if (r.u_qsf.size() > 0) w.dataset("/u_qsf", r.u_qsf);  // a replayed log: the exact QSF at its states
   w.dataset("/y", r.y);
   w.dataset("/yd", r.yd);
   w.dataset("/z", r.z);
