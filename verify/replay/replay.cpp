@@ -249,6 +249,12 @@ ReplayResult replay_model(const Scenario& sc, const std::string& path, const Run
 
 }  // namespace
 
+FlightLog load_flight_log(const std::string& path, const std::vector<std::string>& xs, const std::vector<std::string>& us) {
+  return load_flight_log(path, xs, us, LogMap());
+}
+
+ReplayResult replay_log(const Scenario& sc, const std::string& path, const RunOptions& opt) { return replay_log(sc, path, opt, LogMap()); }
+
 ReplayResult replay_log(const Scenario& sc, const std::string& path, const RunOptions& opt, const LogMap& map) {
   return registry::visit_model(
       sc.model, [&]<typename Model>(std::type_identity<Model>) { return replay_model<Model>(sc, path, opt, map); },

@@ -28,7 +28,9 @@ namespace verify {
 /// input names, through `map` (CSV only; verify/replay/log_map.hpp). Throws InputError naming the
 /// file, the line/column or dataset and the value.
 FlightLog load_flight_log(const std::string& path, const std::vector<std::string>& state_names,
-                          const std::vector<std::string>& input_names, const LogMap& map = {});
+                          const std::vector<std::string>& input_names, const LogMap& map);
+FlightLog load_flight_log(const std::string& path, const std::vector<std::string>& state_names,
+                          const std::vector<std::string>& input_names);
 
 /// The replay's checks: `agreement` (max relative |u_log − u_QSF|, limit `limits.agreement`),
 /// `tracking` (final |y − y_d|), `margins` (smallest indicator / threshold along the log).
@@ -44,6 +46,8 @@ struct ReplayResult {
   RunData run;
 };
 
-ReplayResult replay_log(const Scenario& sc, const std::string& log_path, const RunOptions& opt, const LogMap& map = {});
+ReplayResult replay_log(const Scenario& sc, const std::string& log_path, const RunOptions& opt, const LogMap& map);
+/// The same with the log's own column names and time in seconds.
+ReplayResult replay_log(const Scenario& sc, const std::string& log_path, const RunOptions& opt);
 
 }  // namespace verify
