@@ -207,10 +207,10 @@ std::vector<Row> rows() {
       {"scenario_10mb_token", "verify", {"--model", "car", "--scenario", "{S}/s.json", "--out", "{OUT}"},
        {{"s.json", "{\"name\": " + std::string(10u << 20, '7') + "x}"}}, 2, "s.json: unusable JSON: ", "7777777777777777777777777777777777777777777777777777777777777777777777"},
       {"csv_cell_with_bell", "verify", {"--model", "car", "--scenario", "thesis-circle", "--replay", "{S}/l.csv", "--out", "{OUT}"},
-       {{"l.csv", "t,x1,x2,x3,x4,u1,u2\n0,0,0,0,0,0,1\x07\n"}}, 2, "column 7: not a finite number: '1\\x07'", "\x07"},
+       {{"l.csv", "t,x1,x2,x3,x4,u1,u2\n0,0,0,0,0,0,1\x07\n"}}, 2, "column 7 ('u2'): not a finite number: '1\\x07'", "\x07"},
       // 13. A UTF-8 byte-order mark is read past; a 2-D /t is named.
       {"csv_bom_then_bad_cell", "verify", {"--model", "car", "--scenario", "thesis-circle", "--replay", "{S}/l.csv", "--out", "{OUT}"},
-       {{"l.csv", "\xEF\xBB\xBFt,x1,x2,x3,x4,u1,u2\n0,0,0,0,0,0,zz\n"}}, 2, "line 2, column 7: not a finite number: 'zz'"},
+       {{"l.csv", "\xEF\xBB\xBFt,x1,x2,x3,x4,u1,u2\n0,0,0,0,0,0,zz\n"}}, 2, "line 2, column 7 ('u2'): not a finite number: 'zz'"},
       // 15. --out is proven usable before a log is read.
       {"replay_out_checked_first", "verify", {"--model", "car", "--scenario", "thesis-circle", "--replay", "{S}/l.csv", "--out", "/proc/nope"},
        {{"l.csv", "not a log"}}, 2, "--out '/proc/nope'"},

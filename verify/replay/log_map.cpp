@@ -404,6 +404,9 @@ std::map<std::string, Topic> read_topics(const std::string& dir, const std::vect
 
 FlightLog load_topic_dir(const std::string& dir, const LogMap& map, const std::vector<std::string>& xs,
                          const std::vector<std::string>& us) {
+  if (map.columns.empty() && !map.quaternion)
+    throw InputError(dir + " is a directory, not a file; as a log (one CSV per topic, as pyulog's ulog2csv writes) it needs "
+                           "--columns MAP.json naming a TOPIC.FIELD for every coordinate (docs/verify.md, \"Replaying a log\")");
   std::vector<Source> src = resolve_sources(map, xs, us, {});
   std::vector<ColumnRef> refs;
   std::vector<std::string> purposes;
