@@ -31,6 +31,11 @@ struct Agreement {
   std::vector<double> rms_abs() const;
 };
 
+/// `agreement` of a stateful external controller (ABI 2): its input against the exact QSF (with
+/// qsfv's own ξ) at every control sample of the loop it drove (run.compared); a library failure
+/// (at the start or stopping the run) fails it.
+void add_agreement_along_check(RunData& run, const Scenario& sc, const std::string& failed_at_start, int n, int m);
+
 /// `agreement` (verify --controller): the external implementation against the exact QSF at every
 /// sample of the exact closed loop and at 1000 seeded states scattered around it (5 % of each
 /// state's range along the run, random times). Relative differences are per input, against
@@ -52,11 +57,21 @@ void add_agreement_check(RunData& run, const QsfController<Model, N>& ctrl, cons
   try {
     // A library that failed its first call is not called again (a hang would cost another timeout).
     if (!failed_at_start.empty()) throw ExternalError(failed_at_start);
-    for (Eigen::Index k = 0; k < exact.x.rows(); ++k)
-      compare(along, exact.t[static_cast<std::size_t>(k)], exact.x.row(k).transpose(), exact.u.row(k).transpose());
+    // The QSF at each logged state, not the logged input: in a sampled loop that is the input held
+    // from the last control sample, which a correct implementation does not reproduce at x(t).
+    typename qsf::QsfEvaluator<Model, N>::Result r;
+    for (Eigen::Index k = 0; k < exact.x.rows(); ++k) {
+      const double t = exact.t[static_cast<std::size_t>(k)];
+      const X x = exact.x.row(k).transpose();
+      try {
+        ctrl.evaluate(t, x, r, QsfCaller::log);
+      } catch (const qsf::QsfError&) {
+        continue;
+      }
+      compare(along, t, x, r.u);
+    }
     core::RandomStream rng(1);
     const X lo = exact.x.colwise().minCoeff().transpose(), hi = exact.x.colwise().maxCoeff().transpose();
-    typename qsf::QsfEvaluator<Model, N>::Result r;
     for (int trial = 0, kept = 0; kept < 1000 && trial < 20000; ++trial) {
       const Eigen::Index k = static_cast<Eigen::Index>(rng.uniform01() * static_cast<double>(exact.x.rows() - 1));
       X x = exact.x.row(k).transpose();

@@ -106,22 +106,43 @@ class LaggedRotorActuator : public Actuator<Model::m> {
 
 /// An external implementation of the controller driving the loop (verify --controller): u from
 /// the library at (t, x, y_d and its derivatives) with the controller's parameters and chain gains.
+/// A stateful library (ABI 2) holds a context of the library's pool for the run: reset() before
+/// the first sample, then compute() is one step per control sample with dt since the last one.
 class ExternalInput {
  public:
   ExternalInput(const ExternalLibrary& lib, std::vector<double> params, std::vector<double> gains)
-      : lib_(lib), params_(std::move(params)), gains_(std::move(gains)) {}
+      : lib_(lib), params_(std::move(params)), gains_(std::move(gains)) {
+    if (lib_.stateful()) context_ = lib_.acquire(params_, gains_);
+  }
+  ~ExternalInput() {
+    if (context_ >= 0) lib_.release(context_);
+  }
+  ExternalInput(const ExternalInput&) = delete;
+  ExternalInput& operator=(const ExternalInput&) = delete;
+  bool stateful() const { return context_ >= 0; }
+  /// ABI 2: the state as after init, the next step's dt 0.
+  void reset() const {
+    if (context_ < 0) return;
+    lib_.reset(context_);
+    has_last_ = false;
+  }
   template <int n, int m, int C>
   void compute(double t, const Eigen::Matrix<double, n, 1>& x, const Eigen::Matrix<double, m, C>& yd,
                Eigen::Matrix<double, m, 1>& u) const {
     std::array<double, static_cast<std::size_t>(m * C)> ydr;  // row-major m × C (the ABI's layout)
     for (int i = 0; i < m; ++i)
       for (int k = 0; k < C; ++k) ydr[static_cast<std::size_t>(i * C + k)] = yd(i, k);
-    lib_.eval(t, x.data(), n, ydr.data(), C, params_, gains_, u.data(), m);
+    if (context_ < 0) return lib_.eval(t, x.data(), n, ydr.data(), C, params_, gains_, u.data(), m);
+    lib_.step(context_, t, has_last_ ? t - last_t_ : 0.0, x.data(), n, ydr.data(), C, u.data(), m);
+    last_t_ = t, has_last_ = true;
   }
 
  private:
   const ExternalLibrary& lib_;
   std::vector<double> params_, gains_;
+  std::int64_t context_ = -1;
+  mutable double last_t_ = 0;
+  mutable bool has_last_ = false;
 };
 
 /// The exact QSF with reference derivatives from jets of the scenario's reference signals.
@@ -203,6 +224,7 @@ class QsfController {
   /// Drive the loop with an external implementation (nullptr: the exact QSF).
   void set_external(const ExternalInput* e) { external_ = e; }
   bool has_external() const { return external_ != nullptr; }
+  bool external_stateful() const { return external_ != nullptr && external_->stateful(); }
   /// The external implementation's input at (t, x).
   void external_input(double t, const Eigen::Matrix<double, Model::n, 1>& x, Eigen::Matrix<double, Model::m, 1>& u) const {
     typename Evaluator::RefDerivs yd;

@@ -96,7 +96,16 @@ CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, Qs
     // The evaluations that drive the plant, one per sample; at a log instant without noise the
     // log's evaluation of the same (t, x) just before (closed_loop.hpp at()).
     Result r = ctrl.at(t, x, QsfCaller::rhs);
-    if (ctrl.has_external()) ctrl.external_input(t, x, r.u);
+    if (ctrl.external_stateful()) {  // one step of its state per sample; compared with the QSF here
+      auto& c = run.compared;
+      c.t.push_back(t);
+      c.x.insert(c.x.end(), x.data(), x.data() + n);
+      c.uq.insert(c.uq.end(), r.u.data(), r.u.data() + r.u.size());
+      ctrl.external_input(t, x, r.u);
+      c.ue.insert(c.ue.end(), r.u.data(), r.u.data() + r.u.size());
+    } else if (ctrl.has_external()) {
+      ctrl.external_input(t, x, r.u);
+    }
     ctrl.advance_integral(1.0 / rate, r);  // ξ_{k+1} = ξ_k + T e_k, used from the next sample on
     ++run.control_samples;
     pending.emplace_back((static_cast<double>(k) + delay) / rate, r);

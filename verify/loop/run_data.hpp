@@ -42,6 +42,12 @@ struct SolverInfo {
   double wall_s = 0;
 };
 
+/// Stateful external controllers (ABI 2): per control sample the state, the library's input and
+/// the exact QSF's at that state (with qsfv's own ξ) — what `agreement` compares along the loop.
+struct SampleComparisons {
+  std::vector<double> t, x, ue, uq;  ///< N, N × n, N × m, N × m (row-major)
+};
+
 struct RunData {
   std::string model, scenario, output, source, description;
   std::vector<std::pair<std::string, double>> params;
@@ -67,6 +73,7 @@ struct RunData {
   std::vector<double> t;
   RowMatrix x, u, y, yd, z, z_lin, rotor;  ///< u: what the controller commands; rotor: its Ω̃² (rotor models)
   RowMatrix u_applied;  ///< what the plant gets after the actuator (= u for the ideal one)
+  SampleComparisons compared;  ///< stateful external controllers only
   RowMatrix u_qsf;      ///< replay of a log: the exact QSF's input at each logged state (0 where not evaluable)
   RowMatrix yd_derivatives;  ///< N × m·C: y_d,i^(k) at column i·C + k, what the controller used
   std::vector<double> x0;    ///< the initial state (the scenario's, or computed "on_reference")

@@ -60,14 +60,16 @@ template <typename Model>
 std::optional<ExternalInput> make_external(RunData& run, const Model& controller_model, const RunOptions& opt) {
   using Trait = registry::ModelTrait<Model>;
   if (!opt.external) return std::nullopt;
-  if (!run.integral_poles.empty())
-    throw InputError("--controller: external controllers are static (ABI version 1: no controller state), so integral "
-                     "action (--integral or the scenario's \"integral\") cannot drive one; run without it");
+  if (!run.integral_poles.empty() && !opt.external->stateful())
+    throw InputError("--controller: this library is static (ABI version 1: no controller state), so integral "
+                     "action (--integral or the scenario's \"integral\") cannot drive it; run without it, or give it a "
+                     "state (ABI version 2, qsfv/external_controller.h)");
   opt.external->check(Model::name, Trait::output_name(controller_model), Model::n, Model::m);
   std::vector<double> params, g;
   for (const auto& [k, v] : controller_model.params()) params.push_back(v);
-  for (Eigen::Index i = 0, off = 0; i < run.K.rows(); off += run.orders[static_cast<std::size_t>(i)], ++i)
-    for (int k = 0; k < run.orders[static_cast<std::size_t>(i)]; ++k) g.push_back(run.K(i, off + k));
+  // Chain after chain; with integral action the augmented chains, ξ_i's gain first.
+  for (Eigen::Index i = 0, off = 0; i < run.K.rows(); off += run.chain_length(static_cast<std::size_t>(i)), ++i)
+    for (int k = 0; k < run.chain_length(static_cast<std::size_t>(i)); ++k) g.push_back(run.K(i, off + k));
   run.controller = opt.external->describe();
   return std::optional<ExternalInput>(std::in_place, *opt.external, std::move(params), std::move(g));
 }
@@ -110,6 +112,10 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   std::optional<ExternalInput> external = make_external(run, controller_model, opt);
   if (external) ctrl.set_external(&*external);
   const LoopTiming timing = resolve_loop_settings(run, sc, opt);
+  if (external && external->stateful() && timing.rate == 0)
+    throw InputError("--controller " + opt.external->path().substr(0, 200) + ": a stateful controller (ABI version 2) runs in the "
+                     "sampled loop, one step per control sample: give --control-rate HZ (the continuous loop's solver "
+                     "evaluates the input at trial states and steps back in time)");
   const std::unique_ptr<Actuator<m>> actuator =
       make_actuator<Model>(run.actuator, run.airmode, run.rotor_lag, opt.actuator ? "--actuator" : core::field_where(sc.source, "actuator"));
   run.indicators = indicators_for<Model>(sc);
@@ -146,6 +152,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   const std::string failed_at_start = external_fails_at_start(ctrl, x0);
   rec.record(0.0, y.data());
   if (external) ctrl.set_external(&*external);
+  if (external && failed_at_start.empty()) external->reset();  // the probe and the first record stepped its state
   CvodeStats st;
   if (!failed_at_start.empty()) {
     run.completed = false;  // the run stops at t = 0 with the reason; checks and files as for any stop
@@ -160,7 +167,10 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
                       ctrl.evaluations_by(QsfCaller::log), wall0);
   run.solver.qsf_evals = ctrl.evaluations();
   judge_run(run, rec, plant, sc);
-  if (external && opt.agreement_reference) add_agreement_check(run, ctrl, *opt.agreement_reference, sc, failed_at_start);
+  if (external && opt.agreement_reference) {
+    if (external->stateful()) add_agreement_along_check(run, sc, failed_at_start, n, m);
+    else add_agreement_check(run, ctrl, *opt.agreement_reference, sc, failed_at_start);
+  }
   return run;
 }
 

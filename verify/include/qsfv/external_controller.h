@@ -15,6 +15,17 @@
  * Return 0 on success; any other value is an error that verify reports with the time and state
  * (the run stops there). Outputs that are NaN or infinite are reported the same way.
  * qsfv_controller_info must return a pointer to a static struct (never freed).
+ *
+ * ABI version 2 — controllers with state (integrators, filters, estimators): a library whose info
+ * says abi = QSFV_CONTROLLER_ABI_STATEFUL exports, instead of qsfv_controller_eval, the four
+ * functions below. verify creates a context with the run's parameters and gains (init), resets it
+ * before each run (reset; a context may serve several runs one after another), calls step once per
+ * control sample of the sampled loop with dt = the time since the previous step (0 at the first
+ * step after reset), and destroys it at the end. All state lives in the context: the same library
+ * serves several contexts (campaign threads), one call at a time. With integral action
+ * (verify --integral) the gains are those of the augmented chains, ξ_i's gain first in each chain
+ * (ng = Σ (r_i + 1)). A stateful controller runs in the sampled loop only (verify --control-rate):
+ * the continuous loop's solver evaluates the input at trial states and goes back in time.
  */
 #ifndef QSFV_EXTERNAL_CONTROLLER_H
 #define QSFV_EXTERNAL_CONTROLLER_H
@@ -23,7 +34,8 @@
 extern "C" {
 #endif
 
-#define QSFV_CONTROLLER_ABI 1
+#define QSFV_CONTROLLER_ABI 1          /* stateless: qsfv_controller_eval */
+#define QSFV_CONTROLLER_ABI_STATEFUL 2 /* with a context: init, reset, step, destroy */
 
 typedef struct qsfv_controller_info_t {
   int abi;              /* QSFV_CONTROLLER_ABI */
@@ -37,6 +49,16 @@ const qsfv_controller_info_t* qsfv_controller_info(void);
 
 int qsfv_controller_eval(double t, const double* x, int n, const double* yd, int nyd, const double* params, int np,
                          const double* gains, int ng, double* u, int m);
+
+/* ABI 2: *context receives the controller's state (allocated by the library); 0 on success. */
+int qsfv_controller_init(const double* params, int np, const double* gains, int ng, void** context);
+/* ABI 2: the state as after init; 0 on success. */
+int qsfv_controller_reset(void* context);
+/* ABI 2: one control sample: u from (t, x, yd) and the state, which it then advances. */
+int qsfv_controller_step(void* context, double t, double dt, const double* x, int n, const double* yd, int nyd, double* u,
+                         int m);
+/* ABI 2: frees the context. */
+void qsfv_controller_destroy(void* context);
 
 #ifdef __cplusplus
 }
