@@ -4,11 +4,36 @@
 #include "registry/registry.hpp"
 
 #include <cstdio>
+#include <string>
 
 namespace domain {
 
+namespace {
+
+/// The registry's unit of a slice coordinate (canonical name): a state's, or a pivot input's
+/// (u<i>); "" for the v1 entries, whose units the registry does not list.
+template <typename M>
+std::string coordinate_unit(const std::string& name) {
+  using T = registry::ModelTrait<M>;
+  for (const auto& c : T::states())
+    if (c.name == name) return c.unit;
+  if (name.size() > 1 && name[0] == 'u' && name.find_first_not_of("0123456789", 1) == std::string::npos) {
+    const auto inputs = T::inputs();
+    const std::size_t i = std::stoul(name.substr(1));
+    if (i < inputs.size()) return inputs[i].unit;
+  }
+  return {};
+}
+
+}  // namespace
+
 SliceResult slice_model(const ModelOptions& m, const SliceOptions& opt) {
-  return registry::visit_model(m.model, [&]<typename M>(std::type_identity<M>) { return slice_for<M>(m, opt); });
+  return registry::visit_model(m.model, [&]<typename M>(std::type_identity<M>) {
+    SliceResult r = slice_for<M>(m, opt);
+    r.x_unit = coordinate_unit<M>(r.x_canonical);
+    r.y_unit = coordinate_unit<M>(r.y_canonical);
+    return r;
+  });
 }
 
 CheckResult check_model(const ModelOptions& m, const CheckOptions& opt) {

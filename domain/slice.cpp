@@ -128,6 +128,40 @@ nlohmann::json slice_summary(const SliceResult& r) {
   return j;
 }
 
+std::string axis_label(const std::string& name, const std::string& unit) {
+  return unit.empty() || unit == "-" ? name : name + " [" + unit + "]";
+}
+
+std::string slice_script(const SliceResult& r, const std::string& heat, const std::string& curves,
+                         const std::vector<std::size_t>& drawn) {
+  // Colour range: down to the smallest finite value on the grid (at most 12 decades).
+  double lmin = 0;
+  for (double s : r.sigma)
+    if (std::isfinite(s)) lmin = std::min(lmin, std::log10(std::max(s, 1e-300)));
+  const double cb_lo = std::max(-12.0, std::floor(lmin));
+  static const char* colours[] = {"#00bfff", "#00c853", "#2962ff", "#ffffff", "#00e5ff", "#76ff03", "#d500f9", "#1de9b6"};
+  std::ostringstream gp;
+  gp << "set terminal pngcairo size 960,800 font 'DejaVu Sans,11'\n"
+     << "set output outfile\n"
+     << "set title " << core::gnuplot_quote(r.header.model + " (output " + r.header.output + "): log10 sigma_rel of D°; lines: known singular sets") << " noenhanced\n"
+     << "set xlabel " << core::gnuplot_quote(axis_label(r.x, r.x_unit)) << " noenhanced\nset ylabel "
+     << core::gnuplot_quote(axis_label(r.y, r.y_unit)) << " noenhanced\n"
+     << "set xrange [" << r.axis_x.front() << ":" << r.axis_x.back() << "]\n"
+     << "set yrange [" << r.axis_y.front() << ":" << r.axis_y.back() << "]\n"
+     << "set cbrange [" << cb_lo << ":1]\nset cblabel 'log10 sigma_rel (1 = reference)' noenhanced\n"
+     << "set palette defined (-12 '#000004', -9 '#3b0f70', -6 '#8c2981', -4 '#de4968', -2 '#fe9f6d', 0 '#fcfdbf', 1 '#ffffff')\n"
+     << "set key outside top center horizontal noenhanced box opaque\n"
+     << "set size square\n"
+     << "plot " << core::gnuplot_quote(heat) << " nonuniform matrix with image notitle";
+  for (std::size_t k = 0; k < drawn.size(); ++k) {
+    const auto& ci = r.header.conditions[drawn[k]];
+    gp << ", " << core::gnuplot_quote(curves) << " index " << k << " with lines lw 2 dt " << (ci.kind == "chart" ? 2 : 1)
+       << " lc rgb '" << colours[drawn[k] % 8] << "' title " << core::gnuplot_quote(ci.name + " = 0");
+  }
+  gp << "\n";
+  return gp.str();
+}
+
 std::string plot_slice(const SliceResult& r, const std::string& png) {
   // Data files are hidden temporaries beside the PNG; gnuplot runs in that folder and sees
   // them by their (quoted) plain names.
@@ -164,31 +198,7 @@ std::string plot_slice(const SliceResult& r, const std::string& png) {
     }
     core::write_file_atomic(curves_file.path(), f.str());
   }
-  // Colour range: down to the smallest finite value on the grid (at most 12 decades).
-  double lmin = 0;
-  for (double s : r.sigma)
-    if (std::isfinite(s)) lmin = std::min(lmin, std::log10(std::max(s, 1e-300)));
-  const double cb_lo = std::max(-12.0, std::floor(lmin));
-  static const char* colours[] = {"#00bfff", "#00c853", "#2962ff", "#ffffff", "#00e5ff", "#76ff03", "#d500f9", "#1de9b6"};
-  std::ostringstream gp;
-  gp << "set terminal pngcairo size 960,800 font 'DejaVu Sans,11'\n"
-     << "set output outfile\n"
-     << "set title " << core::gnuplot_quote(r.header.model + " (output " + r.header.output + "): log10 sigma_rel of D°; lines: known singular sets") << " noenhanced\n"
-     << "set xlabel " << core::gnuplot_quote(r.x) << " noenhanced\nset ylabel " << core::gnuplot_quote(r.y) << " noenhanced\n"
-     << "set xrange [" << r.axis_x.front() << ":" << r.axis_x.back() << "]\n"
-     << "set yrange [" << r.axis_y.front() << ":" << r.axis_y.back() << "]\n"
-     << "set cbrange [" << cb_lo << ":1]\nset cblabel 'log10 sigma_rel (1 = reference)' noenhanced\n"
-     << "set palette defined (-12 '#000004', -9 '#3b0f70', -6 '#8c2981', -4 '#de4968', -2 '#fe9f6d', 0 '#fcfdbf', 1 '#ffffff')\n"
-     << "set key outside top center horizontal noenhanced box opaque\n"
-     << "set size square\n"
-     << "plot " << core::gnuplot_quote(heat) << " nonuniform matrix with image notitle";
-  for (std::size_t k = 0; k < drawn.size(); ++k) {
-    const auto& ci = r.header.conditions[drawn[k]];
-    gp << ", " << core::gnuplot_quote(curves) << " index " << k << " with lines lw 2 dt " << (ci.kind == "chart" ? 2 : 1)
-       << " lc rgb '" << colours[drawn[k] % 8] << "' title " << core::gnuplot_quote(ci.name + " = 0");
-  }
-  gp << "\n";
-  return core::render_gnuplot(png, gp.str());
+  return core::render_gnuplot(png, slice_script(r, heat, curves, drawn));
 }
 
 nlohmann::json write_slice(const SliceResult& r, const std::string& dir, const std::string& stem, bool plot) {

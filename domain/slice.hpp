@@ -52,6 +52,7 @@ struct SliceResult {
   Header header;
   std::string x, y;                       ///< coordinate names as given
   std::string x_canonical, y_canonical;   ///< after alias resolution
+  std::string x_unit, y_unit;             ///< the registry's unit of each axis ("" when unknown: v1 entries)
   std::vector<double> axis_x, axis_y;
   std::size_t nx = 0, ny = 0;
   std::vector<double> sigma, cond, sigma_raw, cond_raw;  ///< ny × nx
@@ -77,6 +78,13 @@ SliceResult run_slice(const Probe<Model, N>& P, const SliceOptions& opt);
 /// (also written as DIR/<stem>.json). A failed plot is reported in the summary ("plot_error").
 nlohmann::json write_slice(const SliceResult& r, const std::string& dir, const std::string& stem, bool plot = true);
 void write_slice_h5(const SliceResult& r, const std::string& path);
+/// An axis label: "phi [rad]", or the bare name when the unit is unknown or dimensionless ("-").
+std::string axis_label(const std::string& name, const std::string& unit);
+/// The gnuplot script of the slice's PNG over its data files `heat` (matrix) and `curves` (one
+/// block per drawn condition, `drawn`); the variable outfile names the PNG.
+std::string slice_script(const SliceResult& r, const std::string& heat, const std::string& curves,
+                         const std::vector<std::size_t>& drawn);
+
 nlohmann::json slice_summary(const SliceResult& r);
 /// gnuplot heat map of log10 σ_rel with the known curves; empty string on success.
 std::string plot_slice(const SliceResult& r, const std::string& png);

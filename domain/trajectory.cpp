@@ -173,9 +173,11 @@ nlohmann::json write_trajectory(const TrajectoryResult& r, const std::string& di
        << "set xlabel 't [s]'\nset ylabel 'margin / threshold (clipped at 1e-3)'\nset logscale y\nset grid\n"
        << "set key outside right noenhanced\n"
        << "plot 1 with lines lw 2 lc rgb 'black' dt 2 title 'threshold'";
+    // Own dash and marker per indicator: several cosines sit at the same ratio (~10) and coincide.
+    const std::size_t every = std::max<std::size_t>(1, r.t.size() / 12);
     for (std::size_t i = 0; i < r.margins.size(); ++i)
-      gp << ", " << core::gnuplot_quote(dat) << " using 1:" << i + 2 << " with lines lw 1.5 title "
-         << core::gnuplot_quote(r.margins[i].name);
+      gp << ", " << core::gnuplot_quote(dat) << " using 1:" << i + 2 << " with linespoints lw 1.5 dt " << i % 5 + 1
+         << " pt " << i % 7 + 1 << " pi " << every << " title " << core::gnuplot_quote(r.margins[i].name);
     gp << "\n";
     const std::string why = core::render_gnuplot(png, gp.str());
     if (why.empty())

@@ -171,8 +171,9 @@ std::string Document::html(const fs::path& report_dir) const {
     << "</title>\n<style>\n"
     << "body{font-family:system-ui,-apple-system,'DejaVu Sans',sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;"
        "color:#222;line-height:1.45}\n"
+    // td.r holds numbers: nowrap keeps "2.73028e-10" on one line however narrow the table gets.
     << "table{border-collapse:collapse;margin:1em 0;font-size:0.92em}th,td{border:1px solid #ccc;padding:3px 8px;"
-       "vertical-align:top}th{background:#f3f3f3}td.r{text-align:right;font-variant-numeric:tabular-nums}"
+       "vertical-align:top}th{background:#f3f3f3}td.r{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}"
        "td.c{text-align:center}\n"
     << "code,pre{font-family:'DejaVu Sans Mono',monospace;font-size:0.9em}pre{background:#f6f6f6;padding:0.8em;"
        "overflow-x:auto}\n"

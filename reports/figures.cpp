@@ -185,12 +185,63 @@ std::optional<double> max_collective_thrust(const std::string& model) {
   });
 }
 
+/// The finite range [lo, hi] of a series (lo > hi when it has none).
+std::pair<double, double> series_range(const Figure& f, const Series& se) {
+  double lo = HUGE_VAL, hi = -HUGE_VAL;
+  if (se.column < f.data.size())
+    for (const double v : f.data[se.column])
+      if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
+  return {lo, hi};
+}
+
+/// A panel whose curves lie on scales apart (north/east within ±3 m, down at −10 m) as one panel
+/// per group of curves that share a scale, so that each group's variation is readable. Two
+/// groups share a scale when their ranges overlap or the gap between them is at most half the
+/// larger range.
+std::vector<Panel> split_by_scale(const Figure& f, const Panel& p) {
+  struct Group {
+    double lo, hi;
+    std::vector<std::size_t> series;
+  };
+  std::vector<Group> g;
+  for (std::size_t i = 0; i < p.series.size(); ++i) {
+    const auto [lo, hi] = series_range(f, p.series[i]);
+    if (hi >= lo) g.push_back({lo, hi, {i}});
+  }
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (std::size_t a = 0; a < g.size() && !merged; ++a)
+      for (std::size_t b = a + 1; b < g.size() && !merged; ++b) {
+        const double gap = std::max(g[a].lo, g[b].lo) - std::min(g[a].hi, g[b].hi);
+        if (gap > 0.5 * std::max(g[a].hi - g[a].lo, g[b].hi - g[b].lo)) continue;
+        g[a].lo = std::min(g[a].lo, g[b].lo), g[a].hi = std::max(g[a].hi, g[b].hi);
+        g[a].series.insert(g[a].series.end(), g[b].series.begin(), g[b].series.end());
+        g.erase(g.begin() + static_cast<std::ptrdiff_t>(b));
+        merged = true;
+      }
+  }
+  if (g.size() < 2) return {p};
+  std::vector<Panel> out;
+  for (auto& grp : g) {
+    std::sort(grp.series.begin(), grp.series.end());
+    Panel q = p;
+    q.series.clear();
+    std::string names;
+    for (const std::size_t i : grp.series) q.series.push_back(p.series[i]), names += (names.empty() ? "" : ", ") + p.series[i].title;
+    q.title = p.title + ": " + names;
+    out.push_back(std::move(q));
+  }
+  return out;
+}
+
 /// The figure of `src` in the model's layout, or one panel of all its columns named `sym`_i.
 Figure layout_figure(const RunFile& r, const RowMatrix& src, Plot which, Figure f, const std::string& sym,
                      const std::string& generic_title, const std::string& generic_ylabel, const std::string& generic_caption) {
   if (const auto L = model_layout(r, which)) {
     const CheckRow* inputs = find_check(r, "inputs");
     const std::optional<double> max_thrust = max_collective_thrust(r.model);
+    f.height = L->height;  // grows by a panel's share for each panel split by scale
+    bool split = false;
     for (const auto& pp : L->panels) {
       std::vector<Chan> ch;
       for (const auto& c : pp.channels) ch.push_back({c.index, c.label, c.key});
@@ -202,17 +253,20 @@ Figure layout_figure(const RunFile& r, const RowMatrix& src, Plot which, Figure 
       const bool thrust_panel = which == Plot::inputs && max_thrust &&
                                 std::any_of(pp.channels.begin(), pp.channels.end(), [](const auto& c) { return c.index == 0; });
       if (thrust_panel)
-        p.refs.push_back({*max_thrust, "max collective thrust " + esc(fmt_g(*max_thrust, 4)) + " N (all rotor commands 1)",
+        p.refs.push_back({*max_thrust, "max thrust " + esc(fmt_g(*max_thrust, 4)) + " N (all rotors at 1)",
                           "lines dt 2 lw 1.5 lc rgb '#c00000'"});
       if (!p.refs.empty()) fit_yrange(f, p);
-      f.panels.push_back(p);
+      const std::vector<Panel> parts = p.refs.empty() ? split_by_scale(f, p) : std::vector<Panel>{p};
+      f.panels.insert(f.panels.end(), parts.begin(), parts.end());
+      f.height += static_cast<int>(parts.size() - 1) * L->height / static_cast<int>(L->panels.size());
+      split = split || parts.size() > 1;
     }
     f.caption = L->caption;
+    if (split) f.caption += " Curves on scales far apart (e.g. north/east against down) have panels of their own.";
     if (which == Plot::inputs && max_thrust)
       f.caption += " Dashed: the largest collective thrust the " + core::fmt_g(registry::rotor_count_of(r.model)) +
                    " rotors give (every PX4 command at 1, " +
                    fmt_g(*max_thrust, 4) + " N); above it a rotor saturates.";
-    f.height = L->height;
     return f;
   }
   std::vector<Chan> ch;
@@ -240,6 +294,27 @@ Figure inputs_figure(const RunFile& r) {
                        "input [input units]", "Inputs u_i.");
 }
 
+/// The rotor panel's y range: the commands' own range, widened to a saturation limit (0, 1) only
+/// when the limit is within the data's span of them, so that the headroom to 1 of commands in
+/// 0.76…0.98 is visible instead of squeezed into the top of a fixed [0, 1]. The limits in range
+/// are drawn as lines.
+void set_rotor_range(const RowMatrix& rotor, Panel& p) {
+  double lo = HUGE_VAL, hi = -HUGE_VAL;
+  for (Eigen::Index k = 0; k < rotor.rows(); ++k)
+    for (Eigen::Index j = 0; j < rotor.cols(); ++j)
+      if (std::isfinite(rotor(k, j))) lo = std::min(lo, rotor(k, j)), hi = std::max(hi, rotor(k, j));
+  if (!(hi >= lo)) lo = 0, hi = 1;
+  const double span = std::max(hi - lo, 0.02);
+  double a = lo, b = hi;
+  for (const double limit : {0.0, 1.0})
+    if (limit >= lo - span && limit <= hi + span) a = std::min(a, limit), b = std::max(b, limit);
+  const double pad = 0.06 * (b - a);
+  p.has_yrange = true, p.ymin = a - pad, p.ymax = b + pad;
+  for (const double limit : {0.0, 1.0})
+    if (limit >= p.ymin && limit <= p.ymax)
+      p.refs.push_back({limit, p.refs.empty() ? "saturation limit" : "", "lines dt 2 lw 1.5 lc rgb '#c00000'"});
+}
+
 Figure rotor_figure(const RunFile& r) {
   Figure f = time_figure(r, "rotor", "Rotor commands — " + run_label(r), "");
   std::vector<Chan> ch;
@@ -248,14 +323,7 @@ Figure rotor_figure(const RunFile& r) {
   Panel p = channel_panel(f, r.rotor, ch, "normalized rotor commands (PX4 Ω̃^2); shaded: admissible range [0, 1]",
                           "command [-]");
   p.band01 = true;
-  double lo = 0, hi = 1;
-  for (Eigen::Index k = 0; k < r.rotor.rows(); ++k)
-    for (Eigen::Index j = 0; j < r.rotor.cols(); ++j)
-      if (std::isfinite(r.rotor(k, j))) lo = std::min(lo, r.rotor(k, j)), hi = std::max(hi, r.rotor(k, j));
-  const double pad = 0.05 * (hi - lo);
-  p.has_yrange = true, p.ymin = lo - pad, p.ymax = hi + pad;
-  p.refs.push_back({0.0, "saturation", "lines dt 2 lw 1.5 lc rgb '#c00000'"});
-  p.refs.push_back({1.0, "", "lines dt 2 lw 1.5 lc rgb '#c00000'"});
+  set_rotor_range(r.rotor, p);
   f.panels.push_back(p);
   const CheckRow* c = find_check(r, "inputs");
   if (c == nullptr) c = find_check(r, "saturation");  // rotor actuators (clip, px4): saturating is their job
@@ -395,7 +463,8 @@ Figure decay_figure(const RunFile& r) {
   }
   f.panels.push_back(p);
   f.height = 600;
-  f.key = "inside bottom left Left reverse opaque box";
+  // Below the frame: inside, the legend covered the deviation curve and the floor at the bottom.
+  f.key = "outside below center vertical Left reverse box";
   std::string cap = "‖z̃‖ on a log axis against the designed response ‖e^{A_cl t} z̃(0)‖";
   cap += have_acl ? " computed from /controller/Acl and the logged z̃(0) (for repeated poles it decays like "
                     "t^{r−1} e^{−λt}, not e^{−λt})"
@@ -478,21 +547,28 @@ Figure trajectory_figure(const DomainFile& d) {
   f.name = "margins";
   f.title = "Domain margins along the trajectory — " + d.id;
   add_column(f, "t", d.t);
-  Panel p;
-  p.title = "indicator / threshold (below 1: inside the threshold band of a singular condition)";
-  p.ylabel = "margin / threshold [-]";
-  p.logy = true;
+  // One panel per indicator: several cosines at ~10 × their thresholds coincide on one axis.
   for (const auto& m : d.margins_rel) {
     std::vector<double> v = m.values;
     for (double& x : v) x = std::isfinite(x) && x > 0 ? x : kNaN;
-    p.series.push_back({add_column(f, m.name, v), esc(m.name), channel_style(p.series.size(), d.t.size())});
+    Panel p;
+    p.title = esc(m.name);
+    p.ylabel = "margin / threshold [-]";
+    p.logy = true;
+    p.series.push_back({add_column(f, m.name, v), "", "lines lw 1.5"});
+    p.refs.push_back({1.0, "", "lines dt 2 lw 2 lc rgb '#c00000'"});
+    fit_yrange(f, p);
+    f.panels.push_back(p);
   }
-  p.refs.push_back({1.0, "threshold (ratio 1)", "lines dt 2 lw 2 lc rgb '#c00000'"});
-  fit_yrange(f, p);
-  f.panels.push_back(p);
-  f.height = 550;
-  f.caption = "The margins of the trajectory (/margins_rel: each indicator divided by its threshold); the dashed "
-              "line is the threshold.";
+  f.layout_cols = f.panels.size() > 3 ? 2 : 1;
+  const int rows = static_cast<int>((f.panels.size() + static_cast<std::size_t>(f.layout_cols) - 1) /
+                                    static_cast<std::size_t>(f.layout_cols));
+  f.width = f.layout_cols == 2 ? 1200 : 1000;
+  f.height = std::max(450, 230 * rows);
+  f.key = "off";  // the panel title names the indicator; the caption the threshold line
+  f.caption = "The margins of the trajectory (/margins_rel: each indicator divided by its threshold), one panel per "
+              "indicator; the dashed red line is the threshold (ratio 1): below it the run is inside the threshold "
+              "band of a singular condition.";
   return f;
 }
 
@@ -516,7 +592,7 @@ std::optional<Figure> approach_figure(const DomainFile& d) {
       const auto row = s.sigma_rel.row(k);
       std::vector<double> v(row.data(), row.data() + row.size());
       for (double& x : v) x = std::isfinite(x) && x > 0 ? x : kNaN;
-      p.series.push_back({add_column(f, s.name + "_sample" + std::to_string(k + 1), v), "sample " + std::to_string(k + 1),
+      p.series.push_back({add_column(f, s.name + "_sample" + std::to_string(k + 1), v), "",
                           channel_style(static_cast<std::size_t>(k), s.distance.size()), dc});
     }
     f.panels.push_back(p);
@@ -525,7 +601,10 @@ std::optional<Figure> approach_figure(const DomainFile& d) {
   f.layout_cols = f.panels.size() > 3 ? 2 : 1;
   f.width = f.layout_cols == 2 ? 1200 : 1000;
   f.height = std::max(450, 260 * static_cast<int>((f.panels.size() + 1) / static_cast<std::size_t>(f.layout_cols)));
-  f.caption = "σ_rel along the first samples' approaches to each condition (log–log): a rank condition is sound when σ_rel "
+  // No legends: "sample k" above every panel said nothing the caption does not, and crowded the x labels.
+  f.key = "off";
+  f.caption = "σ_rel along the first samples' approaches to each condition (log–log; one curve, dash and marker per "
+              "sample, up to 6): a rank condition is sound when σ_rel "
               "vanishes like d^k with k ≥ the exponent threshold; the soundness table gives the fitted exponents.";
   return f;
 }
@@ -601,6 +680,29 @@ bool all_positive(const std::vector<double>& v) {
   return true;
 }
 
+/// The campaign spec's limit of check `name`, if it sets one.
+std::optional<double> campaign_limit(const CampaignFile& c, const std::string& name) {
+  for (const auto& [k, v] : c.limits)
+    if (k == name) return v;
+  return std::nullopt;
+}
+
+/// The line a metric's runs are judged against: the spec's limit of that check, or for
+/// `completed` the final time (the longest time reached: a run that stops earlier fails).
+void add_metric_limit(const Figure& f, const CampaignFile& c, const std::string& name, const std::vector<double>& v,
+                      Panel& p) {
+  const std::string style = "lines dt 2 lw 1.5 lc rgb '#c00000'";
+  if (name == "completed") {
+    double t = -HUGE_VAL;
+    for (const double x : v)
+      if (std::isfinite(x)) t = std::max(t, x);
+    if (std::isfinite(t)) p.refs.push_back({t, "final time " + esc(fmt_g(t, 4)) + " s", style});
+  } else if (const auto limit = campaign_limit(c, name); limit && (!p.logy || *limit > 0)) {
+    p.refs.push_back({*limit, "limit " + esc(fmt_g(*limit, 4)), style});
+  }
+  if (!p.refs.empty()) fit_yrange(f, p);  // the limit and every marker inside the frame, with room
+}
+
 /// Sorted values against the fraction of runs: the inverse of each metric's empirical CDF.
 Figure campaign_quantiles(const CampaignFile& c) {
   Figure f;
@@ -620,6 +722,7 @@ Figure campaign_quantiles(const CampaignFile& c) {
     p.ylabel = label;
     p.logy = all_positive(v) && name != "completed";
     p.series.push_back({add_column(f, name, v), esc(name), "linespoints pt 7 ps 0.4"});
+    add_metric_limit(f, c, name, v, p);
     f.panels.push_back(p);
   }
   f.layout_cols = f.panels.size() > 2 ? 2 : 1;
@@ -679,23 +782,112 @@ Figure campaign_scatter(const CampaignFile& c, std::size_t var) {
     p.logy = all_positive(v) && name != "completed";
     p.series.push_back({add_column(f, name + "_pass", ok), "passing run", "points pt 7 ps 0.6 lc rgb '#1a7f37'"});
     p.series.push_back({add_column(f, name + "_fail", bad), "failing run", "points pt 2 ps 0.7 lc rgb '#c00000'"});
+    add_metric_limit(f, c, name, v, p);
     f.panels.push_back(p);
   }
+  f.offsets = 0.04;  // markers at the extremes stay off the frame
   f.height = 650;
   f.caption = "Each run's departure from the ideal loop and the time it reached, against its drawn " + c.variables[var] +
               " (green: passed, red: failed).";
   return f;
 }
 
+/// The distinct values of drawn variable `var`, sorted.
+std::vector<double> distinct_draws(const CampaignFile& c, std::size_t var) {
+  std::vector<double> v;
+  for (Eigen::Index k = 0; k < c.draws.rows(); ++k) v.push_back(c.draws(k, static_cast<Eigen::Index>(var)));
+  std::sort(v.begin(), v.end());
+  v.erase(std::unique(v.begin(), v.end()), v.end());
+  return v;
+}
+
+/// A campaign whose varying draws are two variables on a few values each, every combination
+/// run once (a `grid` spec): x, y and the run of each cell (row-major ny × nx).
+struct CampaignGrid {
+  std::size_t vx = 0, vy = 0;
+  std::vector<double> xs, ys;
+  std::vector<std::size_t> run;
+};
+
+std::optional<CampaignGrid> campaign_grid(const CampaignFile& c) {
+  std::vector<std::size_t> varying;
+  for (std::size_t v = 0; v < c.variables.size(); ++v)
+    if (distinct_draws(c, v).size() > 1) varying.push_back(v);
+  if (varying.size() != 2) return std::nullopt;
+  CampaignGrid g{varying[0], varying[1], distinct_draws(c, varying[0]), distinct_draws(c, varying[1]), {}};
+  const std::size_t N = c.pass.size(), none = N;
+  if (g.xs.size() > 16 || g.ys.size() > 16 || g.xs.size() * g.ys.size() != N) return std::nullopt;
+  g.run.assign(N, none);
+  auto at = [](const std::vector<double>& vals, double x) {
+    return static_cast<std::size_t>(std::lower_bound(vals.begin(), vals.end(), x) - vals.begin());
+  };
+  for (std::size_t k = 0; k < N; ++k) {
+    const auto kk = static_cast<Eigen::Index>(k);
+    std::size_t& cell = g.run[at(g.ys, c.draws(kk, static_cast<Eigen::Index>(g.vy))) * g.xs.size() +
+                              at(g.xs, c.draws(kk, static_cast<Eigen::Index>(g.vx)))];
+    if (cell != none) return std::nullopt;  // a combination run twice: not a grid
+    cell = k;
+  }
+  return g;
+}
+
+/// A heat map of per-run `values` over the grid, coloured about `centre` (the pass/fail line).
+Figure grid_heatmap(const CampaignFile& c, const CampaignGrid& g, const std::vector<double>& values, std::string name,
+                    const std::string& what, double centre) {
+  Figure f;
+  f.name = std::move(name);
+  f.title = "Campaign " + c.name + " — " + what.substr(0, what.find(" (")) + " over " + c.variables[g.vx] + " × " +
+            c.variables[g.vy];
+  f.heatmap = f.cell_values = true;
+  f.cb_centre = centre;
+  f.xlabel = variable_label(c, g.vx);
+  f.ylabel = variable_label(c, g.vy);
+  f.zlabel = what;
+  f.z = RowMatrix(static_cast<Eigen::Index>(g.ys.size()), static_cast<Eigen::Index>(g.xs.size()));
+  for (std::size_t i = 0; i < g.ys.size(); ++i)
+    for (std::size_t j = 0; j < g.xs.size(); ++j) {
+      const double v = values[g.run[i * g.xs.size() + j]];
+      f.z(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = std::isfinite(v) && v > 0 ? v : kNaN;
+    }
+  for (std::size_t j = 0; j < g.xs.size(); ++j) f.hx.push_back(static_cast<double>(j)), f.xticks.push_back(fmt_g(g.xs[j], 4));
+  for (std::size_t i = 0; i < g.ys.size(); ++i) f.hy.push_back(static_cast<double>(i)), f.yticks.push_back(fmt_g(g.ys[i], 4));
+  f.width = 900, f.height = 650;
+  return f;
+}
+
+/// The grid's heat maps: each run's severity (worst check value / limit; above 1 it failed) and
+/// its departure from the ideal loop against the spec's limit.
+std::vector<Figure> grid_figures(const CampaignFile& c, const CampaignGrid& g) {
+  std::vector<Figure> figs;
+  std::vector<double> sev = c.severity;
+  if (sev.empty())  // older files: the verdict alone, 0.5 passed and 2 failed
+    for (const double p : c.pass) sev.push_back(p != 0 ? 0.5 : 2.0);
+  figs.push_back(grid_heatmap(c, g, sev, "grid-severity", "severity (worst check value / limit; 1 = limit)", 1.0));
+  for (const std::size_t k : g.run) figs.back().cell_text.push_back(fmt_g(sev[k], 3) + (c.pass[k] != 0 ? " pass" : " FAIL"));
+  figs.back().caption = "Each run of the grid in its cell: its severity (the largest ratio of a check's value to its "
+                        "limit) and verdict; above 1 (red) the run failed, at or below 1 it passed.";
+  const std::vector<double> deg = campaign_metric(c, "degradation");
+  const auto limit = campaign_limit(c, "degradation");
+  if (!deg.empty() && limit && *limit > 0) {
+    figs.push_back(grid_heatmap(c, g, deg, "grid-degradation", "max |y − y_ideal| [m] (limit " + fmt_g(*limit, 3) + ": yellow)",
+                                *limit));
+    figs.back().caption = "Each run's departure from the ideal loop (max |y − y_ideal|), coloured about the limit " +
+                          fmt_g(*limit, 4) + " (yellow): red cells exceed it.";
+  }
+  return figs;
+}
+
 std::vector<Figure> campaign_figures(const CampaignFile& c) {
   std::vector<Figure> figs;
   if (c.pass.empty() || c.metrics.empty()) return figs;
   figs.push_back(campaign_quantiles(c));
-  for (std::size_t v = 0; v < c.variables.size() && v < 8; ++v) {
-    double lo = HUGE_VAL, hi = -HUGE_VAL;
-    for (Eigen::Index k = 0; k < c.draws.rows(); ++k) lo = std::min(lo, c.draws(k, static_cast<Eigen::Index>(v))), hi = std::max(hi, c.draws(k, static_cast<Eigen::Index>(v)));
-    if (hi > lo) figs.push_back(campaign_scatter(c, v));  // a fixed value has nothing to scatter
+  const std::optional<CampaignGrid> grid = campaign_grid(c);
+  if (grid) {  // a grid reads as a map of the combinations, not as two 1-D scatters
+    for (auto& f : grid_figures(c, *grid)) figs.push_back(std::move(f));
+    return figs;
   }
+  for (std::size_t v = 0; v < c.variables.size() && v < 8; ++v)
+    if (distinct_draws(c, v).size() > 1) figs.push_back(campaign_scatter(c, v));  // a fixed value has nothing to scatter
   return figs;
 }
 
@@ -734,6 +926,8 @@ std::string figure_data_text(const Figure& f) {
         put(f.hy[static_cast<std::size_t>(i)]);
         out += ' ';
         put(f.z(i, j));
+        const std::size_t cell = static_cast<std::size_t>(i * f.z.cols() + j);
+        if (cell < f.cell_text.size()) out += ' ', out += core::gnuplot_quote(f.cell_text[cell]);  // a `with labels` column
         out += '\n';
       }
       out += '\n';
@@ -806,6 +1000,36 @@ namespace {
 const char* const kOverlayStyles[] = {"lc rgb '#ff2020' dt 1", "lc rgb 'white' dt 2", "lc rgb '#ff9900' dt 4",
                                       "lc rgb 'black' dt 1", "lc rgb '#ff66ff' dt 5", "lc rgb '#00e0ff' dt 3"};
 
+/// The colour axis: viridis (log when the values span > 3 decades), or diverging about cb_centre.
+std::string heatmap_colours(const Figure& f, double zlo, double zhi) {
+  std::ostringstream s;
+  if (f.cb_centre > 0 && zlo > 0) {
+    // Symmetric in decades about the centre, so that the centre is the palette's middle.
+    const double c = f.cb_centre, k = std::max({zhi / c, c / zlo, 2.0});
+    s << "set palette defined (0 '#1a7f37', 0.45 '#b7e0a5', 0.5 '#fff3b0', 0.55 '#f6b3a0', 1 '#b00020')\n"
+      << "set logscale cb\nset cbrange [" << core::fmt_g(c / k, 6) << ":" << core::fmt_g(c * k, 6) << "]\n";
+    return s.str();
+  }
+  s << "set palette defined (0 '#440154', 0.25 '#3b528b', 0.5 '#21908d', 0.75 '#5dc963', 1 '#fde725')\n";
+  if (zlo > 0 && zhi / zlo > 1e3) s << "set logscale cb\nset format cb '10^{%L}'\n";
+  return s.str();
+}
+
+/// A grid's tick labels: the drawn values at the cell indices.
+std::string grid_ticks(const Figure& f) {
+  std::string s;
+  auto tics = [&](const char* axis, const std::vector<std::string>& labels) {
+    if (labels.empty()) return;
+    s += std::string("set ") + axis + "tics (";
+    for (std::size_t i = 0; i < labels.size(); ++i) s += (i ? ", " : "") + gp_quote(labels[i]) + " " + std::to_string(i);
+    s += ")\n";
+  };
+  tics("x", f.xticks);
+  tics("y", f.yticks);
+  if (f.cell_values) s += "set style textbox opaque fillcolor rgb 'white' noborder\n";
+  return s;
+}
+
 /// The heat map's plot command: the map (image, pm3d or points) and its singular curves.
 std::string heatmap_plot(const Figure& f, double xlo, double xhi, double ylo, double yhi) {
   std::ostringstream s;
@@ -813,14 +1037,19 @@ std::string heatmap_plot(const Figure& f, double xlo, double xhi, double ylo, do
   for (std::size_t k = 0; k < f.overlays.size(); ++k)
     curves += ", \\\n     data index " + std::to_string(k + 1) + " using 1:2" + (uniform(f.hx) && uniform(f.hy) ? "" : ":(0)") +
               " with lines lw 2 " + kOverlayStyles[k % 6] + " title " + gp_quote(f.overlays[k].title);
-  if (!f.overlays.empty()) s << "set key outside bottom center horizontal\n";
+  // Above the frame (below it the legend covered the x label), on grey so that a white curve shows.
+  if (!f.overlays.empty()) s << "set key outside top center horizontal box opaque fillcolor rgb '#b8b8b8'\n";
   if (uniform(f.hx) && uniform(f.hy)) {
     // cell-centred image: one pixel per sample, NaN cells blank
     const double dx = f.hx.size() > 1 ? (xhi - xlo) / static_cast<double>(f.hx.size() - 1) : 1.0;
     const double dy = f.hy.size() > 1 ? (yhi - ylo) / static_cast<double>(f.hy.size() - 1) : 1.0;
     s << "set xrange [" << core::fmt_g(xlo - dx / 2, 10) << ":" << core::fmt_g(xhi + dx / 2, 10) << "]\n"
       << "set yrange [" << core::fmt_g(ylo - dy / 2, 10) << ":" << core::fmt_g(yhi + dy / 2, 10) << "]\n"
-      << "plot data index 0 using 1:2:3 with image notitle" << curves << "\n";
+      << "plot data index 0 using 1:2:3 with image notitle" << curves
+      << (f.cell_values ? std::string(", \\\n     data index 0 using 1:2:") +
+                              (f.cell_text.empty() ? "(sprintf('%.3g', $3))" : "4") + " with labels boxed notitle"
+                        : "")
+      << "\n";
   } else if (f.z.rows() >= 2 && f.z.cols() >= 2) {
     s << "set view map\n"
       << "set pm3d map corners2color c1\n"
@@ -843,13 +1072,12 @@ std::string heatmap_script(const Figure& f) {
     << "set xlabel " << gp_quote(esc(f.xlabel)) << "\n"
     << "set ylabel " << gp_quote(esc(f.ylabel)) << "\n"
     << "set cblabel " << gp_quote(esc(f.zlabel)) << "\n"
-    << "set palette defined (0 '#440154', 0.25 '#3b528b', 0.5 '#21908d', 0.75 '#5dc963', 1 '#fde725')\n"
     << "set tics out\n";
   double zlo = HUGE_VAL, zhi = -HUGE_VAL;
   for (Eigen::Index i = 0; i < f.z.rows(); ++i)
     for (Eigen::Index j = 0; j < f.z.cols(); ++j)
       if (std::isfinite(f.z(i, j))) zlo = std::min(zlo, f.z(i, j)), zhi = std::max(zhi, f.z(i, j));
-  if (zlo > 0 && zhi / zlo > 1e3) s << "set logscale cb\nset format cb '10^{%L}'\n";
+  s << heatmap_colours(f, zlo, zhi) << grid_ticks(f);
   if (xhi > xlo) s << "set xrange [" << core::fmt_g(xlo, 10) << ":" << core::fmt_g(xhi, 10) << "]\n";
   if (yhi > ylo) s << "set yrange [" << core::fmt_g(ylo, 10) << ":" << core::fmt_g(yhi, 10) << "]\n";
   if (!any)
@@ -879,14 +1107,41 @@ std::pair<std::string, std::string> panel_settings(const Figure& f, const Panel&
   if (p.has_yrange) on << "set yrange [" << core::fmt_g(p.ymin, 10) << ":" << core::fmt_g(p.ymax, 10) << "]\n", off << "set autoscale y\n";
   if (p.equal_axes) on << "set size ratio -1\n", off << "set size noratio\n";
   if (p.three_d)
-    on << "set zlabel " << gp_quote(p.zlabel) << " rotate parallel\nset view 60, 30\nset view equal xy\nset xyplane 0\n"
-       << "set ticslevel 0\n",
-        off << "unset zlabel\nset view 60, 30\n";
+    on << "set zlabel " << gp_quote(p.zlabel) << " rotate parallel\nset view 60, 30, 1.3\nset view equal xyz\nset xyplane 0\n"
+       << "set ticslevel 0\n"
+       << (p.tic_step > 0 ? "set xtics " + core::fmt_g(p.tic_step, 6) + "\nset ytics " + core::fmt_g(p.tic_step, 6) +
+                                "\nset ztics " + core::fmt_g(p.tic_step, 6) + "\n"
+                          : ""),
+        off << "unset zlabel\nset view 60, 30\nset xtics autofreq\nset ytics autofreq\nset ztics autofreq\n";
   if (p.band01)
     on << "set object 1 rectangle from graph 0, first 0 to graph 1, first 1 behind fillcolor rgb '#e3f1e3' "
           "fillstyle solid 1.0 noborder\n",
         off << "unset object 1\n";
   return {on.str(), off.str()};
+}
+
+/// Characters of a legend entry as printed: UTF-8 code points without enhanced-text markup.
+std::size_t printed_length(const std::string& s) {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    if ((c & 0xC0) == 0x80 || c == '{' || c == '}' || c == '^' || c == '_' || c == '\\') continue;
+    ++n;
+  }
+  return n;
+}
+
+/// Where the panels end on the right (screen fraction) so that the legend beside them fits: the
+/// longest entry at ~7 px a character (DejaVu Sans 10) plus the sample line; at most 0.76 (the
+/// usual), at least 0.5. A fixed 0.76 clipped long entries ("max thrust 20 N …") at the edge.
+double legend_margin(const Figure& f) {
+  std::size_t longest = 0;
+  for (const auto& p : f.panels) {
+    for (const auto& se : p.series) longest = std::max(longest, printed_length(se.title));
+    for (const auto& r : p.refs) longest = std::max(longest, printed_length(r.title));
+  }
+  const double room = (7.0 * static_cast<double>(longest) + 60.0) / static_cast<double>(std::max(f.width, 1));
+  return std::clamp(1.0 - room, 0.5, 0.76);
 }
 
 std::string panel_script(const Figure& f, const Panel& p) {
@@ -929,15 +1184,22 @@ std::string figure_script(const Figure& f, const std::string& source_file) {
   s << "set grid\n"
     << "set autoscale xfix\n"
     << (f.points ? "set offsets 0.5, 0.5, 0, 0\n" : "")
+    << (f.offsets > 0 ? "set offsets graph " + core::fmt_g(f.offsets, 3) + ", graph " + core::fmt_g(f.offsets, 3) +
+                            ", graph " + core::fmt_g(f.offsets, 3) + ", graph " + core::fmt_g(f.offsets, 3) + "\n"
+                      : "")
     << "set xlabel " << gp_quote(esc(f.xlabel)) << "\n";
   if (cols == 1 && !f.key.empty())
     s << "set key " << f.key << "\n"
       << "set lmargin at screen 0.09\n"
       << "set rmargin at screen 0.96\n";
-  else if (cols == 1)
-    s << "set key at screen 0.775, graph 1 left top Left reverse noautotitle\n"
+  else if (cols == 1) {
+    const double right = legend_margin(f);
+    s << "set key at screen " << core::fmt_g(right + 0.015, 4) << ", graph 1 left top Left reverse noautotitle\n"
       << "set lmargin at screen 0.09\n"
-      << "set rmargin at screen 0.76\n";
+      << "set rmargin at screen " << core::fmt_g(right, 4) << "\n";
+  }
+  else if (!f.key.empty())
+    s << "set key " << f.key << "\n";
   else
     s << "set key outside top right horizontal Left reverse font ',9'\n";
   s << "set multiplot layout " << rows << "," << cols << " title " << gp_quote(esc(f.title)) << " font ',13'\n";

@@ -69,6 +69,7 @@ struct Panel {
   bool equal_axes = false;  ///< one unit is as long on x as on y (paths in metres)
   bool three_d = false;     ///< splot of (xcolumn, ycolumn, column) per series
   std::string xlabel, zlabel;  ///< "" = the figure's xlabel; zlabel for 3-D panels (enhanced text)
+  double tic_step = 0;  ///< 3-D panels: one tic spacing on every axis (equal scales), 0 = gnuplot's
 };
 
 /// A singular curve drawn over a heat map: straight pieces (x0, y0, x1, y1).
@@ -96,6 +97,15 @@ struct Figure {
   std::vector<double> hx, hy;
   std::string ylabel, zlabel;       ///< heat map axis labels (plain text)
   std::vector<Overlay> overlays;    ///< heat map: singular curves drawn over it
+  std::vector<std::string> xticks, yticks;  ///< heat map over a grid: a label per cell column / row (hx, hy = 0, 1, …)
+  bool cell_values = false;         ///< heat map: print each cell's value in it
+  std::vector<std::string> cell_text;  ///< heat map with cell_values: the text per cell (row-major), "" = the value
+  /// Heat map colours diverging around `cb_centre` (green below, yellow at, red above; log axis
+  /// symmetric about it) when > 0: a verdict map with its limit in the middle of the scale.
+  double cb_centre = 0;
+  /// Room around the data in graph fractions (left, right, top, bottom), so that markers at the
+  /// extremes do not sit on the frame; 0 = none.
+  double offsets = 0;
   /// Discrete abscissa (evaluations): half a step of room at both ends.
   bool points = false;
 };

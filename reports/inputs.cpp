@@ -659,6 +659,13 @@ CampaignFile load_campaign(const Reader& r) {
   }
   f.statistics_json = opt_string(r, "/", "statistics_json");
   f.checks = campaign_checks(f);
+  if (r.is_dataset("/runs/severity")) f.severity = vector_of(r, "/runs/severity");
+  if (f.severity.size() != N) f.severity.clear();
+  // The spec's limits, for the figures' limit lines (a damaged spec only costs the lines).
+  const nlohmann::json spec = nlohmann::json::parse(opt_string(r, "/", "campaign_json"), nullptr, false);
+  if (spec.is_object() && spec.contains("limits") && spec["limits"].is_object())
+    for (const auto& [k, v] : spec["limits"].items())
+      if (v.is_number()) f.limits.emplace_back(k, v.get<double>());
   return f;
 }
 

@@ -177,6 +177,8 @@ struct CampaignFile {
   RowMatrix draws;             ///< N × V
   RowMatrix values;            ///< M × N (NaN: not computed in that run)
   std::vector<double> pass;    ///< N, 1 = the run passed
+  std::vector<double> severity;  ///< N, a run's worst check value / limit (> 1 fails); empty in older files
+  std::vector<std::pair<std::string, double>> limits;  ///< the campaign spec's check limits ("degradation", …)
   std::string statistics_json;  ///< the root attribute statistics_json (qsfv-campaign-stats/1)
   std::vector<CheckRow> checks;  ///< per verify check: the fraction of runs failing it (limit 0)
 };

@@ -3,6 +3,7 @@
 #include "reports/figure_parts.hpp"
 #include "reports/util.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -57,6 +58,25 @@ void add_rods(Figure& f, Panel& p, const RunFile& r, bool ned) {
   const auto cols = add_xyz(f, "rod", rod);
   p.series.push_back({cols[2], (B > 1 ? "rod and bodies at t = " : "body at t = ") + esc(when) + " s",
                       "linespoints lw 2.5 lc rgb '#303030' pt 7 ps 1.2", cols[0], cols[1]});
+}
+
+/// One tic spacing for the three equal axes of a 3-D path: a 1-2-5 step giving ~8 tics over the
+/// widest range, so that a short axis (the height) is not crowded with gnuplot's finer tics.
+double equal_tic_step(const Figure& f, const Panel& p) {
+  double span = 0;
+  auto widen = [&](std::size_t col) {
+    double lo = HUGE_VAL, hi = -HUGE_VAL;
+    if (col < f.data.size())
+      for (const double v : f.data[col])
+        if (std::isfinite(v)) lo = std::min(lo, v), hi = std::max(hi, v);
+    if (hi > lo) span = std::max(span, hi - lo);
+  };
+  for (const auto& se : p.series) widen(se.xcolumn), widen(se.ycolumn), widen(se.column);
+  if (!(span > 0)) return 0;
+  const double raw = span / 8, decade = std::pow(10.0, std::floor(std::log10(raw)));
+  for (const double m : {1.0, 2.0, 5.0})
+    if (m * decade >= raw) return m * decade;
+  return 10 * decade;
 }
 
 }  // namespace
@@ -142,6 +162,7 @@ std::optional<Figure> path3d_figure(const RunFile& r) {
     p.series.push_back({cols[2], "reference y_d (output " + esc(r.output) + ")", "lines lw 1.5 dt 2 lc rgb 'black'",
                         cols[0], cols[1]});
   }
+  p.tic_step = equal_tic_step(f, p);
   f.panels.push_back(p);
   f.width = 1000, f.height = 800;
   f.key = "at screen 0.98, screen 0.95 right top opaque box";

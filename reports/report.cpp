@@ -217,13 +217,22 @@ void run_section(Document& doc, const RunFile& r, const std::vector<RenderedFigu
   add_figures(doc, figs, rendered);
 }
 
+/// Why a domain file has no heat map, in the user's terms: what the file holds and which command draws a map.
+Text no_map_reason(const DomainFile& d) {
+  const std::string what = d.mode == "check"        ? "a domain check (soundness per condition, search for unlisted singularities)"
+                           : d.mode == "trajectory" ? "a domain trajectory (the margins along one run, drawn below)"
+                                                    : "a domain file without a map";
+  const std::string model = d.model.empty() ? "MODEL" : d.model;
+  return {Span{what + "; a map of σ_rel over two coordinates is drawn from the file of ", false, false, {}},
+          code("domain --model " + model + " slice")};
+}
+
 void domain_section(Document& doc, const DomainFile& d, const std::vector<RenderedFigure>& figs, bool rendered) {
   const std::string what = d.mode == "check" ? "Domain check " : d.mode == "trajectory" ? "Domain trajectory " : "Domain map ";
   doc.heading(2, what + d.id + (d.checks.empty() ? "" : " — " + verdict_of(d.checks)));
   if (d.heatmap.empty())
     doc.list({{Span{"file: ", false, false, {}}, code(d.path)},
-              plain("mode " + (d.mode.empty() ? std::string("(none)") : d.mode) +
-                    "; no heat map: the file has no root attribute 'heatmap' naming a 2-D dataset")});
+              no_map_reason(d)});
   else
     doc.list({{Span{"file: ", false, false, {}}, code(d.path)},
               {Span{"heat map: ", false, false, {}}, code(d.heatmap),
