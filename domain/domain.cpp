@@ -10,19 +10,31 @@ namespace domain {
 
 namespace {
 
-/// The registry's unit of a slice coordinate (canonical name): a state's, or a pivot input's
-/// (u<i>); "" for the v1 entries, whose units the registry does not list.
+/// The unit of a slice coordinate (canonical name) from the registry: a state's; a pivot input's
+/// (u<i>); for v1_A_K, d^K/dt^K of v1 of independent output A, the output's unit over
+/// s^(r⟨0⟩ + K) (v1 is that output's r⟨0⟩-th derivative). "" when unknown.
 template <typename M>
-std::string coordinate_unit(const std::string& name) {
+std::string coordinate_unit(const ModelOptions& m, const Header& h, const std::string& name) {
   using T = registry::ModelTrait<M>;
   for (const auto& c : T::states())
     if (c.name == name) return c.unit;
-  if (name.size() > 1 && name[0] == 'u' && name.find_first_not_of("0123456789", 1) == std::string::npos) {
+  const auto number = [](const std::string& s) { return !s.empty() && s.find_first_not_of("0123456789") == std::string::npos; };
+  if (name.size() > 1 && name[0] == 'u' && number(name.substr(1))) {
     const auto inputs = T::inputs();
     const std::size_t i = std::stoul(name.substr(1));
-    if (i < inputs.size()) return inputs[i].unit;
+    return i < inputs.size() ? inputs[i].unit : "";
   }
-  return {};
+  const std::size_t sep = name.find('_', 3);
+  if (name.rfind("v1_", 0) != 0 || sep == std::string::npos || !number(name.substr(3, sep - 3)) || !number(name.substr(sep + 1)))
+    return {};
+  const std::size_t a = std::stoul(name.substr(3, sep - 3)), k = std::stoul(name.substr(sep + 1));
+  if (a >= h.independent.size()) return {};
+  const auto row = static_cast<std::size_t>(h.independent[a]);
+  const auto outputs = T::output_coordinates(m.output.empty() ? M{} : T::with_output(M{}, m.output));
+  if (row >= outputs.size() || row >= h.r0.size() || outputs[row].unit.empty() || outputs[row].unit == "-") return {};
+  const std::size_t d = static_cast<std::size_t>(h.r0[row]) + k;
+  if (d == 0) return outputs[row].unit;
+  return outputs[row].unit + "/s" + (d > 1 ? "^" + std::to_string(d) : "");
 }
 
 }  // namespace
@@ -30,8 +42,8 @@ std::string coordinate_unit(const std::string& name) {
 SliceResult slice_model(const ModelOptions& m, const SliceOptions& opt) {
   return registry::visit_model(m.model, [&]<typename M>(std::type_identity<M>) {
     SliceResult r = slice_for<M>(m, opt);
-    r.x_unit = coordinate_unit<M>(r.x_canonical);
-    r.y_unit = coordinate_unit<M>(r.y_canonical);
+    r.x_unit = coordinate_unit<M>(m, r.header, r.x_canonical);
+    r.y_unit = coordinate_unit<M>(m, r.header, r.y_canonical);
     return r;
   });
 }

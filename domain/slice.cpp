@@ -22,6 +22,8 @@ void write_slice_h5(const SliceResult& r, const std::string& path) {
   w.attr("/", "y", r.y_canonical);
   w.attr("/", "x_label", r.x);
   w.attr("/", "y_label", r.y);
+  w.attr("/", "x_unit", r.x_unit);  // "" when the registry does not know it
+  w.attr("/", "y_unit", r.y_unit);
   w.attr("/", "resolution", static_cast<long>(r.nx));
   w.attr("/", "near", r.near);
   w.attr("/", "sigma_ref", r.sigma_ref);
@@ -150,7 +152,7 @@ std::string slice_script(const SliceResult& r, const std::string& heat, const st
      << "set yrange [" << r.axis_y.front() << ":" << r.axis_y.back() << "]\n"
      << "set cbrange [" << cb_lo << ":1]\nset cblabel 'log10 sigma_rel (1 = reference)' noenhanced\n"
      << "set palette defined (-12 '#000004', -9 '#3b0f70', -6 '#8c2981', -4 '#de4968', -2 '#fe9f6d', 0 '#fcfdbf', 1 '#ffffff')\n"
-     << "set key outside top center horizontal noenhanced box opaque\n"
+     << "set key outside top center horizontal noenhanced box opaque fillcolor rgb '#b8b8b8'\n"  // grey: a white curve shows
      << "set size square\n"
      << "plot " << core::gnuplot_quote(heat) << " nonuniform matrix with image notitle";
   for (std::size_t k = 0; k < drawn.size(); ++k) {

@@ -524,10 +524,13 @@ DomainFile load_domain(const Reader& r) {
   const std::string rx = opt_string(r, "/", "x_label"), ry = opt_string(r, "/", "y_label");
   f.xlabel = have_x ? axis_label(r, "/axis_x", rx.empty() ? "x" : rx) : "column index";
   f.ylabel = have_y ? axis_label(r, "/axis_y", ry.empty() ? "y" : ry) : "row index";
-  // A slice names its axes by coordinate only: the unit comes from the registry's states().
+  // A slice names its axes by coordinate only: the unit is the file's (x_unit, written by domain),
+  // else the registry's states().
   auto add_unit = [&](std::string& label, const char* ds, const std::string& name, const char* canonical) {
     if (label.find('[') != std::string::npos || !r.is_dataset(ds) || name.empty()) return;
-    std::string u = coordinate_unit(f.model, name);
+    std::string u = opt_string(r, "/", std::string(canonical) + "_unit");
+    if (u == "-") return;
+    if (u.empty()) u = coordinate_unit(f.model, name);
     if (u.empty()) u = coordinate_unit(f.model, opt_string(r, "/", canonical));
     if (!u.empty()) label += " [" + u + "]";
   };

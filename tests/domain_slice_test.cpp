@@ -69,6 +69,31 @@ TEST(DomainSlice, SlsDefaultSliceShapesAndFile) {
     EXPECT_TRUE(std::filesystem::exists(dir + "/s.png"));
   }
   EXPECT_FALSE(std::filesystem::exists(dir + "/s.h5.tmp"));
+  // The PNG's axes name the coordinates with the registry's units (issue 29: "phi", "alpha" bare).
+  EXPECT_EQ(r.x_unit, "rad");
+  EXPECT_EQ(r.y_unit, "rad");
+  const std::string gp = domain::slice_script(r, "heat.dat", "curves.dat", {});
+  EXPECT_NE(gp.find("set xlabel \"phi [rad]\""), std::string::npos) << gp;
+  EXPECT_NE(gp.find("set ylabel \"alpha [rad]\""), std::string::npos) << gp;
+}
+
+TEST(DomainSlice, AxisUnitsOfInputsAndV1Entries) {
+  domain::SliceOptions o;
+  o.resolution = 3;
+  o.x = "thrust";  // an alias of the pivot input u0
+  o.y = "psi_dd";  // v1_1_0: the yaw output's r⟨0⟩ = 2nd derivative
+  o.xr = domain::Range{1, 2};
+  o.yr = domain::Range{-1, 1};
+  const auto r = domain::slice_model({"sls", "", {}}, o);
+  EXPECT_EQ(r.x_unit, "N");
+  EXPECT_EQ(r.y_unit, "rad/s^2");
+  EXPECT_EQ(domain::axis_label(r.x, r.x_unit), "thrust [N]");
+  o.x = "acc3", o.y = "v1_0_1";  // P̈3 and its derivative
+  const auto a = domain::slice_model({"sls", "", {}}, o);
+  EXPECT_EQ(a.x_unit, "m/s^2");
+  EXPECT_EQ(a.y_unit, "m/s^3");
+  EXPECT_EQ(domain::axis_label("s", "-"), "s") << "dimensionless: no brackets";
+  EXPECT_EQ(domain::axis_label("s", ""), "s");
 }
 
 TEST(DomainSlice, SlsIndicatorsAtHandComputedPoints) {

@@ -588,7 +588,7 @@ TEST_F(ReportTest, DomainFileWithoutOrWithBrokenHeatmap) {
   o.inputs = {file("traj.h5")};
   o.gnuplot = "/nonexistent";
   ASSERT_EQ(run(o), 0) << err_.str();
-  EXPECT_NE(slurp(fs::path(file("out")) / "index.md").find("no heat map"), std::string::npos);
+  EXPECT_NE(slurp(fs::path(file("out")) / "index.md").find("a domain trajectory"), std::string::npos);
   EXPECT_TRUE(files_with_ext(file("out"), ".gp").empty());
   {
     core::h5::Writer w(file("broken.h5"));
@@ -1377,4 +1377,214 @@ TEST_F(ReportTest, DomainCheckTrajectoryAndSliceFiles) {
   EXPECT_NE(md.find("Domain trajectory traj — FAIL: margin.cos\\_theta"), std::string::npos) << md;
   EXPECT_NE(md.find("| check | domain | `" + file("check.h5") + "` | FAIL: soundness.cos\\_beta |"), std::string::npos) << md;
   expect_valid_markdown(out / "index.md");
+}
+
+// ---------------------------------------------------------------------------------------------
+// The figure defects of issue 29 (item 11), each seen on a headless-Chromium screenshot: every
+// assertion below fails on the old figures.
+
+namespace {
+
+/// The value after `key` in a script ("set rmargin at screen " → 0.76); NaN when absent.
+double script_number(const std::string& script, const std::string& key) {
+  const auto at = script.find(key);
+  return at == std::string::npos ? std::nan("") : std::strtod(script.c_str() + at + key.size(), nullptr);
+}
+
+/// A 4 × 3 rate × delay grid written as verify writes it, failing at low rate and high delay.
+verify::CampaignResult grid_campaign() {
+  verify::CampaignResult r;
+  r.spec.name = "grid";
+  r.spec.model = "sls";
+  r.spec.scenario = "figure8";
+  r.spec.text = R"({"limits": {"degradation": 0.05, "tracking_final": 0.05}})";
+  long i = 0;
+  for (const double rate : {50.0, 100.0, 250.0, 500.0})
+    for (const double delay : {0.0, 0.5, 1.0}) {
+      verify::CampaignRun c;
+      c.index = i++;
+      c.draws = {{"control.rate", rate, false}, {"control.delay", delay, false}};
+      const double deg = (1 + 2 * delay) * 2.0 / rate;
+      c.pass = deg <= 0.05;
+      c.completed = true;
+      c.severity = deg / 0.05;
+      c.metrics = {{"degradation", deg}, {"completed", 40.0}};
+      c.checks = {{"degradation", c.pass}, {"completed", true}};
+      r.runs.push_back(c);
+    }
+  return r;
+}
+
+}  // namespace
+
+// 1: the decay legend sat inside the frame, over the deviation curve and the error floor.
+TEST_F(ReportTest, DecayLegendIsBelowTheFrame) {
+  write_run(file("sls.h5"), {});
+  const auto figs = reports::run_figures(load_run_file(file("sls.h5")));
+  const reports::Figure* f = find_figure(figs, "decay");
+  ASSERT_NE(f, nullptr);
+  EXPECT_EQ(f->key.find("inside"), std::string::npos) << f->key;
+  EXPECT_NE(reports::figure_script(*f, "x").find("set key outside below"), std::string::npos);
+}
+
+// 2: north/east (±0.5 m) and down (−10 m) on one axis: each scale group gets its own panel.
+TEST_F(ReportTest, PanelCurvesOnScalesApartAreSplit) {
+  write_run(file("sls.h5"), {});
+  reports::RunFile r = load_run_file(file("sls.h5"));
+  const auto whole = reports::run_figures(r);
+  EXPECT_EQ(find_figure(whole, "states")->panels.at(0).series.size(), 3u) << "comparable scales stay together";
+  for (Eigen::Index k = 0; k < r.x.rows(); ++k) r.x(k, 2) = -10 + 0.05 * std::sin(0.3 * static_cast<double>(k));
+  const auto figs = reports::run_figures(r);
+  const reports::Figure& st = *find_figure(figs, "states");
+  ASSERT_EQ(st.panels.size(), 4u) << "p_L split in two, then α/β and η";
+  EXPECT_EQ(st.panels[0].series.size(), 2u);
+  ASSERT_EQ(st.panels[1].series.size(), 1u);
+  EXPECT_NE(st.panels[1].series[0].title.find("down"), std::string::npos);
+  EXPECT_NE(st.panels[1].title.find("load position"), std::string::npos) << st.panels[1].title;
+  EXPECT_GT(st.height, find_figure(whole, "states")->height) << "room for the extra panel";
+}
+
+// 3: rotor commands in 0.76…0.98 were drawn on a fixed [0, 1]: the range follows the data and
+// the limit 1 near them is a line (0, far away, is neither in range nor drawn).
+TEST_F(ReportTest, RotorRangeFollowsTheCommandsWithTheLimitDrawn) {
+  write_run(file("sls.h5"), {});
+  reports::RunFile r = load_run_file(file("sls.h5"));
+  for (Eigen::Index k = 0; k < r.rotor.rows(); ++k)
+    for (Eigen::Index j = 0; j < r.rotor.cols(); ++j)
+      r.rotor(k, j) = 0.87 + 0.11 * std::sin(0.2 * static_cast<double>(k) + static_cast<double>(j));
+  const auto figs = reports::run_figures(r);
+  const reports::Panel& p = find_figure(figs, "rotor")->panels.at(0);
+  ASSERT_TRUE(p.has_yrange);
+  EXPECT_GT(p.ymin, 0.6) << "not [0:1]";
+  EXPECT_LT(p.ymin, 0.76);
+  EXPECT_GT(p.ymax, 1.0) << "the limit inside the frame";
+  EXPECT_LT(p.ymax, 1.1);
+  ASSERT_EQ(p.refs.size(), 1u);
+  EXPECT_EQ(p.refs[0].y, 1.0);
+  EXPECT_EQ(reports::figure_script(*find_figure(figs, "rotor"), "x").find("set yrange [-0.05"), std::string::npos);
+}
+
+// 4: the HTML check tables broke numbers across lines ("2.73028e-↵10").
+TEST_F(ReportTest, HtmlNumericCellsDoNotWrap) {
+  write_run(file("sls.h5"), {});
+  reports::Options o;
+  o.inputs = {file("sls.h5")};
+  o.gnuplot = "/nonexistent";
+  ASSERT_EQ(run(o), 0) << err_.str();
+  const std::string html = slurp(fs::path(file("out")) / "index.html");
+  const auto css = html.find("td.r{");
+  ASSERT_NE(css, std::string::npos);
+  EXPECT_NE(html.substr(css, html.find('}', css) - css).find("white-space:nowrap"), std::string::npos);
+  EXPECT_NE(html.find("<td class=\"r\">2.7e-10</td>"), std::string::npos) << "the linearity value is a numeric cell";
+}
+
+// 5: the inputs legend ("max thrust 20 N …") was clipped at the figure's right edge.
+TEST_F(ReportTest, LegendBesideThePanelsFits) {
+  write_run(file("sls.h5"), {});
+  const auto figs = reports::run_figures(load_run_file(file("sls.h5")));
+  const reports::Figure& in = *find_figure(figs, "inputs");
+  const std::string title = in.panels.at(0).refs.at(0).title;
+  const double right = script_number(reports::figure_script(in, "x"), "set rmargin at screen ");
+  ASSERT_TRUE(std::isfinite(right));
+  const double chars = static_cast<double>(title.size());  // bytes ≥ printed characters
+  EXPECT_GE((1 - right) * in.width, 7 * chars * 0.9) << title;
+  reports::Figure longer = in;  // a longer entry than any shipped: the panels make room for it
+  longer.panels[0].refs[0].title = std::string(50, 'x');
+  const double narrower = script_number(reports::figure_script(longer, "x"), "set rmargin at screen ");
+  EXPECT_GE((1 - narrower) * in.width, 7 * 50.0) << narrower;
+  const double usual = script_number(reports::figure_script(*find_figure(figs, "tracking"), "x"), "set rmargin at screen ");
+  EXPECT_DOUBLE_EQ(usual, 0.76) << "short legends keep the usual width";
+}
+
+// 6: the 3-D path had equal x and y but a stretched height.
+TEST_F(ReportTest, ThreeDPathHasEqualScalesOnAllAxes) {
+  write_run2(file("r2.h5"));
+  const auto figs = reports::run_figures(load_run_file(file("r2.h5")));
+  const reports::Figure& p3 = *find_figure(figs, "path3d");
+  const std::string gp = reports::figure_script(p3, "x");
+  EXPECT_NE(gp.find("set view equal xyz"), std::string::npos);
+  const double step = p3.panels.at(0).tic_step;
+  ASSERT_GT(step, 0);
+  EXPECT_DOUBLE_EQ(script_number(gp, "set ztics "), step);
+  EXPECT_DOUBLE_EQ(script_number(gp, "set xtics "), step);
+}
+
+// 7: scatters with room around the markers and the spec's limit; a rate × delay grid as a heat
+// map of the verdict (severity) and of the degradation, not as two 1-D scatters.
+TEST_F(ReportTest, CampaignScattersHaveLimitsAndGridsHeatMaps) {
+  verify::write_campaign_h5(grid_campaign(), nlohmann::json::object(), nlohmann::json::object(), file("g.h5"));
+  const auto in = reports::load_input(file("g.h5"));
+  const auto& c = std::get<reports::CampaignFile>(in);
+  ASSERT_EQ(c.severity.size(), 12u);
+  ASSERT_EQ(c.limits.size(), 2u);
+  const auto figs = reports::figures_for(in);
+  std::vector<std::string> names;
+  for (const auto& f : figs) names.push_back(f.name);
+  EXPECT_EQ(names, (std::vector<std::string>{"quantiles", "grid-severity", "grid-degradation"}));
+  const reports::Figure& sev = figs[1];
+  ASSERT_TRUE(sev.heatmap);
+  EXPECT_EQ(sev.z.rows(), 3);
+  EXPECT_EQ(sev.z.cols(), 4);
+  EXPECT_EQ(sev.xticks, (std::vector<std::string>{"50", "100", "250", "500"}));
+  EXPECT_EQ(sev.yticks, (std::vector<std::string>{"0", "0.5", "1"}));
+  EXPECT_DOUBLE_EQ(sev.z(2, 0), 6.0 / 50 / 0.05) << "rate 50, delay 1";
+  EXPECT_NE(sev.cell_text.at(8).find("FAIL"), std::string::npos) << "row delay 1, column rate 50";
+  EXPECT_EQ(sev.xlabel, "control.rate [Hz]");
+  const std::string gp = reports::figure_script(sev, "x");
+  EXPECT_NE(gp.find("with image"), std::string::npos);
+  EXPECT_NE(gp.find("using 1:2:4 with labels"), std::string::npos);
+  EXPECT_NE(gp.find("set xtics (\"50\" 0"), std::string::npos);
+  EXPECT_DOUBLE_EQ(figs[2].cb_centre, 0.05) << "degradation coloured about its limit";
+  // A campaign that is not a grid keeps its scatters, now with room and the limit line.
+  verify::CampaignResult t = tiny_campaign();
+  t.spec.text = R"({"limits": {"degradation": 0.5}})";
+  verify::write_campaign_h5(t, nlohmann::json::object(), nlohmann::json::object(), file("t.h5"));
+  const auto tf = reports::figures_for(reports::load_input(file("t.h5")));
+  const reports::Figure* sc = find_figure(tf, "scatter-1");
+  ASSERT_NE(sc, nullptr);
+  EXPECT_NE(reports::figure_script(*sc, "x").find("set offsets graph 0.04"), std::string::npos);
+  const reports::Panel& deg = sc->panels.at(0);
+  ASSERT_EQ(deg.refs.size(), 1u);
+  EXPECT_EQ(deg.refs[0].y, 0.5);
+  EXPECT_TRUE(deg.has_yrange && deg.ymin < 0.1 && deg.ymax > 1.0) << "every run and the limit inside the frame";
+  EXPECT_EQ(sc->panels.at(1).refs.at(0).y, 40.0) << "completed: the final time";
+}
+
+// 8: the heat-map legend covered the x label; a file without a map printed an internal attribute name.
+TEST_F(ReportTest, DomainReportSaysPlainlyWhyThereIsNoMap) {
+  write_domain_slice(file("slice.h5"));
+  const reports::Figure hm = reports::domain_figure(std::get<reports::DomainFile>(reports::load_input(file("slice.h5"))));
+  const std::string gp = reports::figure_script(hm, "x");
+  EXPECT_EQ(gp.find("set key outside bottom"), std::string::npos);
+  EXPECT_NE(gp.find("set key outside top"), std::string::npos);
+  write_domain_trajectory(file("traj.h5"));
+  write_domain_check(file("check.h5"));
+  reports::Options o;
+  o.inputs = {file("traj.h5"), file("check.h5")};
+  o.gnuplot = "/nonexistent";
+  ASSERT_EQ(run(o), 0) << err_.str();
+  for (const char* page : {"index.md", "index.html"}) {
+    const std::string text = slurp(fs::path(file("out")) / page);
+    EXPECT_EQ(text.find("root attribute"), std::string::npos) << page;
+    EXPECT_NE(text.find("a domain trajectory (the margins along one run"), std::string::npos) << page;
+    EXPECT_NE(text.find("domain --model car slice"), std::string::npos) << page;
+    EXPECT_NE(text.find("domain --model sls slice"), std::string::npos) << page;
+  }
+  const auto approach = reports::approach_figure(std::get<reports::DomainFile>(reports::load_input(file("check.h5"))));
+  ASSERT_TRUE(approach.has_value());
+  EXPECT_EQ(approach->key, "off") << "no per-panel 'sample k' legends crowding the x labels";
+}
+
+// 9: five cosine margins at ~10 × their thresholds coincided on one axis: one panel each.
+TEST_F(ReportTest, TrajectoryMarginsAreSmallMultiples) {
+  write_domain_trajectory(file("traj.h5"));
+  const auto t = std::get<reports::DomainFile>(reports::load_input(file("traj.h5")));
+  const reports::Figure f = reports::trajectory_figure(t);
+  ASSERT_EQ(f.panels.size(), t.margins_rel.size());
+  for (std::size_t i = 0; i < f.panels.size(); ++i) {
+    ASSERT_EQ(f.panels[i].series.size(), 1u);
+    EXPECT_EQ(f.panels[i].title, reports::parts::esc(t.margins_rel[i].name));
+    ASSERT_EQ(f.panels[i].refs.size(), 1u);
+    EXPECT_EQ(f.panels[i].refs[0].y, 1.0) << "the threshold in every panel";
+  }
 }
