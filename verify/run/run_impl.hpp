@@ -71,7 +71,13 @@ std::optional<ExternalInput> make_external(RunData& run, const Model& controller
   for (Eigen::Index i = 0, off = 0; i < run.K.rows(); off += run.chain_length(static_cast<std::size_t>(i)), ++i)
     for (int k = 0; k < run.chain_length(static_cast<std::size_t>(i)); ++k) g.push_back(run.K(i, off + k));
   run.controller = opt.external->describe();
-  return std::optional<ExternalInput>(std::in_place, *opt.external, std::move(params), std::move(g));
+  const int np = static_cast<int>(params.size()), ng = static_cast<int>(g.size());
+  try {
+    return std::optional<ExternalInput>(std::in_place, *opt.external, std::move(params), std::move(g));
+  } catch (const ExternalError& e) {  // ABI 2: init refused this run's parameters or gains
+    throw InputError("--controller " + opt.external->path().substr(0, 200) + ": " + e.what() + " (given np = " + std::to_string(np) +
+                     " parameters, ng = " + std::to_string(ng) + " gains" + (run.integral_poles.empty() ? ", no integral action" : ", with integral action") + ")");
+  }
 }
 
 /// After the integration: the record as matrices, the names and units of the model, the checks.
