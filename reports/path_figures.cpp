@@ -149,7 +149,8 @@ std::optional<Figure> path3d_figure(const RunFile& r) {
   f.xlabel = ned ? "east [m]" : "x_1 [m]";
   p.ylabel = ned ? "north [m]" : "x_2 [m]";
   p.zlabel = ned ? "up = −down [m]" : "x_3 [m]";
-  p.title = ned ? "NED drawn with height up" : "";
+  // No panel title: the key sits at the top right and a title there ran into it; the height axis
+  // label and the caption say that NED is drawn with height up.
   const auto B = static_cast<std::size_t>(r.bodies.cols() / 3);
   for (std::size_t b = 0; b < B; ++b) {
     const std::string name = b < r.body_names.size() ? r.body_names[b] : numbered("body ", b + 1);
