@@ -7,12 +7,16 @@
 //   BM_CarEvaluate            QsfEvaluator<KinematicCar, 3>::evaluate, compiled ([1,3]) — target ≤ 0.2 µs
 //   BM_CarEvaluateReference   the same, generic
 //   BM_CarRhs                 models::rhs(KinematicCar, x, u) in double
+//   BM_SlsPmEvaluate          QsfEvaluator<SlungLoadPointMass, 4>::evaluate, compiled ([4,4,2]): the model
+//                             whose hand-derived closed form (Maple → MATLAB Coder) runs at 110–125 ns
+//   BM_SlsPmEvaluateReference the same, generic
 // Each iteration cycles through a fixed set of pre-generated nonsingular states so that branch
 // prediction and caches see realistic variety; the evaluator's result is consumed with
 // DoNotOptimize. Run in Release:
 //   qsf_bench --benchmark_min_time=1 --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include "models/car.hpp"
 #include "models/sls.hpp"
+#include "models/sls_pm.hpp"
 #include "qsf/evaluator.hpp"
 #include "qsf/gains.hpp"
 #include "qsf/qsfa.hpp"
@@ -182,6 +186,59 @@ void BM_CarRhs(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_CarRhs);
+
+using SlsPmEval = qsf::QsfEvaluator<models::SlungLoadPointMass, 4>;
+
+const SlsPmEval& sls_pm_eval(bool compiled) {
+  static const models::SlungLoadPointMass model{};
+  static const qsf::Structure S = qsf::analyze(model);
+  static const SlsPmEval ref(model, S, gains_for(S.orders));
+  static const SlsPmEval fast = [] {
+    SlsPmEval ev(model, S, gains_for(S.orders));
+    if (!registry::attach_compiled(ev)) throw std::runtime_error("sls_pm: compiled QSF refused");
+    return ev;
+  }();
+  return compiled ? fast : ref;
+}
+/// States around hover (rod within 0.5 rad of vertical), references of unit size.
+const Workload<SlsPmEval>& sls_pm_work() {
+  static const Workload<SlsPmEval> w = [] {
+    Workload<SlsPmEval> w;
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> ang(-0.5, 0.5), vel(-1, 1), ref(-1, 1);
+    while (static_cast<int>(w.x.size()) < kStates) {
+      SlsPmEval::VecN x;
+      for (int i = 0; i < 10; ++i) x(i) = (i == 3 || i == 4) ? ang(rng) : vel(rng);
+      SlsPmEval::RefDerivs yd;
+      for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < SlsPmEval::kRefCols; ++k) yd(i, k) = ref(rng);
+      SlsPmEval::Result out;
+      try {
+        sls_pm_eval(false).evaluate(x, yd, out);
+      } catch (const qsf::QsfError&) {
+        continue;
+      }
+      w.x.push_back(x), w.yd.push_back(yd), w.u.push_back(out.u);
+    }
+    return w;
+  }();
+  return w;
+}
+
+void BM_SlsPmEvaluate(benchmark::State& state, bool compiled) {
+  const auto& ev = sls_pm_eval(compiled);
+  const auto& w = sls_pm_work();
+  SlsPmEval::Result out;
+  int i = 0;
+  for (auto _ : state) {
+    ev.evaluate(w.x[i], w.yd[i], out);
+    benchmark::DoNotOptimize(out.u.data());
+    benchmark::ClobberMemory();
+    i = (i + 1) % kStates;
+  }
+}
+BENCHMARK_CAPTURE(BM_SlsPmEvaluate, compiled, true)->Name("BM_SlsPmEvaluate");
+BENCHMARK_CAPTURE(BM_SlsPmEvaluate, reference, false)->Name("BM_SlsPmEvaluateReference");
 
 }  // namespace
 
