@@ -133,10 +133,10 @@ const Workload<CarEval>& car_work() {
   return w;
 }
 
-void BM_SlsEvaluate(benchmark::State& state, bool compiled) {
-  const auto& ev = sls_eval(compiled);
-  const auto& w = sls_work();
-  SlsEval::Result out;
+/// The timed loop of every evaluator benchmark: one evaluation per iteration, cycling the states.
+template <typename Eval>
+void run_evaluations(benchmark::State& state, const Eval& ev, const Workload<Eval>& w) {
+  typename Eval::Result out;
   int i = 0;
   for (auto _ : state) {
     ev.evaluate(w.x[i], w.yd[i], out);
@@ -145,6 +145,8 @@ void BM_SlsEvaluate(benchmark::State& state, bool compiled) {
     i = (i + 1) % kStates;
   }
 }
+
+void BM_SlsEvaluate(benchmark::State& state, bool compiled) { run_evaluations(state, sls_eval(compiled), sls_work()); }
 BENCHMARK_CAPTURE(BM_SlsEvaluate, compiled, true)->Name("BM_SlsEvaluate");
 BENCHMARK_CAPTURE(BM_SlsEvaluate, reference, false)->Name("BM_SlsEvaluateReference");
 
@@ -160,18 +162,7 @@ void BM_SlsRhs(benchmark::State& state) {
 }
 BENCHMARK(BM_SlsRhs);
 
-void BM_CarEvaluate(benchmark::State& state, bool compiled) {
-  const auto& ev = car_eval(compiled);
-  const auto& w = car_work();
-  CarEval::Result out;
-  int i = 0;
-  for (auto _ : state) {
-    ev.evaluate(w.x[i], w.yd[i], out);
-    benchmark::DoNotOptimize(out.u.data());
-    benchmark::ClobberMemory();
-    i = (i + 1) % kStates;
-  }
-}
+void BM_CarEvaluate(benchmark::State& state, bool compiled) { run_evaluations(state, car_eval(compiled), car_work()); }
 BENCHMARK_CAPTURE(BM_CarEvaluate, compiled, true)->Name("BM_CarEvaluate");
 BENCHMARK_CAPTURE(BM_CarEvaluate, reference, false)->Name("BM_CarEvaluateReference");
 
@@ -225,18 +216,7 @@ const Workload<SlsPmEval>& sls_pm_work() {
   return w;
 }
 
-void BM_SlsPmEvaluate(benchmark::State& state, bool compiled) {
-  const auto& ev = sls_pm_eval(compiled);
-  const auto& w = sls_pm_work();
-  SlsPmEval::Result out;
-  int i = 0;
-  for (auto _ : state) {
-    ev.evaluate(w.x[i], w.yd[i], out);
-    benchmark::DoNotOptimize(out.u.data());
-    benchmark::ClobberMemory();
-    i = (i + 1) % kStates;
-  }
-}
+void BM_SlsPmEvaluate(benchmark::State& state, bool compiled) { run_evaluations(state, sls_pm_eval(compiled), sls_pm_work()); }
 BENCHMARK_CAPTURE(BM_SlsPmEvaluate, compiled, true)->Name("BM_SlsPmEvaluate");
 BENCHMARK_CAPTURE(BM_SlsPmEvaluate, reference, false)->Name("BM_SlsPmEvaluateReference");
 
