@@ -54,6 +54,12 @@ struct ModelTrait<models::SlungLoadPointMass> {
   static std::vector<std::string> state_names() { return names_of(states()); }
   static std::vector<std::string> input_names() { return names_of(inputs()); }
   static std::vector<std::string> default_scenarios() { return {"setpoint", "track"}; }
+  /// The drone and the load, for report's 3-D path (NED).
+  static std::vector<std::string> body_names() { return {"drone", "load"}; }
+  static void body_positions(const Model& model, const X& x, double* out) {
+    const Eigen::Vector3d pL = model.h(x);
+    for (int i = 0; i < 3; ++i) out[i] = x(i), out[3 + i] = pL(i);
+  }
 
   // ---- verify ----------------------------------------------------------------------------------
   static constexpr int indicator_count = 4;  ///< indicators().size(), sizes the fixed buffers
