@@ -9,6 +9,9 @@
 //                                          (ξ kept) passes its first run and fails the second
 //   Refusals                               the continuous loop and ABI-1 libraries with integral
 //                                          action are exit-2 errors saying why
+//   FailingReset                           a reset that returns a status (in-process) or crashes
+//                                          (--isolate) stops the run at t = 0 with the reason and
+//                                          fails agreement — not an internal error
 #include "test_util.hpp"
 #include "verify/external/external.hpp"
 #include "verify/run/run.hpp"
@@ -96,6 +99,25 @@ TEST(ExternalStateful, Refusals) {
   plain.integral = false;
   EXPECT_CONTAINS(input_error([&] { verify::run_scenario(verify::builtin_scenario("car", "circle-on-track"), plain); }),
                   "qsfv_controller_init returned status 2 (given np = 1 parameters, ng = 4 gains, no integral action)");
+}
+
+TEST(ExternalStateful, FailingReset) {
+  const char* dir = std::getenv("QSFV_BUILD_DIR");
+  const std::string tests = std::string(dir ? dir : "build") + "/tests/lib";
+  const auto sc = verify::builtin_scenario("car", "circle-on-track");
+  const auto fail = std::make_shared<const verify::ExternalLibrary>(tests + "hostile_reset_fail.so");
+  const verify::RunData r = verify::run_scenario(sc, sampled(fail, 50));
+  EXPECT_FALSE(r.completed);
+  EXPECT_CONTAINS(r.stop_reason, "qsfv_controller_reset failed: external controller: qsfv_controller_reset returned status 5");
+  EXPECT_FALSE(check(r, "agreement").pass);
+  verify::ExternalIsolation iso;
+  iso.isolate = true;
+  iso.call_timeout = 5;
+  const auto crash = std::make_shared<const verify::ExternalLibrary>(tests + "hostile_reset_crash.so", iso);
+  const verify::RunData c = verify::run_scenario(sc, sampled(crash, 50));
+  EXPECT_FALSE(c.completed);
+  EXPECT_CONTAINS(c.stop_reason, "qsfv_controller_reset failed: external controller (isolated) crashed: signal 11");
+  EXPECT_FALSE(check(c, "agreement").pass);
 }
 
 }  // namespace

@@ -225,8 +225,56 @@ TEST(ReplayMap, BadMaps) {
   topics.write("other_a_0.csv", "timestamp,x\n1,2\n");
   auto dir_error = [&](const std::string& text) { return input_error([&] { verify::replay_log(sc, topics.p.string(), {}, verify::parse_log_map(text)); }); };
   EXPECT_CONTAINS(dir_error("y1=a.x"), "state y2: 'y2' is not TOPIC.FIELD");
-  EXPECT_CONTAINS(dir_error("y1=b.x,y2=b.x,theta=b.x,phi=b.x,v=b.x,gamma_phi=b.x"), "no CSV of topic 'b' (looked for b.csv, *_b_0.csv, *_b.csv)");
+  EXPECT_CONTAINS(dir_error("y1=b.x,y2=b.x,theta=b.x,phi=b.x,v=b.x,gamma_phi=b.x"), "no CSV of topic 'b' (looked for 'b.csv', '*_b_0.csv', '*_b.csv')");
   EXPECT_CONTAINS(dir_error("y1=a.x,y2=a.x,theta=a.x,phi=a.x,v=a.x,gamma_phi=a.x"), "topic 'a' matches log_a_0.csv and other_a_0.csv");
+  // Found by a hostile sweep: the time column's scale and offset act before the order check and
+  // must keep time running forward; a scale that overflows a coordinate, Euler angles onto an
+  // input or onto a length, a quaternion that is no rotation, a duplicated or hex cell, a time base
+  // for one CSV, times beyond ±1e9 s: each is exit 2 naming it.
+  EXPECT_CONTAINS(map_error({{"format", "qsfv-log-map/1"}, {"time", {{"column", "t"}, {"scale", 0}}}}),
+                  "field 'time.scale': must be positive (time runs forward), got 0");
+  const std::string log2 = dir.write("log2.csv", "t,y1,y2,theta,phi,v,gamma_phi\n0,0,0,0,0,10,0\n1,0,0,0,0,10,0\n");
+  {
+    const std::string p = dir.write("off.json", nlohmann::json{{"format", "qsfv-log-map/1"}, {"time", {{"column", "t"}, {"offset", 100}}}});
+    const auto lg = verify::load_flight_log(log2, {"y1", "y2", "theta", "phi"}, {"v", "gamma_phi"}, verify::parse_log_map(p));
+    EXPECT_EQ(lg.t[0], 100.0);
+    EXPECT_EQ(lg.t[1], 101.0);
+  }
+  auto replay2 = [&](const nlohmann::json& j) {
+    const std::string p = dir.write("m2.json", j);
+    return input_error([&] { verify::replay_log(sc, log2, {}, verify::parse_log_map(p)); });
+  };
+  EXPECT_CONTAINS(replay2({{"format", "qsfv-log-map/1"}, {"columns", {{"v", {{"column", "v"}, {"scale", 1e308}}}}}}),
+                  "input v = 1e+308 · 'v' + 0 overflows at sample 0 (t = 0 s)");
+  EXPECT_CONTAINS(replay2({{"format", "qsfv-log-map/1"}, {"time_base", "x"}}), "time_base applies to a directory of topics, not to one CSV");
+  EXPECT_CONTAINS(replay2({{"format", "qsfv-log-map/1"}, {"time", {{"column", "t"}, {"scale", 1e10}}}}),
+                  "line 3: t = 1 is 1e+10 s, beyond ±1e9 s (check --time-unit)");
+  const nlohmann::json q4 = {"t", "t", "t", "t"};
+  EXPECT_CONTAINS(replay2({{"format", "qsfv-log-map/1"}, {"quaternion", {{"columns", q4}, {"euler_zyx", {"theta", "phi", "v"}}}}}),
+                  "quaternion.euler_zyx: 'v' is not a state of the model");
+  EXPECT_CONTAINS(replay2({{"format", "qsfv-log-map/1"}, {"quaternion", {{"columns", q4}, {"euler_zyx", {"y1", "theta", "phi"}}}}}),
+                  "quaternion.euler_zyx: y1 is not an angle of the model (its unit is m, not rad)");
+  const std::string qlog = dir.write("q.csv", "t,y1,y2,v,gamma_phi,qw,qx,qy,qz\n0,0,0,1,0,1e-320,0,0,0\n");
+  EXPECT_CONTAINS(input_error([&] {
+                    verify::replay_log(sc, qlog, {}, verify::parse_log_map(dir.write("q.json", nlohmann::json{
+                        {"format", "qsfv-log-map/1"}, {"quaternion", {{"columns", {"qw", "qx", "qy", "qz"}}, {"euler_zyx", {"y2", "theta", "phi"}}}}})));
+                  }),
+                  "y2 is not an angle");
+  const std::string qcar = dir.write("qc.csv", "t,y1,y2,v,gamma_phi,qw,qx,qy,qz\n0,0,0,1,0,1e-320,0,0,0\n");
+  verify::LogMap qm;
+  qm.quaternion = verify::QuaternionRef{{verify::ColumnRef{"", "qw"}, {"", "qx"}, {"", "qy"}, {"", "qz"}}, {"x1", "theta", "phi"}};
+  EXPECT_CONTAINS(input_error([&] { verify::load_flight_log(qcar, {"x1", "y2", "theta", "phi"}, {"v", "gamma_phi"}, qm); }),
+                  "sample 0 (t = 0 s): the quaternion (9.99989e-321, 0, 0, 0) has norm 0, not a rotation (a unit quaternion)");
+  const std::string dup = dir.write("dup.csv", "t,y1,y2,theta,phi,v,gamma_phi,t\n0,0,0,0,0,1,0,0\n");
+  EXPECT_CONTAINS(input_error([&] { verify::replay_log(sc, dup, {}); }), "line 1: column 't' (for the time) appears twice in the header");
+  const std::string hex = dir.write("hex.csv", "t,y1,y2,theta,phi,v,gamma_phi\n0,0,0,0,0,0x10,0\n");
+  EXPECT_CONTAINS(input_error([&] { verify::replay_log(sc, hex, {}); }), "column 6 ('v'): not a finite number: '0x10'");
+  // A symbolic-link loop in a topic directory is named (not an internal error), there or as the topic.
+  const Dir loops(root, "loops");
+  fs::create_symlink("stray", loops.p / "stray");
+  fs::create_symlink("log_a_0.csv", loops.p / "log_a_0.csv");
+  EXPECT_CONTAINS(input_error([&] { verify::replay_log(sc, loops.p.string(), {}, verify::parse_log_map("y1=a.x,y2=a.x,theta=a.x,phi=a.x,v=a.x,gamma_phi=a.x")); }),
+                  "is a symbolic link loop");
   // An HDF5 log carries /t in seconds and the model's order: no map applies.
   verify::LogMap us;
   us.time_unit = "us";
@@ -240,6 +288,10 @@ TEST(ReplayMap, CommandLine) {
   const auto r = qsfv_test::run_verify("--model car --scenario thesis-circle --columns v=speed", dir.p);
   EXPECT_EQ(r.code, 2);
   EXPECT_CONTAINS(r.err, "--columns and --time-unit describe a log: they need --replay LOG");
+  const auto both = qsfv_test::run_verify("--model car --scenario thesis-circle --replay examples/car-sign-error-log.csv --controller x.so", dir.p);
+  EXPECT_EQ(both.code, 2);
+  EXPECT_CONTAINS(both.err, "--controller does not apply");
+  EXPECT_EQ(qsfv_test::run_verify("--model car --scenario thesis-circle --replay examples/car-sign-error-log.csv --time-unit ''", dir.p).code, 2);
   const auto ok = qsfv_test::run_verify("--model car --scenario thesis-circle --replay examples/car-sign-error-log.csv --out o", dir.p);
   EXPECT_EQ(ok.code, 1);  // the faulty controller's log fails agreement
   EXPECT_TRUE(fs::exists(dir.p / "o" / "car-replay-car-sign-error-log.h5"));

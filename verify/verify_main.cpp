@@ -594,8 +594,12 @@ void check_combinations(CliArgs& a, const CLI::App& app, const verify::ranks::Wo
   if (a.controller.empty() && (a.isolation.isolate || app.count("--isolate-timeout")))
     throw InputError("--isolate and --isolate-timeout need --controller LIB");
   if (camp.file.empty() && world.size > 1) throw InputError("mpirun: only --campaign runs across ranks");
-  if ((!camp.columns.empty() || !camp.time_unit.empty()) && (camp.replay_text.empty() || !camp.file.empty()))
+  if ((app.count("--columns") || app.count("--time-unit")) && (camp.replay_text.empty() || !camp.file.empty()))
     throw InputError("--columns and --time-unit describe a log: they need --replay LOG (without --campaign)");
+  if (app.count("--columns") && camp.columns.empty()) throw InputError("--columns '': give NAME=COLUMN,... or MAP.json");
+  if (app.count("--time-unit") && camp.time_unit.empty()) throw InputError("--time-unit '': give s, ms, us or ns");
+  if (!camp.replay_text.empty() && camp.file.empty() && !a.controller.empty())
+    throw InputError("--replay LOG judges the logged inputs against the exact QSF; --controller does not apply (run it without --replay)");
   if (!camp.file.empty() && (!a.scenarios.empty() || a.analyze))
     throw InputError("--campaign: the campaign file names the scenario; --scenario/--analyze do not apply");
 }

@@ -209,14 +209,18 @@ void check_tracking(RunData& run, const Scenario& sc) {
     tsq += e * e, ++count;
     if (e > tmax) tmax = e, twhen = run.t[static_cast<std::size_t>(k)];
   }
-  c.pass = c.value <= c.limit && run.completed;
+  // A NaN compares false everywhere: without this, a non-finite output would pass with value 0.
+  const bool finite = run.y.allFinite() && run.yd.allFinite();
+  c.pass = finite && c.value <= c.limit && run.completed;
+  if (!finite) c.extra["non_finite"] = true;
   c.extra["final"] = fin;
   c.extra["rms"] = rms;
   c.extra["settling_time"] = ts;
   c.extra["after_settling"] = {{"max", tmax}, {"t_max", twhen}, {"rms", count > 0 ? std::sqrt(tsq / static_cast<double>(count)) : 0.0}};
   c.extra["max"] = allmax;
   c.extra["t_max"] = allwhen;
-  c.detail = (run.completed ? std::string() : "run incomplete, error at the stop time: ") + "final |y - y_d| of " +
+  c.detail = std::string(finite ? "" : "y or y_d is not finite (NaN or Inf) in places: fails; ") +
+             (run.completed ? std::string() : "run incomplete, error at the stop time: ") + "final |y - y_d| of " +
              c.extra["worst_output_name"].get<std::string>() + "; after the designed settling time " +
              core::fmt_g(ts) + " s max " + core::fmt_g(tmax) + " at t = " + core::fmt_g(twhen) + " s, RMS " +
              core::fmt_g(c.extra["after_settling"]["rms"].get<double>()) + "; over the run max " + core::fmt_g(allmax) + " at t = " +

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <set>
 #include <sstream>
+#include <string_view>
 
 namespace verify {
 
@@ -63,10 +64,16 @@ LogMap map_from_json(const std::string& path) {
     f.fail("format", "expected \"qsfv-log-map/1\", got " + Fields::quote(fmt));
   LogMap m;
   m.where = path;
-  if (const auto* t = Fields::find(j, "time")) m.time = column_ref(f, *t, "time");
+  if (const auto* t = Fields::find(j, "time")) {
+    m.time = column_ref(f, *t, "time");
+    if (!(m.time.scale > 0)) f.fail("time.scale", "must be positive (time runs forward), got " + core::fmt_g(m.time.scale));
+  }
   if (const auto* u = Fields::find(j, "time_unit")) m.time_unit = f.string(*u, "time_unit");
   seconds_per(m.time_unit, f.where("time_unit"));
-  if (const auto* b = Fields::find(j, "time_base")) m.time_base = f.string(*b, "time_base");
+  if (const auto* b = Fields::find(j, "time_base")) {
+    m.time_base = f.string(*b, "time_base");
+    if (m.time_base.empty()) f.fail("time_base", "empty (name a topic of the map, or leave the field out)");
+  }
   if (const auto* c = Fields::find(j, "columns")) {
     f.object(*c, "columns");
     for (auto it = c->begin(); it != c->end(); ++it) m.columns[it.key()] = column_ref(f, it.value(), "columns." + it.key());
@@ -112,15 +119,18 @@ std::array<double, 3> euler_zyx_of_quaternion(const std::array<double, 4>& q) {
 
 namespace {
 
-std::vector<std::string> split_csv(const std::string& line) {
+/// The cells of a CSV line, trimmed of blanks (a view of the line: no copies of long lines).
+std::vector<std::string> split_csv(std::string_view line) {
   std::vector<std::string> v;
-  std::string cell;
-  std::istringstream in(line);
-  while (std::getline(in, cell, ',')) {
+  for (std::size_t at = 0;;) {
+    const std::size_t comma = std::min(line.find(',', at), line.size());
+    std::string_view cell = line.substr(at, comma - at);
     const auto a = cell.find_first_not_of(" \t\r"), b = cell.find_last_not_of(" \t\r");
-    v.push_back(a == std::string::npos ? "" : cell.substr(a, b - a + 1));
+    v.emplace_back(a == std::string_view::npos ? std::string_view() : cell.substr(a, b - a + 1));
+    if (comma == line.size()) break;
+    at = comma + 1;
   }
-  if (!line.empty() && line.back() == ',') v.emplace_back();
+  if (line.empty()) v.clear();
   return v;
 }
 
@@ -130,7 +140,7 @@ bool parse_number(const std::string& cell, double& v) {
   char* end = nullptr;
   errno = 0;
   v = std::strtod(cell.c_str(), &end);
-  if (end != cell.c_str() + cell.size()) return false;
+  if (end != cell.c_str() + cell.size() || cell.find_first_of("xX") != std::string::npos) return false;  // no hex floats
   return std::isfinite(v) && !(errno == ERANGE && std::abs(v) > 1.0);  // ERANGE with |v| ≤ 1: underflow
 }
 
@@ -158,7 +168,7 @@ CsvFile open_csv(const std::string& path) {
   if (f.text.empty()) throw InputError(path + ": empty file (expected a header line)");
   const auto nl = f.text.find('\n');
   f.body = nl == std::string::npos ? f.text.size() : nl + 1;
-  f.header = split_csv(f.text.substr(0, nl == std::string::npos ? f.text.size() : nl));
+  f.header = split_csv(std::string_view(f.text).substr(0, nl == std::string::npos ? f.text.size() : nl));
   return f;
 }
 
@@ -177,12 +187,16 @@ Columns read_columns(const CsvFile& f, const std::vector<Wanted>& wanted, const 
       throw InputError(f.path + ": line 1: no column " + core::printable(w.column) + " for " + w.purpose + "; the header has: " +
                        header_list(f.header) +
                        (map_where == "--columns" ? std::string(" (map one: --columns NAME=COLUMN)") : " (the map is " + map_where + ")"));
+    if (std::find(it + 1, f.header.end(), w.column) != f.header.end())
+      throw InputError(f.path + ": line 1: column " + core::printable(w.column) + " (for " + w.purpose + ") appears twice in the header");
     index.push_back(static_cast<std::size_t>(it - f.header.begin()));
   }
   Columns out{std::vector<std::vector<double>>(wanted.size()), {}};
-  std::istringstream in(f.text.substr(f.body));
-  std::string line;
-  for (long lineno = 2; std::getline(in, line); ++lineno) {
+  // Line by line over the text itself (no copy of a file of up to 256 MiB).
+  for (std::size_t at = f.body, lineno = 2; at < f.text.size(); ++lineno) {
+    const std::size_t nl = std::min(f.text.find('\n', at), f.text.size());
+    const std::string_view line = std::string_view(f.text).substr(at, nl - at);
+    at = nl + 1;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     if (static_cast<long>(out.lines.size()) >= kMaxLogSamples)
       throw InputError(f.path + ": more than " + std::to_string(kMaxLogSamples) + " samples");
@@ -197,7 +211,7 @@ Columns read_columns(const CsvFile& f, const std::vector<Wanted>& wanted, const 
                          core::printable(wanted[c].column, 30) + "): not a finite number: " + core::printable(cells[index[c]]));
       out.values[c].push_back(v);
     }
-    out.lines.push_back(lineno);
+    out.lines.push_back(static_cast<long>(lineno));
   }
   if (out.lines.empty()) throw InputError(f.path + ": no samples after the header");
   return out;
@@ -226,7 +240,7 @@ std::vector<Source> resolve_sources(const LogMap& map, const std::vector<std::st
     if (a != map.columns.end()) s.ref = a->second, used.insert(name);
     else if (b != map.columns.end()) s.ref = b->second, used.insert(generic);
     else if (std::find(header_guess.begin(), header_guess.end(), generic) != header_guess.end()) s.ref.column = generic;
-    if (map.quaternion)
+    if (map.quaternion && state)
       for (int k = 0; k < 3; ++k)
         if (map.quaternion->euler[static_cast<std::size_t>(k)] == name) {
           if (used.count(name) || used.count(generic))
@@ -274,16 +288,25 @@ void assemble(FlightLog& log, const std::vector<Source>& src, const std::vector<
     if (src[j].euler >= 0) continue;
     RowMatrix& dst = j < n ? log.x : log.u;
     const auto col = static_cast<Eigen::Index>(j < n ? j : j - n);
-    for (Eigen::Index k = 0; k < N; ++k) dst(k, col) = src[j].ref.scale * (*cols[c])[static_cast<std::size_t>(k)] + src[j].ref.offset;
+    for (Eigen::Index k = 0; k < N; ++k) {
+      dst(k, col) = src[j].ref.scale * (*cols[c])[static_cast<std::size_t>(k)] + src[j].ref.offset;
+      if (!std::isfinite(dst(k, col)))
+        throw InputError(map.where + ": " + src[j].purpose + " = " + core::fmt_g(src[j].ref.scale) + " · " + core::printable(src[j].ref.text()) +
+                         " + " + core::fmt_g(src[j].ref.offset) + " overflows at sample " + std::to_string(k) + " (t = " +
+                         core::fmt_g(log.t[static_cast<std::size_t>(k)]) + " s)");
+    }
     ++c;
   }
   if (!map.quaternion) return;
   for (Eigen::Index k = 0; k < N; ++k) {
     std::array<double, 4> q{};
     for (std::size_t i = 0; i < 4; ++i) q[i] = (*cols[c + i])[static_cast<std::size_t>(k)];
-    if (!(std::abs(q[0]) + std::abs(q[1]) + std::abs(q[2]) + std::abs(q[3]) > 0))
+    // A unit quaternion as logged (its norm drifts in the last digits): far from 1 it is not one.
+    const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    if (!(norm >= 0.5 && norm <= 2.0))
       throw InputError(log.path + ": sample " + std::to_string(k) + " (t = " + core::fmt_g(log.t[static_cast<std::size_t>(k)]) +
-                       " s): the quaternion is zero");
+                       " s): the quaternion (" + core::fmt_g(q[0]) + ", " + core::fmt_g(q[1]) + ", " + core::fmt_g(q[2]) + ", " +
+                       core::fmt_g(q[3]) + ") has norm " + core::fmt_g(norm) + ", not a rotation (a unit quaternion)");
     const auto e = euler_zyx_of_quaternion(q);
     for (std::size_t j = 0; j < n; ++j)
       if (src[j].euler >= 0) log.x(k, static_cast<Eigen::Index>(j)) = e[static_cast<std::size_t>(src[j].euler)];
@@ -292,13 +315,18 @@ void assemble(FlightLog& log, const std::vector<Source>& src, const std::vector<
     if (src[j].euler >= 0) unwrap(log.x, static_cast<Eigen::Index>(j));
 }
 
-/// Times in seconds, strictly increasing (the replay's samples).
-std::vector<double> sample_times(const std::string& path, const Columns& c, double unit) {
-  std::vector<double> t(c.values[0].size());
-  for (std::size_t k = 0; k < t.size(); ++k) {
-    t[k] = c.values[0][k] * unit;
-    if (k > 0 && !(c.values[0][k] > c.values[0][k - 1]))
-      throw InputError(path + ": line " + std::to_string(c.lines[k]) + ": t = " + core::fmt_g(c.values[0][k]) + " does not increase");
+/// Times in seconds (unit · column + offset), strictly increasing, within ±1e9 s (a log of more
+/// than 30 years is a wrong --time-unit), for the rows `rows` of the columns (all when empty).
+std::vector<double> sample_times(const std::string& path, const Columns& c, double unit, double offset,
+                                 const std::vector<std::size_t>& rows = {}) {
+  const std::size_t N = rows.empty() ? c.values[0].size() : rows.size();
+  std::vector<double> t(N);
+  for (std::size_t k = 0; k < N; ++k) {
+    const std::size_t r = rows.empty() ? k : rows[k];
+    t[k] = c.values[0][r] * unit + offset;
+    const std::string at = path + ": line " + std::to_string(c.lines[r]) + ": t = " + core::fmt_g(c.values[0][r]);
+    if (!(std::abs(t[k]) <= 1e9)) throw InputError(at + " is " + core::fmt_g(t[k]) + " s, beyond ±1e9 s (check --time-unit)");
+    if (k > 0 && !(t[k] > t[k - 1])) throw InputError(at + " does not increase");
   }
   return t;
 }
@@ -310,7 +338,8 @@ FlightLog load_one_csv(const std::string& path, const LogMap& map, const std::ve
   const Columns c = read_columns(f, wanted_columns(map.time.column.empty() ? "t" : map.time.column, src, map), map.where);
   FlightLog log;
   log.path = path;
-  log.t = sample_times(path, c, seconds_per(map.time_unit, map.where) * map.time.scale);
+  if (!map.time_base.empty()) throw InputError(map.where + ": time_base applies to a directory of topics, not to one CSV");
+  log.t = sample_times(path, c, seconds_per(map.time_unit, map.where) * map.time.scale, map.time.offset);
   std::vector<const std::vector<double>*> cols;
   for (std::size_t i = 1; i < c.values.size(); ++i) cols.push_back(&c.values[i]);
   assemble(log, src, cols, xs.size(), map);
@@ -333,20 +362,23 @@ std::string topic_file(const std::string& dir, const std::string& topic) {
   const std::array<std::string, 3> tiers{topic + ".csv", "_" + topic + "_0.csv", "_" + topic + ".csv"};
   std::vector<std::vector<std::string>> hits(3);
   std::size_t seen = 0;
-  for (const auto& e : fs::directory_iterator(dir)) {
+  std::error_code ec;
+  // Names only: whatever a matching entry is (FIFO, device, loop), reading it says so.
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
     if (++seen > 100000) throw InputError(dir + ": more than 100000 entries");
-    const std::string name = e.path().filename().string();
-    if (!e.is_regular_file()) continue;
+    const std::string name = it->path().filename().string();
     if (name == tiers[0]) hits[0].push_back(name);
     else if (name.ends_with(tiers[1])) hits[1].push_back(name);
     else if (name.ends_with(tiers[2])) hits[2].push_back(name);
   }
+  if (ec) throw InputError(dir + ": cannot list the directory: " + ec.message());
   for (auto& h : hits) {
     std::sort(h.begin(), h.end());
     if (h.size() > 1) throw InputError(dir + ": topic " + core::printable(topic) + " matches " + h[0] + " and " + h[1] + " (name the instance: " + topic + "_1.FIELD)");
     if (h.size() == 1) return (fs::path(dir) / h[0]).string();
   }
-  throw InputError(dir + ": no CSV of topic " + core::printable(topic) + " (looked for " + tiers[0] + ", *" + tiers[1] + ", *" + tiers[2] + ")");
+  throw InputError(dir + ": no CSV of topic " + core::printable(topic) + " (looked for " + core::printable(tiers[0], 80) + ", " +
+                   core::printable("*" + tiers[1], 80) + ", " + core::printable("*" + tiers[2], 80) + ")");
 }
 
 /// One topic of a directory log: its file and the columns wanted from it (the time first).
@@ -420,14 +452,13 @@ FlightLog load_topic_dir(const std::string& dir, const LogMap& map, const std::v
   const std::string base = map.time_base.empty() ? src[xs.size()].ref.topic : map.time_base;  // default: where u comes from
   if (!topics.count(base)) throw InputError(map.where + ": time_base " + core::printable(base) + " is not a topic of the map");
   const Topic& B = topics.at(base);
-  const std::vector<double> tb = sample_times(B.file, B.cols, 1.0);  // strictly increasing, raw units
   std::map<std::string, std::vector<std::size_t>> rows;
   const std::vector<std::size_t> kept = hold_rows(topics, base, rows);
   if (kept.empty()) throw InputError(dir + ": no sample of " + base + " comes after the first sample of every topic");
   FlightLog log;
   log.path = dir;
-  const double unit = seconds_per(map.time_unit, map.where) * map.time.scale;
-  for (std::size_t k : kept) log.t.push_back(tb[k] * unit);
+  log.t = sample_times(B.file, B.cols, seconds_per(map.time_unit, map.where) * map.time.scale, map.time.offset, kept);
+  const std::size_t base_samples = B.cols.values[0].size();
   std::vector<std::vector<double>> aligned(refs.size());
   std::vector<const std::vector<double>*> cols;
   for (std::size_t i = 0; i < refs.size(); ++i) {
@@ -438,10 +469,10 @@ FlightLog load_topic_dir(const std::string& dir, const LogMap& map, const std::v
   assemble(log, src, cols, xs.size(), map);
   std::string names;
   for (const auto& [name, T] : topics) names += (names.empty() ? "" : ", ") + name;
-  log.notes.push_back("merged " + std::to_string(topics.size()) + " topics (" + names + ") on the " + std::to_string(tb.size()) +
+  log.notes.push_back("merged " + std::to_string(topics.size()) + " topics (" + names + ") on the " + std::to_string(base_samples) +
                       " samples of " + base + ", each topic held at its latest sample not after them");
-  if (kept.size() < tb.size())
-    log.notes.push_back("dropped the first " + std::to_string(tb.size() - kept.size()) + " samples of " + base +
+  if (kept.size() < base_samples)
+    log.notes.push_back("dropped the first " + std::to_string(base_samples - kept.size()) + " samples of " + base +
                         ", before every topic had started");
   return log;
 }

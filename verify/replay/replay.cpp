@@ -191,6 +191,11 @@ ReplayResult replay_model(const Scenario& sc, const std::string& path, const Run
   Model model = apply_params(Model{}, sc.params, core::field_where(sc.source, "params"));
   model = apply_params(model, opt.params, "--param");
   model = Trait::with_output(model, opt.output.value_or(sc.output.empty() ? Trait::outputs().front() : sc.output));
+  if (map.quaternion)  // Euler angles only onto the model's angles
+    for (const auto& e : map.quaternion->euler)
+      for (const auto& c : Trait::states())
+        if (c.name == e && c.unit != "rad")
+          throw InputError(map.where + ": quaternion.euler_zyx: " + e + " is not an angle of the model (its unit is " + c.unit + ", not rad)");
   const FlightLog log = load_flight_log(path, Trait::state_names(), Trait::input_names(), map);
   RunData run;
   const qsf::Structure S = registry::cached_structure(model);

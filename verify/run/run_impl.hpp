@@ -155,10 +155,17 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   Cvode cv(sys, 0.0, y.data(), co);
   run.loop = describe_loop(timing.rate, timing.delay, mismatch, run.actuator, run.airmode, controller_model) +
              describe_disturbance(run.rotor_lag, run.disturbance);
-  const std::string failed_at_start = external_fails_at_start(ctrl, x0);
+  std::string failed_at_start = external_fails_at_start(ctrl, x0);
   rec.record(0.0, y.data());
   if (external) ctrl.set_external(&*external);
-  if (external && failed_at_start.empty()) external->reset();  // the probe and the first record stepped its state
+  if (external && failed_at_start.empty()) {
+    try {
+      external->reset();  // the probe and the first record stepped its state
+    } catch (const ExternalError& e) {
+      failed_at_start = std::string("qsfv_controller_reset failed: ") + e.what();
+      ctrl.set_external(nullptr);
+    }
+  }
   CvodeStats st;
   if (!failed_at_start.empty()) {
     run.completed = false;  // the run stops at t = 0 with the reason; checks and files as for any stop
