@@ -65,7 +65,7 @@ struct Case {
 TEST(Integral, ExactLoopSweep) {
   const Case cases[] = {{"sls", "stabilize", {}},       {"sls", "stabilize", -0.5}, {"sls", "figure8", {}},
                         {"quadrotor", "stabilize", {}}, {"quadrotor", "figure8", -3.0}, {"car", "circle-on-track", {}},
-                        {"pvtol", "step", {}}};
+                        {"pvtol", "step", {}},          {"sls_pm", "setpoint", {}}, {"sls_pm", "track", -1.0}};
   for (const Case& c : cases) {
     verify::RunOptions opt;
     opt.integral = true;
