@@ -116,7 +116,11 @@ TEST(ExternalStateful, FailingReset) {
   const auto crash = std::make_shared<const verify::ExternalLibrary>(tests + "hostile_reset_crash.so", iso);
   const verify::RunData c = verify::run_scenario(sc, sampled(crash, 50));
   EXPECT_FALSE(c.completed);
-  EXPECT_CONTAINS(c.stop_reason, "qsfv_controller_reset failed: external controller (isolated) crashed: signal 11");
+  // SIGSEGV, or exit 1 where a sanitizer in the child reports the crash and exits.
+  EXPECT_CONTAINS(c.stop_reason, "qsfv_controller_reset failed: external controller (isolated) ");
+  EXPECT_TRUE(c.stop_reason.find("crashed: signal 11") != std::string::npos ||
+              c.stop_reason.find("ended unexpectedly (exit 1)") != std::string::npos)
+      << c.stop_reason;
   EXPECT_FALSE(check(c, "agreement").pass);
 }
 
