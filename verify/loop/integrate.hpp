@@ -79,6 +79,19 @@ void integrate_continuous_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, RunRe
 /// instants are visited in time order; at one instant: log, then sample, then apply. With ERK
 /// (Method::erk, the default here) a reset keeps the step size, so a restart costs one RHS. Returns the
 /// integrator statistics summed over the re-initialisations.
+/// An external controller's input at a control sample, in place of the QSF's r.u; a stateful
+/// one (ABI 2) steps its state here, and its input is kept beside the QSF's for `agreement`.
+template <typename Model, int N, typename Result>
+void external_sample(QsfController<Model, N>& ctrl, double t, const Eigen::Matrix<double, Model::n, 1>& x, Result& r,
+                     SampleComparisons& c) {
+  if (!ctrl.external_stateful()) return ctrl.external_input(t, x, r.u);
+  c.t.push_back(t);
+  c.x.insert(c.x.end(), x.data(), x.data() + Model::n);
+  c.uq.insert(c.uq.end(), r.u.data(), r.u.data() + r.u.size());
+  ctrl.external_input(t, x, r.u);
+  c.ue.insert(c.ue.end(), r.u.data(), r.u.data() + r.u.size());
+}
+
 template <typename Model, int N>
 CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfController<Model, N>& ctrl,
                                   RunRecorder<Model, N>& rec, std::vector<double>& y, RunData& run, const Scenario& sc,
@@ -96,16 +109,7 @@ CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, Qs
     // The evaluations that drive the plant, one per sample; at a log instant without noise the
     // log's evaluation of the same (t, x) just before (closed_loop.hpp at()).
     Result r = ctrl.at(t, x, QsfCaller::rhs);
-    if (ctrl.external_stateful()) {  // one step of its state per sample; compared with the QSF here
-      auto& c = run.compared;
-      c.t.push_back(t);
-      c.x.insert(c.x.end(), x.data(), x.data() + n);
-      c.uq.insert(c.uq.end(), r.u.data(), r.u.data() + r.u.size());
-      ctrl.external_input(t, x, r.u);
-      c.ue.insert(c.ue.end(), r.u.data(), r.u.data() + r.u.size());
-    } else if (ctrl.has_external()) {
-      ctrl.external_input(t, x, r.u);
-    }
+    if (ctrl.has_external()) external_sample(ctrl, t, x, r, run.compared);
     ctrl.advance_integral(1.0 / rate, r);  // ξ_{k+1} = ξ_k + T e_k, used from the next sample on
     ++run.control_samples;
     pending.emplace_back((static_cast<double>(k) + delay) / rate, r);

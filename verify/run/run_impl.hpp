@@ -40,6 +40,25 @@ std::string external_fails_at_start(QsfController<Model, N>& ctrl, const Eigen::
   }
 }
 
+[[noreturn]] inline void refuse_stateful_in_continuous_loop(const ExternalLibrary& lib) {
+  throw InputError("--controller " + lib.path().substr(0, 200) + ": a stateful controller (ABI version 2) runs in the "
+                   "sampled loop, one step per control sample: give --control-rate HZ (the continuous loop's solver "
+                   "evaluates the input at trial states and steps back in time)");
+}
+
+/// A stateful controller back to its initial state after the start-up probe and the first record
+/// stepped it; "" or why the reset failed (the run then stops at t = 0, as for a failed start).
+template <typename Model, int N>
+std::string reset_after_probe(QsfController<Model, N>& ctrl, const ExternalInput& external) {
+  try {
+    external.reset();
+    return "";
+  } catch (const ExternalError& e) {
+    ctrl.set_external(nullptr);
+    return std::string("qsfv_controller_reset failed: ") + e.what();
+  }
+}
+
 /// The QSF of the controller's model with the run's gains (the compiled engine when the model has
 /// one); the structure must be supported.
 template <typename Model>
@@ -118,10 +137,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   std::optional<ExternalInput> external = make_external(run, controller_model, opt);
   if (external) ctrl.set_external(&*external);
   const LoopTiming timing = resolve_loop_settings(run, sc, opt);
-  if (external && external->stateful() && timing.rate == 0)
-    throw InputError("--controller " + opt.external->path().substr(0, 200) + ": a stateful controller (ABI version 2) runs in the "
-                     "sampled loop, one step per control sample: give --control-rate HZ (the continuous loop's solver "
-                     "evaluates the input at trial states and steps back in time)");
+  if (external && external->stateful() && timing.rate == 0) refuse_stateful_in_continuous_loop(*opt.external);
   const std::unique_ptr<Actuator<m>> actuator =
       make_actuator<Model>(run.actuator, run.airmode, run.rotor_lag, opt.actuator ? "--actuator" : core::field_where(sc.source, "actuator"));
   run.indicators = indicators_for<Model>(sc);
@@ -158,14 +174,7 @@ RunData run_closed_loop(const Model& plant, const Model& controller_model, const
   std::string failed_at_start = external_fails_at_start(ctrl, x0);
   rec.record(0.0, y.data());
   if (external) ctrl.set_external(&*external);
-  if (external && failed_at_start.empty()) {
-    try {
-      external->reset();  // the probe and the first record stepped its state
-    } catch (const ExternalError& e) {
-      failed_at_start = std::string("qsfv_controller_reset failed: ") + e.what();
-      ctrl.set_external(nullptr);
-    }
-  }
+  if (external && failed_at_start.empty()) failed_at_start = reset_after_probe(ctrl, *external);
   CvodeStats st;
   if (!failed_at_start.empty()) {
     run.completed = false;  // the run stops at t = 0 with the reason; checks and files as for any stop
