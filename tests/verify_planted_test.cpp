@@ -38,6 +38,7 @@ struct IndicatorCase {
   const char* model;
   const char* scenario;
   const char* indicator;
+  std::vector<double> x0 = {};  ///< another start than the scenario's (empty: the scenario's)
 };
 
 class PlantedMargin : public ::testing::TestWithParam<IndicatorCase> {};
@@ -45,6 +46,7 @@ class PlantedMargin : public ::testing::TestWithParam<IndicatorCase> {};
 TEST_P(PlantedMargin, RaisedThresholdStopsTheRunOnThatIndicator) {
   const auto& c = GetParam();
   verify::Scenario sc = verify::builtin_scenario(c.model, c.scenario);
+  if (!c.x0.empty()) sc.x0 = c.x0;
   const RunData ok = verify::run_scenario(sc, {});
   ASSERT_TRUE(ok.completed) << ok.stop_reason;
   const auto& series = ok.margins.at(c.indicator);
@@ -83,7 +85,9 @@ INSTANTIATE_TEST_SUITE_P(
                       IndicatorCase{"quadrotor", "figure8", "cos_phi"}, IndicatorCase{"quadrotor", "stabilize", "thrust"},
                       IndicatorCase{"quadrotor", "figure8", "cos_theta"}, IndicatorCase{"quadrotor", "figure8", "sigma_rel"},
                       IndicatorCase{"pvtol", "step", "thrust_eff"}, IndicatorCase{"pvtol", "circle", "cos_theta"},
-                      IndicatorCase{"pvtol", "circle", "sigma_rel"}),
+                      IndicatorCase{"pvtol", "circle", "sigma_rel"}, IndicatorCase{"sls_pm", "setpoint", "g_minus_acc", {0.4, -0.3, -1.0, 0, 0, 0, 0, 0, 0, 0}},
+                      IndicatorCase{"sls_pm", "track", "cos_alpha"}, IndicatorCase{"sls_pm", "track", "cos_beta"},
+                      IndicatorCase{"sls_pm", "track", "sigma_rel"}),
     [](const ::testing::TestParamInfo<IndicatorCase>& i) { return std::string(i.param.model) + "_" + i.param.indicator; });
 
 // σ_rel can fail: with the listed conditions' thresholds out of the way, a car run steered by a
