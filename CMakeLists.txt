@@ -154,7 +154,7 @@ foreach(name ${QSFV_MODEL_NAMES})
     "extern template class qsf::QsfEvaluator<${T}, registry::ModelTrait<${T}>::jet_order>;\n"
     "extern template qsf::Structure qsf::analyze<${T}>(const ${T}&, qsf::AnalysisOptions);\n")
   # cmake/templates/model_<layer>.cpp.in: the model's explicit instantiations for that layer.
-  foreach(layer registry verify domain)
+  foreach(layer registry verify domain export)
     set(f ${QSFV_GEN}/${layer}/model_${name}.cpp)
     configure_file(${CMAKE_CURRENT_SOURCE_DIR}/cmake/templates/model_${layer}.cpp.in ${f} @ONLY)
     list(APPEND QSFV_MODEL_TUS_${layer} ${f})
@@ -207,12 +207,15 @@ qsfv_folder_library(qsfv_verify
   verify/config/scenario.cpp
   verify/loop/cvode.cpp verify/loop/dormand_prince.cpp verify/loop/recorder.cpp
   verify/checks/agreement.cpp verify/checks/checks.cpp verify/checks/decay.cpp
-  verify/run/run.cpp verify/run/setup.cpp
+  verify/run/run.cpp verify/run/setup.cpp verify/run/export.cpp
   verify/campaign/campaign.cpp verify/campaign/campaign_spec.cpp
   verify/replay/replay.cpp
   verify/replay/log_map.cpp
   verify/structure_report.cpp
-  ${QSFV_MODEL_TUS_verify})
+  ${QSFV_MODEL_TUS_verify} ${QSFV_MODEL_TUS_export})
+# The export (verify --export) records the QSF once per invocation, like the generators: -O0 costs
+# nothing at run time there and saves minutes of compiling the recording templates.
+set_source_files_properties(${QSFV_MODEL_TUS_export} PROPERTIES COMPILE_OPTIONS $<$<CONFIG:Release,RelWithDebInfo>:-O0>)
 target_include_directories(qsfv_verify PRIVATE ${QSFV_GEN})
 # No public header of verify exposes SUNDIALS, HDF5, MPI, OpenMP or dlopen: they stay private.
 target_link_libraries(qsfv_verify PUBLIC qsfv_registry nlohmann_json::nlohmann_json

@@ -13,3 +13,8 @@ foreach(f ${QSFV_BENCH_FILES})
   endif()
   target_link_libraries(${name} PRIVATE ${lib} benchmark::benchmark qsfv_warnings)
 endforeach()
+# qsf_bench also times the exported QSF (verify --export): it exports, compiles and loads it at start.
+target_sources(qsf_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/exported_qsf.cpp)
+target_include_directories(qsf_bench PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(qsf_bench PRIVATE ${CMAKE_DL_LIBS})
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/exported_qsf.cpp PROPERTIES COMPILE_OPTIONS $<$<CONFIG:Release,RelWithDebInfo>:-O0>)

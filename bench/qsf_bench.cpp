@@ -10,6 +10,9 @@
 //   BM_SlsPmEvaluate          QsfEvaluator<SlungLoadPointMass, 4>::evaluate, compiled ([4,4,2]): the model
 //                             whose hand-derived closed form (Maple → MATLAB Coder) runs at 110–125 ns
 //   BM_SlsPmEvaluateReference the same, generic
+//   BM_<Model>Export[Float]   the exported QSF of the same evaluator (verify --export; qsf/export.hpp),
+//                             compiled at start with cc -std=c99 -O2 (generic x86-64), in double
+//                             or float, on the same states — targets: sls_pm ≤ 190 ns, car ≤ 100 ns
 // Each iteration cycles through a fixed set of pre-generated nonsingular states so that branch
 // prediction and caches see realistic variety; the evaluator's result is consumed with
 // DoNotOptimize. Run in Release:
@@ -22,10 +25,13 @@
 #include "qsf/qsfa.hpp"
 #include "registry/compiled.hpp"
 #include "registry/registry.hpp"
+#include "bench/exported_qsf.hpp"
 
 #include <benchmark/benchmark.h>
 
 #include <complex>
+#include <cmath>
+#include <stdexcept>
 #include <random>
 #include <vector>
 
@@ -219,6 +225,65 @@ const Workload<SlsPmEval>& sls_pm_work() {
 void BM_SlsPmEvaluate(benchmark::State& state, bool compiled) { run_evaluations(state, sls_pm_eval(compiled), sls_pm_work()); }
 BENCHMARK_CAPTURE(BM_SlsPmEvaluate, compiled, true)->Name("BM_SlsPmEvaluate");
 BENCHMARK_CAPTURE(BM_SlsPmEvaluate, reference, false)->Name("BM_SlsPmEvaluateReference");
+
+/// The exported QSF on a workload: x and yd (row-major m × nyd) per state in T (double or float),
+/// checked once against the workload's u before timing.
+template <typename T, typename Eval>
+void run_export(benchmark::State& state, const bench::ExportedQsf& ex, const Workload<Eval>& w) {
+  constexpr int n = Eval::n, m = Eval::m;
+  const int nyd = ex.nyd;
+  std::vector<T> x(static_cast<std::size_t>(kStates * n)), yd(static_cast<std::size_t>(kStates * m * nyd));
+  for (int s = 0; s < kStates; ++s) {
+    for (int i = 0; i < n; ++i) x[static_cast<std::size_t>(s * n + i)] = static_cast<T>(w.x[s](i));
+    for (int i = 0; i < m; ++i)
+      for (int k = 0; k < nyd; ++k) yd[static_cast<std::size_t>((s * m + i) * nyd + k)] = static_cast<T>(w.yd[s](i, k));
+  }
+  T u[m];
+  double worst = 0;
+  for (int s = 0; s < kStates; ++s) {
+    if (ex.eval(&x[static_cast<std::size_t>(s * n)], &yd[static_cast<std::size_t>(s * m * nyd)], u, nullptr) != 0)
+      return state.SkipWithError("the export returned a status at a workload state");
+    for (int i = 0; i < m; ++i)
+      worst = std::max(worst, std::abs(u[i] - w.u[s](i)) / std::max(1.0, std::abs(w.u[s](i))));
+  }
+  state.counters["worst_rel_diff"] = worst;
+  if (!(worst < (sizeof(T) == sizeof(double) ? 1e-9 : 1e-1))) return state.SkipWithError("the export disagrees with the evaluator");
+  int i = 0;
+  for (auto _ : state) {
+    const int status = ex.eval(&x[static_cast<std::size_t>(i * n)], &yd[static_cast<std::size_t>(i * m * nyd)], u, nullptr);
+    benchmark::DoNotOptimize(status);
+    benchmark::DoNotOptimize(u);
+    benchmark::ClobberMemory();
+    i = (i + 1) % kStates;
+  }
+}
+
+template <typename Eval>
+const bench::ExportedQsf& exported(const Eval& ev, bool single) {
+  static const bench::ExportedQsf d = bench::load_export(ev, false), f = bench::load_export(ev, true);
+  return single ? f : d;
+}
+
+void BM_CarExport(benchmark::State& state, bool single) {
+  const auto& ex = exported(car_eval(true), single);
+  single ? run_export<float>(state, ex, car_work()) : run_export<double>(state, ex, car_work());
+}
+BENCHMARK_CAPTURE(BM_CarExport, double, false)->Name("BM_CarExport");
+BENCHMARK_CAPTURE(BM_CarExport, float, true)->Name("BM_CarExportFloat");
+
+void BM_SlsPmExport(benchmark::State& state, bool single) {
+  const auto& ex = exported(sls_pm_eval(true), single);
+  single ? run_export<float>(state, ex, sls_pm_work()) : run_export<double>(state, ex, sls_pm_work());
+}
+BENCHMARK_CAPTURE(BM_SlsPmExport, double, false)->Name("BM_SlsPmExport");
+BENCHMARK_CAPTURE(BM_SlsPmExport, float, true)->Name("BM_SlsPmExportFloat");
+
+void BM_SlsExport(benchmark::State& state, bool single) {
+  const auto& ex = exported(sls_eval(true), single);
+  single ? run_export<float>(state, ex, sls_work()) : run_export<double>(state, ex, sls_work());
+}
+BENCHMARK_CAPTURE(BM_SlsExport, double, false)->Name("BM_SlsExport");
+BENCHMARK_CAPTURE(BM_SlsExport, float, true)->Name("BM_SlsExportFloat");
 
 }  // namespace
 

@@ -66,10 +66,13 @@ struct KinematicCar {
   Vec<double, n> nominal_state() const { return Vec<double, n>::Zero(); }
 
   /// tan φ has poles at cos φ = 0; the chart itself is global otherwise.
-  std::optional<std::string> chart_violation(const Vec<double, n>& x) const {
-    if (std::abs(std::cos(x(3))) < 1e-12) return "cos φ = 0 (steering angle ±90°): tan φ undefined";
-    return std::nullopt;
+  static constexpr std::array<ChartBound, 1> chart_bounds{{{1e-12, "cos φ = 0 (steering angle ±90°): tan φ undefined"}}};
+  template <typename T>
+  std::array<T, 1> chart_values(const Vec<T, n>& x) const {
+    using std::cos;
+    return {cos(x(3))};
   }
+  std::optional<std::string> chart_violation(const Vec<double, n>& x) const { return chart_violation_of(*this, x); }
 };
 
 }  // namespace models

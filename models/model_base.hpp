@@ -4,7 +4,9 @@
 // type T (double, core::Jet<double,N>, nested jets):
 //   static constexpr int n, m;             state and input (= output) dimensions
 //   f(x) -> Vec<T,n>,  G(x) -> Mat<T,n,m>,  h(x) -> Vec<T,m>      ẋ = f(x) + G(x)u, y = h(x)
+//   chart_values(x) -> std::array<T,K>, chart_bounds (K entries): the chart holds while |value_k| ≥ min_k
 //   chart_violation(x) -> optional message when x is outside the model's coordinate chart
+//                         (chart_violation_of: the first bound that fails, from the two above)
 //   params() / with_param(name, value)     named parameters, validated on construction
 // Nothing here knows about a particular model; the QSF engine is written against this.
 #pragma once
@@ -67,6 +69,22 @@ void check_params(const char* model, const std::array<ParamSpec, N>& specs, cons
     const std::string what = std::string(specs[i].meaning) + " [" + specs[i].unit + "]";
     check_param_range(model, specs[i].name, what.c_str(), values[i].second, specs[i].lo, specs[i].hi, specs[i].lo_closed);
   }
+}
+
+/// One bound of a model's coordinate chart: the chart holds while |chart_values(x)[k]| ≥ min.
+/// Templated values, so that the QSF's chart test and the exported C (verify --export) are one formula.
+struct ChartBound {
+  double min;
+  const char* why;  ///< the message when it fails
+};
+
+/// The model's chart_violation from its chart_values and chart_bounds: the first bound that fails.
+template <typename Model, typename V>
+std::optional<std::string> chart_violation_of(const Model& model, const V& x) {
+  const auto c = model.chart_values(x);
+  for (std::size_t k = 0; k < Model::chart_bounds.size(); ++k)
+    if (std::abs(c[k]) < Model::chart_bounds[k].min) return std::string(Model::chart_bounds[k].why);
+  return std::nullopt;
 }
 
 /// ẋ = f(x) + G(x) u for any model. A model may provide a fused `rhs(x, u)` member that shares

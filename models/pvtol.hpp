@@ -91,7 +91,13 @@ struct Pvtol {
   Vec<double, n> nominal_state() const { return Vec<double, n>::Zero(); }
 
   /// The angle θ is global; the model has no chart boundary (the QSF's pivot does: cos θ = 0).
-  std::optional<std::string> chart_violation(const Vec<double, n>&) const { return std::nullopt; }
+  static constexpr std::array<ChartBound, 0> chart_bounds{{}};
+  template <typename T>
+  std::array<T, 0> chart_values(const Vec<T, n>& x) const {
+    (void)x;
+    return {};
+  }
+  std::optional<std::string> chart_violation(const Vec<double, n>& x) const { return chart_violation_of(*this, x); }
 };
 
 }  // namespace models

@@ -121,10 +121,13 @@ struct RigidDrone {
   /// Hover at rest, level: where the QSFA picks its elimination.
   Vec<double, n> nominal_state() const { return Vec<double, n>::Zero(); }
 
-  std::optional<std::string> chart_violation(const Vec<double, n>& x) const {
-    if (std::abs(std::cos(x(4))) < 1e-9) return "cos θ = 0 (pitch ±90°): Euler-angle chart singular";
-    return std::nullopt;
+  static constexpr std::array<ChartBound, 1> chart_bounds{{{1e-9, "cos θ = 0 (pitch ±90°): Euler-angle chart singular"}}};
+  template <typename T>
+  std::array<T, 1> chart_values(const Vec<T, n>& x) const {
+    using std::cos;
+    return {cos(x(4))};
   }
+  std::optional<std::string> chart_violation(const Vec<double, n>& x) const { return chart_violation_of(*this, x); }
 };
 
 struct QuadrotorFrame {

@@ -330,11 +330,13 @@ struct SlungLoad {
   Vec<double, n> nominal_state() const { return Vec<double, n>::Zero(); }
 
   /// Euler-angle and pendulum-angle charts: cos θ = 0 and cos β = 0 are coordinate singularities.
-  std::optional<std::string> chart_violation(const Vec<double, n>& x) const {
-    if (std::abs(std::cos(x(6))) < 1e-9) return "cos θ = 0 (pitch ±90°): Euler-angle chart singular";
-    if (std::abs(std::cos(x(4))) < 1e-9) return "cos β = 0 (rod angle β ±90°): pendulum chart singular";
-    return std::nullopt;
+  static constexpr std::array<ChartBound, 2> chart_bounds{{{1e-9, "cos θ = 0 (pitch ±90°): Euler-angle chart singular"}, {1e-9, "cos β = 0 (rod angle β ±90°): pendulum chart singular"}}};
+  template <typename T>
+  std::array<T, 2> chart_values(const Vec<T, n>& x) const {
+    using std::cos;
+    return {cos(x(6)), cos(x(4))};
   }
+  std::optional<std::string> chart_violation(const Vec<double, n>& x) const { return chart_violation_of(*this, x); }
 };
 
 }  // namespace models

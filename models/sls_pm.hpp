@@ -140,10 +140,13 @@ struct SlungLoadPointMass {
   Vec<double, n> nominal_state() const { return Vec<double, n>::Zero(); }
 
   /// The angles are a chart of the sphere that breaks at cos β = 0 (α̈ divides by cos²β).
-  std::optional<std::string> chart_violation(const Vec<double, n>& x) const {
-    if (std::abs(std::cos(x(4))) < 1e-9) return "cos beta = 0 (rod along the north axis): pendulum-angle chart singular";
-    return std::nullopt;
+  static constexpr std::array<ChartBound, 1> chart_bounds{{{1e-9, "cos beta = 0 (rod along the north axis): pendulum-angle chart singular"}}};
+  template <typename T>
+  std::array<T, 1> chart_values(const Vec<T, n>& x) const {
+    using std::cos;
+    return {cos(x(4))};
   }
+  std::optional<std::string> chart_violation(const Vec<double, n>& x) const { return chart_violation_of(*this, x); }
 };
 
 }  // namespace models

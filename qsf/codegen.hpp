@@ -59,63 +59,82 @@ inline std::string int_array(const std::vector<int>& v) {
 
 }  // namespace codegen_detail
 
+/// The recording point: a generic state of the analysis (values matter only for branches).
+template <int n>
+models::Vec<double, n> recording_point(const Structure& S) {
+  models::Vec<double, n> x0;
+  for (int i = 0; i < n; ++i) x0(i) = S.generic_points.empty() ? 0.0 : S.generic_points[0][static_cast<std::size_t>(i)];
+  return x0;
+}
+
+/// The evaluator's two flow stages recorded at x0 (the tapes stay at their address while recording).
+struct StageTapes {
+  trace::Tape drift_tape, constrained_tape;
+  std::vector<trace::Sym> drift, constrained;
+};
+
+/// Records ev's drift stage (in: x) and constrained stage (in: x, G(x), P, LU, v₁ coefficients in the
+/// layout of qsf::CompiledStages::constrained) into `st`.
+template <typename Model, int N>
+void record_stages(const QsfEvaluator<Model, N>& ev, const models::Vec<double, Model::n>& x0, StageTapes& st) {
+  using Eval = QsfEvaluator<Model, N>;
+  constexpr int n = Model::n, m = Model::m;
+  {
+    trace::Recording rec(st.drift_tape);
+    models::Vec<trace::Sym, n> x;
+    for (int i = 0; i < n; ++i) x(i) = trace::Sym::input(i, x0(i));
+    typename Eval::template DriftValues<trace::Sym> d;
+    ev.drift_stage(x, d);
+    st.drift.resize(Eval::kDriftValues);
+    Eval::flatten(d, st.drift.data());
+  }
+  trace::Recording rec(st.constrained_tape);
+  models::Vec<trace::Sym, n> x;
+  for (int i = 0; i < n; ++i) x(i) = trace::Sym::input(i, x0(i));
+  // G(x) enters as inputs (the runtime evaluates it in double, as the generic path does), except
+  // its entries that are constants for every x (structural zeros, 1/J, …): those fold.
+  const models::Mat<double, n, m> G0v = ev.model().G(x0);
+  const models::Mat<trace::Sym, n, m> Gsym = ev.model().G(x);
+  models::Mat<trace::Sym, n, m> G0;
+  int next = n;
+  for (int c = 0; c < m; ++c)
+    for (int i = 0; i < n; ++i, ++next)
+      G0(i, c) = Gsym(i, c).is_constant() ? Gsym(i, c) : trace::Sym::input(next, G0v(i, c));
+  codegen_detail::LuSolve<m> solve;
+  solve.s0 = ev.structure().s0;
+  for (int c = 0; c < m; ++c)
+    for (int a = 0; a < m; ++a) solve.P(a, c) = trace::Sym::input(next++, a == c ? 1.0 : 0.0);
+  for (int c = 0; c < m; ++c)
+    for (int a = 0; a < m; ++a) solve.LU(a, c) = trace::Sym::input(next++, a == c ? 1.0 : 0.0);
+  Eigen::Matrix<trace::Sym, m, N + 1> v1n;
+  for (int k = 0; k <= N; ++k)
+    for (int a = 0; a < m; ++a) v1n(a, k) = trace::Sym::input(next++, 0.0);
+  typename Eval::template ConstrainedValues<trace::Sym> c;
+  ev.constrained_stage(x, G0, solve, v1n, c);
+  st.constrained.resize(Eval::kConstrainedValues);
+  Eval::flatten(c, st.constrained.data());
+}
+
+/// An evaluator for recording the stages (the gains do not enter them).
+template <typename Model, int N>
+QsfEvaluator<Model, N> stage_evaluator(const Model& model, const Structure& S) {
+  std::vector<Eigen::VectorXd> gains;
+  for (int r : S.orders) gains.push_back(Eigen::VectorXd::Ones(r));
+  return QsfEvaluator<Model, N>(model, S, gains);
+}
+
 /// The program of `model` with output `output_name` and structure S, as C++ source defining
 /// `extern const qsf::CompiledStages <symbol>`.
 template <typename Model, int N>
 GeneratedProgram generate_program(const Model& model, const Structure& S, const std::string& output_name,
                                   const std::string& symbol, const std::string& provenance) {
-  using Eval = QsfEvaluator<Model, N>;
   constexpr int n = Model::n, m = Model::m;
-  std::vector<Eigen::VectorXd> gains;
-  for (int r : S.orders) gains.push_back(Eigen::VectorXd::Ones(r));  // gains do not enter the stages
-  const Eval ev(model, S, gains);
-  // The recording point: a generic state of the analysis (values matter only for branches).
-  models::Vec<double, n> x0;
-  for (int i = 0; i < n; ++i) x0(i) = S.generic_points.empty() ? 0.0 : S.generic_points[0][static_cast<std::size_t>(i)];
-  typename Eval::template DriftValues<double> d0;
-  ev.drift_stage(x0, d0);
-
+  const QsfEvaluator<Model, N> ev = stage_evaluator<Model, N>(model, S);
+  StageTapes st;
+  record_stages(ev, recording_point<n>(S), st);
   GeneratedProgram g;
-  trace::Tape t1;
-  {
-    trace::Recording rec(t1);
-    models::Vec<trace::Sym, n> x;
-    for (int i = 0; i < n; ++i) x(i) = trace::Sym::input(i, x0(i));
-    typename Eval::template DriftValues<trace::Sym> d;
-    ev.drift_stage(x, d);
-    std::vector<trace::Sym> out(Eval::kDriftValues);
-    Eval::flatten(d, out.data());
-    g.drift = trace::emit_c_function(t1, out, symbol + "_drift");
-  }
-  trace::Tape t2;
-  {
-    trace::Recording rec(t2);
-    models::Vec<trace::Sym, n> x;
-    for (int i = 0; i < n; ++i) x(i) = trace::Sym::input(i, x0(i));
-    // G(x) enters as inputs (the runtime evaluates it in double, as the generic path does), except
-    // its entries that are constants for every x (structural zeros, 1/J, …): those fold.
-    const models::Mat<double, n, m> G0v = model.G(x0);
-    const models::Mat<trace::Sym, n, m> Gsym = model.G(x);
-    models::Mat<trace::Sym, n, m> G0;
-    int next = n;
-    for (int c = 0; c < m; ++c)
-      for (int i = 0; i < n; ++i, ++next)
-        G0(i, c) = Gsym(i, c).is_constant() ? Gsym(i, c) : trace::Sym::input(next, G0v(i, c));
-    codegen_detail::LuSolve<m> solve;
-    solve.s0 = S.s0;
-    for (int c = 0; c < m; ++c)
-      for (int a = 0; a < m; ++a) solve.P(a, c) = trace::Sym::input(next++, a == c ? 1.0 : 0.0);
-    for (int c = 0; c < m; ++c)
-      for (int a = 0; a < m; ++a) solve.LU(a, c) = trace::Sym::input(next++, a == c ? 1.0 : 0.0);
-    Eigen::Matrix<trace::Sym, m, N + 1> v1n;
-    for (int k = 0; k <= N; ++k)
-      for (int a = 0; a < m; ++a) v1n(a, k) = trace::Sym::input(next++, 0.0);
-    typename Eval::template ConstrainedValues<trace::Sym> c;
-    ev.constrained_stage(x, G0, solve, v1n, c);
-    std::vector<trace::Sym> out(Eval::kConstrainedValues);
-    Eval::flatten(c, out.data());
-    g.constrained = trace::emit_c_function(t2, out, symbol + "_constrained");
-  }
+  g.drift = trace::emit_c_function(st.drift_tape, st.drift, symbol + "_drift");
+  g.constrained = trace::emit_c_function(st.constrained_tape, st.constrained, symbol + "_constrained");
 
   const models::ParamList params = model.params();
   std::ostringstream os;

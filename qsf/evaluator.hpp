@@ -257,6 +257,20 @@ class QsfEvaluator {
   /// The generated program in use, or nullptr (generic Taylor-mode evaluation).
   const CompiledStages* compiled() const { return prog_; }
 
+  /// G(x), evaluated on jets of order 0: the operations and their order are those of the recorded
+  /// programs (scalar, no vectorized Eigen reductions), so the exported C (qsf/export.hpp), which
+  /// records G on the same jets, computes bit for bit what the evaluator does.
+  models::Mat<double, n, m> g_matrix(const VecN& x) const {
+    using J = core::Jet<double, 0>;
+    models::Vec<J, n> xj;
+    for (int i = 0; i < n; ++i) xj(i) = J(x(i));
+    const models::Mat<J, n, m> Gj = model_.G(xj);
+    models::Mat<double, n, m> G;
+    for (int c = 0; c < m; ++c)
+      for (int i = 0; i < n; ++i) G(i, c) = Gj(i, c).a[0];
+    return G;
+  }
+
   /// Evaluate the QSF at x. With throw_on_singular = false (domain mapping), a singular D° is
   /// reported through out.singular / out.sigma_min instead of an exception; chart violations
   /// always throw.
@@ -362,7 +376,7 @@ void QsfEvaluator<Model, N>::evaluate(const VecN& x, const RefDerivs& yd, Result
 
   // 3. Constrained flow for w = 0 and w = e_f.
   ConstrainedValues<double> cv;
-  const models::Mat<double, n, m> G0 = model_.G(x);
+  const models::Mat<double, n, m> G0 = g_matrix(x);
   if (prog_) {
     double in[kConstrainedInputs], buf[kConstrainedValues];
     Eigen::Map<VecN> xin(in);
@@ -399,7 +413,9 @@ void QsfEvaluator<Model, N>::evaluate(const VecN& x, const RefDerivs& yd, Result
   for (int a = 0; a < ndep_; ++a) {
     const int i = dep_[a], r = rho_[i];
     for (int k = 0; k < r; ++k) out.z(zoff[i] + k) = cv.y(a, k) * factorial(k) - yd(i, k);
-    out.v2(a) = yd(i, r) + K_.row(i).head(r).dot(out.z.segment(zoff[i], r)) + kI_(i) * out.xi(i);
+    double kz = 0;  // a plain loop (not Eigen's vectorized dot): the exported C repeats this order exactly
+    for (int c = 0; c < r; ++c) kz += K_(i, c) * out.z(zoff[i] + c);
+    out.v2(a) = yd(i, r) + kz + kI_(i) * out.xi(i);
     rhs(a) = out.v2(a) - cv.y(a, r) * factorial(r);
   }
 

@@ -146,18 +146,26 @@ std::string cat(std::initializer_list<std::string_view> parts) {
   return s;
 }
 
-std::string literal(double v) {
+std::string literal(double v, CReal real) {
   if (!std::isfinite(v)) throw std::domain_error("qsf::trace: a non-finite constant in the recorded program");
   char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
+  if (real == CReal::f32 && !std::isfinite(static_cast<float>(v)))
+    throw std::domain_error("qsf::trace: a constant beyond the range of float in the recorded program");
+  if (real == CReal::f32)
+    std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(static_cast<float>(v)));  // float's round trip
+  else
+    std::snprintf(buf, sizeof buf, "%.17g", v);
   std::string s(buf);
   if (s.find_first_of(".e") == std::string::npos) s += ".0";
+  if (real == CReal::f32) s += "f";
   return v < 0 ? cat({"(", s, ")"}) : s;
 }
 
 }  // namespace
 
-Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const std::string& name) {
+Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const std::string& name, CReal real) {
+  const char* fs = real == CReal::f32 ? "f" : "";  // sinf, cosf, …
+  const char* type = real == CReal::f32 ? "float" : "double";
   const auto& nodes = tp.nodes();
   std::vector<char> live(nodes.size(), 0);
   for (const Sym& o : outputs)
@@ -172,7 +180,7 @@ Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const s
   e.recorded = static_cast<int>(nodes.size());
   std::vector<int> id(nodes.size(), -1);
   auto operand = [&](int ref) {
-    return ref < 0 ? literal(tp.constant_value(ref)) : cat({"t", std::to_string(id[static_cast<std::size_t>(ref)])});
+    return ref < 0 ? literal(tp.constant_value(ref), real) : cat({"t", std::to_string(id[static_cast<std::size_t>(ref)])});
   };
   std::string body;
   body.reserve(nodes.size() * 32);
@@ -183,26 +191,30 @@ Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const s
     id[i] = next++;
     std::string rhs;
     switch (n.op) {
-      case Op::input: rhs = cat({"in[", std::to_string(n.a), "]"}); break;
+      case Op::input:
+        rhs = cat({"in[", std::to_string(n.a), "]"});
+        e.inputs_read.push_back(n.a);
+        break;
       case Op::add: rhs = cat({operand(n.a), " + ", operand(n.b)}); break;
       case Op::sub: rhs = cat({operand(n.a), " - ", operand(n.b)}); break;
       case Op::mul: rhs = cat({operand(n.a), " * ", operand(n.b)}); break;
       case Op::div: rhs = cat({operand(n.a), " / ", operand(n.b)}); break;
       case Op::neg: rhs = cat({"-", operand(n.a)}); break;
-      case Op::sin: rhs = cat({"sin(", operand(n.a), ")"}); break;
-      case Op::cos: rhs = cat({"cos(", operand(n.a), ")"}); break;
-      case Op::sqrt: rhs = cat({"sqrt(", operand(n.a), ")"}); break;
-      case Op::exp: rhs = cat({"exp(", operand(n.a), ")"}); break;
-      case Op::log: rhs = cat({"log(", operand(n.a), ")"}); break;
-      case Op::atan2: rhs = cat({"atan2(", operand(n.a), ", ", operand(n.b), ")"}); break;
+      case Op::sin: rhs = cat({"sin", fs, "(", operand(n.a), ")"}); break;
+      case Op::cos: rhs = cat({"cos", fs, "(", operand(n.a), ")"}); break;
+      case Op::sqrt: rhs = cat({"sqrt", fs, "(", operand(n.a), ")"}); break;
+      case Op::exp: rhs = cat({"exp", fs, "(", operand(n.a), ")"}); break;
+      case Op::log: rhs = cat({"log", fs, "(", operand(n.a), ")"}); break;
+      case Op::atan2: rhs = cat({"atan2", fs, "(", operand(n.a), ", ", operand(n.b), ")"}); break;
     }
     if (n.op != Op::input) ++e.operations;
     if (n.op >= Op::sin) ++e.transcendental;
-    body.append("  const double t").append(std::to_string(id[i])).append(" = ").append(rhs).append(";\n");
+    body.append("  const ").append(type).append(" t").append(std::to_string(id[i])).append(" = ").append(rhs).append(";\n");
   }
   for (std::size_t k = 0; k < outputs.size(); ++k)
     body.append("  out[").append(std::to_string(k)).append("] = ").append(operand(outputs[k].ref)).append(";\n");
-  e.code = cat({"static void ", name, "(const double* in, double* out) {\n", body, "}\n"});
+  if (e.inputs_read.empty()) body.insert(0, "  (void)in;\n");  // a program of constants (C warns of the unused parameter)
+  e.code = cat({"static void ", name, "(const ", type, "* in, ", type, "* out) {\n", body, "}\n"});
   return e;
 }
 

@@ -130,15 +130,20 @@ QSF_SYM_COMPARE(!=)
 
 /// The program that computes `outputs` from the tape's inputs, with everything the outputs do
 /// not need removed, as the body of a C function
-///     static void NAME(const double* in, double* out)
+///     static void NAME(const double* in, double* out)   (float with CReal::f32)
 /// (plain C99: the same text compiles as C++ and in an autopilot's C build).
 struct Emitted {
   std::string code;
   int operations = 0;     ///< arithmetic operations kept
   int transcendental = 0; ///< sin/cos/sqrt/exp/log/atan2 kept
   int recorded = 0;       ///< operations recorded before elimination
+  std::vector<int> inputs_read;  ///< the input indices the kept program reads, in tape order
 };
-Emitted emit_c_function(const Tape& tape, const std::vector<Sym>& outputs, const std::string& name);
+/// The C type a program computes in: double, or float (the exported QSF's --export-float: every
+/// constant rounded to float, sinf/cosf/…, float in and out).
+enum class CReal { f64, f32 };
+Emitted emit_c_function(const Tape& tape, const std::vector<Sym>& outputs, const std::string& name,
+                        CReal real = CReal::f64);
 
 }  // namespace qsf::trace
 

@@ -6,6 +6,7 @@
 #include "verify/campaign/ranks.hpp"
 #include "verify/replay/replay.hpp"
 #include "verify/run/run.hpp"
+#include "verify/run/export.hpp"
 #include "verify/structure_report.hpp"
 
 #include "core/cli.hpp"
@@ -420,12 +421,12 @@ struct CliArgs {
   std::vector<std::string> scenarios, params, plant_params, disturbance;
   // Not given = empty (a given -1 is a value, and refused where it makes no sense).
   std::optional<double> control_rate, control_delay, rotor_lag, wind, wind_direction, gusts, noise, integral_pole;
-  std::string actuator, gains_file, out_dir = "qsfv-out", method, output, dump, controller;
+  std::string actuator, gains_file, out_dir = "qsfv-out", method, output, dump, controller, export_dir;
   std::optional<int> airmode;
   double rtol = 0, atol = 0;
   bool quiet = false, analyze = false, json = false, list = false, force = false, list_models = false,
        list_states = false, integral = false, no_integral = false, list_campaigns = false, list_params = false,
-       report = false;
+       report = false, export_float = false;
   verify::ExternalIsolation isolation;
   CampaignArgs camp;
 };
@@ -525,6 +526,12 @@ void add_external_and_campaign_options(CLI::App& app, CliArgs& a) {
                  "(loading the library may take up to 60 s, or this, whichever is longer)")
       ->check(CLI::Range(1e-3, 3600.0))
       ->capture_default_str();
+  app.add_option("--export", a.export_dir,
+                 "write the scenario's exact QSF (model, output, parameters, gains) as standalone C99 into DIR:\n"
+                 "qsf_<model>.h and .c (only <math.h>, no heap, a status instead of NaN, the --controller ABI\n"
+                 "included); nothing is integrated. Check it: compile it with cc -shared and run the same scenario\n"
+                 "with --controller (README \"Export\")");
+  app.add_flag("--export-float", a.export_float, "with --export: single precision throughout (as PX4 computes)");
   app.add_option("--campaign", a.camp.file,
                  "run a campaign: a shipped one by NAME (--list-campaigns) or FILE.json (qsfv-campaign-spec/1: N runs\n"
                  "with drawn parameters, offsets, rates, disturbances, or a grid); writes DIR/<name>.campaign.h5 and\n"
@@ -600,6 +607,9 @@ void check_combinations(CliArgs& a, const CLI::App& app, const verify::ranks::Wo
   if (app.count("--time-unit") && camp.time_unit.empty()) throw InputError("--time-unit '': give s, ms, us or ns");
   if (!camp.replay_text.empty() && camp.file.empty() && !a.controller.empty())
     throw InputError("--replay LOG judges the logged inputs against the exact QSF; --controller does not apply (run it without --replay)");
+  if (a.export_float && a.export_dir.empty()) throw InputError("--export-float needs --export DIR");
+  if (!a.export_dir.empty() && (!a.controller.empty() || !camp.file.empty() || !camp.replay_text.empty() || a.report))
+    throw InputError("--export DIR writes the QSF as C and runs nothing: --controller, --campaign, --replay and --report do not apply");
   if (!camp.file.empty() && (!a.scenarios.empty() || a.analyze))
     throw InputError("--campaign: the campaign file names the scenario; --scenario/--analyze do not apply");
 }
@@ -756,6 +766,26 @@ std::string model_from_files(const CliArgs& a) {
   return model;
 }
 
+/// --export DIR: the one scenario's QSF as C99 files, and how to check them.
+int export_job(const CliArgs& a, const std::vector<verify::Scenario>& list_sc, const verify::RunOptions& opt, int argc,
+               char** argv) {
+  if (list_sc.size() != 1)
+    throw InputError("--export DIR: give the one scenario whose design (parameters, gains) to export (--scenario)");
+  const verify::Scenario& sc = list_sc.front();
+  const verify::ExportResult r = verify::export_scenario(sc, opt, {a.export_dir, a.export_float, command_line(argc, argv)});
+  const std::filesystem::path lib = std::filesystem::path(a.export_dir) / ("lib" + r.stem + ".so");
+  if (!a.quiet)
+    std::cout << "wrote " << r.header_path << " and " << r.source_path << " (" << (a.export_float ? "float" : "double")
+              << "; " << r.operations << " recorded operations, " << r.transcendental << " transcendental; reads "
+              << r.nyd << " reference derivatives per output)\n"
+              << "next: cc -std=c99 -O2 -shared -fPIC " << core::shell_word(r.source_path) << " -o "
+              << core::shell_word(lib.string()) << " -lm\n"
+              << "      " << core::job_command("verify") << " --model " << sc.model << " --scenario "
+              << core::shell_word(sc.source.ends_with(".json") ? sc.source : sc.name) << " --controller "
+              << core::shell_word(lib.string()) << "\n";
+  return 0;
+}
+
 /// After parsing: the informational jobs, then a campaign, a log replay or the scenarios.
 /// Shipped files named by their repository-relative paths, and campaigns by name, resolved once,
 /// so the README's commands work from any directory (core::shipped_path, verify::campaign_path).
@@ -806,6 +836,7 @@ int dispatch(CliArgs& a, const CLI::App& app, const verify::ranks::World& world,
     if (list_sc.size() != 1) throw InputError("--replay LOG: give the one scenario whose reference the log flew (--scenario)");
     return replay_job(list_sc.front(), a.camp.replay_text, opt, a.camp, a.out_dir, a.quiet, a.report);
   }
+  if (!a.export_dir.empty()) return export_job(a, list_sc, opt, argc, argv);
   const bool overridden = !a.gains_file.empty() || !pmap.empty() || !a.output.empty() || a.rtol > 0 || a.atol > 0 ||
                           !a.method.empty() || opt.control_rate || opt.control_delay || !opt.plant_params.empty() ||
                           opt.actuator.has_value() || opt.airmode || opt.rotor_lag || !opt.disturbance.empty() ||

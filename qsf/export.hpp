@@ -1,0 +1,498 @@
+// qsf/export.hpp — the whole QSF of a model as one standalone C99 file (`verify --export DIR`).
+//
+// The compiled engine (qsf/codegen.hpp) records only the two flow stages and leaves G(x), the
+// linear algebra, z̃, v and the singularity tests to the C++ evaluator. The export records G(x)
+// and the chart values as well, and writes the rest — the steps of QsfEvaluator::evaluate() — as
+// fixed C around the recorded functions, in the evaluator's operation order:
+//   chart test → drift stage (D̃, ã) → LU of D̃_p with partial pivoting (as Eigen::PartialPivLU) →
+//   z̃ and v₁^(k) by the error recursion (5.24)–(5.26), (6.17) → constrained stage → B, v₂ (5.22),
+//   (6.16) → LU of B, B w = v₂ − a → u = u(0) + (∂u/∂w) w.
+// Model parameters and gains are baked in as constants. The file needs only <math.h> and
+// <stdint.h>, allocates nothing, has no mutable globals, and returns a status instead of NaN.
+// Its ABI entry points (qsfv/external_controller.h, version 1) make `cc -shared` of it a
+// `verify --controller` library; verify_export_test checks agreement with the evaluator.
+#pragma once
+
+#include "qsf/codegen.hpp"
+
+#include <array>
+#include <cctype>
+#include <string>
+#include <vector>
+
+namespace qsf {
+
+struct ExportOptions {
+  std::string output_name;              ///< the registry output the QSF controls
+  bool single = false;                  ///< float throughout (PX4 computes in float32)
+  std::string version;                  ///< qsfv version / git describe, recorded in the files
+  std::vector<std::string> provenance;  ///< lines for the header comment (command line, scenario, poles)
+  std::vector<std::string> states, inputs;  ///< names with units, for the header's comments
+};
+
+struct ExportedQsf {
+  std::string stem;              ///< qsf_<model>: the file names and the C prefix
+  std::string header, source;    ///< qsf_<model>.h and qsf_<model>.c
+  int operations = 0, transcendental = 0;  ///< in the recorded functions
+  int nyd = 0, nz = 0;           ///< reference derivatives per output read; z̃ entries
+};
+
+namespace export_detail {
+
+/// Replaces every "@KEY@" of `text` by its value.
+inline std::string fill(std::string text, const std::vector<std::pair<std::string, std::string>>& values) {
+  for (const auto& [k, v] : values)
+    for (std::size_t at = text.find(k); at != std::string::npos; at = text.find(k, at + v.size())) text.replace(at, k.size(), v);
+  return text;
+}
+
+inline std::string number(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  std::string s(buf);
+  if (s.find_first_of(".en") == std::string::npos) s += ".0";
+  return s;
+}
+
+/// A C array initializer; C99 has no empty arrays, so an empty list gives one unused 0.
+template <typename T, typename F>
+std::string c_list(const std::vector<T>& v, F&& fmt) {
+  std::string s = "{";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + fmt(v[i]);
+  return s + (v.empty() ? "0}" : "}");
+}
+inline std::string ints(const std::vector<int>& v) {
+  return c_list(v, [](int k) { return std::to_string(k); });
+}
+inline std::string reals(const std::vector<double>& v, bool single) {
+  return c_list(v, [&](double x) { return number(x) + (single ? "f" : ""); });
+}
+inline std::string size_of(std::size_t k) { return std::to_string(k ? k : 1); }
+
+/// The fixed C around the recorded functions: the steps of QsfEvaluator::evaluate() (its comments
+/// name them); @…@ are filled per model.
+inline const char* const kGlue = R"C(
+/* LU with partial pivoting of the k × k top-left block of the column-major NU × NU matrix a, as
+ * Eigen::PartialPivLU does it (the largest |a| of the column, the first on ties; whole rows swap).
+ * row_at[i] = the original row now at i. Returns the smallest |pivot| (HUGE_VAL for k = 0). */
+static @R@ lu_factor(@R@* a, int k, int* row_at) {
+  @R@ pmin = (@R@)HUGE_VAL;
+  int i, j, c;
+  for (i = 0; i < k; ++i) row_at[i] = i;
+  for (c = 0; c < k; ++c) {
+    int p = c;
+    @R@ big = fabs@F@(a[c * NU + c]);
+    for (i = c + 1; i < k; ++i)
+      if (fabs@F@(a[c * NU + i]) > big) big = fabs@F@(a[c * NU + i]), p = i;
+    if (p != c) {
+      const int t = row_at[p];
+      row_at[p] = row_at[c], row_at[c] = t;
+      for (j = 0; j < k; ++j) {
+        const @R@ s = a[j * NU + p];
+        a[j * NU + p] = a[j * NU + c], a[j * NU + c] = s;
+      }
+    }
+    if (big != 0)
+      for (i = c + 1; i < k; ++i) a[c * NU + i] /= a[c * NU + c];
+    for (j = c + 1; j < k; ++j)
+      for (i = c + 1; i < k; ++i) a[j * NU + i] -= a[c * NU + i] * a[j * NU + c];
+  }
+  for (i = 0; i < k; ++i)
+    if (fabs@F@(a[i * NU + i]) < pmin) pmin = fabs@F@(a[i * NU + i]);
+  return pmin;
+}
+
+/* The largest |v[i * stride + j]| over i < rows, j < cols (the scale of a decoupling block). */
+static @R@ max_abs(const @R@* v, int rows, int cols, int stride) {
+  @R@ big = 0;
+  int i, j;
+  for (j = 0; j < cols; ++j)
+    for (i = 0; i < rows; ++i)
+      if (fabs@F@(v[j * stride + i]) > big) big = fabs@F@(v[j * stride + i]);
+  return big;
+}
+
+/* x = A⁻¹ b from lu_factor's result: permutation, unit-lower then upper substitution (Eigen's order). */
+static void lu_solve(const @R@* a, const int* row_at, int k, const @R@* b, @R@* x) {
+  int i, r;
+  for (i = 0; i < k; ++i) x[i] = b[row_at[i]];
+  for (i = 0; i < k; ++i)
+    for (r = i + 1; r < k; ++r) x[r] -= x[i] * a[i * NU + r];
+  for (i = k - 1; i >= 0; --i) {
+    x[i] /= a[i * NU + i];
+    for (r = 0; r < i; ++r) x[r] -= x[i] * a[i * NU + r];
+  }
+}
+
+static int all_finite(const @R@* v, int k) {
+  int i;
+  for (i = 0; i < k; ++i)
+    if (!isfinite(v[i])) return 0;
+  return 1;
+}
+
+/* Steps 1–2: D̃_p into the LU slot of in[] and factored, P as a 0/1 matrix, z̃ of the independent
+ * rows and the v₁ coefficients v₁^(k)/k! (v₁^(k) = y_d^(r+k) + K A^k z̃, the companion recursion).
+ * *pmin: D̃_p's smallest pivot, *scale: the largest |D̃| of the independent rows. */
+static int independent_rows(const @R@* dv, const @R@* yd, @R@* in, @R@* z, @R@* pmin, @R@* scale) {
+  @R@* P = in + NX + NX * NU;
+  @R@* lu = P + NU * NU;
+  @R@* v1n = lu + NU * NU;
+  int row_at[NU], a, b, k, c;
+  for (k = 0; k < 2 * NU * NU + NU * (NJ + 1); ++k) P[k] = 0;
+  for (a = 0; a < S0; ++a)
+    for (b = 0; b < S0; ++b) lu[b * NU + a] = dv[NU * (NJ + 1) + k_pivot[b] * NU + a];
+  *scale = max_abs(dv + NU * (NJ + 1), S0, NU, NU);
+  if ((*pmin = lu_factor(lu, S0, row_at)) == 0) return @PU@_SINGULAR_PIVOT;
+  for (a = 0; a < S0; ++a) P[row_at[a] * NU + a] = 1;  /* (P b)(a) = b(row_at[a]) */
+  for (a = 0; a < S0; ++a) {
+    const int i = k_row[a], r = k_r[a];
+    @R@ e[NJ];
+    for (k = 0; k < r; ++k) z[k_zoff[i] + k] = e[k] = dv[a + k * NU] * k_fact[k] - yd[i * NYD + k];
+    for (k = 0; k < NV1; ++k) {
+      @R@ ez = 0;
+      for (c = 0; c < r; ++c) ez += k_gain[i][c] * e[c];
+      v1n[a + k * NU] = (yd[i * NYD + r + k] + ez) / k_fact[k];
+      for (c = 0; c + 1 < r; ++c) e[c] = e[c + 1];
+      e[r - 1] = ez;
+    }
+  }
+  return @PU@_OK;
+}
+
+/* Steps 4–5: the dependent chains' z̃, B w = v₂ − a (v₂ = y_d^(ρ) + K z̃), u = u(0) + (∂u/∂w) w.
+ * D° = [[D̃_p, D̃_f], [0, B]] is singular to working precision when a pivot of D̃_p or of B is
+ * below 1e-13 of D°'s largest entry (the evaluator's σ_min/σ_max test, by pivots: no SVD here). */
+static int dependent_rows(const @R@* cv, const @R@* yd, @R@* z, @R@* u, @R@ pmin, @R@ scale) {
+  const @R@* y = cv;
+  const @R@* top = cv + NU * (NJ + 1);
+  const @R@* uc = top + NU * NU;
+  @R@ B[NU * NU], rhs[NU], w[NU], bscale, bmin;
+  int row_at[NU], a, f, k, j;
+  for (a = 0; a < NDEP; ++a) {
+    const int i = k_dep[a], r = k_rho[i];
+    @R@ kz = 0;
+    for (f = 0; f < NFREE; ++f) B[f * NU + a] = (top[f * NU + a] - y[r * NU + a]) * k_fact[r];
+    for (k = 0; k < r; ++k) z[k_zoff[i] + k] = y[k * NU + a] * k_fact[k] - yd[i * NYD + k];
+    for (k = 0; k < r; ++k) kz += k_gain[i][k] * z[k_zoff[i] + k];
+    rhs[a] = (yd[i * NYD + r] + kz) - y[r * NU + a] * k_fact[r];  /* v₂ − a, in the evaluator's order */
+  }
+  bscale = max_abs(B, NDEP, NFREE, NU);
+  if (bscale > scale) scale = bscale;
+  if (!(pmin > (@R@)1e-13 * scale)) return @PU@_SINGULAR_PIVOT;
+  bmin = lu_factor(B, NDEP, row_at);
+  if (!(bmin > (@R@)1e-13 * scale)) return @PU@_SINGULAR_DECOUPLING;
+  lu_solve(B, row_at, NDEP, rhs, w);
+  for (j = 0; j < NU; ++j) {
+    u[j] = uc[j];
+    for (f = 0; f < NFREE; ++f) u[j] += (uc[(1 + f) * NU + j] - uc[j]) * w[f];
+  }
+  return all_finite(u, NU) ? @PU@_OK : @PU@_NON_FINITE;
+}
+
+int @P@_eval(const @R@* x, const @R@* yd, @R@* u, @R@* z_out) {
+  @R@ dv[NDRIFT], in[NCIN], cv[NCOUT], z[NZ], pmin, scale;
+  int status, k;
+  if ((status = chart_test(x)) != @PU@_OK) return status;
+  @P@_drift(x, dv);
+  if (!all_finite(dv, NDRIFT)) return @PU@_NON_FINITE;
+  if ((status = independent_rows(dv, yd, in, z, &pmin, &scale)) != @PU@_OK) return status;
+  for (k = 0; k < NX; ++k) in[k] = x[k];
+  @P@_g(x, in + NX);
+  @P@_constrained(in, cv);
+  if (!all_finite(cv, NCOUT)) return @PU@_NON_FINITE;
+  if ((status = dependent_rows(cv, yd, z, u, pmin, scale)) != @PU@_OK) return status;
+  if (z_out)
+    for (k = 0; k < NZ; ++k) z_out[k] = z[k];
+  return @PU@_OK;
+}
+
+const char* @P@_status_text(int status) {
+  switch (status) {
+    case @PU@_OK: return "ok";
+    case @PU@_CHART: return "state outside the model's chart";
+    case @PU@_SINGULAR_PIVOT: return "decoupling block of the independent outputs singular to working precision";
+    case @PU@_SINGULAR_DECOUPLING: return "decoupling matrix of the dependent outputs singular to working precision";
+    case @PU@_NON_FINITE: return "a non-finite value (a pole of the QSF's formulas)";
+    default: return "unknown status";
+  }
+}
+)C";
+
+/// The ABI entry points (qsfv/external_controller.h, version 1): parameters and gains must be the
+/// baked ones (exactly: the file records them to 17 digits).
+inline const char* const kAbi = R"C(
+#ifndef @PU@_NO_ABI
+/* The external-controller ABI of qsfv (verify --controller): cc -shared -fPIC of this file is a
+ * controller library. Define @PU@_NO_ABI to leave these symbols out (e.g. two models in one binary). */
+#ifndef QSFV_EXTERNAL_CONTROLLER_H
+typedef struct qsfv_controller_info_t {
+  int abi;
+  const char* model;
+  const char* output;
+  int n, m;
+  const char* version;
+} qsfv_controller_info_t;
+#endif
+const qsfv_controller_info_t* qsfv_controller_info(void);
+int qsfv_controller_eval(double t, const double* x, int n, const double* yd, int nyd, const double* params, int np,
+                         const double* gains, int ng, double* u, int m);
+
+static const qsfv_controller_info_t k_info = {1, "@MODEL@", "@OUTPUT@", NX, NU, "@VERSION@"};
+static const double k_abi_params[] = @ABI_PARAMS@;
+static const double k_abi_gains[] = @ABI_GAINS@;
+
+const qsfv_controller_info_t* qsfv_controller_info(void) { return &k_info; }
+
+int qsfv_controller_eval(double t, const double* x, int n, const double* yd, int nyd, const double* params, int np,
+                         const double* gains, int ng, double* u, int m) {
+  @R@ xr[NX], ydr[NU * NYD], ur[NU];
+  int i, k, status;
+  (void)t;
+  if (n != NX || m != NU || nyd < NYD) return @PU@_ABI_DIMENSIONS;
+  if (np != NP) return @PU@_ABI_PARAMS;
+  for (k = 0; k < NP; ++k)
+    if (params[k] != k_abi_params[k]) return @PU@_ABI_PARAMS;
+  if (ng != NG) return @PU@_ABI_GAINS;
+  for (k = 0; k < NG; ++k)
+    if (gains[k] != k_abi_gains[k]) return @PU@_ABI_GAINS;
+  for (i = 0; i < NX; ++i) xr[i] = (@R@)x[i];
+  for (i = 0; i < NU; ++i)
+    for (k = 0; k < NYD; ++k) ydr[i * NYD + k] = (@R@)yd[i * nyd + k];
+  if ((status = @P@_eval(xr, ydr, ur, 0)) != @PU@_OK) return status;
+  for (i = 0; i < NU; ++i) u[i] = ur[i];
+  return 0;
+}
+#endif
+)C";
+
+inline const char* const kHeader = R"C(
+#ifndef @PU@_H
+#define @PU@_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define @PU@_NX @NX@   /* state dimension n: x = [@STATES@] */
+#define @PU@_NU @NU@   /* inputs = outputs m: u = [@INPUTS@] */
+#define @PU@_NYD @NYD@  /* reference derivatives per output: yd[i * NYD + k] = y_d,i^(k)(t), k < NYD */
+#define @PU@_NZ @NZ@   /* z̃ entries: per output [e_i, ė_i, …, e_i^(ρ_i − 1)], e = y − y_d */
+
+enum {
+  @PU@_OK = 0,
+  @PU@_CHART = 1,                 /* the state is outside the model's chart: @CHART@ */
+  @PU@_SINGULAR_PIVOT = 2,        /* D̃ on the pivot inputs singular to working precision */
+  @PU@_SINGULAR_DECOUPLING = 3,   /* B (the dependent outputs' decoupling) singular to working precision */
+  @PU@_NON_FINITE = 4,            /* a non-finite intermediate or input (a pole of the formulas) */
+  @PU@_ABI_DIMENSIONS = 20,       /* qsfv_controller_eval: n, m or nyd do not fit */
+  @PU@_ABI_PARAMS = 21,           /* qsfv_controller_eval: parameters differ from the baked ones */
+  @PU@_ABI_GAINS = 22             /* qsfv_controller_eval: gains differ from the baked ones */
+};
+
+/* The exact QSF: u (NU values) and, unless z is NULL, z̃ (NZ values) from the state x (NX values)
+ * and the reference derivatives yd (NU × NYD, row-major). Returns @PU@_OK, or a status above;
+ * on any status other than OK, u and z are not to be used (they may be partly written). Reentrant:
+ * no state, no globals that change, no heap; stack use is documented in the README ("Export"). */
+int @P@_eval(const @R@* x, const @R@* yd, @R@* u, @R@* z);
+
+/* A sentence for a status. */
+const char* @P@_status_text(int status);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* @PU@_H */
+)C";
+
+
+/// G(x) (column-major, n × m) and the chart values recorded at x0.
+struct ExtraTapes {
+  trace::Tape g_tape, chart_tape;
+  std::vector<trace::Sym> g, chart;
+};
+template <typename Model>
+void record_g_and_chart(const Model& model, const models::Vec<double, Model::n>& x0, ExtraTapes& t) {
+  constexpr int n = Model::n, m = Model::m;
+  {
+    // On jets of order 0, as QsfEvaluator::g_matrix evaluates it: the same operations in the same order.
+    using J = core::Jet<trace::Sym, 0>;
+    trace::Recording rec(t.g_tape);
+    models::Vec<J, n> x;
+    for (int i = 0; i < n; ++i) x(i) = J(trace::Sym::input(i, x0(i)));
+    const models::Mat<J, n, m> G = model.G(x);
+    for (int c = 0; c < m; ++c)
+      for (int i = 0; i < n; ++i) t.g.push_back(G(i, c).a[0]);
+  }
+  trace::Recording rec(t.chart_tape);
+  models::Vec<trace::Sym, n> x;
+  for (int i = 0; i < n; ++i) x(i) = trace::Sym::input(i, x0(i));
+  const auto c = model.chart_values(x);
+  t.chart.assign(c.begin(), c.end());
+}
+
+/// The sizes the glue needs, from the structure and what the recorded constrained stage reads.
+struct ExportSizes {
+  int nv1 = 0, nyd = 0, nz = 0;
+};
+template <int n, int m, int N>
+ExportSizes export_sizes(const Structure& S, const std::vector<int>& r, const trace::Emitted& constrained) {
+  ExportSizes z;
+  const int v1base = n + n * m + 2 * m * m;
+  for (int idx : constrained.inputs_read)
+    if (idx >= v1base) z.nv1 = std::max(z.nv1, (idx - v1base) / m + 1);
+  for (std::size_t a = 0; a < r.size(); ++a) z.nyd = std::max(z.nyd, r[a] + std::max(z.nv1, 1));
+  for (int i : S.dependent) z.nyd = std::max(z.nyd, S.orders[static_cast<std::size_t>(i)] + 1);
+  for (int k : S.orders) z.nz += k;
+  return z;
+}
+
+/// The model's constants and tables of the glue (kGlue's names).
+template <typename Model, int N>
+std::string model_tables(const QsfEvaluator<Model, N>& ev, const Elimination<Model::m>& E, const ExportSizes& z,
+                         bool single) {
+  constexpr int n = Model::n, m = Model::m;
+  const Structure& S = ev.structure();
+  std::vector<int> rows(E.rows.begin(), E.rows.begin() + E.s0), r(E.r.begin(), E.r.begin() + E.s0),
+      piv(E.pivots.begin(), E.pivots.begin() + E.s0), zoff;
+  std::vector<double> fact;
+  for (int k = 0, off = 0; k < m; off += S.orders[static_cast<std::size_t>(k)], ++k) zoff.push_back(off);
+  for (int k = 0; k <= std::max(N, z.nv1); ++k) fact.push_back(factorial(k));
+  int ng = 0;
+  std::string gains = "{";
+  for (int i = 0; i < m; ++i) {
+    std::vector<double> g(N, 0.0);
+    const Eigen::VectorXd gi = ev.gains(i);
+    for (Eigen::Index k = 0; k < gi.size(); ++k) g[static_cast<std::size_t>(k)] = gi(k);
+    ng += static_cast<int>(gi.size());
+    gains += (i ? ", " : "") + reals(g, single);
+  }
+  gains += "}";
+  const std::size_t ndep = S.dependent.size();
+  std::string s = "enum {\n  NX = " + std::to_string(n) + ", NU = " + std::to_string(m) + ", NJ = " + std::to_string(N) +
+                  ", NYD = " + std::to_string(z.nyd) + ", NZ = " + std::to_string(z.nz) + ", NV1 = " + std::to_string(z.nv1) +
+                  ",\n  S0 = " + std::to_string(E.s0) + ", NDEP = " + std::to_string(ndep) + ", NFREE = " +
+                  std::to_string(E.nfree) + ", NP = " + std::to_string(ev.model().params().size()) + ", NG = " +
+                  std::to_string(ng) + ",\n  NDRIFT = NU * (NJ + 1) + NU * NU, NCIN = NX + NX * NU + 2 * NU * NU + NU * (NJ + 1),\n"
+                  "  NCOUT = NU * (NJ + 1) + NU * NU + NU * (NU + 1)\n};\n\n";
+  s += "/* independent rows a: output, relative degree r⟨0⟩, pivot input; dependent outputs; orders ρ; z̃ offsets */\n";
+  s += "static const int k_row[" + size_of(rows.size()) + "] = " + ints(rows) + ";\n";
+  s += "static const int k_r[" + size_of(r.size()) + "] = " + ints(r) + ";\n";
+  s += "static const int k_pivot[" + size_of(piv.size()) + "] = " + ints(piv) + ";\n";
+  s += "static const int k_dep[" + size_of(ndep) + "] = " + ints(S.dependent) + ";\n";
+  s += "static const int k_rho[NU] = " + ints(S.orders) + ";\n";
+  s += "static const int k_zoff[NU] = " + ints(zoff) + ";\n";
+  s += "static const @R@ k_fact[" + std::to_string(fact.size()) + "] = " + reals(fact, single) + ";\n";
+  s += "/* chain gains: e_i^(ρ_i) = Σ_k k_gain[i][k] e_i^(k) (5.22), (6.16) */\n";
+  s += "static const @R@ k_gain[NU][NJ] = " + gains + ";\n";
+  return s;
+}
+
+
+/// The chart test around the recorded chart values (|c_k| ≥ min_k; NaN fails it).
+template <typename Model>
+std::string chart_test(const std::string& prefix, const trace::Emitted& chart, bool single) {
+  if (Model::chart_bounds.empty()) return "static int chart_test(const @R@* x) {\n  (void)x;\n  return @PU@_OK;\n}\n";
+  std::string s = chart.code + "\nstatic int chart_test(const @R@* x) {\n  @R@ c[" + std::to_string(Model::chart_bounds.size()) +
+                  "];\n  " + prefix + "_chart(x, c);\n";
+  for (std::size_t k = 0; k < Model::chart_bounds.size(); ++k)
+    s += "  if (!(fabs@F@(c[" + std::to_string(k) + "]) >= " + number(Model::chart_bounds[k].min) + (single ? "f" : "") +
+         ")) return @PU@_CHART; /* " + Model::chart_bounds[k].why + " */\n";
+  return s + "  return @PU@_OK;\n}\n";
+}
+
+/// Text for a C comment: no "*/" ends it early (a command line may hold one).
+inline std::string comment_safe(std::string s) {
+  for (std::size_t at = s.find("*/"); at != std::string::npos; at = s.find("*/", at)) s.replace(at, 2, "* /");
+  return s;
+}
+
+/// The header comment of both files: what was exported, with which numbers, by what.
+template <typename Model, int N>
+std::string provenance_comment(const QsfEvaluator<Model, N>& ev, const ExportOptions& o, const std::string& file,
+                               const std::string& counts) {
+  const Structure& S = ev.structure();
+  std::string s = "/* " + file + " — the exact quasi-static feedback (QSF) of qsfv model '" + Model::name + "', output '" +
+                  o.output_name + "', as standalone C99 in " + (o.single ? "float" : "double") +
+                  ".\n * Generated by qsfv " + o.version + " (verify --export); do not edit: export again.\n *\n";
+  s += " * structure: orders rho = " + ints(S.orders) + ", independent outputs " + ints(S.independent) +
+       " (pivot inputs " + ints(S.pivot_inputs) + "), dependent outputs " + ints(S.dependent) + " (free inputs " +
+       ints(S.free_inputs) + "), jet order " + std::to_string(N) + "\n * parameters:";
+  for (const auto& [k, v] : ev.model().params()) s += " " + k + " = " + number(v);
+  s += "\n * gains (e_i^(rho_i) = sum_k g_ik e_i^(k)):";
+  for (int i = 0; i < Model::m; ++i) {
+    const Eigen::VectorXd g = ev.gains(i);
+    s += " chain " + std::to_string(i) + " " + reals(std::vector<double>(g.data(), g.data() + g.size()), false) + (i + 1 < Model::m ? ";" : "");
+  }
+  s += "\n * x = [";
+  for (std::size_t k = 0; k < o.states.size(); ++k) s += (k ? ", " : "") + o.states[k];
+  s += "]\n * u = [";
+  for (std::size_t k = 0; k < o.inputs.size(); ++k) s += (k ? ", " : "") + o.inputs[k];
+  s += "]\n";
+  for (const std::string& line : o.provenance) s += " * " + line + "\n";
+  return comment_safe(s + " * " + counts) + "\n */\n";
+}
+
+}  // namespace export_detail
+
+/// The QSF of `ev` (its model, parameters, structure and gains) as qsf_<model>.h / .c.
+/// @throws std::invalid_argument for integral action (not exported yet) or a constant beyond float.
+template <typename Model, int N>
+ExportedQsf export_c(const QsfEvaluator<Model, N>& ev, const ExportOptions& o) {
+  using namespace export_detail;
+  constexpr int n = Model::n, m = Model::m;
+  if (ev.has_integral())
+    throw std::invalid_argument("integral action is not exported yet (the file would need the controller state xi); "
+                                "export the design without it (--no-integral)");
+  const trace::CReal real = o.single ? trace::CReal::f32 : trace::CReal::f64;
+  const Structure& S = ev.structure();
+  const Elimination<m> E = StructureAnalyzer<Model>::template make_elimination<m>(S);
+  ExportedQsf ex;
+  ex.stem = std::string("qsf_") + Model::name;
+  const models::Vec<double, n> x0 = recording_point<n>(S);
+  StageTapes st;
+  record_stages(ev, x0, st);
+  ExtraTapes xt;
+  record_g_and_chart(ev.model(), x0, xt);
+  const trace::Emitted drift = trace::emit_c_function(st.drift_tape, st.drift, ex.stem + "_drift", real);
+  const trace::Emitted constrained = trace::emit_c_function(st.constrained_tape, st.constrained, ex.stem + "_constrained", real);
+  const trace::Emitted g = trace::emit_c_function(xt.g_tape, xt.g, ex.stem + "_g", real);
+  const trace::Emitted chart = trace::emit_c_function(xt.chart_tape, xt.chart, ex.stem + "_chart", real);
+  const ExportSizes z = export_sizes<n, m, N>(S, std::vector<int>(E.r.begin(), E.r.begin() + E.s0), constrained);
+  ex.nyd = z.nyd;
+  ex.nz = z.nz;
+  ex.operations = drift.operations + constrained.operations + g.operations + chart.operations;
+  ex.transcendental = drift.transcendental + constrained.transcendental + g.transcendental + chart.transcendental;
+  const std::string counts = "recorded functions: " + std::to_string(ex.operations) + " operations (" +
+                             std::to_string(ex.transcendental) + " transcendental): drift " + std::to_string(drift.operations) +
+                             ", G(x) " + std::to_string(g.operations) + ", constrained " + std::to_string(constrained.operations) +
+                             ", chart " + std::to_string(chart.operations);
+  std::string upper = ex.stem;
+  for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  std::vector<double> abi_params, abi_gains;
+  for (const auto& [k, v] : ev.model().params()) abi_params.push_back(v);
+  for (int i = 0; i < m; ++i) {
+    const Eigen::VectorXd gi = ev.gains(i);
+    abi_gains.insert(abi_gains.end(), gi.data(), gi.data() + gi.size());
+  }
+  std::string states, inputs;
+  for (std::size_t k = 0; k < o.states.size(); ++k) states += (k ? ", " : "") + o.states[k];
+  for (std::size_t k = 0; k < o.inputs.size(); ++k) inputs += (k ? ", " : "") + o.inputs[k];
+  std::string chart_text;
+  for (const auto& b : Model::chart_bounds) chart_text += std::string(chart_text.empty() ? "" : "; ") + b.why;
+  const std::vector<std::pair<std::string, std::string>> values = {
+      {"@PU@", upper}, {"@P@", ex.stem}, {"@R@", o.single ? "float" : "double"}, {"@F@", o.single ? "f" : ""},
+      {"@MODEL@", Model::name}, {"@OUTPUT@", o.output_name}, {"@VERSION@", "qsfv " + o.version + " export"},
+      {"@ABI_PARAMS@", reals(abi_params, false)}, {"@ABI_GAINS@", reals(abi_gains, false)},
+      {"@NX@", std::to_string(n)}, {"@NU@", std::to_string(m)}, {"@NYD@", std::to_string(z.nyd)},
+      {"@NZ@", std::to_string(z.nz)}, {"@STATES@", states}, {"@INPUTS@", inputs},
+      {"@CHART@", chart_text.empty() ? "none (the model has no chart bounds)" : chart_text}};
+  ex.header = fill(provenance_comment(ev, o, ex.stem + ".h", counts) + kHeader, values);
+  ex.source = fill(provenance_comment(ev, o, ex.stem + ".c", counts) + "#include <math.h>\n\n#include \"" + ex.stem +
+                       ".h\"\n\n" + model_tables(ev, E, z, o.single) + "\n" + chart_test<Model>(ex.stem, chart, o.single) +
+                       "\n" + drift.code + "\n" + g.code + "\n" + constrained.code + kGlue + kAbi,
+                   values);
+  return ex;
+}
+}  // namespace qsf

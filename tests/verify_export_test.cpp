@@ -1,0 +1,207 @@
+// verify --export: the exact QSF as standalone C99, verified by qsfv itself.
+//   EveryModelAgreesOnEveryScenario  every registered model's export of every built-in scenario
+//                                    compiles warning-free (cc -std=c99 -Wall -Wextra -pedantic
+//                                    -Werror, -O2 and -O0), loads as --controller and agrees with
+//                                    the exact QSF to ≤ 1e−12 along the loop and around it
+//   PlantedOneCharacterChangeFails   one '+' turned into '-' in an exported file fails agreement
+//   FloatExport                      --export-float: single precision throughout; its agreement
+//                                    (~1e−6, never ≤ 1e−9: it is float) and degradation per scenario
+//   StatusInsteadOfNaN               at states outside the chart or where D̃_p or B is singular the
+//                                    exported function returns the status the evaluator's
+//                                    exception names, and never NaN
+//   BakedDesignIsChecked             other parameters or gains through the ABI: status 21 / 22
+//   SelfContained                    only <math.h> and its own header; no heap, no mutable globals
+#include "test_util.hpp"
+#include "registry/registry.hpp"
+#include "verify/config/scenario.hpp"
+#include "verify/external/external.hpp"
+#include "verify/run/export.hpp"
+#include "verify/run/run.hpp"
+
+#include <gtest/gtest.h>
+#include <dlfcn.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+using qsfv_test::check;
+
+fs::path work_dir() {
+  static const fs::path d = [] {
+    fs::path p = fs::temp_directory_path() / ("qsfv-export-test-" + std::to_string(::getpid()));
+    fs::create_directories(p);
+    return p;
+  }();
+  return d;
+}
+
+std::string read(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+/// cc with the flags; "" on success, else the compiler's output.
+std::string compile(const fs::path& source, const fs::path& lib, const char* opt) {
+  const fs::path log = lib.string() + ".log";
+  const std::string cmd = std::string("cc -std=c99 -Wall -Wextra -pedantic -Werror ") + opt + " -shared -fPIC '" +
+                          source.string() + "' -o '" + lib.string() + "' -lm > '" + log.string() + "' 2>&1";
+  const int rc = std::system(cmd.c_str());
+  const std::string out = read(log);
+  return rc == 0 && out.empty() ? "" : "exit " + std::to_string(rc) + ": " + out;
+}
+
+verify::ExportResult export_to(const verify::Scenario& sc, const fs::path& dir, bool single = false,
+                               const verify::RunOptions& opt = {}) {
+  return verify::export_scenario(sc, opt, {dir.string(), single, "verify_export_test"});
+}
+
+verify::RunData run_with(const verify::Scenario& sc, const fs::path& lib, verify::RunOptions opt = {}) {
+  opt.external = std::make_shared<const verify::ExternalLibrary>(lib.string());
+  return verify::run_scenario(sc, opt);
+}
+
+TEST(Export, EveryModelAgreesOnEveryScenario) {
+  for (const auto& model : registry::model_names()) {
+    bool first = true;
+    for (const auto& name : verify::builtin_scenario_names(model)) {
+      const verify::Scenario sc = verify::builtin_scenario(model, name);
+      const fs::path dir = work_dir() / (model + "-" + name);
+      const verify::ExportResult ex = export_to(sc, dir);
+      const fs::path lib = dir / ("lib" + ex.stem + ".so");
+      ASSERT_EQ(compile(ex.source_path, lib, "-O2"), "") << model << "/" << name;
+      if (first) {  // -O0 (a debug build): warning-free, and the same numbers
+        ASSERT_EQ(compile(ex.source_path, dir / "libO0.so", "-O0"), "") << model << "/" << name;
+        const verify::RunData r0 = run_with(sc, dir / "libO0.so");
+        EXPECT_LE(check(r0, "agreement").value, 1e-12) << model << "/" << name << " at -O0";
+        first = false;
+      }
+      const verify::RunData r = run_with(sc, lib);
+      const auto& a = check(r, "agreement");
+      std::printf("%s/%s: export (double) agreement %.3g, degradation %.3g, %d operations\n", model.c_str(), name.c_str(),
+                  a.value, check(r, "degradation").value, ex.operations);
+      EXPECT_TRUE(r.completed) << model << "/" << name << ": " << r.stop_reason;
+      EXPECT_TRUE(a.pass) << model << "/" << name << ": " << a.detail;
+      EXPECT_LE(a.value, 1e-12) << model << "/" << name;
+      EXPECT_TRUE(check(r, "degradation").pass) << model << "/" << name;
+    }
+  }
+}
+
+/// The first " + " inside the recorded constrained stage becomes " - ".
+void plant_sign_change(const fs::path& source) {
+  std::string s = read(source);
+  const std::size_t fn = s.find("_constrained(const double* in");
+  ASSERT_NE(fn, std::string::npos);
+  const std::size_t at = s.find(" + ", fn);
+  ASSERT_NE(at, std::string::npos);
+  s[at + 1] = '-';
+  std::ofstream(source) << s;
+}
+
+TEST(Export, PlantedOneCharacterChangeFails) {
+  for (const char* model : {"car", "sls_pm"}) {
+    const verify::Scenario sc = verify::builtin_scenario(model, verify::builtin_scenario_names(model).front());
+    const fs::path dir = work_dir() / (std::string("planted-") + model);
+    const verify::ExportResult ex = export_to(sc, dir);
+    plant_sign_change(ex.source_path);
+    ASSERT_EQ(compile(ex.source_path, dir / "libplanted.so", "-O2"), "");
+    const verify::RunData r = run_with(sc, dir / "libplanted.so");
+    const auto& a = check(r, "agreement");
+    std::printf("%s: one '+' -> '-' in the constrained stage: agreement %.3g (%s)\n", model, a.value, a.pass ? "pass" : "fail");
+    EXPECT_FALSE(a.pass) << model;
+    EXPECT_GT(a.value, 1e-6) << model;
+  }
+}
+
+TEST(Export, FloatExport) {
+  for (const auto& model : registry::model_names())
+    for (const auto& name : verify::builtin_scenario_names(model)) {
+      const verify::Scenario sc = verify::builtin_scenario(model, name);
+      const fs::path dir = work_dir() / (model + "-" + name + "-float");
+      const verify::ExportResult ex = export_to(sc, dir, true);
+      const std::string src = read(ex.source_path);
+      EXPECT_EQ(src.find("double t"), std::string::npos) << "every recorded temporary is float";
+      ASSERT_EQ(compile(ex.source_path, dir / "libf.so", "-O2"), "") << model << "/" << name;
+      const verify::RunData r = run_with(sc, dir / "libf.so");
+      const auto& a = check(r, "agreement");
+      std::printf("%s/%s: export (float) agreement %.3g (%s), degradation %.3g, completed %d\n", model.c_str(), name.c_str(),
+                  a.value, a.pass ? "pass" : "fail", check(r, "degradation").value, r.completed);
+      EXPECT_TRUE(std::isfinite(a.value));
+      EXPECT_GT(a.value, 1e-9) << "a float QSF cannot agree to double precision: is it float?";
+    }
+}
+
+/// The exported entry point of a compiled export, opened with dlopen.
+struct Loaded {
+  void* handle = nullptr;
+  int (*eval)(const double*, const double*, double*, double*) = nullptr;
+  explicit Loaded(const fs::path& lib, const std::string& stem) {
+    handle = ::dlopen(lib.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (handle) eval = reinterpret_cast<decltype(eval)>(::dlsym(handle, (stem + "_eval").c_str()));
+  }
+  ~Loaded() {
+    if (handle) ::dlclose(handle);
+  }
+};
+
+TEST(Export, StatusInsteadOfNaN) {
+  const verify::Scenario sc = verify::builtin_scenario("car", "thesis-circle");
+  const fs::path dir = work_dir() / "status";
+  const verify::ExportResult ex = export_to(sc, dir);
+  ASSERT_EQ(compile(ex.source_path, dir / "libs.so", "-O2"), "");
+  const Loaded lib(dir / "libs.so", ex.stem);
+  ASSERT_TRUE(lib.eval) << ::dlerror();
+  std::vector<double> yd(static_cast<std::size_t>(2 * ex.nyd), 0.1), z(static_cast<std::size_t>(ex.nz));
+  double u[2] = {7, 7};
+  // car x = [p_x, p_y, θ, φ, v]: a regular state, the chart (cos φ = 0), the singular v = 0, NaN.
+  const double regular[5] = {0.1, 0.2, 0.3, 0.1, 1.5};
+  EXPECT_EQ(lib.eval(regular, yd.data(), u, z.data()), 0);
+  EXPECT_TRUE(std::isfinite(u[0]) && std::isfinite(u[1]));
+  const double chart[5] = {0.1, 0.2, 0.3, M_PI / 2, 1.5};
+  EXPECT_EQ(lib.eval(chart, yd.data(), u, z.data()), 1);
+  const double stopped[5] = {0.1, 0.2, 0.3, 0.1, 0.0};
+  const int s = lib.eval(stopped, yd.data(), u, z.data());
+  EXPECT_TRUE(s == 2 || s == 3) << "v = 0: the car's decoupling matrix is singular, got status " << s;
+  const double nan_state[5] = {0.1, NAN, 0.3, 0.1, 1.5};
+  EXPECT_NE(lib.eval(nan_state, yd.data(), u, z.data()), 0);
+}
+
+TEST(Export, BakedDesignIsChecked) {
+  const verify::Scenario sc = verify::builtin_scenario("car", "thesis-circle");
+  const fs::path dir = work_dir() / "baked";
+  const verify::ExportResult ex = export_to(sc, dir);
+  ASSERT_EQ(compile(ex.source_path, dir / "libb.so", "-O2"), "");
+  verify::RunOptions other;
+  other.params["l"] = 2.6;
+  const verify::RunData r = run_with(sc, dir / "libb.so", other);
+  EXPECT_FALSE(r.completed);
+  EXPECT_NE(r.stop_reason.find("status 21"), std::string::npos) << r.stop_reason;
+}
+
+TEST(Export, SelfContained) {
+  const verify::Scenario sc = verify::builtin_scenario("sls", "stabilize");
+  const verify::ExportResult ex = export_to(sc, work_dir() / "self");
+  const std::string src = read(ex.source_path), hdr = read(ex.header_path);
+  std::istringstream lines(src + hdr);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("#include", 0) == 0)
+      EXPECT_TRUE(line == "#include <math.h>" || line == "#include \"" + ex.stem + ".h\"") << line;
+    if (line.rfind("static ", 0) == 0)
+      EXPECT_TRUE(line.rfind("static const ", 0) == 0 || line.find('(') != std::string::npos) << "a mutable global: " << line;
+    EXPECT_EQ(line.find("malloc"), std::string::npos) << line;
+  }
+  EXPECT_NE(src.find("model 'sls', output 'centre'"), std::string::npos);
+  EXPECT_NE(src.find("gains (e_i^(rho_i)"), std::string::npos);
+  EXPECT_NE(src.find("scenario: "), std::string::npos);
+}
+
+}  // namespace
