@@ -4,8 +4,9 @@
 //                                    -Werror, -O2 and -O0), loads as --controller and agrees with
 //                                    the exact QSF to ≤ 1e−12 along the loop and around it
 //   PlantedOneCharacterChangeFails   one '+' turned into '-' in an exported file fails agreement
-//   FloatExport                      --export-float: single precision throughout; its agreement
-//                                    (~1e−6, never ≤ 1e−9: it is float) and degradation per scenario
+//   FloatExport                      --export-float: single precision throughout, in the sampled loop
+//                                    at 50 Hz: its agreement (never ≤ 1e−9: it is float) and degradation
+//                                    per scenario (printed; docs/export.md has the table)
 //   StatusInsteadOfNaN               at states outside the chart or where D̃_p or B is singular the
 //                                    exported function returns the status the evaluator's
 //                                    exception names, and never NaN
@@ -129,14 +130,19 @@ TEST(Export, FloatExport) {
       const fs::path dir = work_dir() / (model + "-" + name + "-float");
       const verify::ExportResult ex = export_to(sc, dir, true);
       const std::string src = read(ex.source_path);
-      EXPECT_EQ(src.find("double t"), std::string::npos) << "every recorded temporary is float";
+      EXPECT_EQ(src.find("const double t"), std::string::npos) << "every recorded temporary is float";
       ASSERT_EQ(compile(ex.source_path, dir / "libf.so", "-O2"), "") << model << "/" << name;
-      const verify::RunData r = run_with(sc, dir / "libf.so");
+      // At the flown 50 Hz (ZOH): in the continuous loop float's rounding noise in u makes CVODE crawl.
+      verify::RunOptions at50;
+      at50.control_rate = 50.0;
+      const verify::RunData r = run_with(sc, dir / "libf.so", at50);
       const auto& a = check(r, "agreement");
-      std::printf("%s/%s: export (float) agreement %.3g (%s), degradation %.3g, completed %d\n", model.c_str(), name.c_str(),
+      std::printf("%s/%s: export (float) at 50 Hz: agreement %.3g (%s), degradation %.3g, completed %d\n", model.c_str(), name.c_str(),
                   a.value, a.pass ? "pass" : "fail", check(r, "degradation").value, r.completed);
       EXPECT_TRUE(std::isfinite(a.value));
       EXPECT_GT(a.value, 1e-9) << "a float QSF cannot agree to double precision: is it float?";
+      EXPECT_TRUE(r.completed) << model << "/" << name << ": " << r.stop_reason;
+      EXPECT_LT(check(r, "degradation").value, 1e-4) << "the finding: float flies the loop as double does (≤ 4e-6 m measured)";
     }
 }
 
@@ -160,19 +166,25 @@ TEST(Export, StatusInsteadOfNaN) {
   ASSERT_EQ(compile(ex.source_path, dir / "libs.so", "-O2"), "");
   const Loaded lib(dir / "libs.so", ex.stem);
   ASSERT_TRUE(lib.eval) << ::dlerror();
-  std::vector<double> yd(static_cast<std::size_t>(2 * ex.nyd), 0.1), z(static_cast<std::size_t>(ex.nz));
+  ASSERT_EQ(ex.nyd, 4);
+  // yd[i * 4 + k]: y1 moving at ẏ1,d = 1, everything else 0.1.
+  double yd[8] = {0.1, 1.0, 0.1, 0.1, 0.1, 0.1, 0.1, 0.1}, z[4];
   double u[2] = {7, 7};
-  // car x = [p_x, p_y, θ, φ, v]: a regular state, the chart (cos φ = 0), the singular v = 0, NaN.
-  const double regular[5] = {0.1, 0.2, 0.3, 0.1, 1.5};
-  EXPECT_EQ(lib.eval(regular, yd.data(), u, z.data()), 0);
+  // car x = [y1, y2, θ, φ]: a regular state; φ = 90° (tan φ: outside the chart); θ = 90° (ẏ1 = v cos θ:
+  // the pivot column of D° vanishes); the car at rest along the reference (ẏ1,d = 0, the thesis's
+  // v = 0 singularity); a NaN coordinate.
+  const double regular[4] = {0.1, 0.2, 0.3, 0.1};
+  EXPECT_EQ(lib.eval(regular, yd, u, z), 0);
   EXPECT_TRUE(std::isfinite(u[0]) && std::isfinite(u[1]));
-  const double chart[5] = {0.1, 0.2, 0.3, M_PI / 2, 1.5};
-  EXPECT_EQ(lib.eval(chart, yd.data(), u, z.data()), 1);
-  const double stopped[5] = {0.1, 0.2, 0.3, 0.1, 0.0};
-  const int s = lib.eval(stopped, yd.data(), u, z.data());
-  EXPECT_TRUE(s == 2 || s == 3) << "v = 0: the car's decoupling matrix is singular, got status " << s;
-  const double nan_state[5] = {0.1, NAN, 0.3, 0.1, 1.5};
-  EXPECT_NE(lib.eval(nan_state, yd.data(), u, z.data()), 0);
+  const double chart[4] = {0.1, 0.2, 0.3, M_PI / 2};
+  EXPECT_EQ(lib.eval(chart, yd, u, z), 1);
+  const double across[4] = {0.1, 0.2, M_PI / 2, 0.1};
+  EXPECT_EQ(lib.eval(across, yd, u, z), 3);
+  double yd_rest[8] = {0.1, 0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0};
+  const double on_ref[4] = {0.1, 0.2, 0.0, 0.0};
+  EXPECT_EQ(lib.eval(on_ref, yd_rest, u, z), 3) << "v = 0";
+  const double nan_state[4] = {0.1, NAN, 0.3, 0.1};
+  EXPECT_EQ(lib.eval(nan_state, yd, u, z), 4);
 }
 
 TEST(Export, BakedDesignIsChecked) {
@@ -193,10 +205,12 @@ TEST(Export, SelfContained) {
   const std::string src = read(ex.source_path), hdr = read(ex.header_path);
   std::istringstream lines(src + hdr);
   for (std::string line; std::getline(lines, line);) {
-    if (line.rfind("#include", 0) == 0)
+    if (line.rfind("#include", 0) == 0) {
       EXPECT_TRUE(line == "#include <math.h>" || line == "#include \"" + ex.stem + ".h\"") << line;
-    if (line.rfind("static ", 0) == 0)
+    }
+    if (line.rfind("static ", 0) == 0) {
       EXPECT_TRUE(line.rfind("static const ", 0) == 0 || line.find('(') != std::string::npos) << "a mutable global: " << line;
+    }
     EXPECT_EQ(line.find("malloc"), std::string::npos) << line;
   }
   EXPECT_NE(src.find("model 'sls', output 'centre'"), std::string::npos);
