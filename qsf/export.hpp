@@ -16,7 +16,10 @@
 #include "qsf/codegen.hpp"
 
 #include <array>
+#include <algorithm>
 #include <cctype>
+#include <initializer_list>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -191,15 +194,16 @@ static int dependent_rows(const @R@* cv, const @R@* yd, @R@* z, @R@* u, @R@ pmin
 }
 
 int @P@_eval(const @R@* x, const @R@* yd, @R@* u, @R@* z_out) {
-  @R@ dv[NDRIFT], in[NCIN], cv[NCOUT], z[NZ], pmin, scale;
+  @R@ ts[2 * NX], dv[NDRIFT], in[NCIN], cv[NCOUT], z[NZ], pmin, scale;
   int status, k;
-  if ((status = chart_test(x)) != @PU@_OK) return status;
-  @P@_drift(x, dv);
+  trig(x, ts);
+  if ((status = chart_test(x, ts)) != @PU@_OK) return status;
+  @P@_drift(x, ts, dv);
   if (!all_finite(dv, NDRIFT)) return @PU@_NON_FINITE;
   if ((status = independent_rows(dv, yd, in, z, &pmin, &scale)) != @PU@_OK) return status;
   for (k = 0; k < NX; ++k) in[k] = x[k];
-  @P@_g(x, in + NX);
-  @P@_constrained(in, cv);
+  @P@_g(x, ts, in + NX);
+  @P@_constrained(in, ts, cv);
   if (!all_finite(cv, NCOUT)) return @PU@_NON_FINITE;
   if ((status = dependent_rows(cv, yd, z, u, pmin, scale)) != @PU@_OK) return status;
   if (z_out)
@@ -390,12 +394,29 @@ std::string model_tables(const QsfEvaluator<Model, N>& ev, const Elimination<Mod
 }
 
 
+/// ts[2 i] = sin x_i, ts[2 i + 1] = cos x_i for the coordinates the recorded functions read them of.
+inline std::string trig_function(std::initializer_list<const trace::Emitted*> fns, bool single) {
+  std::set<int> sin_of, cos_of;
+  for (const trace::Emitted* e : fns) {
+    sin_of.insert(e->sin_of.begin(), e->sin_of.end());
+    cos_of.insert(e->cos_of.begin(), e->cos_of.end());
+  }
+  const std::string f = single ? "f" : "";
+  std::string s = "/* sin and cos of the state coordinates, once per call (the recorded functions read ts) */\n"
+                  "static void trig(const @R@* x, @R@* ts) {\n";
+  for (int i : sin_of) s += "  ts[" + std::to_string(2 * i) + "] = sin" + f + "(x[" + std::to_string(i) + "]);\n";
+  for (int i : cos_of) s += "  ts[" + std::to_string(2 * i + 1) + "] = cos" + f + "(x[" + std::to_string(i) + "]);\n";
+  if (sin_of.empty() && cos_of.empty()) s += "  (void)x, (void)ts;\n";
+  return s + "}\n";
+}
+
 /// The chart test around the recorded chart values (|c_k| ≥ min_k; NaN fails it).
 template <typename Model>
 std::string chart_test(const std::string& prefix, const trace::Emitted& chart, bool single) {
-  if (Model::chart_bounds.empty()) return "static int chart_test(const @R@* x) {\n  (void)x;\n  return @PU@_OK;\n}\n";
-  std::string s = chart.code + "\nstatic int chart_test(const @R@* x) {\n  @R@ c[" + std::to_string(Model::chart_bounds.size()) +
-                  "];\n  " + prefix + "_chart(x, c);\n";
+  if (Model::chart_bounds.empty())
+    return "static int chart_test(const @R@* x, const @R@* ts) {\n  (void)x, (void)ts;\n  return @PU@_OK;\n}\n";
+  std::string s = chart.code + "\nstatic int chart_test(const @R@* x, const @R@* ts) {\n  @R@ c[" +
+                  std::to_string(Model::chart_bounds.size()) + "];\n  " + prefix + "_chart(x, ts, c);\n";
   for (std::size_t k = 0; k < Model::chart_bounds.size(); ++k)
     s += "  if (!(fabs@F@(c[" + std::to_string(k) + "]) >= " + number(Model::chart_bounds[k].min) + (single ? "f" : "") +
          ")) return @PU@_CHART; /* " + Model::chart_bounds[k].why + " */\n";
@@ -455,19 +476,23 @@ ExportedQsf export_c(const QsfEvaluator<Model, N>& ev, const ExportOptions& o) {
   record_stages(ev, x0, st);
   ExtraTapes xt;
   record_g_and_chart(ev.model(), x0, xt);
-  const trace::Emitted drift = trace::emit_c_function(st.drift_tape, st.drift, ex.stem + "_drift", real);
-  const trace::Emitted constrained = trace::emit_c_function(st.constrained_tape, st.constrained, ex.stem + "_constrained", real);
-  const trace::Emitted g = trace::emit_c_function(xt.g_tape, xt.g, ex.stem + "_g", real);
-  const trace::Emitted chart = trace::emit_c_function(xt.chart_tape, xt.chart, ex.stem + "_chart", real);
+  // sin and cos of the state coordinates once per call (ts), shared by the four recorded functions.
+  const trace::Emitted drift = trace::emit_c_function(st.drift_tape, st.drift, ex.stem + "_drift", real, n);
+  const trace::Emitted constrained =
+      trace::emit_c_function(st.constrained_tape, st.constrained, ex.stem + "_constrained", real, n);
+  const trace::Emitted g = trace::emit_c_function(xt.g_tape, xt.g, ex.stem + "_g", real, n);
+  const trace::Emitted chart = trace::emit_c_function(xt.chart_tape, xt.chart, ex.stem + "_chart", real, n);
+  const std::string trig = trig_function({&drift, &constrained, &g, &chart}, o.single);
   const ExportSizes z = export_sizes<n, m, N>(S, std::vector<int>(E.r.begin(), E.r.begin() + E.s0), constrained);
   ex.nyd = z.nyd;
   ex.nz = z.nz;
-  ex.operations = drift.operations + constrained.operations + g.operations + chart.operations;
-  ex.transcendental = drift.transcendental + constrained.transcendental + g.transcendental + chart.transcendental;
+  const int trig_calls = static_cast<int>(std::count(trig.begin(), trig.end(), '='));
+  ex.operations = drift.operations + constrained.operations + g.operations + chart.operations + trig_calls;
+  ex.transcendental = drift.transcendental + constrained.transcendental + g.transcendental + chart.transcendental + trig_calls;
   const std::string counts = "recorded functions: " + std::to_string(ex.operations) + " operations (" +
                              std::to_string(ex.transcendental) + " transcendental): drift " + std::to_string(drift.operations) +
                              ", G(x) " + std::to_string(g.operations) + ", constrained " + std::to_string(constrained.operations) +
-                             ", chart " + std::to_string(chart.operations);
+                             ", chart " + std::to_string(chart.operations) + ", sin/cos of the state " + std::to_string(trig_calls);
   std::string upper = ex.stem;
   for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
   std::vector<double> abi_params, abi_gains;
@@ -490,7 +515,7 @@ ExportedQsf export_c(const QsfEvaluator<Model, N>& ev, const ExportOptions& o) {
       {"@CHART@", chart_text.empty() ? "none (the model has no chart bounds)" : chart_text}};
   ex.header = fill(provenance_comment(ev, o, ex.stem + ".h", counts) + kHeader, values);
   ex.source = fill(provenance_comment(ev, o, ex.stem + ".c", counts) + "#include <math.h>\n\n#include \"" + ex.stem +
-                       ".h\"\n\n" + model_tables(ev, E, z, o.single) + "\n" + chart_test<Model>(ex.stem, chart, o.single) +
+                       ".h\"\n\n" + model_tables(ev, E, z, o.single) + "\n" + trig + "\n" + chart_test<Model>(ex.stem, chart, o.single) +
                        "\n" + drift.code + "\n" + g.code + "\n" + constrained.code + kGlue + kAbi,
                    values);
   return ex;

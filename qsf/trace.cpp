@@ -161,9 +161,16 @@ std::string literal(double v, CReal real) {
   return v < 0 ? cat({"(", s, ")"}) : s;
 }
 
+/// With shared_trig: the input index whose sin/cos node n is (−1 if it is not one of them).
+int shared_trig_input(const std::vector<Node>& nodes, const Node& n, int shared_trig) {
+  if ((n.op != Op::sin && n.op != Op::cos) || n.a < 0) return -1;
+  const Node& arg = nodes[static_cast<std::size_t>(n.a)];
+  return arg.op == Op::input && arg.a < shared_trig ? arg.a : -1;
+}
 }  // namespace
 
-Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const std::string& name, CReal real) {
+Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const std::string& name, CReal real,
+                        int shared_trig) {
   const char* fs = real == CReal::f32 ? "f" : "";  // sinf, cosf, …
   const char* type = real == CReal::f32 ? "float" : "double";
   const auto& nodes = tp.nodes();
@@ -173,6 +180,7 @@ Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const s
   for (std::size_t i = nodes.size(); i-- > 0;) {
     if (!live[i] || nodes[i].op == Op::input) continue;
     const Node& n = nodes[i];
+    if (shared_trig_input(nodes, n, shared_trig) >= 0) continue;  // reads ts, not its operand
     if (n.a >= 0) live[static_cast<std::size_t>(n.a)] = 1;
     if (!is_unary(n.op) && n.b >= 0) live[static_cast<std::size_t>(n.b)] = 1;
   }
@@ -190,6 +198,12 @@ Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const s
     const Node& n = nodes[i];
     id[i] = next++;
     std::string rhs;
+    if (const int k = shared_trig_input(nodes, n, shared_trig); k >= 0) {
+      (n.op == Op::sin ? e.sin_of : e.cos_of).push_back(k);
+      body.append("  const ").append(type).append(" t").append(std::to_string(id[i])).append(" = ts[");
+      body.append(std::to_string(2 * k + (n.op == Op::cos ? 1 : 0))).append("];\n");
+      continue;
+    }
     switch (n.op) {
       case Op::input:
         rhs = cat({"in[", std::to_string(n.a), "]"});
@@ -213,8 +227,10 @@ Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const s
   }
   for (std::size_t k = 0; k < outputs.size(); ++k)
     body.append("  out[").append(std::to_string(k)).append("] = ").append(operand(outputs[k].ref)).append(";\n");
+  if (shared_trig > 0 && e.sin_of.empty() && e.cos_of.empty()) body.insert(0, "  (void)ts;\n");
   if (e.inputs_read.empty()) body.insert(0, "  (void)in;\n");  // a program of constants (C warns of the unused parameter)
-  e.code = cat({"static void ", name, "(const ", type, "* in, ", type, "* out) {\n", body, "}\n"});
+  const std::string ts = shared_trig > 0 ? cat({"const ", type, "* ts, "}) : std::string();
+  e.code = cat({"static void ", name, "(const ", type, "* in, ", ts, type, "* out) {\n", body, "}\n"});
   return e;
 }
 

@@ -138,12 +138,16 @@ struct Emitted {
   int transcendental = 0; ///< sin/cos/sqrt/exp/log/atan2 kept
   int recorded = 0;       ///< operations recorded before elimination
   std::vector<int> inputs_read;  ///< the input indices the kept program reads, in tape order
+  std::vector<int> sin_of, cos_of;  ///< with shared_trig: the inputs whose sin / cos it reads from ts
 };
 /// The C type a program computes in: double, or float (the exported QSF's --export-float: every
 /// constant rounded to float, sinf/cosf/…, float in and out).
 enum class CReal { f64, f32 };
+/// shared_trig = k > 0: sin and cos of the inputs 0 … k−1 are not computed here but read from a second
+/// argument, ts[2 i] = sin(in[i]), ts[2 i + 1] = cos(in[i]) — NAME(const double* in, const double* ts,
+/// double* out) — so that several programs on the same state call each of them once (the export).
 Emitted emit_c_function(const Tape& tape, const std::vector<Sym>& outputs, const std::string& name,
-                        CReal real = CReal::f64);
+                        CReal real = CReal::f64, int shared_trig = 0);
 
 }  // namespace qsf::trace
 
