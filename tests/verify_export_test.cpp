@@ -11,6 +11,8 @@
 //                                    exported function returns the status the evaluator's
 //                                    exception names, and never NaN
 //   BakedDesignIsChecked             other parameters or gains through the ABI: status 21 / 22
+//   Refusals                         integral action (not exported yet) and an unusable DIR: exit-2
+//                                    errors, nothing written
 //   SelfContained                    only <math.h> and its own header; no heap, no mutable globals
 #include "test_util.hpp"
 #include "registry/registry.hpp"
@@ -197,6 +199,16 @@ TEST(Export, BakedDesignIsChecked) {
   const verify::RunData r = run_with(sc, dir / "libb.so", other);
   EXPECT_FALSE(r.completed);
   EXPECT_NE(r.stop_reason.find("status 21"), std::string::npos) << r.stop_reason;
+}
+
+TEST(Export, Refusals) {
+  const verify::Scenario sc = verify::builtin_scenario("car", "thesis-circle");
+  verify::RunOptions integral;
+  integral.integral = true;
+  EXPECT_THROW(export_to(sc, work_dir() / "refused", false, integral), core::InputError);
+  EXPECT_FALSE(fs::exists(work_dir() / "refused" / "qsf_car.c")) << "nothing written";
+  std::ofstream(work_dir() / "a-file") << "x";
+  EXPECT_THROW(export_to(sc, work_dir() / "a-file"), core::InputError) << "--export onto a file";
 }
 
 TEST(Export, SelfContained) {

@@ -607,6 +607,7 @@ void check_combinations(CliArgs& a, const CLI::App& app, const verify::ranks::Wo
   if (app.count("--time-unit") && camp.time_unit.empty()) throw InputError("--time-unit '': give s, ms, us or ns");
   if (!camp.replay_text.empty() && camp.file.empty() && !a.controller.empty())
     throw InputError("--replay LOG judges the logged inputs against the exact QSF; --controller does not apply (run it without --replay)");
+  if (app.count("--export") && a.export_dir.empty()) throw InputError("--export '': give the directory to write the C files into");
   if (a.export_float && a.export_dir.empty()) throw InputError("--export-float needs --export DIR");
   if (!a.export_dir.empty() && (!a.controller.empty() || !camp.file.empty() || !camp.replay_text.empty() || a.report))
     throw InputError("--export DIR writes the QSF as C and runs nothing: --controller, --campaign, --replay and --report do not apply");
