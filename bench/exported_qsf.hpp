@@ -13,7 +13,7 @@
 namespace bench {
 
 struct ExportedQsf {
-  int (*eval)(const void* x, const void* yd, void* u, void* z) = nullptr;  ///< double* or float* arrays
+  int (*eval)(const void* x, const void* yd, const void* xi, void* u, void* z) = nullptr;  ///< double* or float*
   int nyd = 0;
   std::string dir;  ///< where the files, the object and its -fstack-usage report are
 };

@@ -241,7 +241,7 @@ void run_export(benchmark::State& state, const bench::ExportedQsf& ex, const Wor
   T u[m];
   double worst = 0;
   for (int s = 0; s < kStates; ++s) {
-    if (ex.eval(&x[static_cast<std::size_t>(s * n)], &yd[static_cast<std::size_t>(s * m * nyd)], u, nullptr) != 0)
+    if (ex.eval(&x[static_cast<std::size_t>(s * n)], &yd[static_cast<std::size_t>(s * m * nyd)], nullptr, u, nullptr) != 0)
       return state.SkipWithError("the export returned a status at a workload state");
     for (int i = 0; i < m; ++i)
       worst = std::max(worst, std::abs(u[i] - w.u[s](i)) / std::max(1.0, std::abs(w.u[s](i))));
@@ -250,7 +250,7 @@ void run_export(benchmark::State& state, const bench::ExportedQsf& ex, const Wor
   if (!(worst < (sizeof(T) == sizeof(double) ? 1e-9 : 1e-1))) return state.SkipWithError("the export disagrees with the evaluator");
   int i = 0;
   for (auto _ : state) {
-    const int status = ex.eval(&x[static_cast<std::size_t>(i * n)], &yd[static_cast<std::size_t>(i * m * nyd)], u, nullptr);
+    const int status = ex.eval(&x[static_cast<std::size_t>(i * n)], &yd[static_cast<std::size_t>(i * m * nyd)], nullptr, u, nullptr);
     benchmark::DoNotOptimize(status);
     benchmark::DoNotOptimize(u);
     benchmark::ClobberMemory();

@@ -137,7 +137,7 @@ static int all_finite(const @R@* v, int k) {
 /* Steps 1–2: D̃_p into the LU slot of in[] and factored, P as a 0/1 matrix, z̃ of the independent
  * rows and the v₁ coefficients v₁^(k)/k! (v₁^(k) = y_d^(r+k) + K A^k z̃, the companion recursion).
  * *pmin: D̃_p's smallest pivot, *scale: the largest |D̃| of the independent rows. */
-static int independent_rows(const @R@* dv, const @R@* yd, @R@* in, @R@* z, @R@* pmin, @R@* scale) {
+static int independent_rows(const @R@* dv, const @R@* yd, const @R@* xi, @R@* in, @R@* z, @R@* pmin, @R@* scale) {
   @R@* P = in + NX + NX * NU;
   @R@* lu = P + NU * NU;
   @R@* v1n = lu + NU * NU;
@@ -151,11 +151,13 @@ static int independent_rows(const @R@* dv, const @R@* yd, @R@* in, @R@* z, @R@* 
   for (a = 0; a < S0; ++a) {
     const int i = k_row[a], r = k_r[a];
     @R@ e[NJ];
+    @R@ xk = xi ? xi[i] : 0;  /* ξ^(k) along the closed loop: ξ̇ = e, so ξ^(k+1) = e^(k) */
     for (k = 0; k < r; ++k) z[k_zoff[i] + k] = e[k] = dv[a + k * NU] * k_fact[k] - yd[i * NYD + k];
     for (k = 0; k < NV1; ++k) {
-      @R@ ez = 0;
+      @R@ ez = k_int[i] * xk;
       for (c = 0; c < r; ++c) ez += k_gain[i][c] * e[c];
       v1n[a + k * NU] = (yd[i * NYD + r + k] + ez) / k_fact[k];
+      xk = e[0];
       for (c = 0; c + 1 < r; ++c) e[c] = e[c + 1];
       e[r - 1] = ez;
     }
@@ -166,7 +168,7 @@ static int independent_rows(const @R@* dv, const @R@* yd, @R@* in, @R@* z, @R@* 
 /* Steps 4–5: the dependent chains' z̃, B w = v₂ − a (v₂ = y_d^(ρ) + K z̃), u = u(0) + (∂u/∂w) w.
  * D° = [[D̃_p, D̃_f], [0, B]] is singular to working precision when a pivot of D̃_p or of B is
  * below 1e-13 of D°'s largest entry (the evaluator's σ_min/σ_max test, by pivots: no SVD here). */
-static int dependent_rows(const @R@* cv, const @R@* yd, @R@* z, @R@* u, @R@ pmin, @R@ scale) {
+static int dependent_rows(const @R@* cv, const @R@* yd, const @R@* xi, @R@* z, @R@* u, @R@ pmin, @R@ scale) {
   const @R@* y = cv;
   const @R@* top = cv + NU * (NJ + 1);
   const @R@* uc = top + NU * NU;
@@ -178,7 +180,7 @@ static int dependent_rows(const @R@* cv, const @R@* yd, @R@* z, @R@* u, @R@ pmin
     for (f = 0; f < NFREE; ++f) B[f * NU + a] = (top[f * NU + a] - y[r * NU + a]) * k_fact[r];
     for (k = 0; k < r; ++k) z[k_zoff[i] + k] = y[k * NU + a] * k_fact[k] - yd[i * NYD + k];
     for (k = 0; k < r; ++k) kz += k_gain[i][k] * z[k_zoff[i] + k];
-    rhs[a] = (yd[i * NYD + r] + kz) - y[r * NU + a] * k_fact[r];  /* v₂ − a, in the evaluator's order */
+    rhs[a] = ((yd[i * NYD + r] + kz) + k_int[i] * (xi ? xi[i] : 0)) - y[r * NU + a] * k_fact[r];  /* v₂ − a, in the evaluator's order */
   }
   bscale = max_abs(B, NDEP, NFREE, NU);
   if (bscale > scale) scale = bscale;
@@ -193,19 +195,19 @@ static int dependent_rows(const @R@* cv, const @R@* yd, @R@* z, @R@* u, @R@ pmin
   return all_finite(u, NU) ? @PU@_OK : @PU@_NON_FINITE;
 }
 
-int @P@_eval(const @R@* x, const @R@* yd, @R@* u, @R@* z_out) {
+int @P@_eval(const @R@* x, const @R@* yd, const @R@* xi, @R@* u, @R@* z_out) {
   @R@ ts[2 * NX], dv[NDRIFT], in[NCIN], cv[NCOUT], z[NZ], pmin, scale;
   int status, k;
   trig(x, ts);
   if ((status = chart_test(x, ts)) != @PU@_OK) return status;
   @P@_drift(x, ts, dv);
   if (!all_finite(dv, NDRIFT)) return @PU@_NON_FINITE;
-  if ((status = independent_rows(dv, yd, in, z, &pmin, &scale)) != @PU@_OK) return status;
+  if ((status = independent_rows(dv, yd, xi, in, z, &pmin, &scale)) != @PU@_OK) return status;
   for (k = 0; k < NX; ++k) in[k] = x[k];
   @P@_g(x, ts, in + NX);
   @P@_constrained(in, ts, cv);
   if (!all_finite(cv, NCOUT)) return @PU@_NON_FINITE;
-  if ((status = dependent_rows(cv, yd, z, u, pmin, scale)) != @PU@_OK) return status;
+  if ((status = dependent_rows(cv, yd, xi, z, u, pmin, scale)) != @PU@_OK) return status;
   if (z_out)
     for (k = 0; k < NZ; ++k) z_out[k] = z[k];
   return @PU@_OK;
@@ -263,7 +265,98 @@ int qsfv_controller_eval(double t, const double* x, int n, const double* yd, int
   for (i = 0; i < NX; ++i) xr[i] = (@R@)x[i];
   for (i = 0; i < NU; ++i)
     for (k = 0; k < NYD; ++k) ydr[i * NYD + k] = (@R@)yd[i * nyd + k];
-  if ((status = @P@_eval(xr, ydr, ur, 0)) != @PU@_OK) return status;
+  if ((status = @P@_eval(xr, ydr, 0, ur, 0)) != @PU@_OK) return status;
+  for (i = 0; i < NU; ++i) u[i] = ur[i];
+  return 0;
+}
+#endif
+)C";
+
+/// With integral action: ξ's update after each control sample, and the ABI-2 entry points that keep
+/// ξ in a context (the only heap use of the file, and only in the ABI part).
+inline const char* const kIntegrate = R"C(
+void @P@_integrate(@R@* xi, const @R@* z, @R@ dt) {
+  int i;
+  for (i = 0; i < NU; ++i)
+    if (k_has_int[i]) xi[i] += dt * z[k_zoff[i]];  /* ξ_{k+1} = ξ_k + T e_k: forward Euler, as PX4's integrators */
+}
+)C";
+
+inline const char* const kIntegrateDecl = R"C(
+/* Integral action: after eval at a control sample, xi += dt · e (e_i = z[first entry of chain i]) on
+ * the chains with integral action — forward Euler, the rectangle rule of PX4's integrators and of
+ * qsfv's sampled loop. Keep xi (and z) between samples; set xi to 0 when the controller starts. */
+void @P@_integrate(@R@* xi, const @R@* z, @R@ dt);
+)C";
+
+inline const char* const kAbiStateful = R"C(
+#ifndef @PU@_NO_ABI
+/* The external-controller ABI of qsfv, version 2 (a context keeps ξ): cc -shared -fPIC of this file is
+ * a controller library for verify's sampled loop (--control-rate). Define @PU@_NO_ABI to leave it out. */
+#include <stdlib.h>
+#ifndef QSFV_EXTERNAL_CONTROLLER_H
+typedef struct qsfv_controller_info_t {
+  int abi;
+  const char* model;
+  const char* output;
+  int n, m;
+  const char* version;
+} qsfv_controller_info_t;
+#endif
+const qsfv_controller_info_t* qsfv_controller_info(void);
+int qsfv_controller_init(const double* params, int np, const double* gains, int ng, void** context);
+int qsfv_controller_reset(void* context);
+int qsfv_controller_step(void* context, double t, double dt, const double* x, int n, const double* yd, int nyd, double* u,
+                         int m);
+void qsfv_controller_destroy(void* context);
+
+static const qsfv_controller_info_t k_info = {2, "@MODEL@", "@OUTPUT@", NX, NU, "@VERSION@"};
+static const double k_abi_params[] = @ABI_PARAMS@;
+static const double k_abi_gains[] = @ABI_GAINS@;
+typedef struct {
+  @R@ xi[NU], z_prev[NZ];
+  int has_prev;
+} context_t;
+
+const qsfv_controller_info_t* qsfv_controller_info(void) { return &k_info; }
+
+int qsfv_controller_init(const double* params, int np, const double* gains, int ng, void** context) {
+  context_t* c;
+  int k;
+  if (np != NP) return @PU@_ABI_PARAMS;
+  for (k = 0; k < NP; ++k)
+    if (params[k] != k_abi_params[k]) return @PU@_ABI_PARAMS;
+  if (ng != NG) return @PU@_ABI_GAINS;
+  for (k = 0; k < NG; ++k)
+    if (gains[k] != k_abi_gains[k]) return @PU@_ABI_GAINS;
+  if (!(c = (context_t*)malloc(sizeof *c))) return @PU@_ABI_NO_MEMORY;
+  *context = c;
+  return qsfv_controller_reset(c);
+}
+
+int qsfv_controller_reset(void* context) {
+  context_t* c = (context_t*)context;
+  int i;
+  for (i = 0; i < NU; ++i) c->xi[i] = 0;
+  c->has_prev = 0;
+  return 0;
+}
+
+void qsfv_controller_destroy(void* context) { free(context); }
+
+int qsfv_controller_step(void* context, double t, double dt, const double* x, int n, const double* yd, int nyd, double* u,
+                         int m) {
+  context_t* c = (context_t*)context;
+  @R@ xr[NX], ydr[NU * NYD], ur[NU];
+  int i, k, status;
+  (void)t;
+  if (n != NX || m != NU || nyd < NYD || !(dt >= 0)) return @PU@_ABI_DIMENSIONS;
+  if (c->has_prev) @P@_integrate(c->xi, c->z_prev, (@R@)dt);  /* ξ_k = ξ_{k−1} + dt e_{k−1} */
+  for (i = 0; i < NX; ++i) xr[i] = (@R@)x[i];
+  for (i = 0; i < NU; ++i)
+    for (k = 0; k < NYD; ++k) ydr[i * NYD + k] = (@R@)yd[i * nyd + k];
+  if ((status = @P@_eval(xr, ydr, c->xi, ur, c->z_prev)) != @PU@_OK) return status;
+  c->has_prev = 1;
   for (i = 0; i < NU; ++i) u[i] = ur[i];
   return 0;
 }
@@ -291,14 +384,18 @@ enum {
   @PU@_NON_FINITE = 4,            /* a non-finite intermediate or input (a pole of the formulas) */
   @PU@_ABI_DIMENSIONS = 20,       /* qsfv_controller_eval: n, m or nyd do not fit */
   @PU@_ABI_PARAMS = 21,           /* qsfv_controller_eval: parameters differ from the baked ones */
-  @PU@_ABI_GAINS = 22             /* qsfv_controller_eval: gains differ from the baked ones */
+  @PU@_ABI_GAINS = 22,            /* qsfv_controller_eval: gains differ from the baked ones */
+  @PU@_ABI_NO_MEMORY = 23         /* qsfv_controller_init (integral action): no memory for the context */
 };
 
-/* The exact QSF: u (NU values) and, unless z is NULL, z̃ (NZ values) from the state x (NX values)
- * and the reference derivatives yd (NU × NYD, row-major). Returns @PU@_OK, or a status above;
+/* The exact QSF: u (NU values) and, unless z is NULL, z̃ (NZ values) from the state x (NX values),
+ * the reference derivatives yd (NU × NYD, row-major) and the integral states xi (NU values, ξ_i =
+ * ∫ e_i dt on the chains with integral action; NULL: all 0; ignored without integral action).
+ * Returns @PU@_OK, or a status above;
  * on any status other than OK, u and z are not to be used (they may be partly written). Reentrant:
  * no state, no globals that change, no heap; stack use is documented in the README ("Export"). */
-int @P@_eval(const @R@* x, const @R@* yd, @R@* u, @R@* z);
+int @P@_eval(const @R@* x, const @R@* yd, const @R@* xi, @R@* u, @R@* z);
+@INTEGRATE_DECL@
 
 /* A sentence for a status. */
 const char* @P@_status_text(int status);
@@ -365,10 +462,14 @@ std::string model_tables(const QsfEvaluator<Model, N>& ev, const Elimination<Mod
   for (int k = 0; k <= std::max(N, z.nv1); ++k) fact.push_back(factorial(k));
   int ng = 0;
   std::string gains = "{";
+  std::vector<double> k_int(m, 0.0);
+  std::vector<int> has_int(m, 0);
   for (int i = 0; i < m; ++i) {
     std::vector<double> g(N, 0.0);
-    const Eigen::VectorXd gi = ev.gains(i);
-    for (Eigen::Index k = 0; k < gi.size(); ++k) g[static_cast<std::size_t>(k)] = gi(k);
+    const Eigen::VectorXd gi = ev.gains(i);  // [k_I (with integral action), K_i0, …, K_i,ρ−1]
+    const int rho = S.orders[static_cast<std::size_t>(i)], off = static_cast<int>(gi.size()) - rho;
+    for (int k = 0; k < rho; ++k) g[static_cast<std::size_t>(k)] = gi(off + k);
+    if (ev.has_integral(i)) k_int[static_cast<std::size_t>(i)] = gi(0), has_int[static_cast<std::size_t>(i)] = 1;
     ng += static_cast<int>(gi.size());
     gains += (i ? ", " : "") + reals(g, single);
   }
@@ -390,6 +491,9 @@ std::string model_tables(const QsfEvaluator<Model, N>& ev, const Elimination<Mod
   s += "static const @R@ k_fact[" + std::to_string(fact.size()) + "] = " + reals(fact, single) + ";\n";
   s += "/* chain gains: e_i^(ρ_i) = Σ_k k_gain[i][k] e_i^(k) (5.22), (6.16) */\n";
   s += "static const @R@ k_gain[NU][NJ] = " + gains + ";\n";
+  s += "/* integral action: e_i^(ρ_i) = k_int[i] ξ_i + Σ_k k_gain[i][k] e_i^(k), ξ̇_i = e_i (0: none) */\n";
+  s += "static const @R@ k_int[NU] = " + reals(k_int, single) + ";\n";
+  if (ev.has_integral()) s += "static const int k_has_int[NU] = " + ints(has_int) + ";\n";
   return s;
 }
 
@@ -441,7 +545,7 @@ std::string provenance_comment(const QsfEvaluator<Model, N>& ev, const ExportOpt
        " (pivot inputs " + ints(S.pivot_inputs) + "), dependent outputs " + ints(S.dependent) + " (free inputs " +
        ints(S.free_inputs) + "), jet order " + std::to_string(N) + "\n * parameters:";
   for (const auto& [k, v] : ev.model().params()) s += " " + k + " = " + number(v);
-  s += "\n * gains (e_i^(rho_i) = sum_k g_ik e_i^(k)):";
+  s += std::string("\n * gains (e_i^(rho_i) = sum_k g_ik e_i^(k)") + (ev.has_integral() ? "; with integral action k_I xi_i first" : "") + "):";
   for (int i = 0; i < Model::m; ++i) {
     const Eigen::VectorXd g = ev.gains(i);
     s += " chain " + std::to_string(i) + " " + reals(std::vector<double>(g.data(), g.data() + g.size()), false) + (i + 1 < Model::m ? ";" : "");
@@ -458,14 +562,12 @@ std::string provenance_comment(const QsfEvaluator<Model, N>& ev, const ExportOpt
 }  // namespace export_detail
 
 /// The QSF of `ev` (its model, parameters, structure and gains) as qsf_<model>.h / .c.
-/// @throws std::invalid_argument for integral action (not exported yet) or a constant beyond float.
+/// With integral action the QSF takes ξ and the file adds qsf_<model>_integrate and the ABI-2 entry
+/// points (the state in a context). @throws std::domain_error for a constant beyond float.
 template <typename Model, int N>
 ExportedQsf export_c(const QsfEvaluator<Model, N>& ev, const ExportOptions& o) {
   using namespace export_detail;
   constexpr int n = Model::n, m = Model::m;
-  if (ev.has_integral())
-    throw std::invalid_argument("integral action is not exported yet (the file would need the controller state xi); "
-                                "export the design without it (--no-integral)");
   const trace::CReal real = o.single ? trace::CReal::f32 : trace::CReal::f64;
   const Structure& S = ev.structure();
   const Elimination<m> E = StructureAnalyzer<Model>::template make_elimination<m>(S);
@@ -507,16 +609,19 @@ ExportedQsf export_c(const QsfEvaluator<Model, N>& ev, const ExportOptions& o) {
   std::string chart_text;
   for (const auto& b : Model::chart_bounds) chart_text += std::string(chart_text.empty() ? "" : "; ") + b.why;
   const std::vector<std::pair<std::string, std::string>> values = {
+      {"@INTEGRATE_DECL@", ev.has_integral() ? kIntegrateDecl : ""},  // first: it holds @P@ and @R@
       {"@PU@", upper}, {"@P@", ex.stem}, {"@R@", o.single ? "float" : "double"}, {"@F@", o.single ? "f" : ""},
       {"@MODEL@", Model::name}, {"@OUTPUT@", o.output_name}, {"@VERSION@", "qsfv " + o.version + " export"},
       {"@ABI_PARAMS@", reals(abi_params, false)}, {"@ABI_GAINS@", reals(abi_gains, false)},
       {"@NX@", std::to_string(n)}, {"@NU@", std::to_string(m)}, {"@NYD@", std::to_string(z.nyd)},
       {"@NZ@", std::to_string(z.nz)}, {"@STATES@", states}, {"@INPUTS@", inputs},
-      {"@CHART@", chart_text.empty() ? "none (the model has no chart bounds)" : chart_text}};
+      {"@CHART@", chart_text.empty() ? "none (the model has no chart bounds)" : chart_text},
+};
   ex.header = fill(provenance_comment(ev, o, ex.stem + ".h", counts) + kHeader, values);
   ex.source = fill(provenance_comment(ev, o, ex.stem + ".c", counts) + "#include <math.h>\n\n#include \"" + ex.stem +
                        ".h\"\n\n" + model_tables(ev, E, z, o.single) + "\n" + trig + "\n" + chart_test<Model>(ex.stem, chart, o.single) +
-                       "\n" + drift.code + "\n" + g.code + "\n" + constrained.code + kGlue + kAbi,
+                       "\n" + drift.code + "\n" + g.code + "\n" + constrained.code + kGlue +
+                       (ev.has_integral() ? std::string(kIntegrate) + kAbiStateful : std::string(kAbi)),
                    values);
   return ex;
 }

@@ -11,8 +11,9 @@
 //                                    exported function returns the status the evaluator's
 //                                    exception names, and never NaN
 //   BakedDesignIsChecked             other parameters or gains through the ABI: status 21 / 22
-//   Refusals                         integral action (not exported yet) and an unusable DIR: exit-2
-//                                    errors, nothing written
+//   IntegralActionThroughAbi2        with integral action the file takes ξ, adds _integrate and the
+//                                    ABI-2 entry points (ξ in a context): agreement at 50 Hz
+//   Refusals                         an unusable DIR: an exit-2 error
 //   SelfContained                    only <math.h> and its own header; no heap, no mutable globals
 #include "test_util.hpp"
 #include "registry/registry.hpp"
@@ -151,7 +152,7 @@ TEST(Export, FloatExport) {
 /// The exported entry point of a compiled export, opened with dlopen.
 struct Loaded {
   void* handle = nullptr;
-  int (*eval)(const double*, const double*, double*, double*) = nullptr;
+  int (*eval)(const double*, const double*, const double*, double*, double*) = nullptr;
   explicit Loaded(const fs::path& lib, const std::string& stem) {
     handle = ::dlopen(lib.c_str(), RTLD_NOW | RTLD_LOCAL);
     if (handle) eval = reinterpret_cast<decltype(eval)>(::dlsym(handle, (stem + "_eval").c_str()));
@@ -176,17 +177,17 @@ TEST(Export, StatusInsteadOfNaN) {
   // the pivot column of D° vanishes); the car at rest along the reference (ẏ1,d = 0, the thesis's
   // v = 0 singularity); a NaN coordinate.
   const double regular[4] = {0.1, 0.2, 0.3, 0.1};
-  EXPECT_EQ(lib.eval(regular, yd, u, z), 0);
+  EXPECT_EQ(lib.eval(regular, yd, nullptr, u, z), 0);
   EXPECT_TRUE(std::isfinite(u[0]) && std::isfinite(u[1]));
   const double chart[4] = {0.1, 0.2, 0.3, M_PI / 2};
-  EXPECT_EQ(lib.eval(chart, yd, u, z), 1);
+  EXPECT_EQ(lib.eval(chart, yd, nullptr, u, z), 1);
   const double across[4] = {0.1, 0.2, M_PI / 2, 0.1};
-  EXPECT_EQ(lib.eval(across, yd, u, z), 3);
+  EXPECT_EQ(lib.eval(across, yd, nullptr, u, z), 3);
   double yd_rest[8] = {0.1, 0.0, 0.0, 0.0, 0.2, 0.0, 0.0, 0.0};
   const double on_ref[4] = {0.1, 0.2, 0.0, 0.0};
-  EXPECT_EQ(lib.eval(on_ref, yd_rest, u, z), 3) << "v = 0";
+  EXPECT_EQ(lib.eval(on_ref, yd_rest, nullptr, u, z), 3) << "v = 0";
   const double nan_state[4] = {0.1, NAN, 0.3, 0.1};
-  EXPECT_EQ(lib.eval(nan_state, yd, u, z), 4);
+  EXPECT_EQ(lib.eval(nan_state, yd, nullptr, u, z), 4);
 }
 
 TEST(Export, BakedDesignIsChecked) {
@@ -201,14 +202,51 @@ TEST(Export, BakedDesignIsChecked) {
   EXPECT_NE(r.stop_reason.find("status 21"), std::string::npos) << r.stop_reason;
 }
 
+TEST(Export, IntegralActionThroughAbi2) {
+  for (const auto& [model, name] : {std::pair<std::string, std::string>{"car", "circle-on-track"}, {"sls_pm", "setpoint"}, {"sls", "stabilize"}}) {
+    const verify::Scenario sc = verify::builtin_scenario(model, name);
+    verify::RunOptions opt;
+    opt.integral = true;
+    opt.control_rate = 50.0;
+    const fs::path dir = work_dir() / (model + "-integral");
+    const verify::ExportResult ex = export_to(sc, dir, false, opt);
+    ASSERT_EQ(compile(ex.source_path, dir / "libi.so", "-O2"), "") << model;
+    EXPECT_NE(read(ex.header_path).find(ex.stem + "_integrate"), std::string::npos);
+    const auto lib = std::make_shared<const verify::ExternalLibrary>((dir / "libi.so").string());
+    EXPECT_TRUE(lib->stateful()) << "integral action: ABI version 2";
+    opt.external = lib;
+    const verify::RunData r = verify::run_scenario(sc, opt);
+    const auto& a = check(r, "agreement");
+    std::printf("%s/%s with integral action at 50 Hz (ABI 2): agreement %.3g over %ld samples, degradation %.3g\n",
+                model.c_str(), name.c_str(), a.value, a.extra["along_run"]["samples"].get<long>(), check(r, "degradation").value);
+    EXPECT_TRUE(r.completed) << r.stop_reason;
+    EXPECT_TRUE(a.pass) << a.detail;
+    EXPECT_LE(check(r, "degradation").value, 1e-12) << model;
+    // What is left of agreement is ξ's update: the library gets dt = t_k − t_{k−1} (rounded), qsfv
+    // steps ξ by T = 1/rate. With T in the library the two are the same program, bit for bit.
+    if (model == "car") {
+      std::string src = read(ex.source_path);
+      const std::string from = "_integrate(c->xi, c->z_prev, (double)dt);";
+      const std::size_t at = src.find(from);
+      ASSERT_NE(at, std::string::npos);
+      src.replace(at, from.size(), "_integrate(c->xi, c->z_prev, 1.0 / 50.0);");
+      std::ofstream(dir / "nominal.c") << src;
+      ASSERT_EQ(compile(dir / "nominal.c", dir / "libn.so", "-O2"), "");
+      opt.external = std::make_shared<const verify::ExternalLibrary>((dir / "libn.so").string());
+      EXPECT_EQ(check(verify::run_scenario(sc, opt), "agreement").value, 0.0);
+    }
+  }
+}
+
 TEST(Export, Refusals) {
   const verify::Scenario sc = verify::builtin_scenario("car", "thesis-circle");
-  verify::RunOptions integral;
-  integral.integral = true;
-  EXPECT_THROW(export_to(sc, work_dir() / "refused", false, integral), core::InputError);
-  EXPECT_FALSE(fs::exists(work_dir() / "refused" / "qsf_car.c")) << "nothing written";
-  std::ofstream(work_dir() / "a-file") << "x";
+  {
+    std::ofstream f(work_dir() / "a-file");
+    f << "x";
+  }
+  ASSERT_TRUE(fs::is_regular_file(work_dir() / "a-file"));
   EXPECT_THROW(export_to(sc, work_dir() / "a-file"), core::InputError) << "--export onto a file";
+  EXPECT_THROW(export_to(sc, work_dir() / "a-file" / "sub"), core::InputError) << "--export below a file";
 }
 
 TEST(Export, SelfContained) {
