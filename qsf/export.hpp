@@ -225,12 +225,13 @@ const char* @P@_status_text(int status) {
 }
 )C";
 
-/// The ABI entry points (qsfv/external_controller.h, version 1): parameters and gains must be the
-/// baked ones (exactly: the file records them to 17 digits).
-inline const char* const kAbi = R"C(
+/// The part of the ABI entry points (qsfv/external_controller.h) both versions share: the info and
+/// the check that the parameters and gains verify passes are the baked ones (exactly: the file
+/// records them to 17 digits). @ABI@ is 1 (stateless) or 2 (integral action: ξ in a context).
+inline const char* const kAbiCommon = R"C(
 #ifndef @PU@_NO_ABI
-/* The external-controller ABI of qsfv (verify --controller): cc -shared -fPIC of this file is a
- * controller library. Define @PU@_NO_ABI to leave these symbols out (e.g. two models in one binary). */
+/* The external-controller ABI of qsfv, version @ABI@ (verify --controller): cc -shared -fPIC of this
+ * file is a controller library. Define @PU@_NO_ABI to leave it out (e.g. two models in one binary). */
 #ifndef QSFV_EXTERNAL_CONTROLLER_H
 typedef struct qsfv_controller_info_t {
   int abi;
@@ -241,14 +242,29 @@ typedef struct qsfv_controller_info_t {
 } qsfv_controller_info_t;
 #endif
 const qsfv_controller_info_t* qsfv_controller_info(void);
-int qsfv_controller_eval(double t, const double* x, int n, const double* yd, int nyd, const double* params, int np,
-                         const double* gains, int ng, double* u, int m);
 
-static const qsfv_controller_info_t k_info = {1, "@MODEL@", "@OUTPUT@", NX, NU, "@VERSION@"};
+static const qsfv_controller_info_t k_info = {@ABI@, "@MODEL@", "@OUTPUT@", NX, NU, "@VERSION@"};
 static const double k_abi_params[] = @ABI_PARAMS@;
 static const double k_abi_gains[] = @ABI_GAINS@;
 
 const qsfv_controller_info_t* qsfv_controller_info(void) { return &k_info; }
+
+static int baked_design(const double* params, int np, const double* gains, int ng) {
+  int k;
+  if (np != NP) return @PU@_ABI_PARAMS;
+  for (k = 0; k < NP; ++k)
+    if (params[k] != k_abi_params[k]) return @PU@_ABI_PARAMS;
+  if (ng != NG) return @PU@_ABI_GAINS;
+  for (k = 0; k < NG; ++k)
+    if (gains[k] != k_abi_gains[k]) return @PU@_ABI_GAINS;
+  return @PU@_OK;
+}
+)C";
+
+/// Version 1: qsfv_controller_eval.
+inline const char* const kAbi = R"C(
+int qsfv_controller_eval(double t, const double* x, int n, const double* yd, int nyd, const double* params, int np,
+                         const double* gains, int ng, double* u, int m);
 
 int qsfv_controller_eval(double t, const double* x, int n, const double* yd, int nyd, const double* params, int np,
                          const double* gains, int ng, double* u, int m) {
@@ -256,12 +272,7 @@ int qsfv_controller_eval(double t, const double* x, int n, const double* yd, int
   int i, k, status;
   (void)t;
   if (n != NX || m != NU || nyd < NYD) return @PU@_ABI_DIMENSIONS;
-  if (np != NP) return @PU@_ABI_PARAMS;
-  for (k = 0; k < NP; ++k)
-    if (params[k] != k_abi_params[k]) return @PU@_ABI_PARAMS;
-  if (ng != NG) return @PU@_ABI_GAINS;
-  for (k = 0; k < NG; ++k)
-    if (gains[k] != k_abi_gains[k]) return @PU@_ABI_GAINS;
+  if ((status = baked_design(params, np, gains, ng)) != @PU@_OK) return status;
   for (i = 0; i < NX; ++i) xr[i] = (@R@)x[i];
   for (i = 0; i < NU; ++i)
     for (k = 0; k < NYD; ++k) ydr[i * NYD + k] = (@R@)yd[i * nyd + k];
@@ -290,45 +301,22 @@ void @P@_integrate(@R@* xi, const @R@* z, @R@ dt);
 )C";
 
 inline const char* const kAbiStateful = R"C(
-#ifndef @PU@_NO_ABI
-/* The external-controller ABI of qsfv, version 2 (a context keeps ξ): cc -shared -fPIC of this file is
- * a controller library for verify's sampled loop (--control-rate). Define @PU@_NO_ABI to leave it out. */
 #include <stdlib.h>
-#ifndef QSFV_EXTERNAL_CONTROLLER_H
-typedef struct qsfv_controller_info_t {
-  int abi;
-  const char* model;
-  const char* output;
-  int n, m;
-  const char* version;
-} qsfv_controller_info_t;
-#endif
-const qsfv_controller_info_t* qsfv_controller_info(void);
 int qsfv_controller_init(const double* params, int np, const double* gains, int ng, void** context);
 int qsfv_controller_reset(void* context);
 int qsfv_controller_step(void* context, double t, double dt, const double* x, int n, const double* yd, int nyd, double* u,
                          int m);
 void qsfv_controller_destroy(void* context);
 
-static const qsfv_controller_info_t k_info = {2, "@MODEL@", "@OUTPUT@", NX, NU, "@VERSION@"};
-static const double k_abi_params[] = @ABI_PARAMS@;
-static const double k_abi_gains[] = @ABI_GAINS@;
 typedef struct {
   @R@ xi[NU], z_prev[NZ];
   int has_prev;
 } context_t;
 
-const qsfv_controller_info_t* qsfv_controller_info(void) { return &k_info; }
-
 int qsfv_controller_init(const double* params, int np, const double* gains, int ng, void** context) {
   context_t* c;
-  int k;
-  if (np != NP) return @PU@_ABI_PARAMS;
-  for (k = 0; k < NP; ++k)
-    if (params[k] != k_abi_params[k]) return @PU@_ABI_PARAMS;
-  if (ng != NG) return @PU@_ABI_GAINS;
-  for (k = 0; k < NG; ++k)
-    if (gains[k] != k_abi_gains[k]) return @PU@_ABI_GAINS;
+  const int status = baked_design(params, np, gains, ng);
+  if (status != @PU@_OK) return status;
   if (!(c = (context_t*)malloc(sizeof *c))) return @PU@_ABI_NO_MEMORY;
   *context = c;
   return qsfv_controller_reset(c);
@@ -393,7 +381,8 @@ enum {
  * ∫ e_i dt on the chains with integral action; NULL: all 0; ignored without integral action).
  * Returns @PU@_OK, or a status above;
  * on any status other than OK, u and z are not to be used (they may be partly written). Reentrant:
- * no state, no globals that change, no heap; stack use is documented in the README ("Export"). */
+ * no state, no globals that change, no heap. Stack: the recorded temporaries, a few KB at -O2 and
+ * far more at -O0 (qsfv's docs/export.md lists measured values; check yours with -fstack-usage). */
 int @P@_eval(const @R@* x, const @R@* yd, const @R@* xi, @R@* u, @R@* z);
 @INTEGRATE_DECL@
 
@@ -611,7 +600,7 @@ ExportedQsf export_c(const QsfEvaluator<Model, N>& ev, const ExportOptions& o) {
   const std::vector<std::pair<std::string, std::string>> values = {
       {"@INTEGRATE_DECL@", ev.has_integral() ? kIntegrateDecl : ""},  // first: it holds @P@ and @R@
       {"@PU@", upper}, {"@P@", ex.stem}, {"@R@", o.single ? "float" : "double"}, {"@F@", o.single ? "f" : ""},
-      {"@MODEL@", Model::name}, {"@OUTPUT@", o.output_name}, {"@VERSION@", "qsfv " + o.version + " export"},
+      {"@MODEL@", Model::name}, {"@ABI@", ev.has_integral() ? "2" : "1"}, {"@OUTPUT@", o.output_name}, {"@VERSION@", "qsfv " + o.version + " export"},
       {"@ABI_PARAMS@", reals(abi_params, false)}, {"@ABI_GAINS@", reals(abi_gains, false)},
       {"@NX@", std::to_string(n)}, {"@NU@", std::to_string(m)}, {"@NYD@", std::to_string(z.nyd)},
       {"@NZ@", std::to_string(z.nz)}, {"@STATES@", states}, {"@INPUTS@", inputs},
@@ -621,7 +610,7 @@ ExportedQsf export_c(const QsfEvaluator<Model, N>& ev, const ExportOptions& o) {
   ex.source = fill(provenance_comment(ev, o, ex.stem + ".c", counts) + "#include <math.h>\n\n#include \"" + ex.stem +
                        ".h\"\n\n" + model_tables(ev, E, z, o.single) + "\n" + trig + "\n" + chart_test<Model>(ex.stem, chart, o.single) +
                        "\n" + drift.code + "\n" + g.code + "\n" + constrained.code + kGlue +
-                       (ev.has_integral() ? std::string(kIntegrate) + kAbiStateful : std::string(kAbi)),
+                       kAbiCommon + (ev.has_integral() ? std::string(kIntegrate) + kAbiStateful : std::string(kAbi)),
                    values);
   return ex;
 }
