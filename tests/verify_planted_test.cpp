@@ -11,7 +11,8 @@
 //   tracking    a plant whose load mass is 20 % heavier than the controller's model: a set
 //        point offset (the QSF has no integral action)
 //   energy      a potential-energy term with a 1e−4 relative error (the load's m_L g p_L3)
-// inputs (bound form)  the PVTOL circle with a tilt limit of half its largest tilt
+// inputs (bound form)  the PVTOL circle with a tilt limit of half its largest tilt; sls_pm with a
+//                      thrust-force limit of half its largest |F|
 // `linearity` (controller model ≠ plant), `inputs` (rotors: aggressive set point) and the domain stops
 // are planted in verify_e2e_test; `decay` in verify_decay_test.
 #include "test_util.hpp"
@@ -173,6 +174,24 @@ TEST(PlantedInputBound, PvtolTiltLimitBelowTheRunsTiltFails) {
   EXPECT_NEAR(pass.limit, M_PI / 3, 1e-15);
   EXPECT_NEAR(pass.value, 0.0377, 5e-4);
   sc.limits["theta_max"] = 0.5 * pass.value;
+  const RunData bad = verify::run_scenario(sc, {});
+  const auto& fail = check(bad, "inputs");
+  EXPECT_FALSE(fail.pass);
+  EXPECT_DOUBLE_EQ(fail.value, pass.value);
+  EXPECT_DOUBLE_EQ(fail.limit, 0.5 * pass.value);
+  EXPECT_FALSE(bad.pass);
+}
+
+// The same for sls_pm's thrust-force bound |F| ≤ 30 N: the flown set point needs at least the hover
+// force (m_Q + m_L) g = 16.66 N; a planted limit of half the run's largest |F| fails with that value.
+TEST(PlantedInputBound, SlsPmThrustLimitBelowTheRunsForceFails) {
+  verify::Scenario sc = verify::builtin_scenario("sls_pm", "setpoint");
+  const RunData ok = verify::run_scenario(sc, {});
+  const auto& pass = check(ok, "inputs");
+  ASSERT_TRUE(pass.pass) << pass.detail;
+  EXPECT_DOUBLE_EQ(pass.limit, 30.0);
+  EXPECT_GE(pass.value, (1.5 + 0.2) * 9.8 - 1e-9);
+  sc.limits["thrust_max"] = 0.5 * pass.value;
   const RunData bad = verify::run_scenario(sc, {});
   const auto& fail = check(bad, "inputs");
   EXPECT_FALSE(fail.pass);
