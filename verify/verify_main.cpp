@@ -530,7 +530,8 @@ void add_external_and_campaign_options(CLI::App& app, CliArgs& a) {
                  "write the scenario's exact QSF (model, output, parameters, gains) as standalone C99 into DIR:\n"
                  "qsf_<model>.h and .c (only <math.h>, no heap, a status instead of NaN, the --controller ABI\n"
                  "included); nothing is integrated. Check it: compile it with cc -shared and run the same scenario\n"
-                 "with --controller (README \"Export\")");
+                 "with --controller (docs/export.md)")
+      ->type_name("DIR");
   app.add_flag("--export-float", a.export_float, "with --export: single precision throughout (as PX4 computes)");
   app.add_option("--campaign", a.camp.file,
                  "run a campaign: a shipped one by NAME (--list-campaigns) or FILE.json (qsfv-campaign-spec/1: N runs\n"
