@@ -51,9 +51,10 @@ void add_agreement_along_check(RunData& run, const Scenario& sc, const std::stri
   const std::string input = run.input_names.empty() ? std::to_string(along.worst_input) : run.input_names[static_cast<std::size_t>(along.worst_input)];
   char buf[240];
   std::snprintf(buf, sizeof buf, "stateful controller: max relative |u_ext - u_QSF| over its %ld control samples of this loop (the QSF "
-                "with qsfv's own integral state; no states around it: they would step its state): %.3g, input %s at t = %.6g s, x = ",
-                along.samples, along.worst, input.c_str(), along.worst_t);
-  r.detail = failure.empty() ? std::string(buf).append(along.worst_state) : "the external controller failed: " + failure;
+                "with qsfv's own integral state; no states around it: they would step its state): ",
+                along.samples);
+  r.detail = failure.empty() ? std::string(buf).append(worst_text(along.worst, input, along.worst_t, along.worst_state))
+                             : "the external controller failed: " + failure;
   run.checks.push_back(r);
   run.pass = true;
   for (const auto& k : run.checks) run.pass = run.pass && k.pass;

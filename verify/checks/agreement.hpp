@@ -17,6 +17,14 @@
 
 namespace verify {
 
+/// "%.3g, input I at t = T s, x = [...]" of the worst sample, or that there was no difference at all.
+inline std::string worst_text(double worst, const std::string& input, double t, const std::string& state) {
+  if (worst == 0) return "0 (u_ext equals u_QSF bit for bit at every sample)";
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "%.3g, input %s at t = %.6g s, x = ", worst, input.c_str(), t);
+  return std::string(buf).append(state);
+}
+
 /// Per input: the largest absolute and relative difference and the RMS of the absolute one; the
 /// worst relative difference over all inputs with where it happened.
 struct Agreement {
@@ -100,9 +108,9 @@ void add_agreement_check(RunData& run, const QsfController<Model, N>& ctrl, cons
   c.extra["worst_time"] = w.worst_t;
   const std::string input = run.input_names.empty() ? std::to_string(w.worst_input) : run.input_names[static_cast<std::size_t>(w.worst_input)];
   char buf[200];
-  std::snprintf(buf, sizeof buf, "max relative |u_ext - u_QSF| over %ld samples of the exact loop and %ld states around it: %.3g, input %s at t = %.6g s, x = ",
-                along.samples, around.samples, worst, input.c_str(), w.worst_t);
-  c.detail = along.failure.empty() ? std::string(buf).append(w.worst_state)
+  std::snprintf(buf, sizeof buf, "max relative |u_ext - u_QSF| over %ld samples of the exact loop and %ld states around it: ",
+                along.samples, around.samples);
+  c.detail = along.failure.empty() ? std::string(buf).append(worst_text(worst, input, w.worst_t, w.worst_state))
                                    : std::string("the external controller failed: ").append(along.failure);
   run.checks.push_back(c);
   run.pass = true;
