@@ -15,7 +15,6 @@
 
 #include "qsf/codegen.hpp"
 
-#include <array>
 #include <algorithm>
 #include <cctype>
 #include <initializer_list>
@@ -64,9 +63,7 @@ std::string c_list(const std::vector<T>& v, F&& fmt) {
   for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + fmt(v[i]);
   return s + (v.empty() ? "0}" : "}");
 }
-inline std::string ints(const std::vector<int>& v) {
-  return c_list(v, [](int k) { return std::to_string(k); });
-}
+using codegen_detail::int_array;  // the same C initializer for ints ({0} when empty)
 inline std::string reals(const std::vector<double>& v, bool single) {
   return c_list(v, [&](double x) { return number(x) + (single ? "f" : ""); });
 }
@@ -426,13 +423,14 @@ void record_g_and_chart(const Model& model, const models::Vec<double, Model::n>&
 struct ExportSizes {
   int nv1 = 0, nyd = 0, nz = 0;
 };
-template <int n, int m, int N>
-ExportSizes export_sizes(const Structure& S, const std::vector<int>& r, const trace::Emitted& constrained) {
+/// Independent row a reads y_d^(k) for k < r_a (z̃) and r_a ≤ k < r_a + NV1 (v₁), dependent row i for k ≤ ρ_i.
+template <int n, int m>
+ExportSizes export_sizes(const Structure& S, const Elimination<m>& E, const trace::Emitted& constrained) {
   ExportSizes z;
-  const int v1base = n + n * m + 2 * m * m;
+  const int v1base = n + n * m + 2 * m * m;  // the v₁ coefficients' place in the constrained stage's inputs
   for (int idx : constrained.inputs_read)
     if (idx >= v1base) z.nv1 = std::max(z.nv1, (idx - v1base) / m + 1);
-  for (std::size_t a = 0; a < r.size(); ++a) z.nyd = std::max(z.nyd, r[a] + std::max(z.nv1, 1));
+  for (int a = 0; a < E.s0; ++a) z.nyd = std::max(z.nyd, E.r[static_cast<std::size_t>(a)] + z.nv1);
   for (int i : S.dependent) z.nyd = std::max(z.nyd, S.orders[static_cast<std::size_t>(i)] + 1);
   for (int k : S.orders) z.nz += k;
   return z;
@@ -471,24 +469,28 @@ std::string model_tables(const QsfEvaluator<Model, N>& ev, const Elimination<Mod
                   std::to_string(ng) + ",\n  NDRIFT = NU * (NJ + 1) + NU * NU, NCIN = NX + NX * NU + 2 * NU * NU + NU * (NJ + 1),\n"
                   "  NCOUT = NU * (NJ + 1) + NU * NU + NU * (NU + 1)\n};\n\n";
   s += "/* independent rows a: output, relative degree r⟨0⟩, pivot input; dependent outputs; orders ρ; z̃ offsets */\n";
-  s += "static const int k_row[" + size_of(rows.size()) + "] = " + ints(rows) + ";\n";
-  s += "static const int k_r[" + size_of(r.size()) + "] = " + ints(r) + ";\n";
-  s += "static const int k_pivot[" + size_of(piv.size()) + "] = " + ints(piv) + ";\n";
-  s += "static const int k_dep[" + size_of(ndep) + "] = " + ints(S.dependent) + ";\n";
-  s += "static const int k_rho[NU] = " + ints(S.orders) + ";\n";
-  s += "static const int k_zoff[NU] = " + ints(zoff) + ";\n";
+  s += "static const int k_row[" + size_of(rows.size()) + "] = " + int_array(rows) + ";\n";
+  s += "static const int k_r[" + size_of(r.size()) + "] = " + int_array(r) + ";\n";
+  s += "static const int k_pivot[" + size_of(piv.size()) + "] = " + int_array(piv) + ";\n";
+  s += "static const int k_dep[" + size_of(ndep) + "] = " + int_array(S.dependent) + ";\n";
+  s += "static const int k_rho[NU] = " + int_array(S.orders) + ";\n";
+  s += "static const int k_zoff[NU] = " + int_array(zoff) + ";\n";
   s += "static const @R@ k_fact[" + std::to_string(fact.size()) + "] = " + reals(fact, single) + ";\n";
   s += "/* chain gains: e_i^(ρ_i) = Σ_k k_gain[i][k] e_i^(k) (5.22), (6.16) */\n";
   s += "static const @R@ k_gain[NU][NJ] = " + gains + ";\n";
   s += "/* integral action: e_i^(ρ_i) = k_int[i] ξ_i + Σ_k k_gain[i][k] e_i^(k), ξ̇_i = e_i (0: none) */\n";
   s += "static const @R@ k_int[NU] = " + reals(k_int, single) + ";\n";
-  if (ev.has_integral()) s += "static const int k_has_int[NU] = " + ints(has_int) + ";\n";
+  if (ev.has_integral()) s += "static const int k_has_int[NU] = " + int_array(has_int) + ";\n";
   return s;
 }
 
 
 /// ts[2 i] = sin x_i, ts[2 i + 1] = cos x_i for the coordinates the recorded functions read them of.
-inline std::string trig_function(std::initializer_list<const trace::Emitted*> fns, bool single) {
+struct TrigFunction {
+  std::string code;
+  int calls = 0;  ///< sin/cos calls in it
+};
+inline TrigFunction trig_function(std::initializer_list<const trace::Emitted*> fns, bool single) {
   std::set<int> sin_of, cos_of;
   for (const trace::Emitted* e : fns) {
     sin_of.insert(e->sin_of.begin(), e->sin_of.end());
@@ -500,7 +502,7 @@ inline std::string trig_function(std::initializer_list<const trace::Emitted*> fn
   for (int i : sin_of) s += "  ts[" + std::to_string(2 * i) + "] = sin" + f + "(x[" + std::to_string(i) + "]);\n";
   for (int i : cos_of) s += "  ts[" + std::to_string(2 * i + 1) + "] = cos" + f + "(x[" + std::to_string(i) + "]);\n";
   if (sin_of.empty() && cos_of.empty()) s += "  (void)x, (void)ts;\n";
-  return s + "}\n";
+  return {s + "}\n", static_cast<int>(sin_of.size() + cos_of.size())};
 }
 
 /// The chart test around the recorded chart values (|c_k| ≥ min_k; NaN fails it).
@@ -530,9 +532,9 @@ std::string provenance_comment(const QsfEvaluator<Model, N>& ev, const ExportOpt
   std::string s = "/* " + file + " — the exact quasi-static feedback (QSF) of qsfv model '" + Model::name + "', output '" +
                   o.output_name + "', as standalone C99 in " + (o.single ? "float" : "double") +
                   ".\n * Generated by qsfv " + o.version + " (verify --export); do not edit: export again.\n *\n";
-  s += " * structure: orders rho = " + ints(S.orders) + ", independent outputs " + ints(S.independent) +
-       " (pivot inputs " + ints(S.pivot_inputs) + "), dependent outputs " + ints(S.dependent) + " (free inputs " +
-       ints(S.free_inputs) + "), jet order " + std::to_string(N) + "\n * parameters:";
+  s += " * structure: orders rho = " + int_array(S.orders) + ", independent outputs " + int_array(S.independent) +
+       " (pivot inputs " + int_array(S.pivot_inputs) + "), dependent outputs " + int_array(S.dependent) + " (free inputs " +
+       int_array(S.free_inputs) + "), jet order " + std::to_string(N) + "\n * parameters:";
   for (const auto& [k, v] : ev.model().params()) s += " " + k + " = " + number(v);
   s += std::string("\n * gains (e_i^(rho_i) = sum_k g_ik e_i^(k)") + (ev.has_integral() ? "; with integral action k_I xi_i first" : "") + "):";
   for (int i = 0; i < Model::m; ++i) {
@@ -573,11 +575,11 @@ ExportedQsf export_c(const QsfEvaluator<Model, N>& ev, const ExportOptions& o) {
       trace::emit_c_function(st.constrained_tape, st.constrained, ex.stem + "_constrained", real, n);
   const trace::Emitted g = trace::emit_c_function(xt.g_tape, xt.g, ex.stem + "_g", real, n);
   const trace::Emitted chart = trace::emit_c_function(xt.chart_tape, xt.chart, ex.stem + "_chart", real, n);
-  const std::string trig = trig_function({&drift, &constrained, &g, &chart}, o.single);
-  const ExportSizes z = export_sizes<n, m, N>(S, std::vector<int>(E.r.begin(), E.r.begin() + E.s0), constrained);
+  const TrigFunction trig = trig_function({&drift, &constrained, &g, &chart}, o.single);
+  const ExportSizes z = export_sizes<n, m>(S, E, constrained);
   ex.nyd = z.nyd;
   ex.nz = z.nz;
-  const int trig_calls = static_cast<int>(std::count(trig.begin(), trig.end(), '='));
+  const int trig_calls = trig.calls;
   ex.operations = drift.operations + constrained.operations + g.operations + chart.operations + trig_calls;
   ex.transcendental = drift.transcendental + constrained.transcendental + g.transcendental + chart.transcendental + trig_calls;
   const std::string counts = "recorded functions: " + std::to_string(ex.operations) + " operations (" +
@@ -608,7 +610,7 @@ ExportedQsf export_c(const QsfEvaluator<Model, N>& ev, const ExportOptions& o) {
 };
   ex.header = fill(provenance_comment(ev, o, ex.stem + ".h", counts) + kHeader, values);
   ex.source = fill(provenance_comment(ev, o, ex.stem + ".c", counts) + "#include <math.h>\n\n#include \"" + ex.stem +
-                       ".h\"\n\n" + model_tables(ev, E, z, o.single) + "\n" + trig + "\n" + chart_test<Model>(ex.stem, chart, o.single) +
+                       ".h\"\n\n" + model_tables(ev, E, z, o.single) + "\n" + trig.code + "\n" + chart_test<Model>(ex.stem, chart, o.single) +
                        "\n" + drift.code + "\n" + g.code + "\n" + constrained.code + kGlue +
                        kAbiCommon + (ev.has_integral() ? std::string(kIntegrate) + kAbiStateful : std::string(kAbi)),
                    values);

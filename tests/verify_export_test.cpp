@@ -10,7 +10,7 @@
 //   StatusInsteadOfNaN               at states outside the chart or where D̃_p or B is singular the
 //                                    exported function returns the status the evaluator's
 //                                    exception names, and never NaN
-//   BakedDesignIsChecked             other parameters or gains through the ABI: status 21 / 22
+//   BakedDesignIsChecked             other parameters (status 21) or other gains (22) through the ABI
 //   IntegralActionThroughAbi2        with integral action the file takes ξ, adds _integrate and the
 //                                    ABI-2 entry points (ξ in a context): agreement at 50 Hz
 //   Refusals                         an unusable DIR: an exit-2 error
@@ -26,6 +26,7 @@
 #include <dlfcn.h>
 
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -200,6 +201,11 @@ TEST(Export, BakedDesignIsChecked) {
   const verify::RunData r = run_with(sc, dir / "libb.so", other);
   EXPECT_FALSE(r.completed);
   EXPECT_NE(r.stop_reason.find("status 21"), std::string::npos) << r.stop_reason;
+  verify::RunOptions faster;  // other poles: other gains than the baked ones
+  faster.poles = std::vector<std::vector<std::complex<double>>>{{{-0.05, 0}}, {{-0.05, 0}, {-0.05, 0}, {-0.05, 0}}};
+  const verify::RunData g = run_with(sc, dir / "libb.so", faster);
+  EXPECT_FALSE(g.completed);
+  EXPECT_NE(g.stop_reason.find("status 22"), std::string::npos) << g.stop_reason;
 }
 
 TEST(Export, IntegralActionThroughAbi2) {

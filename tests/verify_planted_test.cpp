@@ -164,16 +164,10 @@ TEST(PlantedEnergy, PotentialTermWithRelativeErrorFails) {
 
 }  // namespace
 
-// The bound form of the inputs check (registry InputCheckKind::bound) can fail: the PVTOL circle
-// tilts to max |θ| ≈ 0.0377 rad; a planted tilt limit of half that must fail with the same value.
-TEST(PlantedInputBound, PvtolTiltLimitBelowTheRunsTiltFails) {
-  verify::Scenario sc = verify::builtin_scenario("pvtol", "circle");
-  const RunData ok = verify::run_scenario(sc, {});
-  const auto& pass = check(ok, "inputs");
-  ASSERT_TRUE(pass.pass) << pass.detail;
-  EXPECT_NEAR(pass.limit, M_PI / 3, 1e-15);
-  EXPECT_NEAR(pass.value, 0.0377, 5e-4);
-  sc.limits["theta_max"] = 0.5 * pass.value;
+// The bound form of the inputs check (registry InputCheckKind::bound) can fail: a planted limit of
+// half the run's largest value must fail with that same value.
+static void expect_half_limit_fails(verify::Scenario sc, const char* limit_name, const verify::CheckResult& pass) {
+  sc.limits[limit_name] = 0.5 * pass.value;
   const RunData bad = verify::run_scenario(sc, {});
   const auto& fail = check(bad, "inputs");
   EXPECT_FALSE(fail.pass);
@@ -182,20 +176,25 @@ TEST(PlantedInputBound, PvtolTiltLimitBelowTheRunsTiltFails) {
   EXPECT_FALSE(bad.pass);
 }
 
-// The same for sls_pm's thrust-force bound |F| ≤ 30 N: the flown set point needs at least the hover
-// force (m_Q + m_L) g = 16.66 N; a planted limit of half the run's largest |F| fails with that value.
+// The PVTOL circle tilts to max |θ| ≈ 0.0377 rad.
+TEST(PlantedInputBound, PvtolTiltLimitBelowTheRunsTiltFails) {
+  const verify::Scenario sc = verify::builtin_scenario("pvtol", "circle");
+  const RunData ok = verify::run_scenario(sc, {});
+  const auto& pass = check(ok, "inputs");
+  ASSERT_TRUE(pass.pass) << pass.detail;
+  EXPECT_NEAR(pass.limit, M_PI / 3, 1e-15);
+  EXPECT_NEAR(pass.value, 0.0377, 5e-4);
+  expect_half_limit_fails(sc, "theta_max", pass);
+}
+
+// sls_pm's thrust-force bound |F| ≤ 30 N: the flown set point needs at least the hover force
+// (m_Q + m_L) g = 16.66 N.
 TEST(PlantedInputBound, SlsPmThrustLimitBelowTheRunsForceFails) {
-  verify::Scenario sc = verify::builtin_scenario("sls_pm", "setpoint");
+  const verify::Scenario sc = verify::builtin_scenario("sls_pm", "setpoint");
   const RunData ok = verify::run_scenario(sc, {});
   const auto& pass = check(ok, "inputs");
   ASSERT_TRUE(pass.pass) << pass.detail;
   EXPECT_DOUBLE_EQ(pass.limit, 30.0);
   EXPECT_GE(pass.value, (1.5 + 0.2) * 9.8 - 1e-9);
-  sc.limits["thrust_max"] = 0.5 * pass.value;
-  const RunData bad = verify::run_scenario(sc, {});
-  const auto& fail = check(bad, "inputs");
-  EXPECT_FALSE(fail.pass);
-  EXPECT_DOUBLE_EQ(fail.value, pass.value);
-  EXPECT_DOUBLE_EQ(fail.limit, 0.5 * pass.value);
-  EXPECT_FALSE(bad.pass);
+  expect_half_limit_fails(sc, "thrust_max", pass);
 }

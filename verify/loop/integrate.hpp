@@ -71,14 +71,6 @@ void integrate_continuous_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, RunRe
   progress.finish();
 }
 
-/// Sampled-data controller (zero-order hold with delay): the QSF is evaluated at t_k = k / rate on
-/// x(t_k) and its input applied from a_k = t_k + delay / rate until a_{k+1}; before a_0 the input
-/// of x(0) is applied (as if the controller had run before t = 0). Between input changes the integrator
-/// integrates the plant with the held input and is re-initialised at each change (the input is
-/// discontinuous there; it is never interpolated). Log samples, control instants and application
-/// instants are visited in time order; at one instant: log, then sample, then apply. With ERK
-/// (Method::erk, the default here) a reset keeps the step size, so a restart costs one RHS. Returns the
-/// integrator statistics summed over the re-initialisations.
 /// An external controller's input at a control sample, in place of the QSF's r.u; a stateful
 /// one (ABI 2) steps its state here, and its input is kept beside the QSF's for `agreement`.
 template <typename Model, int N, typename Result>
@@ -92,6 +84,14 @@ void external_sample(QsfController<Model, N>& ctrl, double t, const Eigen::Matri
   c.ue.insert(c.ue.end(), r.u.data(), r.u.data() + r.u.size());
 }
 
+/// Sampled-data controller (zero-order hold with delay): the QSF is evaluated at t_k = k / rate on
+/// x(t_k) and its input applied from a_k = t_k + delay / rate until a_{k+1}; before a_0 the input
+/// of x(0) is applied (as if the controller had run before t = 0). Between input changes the integrator
+/// integrates the plant with the held input and is re-initialised at each change (the input is
+/// discontinuous there; it is never interpolated). Log samples, control instants and application
+/// instants are visited in time order; at one instant: log, then sample, then apply. With ERK
+/// (Method::erk, the default here) a reset keeps the step size, so a restart costs one RHS. Returns the
+/// integrator statistics summed over the re-initialisations.
 template <typename Model, int N>
 CvodeStats integrate_sampled_loop(Cvode& cv, ClosedLoopSystem<Model, N>& sys, QsfController<Model, N>& ctrl,
                                   RunRecorder<Model, N>& rec, std::vector<double>& y, RunData& run, const Scenario& sc,
