@@ -13,6 +13,7 @@
 //   BM_<Model>Export[Float]   the exported QSF of the same evaluator (verify --export; qsf/export.hpp),
 //                             compiled at start with cc -std=c99 -O2 (generic x86-64), in double
 //                             or float, on the same states — targets: sls_pm ≤ 190 ns, car ≤ 100 ns
+//   BM_<Model>ExportO3        the same in double at -O3, the flags the closed-form anchors were timed with
 // Each iteration cycles through a fixed set of pre-generated nonsingular states so that branch
 // prediction and caches see realistic variety; the evaluator's result is consumed with
 // DoNotOptimize. Run in Release:
@@ -258,32 +259,37 @@ void run_export(benchmark::State& state, const bench::ExportedQsf& ex, const Wor
   }
 }
 
+/// kind 0: double at -O2, 1: float at -O2, 2: double at -O3 (the closed-form anchors' flags).
 template <typename Eval>
-const bench::ExportedQsf& exported(const Eval& ev, bool single) {
-  static const bench::ExportedQsf d = bench::load_export(ev, false), f = bench::load_export(ev, true);
-  return single ? f : d;
+const bench::ExportedQsf& exported(const Eval& ev, int kind) {
+  static const bench::ExportedQsf d = bench::load_export(ev, false, "-O2"), f = bench::load_export(ev, true, "-O2"),
+                                  d3 = bench::load_export(ev, false, "-O3");
+  return kind == 0 ? d : kind == 1 ? f : d3;
 }
 
-void BM_CarExport(benchmark::State& state, bool single) {
-  const auto& ex = exported(car_eval(true), single);
-  single ? run_export<float>(state, ex, car_work()) : run_export<double>(state, ex, car_work());
+void BM_CarExport(benchmark::State& state, int kind) {
+  const auto& ex = exported(car_eval(true), kind);
+  kind == 1 ? run_export<float>(state, ex, car_work()) : run_export<double>(state, ex, car_work());
 }
-BENCHMARK_CAPTURE(BM_CarExport, double, false)->Name("BM_CarExport");
-BENCHMARK_CAPTURE(BM_CarExport, float, true)->Name("BM_CarExportFloat");
+BENCHMARK_CAPTURE(BM_CarExport, double, 0)->Name("BM_CarExport");
+BENCHMARK_CAPTURE(BM_CarExport, float, 1)->Name("BM_CarExportFloat");
+BENCHMARK_CAPTURE(BM_CarExport, double_O3, 2)->Name("BM_CarExportO3");
 
-void BM_SlsPmExport(benchmark::State& state, bool single) {
-  const auto& ex = exported(sls_pm_eval(true), single);
-  single ? run_export<float>(state, ex, sls_pm_work()) : run_export<double>(state, ex, sls_pm_work());
+void BM_SlsPmExport(benchmark::State& state, int kind) {
+  const auto& ex = exported(sls_pm_eval(true), kind);
+  kind == 1 ? run_export<float>(state, ex, sls_pm_work()) : run_export<double>(state, ex, sls_pm_work());
 }
-BENCHMARK_CAPTURE(BM_SlsPmExport, double, false)->Name("BM_SlsPmExport");
-BENCHMARK_CAPTURE(BM_SlsPmExport, float, true)->Name("BM_SlsPmExportFloat");
+BENCHMARK_CAPTURE(BM_SlsPmExport, double, 0)->Name("BM_SlsPmExport");
+BENCHMARK_CAPTURE(BM_SlsPmExport, float, 1)->Name("BM_SlsPmExportFloat");
+BENCHMARK_CAPTURE(BM_SlsPmExport, double_O3, 2)->Name("BM_SlsPmExportO3");
 
-void BM_SlsExport(benchmark::State& state, bool single) {
-  const auto& ex = exported(sls_eval(true), single);
-  single ? run_export<float>(state, ex, sls_work()) : run_export<double>(state, ex, sls_work());
+void BM_SlsExport(benchmark::State& state, int kind) {
+  const auto& ex = exported(sls_eval(true), kind);
+  kind == 1 ? run_export<float>(state, ex, sls_work()) : run_export<double>(state, ex, sls_work());
 }
-BENCHMARK_CAPTURE(BM_SlsExport, double, false)->Name("BM_SlsExport");
-BENCHMARK_CAPTURE(BM_SlsExport, float, true)->Name("BM_SlsExportFloat");
+BENCHMARK_CAPTURE(BM_SlsExport, double, 0)->Name("BM_SlsExport");
+BENCHMARK_CAPTURE(BM_SlsExport, float, 1)->Name("BM_SlsExportFloat");
+BENCHMARK_CAPTURE(BM_SlsExport, double_O3, 2)->Name("BM_SlsExportO3");
 
 }  // namespace
 

@@ -333,8 +333,9 @@ void sincos(const Jet<T, N>& x, Jet<T, N>* s, Jet<T, N>* c) {
       ss += static_cast<double>(j) * x.a[j] * c->a[k - j];
       cc += static_cast<double>(j) * x.a[j] * s->a[k - j];
     }
-    s->a[k] = ss / static_cast<double>(k);
-    c->a[k] = -cc / static_cast<double>(k);
+    const double inv_k = 1.0 / static_cast<double>(k);  // a multiplication: no division on the flows' chains
+    s->a[k] = ss * inv_k;
+    c->a[k] = -cc * inv_k;
   }
 }
 template <typename T, int N>

@@ -111,6 +111,37 @@ struct SlungLoadPointMass {
     return Gm;
   }
 
+  /// ẋ = f(x) + G(x) F in one pass (models::rhs uses it): the formulas of f and G above with G·F
+  /// through three projections, q·F, q_β·F and c₂ = −q_α·F / cos β, instead of the 3 × 3 product
+  /// (I − μ q qᵀ) F — half the jet products in the QSF's Taylor flows (the exported QSF's speed).
+  ///   p̈_Q = g e3 + F/m_Q + μ (L |q̇|² − q·F/m_Q) q,
+  ///   α̈ = (c₂/(m_Q L) + 2 α̇ β̇ sin β) / cos β,   β̈ = −q_β·F/(m_Q L) − α̇² sin β cos β.
+  template <typename T>
+  Vec<T, n> rhs(const Vec<T, n>& x, const Vec<T, m>& F) const {
+    using core::sincos;
+    T sa, ca, sb, cb;
+    sincos(x(3), &sa, &ca);
+    sincos(x(4), &sb, &cb);
+    const T ad = x(8), bd = x(9);
+    const T c1 = ca * F(2) - sa * F(1);  // so that q·F = sin β F1 + cos β c₁, q_β·F = cos β F1 − sin β c₁
+    const T c2 = ca * F(1) + sa * F(2);
+    const T qF = sb * F(0) + cb * c1;
+    const T qbF = cb * F(0) - sb * c1;
+    const T ad2 = ad * ad;
+    const T s = (cb * cb * ad2 + bd * bd) * (mu() * L) - qF * (mu() / m_Q);
+    const T scb = s * cb;
+    const double inv_mQ = 1.0 / m_Q, inv_mQL = 1.0 / (m_Q * L);
+    Vec<T, n> dx;
+    dx.template segment<3>(0) = x.template segment<3>(5);
+    dx(3) = ad, dx(4) = bd;
+    dx(5) = F(0) * inv_mQ + s * sb;
+    dx(6) = F(1) * inv_mQ - sa * scb;
+    dx(7) = F(2) * inv_mQ + ca * scb + T(g);
+    dx(8) = (c2 * inv_mQL + T(2.0) * ad * bd * sb) / cb;
+    dx(9) = -(qbF * inv_mQL) - ad2 * sb * cb;
+    return dx;
+  }
+
   /// y = p_L = p_Q + L q.
   template <typename T>
   Vec<T, m> h(const Vec<T, n>& x) const {

@@ -393,9 +393,10 @@ void QsfEvaluator<Model, N>::evaluate(const VecN& x, const RefDerivs& yd, Result
     v1in = v1n;
     prog_->constrained(in, buf);
     unflatten(buf, cv);
-    if (!cv.y.allFinite() || !cv.top.allFinite() || !cv.u.allFinite()) constrained_stage<double>(x, G0, lu, v1n, cv);
+    if (!cv.y.allFinite() || !cv.top.allFinite() || !cv.u.allFinite())
+      constrained_stage<double>(x, G0, PivotSolve<m>(lu), v1n, cv);
   } else {
-    constrained_stage<double>(x, G0, lu, v1n, cv);
+    constrained_stage<double>(x, G0, PivotSolve<m>(lu), v1n, cv);
   }
   const VecM u0 = cv.u.col(0);
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, m, m> B(ndep_, E_.nfree);

@@ -138,6 +138,35 @@ void constant_input_flow(const Model& model, const models::Vec<S, Model::n>& x0,
   for (int j = 0; j < order; ++j) taylor_step<Model, N, S>(model, X, U, j);
 }
 
+/// D̃_p⁻¹ b from Eigen::PartialPivLU's factors (P D̃_p = L U): the permutation, unit-lower then upper
+/// substitution in Eigen's order, but multiplying by the reciprocals of U's diagonal, taken once
+/// per evaluation — the constrained flow solves once per Taylor order, each solve on its longest
+/// dependency chain, and a division there costs four multiplications' latency. The recorded program
+/// (qsf/codegen.hpp, LuSolve) performs the same operations, so both round alike.
+template <int M>
+struct PivotSolve {
+  using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, M, M>;
+  using Vec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, M, 1>;
+  const Mat& LU;
+  std::array<int, M> perm{};
+  std::array<double, M> inv{};
+  explicit PivotSolve(const Eigen::PartialPivLU<Mat>& lu) : LU(lu.matrixLU()) {
+    for (int a = 0; a < LU.rows(); ++a) perm[a] = lu.permutationP().indices()(a), inv[a] = 1.0 / LU(a, a);
+  }
+  Vec solve(const Vec& rhs) const {
+    const int s0 = static_cast<int>(LU.rows());
+    Vec b(s0);
+    for (int a = 0; a < s0; ++a) b(perm[a]) = rhs(a);  // (P rhs)(perm(a)) = rhs(a)
+    for (int i = 0; i < s0; ++i)
+      for (int r = i + 1; r < s0; ++r) b(r) -= b(i) * LU(r, i);
+    for (int i = s0 - 1; i >= 0; --i) {
+      b(i) *= inv[i];
+      for (int r = 0; r < i; ++r) b(r) -= b(i) * LU(r, i);
+    }
+    return b;
+  }
+};
+
 /// Constrained flow. Inputs: x0, G0 = G(x0), the LU factors of D̃_p(x0) (s0 × s0, rows in
 /// elimination order, columns the pivot inputs), v1(i, k) = k-th normalized coefficient of v₁,i(t)
 /// (i over independent rows), the free input values w (held constant), ku = highest U coefficient

@@ -1,5 +1,6 @@
 #include "qsf/trace.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <initializer_list>
@@ -72,13 +73,48 @@ Tape& tape() { return *Tape::active(); }
 Sym konst(double v) { return Sym(v); }
 bool is(const Sym& x, double c) { return x.is_constant() && x.v == c; }
 
+const Node* node_of(const Sym& x) { return x.is_constant() ? nullptr : &tape().nodes()[static_cast<std::size_t>(x.ref)]; }
+/// x = −b recorded as a negation: b (its value is −x.v exactly).
+bool negation_of(const Sym& x, Sym* b) {
+  const Node* n = node_of(x);
+  if (!n || n->op != Op::neg) return false;
+  *b = Sym(-x.v, n->a);
+  return true;
+}
+/// A power of two (scaling by it is exact in binary floating point, barring over- and underflow).
+bool power_of_two(double c) {
+  int e = 0;
+  return std::isfinite(c) && c != 0.0 && std::abs(std::frexp(c, &e)) == 0.5;
+}
+/// x = z · d recorded with a constant factor d: z's ref and d.
+bool scaled(const Sym& x, int* z, double* d) {
+  const Node* n = node_of(x);
+  if (!n || n->op != Op::mul) return false;
+  if (n->a < 0) *z = n->b, *d = tape().constant_value(n->a);
+  else if (n->b < 0) *z = n->a, *d = tape().constant_value(n->b);
+  else return false;
+  return true;
+}
+Sym record(Op op, double value, const Sym& x, const Sym& y) { return {value, tape().record(op, x.ref, y.ref)}; }
+
 }  // namespace
 
+// Besides folding constants, the operators rewrite by identities that hold bit for bit in IEEE
+// arithmetic (round to nearest is symmetric in sign, a power-of-two factor is exact), so that the
+// program rounds exactly as the double code it was recorded from but runs fewer operations, with
+// fewer of them in its longest dependency chain (the exported QSF is latency-bound):
+//   x + (−b) = x − b,  (−a) + y = y − a,  x − (−b) = x + b,  (−a)·(−b) = a·b,  (−a)·c = a·(−c),
+//   (−a)·y = −(a·y),
+//   −(d·z) = (−d)·z,  (z·d)·c = z·(d c) when c or d is a power of two,  x / 2^k = x · 2^−k.
+// Only the sign of an exact zero can differ, and only where it never reaches a division or a result.
 Sym operator+(const Sym& x, const Sym& y) {
   if (x.is_constant() && y.is_constant()) return konst(x.v + y.v);
   if (is(x, 0.0)) return y;
   if (is(y, 0.0)) return x;
-  return {x.v + y.v, tape().record(Op::add, x.ref, y.ref)};
+  Sym b;
+  if (negation_of(y, &b)) return Sym(x.v + y.v, (x - b).ref);
+  if (negation_of(x, &b)) return Sym(x.v + y.v, (y - b).ref);
+  return record(Op::add, x.v + y.v, x, y);
 }
 
 Sym operator-(const Sym& x, const Sym& y) {
@@ -86,7 +122,9 @@ Sym operator-(const Sym& x, const Sym& y) {
   if (is(y, 0.0)) return x;
   if (is(x, 0.0)) return -y;
   if (x.ref == y.ref) return konst(0.0);
-  return {x.v - y.v, tape().record(Op::sub, x.ref, y.ref)};
+  Sym b;
+  if (negation_of(y, &b)) return Sym(x.v - y.v, (x + b).ref);
+  return record(Op::sub, x.v - y.v, x, y);
 }
 
 Sym operator*(const Sym& x, const Sym& y) {
@@ -96,20 +134,38 @@ Sym operator*(const Sym& x, const Sym& y) {
   if (is(y, 1.0)) return x;
   if (is(x, -1.0)) return -y;
   if (is(y, -1.0)) return -x;
-  return {x.v * y.v, tape().record(Op::mul, x.ref, y.ref)};
+  if (!x.is_constant() && y.is_constant()) return y * x;  // the constant first: one form per product
+  const double v = x.v * y.v;
+  Sym a, b;
+  const bool neg_x = negation_of(x, &a), neg_y = negation_of(y, &b);
+  if (neg_x && neg_y) return Sym(v, (a * b).ref);
+  if (neg_y) return Sym(v, (x.is_constant() ? konst(-x.v) * b : -(x * b)).ref);
+  if (neg_x) return Sym(v, (-(a * y)).ref);  // the sign outside, where a sum or a factor absorbs it
+  int z = 0;
+  double d = 0.0;
+  if (x.is_constant() && scaled(y, &z, &d) && (power_of_two(x.v) || power_of_two(d))) {
+    const double cd = x.v * d;  // exact
+    if (cd == 1.0) return Sym(v, z);
+    return {v, tape().record(Op::mul, konst(cd).ref, z)};
+  }
+  return record(Op::mul, v, x, y);
 }
 
 Sym operator/(const Sym& x, const Sym& y) {
   if (x.is_constant() && y.is_constant()) return konst(x.v / y.v);
   if (is(x, 0.0) && !is(y, 0.0)) return konst(0.0);
   if (is(y, 1.0)) return x;
-  return {x.v / y.v, tape().record(Op::div, x.ref, y.ref)};
+  if (y.is_constant() && power_of_two(y.v) && power_of_two(1.0 / y.v)) return Sym(x.v / y.v, (konst(1.0 / y.v) * x).ref);
+  return record(Op::div, x.v / y.v, x, y);
 }
 
 Sym operator-(const Sym& x) {
   if (x.is_constant()) return konst(-x.v);
   const Node& n = tape().nodes()[static_cast<std::size_t>(x.ref)];
   if (n.op == Op::neg) return {-x.v, n.a};
+  int z = 0;
+  double d = 0.0;
+  if (scaled(x, &z, &d)) return {-x.v, tape().record(Op::mul, konst(-d).ref, z)};  // −(d·z) = (−d)·z
   return {-x.v, tape().record(Op::neg, x.ref)};
 }
 
@@ -167,6 +223,39 @@ int shared_trig_input(const std::vector<Node>& nodes, const Node& n, int shared_
   const Node& arg = nodes[static_cast<std::size_t>(n.a)];
   return arg.op == Op::input && arg.a < shared_trig ? arg.a : -1;
 }
+/// Rough latencies (cycles) for the schedule below.
+int latency(Op op) {
+  switch (op) {
+    case Op::input: return 0;
+    case Op::neg: return 1;
+    case Op::add: case Op::sub: case Op::mul: return 3;
+    case Op::div: return 13;
+    default: return 20;  // sin, cos, sqrt, exp, log, atan2
+  }
+}
+
+/// The live nodes in emission order: by their latest start in a schedule of unbounded width (the
+/// longest latency chain from them to an output first). A recorded QSF is a few long dependency
+/// chains (the Taylor flows, each Taylor order waiting for the last); emitted in tape order, the
+/// independent flows follow one another and the processor's reordering window sees one chain at a
+/// time — interleaved, it overlaps them (the sls_pm export 246 → 217 ns). Operands still come first:
+/// their chain is longer than their users'.
+std::vector<std::size_t> latest_first_order(const std::vector<Node>& nodes, const std::vector<char>& live, int shared_trig) {
+  std::vector<int> height(nodes.size(), 0);  // longest latency from the node's start to an output
+  for (std::size_t i = nodes.size(); i-- > 0;) {
+    if (!live[i]) continue;
+    const Node& n = nodes[i];
+    height[i] += shared_trig_input(nodes, n, shared_trig) >= 0 ? 0 : latency(n.op);
+    if (n.op == Op::input || shared_trig_input(nodes, n, shared_trig) >= 0) continue;
+    if (n.a >= 0) height[static_cast<std::size_t>(n.a)] = std::max(height[static_cast<std::size_t>(n.a)], height[i]);
+    if (!is_unary(n.op) && n.b >= 0) height[static_cast<std::size_t>(n.b)] = std::max(height[static_cast<std::size_t>(n.b)], height[i]);
+  }
+  std::vector<std::size_t> order;
+  for (std::size_t i = 0; i < nodes.size(); ++i)
+    if (live[i]) order.push_back(i);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return height[a] > height[b]; });
+  return order;
+}
 }  // namespace
 
 Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const std::string& name, CReal real,
@@ -184,6 +273,7 @@ Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const s
     if (n.a >= 0) live[static_cast<std::size_t>(n.a)] = 1;
     if (!is_unary(n.op) && n.b >= 0) live[static_cast<std::size_t>(n.b)] = 1;
   }
+  const std::vector<std::size_t> order = latest_first_order(nodes, live, shared_trig);
   Emitted e;
   e.recorded = static_cast<int>(nodes.size());
   std::vector<int> id(nodes.size(), -1);
@@ -193,8 +283,7 @@ Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const s
   std::string body;
   body.reserve(nodes.size() * 32);
   int next = 0;
-  for (std::size_t i = 0; i < nodes.size(); ++i) {
-    if (!live[i]) continue;
+  for (const std::size_t i : order) {
     const Node& n = nodes[i];
     id[i] = next++;
     std::string rhs;

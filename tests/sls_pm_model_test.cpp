@@ -6,6 +6,9 @@
 //                                    tangent-basis identities; a planted sign error fails it
 //   LoadAccelerationSeesOnlyTheTension  p̈_L = g e3 − (T/m_L) q (the load feels gravity and the rod)
 //   EnergyBalance                    dE/dt = F·v_Q along ẋ = f + G F (central differences)
+//   FusedRhsIsFPlusGF                the one-pass rhs (what the plant and the QSF's Taylor flows use)
+//                                    equals f + G F on doubles and on Taylor jets; a planted sign in
+//                                    its q_β·F projection fails it
 #include "models/sls_pm.hpp"
 #include "qsf/flow.hpp"
 
@@ -142,6 +145,62 @@ TEST(SlsPmModel, EnergyBalance) {
   }
   std::printf("sls_pm: dE/dt - F.v_Q worst %.3g (relative)\n", worst);
   EXPECT_LT(worst, 1e-6);
+}
+
+/// The fused rhs with c₁'s sign flipped in q_β·F (β̈ = −(cos β F1 + sin β c₁)/(m_Q L) − …).
+struct PlantedFusedRhs : M {
+  template <typename T>
+  models::Vec<T, 10> rhs(const models::Vec<T, 10>& x, const models::Vec<T, 3>& F) const {
+    using std::cos, std::sin;
+    models::Vec<T, 10> dx = M::rhs(x, F);
+    const T c1 = cos(x(3)) * F(2) - sin(x(3)) * F(1);
+    dx(9) = dx(9) - T(2.0) * sin(x(4)) * c1 / (m_Q * L);
+    return dx;
+  }
+};
+
+template <typename Model>
+double worst_fused_difference(const Model& p, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> force(-25, 25);
+  double worst = 0;
+  for (int k = 0; k < 500; ++k) {
+    const X x = random_state(rng);
+    const U F(force(rng), force(rng), force(rng));
+    const X want = p.M::f(x) + p.M::G(x) * F;
+    const X got = models::rhs(p, x, F);
+    worst = std::max(worst, (got - want).cwiseAbs().maxCoeff() / (1 + want.cwiseAbs().maxCoeff()));
+  }
+  return worst;
+}
+
+TEST(SlsPmModel, FusedRhsIsFPlusGF) {
+  std::mt19937_64 rng(21);
+  const double plain = worst_fused_difference(M{}, rng);
+  M heavy;
+  heavy.m_L = 1.3, heavy.L = 0.7, heavy.g = 3.7;
+  const double other = worst_fused_difference(heavy, rng);
+  std::printf("sls_pm: fused rhs - (f + G F) worst %.3g (flown parameters), %.3g (heavy load, short rod)\n", plain, other);
+  EXPECT_LT(plain, 1e-14);
+  EXPECT_LT(other, 1e-14);
+  // On order-3 jets (the Taylor flows): every coefficient of the fused rhs equals f + G F's.
+  using J = core::Jet<double, 3>;
+  std::uniform_real_distribution<double> c(-1, 1);
+  double jets = 0;
+  for (int k = 0; k < 100; ++k) {
+    models::Vec<J, 10> xj;
+    models::Vec<J, 3> Fj;
+    const X x0 = random_state(rng);
+    for (int i = 0; i < 10; ++i) xj(i) = J(x0(i)), xj(i).a[1] = c(rng), xj(i).a[2] = c(rng), xj(i).a[3] = c(rng);
+    for (int i = 0; i < 3; ++i) Fj(i) = J(20 * c(rng)), Fj(i).a[1] = c(rng), Fj(i).a[2] = c(rng), Fj(i).a[3] = c(rng);
+    const models::Vec<J, 10> want = M{}.f(xj) + M{}.G(xj) * Fj, got = models::rhs(M{}, xj, Fj);
+    for (int i = 0; i < 10; ++i)
+      for (int o = 0; o <= 3; ++o) jets = std::max(jets, std::abs(got(i).a[o] - want(i).a[o]) / (1 + std::abs(want(i).a[o])));
+  }
+  std::printf("sls_pm: fused rhs on order-3 jets, worst coefficient difference %.3g\n", jets);
+  EXPECT_LT(jets, 1e-12);
+  const double bad = worst_fused_difference(PlantedFusedRhs{}, rng);
+  std::printf("planted sign in the fused q_beta.F: worst %.3g\n", bad);
+  EXPECT_GT(bad, 1e-2);
 }
 
 }  // namespace

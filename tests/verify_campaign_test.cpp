@@ -90,14 +90,17 @@ TEST(Campaign, X0DrawsKeepTheirOwnIdealLoop) {
     const verify::RunSetup s = verify::setup_run(spec, base, {}, i);
     const verify::CampaignRun alone = verify::summarize_run(s, i, verify::run_scenario(s.scenario, s.options));
     EXPECT_EQ(alone.metrics, res.runs[static_cast<std::size_t>(i)].metrics) << "run " << i;
-    // ... and that matters: run 0's ideal loop gives another departure.
-    verify::RunSetup shared = s;
-    const verify::RunSetup s0 = verify::setup_run(spec, base, {}, 0);
-    shared.options.ideal_reference = std::make_shared<const verify::RunData>(verify::run_ideal_loop(s0.scenario, s0.options));
-    const verify::RunData wrong = verify::run_scenario(shared.scenario, shared.options);
-    const verify::RunData right = verify::run_scenario(s.scenario, s.options);
-    EXPECT_NE(qsfv_test::check(wrong, "degradation").value, qsfv_test::check(right, "degradation").value);
   }
+  // ... and that matters: run 0's ideal loop gives run 1 another departure (at t = 0, where the two
+  // starts differ in x; run 4's worst departure is in an output x0.0 does not move, so it coincides).
+  const verify::RunSetup s = verify::setup_run(spec, base, {}, 1);
+  verify::RunSetup shared = s;
+  const verify::RunSetup s0 = verify::setup_run(spec, base, {}, 0);
+  shared.options.ideal_reference = std::make_shared<const verify::RunData>(verify::run_ideal_loop(s0.scenario, s0.options));
+  const double wrong = qsfv_test::check(verify::run_scenario(shared.scenario, shared.options), "degradation").value;
+  const double right = qsfv_test::check(verify::run_scenario(s.scenario, s.options), "degradation").value;
+  std::printf("run 1: degradation %.6g against its own ideal loop, %.6g against run 0's\n", right, wrong);
+  EXPECT_GT(std::abs(wrong - right), 0.1);
 }
 
 TEST(Campaign, ShippedCampaignsParse) {

@@ -101,13 +101,16 @@ TEST(Export, EveryModelAgreesOnEveryScenario) {
   }
 }
 
-/// The first " + " inside the recorded constrained stage becomes " - ".
+/// The last " + " inside the recorded constrained stage becomes " - " (the last: it changes the
+/// inputs without making D° singular, so the loop runs and agreement measures the defect).
 void plant_sign_change(const fs::path& source) {
   std::string s = read(source);
   const std::size_t fn = s.find("_constrained(const double* in");
   ASSERT_NE(fn, std::string::npos);
-  const std::size_t at = s.find(" + ", fn);
-  ASSERT_NE(at, std::string::npos);
+  const std::size_t end = s.find("\n}\n", fn);
+  ASSERT_NE(end, std::string::npos);
+  const std::size_t at = s.rfind(" + ", end);
+  ASSERT_TRUE(at != std::string::npos && at > fn);
   s[at + 1] = '-';
   std::ofstream(source) << s;
 }
@@ -121,7 +124,8 @@ TEST(Export, PlantedOneCharacterChangeFails) {
     ASSERT_EQ(compile(ex.source_path, dir / "libplanted.so", "-O2"), "");
     const verify::RunData r = run_with(sc, dir / "libplanted.so");
     const auto& a = check(r, "agreement");
-    std::printf("%s: one '+' -> '-' in the constrained stage: agreement %.3g (%s)\n", model, a.value, a.pass ? "pass" : "fail");
+    std::printf("%s: one '+' -> '-' in the constrained stage: agreement %.3g (%s; %s; %s)\n", model, a.value, a.pass ? "pass" : "fail",
+                a.detail.c_str(), r.stop_reason.c_str());
     EXPECT_FALSE(a.pass) << model;
     EXPECT_GT(a.value, 1e-6) << model;
   }
