@@ -102,8 +102,11 @@ void record_stages(const QsfEvaluator<Model, N>& ev, const models::Vec<double, M
       G0(i, c) = Gsym(i, c).is_constant() ? Gsym(i, c) : trace::Sym::input(next, G0v(i, c));
   codegen_detail::LuSolve<m> solve;
   solve.s0 = ev.structure().s0;
+  // The permutation as recorded inputs; with one pivot it is always [1], a constant (the Taylor
+  // flow solves once per order, and this product would sit on the program's longest chain).
   for (int c = 0; c < m; ++c)
-    for (int a = 0; a < m; ++a) solve.P(a, c) = trace::Sym::input(next++, a == c ? 1.0 : 0.0);
+    for (int a = 0; a < m; ++a, ++next)
+      solve.P(a, c) = solve.s0 == 1 && a == 0 && c == 0 ? trace::Sym(1.0) : trace::Sym::input(next, a == c ? 1.0 : 0.0);
   for (int c = 0; c < m; ++c)
     for (int a = 0; a < m; ++a) solve.LU(a, c) = trace::Sym::input(next++, a == c ? 1.0 : 0.0);
   Eigen::Matrix<trace::Sym, m, N + 1> v1n;
