@@ -76,19 +76,27 @@ struct PlantedSlsPm : M {
   }
 };
 
-template <typename Model>
-double worst_newton_difference(const Model& p, std::mt19937_64& rng) {
+/// The worst of diff(x, F) over `count` random states and forces of up to 25 N per axis.
+template <typename Diff>
+double worst_over_draws(std::mt19937_64& rng, int count, Diff diff) {
   std::uniform_real_distribution<double> force(-25, 25);
   double worst = 0;
-  for (int k = 0; k < 500; ++k) {
+  for (int k = 0; k < count; ++k) {
     const X x = random_state(rng);
     const U F(force(rng), force(rng), force(rng));
-    const X dx = p.f(x) + p.G(x) * F;
-    const Eigen::Matrix<double, 6, 1> z = newton(p, x, F);
-    worst = std::max({worst, (dx.segment<3>(5) - z.head<3>()).cwiseAbs().maxCoeff(), std::abs(dx(8) - z(3)), std::abs(dx(9) - z(4))});
-    EXPECT_NEAR(p.tension(x, F), z(5), 1e-5 * (1 + std::abs(z(5))));
+    worst = std::max(worst, diff(x, F));
   }
   return worst;
+}
+
+template <typename Model>
+double worst_newton_difference(const Model& p, std::mt19937_64& rng) {
+  return worst_over_draws(rng, 500, [&](const X& x, const U& F) {
+    const X dx = p.f(x) + p.G(x) * F;
+    const Eigen::Matrix<double, 6, 1> z = newton(p, x, F);
+    EXPECT_NEAR(p.tension(x, F), z(5), 1e-5 * (1 + std::abs(z(5))));
+    return std::max({(dx.segment<3>(5) - z.head<3>()).cwiseAbs().maxCoeff(), std::abs(dx(8) - z(3)), std::abs(dx(9) - z(4))});
+  });
 }
 
 TEST(SlsPmModel, RhsIsNewtonWithTheRodConstraint) {
@@ -100,17 +108,10 @@ TEST(SlsPmModel, RhsIsNewtonWithTheRodConstraint) {
   heavy.m_L = 1.3, heavy.L = 0.7;
   EXPECT_LT(worst_newton_difference(heavy, rng), 1e-5);
   PlantedSlsPm planted;
-  const double bad = [&] {
-    double w = 0;
-    std::uniform_real_distribution<double> force(-25, 25);
-    for (int k = 0; k < 50; ++k) {
-      const X x = random_state(rng);
-      const U F(force(rng), force(rng), force(rng));
-      const X dx = planted.f(x) + planted.G(x) * F;
-      w = std::max(w, (dx.segment<3>(5) - newton(planted, x, F).head<3>()).cwiseAbs().maxCoeff());
-    }
-    return w;
-  }();
+  const double bad = worst_over_draws(rng, 50, [&](const X& x, const U& F) {
+    const X dx = planted.f(x) + planted.G(x) * F;
+    return (dx.segment<3>(5) - newton(planted, x, F).head<3>()).cwiseAbs().maxCoeff();
+  });
   std::printf("planted sign error in the drift: worst %.3g\n", bad);
   EXPECT_GT(bad, 1e-2);
 }
@@ -161,16 +162,10 @@ struct PlantedFusedRhs : M {
 
 template <typename Model>
 double worst_fused_difference(const Model& p, std::mt19937_64& rng) {
-  std::uniform_real_distribution<double> force(-25, 25);
-  double worst = 0;
-  for (int k = 0; k < 500; ++k) {
-    const X x = random_state(rng);
-    const U F(force(rng), force(rng), force(rng));
+  return worst_over_draws(rng, 500, [&](const X& x, const U& F) {
     const X want = p.M::f(x) + p.M::G(x) * F;
-    const X got = models::rhs(p, x, F);
-    worst = std::max(worst, (got - want).cwiseAbs().maxCoeff() / (1 + want.cwiseAbs().maxCoeff()));
-  }
-  return worst;
+    return (models::rhs(p, x, F) - want).cwiseAbs().maxCoeff() / (1 + want.cwiseAbs().maxCoeff());
+  });
 }
 
 TEST(SlsPmModel, FusedRhsIsFPlusGF) {
