@@ -102,7 +102,7 @@ Sym record(Op op, double value, const Sym& x, const Sym& y) { return {value, tap
 // Besides folding constants, the operators rewrite by identities that hold bit for bit in IEEE
 // arithmetic (round to nearest is symmetric in sign, a power-of-two factor is exact), so that the
 // program rounds exactly as the double code it was recorded from but runs fewer operations, with
-// fewer of them in its longest dependency chain (the exported QSF is latency-bound):
+// fewer of them in its longest dependency chain:
 //   x + (−b) = x − b,  (−a) + y = y − a,  x − (−b) = x + b,  (−a)·(−b) = a·b,  (−a)·c = a·(−c),
 //   (−a)·y = −(a·y),
 //   −(d·z) = (−d)·z,  (z·d)·c = z·(d c) when c or d is a power of two,  x / 2^k = x · 2^−k.
@@ -238,8 +238,8 @@ int latency(Op op) {
 /// longest latency chain from them to an output first). A recorded QSF is a few long dependency
 /// chains (the Taylor flows, each Taylor order waiting for the last); emitted in tape order, the
 /// independent flows follow one another and the processor's reordering window sees one chain at a
-/// time — interleaved, it overlaps them (the sls_pm export 246 → 217 ns). Operands still come first:
-/// their chain is longer than their users'.
+/// time — interleaved, it overlaps them (with the rewrites above, sls_pm's export 273 → 216 ns).
+/// Operands still come first: their chain is longer than their users'.
 std::vector<std::size_t> latest_first_order(const std::vector<Node>& nodes, const std::vector<char>& live, int shared_trig) {
   std::vector<int> height(nodes.size(), 0);  // longest latency from the node's start to an output
   for (std::size_t i = nodes.size(); i-- > 0;) {
