@@ -267,29 +267,23 @@ const bench::ExportedQsf& exported(const Eval& ev, int kind) {
   return kind == 0 ? d : kind == 1 ? f : d3;
 }
 
-void BM_CarExport(benchmark::State& state, int kind) {
-  const auto& ex = exported(car_eval(true), kind);
-  kind == 1 ? run_export<float>(state, ex, car_work()) : run_export<double>(state, ex, car_work());
+/// The export of ev in `kind` (as for exported()) timed on workload w.
+template <typename Eval>
+void export_benchmark(benchmark::State& state, const Eval& ev, const Workload<Eval>& w, int kind) {
+  const auto& ex = exported(ev, kind);
+  kind == 1 ? run_export<float>(state, ex, w) : run_export<double>(state, ex, w);
 }
-BENCHMARK_CAPTURE(BM_CarExport, double, 0)->Name("BM_CarExport");
-BENCHMARK_CAPTURE(BM_CarExport, float, 1)->Name("BM_CarExportFloat");
-BENCHMARK_CAPTURE(BM_CarExport, double_O3, 2)->Name("BM_CarExportO3");
-
-void BM_SlsPmExport(benchmark::State& state, int kind) {
-  const auto& ex = exported(sls_pm_eval(true), kind);
-  kind == 1 ? run_export<float>(state, ex, sls_pm_work()) : run_export<double>(state, ex, sls_pm_work());
-}
-BENCHMARK_CAPTURE(BM_SlsPmExport, double, 0)->Name("BM_SlsPmExport");
-BENCHMARK_CAPTURE(BM_SlsPmExport, float, 1)->Name("BM_SlsPmExportFloat");
-BENCHMARK_CAPTURE(BM_SlsPmExport, double_O3, 2)->Name("BM_SlsPmExportO3");
-
-void BM_SlsExport(benchmark::State& state, int kind) {
-  const auto& ex = exported(sls_eval(true), kind);
-  kind == 1 ? run_export<float>(state, ex, sls_work()) : run_export<double>(state, ex, sls_work());
-}
-BENCHMARK_CAPTURE(BM_SlsExport, double, 0)->Name("BM_SlsExport");
-BENCHMARK_CAPTURE(BM_SlsExport, float, 1)->Name("BM_SlsExportFloat");
-BENCHMARK_CAPTURE(BM_SlsExport, double_O3, 2)->Name("BM_SlsExportO3");
+void BM_CarExport(benchmark::State& s, int kind) { export_benchmark(s, car_eval(true), car_work(), kind); }
+void BM_SlsPmExport(benchmark::State& s, int kind) { export_benchmark(s, sls_pm_eval(true), sls_pm_work(), kind); }
+void BM_SlsExport(benchmark::State& s, int kind) { export_benchmark(s, sls_eval(true), sls_work(), kind); }
+#define QSFV_EXPORT_BENCHMARKS(fn)                                \
+  BENCHMARK_CAPTURE(fn, double, 0)->Name(#fn);                    \
+  BENCHMARK_CAPTURE(fn, float, 1)->Name(#fn "Float");             \
+  BENCHMARK_CAPTURE(fn, double_O3, 2)->Name(#fn "O3")
+QSFV_EXPORT_BENCHMARKS(BM_CarExport);
+QSFV_EXPORT_BENCHMARKS(BM_SlsPmExport);
+QSFV_EXPORT_BENCHMARKS(BM_SlsExport);
+#undef QSFV_EXPORT_BENCHMARKS
 
 }  // namespace
 

@@ -161,8 +161,8 @@ Sym operator/(const Sym& x, const Sym& y) {
 
 Sym operator-(const Sym& x) {
   if (x.is_constant()) return konst(-x.v);
-  const Node& n = tape().nodes()[static_cast<std::size_t>(x.ref)];
-  if (n.op == Op::neg) return {-x.v, n.a};
+  Sym b;
+  if (negation_of(x, &b)) return b;
   int z = 0;
   double d = 0.0;
   if (scaled(x, &z, &d)) return {-x.v, tape().record(Op::mul, konst(-d).ref, z)};  // −(d·z) = (−d)·z

@@ -92,7 +92,8 @@ TEST(Campaign, X0DrawsKeepTheirOwnIdealLoop) {
     EXPECT_EQ(alone.metrics, res.runs[static_cast<std::size_t>(i)].metrics) << "run " << i;
   }
   // ... and that matters: run 0's ideal loop gives run 1 another departure (at t = 0, where the two
-  // starts differ in x; run 4's worst departure is in an output x0.0 does not move, so it coincides).
+  // starts differ in x). Not for every run: run 4's worst departure, at t = 11.64 s, comes out the
+  // same against both ideal loops (0.333046 both).
   const verify::RunSetup s = verify::setup_run(spec, base, {}, 1);
   verify::RunSetup shared = s;
   const verify::RunSetup s0 = verify::setup_run(spec, base, {}, 0);

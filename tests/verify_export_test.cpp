@@ -101,8 +101,8 @@ TEST(Export, EveryModelAgreesOnEveryScenario) {
   }
 }
 
-/// The last " + " inside the recorded constrained stage becomes " - " (the last: it changes the
-/// inputs without making D° singular, so the loop runs and agreement measures the defect).
+/// The last " + " inside the recorded constrained stage becomes " - " (the last: the first one, since
+/// the latency-first order, makes D° singular at t = 0 — the check fails, but with no value to show).
 void plant_sign_change(const fs::path& source) {
   std::string s = read(source);
   const std::size_t fn = s.find("_constrained(const double* in");
