@@ -19,6 +19,7 @@
 #include <cctype>
 #include <initializer_list>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -124,11 +125,16 @@ static void lu_solve(const @R@* a, const int* row_at, int k, const @R@* b, @R@* 
   }
 }
 
+/* 1 when every v[i] is finite: v − v is 0 for a finite v and NaN for ±inf or NaN (IEEE; not under
+ * -ffinite-math-only, which also folds isfinite away). Four sums and no branch per entry: an early
+ * exit per entry cost 8 ns of sls_pm's 205 (24 entries). */
 static int all_finite(const @R@* v, int k) {
+  @R@ s0 = 0, s1 = 0, s2 = 0, s3 = 0;
   int i;
-  for (i = 0; i < k; ++i)
-    if (!isfinite(v[i])) return 0;
-  return 1;
+  for (i = 0; i + 3 < k; i += 4)
+    s0 += v[i] - v[i], s1 += v[i + 1] - v[i + 1], s2 += v[i + 2] - v[i + 2], s3 += v[i + 3] - v[i + 3];
+  for (; i < k; ++i) s0 += v[i] - v[i];
+  return (s0 + s1) + (s2 + s3) == 0;
 }
 
 /* Steps 1–2: D̃_p into the LU slot of in[] and factored, P as a 0/1 matrix, z̃ of the independent
@@ -139,7 +145,10 @@ static int independent_rows(const @R@* dv, const @R@* yd, const @R@* xi, @R@* in
   @R@* lu = P + NU * NU;
   @R@* v1n = lu + NU * NU;
   int row_at[NU], a, b, k, c;
-  for (k = 0; k < 2 * NU * NU + NU * (NJ + 1); ++k) P[k] = 0;
+  /* Only what the recorded stage reads is written (the exporter checks its inputs): P's and D̃_p's
+   * S0 × S0 blocks, v₁'s S0 × NV1. Zeroing all of P, LU and v₁ here cost 14 ns of sls_pm's 190. */
+  for (a = 0; a < S0; ++a)
+    for (b = 0; b < S0; ++b) P[b * NU + a] = 0;
   for (a = 0; a < S0; ++a)
     for (b = 0; b < S0; ++b) lu[b * NU + a] = dv[NU * (NJ + 1) + k_pivot[b] * NU + a];
   *scale = max_abs(dv + NU * (NJ + 1), S0, NU, NU);
@@ -427,9 +436,17 @@ struct ExportSizes {
 template <int n, int m>
 ExportSizes export_sizes(const Structure& S, const Elimination<m>& E, const trace::Emitted& constrained) {
   ExportSizes z;
-  const int v1base = n + n * m + 2 * m * m;  // the v₁ coefficients' place in the constrained stage's inputs
+  const int pbase = n + n * m, lubase = pbase + m * m, v1base = lubase + m * m;  // the constrained stage's inputs
   for (int idx : constrained.inputs_read)
     if (idx >= v1base) z.nv1 = std::max(z.nv1, (idx - v1base) / m + 1);
+  // The glue writes x, G, and of P, LU and v₁ only the S0 × S0 blocks and S0 × NV1: nothing else may be read.
+  for (int idx : constrained.inputs_read) {
+    const int block = idx < pbase ? 0 : idx < lubase ? pbase : idx < v1base ? lubase : v1base;
+    const int row = (idx - block) % m, col = (idx - block) / m;
+    if (block != 0 && (row >= E.s0 || (block != v1base && col >= E.s0)))
+      throw std::logic_error("export: the recorded constrained stage reads input " + std::to_string(idx) +
+                             ", which the exported glue does not write");
+  }
   for (int a = 0; a < E.s0; ++a) z.nyd = std::max(z.nyd, E.r[static_cast<std::size_t>(a)] + z.nv1);
   for (int i : S.dependent) z.nyd = std::max(z.nyd, S.orders[static_cast<std::size_t>(i)] + 1);
   for (int k : S.orders) z.nz += k;
