@@ -144,7 +144,7 @@ static int independent_rows(const @R@* dv, const @R@* yd, const @R@* xi, @R@* in
   @R@* P = in + NX + NX * NU;
   @R@* lu = P + NU * NU;
   @R@* v1n = lu + NU * NU;
-  int row_at[NU], a, b, k, c;
+  int row_at[NU], a, b;
   /* Only what the recorded stage reads is written (the exporter checks its inputs): P's and D̃_p's
    * S0 × S0 blocks, v₁'s S0 × NV1. Zeroing all of P, LU and v₁ here cost 14 ns of sls_pm's 190. */
   for (a = 0; a < S0; ++a)
@@ -154,20 +154,7 @@ static int independent_rows(const @R@* dv, const @R@* yd, const @R@* xi, @R@* in
   *scale = max_abs(dv + NU * (NJ + 1), S0, NU, NU);
   if ((*pmin = lu_factor(lu, S0, row_at)) == 0) return @PU@_SINGULAR_PIVOT;
   for (a = 0; a < S0; ++a) P[row_at[a] * NU + a] = 1;  /* (P b)(a) = b(row_at[a]) */
-  for (a = 0; a < S0; ++a) {
-    const int i = k_row[a], r = k_r[a];
-    @R@ e[NJ];
-    @R@ xk = xi ? xi[i] : 0;  /* ξ^(k) along the closed loop: ξ̇ = e, so ξ^(k+1) = e^(k) */
-    for (k = 0; k < r; ++k) z[k_zoff[i] + k] = e[k] = dv[a + k * NU] * k_fact[k] - yd[i * NYD + k];
-    for (k = 0; k < NV1; ++k) {
-      @R@ ez = k_int[i] * xk;
-      for (c = 0; c < r; ++c) ez += k_gain[i][c] * e[c];
-      v1n[a + k * NU] = (yd[i * NYD + r + k] + ez) / k_fact[k];
-      xk = e[0];
-      for (c = 0; c + 1 < r; ++c) e[c] = e[c + 1];
-      e[r - 1] = ez;
-    }
-  }
+  v1_coefficients(dv, yd, xi, z, v1n);
   return @PU@_OK;
 }
 
@@ -453,14 +440,47 @@ ExportSizes export_sizes(const Structure& S, const Elimination<m>& E, const trac
   return z;
 }
 
+/// Step 2 for the independent rows as straight-line C: z̃ (the first r errors) and the v₁ coefficients
+/// v₁^(k)/k! by the companion recursion e^(r) = k_I ξ + Σ_c K_c e^(c) (5.22), (6.16), with the
+/// window e^(k) … e^(k+r−1) in named scalars. The loop it unrolls kept the window in an array, and
+/// GCC's SLP vectorizer read two of its entries as one 16-byte load right after their 8-byte stores:
+/// a failed store-to-load forwarding per step, 120 of the SLS export's 1520 ns. The operations and
+/// their order are the evaluator's (so the export rounds alike).
+template <int m>
+std::string v1_function(const Elimination<m>& E, const std::vector<int>& zoff, int nyd, int nv1) {
+  std::string c = "static void v1_coefficients(const @R@* dv, const @R@* yd, const @R@* xi, @R@* z, @R@* v1n) {\n";
+  if (E.s0 == 0) return c + "  (void)dv, (void)yd, (void)xi, (void)z, (void)v1n;\n}\n";
+  c += "  @R@ xk, ez";
+  for (int k = 0; k < E.rmax; ++k) c += ", e" + std::to_string(k);
+  c += ";\n";
+  const auto at = [](const char* a, int idx) { return std::string(a) + "[" + std::to_string(idx) + "]"; };
+  for (int a = 0; a < E.s0; ++a) {
+    const int i = E.rows[static_cast<std::size_t>(a)], r = E.r[static_cast<std::size_t>(a)];
+    const std::string row = std::to_string(i);
+    c += "  /* output " + row + ", r = " + std::to_string(r) + "; xk = ξ^(k) along the closed loop: ξ̇ = e, so ξ^(k+1) = e^(k) */\n";
+    c += "  xk = xi ? " + at("xi", i) + " : 0;\n";
+    for (int k = 0; k < r; ++k)
+      c += "  " + at("z", zoff[static_cast<std::size_t>(i)] + k) + " = e" + std::to_string(k) + " = " + at("dv", a + k * m) +
+           " * k_fact[" + std::to_string(k) + "] - " + at("yd", i * nyd + k) + ";\n";
+    for (int k = 0; k < nv1; ++k) {
+      c += "  ez = k_int[" + row + "] * xk;\n ";
+      for (int q = 0; q < r; ++q) c += " ez += k_gain[" + row + "][" + std::to_string(q) + "] * e" + std::to_string(q) + ";";
+      c += "\n  " + at("v1n", a + k * m) + " = (" + at("yd", i * nyd + r + k) + " + ez) / k_fact[" + std::to_string(k) + "];\n";
+      c += "  xk = e0;";
+      for (int q = 0; q + 1 < r; ++q) c += " e" + std::to_string(q) + " = e" + std::to_string(q + 1) + ";";
+      c += " e" + std::to_string(r - 1) + " = ez;\n";
+    }
+  }
+  return c + "}\n";
+}
+
 /// The model's constants and tables of the glue (kGlue's names).
 template <typename Model, int N>
 std::string model_tables(const QsfEvaluator<Model, N>& ev, const Elimination<Model::m>& E, const ExportSizes& z,
                          bool single) {
   constexpr int n = Model::n, m = Model::m;
   const Structure& S = ev.structure();
-  std::vector<int> rows(E.rows.begin(), E.rows.begin() + E.s0), r(E.r.begin(), E.r.begin() + E.s0),
-      piv(E.pivots.begin(), E.pivots.begin() + E.s0), zoff;
+  std::vector<int> piv(E.pivots.begin(), E.pivots.begin() + E.s0), zoff;
   std::vector<double> fact;
   for (int k = 0, off = 0; k < m; off += S.orders[static_cast<std::size_t>(k)], ++k) zoff.push_back(off);
   for (int k = 0; k <= std::max(N, z.nv1); ++k) fact.push_back(factorial(k));
@@ -485,9 +505,7 @@ std::string model_tables(const QsfEvaluator<Model, N>& ev, const Elimination<Mod
                   std::to_string(E.nfree) + ", NP = " + std::to_string(ev.model().params().size()) + ", NG = " +
                   std::to_string(ng) + ",\n  NDRIFT = NU * (NJ + 1) + NU * NU, NCIN = NX + NX * NU + 2 * NU * NU + NU * (NJ + 1),\n"
                   "  NCOUT = NU * (NJ + 1) + NU * NU + NU * (NU + 1)\n};\n\n";
-  s += "/* independent rows a: output, relative degree r⟨0⟩, pivot input; dependent outputs; orders ρ; z̃ offsets */\n";
-  s += "static const int k_row[" + size_of(rows.size()) + "] = " + int_array(rows) + ";\n";
-  s += "static const int k_r[" + size_of(r.size()) + "] = " + int_array(r) + ";\n";
+  s += "/* pivot input of each independent row (v1_coefficients names the rows); dependent outputs; orders ρ; z̃ offsets */\n";
   s += "static const int k_pivot[" + size_of(piv.size()) + "] = " + int_array(piv) + ";\n";
   s += "static const int k_dep[" + size_of(ndep) + "] = " + int_array(S.dependent) + ";\n";
   s += "static const int k_rho[NU] = " + int_array(S.orders) + ";\n";
@@ -498,7 +516,7 @@ std::string model_tables(const QsfEvaluator<Model, N>& ev, const Elimination<Mod
   s += "/* integral action: e_i^(ρ_i) = k_int[i] ξ_i + Σ_k k_gain[i][k] e_i^(k), ξ̇_i = e_i (0: none) */\n";
   s += "static const @R@ k_int[NU] = " + reals(k_int, single) + ";\n";
   if (ev.has_integral()) s += "static const int k_has_int[NU] = " + int_array(has_int) + ";\n";
-  return s;
+  return s + "\n" + v1_function(E, zoff, z.nyd, z.nv1);
 }
 
 
