@@ -10,12 +10,15 @@
 //   StatusInsteadOfNaN               at states outside the chart or where D̃_p or B is singular the
 //                                    exported function returns the status the evaluator's
 //                                    exception names, and never NaN
+//   GlueWritesEveryInputTheStageReads  a recorded stage reading an input the glue does not write
+//                                    (outside P's, LU's S0 × S0 blocks, v₁'s S0 rows) is refused
 //   BakedDesignIsChecked             other parameters (status 21) or other gains (22) through the ABI
 //   IntegralActionThroughAbi2        with integral action the file takes ξ, adds _integrate and the
 //                                    ABI-2 entry points (ξ in a context): agreement at 50 Hz
 //   Refusals                         an unusable DIR: an exit-2 error
 //   SelfContained                    only <math.h> and its own header; no heap, no mutable globals
 #include "test_util.hpp"
+#include "qsf/export.hpp"
 #include "registry/registry.hpp"
 #include "verify/config/scenario.hpp"
 #include "verify/external/external.hpp"
@@ -193,6 +196,32 @@ TEST(Export, StatusInsteadOfNaN) {
   EXPECT_EQ(lib.eval(on_ref, yd_rest, nullptr, u, z), 3) << "v = 0";
   const double nan_state[4] = {0.1, NAN, 0.3, 0.1};
   EXPECT_EQ(lib.eval(nan_state, yd, nullptr, u, z), 4);
+  const double inf_state[4] = {0.1, INFINITY, 0.3, 0.1};  // the finiteness test is v − v = 0: inf − inf is NaN
+  EXPECT_EQ(lib.eval(inf_state, yd, nullptr, u, z), 4);
+}
+
+// The glue writes of the constrained stage's P, LU and v₁ inputs only the blocks the elimination
+// uses (zeroing them all cost 14 ns of sls_pm's export); the exporter refuses a recorded stage that
+// reads anything else. sls_pm's layout: n = 10, m = 3, one independent row (output 2, r = 2): x at
+// 0–9, G at 10–39, P at 40–48, LU at 49–57, v₁ at 58–72 (column-major).
+TEST(Export, GlueWritesEveryInputTheStageReads) {
+  qsf::Structure S;
+  S.orders = {4, 4, 2};
+  S.dependent = {0, 1};
+  qsf::Elimination<3> E;
+  E.s0 = 1, E.rows[0] = 2, E.r[0] = 2, E.pivots[0] = 2, E.rmax = 2;
+  qsf::trace::Emitted stage;
+  stage.inputs_read = {0, 9, 35, 49, 58, 61, 64};  // what sls_pm's recorded stage reads
+  const qsf::export_detail::ExportSizes z = qsf::export_detail::export_sizes<10, 3>(S, E, stage);
+  EXPECT_EQ(z.nv1, 3);  // v₁ up to k = 2 (index 64 = 58 + 2·3)
+  EXPECT_EQ(z.nyd, 5);  // the dependent rows read y_d^(0…4)
+  EXPECT_EQ(z.nz, 10);
+  // P(1,0), LU(0,1), LU(1,1), v₁ of row 1: outside the S0 × S0 blocks and S0 rows of v₁.
+  for (int planted : {41, 52, 53, 59}) {
+    qsf::trace::Emitted bad = stage;
+    bad.inputs_read.push_back(planted);
+    EXPECT_THROW((qsf::export_detail::export_sizes<10, 3>(S, E, bad)), std::logic_error) << planted;
+  }
 }
 
 TEST(Export, BakedDesignIsChecked) {
