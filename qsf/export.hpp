@@ -127,7 +127,8 @@ static void lu_solve(const @R@* a, const int* row_at, int k, const @R@* b, @R@* 
 
 /* 1 when every v[i] is finite: v − v is 0 for a finite v and NaN for ±inf or NaN (IEEE; not under
  * -ffinite-math-only, which also folds isfinite away). Four sums and no branch per entry: an early
- * exit per entry cost 8 ns of sls_pm's 205 (24 entries). */
+ * exit per entry cost sls_pm 8 ns of 198 at -O3; the car, whose short program reads the values right
+ * after writing them, pays 6-17 ns for the sums' wider loads instead (docs/export.md). */
 static int all_finite(const @R@* v, int k) {
   @R@ s0 = 0, s1 = 0, s2 = 0, s3 = 0;
   int i;
@@ -146,7 +147,7 @@ static int independent_rows(const @R@* dv, const @R@* yd, const @R@* xi, @R@* in
   @R@* v1n = lu + NU * NU;
   int row_at[NU], a, b;
   /* Only what the recorded stage reads is written (the exporter checks its inputs): P's and D̃_p's
-   * S0 × S0 blocks, v₁'s S0 × NV1. Zeroing all of P, LU and v₁ here cost 14 ns of sls_pm's 190. */
+   * S0 × S0 blocks, v₁'s S0 × NV1. Zeroing all of P, LU and v₁ here cost sls_pm 14 ns of 190 at -O3. */
   for (a = 0; a < S0; ++a)
     for (b = 0; b < S0; ++b) P[b * NU + a] = 0;
   for (a = 0; a < S0; ++a)
