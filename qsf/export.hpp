@@ -126,16 +126,13 @@ static void lu_solve(const @R@* a, const int* row_at, int k, const @R@* b, @R@* 
 }
 
 /* 1 when every v[i] is finite: v − v is 0 for a finite v and NaN for ±inf or NaN (IEEE; not under
- * -ffinite-math-only, which also folds isfinite away). Four sums and no branch per entry: an early
- * exit per entry cost sls_pm 8 ns of 198 at -O3; the car, whose short program reads the values right
- * after writing them, pays 6-17 ns for the sums' wider loads instead (docs/export.md). */
+ * -ffinite-math-only, which also folds isfinite away) — the test the recorded stages apply to their
+ * outputs in registers; here for u. */
 static int all_finite(const @R@* v, int k) {
-  @R@ s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+  @R@ s = 0;
   int i;
-  for (i = 0; i + 3 < k; i += 4)
-    s0 += v[i] - v[i], s1 += v[i + 1] - v[i + 1], s2 += v[i + 2] - v[i + 2], s3 += v[i + 3] - v[i + 3];
-  for (; i < k; ++i) s0 += v[i] - v[i];
-  return (s0 + s1) + (s2 + s3) == 0;
+  for (i = 0; i < k; ++i) s += v[i] - v[i];
+  return s == 0;
 }
 
 /* Steps 1–2: D̃_p into the LU slot of in[] and factored, P as a 0/1 matrix, z̃ of the independent
@@ -194,13 +191,11 @@ int @P@_eval(const @R@* x, const @R@* yd, const @R@* xi, @R@* u, @R@* z_out) {
   int status, k;
   trig(x, ts);
   if ((status = chart_test(x, ts)) != @PU@_OK) return status;
-  @P@_drift(x, ts, dv);
-  if (!all_finite(dv, NDRIFT)) return @PU@_NON_FINITE;
+  if (!@P@_drift(x, ts, dv)) return @PU@_NON_FINITE;  /* 0: an output is not finite */
   if ((status = independent_rows(dv, yd, xi, in, z, &pmin, &scale)) != @PU@_OK) return status;
   for (k = 0; k < NX; ++k) in[k] = x[k];
   @P@_g(x, ts, in + NX);
-  @P@_constrained(in, ts, cv);
-  if (!all_finite(cv, NCOUT)) return @PU@_NON_FINITE;
+  if (!@P@_constrained(in, ts, cv)) return @PU@_NON_FINITE;
   if ((status = dependent_rows(cv, yd, xi, z, u, pmin, scale)) != @PU@_OK) return status;
   if (z_out)
     for (k = 0; k < NZ; ++k) z_out[k] = z[k];
@@ -606,9 +601,11 @@ ExportedQsf export_c(const QsfEvaluator<Model, N>& ev, const ExportOptions& o) {
   ExtraTapes xt;
   record_g_and_chart(ev.model(), x0, xt);
   // sin and cos of the state coordinates once per call (ts), shared by the four recorded functions.
-  const trace::Emitted drift = trace::emit_c_function(st.drift_tape, st.drift, ex.stem + "_drift", real, n);
-  const trace::Emitted constrained =
-      trace::emit_c_function(st.constrained_tape, st.constrained, ex.stem + "_constrained", real, n);
+  // The two stages return whether their outputs are finite (tested in registers: see trace::Returns).
+  const trace::Emitted drift =
+      trace::emit_c_function(st.drift_tape, st.drift, ex.stem + "_drift", real, n, trace::Returns::finite);
+  const trace::Emitted constrained = trace::emit_c_function(st.constrained_tape, st.constrained, ex.stem + "_constrained",
+                                                            real, n, trace::Returns::finite);
   const trace::Emitted g = trace::emit_c_function(xt.g_tape, xt.g, ex.stem + "_g", real, n);
   const trace::Emitted chart = trace::emit_c_function(xt.chart_tape, xt.chart, ex.stem + "_chart", real, n);
   const TrigFunction trig = trig_function({&drift, &constrained, &g, &chart}, o.single);

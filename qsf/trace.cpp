@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstring>
 #include <initializer_list>
+#include <set>
 #include <string_view>
 #include <stdexcept>
 
@@ -256,10 +257,35 @@ std::vector<std::size_t> latest_first_order(const std::vector<Node>& nodes, cons
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return height[a] > height[b]; });
   return order;
 }
+/// `return` of a Returns::finite function: Σ (t − t) == 0 over the distinct temporaries among the
+/// outputs (constants are finite), as balanced sums of eight per line.
+std::string finite_return(const std::vector<Sym>& outputs, const std::vector<int>& id, const char* type) {
+  std::vector<std::string> terms;
+  std::set<int> seen;
+  for (const Sym& o : outputs)
+    if (o.ref >= 0 && seen.insert(o.ref).second) {
+      const std::string t = cat({"t", std::to_string(id[static_cast<std::size_t>(o.ref)])});
+      terms.push_back(cat({"(", t, " - ", t, ")"}));
+    }
+  if (terms.empty()) return "  return 1;\n";
+  const auto balanced = [](const auto& self, const std::vector<std::string>& v, std::size_t lo, std::size_t hi) -> std::string {
+    if (hi - lo == 1) return v[lo];
+    const std::size_t mid = lo + (hi - lo) / 2;
+    return cat({"(", self(self, v, lo, mid), " + ", self(self, v, mid, hi), ")"});
+  };
+  std::string body;
+  std::vector<std::string> sums;
+  for (std::size_t lo = 0; lo < terms.size(); lo += 8) {
+    sums.push_back(cat({"f", std::to_string(sums.size())}));
+    body.append("  const ").append(type).append(" ").append(sums.back()).append(" = ");
+    body.append(balanced(balanced, terms, lo, std::min(lo + 8, terms.size()))).append(";\n");
+  }
+  return body + cat({"  return ", balanced(balanced, sums, 0, sums.size()), " == 0;\n"});
+}
 }  // namespace
 
 Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const std::string& name, CReal real,
-                        int shared_trig) {
+                        int shared_trig, Returns returns) {
   const char* fs = real == CReal::f32 ? "f" : "";  // sinf, cosf, …
   const char* type = real == CReal::f32 ? "float" : "double";
   const auto& nodes = tp.nodes();
@@ -316,10 +342,12 @@ Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const s
   }
   for (std::size_t k = 0; k < outputs.size(); ++k)
     body.append("  out[").append(std::to_string(k)).append("] = ").append(operand(outputs[k].ref)).append(";\n");
+  if (returns == Returns::finite) body += finite_return(outputs, id, type);
   if (shared_trig > 0 && e.sin_of.empty() && e.cos_of.empty()) body.insert(0, "  (void)ts;\n");
   if (e.inputs_read.empty()) body.insert(0, "  (void)in;\n");  // a program of constants (C warns of the unused parameter)
   const std::string ts = shared_trig > 0 ? cat({"const ", type, "* ts, "}) : std::string();
-  e.code = cat({"static void ", name, "(const ", type, "* in, ", ts, type, "* out) {\n", body, "}\n"});
+  e.code = cat({returns == Returns::finite ? "static int " : "static void ", name, "(const ", type, "* in, ", ts, type,
+                "* out) {\n", body, "}\n"});
   return e;
 }
 

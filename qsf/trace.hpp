@@ -130,7 +130,7 @@ QSF_SYM_COMPARE(!=)
 
 /// The program that computes `outputs` from the tape's inputs, with everything the outputs do
 /// not need removed, as the body of a C function
-///     static void NAME(const double* in, double* out)   (float with CReal::f32)
+///     static void NAME(const double* in, double* out)   (float with CReal::f32; int with Returns::finite)
 /// (plain C99: the same text compiles as C++ and in an autopilot's C build).
 struct Emitted {
   std::string code;
@@ -143,11 +143,16 @@ struct Emitted {
 /// The C type a program computes in: double, or float (the exported QSF's --export-float: every
 /// constant rounded to float, sinf/cosf/…, float in and out).
 enum class CReal { f64, f32 };
+/// What the emitted function returns: nothing, or 1 when every output is finite and 0 otherwise —
+/// tested on the outputs while they are still in registers (the sum of t − t: 0 when finite, NaN for
+/// ±inf and NaN), since reading them back from `out` right after the stores made the exported car
+/// wait for store-to-load forwarding (docs/export.md).
+enum class Returns { nothing, finite };
 /// shared_trig = k > 0: sin and cos of the inputs 0 … k−1 are not computed here but read from a second
 /// argument, ts[2 i] = sin(in[i]), ts[2 i + 1] = cos(in[i]) — NAME(const double* in, const double* ts,
 /// double* out) — so that several programs on the same state call each of them once (the export).
 Emitted emit_c_function(const Tape& tape, const std::vector<Sym>& outputs, const std::string& name,
-                        CReal real = CReal::f64, int shared_trig = 0);
+                        CReal real = CReal::f64, int shared_trig = 0, Returns returns = Returns::nothing);
 
 }  // namespace qsf::trace
 

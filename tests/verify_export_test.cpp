@@ -10,6 +10,8 @@
 //   StatusInsteadOfNaN               at states outside the chart or where D̃_p or B is singular the
 //                                    exported function returns the status the evaluator's
 //                                    exception names, and never NaN
+//   StagesTestTheirOutputsForFinite  the recorded stages' finiteness flag (in registers) sees inf and
+//                                    NaN in any output; leaving one output out of it is caught
 //   GlueWritesEveryInputTheStageReads  a recorded stage reading an input the glue does not write
 //                                    (outside P's, LU's S0 × S0 blocks, v₁'s S0 rows) is refused
 //   BakedDesignIsChecked             other parameters (status 21) or other gains (22) through the ABI
@@ -104,13 +106,14 @@ TEST(Export, EveryModelAgreesOnEveryScenario) {
   }
 }
 
-/// The last " + " inside the recorded constrained stage becomes " - " (the last: the first one, since
-/// the latency-first order, makes D° singular at t = 0 — the check fails, but with no value to show).
+/// The last " + " of the recorded constrained stage's arithmetic (before its output stores and its
+/// finiteness test) becomes " - " (the last: the first one, since the latency-first order, makes D°
+/// singular at t = 0 — the check fails, but with no value to show).
 void plant_sign_change(const fs::path& source) {
   std::string s = read(source);
   const std::size_t fn = s.find("_constrained(const double* in");
   ASSERT_NE(fn, std::string::npos);
-  const std::size_t end = s.find("\n}\n", fn);
+  const std::size_t end = s.find("\n  out[0] = ", fn);
   ASSERT_NE(end, std::string::npos);
   const std::size_t at = s.rfind(" + ", end);
   ASSERT_TRUE(at != std::string::npos && at > fn);
@@ -198,6 +201,52 @@ TEST(Export, StatusInsteadOfNaN) {
   EXPECT_EQ(lib.eval(nan_state, yd, nullptr, u, z), 4);
   const double inf_state[4] = {0.1, INFINITY, 0.3, 0.1};  // the finiteness test is v − v = 0: inf − inf is NaN
   EXPECT_EQ(lib.eval(inf_state, yd, nullptr, u, z), 4);
+}
+
+// The recorded stages return whether their outputs are finite, tested in registers (Σ (t − t) == 0).
+// A program out = {a·b, a + 1, a·b, 2}: ±inf and NaN in a·b or a + 1 give 0. Planted: the term of
+// a·b left out of the sum — then a·b = inf·0 = NaN passes as finite.
+TEST(Export, StagesTestTheirOutputsForFinite) {
+  qsf::trace::Tape tape;
+  std::vector<qsf::trace::Sym> out;
+  {
+    qsf::trace::Recording rec(tape);
+    const qsf::trace::Sym a = qsf::trace::Sym::input(0, 0.5), b = qsf::trace::Sym::input(1, 3.0);
+    out = {a * b, a + 1.0, a * b, qsf::trace::Sym(2.0)};
+  }
+  const qsf::trace::Emitted e = qsf::trace::emit_c_function(tape, out, "f", qsf::trace::CReal::f64, 0, qsf::trace::Returns::finite);
+  ASSERT_EQ(e.code.rfind("static int f(", 0), 0u) << e.code;
+  const std::string entry = "int g(const double* in, double* out);\nint g(const double* in, double* out) { return f(in, out); }\n";
+  const std::size_t term = e.code.find("(t", e.code.find("const double f0"));
+  ASSERT_NE(term, std::string::npos) << e.code;
+  std::string planted = e.code;
+  planted.replace(term, e.code.find(')', term) + 1 - term, "0.0");
+  for (const auto& [name, code] : {std::pair<std::string, std::string>{"finite", e.code}, {"planted", planted}}) {
+    const fs::path dir = work_dir() / ("finite-" + name);
+    fs::create_directories(dir);
+    std::ofstream(dir / "f.c") << code << entry;
+    ASSERT_EQ(compile(dir / "f.c", dir / "libf.so", "-O2"), "") << code;
+    void* h = ::dlopen((dir / "libf.so").c_str(), RTLD_NOW | RTLD_LOCAL);
+    ASSERT_TRUE(h) << ::dlerror();
+    const auto g = reinterpret_cast<int (*)(const double*, double*)>(::dlsym(h, "g"));
+    ASSERT_TRUE(g);
+    double y[4];
+    const double regular[2] = {0.5, 3.0}, big[2] = {1e308, 0.5}, overflow[2] = {1e308, 10.0}, nan_times[2] = {INFINITY, 0.0},
+                 nan_in[2] = {NAN, 1.0};
+    EXPECT_EQ(g(regular, y), 1);
+    EXPECT_EQ(y[0], 1.5);
+    EXPECT_EQ(y[3], 2.0);
+    EXPECT_EQ(g(big, y), 1);  // 5e307: large but finite
+    EXPECT_EQ(g(nan_in, y), 0) << name;  // NaN in a + 1 as well
+    if (name == "finite") {
+      EXPECT_EQ(g(overflow, y), 0);   // a·b = inf
+      EXPECT_EQ(g(nan_times, y), 0);  // a·b = NaN, a + 1 = inf
+    } else {
+      EXPECT_EQ(g(nan_times, y), 0);  // a + 1 = inf still counts
+      EXPECT_EQ(g(overflow, y), 1) << "the planted sum misses a·b = inf";
+    }
+    ::dlclose(h);
+  }
 }
 
 // The glue writes of the constrained stage's P, LU and v₁ inputs only the blocks the elimination
