@@ -257,6 +257,7 @@ std::vector<std::size_t> latest_first_order(const std::vector<Node>& nodes, cons
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return height[a] > height[b]; });
   return order;
 }
+
 /// `return` of a Returns::finite function: Σ (t − t) == 0 over the distinct temporaries among the
 /// outputs (constants are finite), as balanced sums of eight per line.
 std::string finite_return(const std::vector<Sym>& outputs, const std::vector<int>& id, const char* type) {
@@ -282,6 +283,7 @@ std::string finite_return(const std::vector<Sym>& outputs, const std::vector<int
   }
   return body + cat({"  return ", balanced(balanced, sums, 0, sums.size()), " == 0;\n"});
 }
+
 }  // namespace
 
 Emitted emit_c_function(const Tape& tp, const std::vector<Sym>& outputs, const std::string& name, CReal real,
