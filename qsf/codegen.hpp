@@ -26,9 +26,8 @@ struct GeneratedProgram {
 namespace codegen_detail {
 
 /// D̃_p⁻¹ b from the runtime's LU factors of D̃_p (P D̃_p = L U, Eigen::PartialPivLU), given as
-/// recorded inputs and applied in the operation order of qsf::PivotSolve (permutation, unit-lower
-/// then upper triangular substitution by reciprocals of the diagonal), so that the program rounds
-/// exactly like the generic evaluator. The permutation enters as a 0/1 matrix: its products and sums are exact.
+/// recorded inputs and applied as qsf::PivotSolve does (the permutation, then the same
+/// lu_substitute), so that the program rounds exactly like the generic evaluator. The permutation enters as a 0/1 matrix: its products and sums are exact.
 template <int M>
 struct LuSolve {
   Eigen::Matrix<trace::Sym, M, M> P, LU;
@@ -41,12 +40,8 @@ struct LuSolve {
       for (int c = 0; c < s0; ++c) v += P(a, c) * rhs(c);
       b(a) = v;
     }
-    for (int i = 0; i < s0; ++i)
-      for (int r = i + 1; r < s0; ++r) b(r) -= b(i) * LU(r, i);
-    for (int i = s0 - 1; i >= 0; --i) {
-      b(i) *= trace::Sym(1.0) / LU(i, i);  // recorded once (shared), as PivotSolve takes it once
-      for (int r = 0; r < i; ++r) b(r) -= b(i) * LU(r, i);
-    }
+    // 1/U(i, i) recorded where it is first used (and shared after), as PivotSolve takes it once.
+    lu_substitute(LU, s0, [&](int i) { return trace::Sym(1.0) / LU(i, i); }, b);
     return b;
   }
 };

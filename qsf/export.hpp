@@ -144,7 +144,7 @@ static int independent_rows(const @R@* dv, const @R@* yd, const @R@* xi, @R@* in
   @R@* v1n = lu + NU * NU;
   int row_at[NU], a, b;
   /* Only what the recorded stage reads is written (the exporter checks its inputs): P's and D̃_p's
-   * S0 × S0 blocks, v₁'s S0 × NV1. Zeroing all of P, LU and v₁ here cost sls_pm 14 ns of 190 at -O3. */
+   * S0 × S0 blocks, v₁'s S0 × NV1 (zeroing all of them cost a small model's call 7 %). */
   for (a = 0; a < S0; ++a)
     for (b = 0; b < S0; ++b) P[b * NU + a] = 0;
   for (a = 0; a < S0; ++a)
@@ -440,7 +440,7 @@ ExportSizes export_sizes(const Structure& S, const Elimination<m>& E, const trac
 /// v₁^(k)/k! by the companion recursion e^(r) = k_I ξ + Σ_c K_c e^(c) (5.22), (6.16), with the
 /// window e^(k) … e^(k+r−1) in named scalars. The loop it unrolls kept the window in an array, and
 /// GCC's SLP vectorizer read two of its entries as one 16-byte load right after their 8-byte stores:
-/// a failed store-to-load forwarding per step, 120 of the SLS export's 1520 ns. The operations and
+/// a failed store-to-load forwarding per step (8 % of the largest model's call; docs/export.md). The operations and
 /// their order are the evaluator's (so the export rounds alike).
 template <int m>
 std::string v1_function(const Elimination<m>& E, const std::vector<int>& zoff, int nyd, int nv1) {

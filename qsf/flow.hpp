@@ -138,11 +138,24 @@ void constant_input_flow(const Model& model, const models::Vec<S, Model::n>& x0,
   for (int j = 0; j < order; ++j) taylor_step<Model, N, S>(model, X, U, j);
 }
 
+/// The substitutions of an LU solve, in place on the permuted right-hand side b: unit-lower, then
+/// upper by multiplying with inv(i) = 1/U(i, i). One body for the evaluator (PivotSolve) and the
+/// recorded program (qsf/codegen.hpp, LuSolve), so that both perform the same operations in the same
+/// order and round alike.
+template <typename Mat, typename Inv, typename Vec>
+void lu_substitute(const Mat& LU, int s0, Inv&& inv, Vec& b) {
+  for (int i = 0; i < s0; ++i)
+    for (int r = i + 1; r < s0; ++r) b(r) -= b(i) * LU(r, i);
+  for (int i = s0 - 1; i >= 0; --i) {
+    b(i) *= inv(i);
+    for (int r = 0; r < i; ++r) b(r) -= b(i) * LU(r, i);
+  }
+}
+
 /// D̃_p⁻¹ b from Eigen::PartialPivLU's factors (P D̃_p = L U): the permutation, unit-lower then upper
 /// substitution in Eigen's order, but multiplying by the reciprocals of U's diagonal, taken once
 /// per evaluation — the constrained flow solves once per Taylor order, each solve on its longest
-/// dependency chain, and a division there costs four multiplications' latency. The recorded program
-/// (qsf/codegen.hpp, LuSolve) performs the same operations, so both round alike.
+/// dependency chain, and a division there costs four multiplications' latency.
 template <int M>
 struct PivotSolve {
   using Mat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, M, M>;
@@ -157,12 +170,7 @@ struct PivotSolve {
     const int s0 = static_cast<int>(LU.rows());
     Vec b(s0);
     for (int a = 0; a < s0; ++a) b(perm[a]) = rhs(a);  // (P rhs)(perm(a)) = rhs(a)
-    for (int i = 0; i < s0; ++i)
-      for (int r = i + 1; r < s0; ++r) b(r) -= b(i) * LU(r, i);
-    for (int i = s0 - 1; i >= 0; --i) {
-      b(i) *= inv[i];
-      for (int r = 0; r < i; ++r) b(r) -= b(i) * LU(r, i);
-    }
+    lu_substitute(LU, s0, [&](int i) { return inv[static_cast<std::size_t>(i)]; }, b);
     return b;
   }
 };

@@ -239,7 +239,7 @@ int latency(Op op) {
 /// longest latency chain from them to an output first). A recorded QSF is a few long dependency
 /// chains (the Taylor flows, each Taylor order waiting for the last); emitted in tape order, the
 /// independent flows follow one another and the processor's reordering window sees one chain at a
-/// time — interleaved, it overlaps them (with the rewrites above, sls_pm's export 273 → 216 ns).
+/// time — interleaved, it overlaps them (with the rewrites above, −21 % measured; docs/export.md).
 /// Operands still come first: their chain is longer than their users'.
 std::vector<std::size_t> latest_first_order(const std::vector<Node>& nodes, const std::vector<char>& live, int shared_trig) {
   std::vector<int> height(nodes.size(), 0);  // longest latency from the node's start to an output

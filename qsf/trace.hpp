@@ -145,8 +145,8 @@ struct Emitted {
 enum class CReal { f64, f32 };
 /// What the emitted function returns: nothing, or 1 when every output is finite and 0 otherwise —
 /// tested on the outputs while they are still in registers (the sum of t − t: 0 when finite, NaN for
-/// ±inf and NaN), since reading them back from `out` right after the stores made the exported car
-/// wait for store-to-load forwarding (docs/export.md).
+/// ±inf and NaN), since reading them back from `out` right after the stores made a short exported
+/// program wait for store-to-load forwarding (docs/export.md).
 enum class Returns { nothing, finite };
 /// shared_trig = k > 0: sin and cos of the inputs 0 … k−1 are not computed here but read from a second
 /// argument, ts[2 i] = sin(in[i]), ts[2 i + 1] = cos(in[i]) — NAME(const double* in, const double* ts,
